@@ -1,0 +1,55 @@
+cmake_minimum_required(VERSION 3.25)
+project(proxguard VERSION 0.1.0 LANGUAGES C CXX
+        DESCRIPTION "Real-time collision avoidance and preparation for safe collision")
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(PROXGUARD_STRICT "Treat warnings as errors (CI)" OFF)
+set(PROXGUARD_SANITIZE "" CACHE STRING "Sanitizers: empty, 'address,undefined' or 'thread'")
+option(PROXGUARD_BUILD_TESTS "Build the tests" ${PROJECT_IS_TOP_LEVEL})
+option(PROXGUARD_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
+
+include(cmake/ProxguardWarnings.cmake)
+include(GNUInstallDirs)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(Threads REQUIRED)
+find_package(Boost 1.74 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBFREENECT REQUIRED IMPORTED_TARGET libfreenect)
+pkg_check_modules(LIBSYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+pkg_check_modules(LIBPNG REQUIRED IMPORTED_TARGET libpng)
+pkg_check_modules(LIBHWY REQUIRED IMPORTED_TARGET libhwy)
+
+add_subdirectory(lib)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/daemon/CMakeLists.txt)
+  add_subdirectory(daemon)
+endif()
+add_subdirectory(tools)
+
+if(PROXGUARD_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+# Formatting: `check-format` fails when any tracked C++ file differs from .clang-format.
+find_program(CLANG_FORMAT_EXE NAMES clang-format clang-format-14)
+if(CLANG_FORMAT_EXE)
+  file(GLOB_RECURSE PROXGUARD_FORMAT_SOURCES CONFIGURE_DEPENDS
+       ${PROJECT_SOURCE_DIR}/lib/*.cpp ${PROJECT_SOURCE_DIR}/lib/*.hpp
+       ${PROJECT_SOURCE_DIR}/daemon/*.cpp ${PROJECT_SOURCE_DIR}/daemon/*.hpp
+       ${PROJECT_SOURCE_DIR}/tools/*.cpp ${PROJECT_SOURCE_DIR}/tools/*.hpp
+       ${PROJECT_SOURCE_DIR}/tests/*.cpp ${PROJECT_SOURCE_DIR}/tests/*.hpp)
+  add_custom_target(format COMMAND ${CLANG_FORMAT_EXE} -i ${PROXGUARD_FORMAT_SOURCES}
+                    COMMENT "clang-format -i")
+  add_custom_target(check-format COMMAND ${CLANG_FORMAT_EXE} --dry-run --Werror ${PROXGUARD_FORMAT_SOURCES}
+                    COMMENT "clang-format --dry-run --Werror")
+endif()

@@ -1,0 +1,12 @@
+# proxguard::core: the algorithms of the paper. No threads, no sockets, no global state.
+file(GLOB PROXGUARD_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(proxguard_core ${PROXGUARD_CORE_SOURCES})
+add_library(proxguard::core ALIAS proxguard_core)
+set_target_properties(proxguard_core PROPERTIES EXPORT_NAME core OUTPUT_NAME proxguard POSITION_INDEPENDENT_CODE ON)
+target_include_directories(proxguard_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(proxguard_core PUBLIC Eigen3::Eigen yaml-cpp spdlog::spdlog
+                      PRIVATE PkgConfig::LIBPNG PkgConfig::LIBHWY)
+target_compile_features(proxguard_core PUBLIC cxx_std_20)
+proxguard_setup_target(proxguard_core)

@@ -1,0 +1,29 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Where the real recordings live (../shared/data next to the checkout unless PROXGUARD_DATA is set).
+if(DEFINED ENV{PROXGUARD_DATA})
+  set(PROXGUARD_DATA_DEFAULT "$ENV{PROXGUARD_DATA}")
+else()
+  get_filename_component(PROXGUARD_DATA_DEFAULT "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
+endif()
+
+# Unit tests: one executable per file in tests/unit, discovered by ctest.
+file(GLOB PROXGUARD_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*_test.cpp)
+foreach(src ${PROXGUARD_UNIT_TESTS})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE proxguard::core GTest::gtest_main GTest::gmock)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    PROXGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    PROXGUARD_BINARY_DIR="${PROJECT_BINARY_DIR}"
+    PROXGUARD_DATA_DEFAULT="${PROXGUARD_DATA_DEFAULT}")
+  proxguard_setup_target(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit
+                       ENVIRONMENT "PROXGUARD_DATA=${PROXGUARD_DATA_DEFAULT}")
+endforeach()
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/integration/CMakeLists.txt)
+  add_subdirectory(integration)
+endif()
