@@ -31,7 +31,8 @@ class TempDir {
  public:
   TempDir() {
     std::random_device rd;
-    path_ = std::filesystem::temp_directory_path() / ("proxguard-test-" + std::to_string(rd()) + std::to_string(rd()));
+    path_ = std::filesystem::temp_directory_path() /
+            ("proxguard-test-" + std::to_string(rd()) + std::to_string(rd()));
     std::filesystem::create_directories(path_);
   }
   ~TempDir() {
@@ -49,9 +50,9 @@ class TempDir {
 }  // namespace proxguard::test
 
 /// Skip the current test with a clear message when a real-data file is missing.
-#define PROXGUARD_REQUIRE_DATA(var, relative)                                                        \
-  const std::filesystem::path var = ::proxguard::test::data_file(relative);                          \
-  if (var.empty()) {                                                                                 \
+#define PROXGUARD_REQUIRE_DATA(var, relative)                                                          \
+  const std::filesystem::path var = ::proxguard::test::data_file(relative);                            \
+  if (var.empty()) {                                                                                   \
     GTEST_SKIP() << "real data " << (relative) << " not found under " << ::proxguard::test::data_dir() \
-                 << " (set PROXGUARD_DATA)";                                                         \
+                 << " (set PROXGUARD_DATA)";                                                           \
   }

@@ -15,7 +15,8 @@ struct Command {
 };
 
 constexpr Command kCommands[] = {
-    {"config", proxguard::tool::cmd_config, "config check FILE [--set KEY=VALUE ...]: validate, print the effective config"},
+    {"config", proxguard::tool::cmd_config,
+     "config check FILE [--set KEY=VALUE ...]: validate, print the effective config"},
 };
 
 void usage(std::FILE* out) {

@@ -7,6 +7,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -29,35 +30,35 @@ struct Pose {
 
 struct CameraConfig {
   CameraModelKind model = CameraModelKind::kPaper;
-  double fov_h_deg = 57.0;  ///< paper model: full horizontal field of view
-  double fov_v_deg = 43.0;  ///< paper model: full vertical field of view
+  double fov_h_deg = 57.0;                                ///< paper model: full horizontal field of view
+  double fov_v_deg = 43.0;                                ///< paper model: full vertical field of view
   double fx = 585.0, fy = 585.0, cx = 319.5, cy = 239.5;  ///< pinhole, pixels at 640x480
 };
 
 struct PerceptionConfig {
-  double kshp = 1.2;                 ///< sensing height parameter Kshp (>= 1), run-time
-  double sensing_range_m = 0.45;     ///< SR from the cylinder axis, metres, run-time
+  double kshp = 1.2;              ///< sensing height parameter Kshp (>= 1), run-time
+  double sensing_range_m = 0.45;  ///< SR from the cylinder axis, metres, run-time
   Classification classification = Classification::kUnion;
-  bool decimate = true;              ///< 640x480 -> 320x240, nearest of each 2x2 block
-  double min_depth_m = 0.5;          ///< valid range gating
+  bool decimate = true;      ///< 640x480 -> 320x240, nearest of each 2x2 block
+  double min_depth_m = 0.5;  ///< valid range gating
   double max_depth_m = 4.0;
-  int min_obstacle_points = 8;       ///< speckle rejection per cylinder
-  double min_obstacle_area_m2 = 0.0; ///< speckle rejection per cylinder
+  int min_obstacle_points = 8;        ///< speckle rejection per cylinder
+  double min_obstacle_area_m2 = 0.0;  ///< speckle rejection per cylinder
 };
 
 struct SensorConfig {
   SensorSource source = SensorSource::kSim;
-  Pose pose;                         ///< sensor optical frame in the robot base frame
+  Pose pose;  ///< sensor optical frame in the robot base frame
   CameraConfig camera;
   DepthFormat format = DepthFormat::kKinect11;
   int width = 640, height = 480;
   double fps = 30.0;
-  std::filesystem::path replay_path;     ///< resolved against the config folder
-  double replay_rate = 1.0;              ///< 1 = recorded timing, 0 = as fast as possible
+  std::filesystem::path replay_path;  ///< resolved against the config folder
+  double replay_rate = 1.0;           ///< 1 = recorded timing, 0 = as fast as possible
   bool replay_loop = false;
-  std::filesystem::path sim_scenario;    ///< resolved against the config folder
+  std::filesystem::path sim_scenario;  ///< resolved against the config folder
   bool sim_loop = true;
-  double sim_noise_m = 0.0;              ///< extra Gaussian depth noise of the sim source
+  double sim_noise_m = 0.0;  ///< extra Gaussian depth noise of the sim source
   int freenect_device = 0;
 };
 
@@ -67,17 +68,17 @@ struct RobotConfig {
 };
 
 struct ControlConfig {
-  double repulsive_gain_m_per_n = 0.02;     ///< dx_i = gain * f_i (eq. 3)
-  double max_displacement_m = 0.02;         ///< clamp of |dx_i| per cycle
-  double dls_damping_max = 0.05;            ///< damped least squares: lambda at sigma = 0
-  double dls_sigma_threshold = 0.05;        ///< damping starts below this singular value
-  double preparatory_gain = 0.3;            ///< fraction of theta (eq. 4) applied per cycle
+  double repulsive_gain_m_per_n = 0.02;  ///< dx_i = gain * f_i (eq. 3)
+  double max_displacement_m = 0.02;      ///< clamp of |dx_i| per cycle
+  double dls_damping_max = 0.05;         ///< damped least squares: lambda at sigma = 0
+  double dls_sigma_threshold = 0.05;     ///< damping starts below this singular value
+  double preparatory_gain = 0.3;         ///< fraction of theta (eq. 4) applied per cycle
   double preparatory_rate_max_rad_s = 0.5;
-  bool task_constraint = true;              ///< keep the tool z axis upright (eqs. 6-8)
+  bool task_constraint = true;  ///< keep the tool z axis upright (eqs. 6-8)
   double constraint_epsilon = 1e-6;
   int constraint_max_iterations = 10;
-  double attraction_gain = 0.15;            ///< normal mode: fraction of the error per cycle
-  int cap_enter_frames = 2;                 ///< hysteresis
+  double attraction_gain = 0.15;  ///< normal mode: fraction of the error per cycle
+  int cap_enter_frames = 2;       ///< hysteresis
   int cap_leave_frames = 10;
   double position_margin_rad = 0.05;
   TrajectoryMode trajectory = TrajectoryMode::kHermite;
@@ -91,13 +92,13 @@ struct LinkConfig {
   double reconnect_max_s = 2.0;
   double heartbeat_period_s = 0.1;
   double heartbeat_timeout_s = 0.3;
-  double pxi_rate_hz = 1000.0;         ///< PXI interpolation rate (simulator)
-  double pxi_state_rate_hz = 100.0;    ///< joint-state stream rate (simulator)
+  double pxi_rate_hz = 1000.0;       ///< PXI interpolation rate (simulator)
+  double pxi_state_rate_hz = 100.0;  ///< joint-state stream rate (simulator)
 };
 
 struct ThreadConfig {
-  int cpu = -1;        ///< -1 = no affinity
-  int priority = 0;    ///< SCHED_FIFO priority, 0 = SCHED_OTHER
+  int cpu = -1;      ///< -1 = no affinity
+  int priority = 0;  ///< SCHED_FIFO priority, 0 = SCHED_OTHER
 };
 
 struct RealtimeConfig {
@@ -110,8 +111,8 @@ struct RealtimeConfig {
 struct MonitorConfig {
   double budget_ms = 33.0;
   int hold_after_consecutive_misses = 3;
-  double stall_frames = 2.0;        ///< stall after this many frame periods without a frame
-  int history = 256;                ///< cycle records kept (black box)
+  double stall_frames = 2.0;  ///< stall after this many frame periods without a frame
+  int history = 256;          ///< cycle records kept (black box)
 };
 
 struct ControlSocketConfig {
@@ -163,5 +164,19 @@ std::string dump_config(const Config& config);
 
 /// True when the dotted key may change while the daemon runs (perception.kshp, ...).
 bool is_runtime_key(const std::string& dotted_key);
+
+/// One row of the schema, for documentation and `proxguard config schema`.
+struct SchemaEntry {
+  std::string key, type, unit, default_value, rule;
+  bool runtime = false;
+  std::string doc;
+  /// Numeric bounds of real and int keys (+-infinity when unbounded), for tools and tests.
+  double min = -std::numeric_limits<double>::infinity();
+  double max = std::numeric_limits<double>::infinity();
+  bool min_open = false, max_open = false;
+};
+
+/// The whole schema in declaration order. Not real-time safe.
+std::vector<SchemaEntry> config_schema();
 
 }  // namespace proxguard

@@ -13,9 +13,9 @@ namespace proxguard {
 ///   f(d) = f_max / (1 + exp((2 d / rho - 1) * alpha)),
 /// d = surface distance (m), rho = the sensing range (m). Not allocating; real-time safe.
 struct SigmoidForceLaw {
-  double f_max = 1.0;   ///< force at contact (virtual newtons per m^2 of obstacle surface)
-  double rho_m = 0.5;   ///< distance scale, normally the sensing range SR
-  double alpha = 6.0;   ///< steepness
+  double f_max = 1.0;  ///< force at contact (virtual newtons per m^2 of obstacle surface)
+  double rho_m = 0.5;  ///< distance scale, normally the sensing range SR
+  double alpha = 6.0;  ///< steepness
 
   [[nodiscard]] double operator()(double d_m) const noexcept {
     return f_max / (1.0 + std::exp((2.0 * d_m / rho_m - 1.0) * alpha));
@@ -28,7 +28,7 @@ struct SigmoidForceLaw {
 struct ForceTable {
   static constexpr int kSamples = 256;
   float range_m = 0.0F;
-  float inv_step = 0.0F;  ///< (kSamples - 1) / range_m
+  float inv_step = 0.0F;                    ///< (kSamples - 1) / range_m
   std::array<float, kSamples + 1> value{};  ///< value[kSamples] = 0 (sentinel past the range)
 
   /// Sample `law` over [0, range_m]. Not real-time safe only in that `law` may be arbitrary.

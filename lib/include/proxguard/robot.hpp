@@ -36,12 +36,12 @@ struct JointLimits {
 /// `offset`; its z axis is the cylinder axis, z = 0 the axis start.
 struct CylinderSpec {
   std::string name;
-  int attached_link = 1;                 ///< 1-based link index
-  int first_covered_link = 1;            ///< run of covered links, 1-based, inclusive
+  int attached_link = 1;       ///< 1-based link index
+  int first_covered_link = 1;  ///< run of covered links, 1-based, inclusive
   int last_covered_link = 1;
   double radius_m = 0.1;
-  double length_m = 0.0;                 ///< computed at home pose unless overridden
-  Iso3 offset = Iso3::Identity();        ///< from the attached link frame to the cylinder frame
+  double length_m = 0.0;                            ///< computed at home pose unless overridden
+  Iso3 offset = Iso3::Identity();                   ///< from the attached link frame to the cylinder frame
   std::array<bool, kMaxJoints> repulsive_joints{};  ///< joint subset used by eq. 3
 };
 
@@ -58,8 +58,8 @@ struct RobotModel {
   JointVec home;
   int num_cylinders = 0;
   std::array<CylinderSpec, kMaxCylinders> cylinders{};
-  int vsj_joint = -1;          ///< 0-based index of the variable-stiffness joint used by eq. 5, -1 none
-  int vsj_cylinder = -1;       ///< cylinder whose frame defines V_obs' (eq. 4)
+  int vsj_joint = -1;     ///< 0-based index of the variable-stiffness joint used by eq. 5, -1 none
+  int vsj_cylinder = -1;  ///< cylinder whose frame defines V_obs' (eq. 4)
   Vec3 vsj_soft_axis = Vec3::UnitX();  ///< V_soft in that cylinder's frame (perpendicular to the VSJ axis)
 };
 
