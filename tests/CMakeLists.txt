@@ -9,12 +9,20 @@ else()
 endif()
 
 # Unit tests: one executable per file in tests/unit, discovered by ctest.
+# Extra libraries of single tests: set(PROXGUARD_TEST_LIBS_<name> targets...) before the loop.
+# orocos KDL is a test-only dependency (independent FK/Jacobian reference for robot_test).
+find_package(orocos_kdl REQUIRED)
+set(PROXGUARD_TEST_LIBS_robot_test ${orocos_kdl_LIBRARIES})
+
 file(GLOB PROXGUARD_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*_test.cpp)
 foreach(src ${PROXGUARD_UNIT_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE proxguard::core GTest::gtest_main GTest::gmock)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  if(DEFINED PROXGUARD_TEST_LIBS_${name})
+    target_link_libraries(${name} PRIVATE ${PROXGUARD_TEST_LIBS_${name}})
+  endif()
   target_compile_definitions(${name} PRIVATE
     PROXGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     PROXGUARD_BINARY_DIR="${PROJECT_BINARY_DIR}"
