@@ -707,7 +707,8 @@ bool is_runtime_key(const std::string& dotted_key) {
 
 std::vector<SchemaEntry> config_schema() {
   std::vector<SchemaEntry> out;
-  Config defaults = default_config(".");
+  // Relative defaults ("robots/ss-arm-1.yaml"): they resolve against the config file's folder.
+  const Config defaults = load_tree(YAML::Node(YAML::NodeType::Map), {}, {}, {});
   for (const auto& f : schema())
     out.push_back({f.key, f.type, f.unit, f.show(defaults), f.rule, f.runtime, f.doc, f.min, f.max,
                    f.min_open, f.max_open});
