@@ -14,6 +14,7 @@
 #include <sstream>
 #include <string_view>
 
+#include "proxguard/config.hpp"
 #include "proxguard/error.hpp"
 
 namespace proxguard {
@@ -530,6 +531,38 @@ RobotModel load_robot(const std::filesystem::path& file) {
     if (std::abs(axis_cyl.dot(m.vsj_soft_axis)) > 1e-2)
       rd.fail_at(root["preparatory"]["soft_axis"].Mark(), "preparatory.soft_axis",
                  "must be perpendicular to the axis of the VSJ joint (|cos| <= 0.01 at home)");
+  }
+  return m;
+}
+
+RobotModel load_robot(const Config& config) {
+  RobotModel m = load_robot(config.robot.description);
+  const auto& home = config.robot.home;
+  if (home.empty()) return m;
+  const std::string where =
+      (config.source.empty() ? std::string("(defaults)") : config.source.string()) + ": robot.home";
+  if (static_cast<int>(home.size()) != m.num_joints)
+    throw ConfigError(where + ": has " + std::to_string(home.size()) + " entries, robot " + m.name + " has " +
+                      std::to_string(m.num_joints) + " joints");
+  for (std::size_t i = 0; i < home.size(); ++i) {
+    const JointLimits& l = m.limits[i];
+    if (!std::isfinite(home[i]) || home[i] < l.position_min_rad || home[i] > l.position_max_rad) {
+      std::ostringstream os;
+      os << where << "[" << i << "] = " << home[i] << ": must be finite and within the limits of joint "
+         << (i + 1) << " [" << l.position_min_rad << ", " << l.position_max_rad << "]";
+      throw ConfigError(os.str());
+    }
+    m.home(static_cast<Eigen::Index>(i)) = home[i];
+  }
+  // Cylinder lengths follow the home pose (Section 2.2) unless given in the robot file.
+  LinkFrames frames;
+  forward_kinematics(m, m.home, frames);
+  for (int k = 0; k < m.num_cylinders; ++k) {
+    CylinderSpec& cyl = m.cylinders[static_cast<std::size_t>(k)];
+    if (cyl.length_from_file) continue;
+    double len = 0.0;
+    for (int l = cyl.first_covered_link; l <= cyl.last_covered_link; ++l) len += link_length(m, frames, l);
+    cyl.length_m = len;
   }
   return m;
 }

@@ -17,6 +17,8 @@ struct Command {
 constexpr Command kCommands[] = {
     {"config", proxguard::tool::cmd_config,
      "config check FILE [--set KEY=VALUE ...]: validate, print the effective config"},
+    {"kin", proxguard::tool::cmd_kin,
+     "kin (--robot FILE | --config FILE) --joints q1,...,qn [--json]: FK, flange Jacobian, cylinder frames"},
 };
 
 void usage(std::FILE* out) {

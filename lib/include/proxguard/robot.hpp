@@ -109,6 +109,14 @@ namespace proxguard {
 /// (Section 2.2: sum of the covered link lengths, see link_length()). Not real-time safe.
 RobotModel load_robot(const std::filesystem::path& file);
 
+struct Config;
+
+/// The robot of a loaded configuration: load_robot(config.robot.description), then the
+/// config's `robot.home` (when non-empty) replaces the file's home; it must have num_joints
+/// finite entries within the position limits (ConfigError naming `robot.home` otherwise).
+/// Not real-time safe.
+RobotModel load_robot(const Config& config);
+
 /// Rotation from fixed-axis roll, pitch, yaw (R = Rz(yaw) Ry(pitch) Rx(roll)) and translation.
 /// Real-time safe.
 Iso3 iso_from_xyz_rpy(const Vec3& xyz_m, const Vec3& rpy_rad);
