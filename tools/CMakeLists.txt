@@ -5,3 +5,12 @@ add_executable(proxguard ${PROXGUARD_TOOL_SOURCES})
 target_link_libraries(proxguard PRIVATE proxguard::core)
 proxguard_setup_target(proxguard)
 install(TARGETS proxguard RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# `proxguard-pxi-sim`: the PXI side of the link (TCP server, cubic interpolation, fault injection).
+add_executable(proxguard-pxi-sim ${CMAKE_CURRENT_SOURCE_DIR}/pxi_sim/main.cpp)
+target_link_libraries(proxguard-pxi-sim PRIVATE proxguard::core Boost::headers Threads::Threads)
+proxguard_setup_target(proxguard-pxi-sim)
+# Boost.Asio 1.74's scheduler trips GCC 12's -Wnull-dereference after inlining (a false positive
+# inside the library, not in our code).
+target_compile_options(proxguard-pxi-sim PRIVATE -Wno-null-dereference)
+install(TARGETS proxguard-pxi-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

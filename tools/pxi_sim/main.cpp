@@ -1,0 +1,566 @@
+// proxguard-pxi-sim: the PXI side of the link (issue 5, item 6), for running the whole loop on
+// one machine and for the reliability tests (issue 8, item 1).
+//
+// A single-threaded Boost.Asio TCP server on link.pxi.host:link.pxi.port. It starts at
+// robot.home, runs the cubic trajectory generator (Section 4.1, lib/trajectory.hpp) at
+// link.pxi_rate_hz, clamps to the joint limits, streams joint state at link.pxi_state_rate_hz,
+// answers a hello with its own (carrying a new session id), rejects stale commands (wrong
+// session or a state sequence it never sent) and holds position on its own when heartbeats stop
+// for link.heartbeat_timeout_s. The protocol is docs/pxi-protocol.md.
+#include <utility>  // before Boost.Asio 1.74: its awaitable.hpp uses std::exchange without including it
+
+#include <boost/asio.hpp>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <deque>
+#include <exception>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "proxguard/config.hpp"
+#include "proxguard/error.hpp"
+#include "proxguard/pxi_protocol.hpp"
+#include "proxguard/robot.hpp"
+#include "proxguard/trajectory.hpp"
+
+namespace asio = boost::asio;
+using asio::ip::tcp;
+
+namespace proxguard {
+namespace {
+
+constexpr std::uint32_t kSimSoftwareVersion = (0U << 16) | (1U << 8) | 0U;  // 0.1.0
+
+const char* const kUsage =
+    "usage: proxguard-pxi-sim --config FILE [--set KEY=VALUE ...] [options]\n"
+    "\n"
+    "Simulates the NI PXI trajectory generator: TCP server on link.pxi.host:link.pxi.port,\n"
+    "cubic interpolation at link.pxi_rate_hz, joint state at link.pxi_state_rate_hz, hold on\n"
+    "heartbeat loss (link.heartbeat_timeout_s). Protocol: docs/pxi-protocol.md.\n"
+    "\n"
+    "options:\n"
+    "  --config FILE        proxguard YAML config (robot.*, link.*, controller.trajectory)\n"
+    "  --set KEY=VALUE      override a config key (repeatable)\n"
+    "  --listen-port N      listen on port N instead of link.pxi.port (0 = ephemeral)\n"
+    "  --port-file PATH     write the bound port number to PATH once listening\n"
+    "  --fault SPEC         inject a fault (repeatable); SPEC is one of:\n"
+    "       drop-after=N      close each connection after sending N frames\n"
+    "       silent-after=N    stop sending after N frames per connection, keep the socket open\n"
+    "       delay-ms=N        send every frame N milliseconds late\n"
+    "       corrupt-every=N   flip one bit of every N-th frame sent\n"
+    "       truncate-every=N  send only the first half of every N-th frame\n"
+    "       version=N         put protocol version N in every frame header\n"
+    "       nan-every=N       put NaN in joint 0 of every N-th joint state\n"
+    "       seed=N            random seed of the corruption positions (default 1)\n"
+    "  --help               this text\n"
+    "\n"
+    "SIGTERM / SIGINT: clean exit with status 0.\n";
+
+struct Faults {
+  std::uint64_t drop_after = 0;
+  std::uint64_t silent_after = 0;
+  int delay_ms = 0;
+  std::uint64_t corrupt_every = 0;
+  std::uint64_t truncate_every = 0;
+  std::optional<std::uint16_t> version;
+  std::uint64_t nan_every = 0;
+  std::uint64_t seed = 1;
+};
+
+std::uint64_t parse_count(const std::string& spec, const std::string& value) {
+  std::size_t used = 0;
+  unsigned long long v = 0;
+  try {
+    v = std::stoull(value, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != value.size() || value.empty() || value[0] == '-') {
+    throw InputError("--fault " + spec + ": '" + value + "' is not a non-negative integer");
+  }
+  return v;
+}
+
+void parse_fault(const std::string& spec, Faults& f) {
+  const auto eq = spec.find('=');
+  if (eq == std::string::npos) throw InputError("--fault " + spec + ": expected NAME=VALUE (see --help)");
+  const std::string name = spec.substr(0, eq);
+  const std::uint64_t v = parse_count(spec, spec.substr(eq + 1));
+  if (name == "drop-after") {
+    f.drop_after = v;
+  } else if (name == "silent-after") {
+    f.silent_after = v;
+  } else if (name == "delay-ms") {
+    if (v > 60000) throw InputError("--fault " + spec + ": delay must be <= 60000 ms");
+    f.delay_ms = static_cast<int>(v);
+  } else if (name == "corrupt-every") {
+    f.corrupt_every = v;
+  } else if (name == "truncate-every") {
+    f.truncate_every = v;
+  } else if (name == "version") {
+    if (v > 65535) throw InputError("--fault " + spec + ": version must be <= 65535");
+    f.version = static_cast<std::uint16_t>(v);
+  } else if (name == "nan-every") {
+    f.nan_every = v;
+  } else if (name == "seed") {
+    f.seed = v;
+  } else {
+    throw InputError("--fault " + spec + ": unknown fault '" + name + "' (see --help)");
+  }
+}
+
+std::uint64_t now_ns() {
+  return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                        std::chrono::steady_clock::now().time_since_epoch())
+                                        .count());
+}
+
+class Simulator {
+ public:
+  Simulator(asio::io_context& io, const Config& cfg, const RobotModel& robot, const JointVec& home,
+            const tcp::endpoint& endpoint, const Faults& faults)
+      : io_(io),
+        robot_(robot),
+        faults_(faults),
+        acceptor_(io, endpoint),  // reuse_address is set by this constructor
+        tick_timer_(io),
+        traj_(robot.num_joints, robot.limits, cfg.control.trajectory),
+        rng_(faults.seed),
+        next_session_id_(static_cast<std::uint32_t>(now_ns() & 0xFFFFU) * 65536U + 1U) {
+    q_ = home;
+    v_ = JointVec::Zero(robot.num_joints);
+    a_ = JointVec::Zero(robot.num_joints);
+    traj_.reset(q_, v_);
+    segment_start_ns_ = now_ns();
+    holding_ = true;
+    tick_period_ = std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / cfg.link.pxi_rate_hz));
+    state_period_ns_ = static_cast<std::uint64_t>(1e9 / cfg.link.pxi_state_rate_hz);
+    heartbeat_timeout_ns_ = static_cast<std::uint64_t>(cfg.link.heartbeat_timeout_s * 1e9);
+  }
+
+  [[nodiscard]] std::uint16_t port() const { return acceptor_.local_endpoint().port(); }
+
+  void start() {
+    accept();
+    next_tick_ = std::chrono::steady_clock::now();
+    schedule_tick();
+  }
+
+  void shutdown() {
+    boost::system::error_code ignored;
+    acceptor_.close(ignored);
+    tick_timer_.cancel();
+    close_session("shutdown");
+  }
+
+ private:
+  struct Session {
+    explicit Session(tcp::socket s) : socket(std::move(s)) {}
+    tcp::socket socket;
+    std::uint32_t id = 0;
+    bool hello_done = false;
+    bool closed = false;
+    std::uint32_t tx_sequence = 0;
+    std::uint32_t last_state_sequence = 0;
+    std::uint32_t last_rx_sequence = 0;
+    std::uint64_t last_rx_timestamp_ns = 0;
+    std::uint64_t frames_sent = 0;
+    std::uint64_t states_sent = 0;
+    std::uint64_t last_alive_ns = 0;  ///< last heartbeat/command/hello received
+    std::uint32_t last_command_sequence = 0;
+    PxiStreamDecoder decoder;
+    std::array<std::uint8_t, 4096> rx{};
+    std::deque<std::pair<std::uint64_t, std::vector<std::uint8_t>>> delayed;  ///< (due time, bytes)
+    std::vector<std::uint8_t> pending;
+    std::vector<std::uint8_t> inflight;
+    bool writing = false;
+  };
+
+  void accept() {
+    acceptor_.async_accept([this](const boost::system::error_code& ec, tcp::socket socket) {
+      if (ec) {
+        if (ec != asio::error::operation_aborted)
+          std::fprintf(stderr, "pxi-sim: accept: %s\n", ec.message().c_str());
+        if (acceptor_.is_open()) accept();
+        return;
+      }
+      if (session_) close_session("replaced by a new connection");
+      session_ = std::make_shared<Session>(std::move(socket));
+      session_->id = next_session_id_++;
+      session_->last_alive_ns = now_ns();
+      boost::system::error_code opt_ec;
+      session_->socket.set_option(tcp::no_delay(true), opt_ec);
+      boost::system::error_code rep_ec;
+      const auto peer = session_->socket.remote_endpoint(rep_ec);
+      std::fprintf(stderr, "pxi-sim: connection from %s:%u, session %u\n", peer.address().to_string().c_str(),
+                   static_cast<unsigned>(peer.port()), session_->id);
+      read(session_);
+      accept();
+    });
+  }
+
+  void close_session(const char* why) {
+    if (!session_) return;
+    std::fprintf(stderr, "pxi-sim: closing session %u (%s)\n", session_->id, why);
+    session_->closed = true;
+    boost::system::error_code ignored;
+    session_->socket.shutdown(tcp::socket::shutdown_both, ignored);
+    session_->socket.close(ignored);
+    session_.reset();
+    hold("connection closed");
+  }
+
+  void read(const std::shared_ptr<Session>& s) {
+    s->socket.async_read_some(
+        asio::buffer(s->rx), [this, s](const boost::system::error_code& ec, std::size_t n) {
+          if (s->closed) return;
+          if (ec) {
+            close_session(ec == asio::error::eof ? "peer closed" : "read error");
+            return;
+          }
+          std::span<const std::uint8_t> chunk(s->rx.data(), n);
+          PxiMessage msg;
+          while (!chunk.empty()) {
+            chunk = chunk.subspan(s->decoder.feed(chunk));
+            PxiDecodeStatus st;
+            while ((st = s->decoder.poll(msg)) != PxiDecodeStatus::kNeedMore) {
+              if (st == PxiDecodeStatus::kOk) {
+                handle(*s, msg);
+                if (s->closed) return;
+              } else {
+                ++decode_errors_;
+                std::fprintf(stderr, "pxi-sim: rejected frame: %s\n", std::string(to_string(st)).c_str());
+              }
+            }
+          }
+          read(s);
+        });
+  }
+
+  void handle(Session& s, const PxiMessage& msg) {
+    s.last_rx_sequence = msg.header.sequence;
+    s.last_rx_timestamp_ns = msg.header.timestamp_ns;
+    switch (msg.header.type) {
+      case PxiMessageType::kHello: {
+        s.last_alive_ns = now_ns();
+        PxiHello h;
+        h.role = PxiRole::kPxi;
+        h.joint_count = static_cast<std::uint16_t>(robot_.num_joints);
+        h.software_version = kSimSoftwareVersion;
+        h.session_id = s.id;
+        std::memcpy(h.name.data(), "proxguard-pxisim", 16);
+        send(s, h);
+        s.hello_done = true;
+        send_state(s);
+        break;
+      }
+      case PxiMessageType::kCommand:
+        handle_command(s, msg.command, msg.header.sequence);
+        break;
+      case PxiMessageType::kHeartbeat: {
+        if (msg.heartbeat.session_id != s.id) break;  // a heartbeat of another session keeps nothing alive
+        s.last_alive_ns = now_ns();
+        PxiHeartbeat hb;
+        hb.session_id = s.id;
+        hb.echo_timestamp_ns = msg.header.timestamp_ns;
+        send(s, hb);
+        break;
+      }
+      case PxiMessageType::kHold:
+        if (msg.hold.session_id == s.id) {
+          s.last_alive_ns = now_ns();
+          hold("hold requested");
+        }
+        break;
+      case PxiMessageType::kJointState:
+        break;  // not for the PXI
+    }
+  }
+
+  void handle_command(Session& s, const PxiCommand& c, std::uint32_t sequence) {
+    const bool stale =
+        c.session_id != s.id || c.state_sequence == 0 || c.state_sequence > s.last_state_sequence;
+    if (stale || !s.hello_done || c.joint_count != robot_.num_joints) {
+      ++rejected_commands_;
+      command_rejected_ = true;
+      std::fprintf(stderr,
+                   "pxi-sim: rejected command %u (session %u, state %u; current session %u, last state %u)\n",
+                   sequence, c.session_id, c.state_sequence, s.id, s.last_state_sequence);
+      return;
+    }
+    s.last_alive_ns = now_ns();
+    s.last_command_sequence = sequence;
+    command_rejected_ = false;
+    heartbeat_lost_ = false;
+    if (c.mode == PxiMode::kHold) {
+      hold("hold command");
+      return;
+    }
+    const int n = robot_.num_joints;
+    JointVec target(n);
+    JointVec target_v(n);
+    limit_clamped_ = false;
+    for (int j = 0; j < n; ++j) {
+      const auto& lim = robot_.limits[static_cast<std::size_t>(j)];
+      const double p = c.position_rad[static_cast<std::size_t>(j)];
+      const double clamped = std::clamp(p, lim.position_min_rad, lim.position_max_rad);
+      if (clamped != p) limit_clamped_ = true;
+      target(j) = clamped;
+      target_v(j) = clamped != p ? 0.0 : c.velocity_rad_s[static_cast<std::size_t>(j)];
+    }
+    const std::uint64_t t = now_ns();
+    const double t_switch = static_cast<double>(t - segment_start_ns_) * 1e-9;
+    traj_.set_target(target, target_v, c.segment_duration_s, t_switch);
+    segment_start_ns_ = t;
+    holding_ = false;
+  }
+
+  void hold(const char* why) {
+    if (!holding_) std::fprintf(stderr, "pxi-sim: holding (%s)\n", why);
+    traj_.reset(q_, v_);  // braking phase from the current state, then hold
+    segment_start_ns_ = now_ns();
+    holding_ = true;
+  }
+
+  void schedule_tick() {
+    next_tick_ += tick_period_;
+    tick_timer_.expires_at(next_tick_);
+    tick_timer_.async_wait([this](const boost::system::error_code& ec) {
+      if (ec) return;
+      tick();
+      schedule_tick();
+    });
+  }
+
+  // One interpolation step (link.pxi_rate_hz): sample the cubic segment, enforce limits, watch
+  // the heartbeat, stream joint state, flush delayed frames.
+  void tick() {
+    const std::uint64_t t = now_ns();
+    traj_.sample(static_cast<double>(t - segment_start_ns_) * 1e-9, q_, v_, a_);
+    for (int j = 0; j < robot_.num_joints; ++j) {
+      const auto& lim = robot_.limits[static_cast<std::size_t>(j)];
+      if (q_(j) < lim.position_min_rad || q_(j) > lim.position_max_rad) {
+        q_(j) = std::clamp(q_(j), lim.position_min_rad, lim.position_max_rad);
+        v_(j) = 0.0;
+        limit_clamped_ = true;
+      }
+    }
+    if (!session_) return;
+    Session& s = *session_;
+    if (!holding_ && t - s.last_alive_ns > heartbeat_timeout_ns_) {
+      heartbeat_lost_ = true;
+      hold("heartbeat lost");
+    }
+    if (s.hello_done && t - last_state_ns_ >= state_period_ns_) {
+      last_state_ns_ = t;
+      send_state(s);
+    }
+    flush_delayed(s, t);
+  }
+
+  void send_state(Session& s) {
+    PxiJointState st;
+    st.joint_count = static_cast<std::uint8_t>(robot_.num_joints);
+    st.session_id = s.id;
+    st.last_command_sequence = s.last_command_sequence;
+    st.measured_timestamp_ns = now_ns();
+    std::uint16_t status = 0;
+    if (holding_) status |= pxi_status::kHolding;
+    if (heartbeat_lost_) status |= pxi_status::kHeartbeatLost;
+    if (limit_clamped_) status |= pxi_status::kLimitClamped;
+    if (!holding_ && v_.cwiseAbs().maxCoeff() > 1e-9) status |= pxi_status::kMoving;
+    if (command_rejected_) status |= pxi_status::kCommandRejected;
+    st.status = status;
+    for (int j = 0; j < robot_.num_joints; ++j) {
+      st.position_rad[static_cast<std::size_t>(j)] = q_(j);
+      st.velocity_rad_s[static_cast<std::size_t>(j)] = v_(j);
+    }
+    ++s.states_sent;
+    if (faults_.nan_every != 0 && s.states_sent % faults_.nan_every == 0) {
+      st.position_rad[0] = std::numeric_limits<double>::quiet_NaN();
+    }
+    // The sequence this frame will carry (send() increments first).
+    s.last_state_sequence = s.tx_sequence + 1;
+    send(s, st);
+  }
+
+  template <typename Payload>
+  void send(Session& s, const Payload& payload) {
+    if (faults_.silent_after != 0 && s.frames_sent >= faults_.silent_after) return;
+    PxiHeader h;
+    h.sequence = ++s.tx_sequence;
+    h.timestamp_ns = now_ns();
+    if (faults_.version) h.version = *faults_.version;
+    std::array<std::uint8_t, kPxiMaxFrameBytes> buf{};
+    std::size_t n = encode_pxi(h, payload, buf);
+    if (n == 0) return;
+    ++s.frames_sent;
+    if (faults_.corrupt_every != 0 && s.frames_sent % faults_.corrupt_every == 0) {
+      buf[rng_() % n] ^= static_cast<std::uint8_t>(1U << (rng_() % 8));
+    }
+    if (faults_.truncate_every != 0 && s.frames_sent % faults_.truncate_every == 0) n /= 2;
+    std::vector<std::uint8_t> bytes(buf.begin(), buf.begin() + static_cast<long>(n));
+    if (faults_.delay_ms > 0) {
+      s.delayed.emplace_back(now_ns() + static_cast<std::uint64_t>(faults_.delay_ms) * 1'000'000ULL,
+                             std::move(bytes));
+    } else {
+      write(s, bytes);
+    }
+    if (faults_.drop_after != 0 && s.frames_sent >= faults_.drop_after) {
+      asio::post(io_, [this, id = s.id] {
+        if (session_ && session_->id == id) close_session("fault drop-after");
+      });
+    }
+  }
+
+  void flush_delayed(Session& s, std::uint64_t t) {
+    while (!s.delayed.empty() && s.delayed.front().first <= t) {
+      write(s, s.delayed.front().second);
+      s.delayed.pop_front();
+    }
+  }
+
+  void write(Session& s, const std::vector<std::uint8_t>& bytes) {
+    s.pending.insert(s.pending.end(), bytes.begin(), bytes.end());
+    if (!s.writing) start_write(session_);
+  }
+
+  void start_write(const std::shared_ptr<Session>& s) {
+    if (!s || s->pending.empty() || s->closed) return;
+    s->writing = true;
+    s->inflight.swap(s->pending);
+    s->pending.clear();
+    asio::async_write(s->socket, asio::buffer(s->inflight),
+                      [this, s](const boost::system::error_code& ec, std::size_t) {
+                        s->writing = false;
+                        if (s->closed) return;
+                        if (ec) {
+                          close_session("write error");
+                          return;
+                        }
+                        start_write(s);
+                      });
+  }
+
+  asio::io_context& io_;
+  const RobotModel& robot_;
+  Faults faults_;
+  tcp::acceptor acceptor_;
+  asio::steady_timer tick_timer_;
+  CubicTrajectory traj_;
+  std::mt19937_64 rng_;
+  std::uint32_t next_session_id_;
+  std::shared_ptr<Session> session_;
+  JointVec q_, v_, a_;
+  std::uint64_t segment_start_ns_ = 0;
+  bool holding_ = true;
+  bool heartbeat_lost_ = false;
+  bool limit_clamped_ = false;
+  bool command_rejected_ = false;
+  std::uint64_t last_state_ns_ = 0;
+  std::uint64_t state_period_ns_ = 10'000'000;
+  std::uint64_t heartbeat_timeout_ns_ = 300'000'000;
+  std::chrono::nanoseconds tick_period_{1'000'000};
+  std::chrono::steady_clock::time_point next_tick_;
+  std::uint64_t decode_errors_ = 0;
+  std::uint64_t rejected_commands_ = 0;
+};
+
+int run(int argc, char** argv) {
+  std::string config_file;
+  std::vector<Override> overrides;
+  Faults faults;
+  std::optional<int> listen_port;
+  std::string port_file;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&](const char* opt) -> std::string {
+      if (i + 1 >= argc) throw InputError(std::string(opt) + ": missing value");
+      return argv[++i];
+    };
+    if (a == "--help" || a == "-h") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    } else if (a == "--config") {
+      config_file = value("--config");
+    } else if (a == "--set") {
+      overrides.push_back(parse_override(value("--set")));
+    } else if (a == "--fault") {
+      parse_fault(value("--fault"), faults);
+    } else if (a == "--listen-port") {
+      const std::string v = value("--listen-port");
+      const std::uint64_t p = parse_count("--listen-port", v);
+      if (p > 65535) throw InputError("--listen-port " + v + ": must be 0..65535");
+      listen_port = static_cast<int>(p);
+    } else if (a == "--port-file") {
+      port_file = value("--port-file");
+    } else {
+      throw InputError("unknown argument '" + a + "' (see --help)");
+    }
+  }
+  if (config_file.empty()) throw InputError("--config FILE is required (see --help)");
+
+  const Config cfg = load_config(config_file, overrides);
+  const RobotModel robot = load_robot(cfg);  // robot.home (when set) already replaces the file's home
+  const JointVec home = robot.home;
+
+  boost::system::error_code ec;
+  const auto address =
+      asio::ip::make_address(cfg.link.pxi_host == "localhost" ? "127.0.0.1" : cfg.link.pxi_host, ec);
+  if (ec)
+    throw ConfigError("link.pxi.host = " + cfg.link.pxi_host + ": must be an IP address (or localhost)");
+  const tcp::endpoint endpoint(address, static_cast<std::uint16_t>(listen_port.value_or(cfg.link.pxi_port)));
+
+  asio::io_context io;
+  Simulator sim(io, cfg, robot, home, endpoint, faults);
+  asio::signal_set signals(io, SIGINT, SIGTERM);
+  signals.async_wait([&](const boost::system::error_code& sig_ec, int signo) {
+    if (sig_ec) return;
+    std::fprintf(stderr, "pxi-sim: signal %d, exiting\n", signo);
+    sim.shutdown();
+    io.stop();
+  });
+  sim.start();
+  if (!port_file.empty()) {
+    const std::string tmp = port_file + ".tmp";
+    {
+      std::ofstream out(tmp);
+      out << sim.port() << "\n";
+      if (!out) throw InputError("--port-file " + port_file + ": cannot write");
+    }
+    std::filesystem::rename(tmp, port_file);  // atomic: readers never see a partial file
+  }
+  std::printf("proxguard-pxi-sim listening on %s:%u (%d joints, %s)\n", address.to_string().c_str(),
+              static_cast<unsigned>(sim.port()), robot.num_joints, robot.name.c_str());
+  std::fflush(stdout);
+  io.run();
+  return 0;
+}
+
+}  // namespace
+}  // namespace proxguard
+
+int main(int argc, char** argv) {
+  try {
+    return proxguard::run(argc, argv);
+  } catch (const proxguard::Error& e) {
+    std::fprintf(stderr, "proxguard-pxi-sim: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "proxguard-pxi-sim: %s\n", e.what());
+    return 1;
+  }
+}
