@@ -1,0 +1,12 @@
+# proxguard::runtime: the daemon's threads-and-sockets layer (PXI link, ...), everything in
+# daemon/ except main.cpp, so the daemon executable and the integration tests share it.
+file(GLOB PROXGUARD_RUNTIME_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(FILTER PROXGUARD_RUNTIME_SOURCES EXCLUDE REGEX "/main\\.cpp$")
+add_library(proxguard_runtime STATIC ${PROXGUARD_RUNTIME_SOURCES})
+add_library(proxguard::runtime ALIAS proxguard_runtime)
+target_include_directories(proxguard_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(proxguard_runtime PUBLIC proxguard::core Boost::headers Threads::Threads spdlog::spdlog)
+proxguard_setup_target(proxguard_runtime)
+# Boost.Asio 1.74's scheduler trips GCC 12's -Wnull-dereference after inlining (a false positive
+# inside the library, not in our code).
+target_compile_options(proxguard_runtime PRIVATE -Wno-null-dereference)
