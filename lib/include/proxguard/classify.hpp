@@ -1,0 +1,133 @@
+// Classification of depth pixels against the cylinder approximation of the arm (Section 2.3,
+// Tables 1 and 2) and, in the same pass, the per-cylinder proximity summary the controller
+// needs (eq. 1: area-weighted repulsive forces from a tabulated force law).
+//
+// Semantics (perception.classification):
+//  - kUnion (default): manipulator if inside any cylinder's volume (0 < z < Kshp l_k and
+//    radial < r_k, cylinder frame); else obstacle if inside some cylinder's sensing volume
+//    (0 < z < Kshp l_k and radial < SR, SR measured from the axis); else ignored. The deciding
+//    cylinder is the lowest-index one that satisfies the winning condition.
+//  - kPaper: Table 1 applied stage by stage as Table 2 does (cylinder 0, 1, ...): a point
+//    still 'ignored' or 'obstacle' that lies in cylinder k's height band is relabelled by
+//    cylinder k (manipulator / obstacle / ignored); outside the band it keeps its mark. So a
+//    point marked obstacle by cylinder k that lies in cylinder k+1's band beyond SR is reset
+//    to ignored (the paper's quirk). Table 2's first stage (h_base = 0) marks nothing.
+// Every obstacle pixel contributes to every cylinder whose sensing volume contains it, with
+// surface distance s = radial - r_k, force |f| = area * table(s), area = d^2 / (fx fy),
+// direction from the point towards the cylinder axis (pushing the cylinder away).
+// Speckle rejection: a cylinder with fewer than min_obstacle_points contributing points or
+// less than min_obstacle_area_m2 reports no obstacle (count 0, no force, distance +inf); the
+// per-pixel labels are left as they are.
+//
+// Numerics: both implementations evaluate the same float operations in the same order (the
+// library is compiled with -ffp-contract=off), so labels, deciding cylinders, the minimum
+// distance and its pixel are identical; the sums differ only by summation order (the SIMD
+// path sums in float per row, then in double; the scalar reference sums in double).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "proxguard/camera.hpp"
+#include "proxguard/config.hpp"
+#include "proxguard/depth.hpp"
+#include "proxguard/force_law.hpp"
+#include "proxguard/proximity.hpp"
+#include "proxguard/types.hpp"
+
+namespace proxguard {
+
+/// One cylinder of the approximation, posed for this frame.
+struct CylinderPose {
+  Iso3 cylinder_from_sensor = Iso3::Identity();  ///< maps sensor-frame points into the cylinder frame
+  double radius_m = 0.1;
+  double length_m = 0.0;  ///< before Kshp
+};
+
+/// The per-frame parameters that may change at run time.
+struct ClassifyParams {
+  Classification semantics = Classification::kUnion;
+  double kshp = 1.2;              ///< Kshp >= 1
+  double sensing_range_m = 0.45;  ///< SR, from the cylinder axis
+  int min_obstacle_points = 8;
+  double min_obstacle_area_m2 = 0.0;
+  static ClassifyParams from(const PerceptionConfig& p) noexcept {
+    return {p.classification, p.kshp, p.sensing_range_m, p.min_obstacle_points, p.min_obstacle_area_m2};
+  }
+};
+
+enum class ClassifyImpl { kScalar, kSimd };
+
+/// Status of a classify() call (real-time code returns codes, never throws).
+enum class ClassifyStatus { kOk, kBadFrameSize, kBadCylinderCount, kBadPose };
+
+/// Name of the SIMD target the run-time dispatch chooses on this CPU ("AVX3", "AVX2", "SSE4",
+/// ...). The first call initialises Highway's dispatch (not real-time safe); later calls are.
+[[nodiscard]] const char* simd_target_name();
+
+/// The SIMD targets compiled in and supported by this CPU, best first (e.g. AVX3, AVX2, SSE4).
+/// Not real-time safe.
+[[nodiscard]] std::vector<std::string> simd_targets();
+
+/// Test/bench hook: make the dispatch use the named target from simd_targets() (false when it
+/// is not one of them); "" restores the CPU's best. Changes Highway's process-wide dispatch
+/// state: call it only when no classify() runs concurrently. Not real-time safe.
+bool simd_force_target(const std::string& name);
+
+/// Sized at construction (sensor resolution, camera, decimation, format, gate, cylinder count):
+/// every buffer is preallocated there (not real-time safe; throws ConfigError). classify() is
+/// real-time safe: no allocation, no exceptions, no locks.
+class Classifier {
+ public:
+  Classifier(const Camera& camera, int sensor_width, int sensor_height, bool decimate, DepthFormat format,
+             const DepthGate& gate, int num_cylinders);
+
+  /// Decode a 16-bit frame (sensor resolution, format given at construction), classify, fill
+  /// `summary`. `base_from_sensor` is sensor.pose; `cylinders` has num_cylinders() entries.
+  ClassifyStatus classify(std::span<const std::uint16_t> frame, const Iso3& base_from_sensor,
+                          std::span<const CylinderPose> cylinders, const ForceTable& table,
+                          const ClassifyParams& params, ProximitySummary& summary,
+                          ClassifyImpl impl = ClassifyImpl::kSimd) noexcept;
+
+  /// Same for a frame already in metres (NaN or 0 = missing; decoded by the scalar code).
+  ClassifyStatus classify_m(std::span<const float> frame_m, const Iso3& base_from_sensor,
+                            std::span<const CylinderPose> cylinders, const ForceTable& table,
+                            const ClassifyParams& params, ProximitySummary& summary,
+                            ClassifyImpl impl = ClassifyImpl::kSimd) noexcept;
+
+  [[nodiscard]] int width() const noexcept { return width_; }  ///< after decimation
+  [[nodiscard]] int height() const noexcept { return height_; }
+  [[nodiscard]] std::size_t pixels() const noexcept { return depth_.size(); }
+  [[nodiscard]] int num_cylinders() const noexcept { return num_cylinders_; }
+  [[nodiscard]] const Camera& camera() const noexcept { return camera_; }
+  /// Results of the last classify(), row-major, width() x height().
+  [[nodiscard]] std::span<const float> depth_m() const noexcept { return depth_; }  ///< kInvalidDepth = none
+  [[nodiscard]] std::span<const Label> labels() const noexcept { return labels_; }
+  [[nodiscard]] std::span<const std::uint8_t> deciding_cylinder() const noexcept { return deciding_; }
+
+  /// Base-frame points of the last frame (x, y, z interleaved, 3 * pixels() floats; NaN where
+  /// invalid). Not on the hot path, but real-time safe (writes into the caller's buffer).
+  void base_points(const Iso3& base_from_sensor, std::span<float> xyz) const noexcept;
+
+ private:
+  ClassifyStatus run(const std::uint16_t* raw, const float* metres, const Iso3& base_from_sensor,
+                     std::span<const CylinderPose> cylinders, const ForceTable& table,
+                     const ClassifyParams& params, ProximitySummary& summary, ClassifyImpl impl) noexcept;
+
+  Camera camera_;  ///< copy (ray tables of the decoded image)
+  int sensor_width_, sensor_height_;
+  bool decimate_;
+  DepthFormat format_;
+  DepthGate gate_;
+  KinectDepthLut lut_;
+  int width_, height_;
+  int num_cylinders_;
+  std::vector<float> depth_;
+  std::vector<Label> labels_;
+  std::vector<std::uint8_t> deciding_;
+};
+
+}  // namespace proxguard

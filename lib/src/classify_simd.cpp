@@ -1,0 +1,327 @@
+// SIMD classification pass (Section 2.3, Tables 1-2, eq. 1), Highway dynamic dispatch: this
+// file is compiled once per x86 target (SSSE3, SSE4, AVX2, AVX3) and the best one the CPU
+// supports is chosen at run time (valgrind reports no AVX-512, so it runs AVX2 there).
+// Structure of arrays, branch-free lanes, no allocation. Row by row: decode the raw row(s)
+// into the depth row (LUT gather, nearest-of-2x2 decimation), then classify that row while it
+// is in L1. Per pixel: p = d * (ray_x[c], ray_y[r], 1); per cylinder one affine transform,
+// radial^2 compares, the height band; obstacle lanes only (a vector with none skips the work)
+// pay for sqrt, the table gather and the accumulation. Every float operation matches
+// classify_pixel() (classify_kernel.hpp) in order, so labels and minima are bit-identical.
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "classify_simd.cpp"
+#include <hwy/foreach_target.h>  // IWYU pragma: keep
+// foreach_target must come first.
+#include <hwy/highway.h>
+
+#include "classify_kernel.hpp"
+
+HWY_BEFORE_NAMESPACE();
+namespace proxguard::detail {
+namespace HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+using DF = hn::ScalableTag<float>;
+using DI = hn::RebindToSigned<DF>;
+using DU = hn::RebindToUnsigned<DF>;
+
+#if HWY_TARGET == HWY_SCALAR
+// Baseline x86-64 without SSSE3: Highway's HWY_SCALAR lacks the u16 repartitions used below;
+// the scalar reference is the same computation.
+void ClassifyRows(const KernelArgs& a, FrameAccum& acc) { classify_scalar_rows(a, acc); }
+#else
+void DecodeRow(const KernelArgs& a, int r, float* HWY_RESTRICT out) {
+  const DF df;
+  const DI di;
+  const DU du;
+  const hn::Repartition<std::uint16_t, DF> d16full;  // 2N lanes of u16
+  const hn::Rebind<std::uint16_t, DF> d16half;       // N lanes of u16
+  const int n = static_cast<int>(hn::Lanes(df));
+  const auto in_w = static_cast<std::size_t>(a.in_width);
+  const auto inf = hn::Set(df, kInvalidDepth);
+  const auto vmin = hn::Set(df, a.gate_min);
+  const auto vmax = hn::Set(df, a.gate_max);
+  const auto vscale = hn::Set(df, a.scale);
+  const auto max_index = hn::Set(du, static_cast<std::uint32_t>(KinectDepthLut::kSize - 1));
+  const auto lo_mask = hn::Set(du, 0xFFFFU);
+  auto decode = [&](hn::Vec<DU> v) {
+    if (a.kinect11) return hn::GatherIndex(df, a.lut, hn::BitCast(di, hn::Min(v, max_index)));
+    const auto d = hn::Mul(hn::ConvertTo(df, hn::BitCast(di, v)), vscale);
+    return hn::IfThenElse(hn::And(hn::Ge(d, vmin), hn::Le(d, vmax)), d, inf);
+  };
+  int c = 0;
+  if (a.decimate) {
+    const std::uint16_t* p0 = a.raw + static_cast<std::size_t>(2 * r) * in_w;
+    const std::uint16_t* p1 = p0 + in_w;
+    for (; c + n <= a.width; c += n) {
+      // 2N samples as N u32 lanes: low half = even column, high half = odd column.
+      const auto v0 = hn::BitCast(du, hn::LoadU(d16full, p0 + 2 * c));
+      const auto v1 = hn::BitCast(du, hn::LoadU(d16full, p1 + 2 * c));
+      const auto a0 = decode(hn::And(v0, lo_mask));
+      const auto b0 = decode(hn::ShiftRight<16>(v0));
+      const auto a1 = decode(hn::And(v1, lo_mask));
+      const auto b1 = decode(hn::ShiftRight<16>(v1));
+      hn::StoreU(hn::Min(hn::Min(a0, b0), hn::Min(a1, b1)), df, out + c);  // nearest wins
+    }
+  } else {
+    const std::uint16_t* p = a.raw + static_cast<std::size_t>(r) * in_w;
+    for (; c + n <= a.width; c += n)
+      hn::StoreU(decode(hn::PromoteTo(du, hn::LoadU(d16half, p + c))), df, out + c);
+  }
+  for (; c < a.width; ++c) out[c] = decode_pixel(a, r, c);
+}
+
+template <int K>
+void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
+  const DF df;
+  const DI di;
+  const hn::Rebind<std::uint8_t, DI> d8;
+  const int n = static_cast<int>(hn::Lanes(df));
+  const auto zero = hn::Zero(df);
+  const auto one = hn::Set(df, 1.0F);
+  const auto inf = hn::Set(df, kInvalidDepth);
+  const auto inv_ff = hn::Set(df, a.inv_ff);
+  const auto inv_step = hn::Set(df, a.table->inv_step);
+  const auto last_sample = hn::Set(df, static_cast<float>(ForceTable::kSamples - 1));
+  const float* table0 = a.table->value.data();
+  const float* table1 = table0 + 1;
+  const auto i0 = hn::Set(di, 0), i1 = hn::Set(di, 1), i2 = hn::Set(di, 2), i3 = hn::Set(di, 3);
+  const auto i255 = hn::Set(di, kNoCylinder);
+  const auto lane = hn::Iota(di, 0);
+
+  for (int r = 0; r < a.height; ++r) {
+    const std::size_t row_off = static_cast<std::size_t>(r) * static_cast<std::size_t>(a.width);
+    float* HWY_RESTRICT depth = a.depth + row_off;
+    if (a.raw != nullptr) DecodeRow(a, r, depth);
+    const auto vry = hn::Set(df, a.row_y[r]);
+    // Per-row float accumulators, reduced into double at the end of the row.
+    hn::Vec<DF> s_area[K], s_f[K], s_dx[K], s_dy[K], s_px[K], s_py[K], s_pz[K], s_min[K];
+    hn::Vec<DI> s_imin[K];
+    bool row_any[K];
+    for (int k = 0; k < K; ++k) {
+      s_area[k] = s_f[k] = s_dx[k] = s_dy[k] = s_px[k] = s_py[k] = s_pz[k] = zero;
+      s_min[k] = inf;
+      s_imin[k] = hn::Set(di, -1);
+      row_any[k] = false;
+    }
+    std::size_t n_manip = 0, n_obst = 0, n_invalid = 0;
+    std::size_t n_cyl_manip[K] = {};
+    std::size_t n_cyl_obst[K] = {};
+    int c = 0;
+    for (; c + n <= a.width; c += n) {
+      const auto d = hn::LoadU(df, depth + c);
+      const auto valid = hn::Lt(d, inf);
+      const auto x = hn::Mul(d, hn::LoadU(df, a.col_x + c));
+      const auto y = hn::Mul(d, vry);
+      const auto z = d;
+      hn::Vec<DF> px[K], py[K], pz[K], r2[K];
+      hn::Mask<DF> band[K], inside[K], near[K];
+      for (int k = 0; k < K; ++k) {
+        const CylinderKernel& ck = a.cyl[static_cast<std::size_t>(k)];
+        const float* m = ck.m.data();
+        // Section 2.3: into the body frame of cylinder k (same operation order as the scalar).
+        px[k] = hn::Add(hn::Add(hn::Add(hn::Mul(hn::Set(df, m[0]), x), hn::Mul(hn::Set(df, m[1]), y)),
+                                hn::Mul(hn::Set(df, m[2]), z)),
+                        hn::Set(df, m[3]));
+        py[k] = hn::Add(hn::Add(hn::Add(hn::Mul(hn::Set(df, m[4]), x), hn::Mul(hn::Set(df, m[5]), y)),
+                                hn::Mul(hn::Set(df, m[6]), z)),
+                        hn::Set(df, m[7]));
+        pz[k] = hn::Add(hn::Add(hn::Add(hn::Mul(hn::Set(df, m[8]), x), hn::Mul(hn::Set(df, m[9]), y)),
+                                hn::Mul(hn::Set(df, m[10]), z)),
+                        hn::Set(df, m[11]));
+        r2[k] = hn::Add(hn::Mul(px[k], px[k]), hn::Mul(py[k], py[k]));
+        band[k] = hn::And(
+            valid, hn::And(hn::Gt(pz[k], zero), hn::Lt(pz[k], hn::Set(df, ck.height_m))));  // Table 1 l.5
+        inside[k] = hn::And(band[k], hn::Lt(r2[k], hn::Set(df, ck.radius2)));               // l.7
+        near[k] = hn::AndNot(inside[k], hn::And(band[k], hn::Lt(r2[k], hn::Set(df, ck.range2))));  // l.9
+      }
+      const auto kidx = [&](int k) { return k == 0 ? i0 : k == 1 ? i1 : k == 2 ? i2 : i3; };
+      hn::Vec<DI> label, decider;
+      hn::Mask<DF> obst;
+      if (a.paper) {
+        // Table 2: Table 1 with each cylinder in turn.
+        label = hn::IfThenElse(hn::RebindMask(di, valid), i0, i3);
+        decider = i255;
+        for (int k = 0; k < K; ++k) {
+          const auto in_k = hn::RebindMask(di, inside[k]);
+          const auto near_k = hn::RebindMask(di, near[k]);
+          const auto touch =
+              hn::And(hn::RebindMask(di, band[k]), hn::Or(hn::Eq(label, i0), hn::Eq(label, i2)));  // l.3, l.5
+          const auto new_label = hn::IfThenElse(in_k, i1, hn::IfThenElseZero(near_k, i2));
+          const auto new_decider = hn::IfThenElse(hn::Or(in_k, near_k), kidx(k), i255);
+          label = hn::IfThenElse(touch, new_label, label);
+          decider = hn::IfThenElse(touch, new_decider, decider);
+        }
+        obst = hn::RebindMask(df, hn::Eq(label, i2));
+        n_manip += hn::CountTrue(di, hn::Eq(label, i1));
+      } else {
+        auto manip = inside[0];
+        auto near_any = near[0];
+        for (int k = 1; k < K; ++k) {
+          manip = hn::Or(manip, inside[k]);
+          near_any = hn::Or(near_any, near[k]);
+        }
+        obst = hn::AndNot(manip, near_any);
+        auto dec_m = i255;
+        auto dec_o = i255;
+        for (int k = K - 1; k >= 0; --k) {
+          dec_m = hn::IfThenElse(hn::RebindMask(di, inside[k]), kidx(k), dec_m);
+          dec_o = hn::IfThenElse(hn::RebindMask(di, near[k]), kidx(k), dec_o);
+        }
+        const auto manip_i = hn::RebindMask(di, manip);
+        const auto obst_i = hn::RebindMask(di, obst);
+        decider = hn::IfThenElse(manip_i, dec_m, hn::IfThenElse(obst_i, dec_o, i255));
+        label = hn::IfThenElse(hn::RebindMask(di, valid),
+                               hn::IfThenElse(manip_i, i1, hn::IfThenElseZero(obst_i, i2)), i3);
+        n_manip += hn::CountTrue(df, manip);
+      }
+      n_invalid += static_cast<std::size_t>(n) - hn::CountTrue(df, valid);
+      hn::StoreU(hn::DemoteTo(d8, label), d8, a.labels + row_off + static_cast<std::size_t>(c));
+      hn::StoreU(hn::DemoteTo(d8, decider), d8, a.deciding + row_off + static_cast<std::size_t>(c));
+      if (K > 1) {
+        const auto is_m = hn::Eq(label, i1);
+        for (int k = 0; k < K; ++k)
+          n_cyl_manip[k] += hn::CountTrue(di, hn::And(is_m, hn::Eq(decider, kidx(k))));
+      } else {
+        n_cyl_manip[0] = n_manip;
+      }
+      if (hn::AllFalse(df, obst)) continue;
+      n_obst += hn::CountTrue(df, obst);
+      const auto area = hn::Mul(hn::Mul(d, d), inv_ff);
+      const auto index = hn::Add(lane, hn::Set(di, static_cast<std::int32_t>(row_off) + c));
+      for (int k = 0; k < K; ++k) {
+        const auto cm = hn::And(obst, near[k]);
+        if (hn::AllFalse(df, cm)) continue;
+        row_any[k] = true;
+        n_cyl_obst[k] += hn::CountTrue(df, cm);
+        const auto radial = hn::Sqrt(r2[k]);
+        const auto s = hn::Sub(radial, hn::Set(df, a.cyl[static_cast<std::size_t>(k)].radius_m));
+        // ForceTable::lookup, lane-wise (eq. 1 tabulated): clamp below, 0 past the range.
+        auto xs = hn::Mul(s, inv_step);
+        xs = hn::IfThenElse(hn::Lt(xs, zero), zero, xs);
+        const auto in_range = hn::And(cm, hn::Lt(xs, last_sample));
+        xs = hn::IfThenElseZero(in_range, xs);
+        const auto idx = hn::ConvertTo(di, xs);
+        const auto t = hn::Sub(xs, hn::ConvertTo(df, idx));
+        const auto v0 = hn::GatherIndex(df, table0, idx);
+        const auto v1 = hn::GatherIndex(df, table1, idx);
+        const auto fv = hn::IfThenElseZero(in_range, hn::Add(hn::Mul(v0, hn::Sub(one, t)), hn::Mul(v1, t)));
+        const auto f = hn::Mul(area, fv);
+        const auto g = hn::Div(f, radial);
+        s_area[k] = hn::Add(s_area[k], hn::IfThenElseZero(cm, area));
+        s_f[k] = hn::Add(s_f[k], hn::IfThenElseZero(cm, f));
+        s_dx[k] = hn::Add(s_dx[k], hn::IfThenElseZero(cm, hn::Mul(g, px[k])));
+        s_dy[k] = hn::Add(s_dy[k], hn::IfThenElseZero(cm, hn::Mul(g, py[k])));
+        s_px[k] = hn::Add(s_px[k], hn::IfThenElseZero(cm, hn::Mul(f, px[k])));
+        s_py[k] = hn::Add(s_py[k], hn::IfThenElseZero(cm, hn::Mul(f, py[k])));
+        s_pz[k] = hn::Add(s_pz[k], hn::IfThenElseZero(cm, hn::Mul(f, pz[k])));
+        const auto better = hn::And(cm, hn::Lt(s, s_min[k]));  // strict: first pixel of a lane wins ties
+        s_min[k] = hn::IfThenElse(better, s, s_min[k]);
+        s_imin[k] = hn::IfThenElse(hn::RebindMask(di, better), index, s_imin[k]);
+      }
+    }
+    acc.counts[1] += static_cast<std::int64_t>(n_manip);
+    acc.counts[2] += static_cast<std::int64_t>(n_obst);
+    acc.counts[3] += static_cast<std::int64_t>(n_invalid);
+    acc.counts[0] += static_cast<std::int64_t>(static_cast<std::size_t>(c) - n_manip - n_obst - n_invalid);
+    for (int k = 0; k < K; ++k) {
+      CylinderAccum& ca = acc.cyl[static_cast<std::size_t>(k)];
+      ca.manipulator += static_cast<std::int64_t>(n_cyl_manip[k]);
+      if (!row_any[k]) continue;
+      ca.obstacle += static_cast<std::int64_t>(n_cyl_obst[k]);
+      const auto sum = [&](hn::Vec<DF> v) { return static_cast<double>(hn::GetLane(hn::SumOfLanes(df, v))); };
+      ca.area += sum(s_area[k]);
+      ca.fsum += sum(s_f[k]);
+      ca.fdx += sum(s_dx[k]);
+      ca.fdy += sum(s_dy[k]);
+      ca.fpx += sum(s_px[k]);
+      ca.fpy += sum(s_py[k]);
+      ca.fpz += sum(s_pz[k]);
+      HWY_ALIGN float mins[hn::MaxLanes(df)];
+      HWY_ALIGN std::int32_t imins[hn::MaxLanes(df)];
+      hn::Store(s_min[k], df, mins);
+      hn::Store(s_imin[k], di, imins);
+      // Rows arrive in order, lanes hold their first minimum: the smallest index wins ties.
+      for (int l = 0; l < n; ++l) {
+        if (imins[l] < 0) continue;
+        if (mins[l] < ca.min_s || (mins[l] == ca.min_s && imins[l] < ca.min_index)) {
+          ca.min_s = mins[l];
+          ca.min_index = imins[l];
+        }
+      }
+    }
+    // Row tail (width not a multiple of the vector): the scalar kernel.
+    for (; c < a.width; ++c) {
+      classify_pixel(a, acc, row_off + static_cast<std::size_t>(c), depth[c], a.col_x[c], a.row_y[r]);
+    }
+  }
+}
+
+void ClassifyRows(const KernelArgs& a, FrameAccum& acc) {
+  switch (a.num_cyl) {
+    case 1:
+      ClassifyRowsK<1>(a, acc);
+      break;
+    case 2:
+      ClassifyRowsK<2>(a, acc);
+      break;
+    case 3:
+      ClassifyRowsK<3>(a, acc);
+      break;
+    default:
+      ClassifyRowsK<4>(a, acc);
+      break;
+  }
+}
+
+#endif  // HWY_TARGET == HWY_SCALAR
+
+const char* TargetName() { return hwy::TargetName(HWY_TARGET); }
+
+}  // namespace HWY_NAMESPACE
+}  // namespace proxguard::detail
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+#include <string>
+#include <vector>
+
+#include "proxguard/classify.hpp"
+
+namespace proxguard {
+namespace detail {
+
+HWY_EXPORT(ClassifyRows);
+HWY_EXPORT(TargetName);
+
+void classify_simd(const KernelArgs& a, FrameAccum& acc) noexcept {
+  HWY_DYNAMIC_DISPATCH(ClassifyRows)(a, acc);
+}
+
+}  // namespace detail
+
+const char* simd_target_name() { return HWY_DYNAMIC_DISPATCH(detail::TargetName)(); }
+
+std::vector<std::string> simd_targets() {
+  std::vector<std::string> names;
+  for (const std::int64_t t : hwy::SupportedAndGeneratedTargets()) names.emplace_back(hwy::TargetName(t));
+  return names;
+}
+
+bool simd_force_target(const std::string& name) {
+  if (name.empty()) {
+    hwy::SetSupportedTargetsForTest(0);
+    hwy::GetChosenTarget().Update(hwy::SupportedTargets());
+    return true;
+  }
+  for (const std::int64_t t : hwy::SupportedAndGeneratedTargets()) {
+    if (name == hwy::TargetName(t)) {
+      hwy::SetSupportedTargetsForTest(t);
+      hwy::GetChosenTarget().Update(hwy::SupportedTargets());
+      return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace proxguard
+#endif  // HWY_ONCE
