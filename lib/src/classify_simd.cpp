@@ -308,11 +308,9 @@ std::vector<std::string> simd_targets() {
 }
 
 bool simd_force_target(const std::string& name) {
-  if (name.empty()) {
-    hwy::SetSupportedTargetsForTest(0);
-    hwy::GetChosenTarget().Update(hwy::SupportedTargets());
-    return true;
-  }
+  hwy::SetSupportedTargetsForTest(0);  // back to what the CPU supports
+  hwy::GetChosenTarget().Update(hwy::SupportedTargets());
+  if (name.empty()) return true;
   for (const std::int64_t t : hwy::SupportedAndGeneratedTargets()) {
     if (name == hwy::TargetName(t)) {
       hwy::SetSupportedTargetsForTest(t);

@@ -1,0 +1,336 @@
+// Classification (Section 2.3, Tables 1-2) and the proximity summary (eq. 1): hand-computed
+// labels and forces, a case where `paper` and `union` differ, speckle rejection, and the SIMD
+// pass against the scalar reference (every compiled target) on seeded random and real frames.
+#include "proxguard/classify.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "proxguard/depth_io.hpp"
+#include "test_support.hpp"
+
+namespace proxguard {
+namespace {
+
+/// A constant law (1 per m^2) so the forces are the pixel areas.
+struct UnitLaw {
+  double operator()(double /*d*/) const { return 1.0; }
+};
+
+/// Cylinder whose axis is the sensor's +x axis through sensor point (0, 0, z0): cylinder
+/// frame x = sensor y, y = sensor z, z = sensor x (right-handed). p_cyl = (y, z - z0, x).
+Iso3 axis_along_sensor_x(double z0) {
+  Iso3 sensor_from_cyl = Iso3::Identity();
+  sensor_from_cyl.linear().col(0) = Vec3::UnitY();
+  sensor_from_cyl.linear().col(1) = Vec3::UnitZ();
+  sensor_from_cyl.linear().col(2) = Vec3::UnitX();
+  sensor_from_cyl.translation() = Vec3(0.0, 0.0, z0);
+  return sensor_from_cyl.inverse();
+}
+
+/// A 4x2 pinhole (fx = fy = 10, cx = -0.5, cy = 0): ray x/z = 0.05, 0.15, 0.25, 0.35; ray y/z = 0, 0.1.
+Camera tiny_camera() {
+  CameraConfig cfg;
+  cfg.model = CameraModelKind::kPinhole;
+  cfg.fx = cfg.fy = 10.0;
+  cfg.cx = -0.5;
+  cfg.cy = 0.0;
+  return Camera(cfg, 4, 2, false);
+}
+
+ClassifyParams hand_params(Classification semantics) {
+  ClassifyParams p;
+  p.semantics = semantics;
+  p.kshp = 1.0;
+  p.sensing_range_m = 0.5;
+  p.min_obstacle_points = 0;
+  return p;
+}
+
+TEST(Classify, HandComputedLabelsAndForces) {
+  const Camera cam = tiny_camera();
+  Classifier cl(cam, 4, 2, false, DepthFormat::kKinect11, DepthGate{0.5F, 4.0F}, 1);
+  // Row 0 (y = 0): d = 2.1 -> p_cyl = (0, 0.1, 0.105): radial 0.1 < 0.2 -> manipulator;
+  //   d = 2.4 -> (0, 0.4, 0.36): radial 0.4 in [0.2, 0.5) -> obstacle, surface 0.2;
+  //   d = 3.0 -> radial 1.0 -> ignored; 0 -> invalid.
+  // Row 1 (y = 0.1 d): d = 1.7 -> (0.17, -0.3, 0.085): radial 0.34482 -> obstacle;
+  //   d = 1.9 -> (0.19, -0.1, 0.285): radial 0.21471 -> obstacle, surface 0.01471;
+  //   d = 10 (beyond 4 m) and 0.3 (below 0.5 m) -> invalid.
+  const std::vector<float> depth = {2.1F, 2.4F, 3.0F, 0.0F, 1.7F, 1.9F, 10.0F, 0.3F};
+  const CylinderPose cyl{axis_along_sensor_x(2.0), 0.2, 1.0};
+  ForceTable table;
+  table.build(UnitLaw{}, 1.0);
+  for (const ClassifyImpl impl : {ClassifyImpl::kScalar, ClassifyImpl::kSimd}) {
+    ProximitySummary s;
+    ASSERT_EQ(cl.classify_m(depth, Iso3::Identity(), {&cyl, 1}, table, hand_params(Classification::kUnion), s, impl),
+              ClassifyStatus::kOk);
+    const std::vector<Label> expect = {Label::kManipulator, Label::kObstacle, Label::kIgnored, Label::kInvalid,
+                                       Label::kObstacle,    Label::kObstacle, Label::kInvalid, Label::kInvalid};
+    ASSERT_EQ(std::vector<Label>(cl.labels().begin(), cl.labels().end()), expect);
+    EXPECT_EQ(cl.deciding_cylinder()[0], 0);
+    EXPECT_EQ(cl.deciding_cylinder()[1], 0);
+    EXPECT_EQ(cl.deciding_cylinder()[2], kNoCylinder);
+    EXPECT_EQ(cl.deciding_cylinder()[3], kNoCylinder);
+    EXPECT_EQ(s.valid_points, 5);
+    EXPECT_EQ(s.invalid_points, 3);
+    EXPECT_EQ(s.obstacle_points, 3);
+    const CylinderProximity& c = s.cylinders[0];
+    EXPECT_EQ(c.obstacle_points, 3);
+    EXPECT_EQ(c.manipulator_points, 1);
+    EXPECT_NEAR(c.min_distance_m, std::sqrt(0.19 * 0.19 + 0.1 * 0.1) - 0.2, 1e-6);
+    EXPECT_TRUE(c.min_point.isApprox(Vec3(0.285, 0.19, 1.9), 1e-6));
+    // Each force = area d^2 / (fx fy) * 1, from the point towards the axis (sensor = base frame):
+    // towards the axis in the sensor frame = (0, -y, -(z - 2)) / radial.
+    Vec3 f = Vec3::Zero();
+    double area = 0.0;
+    const double pts[3][3] = {{0.36, 0.0, 2.4}, {0.085, 0.17, 1.7}, {0.285, 0.19, 1.9}};
+    Vec3 fz = Vec3::Zero();
+    double fsum = 0.0;
+    for (const auto& p : pts) {
+      const double a = p[2] * p[2] / 100.0;
+      const double radial = std::hypot(p[1], p[2] - 2.0);
+      f += a * Vec3(0.0, -p[1], -(p[2] - 2.0)) / radial;
+      area += a;
+      fsum += a;
+      fz += a * Vec3(p[0], 0.0, 2.0);  // application point on the axis
+    }
+    EXPECT_NEAR(c.obstacle_area_m2, area, 1e-6);
+    EXPECT_TRUE(c.force.isApprox(f, 1e-5)) << c.force.transpose() << " vs " << f.transpose();
+    EXPECT_NEAR(c.force_magnitude_sum, fsum, 1e-6);
+    EXPECT_TRUE(c.application_point.isApprox(fz / fsum, 1e-5)) << c.application_point.transpose();
+    EXPECT_NEAR(c.obstacle_centroid.x(), (0.0576 * 0.36 + 0.0289 * 0.085 + 0.0361 * 0.285) / fsum, 1e-5);
+  }
+}
+
+TEST(Classify, PaperAndUnionDiffer) {
+  // Two cylinders along sensor x: cylinder 0 through z = 2, cylinder 1 through z = 3.
+  // Pixel (0, 1): d = 2.4 is obstacle for cylinder 0 (radial 0.4) and lies in cylinder 1's
+  // band beyond SR (radial 0.6): Table 2 resets it to ignored; union keeps it obstacle.
+  // Pixel (0, 2): d = 3.0 is inside cylinder 1 in both.
+  const Camera cam = tiny_camera();
+  Classifier cl(cam, 4, 2, false, DepthFormat::kKinect11, DepthGate{0.5F, 4.0F}, 2);
+  const std::vector<float> depth = {2.1F, 2.4F, 3.0F, 0.0F, 0.0F, 0.0F, 0.0F, 0.0F};
+  const std::array<CylinderPose, 2> cyl{CylinderPose{axis_along_sensor_x(2.0), 0.2, 1.0},
+                                        CylinderPose{axis_along_sensor_x(3.0), 0.2, 1.0}};
+  ForceTable table;
+  table.build(UnitLaw{}, 1.0);
+  for (const ClassifyImpl impl : {ClassifyImpl::kScalar, ClassifyImpl::kSimd}) {
+    ProximitySummary su, sp;
+    ASSERT_EQ(cl.classify_m(depth, Iso3::Identity(), cyl, table, hand_params(Classification::kUnion), su, impl),
+              ClassifyStatus::kOk);
+    EXPECT_EQ(cl.labels()[1], Label::kObstacle);
+    EXPECT_EQ(cl.deciding_cylinder()[1], 0);
+    EXPECT_EQ(cl.labels()[2], Label::kManipulator);
+    EXPECT_EQ(cl.deciding_cylinder()[2], 1);
+    ASSERT_EQ(cl.classify_m(depth, Iso3::Identity(), cyl, table, hand_params(Classification::kPaper), sp, impl),
+              ClassifyStatus::kOk);
+    EXPECT_EQ(cl.labels()[0], Label::kManipulator);
+    EXPECT_EQ(cl.labels()[1], Label::kIgnored);
+    EXPECT_EQ(cl.deciding_cylinder()[1], kNoCylinder);
+    EXPECT_EQ(cl.labels()[2], Label::kManipulator);
+    EXPECT_EQ(su.obstacle_points, 1);
+    EXPECT_EQ(sp.obstacle_points, 0);
+    EXPECT_EQ(sp.cylinders[0].obstacle_points, 0);
+    EXPECT_TRUE(std::isinf(sp.cylinders[0].min_distance_m));
+  }
+}
+
+TEST(Classify, SpeckleRejectionAndStatusCodes) {
+  const Camera cam = tiny_camera();
+  Classifier cl(cam, 4, 2, false, DepthFormat::kKinect11, DepthGate{0.5F, 4.0F}, 1);
+  const std::vector<float> depth = {2.1F, 2.4F, 3.0F, 0.0F, 1.7F, 1.9F, 10.0F, 0.3F};
+  const CylinderPose cyl{axis_along_sensor_x(2.0), 0.2, 1.0};
+  ForceTable table;
+  table.build(UnitLaw{}, 1.0);
+  ClassifyParams p = hand_params(Classification::kUnion);
+  p.min_obstacle_points = 4;  // 3 obstacle points: speckle
+  ProximitySummary s;
+  ASSERT_EQ(cl.classify_m(depth, Iso3::Identity(), {&cyl, 1}, table, p, s), ClassifyStatus::kOk);
+  EXPECT_EQ(s.obstacle_points, 3);  // the labels stay
+  EXPECT_EQ(s.cylinders[0].obstacle_points, 0);
+  EXPECT_TRUE(s.cylinders[0].force.isZero());
+  p.min_obstacle_points = 0;
+  p.min_obstacle_area_m2 = 1.0;  // area ~0.12 m^2
+  ASSERT_EQ(cl.classify_m(depth, Iso3::Identity(), {&cyl, 1}, table, p, s), ClassifyStatus::kOk);
+  EXPECT_EQ(s.cylinders[0].obstacle_points, 0);
+  EXPECT_EQ(cl.classify_m(std::vector<float>(7, 1.0F), Iso3::Identity(), {&cyl, 1}, table, p, s),
+            ClassifyStatus::kBadFrameSize);
+  EXPECT_EQ(cl.classify_m(depth, Iso3::Identity(), {}, table, p, s), ClassifyStatus::kBadCylinderCount);
+  CylinderPose nan_pose = cyl;
+  nan_pose.cylinder_from_sensor.translation().x() = std::nan("");
+  EXPECT_EQ(cl.classify_m(depth, Iso3::Identity(), {&nan_pose, 1}, table, p, s), ClassifyStatus::kBadPose);
+}
+
+/// Two cylinders in front of the sensor, jittered by `rng`: an upper arm hanging down-forward
+/// and a lower arm reaching sideways (sensor frame: x right, y down, z forward).
+std::array<CylinderPose, 2> random_arm(std::mt19937& rng) {
+  std::uniform_real_distribution<double> j(-0.1, 0.1);
+  const auto pose = [&](Vec3 origin, Vec3 axis) {
+    Iso3 sensor_from_cyl = Iso3::Identity();
+    sensor_from_cyl.linear() = Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), axis.normalized()).toRotationMatrix();
+    sensor_from_cyl.translation() = origin;
+    return sensor_from_cyl.inverse();
+  };
+  const Vec3 o0(-0.3 + j(rng), -0.4 + j(rng), 1.3 + j(rng));
+  const Vec3 a0(0.3 + j(rng), 1.0, -0.2 + j(rng));
+  const Vec3 o1 = o0 + 0.6 * a0.normalized();
+  const Vec3 a1(1.0, 0.2 + j(rng), 0.5 + j(rng));
+  return {CylinderPose{pose(o0, a0), 0.15, 0.6}, CylinderPose{pose(o1, a1), 0.25, 0.5}};
+}
+
+void expect_same(const Classifier& ref, const ProximitySummary& a, const Classifier& simd, const ProximitySummary& b,
+                 const std::string& what) {
+  ASSERT_EQ(ref.pixels(), simd.pixels());
+  std::size_t label_diff = 0, cyl_diff = 0, depth_diff = 0;
+  for (std::size_t i = 0; i < ref.pixels(); ++i) {
+    label_diff += ref.labels()[i] != simd.labels()[i];
+    cyl_diff += ref.deciding_cylinder()[i] != simd.deciding_cylinder()[i];
+    depth_diff += ref.depth_m()[i] != simd.depth_m()[i];
+  }
+  EXPECT_EQ(label_diff, 0U) << what;
+  EXPECT_EQ(cyl_diff, 0U) << what;
+  EXPECT_EQ(depth_diff, 0U) << what;
+  EXPECT_EQ(a.valid_points, b.valid_points) << what;
+  EXPECT_EQ(a.ignored_points, b.ignored_points) << what;
+  EXPECT_EQ(a.manipulator_points, b.manipulator_points) << what;
+  EXPECT_EQ(a.obstacle_points, b.obstacle_points) << what;
+  EXPECT_EQ(a.invalid_points, b.invalid_points) << what;
+  for (int k = 0; k < a.num_cylinders; ++k) {
+    const auto& p = a.cylinders[static_cast<std::size_t>(k)];
+    const auto& q = b.cylinders[static_cast<std::size_t>(k)];
+    EXPECT_EQ(p.manipulator_points, q.manipulator_points) << what << " cyl " << k;
+    EXPECT_EQ(p.obstacle_points, q.obstacle_points) << what << " cyl " << k;
+    EXPECT_EQ(p.min_distance_m, q.min_distance_m) << what << " cyl " << k;
+    EXPECT_EQ(p.min_point, q.min_point) << what << " cyl " << k;
+    const double scale = std::max(p.force_magnitude_sum, 1e-30);
+    EXPECT_LE((p.force - q.force).norm(), 1e-5 * scale) << what << " cyl " << k;
+    EXPECT_LE(std::abs(p.force_magnitude_sum - q.force_magnitude_sum), 1e-5 * scale) << what;
+    EXPECT_LE(std::abs(p.obstacle_area_m2 - q.obstacle_area_m2), 1e-5 * std::max(p.obstacle_area_m2, 1e-30)) << what;
+    EXPECT_LE((p.application_point - q.application_point).norm(), 1e-5 * (1.0 + p.application_point.norm())) << what;
+    EXPECT_LE((p.obstacle_centroid - q.obstacle_centroid).norm(), 1e-5 * (1.0 + p.obstacle_centroid.norm())) << what;
+  }
+}
+
+class AllTargets : public ::testing::Test {
+ protected:
+  void TearDown() override { simd_force_target(""); }
+};
+
+TEST_F(AllTargets, SimdEqualsScalarOnSeededRandomFrames) {
+  const std::vector<std::string> targets = simd_targets();
+  ASSERT_FALSE(targets.empty());
+  std::string names;
+  for (const auto& t : targets) names += " " + t;
+  std::printf("SIMD targets compiled and supported:%s (dispatch picks %s)\n", names.c_str(), targets.front().c_str());
+  std::mt19937 rng(20240611);
+  SigmoidForceLaw law;
+  law.rho_m = 0.45;
+  ForceTable table;
+  table.build(law, 0.45);
+  int obstacle_frames = 0;
+  for (const bool decimate : {true, false}) {
+    for (const DepthFormat fmt : {DepthFormat::kKinect11, DepthFormat::kMillimetre}) {
+      const Camera cam(CameraConfig{}, 640, 480, decimate);
+      Classifier ref(cam, 640, 480, decimate, fmt, DepthGate{0.5F, 4.0F}, 2);
+      Classifier simd(cam, 640, 480, decimate, fmt, DepthGate{0.5F, 4.0F}, 2);
+      std::vector<std::uint16_t> frame(640 * 480);
+      std::uniform_int_distribution<int> raw(450, 1060);
+      std::uniform_int_distribution<int> mm(300, 4500);
+      std::uniform_int_distribution<int> hole(0, 19);
+      for (auto& v : frame) {
+        v = static_cast<std::uint16_t>(fmt == DepthFormat::kKinect11 ? raw(rng) : mm(rng));
+        if (hole(rng) == 0) v = fmt == DepthFormat::kKinect11 ? kKinectNoReading : 0;
+      }
+      const auto arm = random_arm(rng);
+      for (const Classification sem : {Classification::kUnion, Classification::kPaper}) {
+        ClassifyParams p;
+        p.semantics = sem;
+        ProximitySummary a;
+        ASSERT_EQ(ref.classify(frame, Iso3::Identity(), arm, table, p, a, ClassifyImpl::kScalar), ClassifyStatus::kOk);
+        obstacle_frames += a.cylinders[0].obstacle_points > 0 && a.cylinders[1].obstacle_points > 0;
+        for (const std::string& t : targets) {
+          ASSERT_TRUE(simd_force_target(t));
+          ASSERT_EQ(std::string(simd_target_name()), t);
+          ProximitySummary b;
+          ASSERT_EQ(simd.classify(frame, Iso3::Identity(), arm, table, p, b, ClassifyImpl::kSimd), ClassifyStatus::kOk);
+          expect_same(ref, a, simd, b,
+                      t + (decimate ? " 320" : " 640") + (sem == Classification::kPaper ? " paper" : " union") +
+                          (fmt == DepthFormat::kKinect11 ? " kinect11" : " mm"));
+        }
+      }
+    }
+  }
+  EXPECT_EQ(obstacle_frames, 8);  // every frame exercised both cylinders' force sums
+}
+
+TEST_F(AllTargets, OddWidthUsesScalarTail) {
+  std::mt19937 rng(5);
+  CameraConfig cfg;
+  const Camera cam(cfg, 250, 37, false);
+  Classifier ref(cam, 250, 37, false, DepthFormat::kKinect11, DepthGate{0.5F, 4.0F}, 2);
+  Classifier simd(cam, 250, 37, false, DepthFormat::kKinect11, DepthGate{0.5F, 4.0F}, 2);
+  std::vector<std::uint16_t> frame(250 * 37);
+  std::uniform_int_distribution<int> raw(450, 1060);
+  for (auto& v : frame) v = static_cast<std::uint16_t>(raw(rng));
+  ForceTable table;
+  table.build(SigmoidForceLaw{}, 0.5);
+  const auto arm = random_arm(rng);
+  ProximitySummary a, b;
+  ASSERT_EQ(ref.classify(frame, Iso3::Identity(), arm, table, ClassifyParams{}, a, ClassifyImpl::kScalar),
+            ClassifyStatus::kOk);
+  for (const std::string& t : simd_targets()) {
+    ASSERT_TRUE(simd_force_target(t));
+    ASSERT_EQ(simd.classify(frame, Iso3::Identity(), arm, table, ClassifyParams{}, b, ClassifyImpl::kSimd),
+              ClassifyStatus::kOk);
+    expect_same(ref, a, simd, b, t + " 250x37");
+  }
+}
+
+void real_frame_check(const std::filesystem::path& file) {
+  const DepthImage img = read_depth_file(file);
+  ForceTable table;
+  table.build(SigmoidForceLaw{1.0, 0.45, 6.0}, 0.45);
+  std::mt19937 rng(11);
+  // Sensor tilted down 0.3 rad, 1 m above the base; the arm jittered in front of it.
+  Pose pose;
+  pose.xyz = Vec3(0.0, 0.0, 1.0);
+  pose.rpy = Vec3(-0.3, 0.0, 0.0);
+  for (const bool decimate : {true, false}) {
+    const Camera cam(CameraConfig{}, img.width, img.height, decimate);
+    Classifier ref(cam, img.width, img.height, decimate, img.format, DepthGate{0.5F, 4.0F}, 2);
+    Classifier simd(cam, img.width, img.height, decimate, img.format, DepthGate{0.5F, 4.0F}, 2);
+    const auto arm = random_arm(rng);
+    for (const Classification sem : {Classification::kUnion, Classification::kPaper}) {
+      ClassifyParams p;
+      p.semantics = sem;
+      ProximitySummary a, b;
+      ASSERT_EQ(ref.classify(img.samples, pose.isometry(), arm, table, p, a, ClassifyImpl::kScalar), ClassifyStatus::kOk);
+      ASSERT_EQ(simd.classify(img.samples, pose.isometry(), arm, table, p, b, ClassifyImpl::kSimd), ClassifyStatus::kOk);
+      EXPECT_GT(a.valid_points, 0);
+      expect_same(ref, a, simd, b, file.filename().string() + (decimate ? " 320" : " 640"));
+    }
+  }
+}
+
+TEST(RealData, SimdEqualsScalarOnNyuFrame) {
+  PROXGUARD_REQUIRE_DATA(file, "frames/nyu/NYU_depth.pgm");
+  real_frame_check(file);
+}
+
+TEST(RealData, SimdEqualsScalarOnOpenissTable) {
+  const auto dir = test::data_file("kinect/openiss-table");
+  if (dir.empty()) GTEST_SKIP() << "real data kinect/openiss-table not found under " << test::data_dir();
+  int n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    if (e.path().filename().string().rfind("d-", 0) == 0 && e.path().extension() == ".pgm" && n++ < 4) {
+      real_frame_check(e.path());
+    }
+  }
+  EXPECT_GT(n, 0);
+}
+
+}  // namespace
+}  // namespace proxguard
