@@ -8,12 +8,21 @@ else()
   get_filename_component(PROXGUARD_DATA_DEFAULT "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
 endif()
 
+# Daemon-side operations pieces (issue 6) are self-contained: their tests compile the daemon
+# sources they exercise directly, independent of the daemon's own targets.
+set(PROXGUARD_OPS_DAEMON_SOURCES_control_server_test ${PROJECT_SOURCE_DIR}/daemon/control_server.cpp)
+
 # Unit tests: one executable per file in tests/unit, discovered by ctest.
 file(GLOB PROXGUARD_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*_test.cpp)
 foreach(src ${PROXGUARD_UNIT_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE proxguard::core GTest::gtest_main GTest::gmock)
+  if(DEFINED PROXGUARD_OPS_DAEMON_SOURCES_${name})
+    target_sources(${name} PRIVATE ${PROXGUARD_OPS_DAEMON_SOURCES_${name}})
+    target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/daemon)
+    target_link_libraries(${name} PRIVATE Threads::Threads)
+  endif()
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
     PROXGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
