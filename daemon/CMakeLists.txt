@@ -5,7 +5,8 @@ list(FILTER PROXGUARD_RUNTIME_SOURCES EXCLUDE REGEX "/main\\.cpp$")
 add_library(proxguard_runtime STATIC ${PROXGUARD_RUNTIME_SOURCES})
 add_library(proxguard::runtime ALIAS proxguard_runtime)
 target_include_directories(proxguard_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(proxguard_runtime PUBLIC proxguard::core Boost::headers Threads::Threads spdlog::spdlog)
+target_link_libraries(proxguard_runtime PUBLIC proxguard::core Boost::headers Threads::Threads spdlog::spdlog
+                      PkgConfig::LIBFREENECT PkgConfig::LIBSYSTEMD)
 proxguard_setup_target(proxguard_runtime)
 # Boost.Asio 1.74's scheduler trips GCC 12's -Wnull-dereference after inlining (a false positive
 # inside the library, not in our code).

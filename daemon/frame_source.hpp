@@ -1,0 +1,51 @@
+// Sensor sources (`sensor.source`): freenect (libfreenect C API), replay (fakenect dumps or PNG
+// folders) and sim (the scenario renderer). Every source delivers Kinect v1 11-bit raw depth at
+// 640x480 into buffers of the frame pool; no source allocates after start().
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "proxguard/config.hpp"
+
+namespace proxguard::daemon {
+
+enum class SourceStatus {
+  kFrame,     ///< a frame is in *filled
+  kDropped,   ///< a frame arrived but there was no spare buffer; it was discarded (counted)
+  kTimeout,   ///< nothing within the timeout (the monitor decides whether that is a stall)
+  kEnd,       ///< the recording ended (replay without loop, fakenect at its end)
+  kError,     ///< the device failed or disappeared; call reconnect()
+};
+
+const char* source_status_name(SourceStatus s) noexcept;
+
+/// Frame timing and identity as the sensor reported it.
+struct FrameMeta {
+  std::uint64_t device_timestamp = 0;
+};
+
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+
+  /// Open the device or files. Not real-time safe; throws Error with a clear message.
+  virtual void start() = 0;
+
+  /// Wait for the next frame, at most timeout_ms. `spare` is a free pool buffer the source may
+  /// fill or keep (freenect keeps it as the buffer for the next frame); nullptr when the pool is
+  /// empty. On kFrame, *filled is the pool buffer holding the frame. Blocks only while waiting
+  /// for the frame; no allocation. Capture-thread only.
+  virtual SourceStatus next(std::uint16_t* spare, std::uint16_t** filled, FrameMeta& meta, int timeout_ms) = 0;
+
+  /// Try to reopen after kError (back-off is the caller's). Not real-time safe.
+  virtual bool reconnect() = 0;
+
+  /// Release the device (called from the capture thread before it exits).
+  virtual void stop() = 0;
+
+  [[nodiscard]] virtual const char* name() const noexcept = 0;
+};
+
+}  // namespace proxguard::daemon
