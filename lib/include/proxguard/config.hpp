@@ -21,6 +21,9 @@ enum class CameraModelKind { kPaper, kPinhole };
 enum class DepthFormat { kKinect11, kMillimetre, kTum };
 enum class RealtimePolicy { kEnforce, kWarn };
 enum class TrajectoryMode { kHermite, kC2 };
+/// Joints the preparatory term (eq. 5) may move: the VSJ only (literal eq. 5) or every joint
+/// that moves the VSJ cylinder's frame (minimum-norm, default). See preparatory.hpp.
+enum class PreparatoryJoints { kCylinder, kVsj };
 
 struct Pose {
   Vec3 xyz = Vec3::Zero();  ///< metres
@@ -82,6 +85,13 @@ struct ControlConfig {
   int cap_leave_frames = 10;
   double position_margin_rad = 0.05;
   TrajectoryMode trajectory = TrajectoryMode::kHermite;
+  // --- added by the control branch (controller.hpp) ---
+  PreparatoryJoints preparatory_joints = PreparatoryJoints::kCylinder;  ///< cylinder | vsj
+  double preparatory_min_sensitivity = 0.05;  ///< rad/rad: |d theta'/dq| below it, no preparatory step
+  /// Limit the commands so that the PXI's Hermite interpolation of them (end velocity = backward
+  /// difference) stays within the joint limits: |discrete accel| <= a_max / 4 and
+  /// |discrete velocity| <= v_max - a_max dt / 12 (see controller.hpp).
+  bool interpolation_safe_limits = true;
 };
 
 struct LinkConfig {

@@ -1,0 +1,452 @@
+// Reactive controller: modes, eq. 8, projection, limits. See controller.hpp.
+#include "proxguard/controller.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "proxguard/error.hpp"
+
+namespace proxguard {
+
+namespace {
+
+bool finite_vec(const JointVec& v) { return v.allFinite(); }
+
+}  // namespace
+
+const char* to_string(ControllerMode mode) noexcept {
+  const auto i = static_cast<std::size_t>(mode);
+  return i < kControllerModeNames.size() ? kControllerModeNames[i] : "unknown";
+}
+
+const char* to_string(ControllerStatus status) noexcept {
+  const auto i = static_cast<std::size_t>(status);
+  return i < kControllerStatusNames.size() ? kControllerStatusNames[i] : "unknown";
+}
+
+const char* Controller::check(const ControlConfig& c) noexcept {
+  auto finite_ge = [](double v, double lo) { return std::isfinite(v) && v >= lo; };
+  auto finite_gt = [](double v, double lo) { return std::isfinite(v) && v > lo; };
+  if (!finite_ge(c.repulsive_gain_m_per_n, 0.0)) return "controller.repulsive_gain_m_per_n: must be >= 0";
+  if (!finite_gt(c.max_displacement_m, 0.0)) return "controller.max_displacement_m: must be > 0";
+  if (!finite_ge(c.dls_damping_max, 0.0)) return "controller.dls_damping_max: must be >= 0";
+  if (!finite_gt(c.dls_sigma_threshold, 0.0)) return "controller.dls_sigma_threshold: must be > 0";
+  if (!finite_ge(c.preparatory_gain, 0.0) || c.preparatory_gain > 1.0) {
+    return "controller.preparatory_gain: must be in [0, 1]";
+  }
+  if (!finite_gt(c.preparatory_rate_max_rad_s, 0.0))
+    return "controller.preparatory_rate_max_rad_s: must be > 0";
+  if (!finite_ge(c.preparatory_min_sensitivity, 0.0))
+    return "controller.preparatory_min_sensitivity: must be >= 0";
+  if (!finite_gt(c.constraint_epsilon, 0.0)) return "controller.constraint_epsilon: must be > 0";
+  if (c.constraint_max_iterations < 1 || c.constraint_max_iterations > 100) {
+    return "controller.constraint_max_iterations: must be in [1, 100]";
+  }
+  if (!finite_ge(c.attraction_gain, 0.0) || c.attraction_gain > 1.0)
+    return "controller.attraction_gain: must be in [0, 1]";
+  if (c.cap_enter_frames < 1) return "controller.cap_enter_frames: must be >= 1";
+  if (c.cap_leave_frames < 1) return "controller.cap_leave_frames: must be >= 1";
+  if (!finite_ge(c.position_margin_rad, 0.0)) return "controller.position_margin_rad: must be >= 0";
+  return "";
+}
+
+Controller::Controller(const RobotModel& model, const ControlConfig& config)
+    : model_(model), config_(config), n_(model.num_joints) {
+  const std::string where =
+      model.source.empty() ? std::string("robot '") + model.name + "'" : model.source.string();
+  if (n_ < 1 || n_ > kMaxJoints) {
+    throw ConfigError(where + ": num_joints = " + std::to_string(n_) + ": must be in [1, " +
+                      std::to_string(kMaxJoints) + "]");
+  }
+  if (const char* why = check(config); *why != '\0') throw ConfigError(std::string("controller: ") + why);
+  for (int j = 0; j < n_; ++j) {
+    const auto& l = model.limits[static_cast<std::size_t>(j)];
+    const std::string jn = where + ": joint " + std::to_string(j + 1) + ": ";
+    if (!(l.velocity_max_rad_s > 0.0) || !(l.acceleration_max_rad_s2 > 0.0)) {
+      throw ConfigError(jn + "velocity and acceleration limits must be > 0");
+    }
+    if (!(l.position_min_rad + 2.0 * config.position_margin_rad < l.position_max_rad)) {
+      throw ConfigError(jn + "position range must exceed 2 * controller.position_margin_rad = " +
+                        std::to_string(2.0 * config.position_margin_rad));
+    }
+    all_joints_[static_cast<std::size_t>(j)] = true;
+  }
+  if (model.home.size() != n_) throw ConfigError(where + ": home must have one angle per joint");
+  if (model.num_cylinders < 0 || model.num_cylinders > kMaxCylinders) {
+    throw ConfigError(where + ": number of cylinders must be in [0, " + std::to_string(kMaxCylinders) + "]");
+  }
+  int last_attached = 0;
+  for (int c = 0; c < model.num_cylinders; ++c) {
+    const auto& cyl = model.cylinders[static_cast<std::size_t>(c)];
+    if (cyl.attached_link < 1 || cyl.attached_link > n_) {
+      throw ConfigError(where + ": cylinder " + cyl.name + ": attached_link must be in [1, " +
+                        std::to_string(n_) + "]");
+    }
+    for (int j = n_; j < kMaxJoints; ++j) {
+      if (cyl.repulsive_joints[static_cast<std::size_t>(j)]) {
+        throw ConfigError(where + ": cylinder " + cyl.name + ": repulsive joint " + std::to_string(j + 1) +
+                          " does not exist");
+      }
+    }
+    last_attached = std::max(last_attached, cyl.attached_link);
+  }
+  if (model.vsj_joint >= n_ || model.vsj_cylinder >= model.num_cylinders) {
+    throw ConfigError(where + ": preparatory: vsj_joint / vsj_cylinder out of range");
+  }
+  if (model.vsj_joint >= 0 && model.vsj_cylinder >= 0 &&
+      model.vsj_joint >= model.cylinders[static_cast<std::size_t>(model.vsj_cylinder)].attached_link) {
+    throw ConfigError(where + ": preparatory: vsj_joint " + std::to_string(model.vsj_joint + 1) +
+                      " does not move cylinder " +
+                      model.cylinders[static_cast<std::size_t>(model.vsj_cylinder)].name);
+  }
+  // Projection joints: those after the last cylinder's link (the wrist), so the projection does
+  // not undo the repulsive and preparatory motion of the arm; all joints if fewer than two.
+  int wrist = 0;
+  for (int j = last_attached; j < n_; ++j) {
+    constraint_mask_[static_cast<std::size_t>(j)] = true;
+    ++wrist;
+  }
+  if (wrist < 2) constraint_mask_ = all_joints_;
+  update_preparatory_mask();
+  q_prev_ = model.home;
+  v_prev_ = JointVec::Zero(n_);
+  nominal_ = model.home;
+  hold_pose_ = model.home;
+  last_measured_ = model.home;
+  q_target_ = JointVec::Zero(n_);
+  q_limited_ = JointVec::Zero(n_);
+  q_reproj_ = JointVec::Zero(n_);
+  q_desired_ = JointVec::Zero(n_);
+  dq_cyl_ = JointVec::Zero(n_);
+  gradient_ = JointVec::Zero(n_);
+  jt_ = Jacobian3::Zero(3, n_);
+  j6_ = Jacobian6::Zero(6, n_);
+  reset(model.home);
+}
+
+ConstraintParams Controller::constraint_params() const noexcept {
+  ConstraintParams cp;
+  cp.target_axis = Vec3::UnitZ();
+  cp.epsilon = config_.constraint_epsilon;
+  cp.max_iterations = config_.constraint_max_iterations;
+  return cp;
+}
+
+void Controller::update_preparatory_mask() noexcept {
+  preparatory_mask_ = {};
+  if (model_.vsj_joint < 0 || model_.vsj_cylinder < 0) return;
+  if (config_.preparatory_joints == PreparatoryJoints::kVsj) {
+    preparatory_mask_[static_cast<std::size_t>(model_.vsj_joint)] = true;
+  } else {
+    const int link = model_.cylinders[static_cast<std::size_t>(model_.vsj_cylinder)].attached_link;
+    for (int j = 0; j < link && j < n_; ++j) preparatory_mask_[static_cast<std::size_t>(j)] = true;
+  }
+}
+
+bool Controller::reset(const JointVec& q_measured) noexcept {
+  if (q_measured.size() != n_ || !finite_vec(q_measured)) return false;
+  for (int j = 0; j < n_; ++j) {
+    const auto& l = model_.limits[static_cast<std::size_t>(j)];
+    q_prev_[j] = std::clamp(q_measured[j], l.position_min_rad + config_.position_margin_rad,
+                            l.position_max_rad - config_.position_margin_rad);
+  }
+  v_prev_.setZero(n_);
+  nominal_ = q_prev_;
+  hold_pose_ = q_prev_;
+  last_measured_ = q_measured;
+  mode_ = hold_requested_ ? ControllerMode::kHold : ControllerMode::kNormal;
+  obstacle_frames_ = 0;
+  clear_frames_ = 0;
+  return true;
+}
+
+bool Controller::set_params(const ControlConfig& config) noexcept {
+  if (*check(config) != '\0') return false;
+  for (int j = 0; j < n_; ++j) {
+    const auto& l = model_.limits[static_cast<std::size_t>(j)];
+    if (!(l.position_min_rad + 2.0 * config.position_margin_rad < l.position_max_rad)) return false;
+  }
+  config_ = config;
+  update_preparatory_mask();
+  return true;
+}
+
+void Controller::set_hold(bool hold) noexcept {
+  if (hold && !hold_requested_) hold_pose_ = last_measured_;
+  hold_requested_ = hold;
+}
+
+bool Controller::set_nominal(const JointVec& q) noexcept {
+  if (q.size() != n_ || !finite_vec(q)) return false;
+  nominal_ = q;
+  return true;
+}
+
+Controller::Box Controller::velocity_box(int j, double dt_s) const noexcept {
+  const auto& l = model_.limits[static_cast<std::size_t>(j)];
+  const bool safe = config_.interpolation_safe_limits;
+  // kRound keeps the Hermite peaks of interpolation-safe commands strictly inside the limits.
+  constexpr double kRound = 1.0 - 1e-6;
+  const double a = safe ? 0.25 * kRound * l.acceleration_max_rad_s2 : l.acceleration_max_rad_s2;
+  const double v_lim =
+      safe ? kRound * std::max(0.0, l.velocity_max_rad_s - l.acceleration_max_rad_s2 * dt_s / 12.0)
+           : l.velocity_max_rad_s;
+  const double vp = v_prev_[j];
+  Box b;
+  // Velocity and acceleration box.
+  b.vel_lo = -v_lim;
+  b.vel_hi = v_lim;
+  b.acc_lo = vp - a * dt_s;
+  b.acc_hi = vp + a * dt_s;
+  double lo = std::max(b.vel_lo, b.acc_lo);
+  double hi = std::min(b.vel_hi, b.acc_hi);
+  if (lo > hi) {  // only after a change of dt or limits: the velocity limit first
+    lo = hi = std::clamp(vp, -v_lim, v_lim);
+    b.flags |= kFlagLimitConflict;
+  }
+  // Braking bound: after this step the joint must still be able to stop at `a` before the limit:
+  // q_prev + v dt + v^2 / (2 a) <= q_max  <=>  v <= a (-dt + sqrt(dt^2 + 2 D / a)), D = q_max - q_prev.
+  const double q = q_prev_[j];
+  const double d_hi = (l.position_max_rad - config_.position_margin_rad) - q;
+  const double d_lo = q - (l.position_min_rad + config_.position_margin_rad);
+  b.brake_hi = d_hi >= 0.0 ? a * (-dt_s + std::sqrt(dt_s * dt_s + 2.0 * d_hi / a)) : d_hi / dt_s;
+  b.brake_lo = d_lo >= 0.0 ? -a * (-dt_s + std::sqrt(dt_s * dt_s + 2.0 * d_lo / a)) : -d_lo / dt_s;
+  b.lo = std::max(lo, b.brake_lo);
+  b.hi = std::min(hi, b.brake_hi);
+  if (b.lo > b.hi) {
+    // The braking bound cannot be met within the acceleration limit (a start outside the
+    // admissible set): obey velocity and acceleration, get as close as they allow.
+    b.lo = b.hi = lo > b.brake_hi ? lo : hi;
+    b.flags |= kFlagLimitConflict;
+  }
+  return b;
+}
+
+double Controller::limit(const JointVec& q_target, double dt_s, JointVec& q_out,
+                         std::uint32_t& flags) const noexcept {
+  std::array<double, kMaxJoints> lo{}, hi{}, vf{}, vd{};
+  double s = 1.0;
+  for (int j = 0; j < n_; ++j) {
+    const auto js = static_cast<std::size_t>(j);
+    const Box b = velocity_box(j, dt_s);
+    flags |= b.flags;
+    lo[js] = b.lo;
+    hi[js] = b.hi;
+    vd[js] = (q_target[j] - q_prev_[j]) / dt_s;
+    vf[js] = std::clamp(v_prev_[j], b.lo, b.hi);
+    if (vd[js] > b.hi || vd[js] < b.lo) {
+      const bool upper = vd[js] > b.hi;
+      const double bound = upper ? b.hi : b.lo;
+      const double sj = (vd[js] != vf[js]) ? (bound - vf[js]) / (vd[js] - vf[js]) : 0.0;
+      s = std::min(s, std::clamp(sj, 0.0, 1.0));
+      // Which limit is active (for the flags).
+      if (bound == (upper ? b.brake_hi : b.brake_lo)) {
+        flags |= kFlagPositionLimited;
+      } else if (bound == (upper ? b.vel_hi : b.vel_lo)) {
+        flags |= kFlagVelocityLimited;
+      } else {
+        flags |= kFlagAccelerationLimited;
+      }
+    }
+  }
+  q_out.resize(n_);
+  for (int j = 0; j < n_; ++j) {
+    const auto js = static_cast<std::size_t>(j);
+    const double v = std::clamp(vf[js] + s * (vd[js] - vf[js]), lo[js], hi[js]);
+    q_out[j] = q_prev_[j] + v * dt_s;
+  }
+  return s;
+}
+
+std::uint32_t Controller::clamp_to_box(const JointVec& q, double dt_s, JointVec& q_out) const noexcept {
+  std::uint32_t flags = 0;
+  q_out.resize(n_);
+  for (int j = 0; j < n_; ++j) {
+    const Box b = velocity_box(j, dt_s);
+    flags |= b.flags;
+    const double v = (q[j] - q_prev_[j]) / dt_s;
+    const double vc = std::clamp(v, b.lo, b.hi);
+    if (vc != v) {
+      const bool upper = v > b.hi;
+      const double bound = upper ? b.hi : b.lo;
+      if (bound == (upper ? b.brake_hi : b.brake_lo)) {
+        flags |= kFlagPositionLimited;
+      } else if (bound == (upper ? b.vel_hi : b.vel_lo)) {
+        flags |= kFlagVelocityLimited;
+      } else {
+        flags |= kFlagAccelerationLimited;
+      }
+    }
+    q_out[j] = q_prev_[j] + vc * dt_s;
+  }
+  return flags;
+}
+
+void Controller::compute_cap(const ProximitySummary& summary, double dt_s, ControllerOutput& out) noexcept {
+  forward_kinematics(model_, q_prev_, frames_);
+  const DlsParams dls{config_.dls_damping_max, config_.dls_sigma_threshold};
+  const int nc = std::min(summary.num_cylinders, model_.num_cylinders);
+  // Repulsive term: dq_r = sum_i J_i^+ dx_i (eqs. 2-3).
+  Vec3 centroid_sum = Vec3::Zero();
+  double weight_sum = 0.0;
+  for (int c = 0; c < nc; ++c) {
+    const auto& cp = summary.cylinders[static_cast<std::size_t>(c)];
+    if (cp.obstacle_points <= 0 || !cp.force.allFinite() || !cp.application_point.allFinite()) continue;
+    if (cp.force_magnitude_sum > 0.0 && cp.obstacle_centroid.allFinite()) {
+      centroid_sum += cp.force_magnitude_sum * cp.obstacle_centroid;
+      weight_sum += cp.force_magnitude_sum;
+    }
+    const Vec3 dx =
+        repulsive_displacement(cp.force, config_.repulsive_gain_m_per_n, config_.max_displacement_m);
+    if (dx.squaredNorm() == 0.0) continue;
+    const auto& cyl = model_.cylinders[static_cast<std::size_t>(c)];
+    point_jacobian_translational(model_, frames_, cyl.attached_link, cp.application_point, jt_);
+    DlsInfo info;
+    if (damped_least_squares(jt_, cyl.repulsive_joints, dx, dls, dq_cyl_, &info)) {
+      out.dq_repulsive += dq_cyl_;
+      out.sigma_min[static_cast<std::size_t>(c)] = info.sigma_min;
+      if (info.lambda > 0.0) out.flags |= kFlagDlsDamped;
+    }
+  }
+  // Preparatory term (eqs. 4-5) on the VSJ cylinder; obstacle = |f|-weighted mean of the
+  // per-cylinder obstacle centroids.
+  bool prepared = false;
+  if (model_.vsj_joint >= 0 && model_.vsj_cylinder >= 0 && weight_sum > 0.0 &&
+      config_.preparatory_gain > 0.0) {
+    const Vec3 obstacle = centroid_sum / weight_sum;
+    const auto& cyl = model_.cylinders[static_cast<std::size_t>(model_.vsj_cylinder)];
+    const Iso3 frame = cylinder_frame(model_, frames_, model_.vsj_cylinder);
+    const PreparatoryAngle angle = preparatory_angle(frame, cyl.length_m, model_.vsj_soft_axis, obstacle);
+    out.preparatory_valid = angle.valid;
+    out.theta_rad = angle.theta_rad;
+    out.v_obs_projected = angle.v_obs_projected;
+    if (angle.valid) {
+      point_jacobian(model_, frames_, cyl.attached_link, angle.reference_point, j6_);
+      preparatory_gradient(frame, angle, obstacle, j6_, gradient_);
+      const PreparatoryParams pp{config_.preparatory_gain, config_.preparatory_rate_max_rad_s,
+                                 config_.preparatory_min_sensitivity};
+      prepared = preparatory_step(angle, gradient_, preparatory_mask_, pp, dt_s, out.dq_preparatory);
+    }
+  }
+  if (!prepared) {
+    out.dq_preparatory.setZero(n_);
+    if (config_.preparatory_gain > 0.0) out.flags |= kFlagPreparatoryInactive;
+  }
+}
+
+ControllerStatus Controller::step(const ProximitySummary& summary, const JointVec& q_measured, double dt_s,
+                                  ControllerOutput& out) noexcept {
+  out.flags = 0;
+  out.dq_repulsive.setZero(n_);
+  out.dq_preparatory.setZero(n_);
+  out.preparatory_valid = false;
+  out.theta_rad = 0.0;
+  out.v_obs_projected.setZero();
+  out.projection = ProjectionStatus::kConverged;
+  out.constraint_iterations = 0;
+  out.sigma_min.fill(0.0);
+  out.obstacle = false;
+  const bool dt_ok = std::isfinite(dt_s) && dt_s > 0.0;
+  const bool input_ok = dt_ok && q_measured.size() == n_ && finite_vec(q_measured) &&
+                        summary.num_cylinders >= 0 && summary.num_cylinders <= kMaxCylinders;
+  const double dt = dt_ok ? dt_s : 1.0 / 30.0;
+  ControllerStatus status = ControllerStatus::kOk;
+
+  if (!input_ok) {
+    status = ControllerStatus::kBadInput;
+    q_target_ = q_prev_;  // brake towards the last command
+  } else {
+    last_measured_ = q_measured;
+    for (int c = 0; c < std::min(summary.num_cylinders, model_.num_cylinders); ++c) {
+      if (summary.cylinders[static_cast<std::size_t>(c)].obstacle_points > 0) out.obstacle = true;
+    }
+    // Mode machine with hysteresis.
+    if (out.obstacle) {
+      ++obstacle_frames_;
+      clear_frames_ = 0;
+    } else {
+      ++clear_frames_;
+      obstacle_frames_ = 0;
+    }
+    if (hold_requested_) {
+      mode_ = ControllerMode::kHold;
+    } else if (mode_ == ControllerMode::kHold) {
+      mode_ = ControllerMode::kNormal;
+    }
+    if (mode_ == ControllerMode::kNormal && obstacle_frames_ >= config_.cap_enter_frames)
+      mode_ = ControllerMode::kCap;
+    if (mode_ == ControllerMode::kCap && clear_frames_ >= config_.cap_leave_frames)
+      mode_ = ControllerMode::kNormal;
+
+    switch (mode_) {
+      case ControllerMode::kHold:
+        q_target_ = hold_pose_;
+        break;
+      case ControllerMode::kNormal:
+        q_target_ = q_prev_ + config_.attraction_gain * (nominal_ - q_prev_);
+        break;
+      case ControllerMode::kCap:
+        compute_cap(summary, dt, out);
+        q_target_ = q_prev_ + out.dq_repulsive + out.dq_preparatory;  // eq. 8
+        break;
+    }
+  }
+
+  // Limits and projection. With the task constraint: (1) the desired step is limited as a whole
+  // (uniform blend, direction kept), (2) the limited pose is projected onto the manifold with
+  // the wrist joints, (3) each joint of the projected pose is clamped into its velocity box
+  // (only the wrist moved in (2), and a residual tilt is corrected in the next cycles).
+  std::uint32_t limit_flags = 0;
+  const bool project = input_ok && config_.task_constraint && mode_ != ControllerMode::kHold;
+  if (project && mode_ == ControllerMode::kCap) {
+    // The projection sets the wrist joints: let them coast in (1) so they do not limit the arm.
+    // (In normal mode they keep their attraction target, so the wrist returns home too.)
+    for (int j = 0; j < n_; ++j) {
+      if (constraint_mask_[static_cast<std::size_t>(j)]) q_target_[j] = q_prev_[j] + v_prev_[j] * dt;
+    }
+  }
+  out.limit_scale = limit(q_target_, dt, q_limited_, limit_flags);
+  if (project) {
+    const ConstraintParams cp = constraint_params();
+    q_reproj_ = q_limited_;
+    ProjectionResult r = project_to_constraint(model_, cp, constraint_mask_, q_reproj_, frames_);
+    if (r.status == ProjectionStatus::kSingular && constraint_mask_ != all_joints_) {
+      q_reproj_ = q_limited_;  // the wrist alone cannot level the tool: use every joint
+      r = project_to_constraint(model_, cp, all_joints_, q_reproj_, frames_);
+    }
+    out.projection = r.status;
+    out.constraint_iterations = r.iterations;
+    if (r.status == ProjectionStatus::kConverged) {
+      limit_flags |= clamp_to_box(q_reproj_, dt, q_limited_);
+    } else {
+      out.flags |= kFlagConstraintNotConverged;
+      status = ControllerStatus::kConstraintFallback;
+      // Keep the last feasible command: brake towards it within the limits.
+      out.limit_scale = limit(q_prev_, dt, q_limited_, limit_flags);
+    }
+  }
+  out.flags |= limit_flags;
+  const bool limited =
+      out.limit_scale < 1.0 ||
+      (limit_flags & (kFlagPositionLimited | kFlagVelocityLimited | kFlagAccelerationLimited)) != 0;
+  if (limited && status == ControllerStatus::kOk) status = ControllerStatus::kLimited;
+
+  forward_kinematics(model_, q_limited_, frames_);
+  const Vec3 v_cur = frames_.tool.linear().col(2);
+  out.g = constraint_g(Vec3::UnitZ(), v_cur);
+  out.tilt_rad = tilt_angle_rad(Vec3::UnitZ(), v_cur);
+  if (config_.task_constraint && mode_ != ControllerMode::kHold &&
+      std::sin(out.tilt_rad) > config_.constraint_epsilon * (1.0 + 1e-6)) {
+    out.flags |= kFlagConstraintDegraded;
+  }
+  out.v_command = (q_limited_ - q_prev_) / dt;
+  v_prev_ = out.v_command;
+  q_prev_ = q_limited_;
+  out.q_command = q_limited_;
+  out.mode = mode_;
+  out.status = status;
+  return status;
+}
+
+}  // namespace proxguard
