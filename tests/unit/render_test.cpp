@@ -206,6 +206,39 @@ TEST(Renderer, MissingPixels) {
   EXPECT_EQ(raw, raw2);
 }
 
+TEST(Renderer, DecodesThroughThePerceptionDecoder) {
+  // A rendered frame goes through the same decoding as a real one (depth.hpp): decoded depth
+  // equals the exact z depth within half a quantisation step; no-reading pixels decode invalid.
+  const RobotModel m = load_robot(test::source_dir() / "config/robots/ss-arm-1.yaml");
+  LinkFrames f;
+  forward_kinematics(m, m.home, f);
+  Scene s;
+  ASSERT_TRUE(add_robot(s, m, f));
+  s.add(Plane{Vec3::UnitZ(), 0.0});
+  s.add(Sphere{Vec3(0.5, 0.4, 0.7), 0.12});
+  const Iso3 pose = iso_from_xyz_rpy(Vec3(1.6, 0.0, 0.9), Vec3(-1.7862, 0.0, 1.5708));
+  DepthRenderer r(paper_camera(), kW, kH);
+  std::vector<std::uint16_t> raw(kW * kH);
+  std::vector<float> exact(kW * kH), decoded(kW * kH);
+  r.render(s, pose, raw.data());
+  r.render_depth(s, pose, exact.data());
+  const DepthGate gate{0.5F, 4.0F};
+  const KinectDepthLut lut(gate);
+  decode_depth(raw.data(), kW, kH, DepthFormat::kKinect11, lut, gate, false, decoded.data());
+  int valid = 0;
+  for (std::size_t i = 0; i < raw.size(); ++i) {
+    if (raw[i] == kKinectNoReading) {
+      EXPECT_EQ(decoded[i], kInvalidDepth);
+      continue;
+    }
+    if (!(exact[i] > 0.55F && exact[i] < 3.9F)) continue;
+    ++valid;
+    const double step = kinect_raw_to_m(static_cast<std::uint16_t>(raw[i] + 1)) - kinect_raw_to_m(raw[i]);
+    ASSERT_LE(std::abs(double(decoded[i]) - double(exact[i])), 0.5 * step + 1e-5) << i;
+  }
+  EXPECT_GT(valid, kW * kH / 2);
+}
+
 TEST(Renderer, NoiseStatistics) {
   RenderOptions o;
   o.noise_sigma_m = 0.01;

@@ -13,18 +13,17 @@
 #include <vector>
 
 #include "proxguard/config.hpp"
+#include "proxguard/depth.hpp"  // kKinectNoReading, kinect_raw_to_m (the decoder)
 #include "proxguard/robot.hpp"
 #include "proxguard/types.hpp"
 
 namespace proxguard {
 
-/// Kinect v1 raw value meaning "no reading".
-inline constexpr std::uint16_t kKinectNoReading = 2047;
-
 /// Encode a z depth as Kinect v1 11-bit raw disparity: the inverse of the OpenKinect tan fit
 /// depth_m = 0.1236 * tan(raw / 2842.5 + 1.1863) (Stephane Magnenat's fit, OpenKinect wiki
 /// "Imaging Information"), raw = round((atan(d / 0.1236) - 1.1863) * 2842.5). Depths whose raw
-/// value falls outside 0..2046 (d < ~0.33 m) give kKinectNoReading. Real-time safe.
+/// value falls outside 0..2046 (d < ~0.33 m) give kKinectNoReading. Inverse of
+/// kinect_raw_to_m() (depth.hpp) up to quantisation. Real-time safe.
 std::uint16_t kinect_raw_from_depth_m(double depth_m);
 
 struct Sphere {
