@@ -17,6 +17,9 @@ struct Command {
 constexpr Command kCommands[] = {
     {"config", proxguard::tool::cmd_config,
      "config check FILE [--set KEY=VALUE ...]: validate, print the effective config"},
+    {"calibrate", proxguard::tool::cmd_calibrate,
+     "calibrate --depth FILE [--config FILE] [--format F] [--out-png FILE]: sensor roll/pitch/height from a "
+     "plane"},
     {"kin", proxguard::tool::cmd_kin,
      "kin (--robot FILE | --config FILE) --joints q1,...,qn [--json]: FK, flange Jacobian, cylinder frames"},
 };
