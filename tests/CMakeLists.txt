@@ -44,3 +44,9 @@ foreach(script ${PROXGUARD_CLI_TESTS})
   add_test(NAME cli.${name} COMMAND bash ${script} $<TARGET_FILE:proxguard> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
   set_tests_properties(cli.${name} PROPERTIES LABELS cli ENVIRONMENT "PROXGUARD_DATA=${PROXGUARD_DATA_DEFAULT}")
 endforeach()
+
+# Stand-in daemon for the proxguardctl contract test (tests/cli/proxguardctl.sh).
+add_executable(fake_control_server support/fake_control_server.cpp ${PROJECT_SOURCE_DIR}/daemon/control_server.cpp)
+target_include_directories(fake_control_server PRIVATE ${PROJECT_SOURCE_DIR}/daemon)
+target_link_libraries(fake_control_server PRIVATE proxguard::core Threads::Threads)
+proxguard_setup_target(fake_control_server)

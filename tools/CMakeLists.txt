@@ -5,3 +5,9 @@ add_executable(proxguard ${PROXGUARD_TOOL_SOURCES})
 target_link_libraries(proxguard PRIVATE proxguard::core)
 proxguard_setup_target(proxguard)
 install(TARGETS proxguard RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# proxguardctl: client of the proxguardd control socket (docs/control-protocol.md).
+add_executable(proxguardctl proxguardctl/main.cpp)
+target_link_libraries(proxguardctl PRIVATE proxguard::core)
+proxguard_setup_target(proxguardctl)
+install(TARGETS proxguardctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
