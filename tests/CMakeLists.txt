@@ -51,3 +51,12 @@ add_executable(fake_control_server support/fake_control_server.cpp ${PROJECT_SOU
 target_include_directories(fake_control_server PRIVATE ${PROJECT_SOURCE_DIR}/daemon)
 target_link_libraries(fake_control_server PRIVATE proxguard::core Threads::Threads)
 proxguard_setup_target(fake_control_server)
+
+# Replays a recording through Debian's fakenect library (tests/unit/recording_test.cpp).
+add_executable(fakenect_probe support/fakenect_probe.cpp)
+target_link_libraries(fakenect_probe PRIVATE PkgConfig::LIBFREENECT)
+proxguard_setup_target(fakenect_probe)
+if(TARGET recording_test)
+  add_dependencies(recording_test fakenect_probe)
+  target_compile_definitions(recording_test PRIVATE PROXGUARD_FAKENECT_PROBE="$<TARGET_FILE:fakenect_probe>")
+endif()
