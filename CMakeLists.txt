@@ -54,3 +54,4 @@ if(CLANG_FORMAT_EXE)
   add_custom_target(check-format COMMAND ${CLANG_FORMAT_EXE} --dry-run --Werror ${PROXGUARD_FORMAT_SOURCES}
                     COMMENT "clang-format --dry-run --Werror")
 endif()
+include(cmake/Packaging.cmake)
