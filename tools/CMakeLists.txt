@@ -14,3 +14,9 @@ proxguard_setup_target(proxguard-pxi-sim)
 # inside the library, not in our code).
 target_compile_options(proxguard-pxi-sim PRIVATE -Wno-null-dereference)
 install(TARGETS proxguard-pxi-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# proxguardctl: client of the proxguardd control socket (docs/control-protocol.md).
+add_executable(proxguardctl proxguardctl/main.cpp)
+target_link_libraries(proxguardctl PRIVATE proxguard::core)
+proxguard_setup_target(proxguardctl)
+install(TARGETS proxguardctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
