@@ -223,24 +223,19 @@ Controller::Box Controller::velocity_box(int j, double dt_s) const noexcept {
   return b;
 }
 
-double Controller::limit(const JointVec& q_target, double dt_s, JointVec& q_out,
-                         std::uint32_t& flags) const noexcept {
-  std::array<double, kMaxJoints> lo{}, hi{}, vf{}, vd{};
-  double s = 1.0;
+double Controller::limit(const JointVec& q_target, double dt_s, JointVec& q_out, std::uint32_t& flags,
+                         double s_max) const noexcept {
+  const double f = std::clamp(s_max, 0.0, 1.0);
+  double s = f;
+  q_out.resize(n_);
   for (int j = 0; j < n_; ++j) {
-    const auto js = static_cast<std::size_t>(j);
     const Box b = velocity_box(j, dt_s);
     flags |= b.flags;
-    lo[js] = b.lo;
-    hi[js] = b.hi;
-    vd[js] = (q_target[j] - q_prev_[j]) / dt_s;
-    vf[js] = std::clamp(v_prev_[j], b.lo, b.hi);
-    if (vd[js] > b.hi || vd[js] < b.lo) {
-      const bool upper = vd[js] > b.hi;
+    const double vd = (q_target[j] - q_prev_[j]) / dt_s;
+    const double vc = std::clamp(vd, b.lo, b.hi);  // per joint: as close to the desired as allowed
+    if (vc != vd) {
+      const bool upper = vd > b.hi;
       const double bound = upper ? b.hi : b.lo;
-      const double sj = (vd[js] != vf[js]) ? (bound - vf[js]) / (vd[js] - vf[js]) : 0.0;
-      s = std::min(s, std::clamp(sj, 0.0, 1.0));
-      // Which limit is active (for the flags).
       if (bound == (upper ? b.brake_hi : b.brake_lo)) {
         flags |= kFlagPositionLimited;
       } else if (bound == (upper ? b.vel_hi : b.vel_lo)) {
@@ -248,12 +243,12 @@ double Controller::limit(const JointVec& q_target, double dt_s, JointVec& q_out,
       } else {
         flags |= kFlagAccelerationLimited;
       }
+      const double want = vd - v_prev_[j];
+      if (want != 0.0) s = std::min(s, f * std::clamp((vc - v_prev_[j]) / want, 0.0, 1.0));
     }
-  }
-  q_out.resize(n_);
-  for (int j = 0; j < n_; ++j) {
-    const auto js = static_cast<std::size_t>(j);
-    const double v = std::clamp(vf[js] + s * (vd[js] - vf[js]), lo[js], hi[js]);
+    // f < 1 (retries): only the fraction f of the velocity change, from coasting (v_prev clamped).
+    const double vf = std::clamp(v_prev_[j], b.lo, b.hi);
+    const double v = std::clamp(vf + f * (vc - vf), b.lo, b.hi);
     q_out[j] = q_prev_[j] + v * dt_s;
   }
   return s;
@@ -267,7 +262,7 @@ std::uint32_t Controller::clamp_to_box(const JointVec& q, double dt_s, JointVec&
     flags |= b.flags;
     const double v = (q[j] - q_prev_[j]) / dt_s;
     const double vc = std::clamp(v, b.lo, b.hi);
-    if (vc != v) {
+    if (std::abs(vc - v) > 1e-9 * (1.0 + std::abs(v))) {  // beyond rounding of q -> v
       const bool upper = v > b.hi;
       const double bound = upper ? b.hi : b.lo;
       if (bound == (upper ? b.brake_hi : b.brake_lo)) {
@@ -384,7 +379,16 @@ ControllerStatus Controller::step(const ProximitySummary& summary, const JointVe
         q_target_ = hold_pose_;
         break;
       case ControllerMode::kNormal:
-        q_target_ = q_prev_ + config_.attraction_gain * (nominal_ - q_prev_);
+        // Attraction, per joint no faster than the speed from which the joint can still stop
+        // at the commanded acceleration limit: sqrt(2 a |e|), so the return does not overshoot.
+        for (int j = 0; j < n_; ++j) {
+          const double e = nominal_[j] - q_prev_[j];
+          const double a = (config_.interpolation_safe_limits ? 0.25 : 1.0) *
+                           model_.limits[static_cast<std::size_t>(j)].acceleration_max_rad_s2;
+          const double step_max = 0.5 * std::sqrt(2.0 * a * std::abs(e)) * dt;
+          const double step = config_.attraction_gain * e;
+          q_target_[j] = q_prev_[j] + std::clamp(step, -step_max, step_max);
+        }
         break;
       case ControllerMode::kCap:
         compute_cap(summary, dt, out);
@@ -408,22 +412,32 @@ ControllerStatus Controller::step(const ProximitySummary& summary, const JointVe
   }
   out.limit_scale = limit(q_target_, dt, q_limited_, limit_flags);
   if (project) {
+    // If the wrist cannot follow within its limits (step 3 clamps it), slow the arm down:
+    // retry with the blend factor halved, down to coasting (s = 0).
     const ConstraintParams cp = constraint_params();
-    q_reproj_ = q_limited_;
-    ProjectionResult r = project_to_constraint(model_, cp, constraint_mask_, q_reproj_, frames_);
-    if (r.status == ProjectionStatus::kSingular && constraint_mask_ != all_joints_) {
-      q_reproj_ = q_limited_;  // the wrist alone cannot level the tool: use every joint
-      r = project_to_constraint(model_, cp, all_joints_, q_reproj_, frames_);
-    }
-    out.projection = r.status;
-    out.constraint_iterations = r.iterations;
-    if (r.status == ProjectionStatus::kConverged) {
-      limit_flags |= clamp_to_box(q_reproj_, dt, q_limited_);
-    } else {
-      out.flags |= kFlagConstraintNotConverged;
-      status = ControllerStatus::kConstraintFallback;
-      // Keep the last feasible command: brake towards it within the limits.
-      out.limit_scale = limit(q_prev_, dt, q_limited_, limit_flags);
+    constexpr std::array<double, 5> kRetry = {1.0, 0.5, 0.25, 0.1, 0.0};
+    for (std::size_t attempt = 0; attempt < kRetry.size(); ++attempt) {
+      std::uint32_t attempt_flags = 0;
+      if (attempt > 0) out.limit_scale = limit(q_target_, dt, q_limited_, attempt_flags, kRetry[attempt]);
+      q_reproj_ = q_limited_;
+      ProjectionResult r = project_to_constraint(model_, cp, constraint_mask_, q_reproj_, frames_);
+      if (r.status == ProjectionStatus::kSingular && constraint_mask_ != all_joints_) {
+        q_reproj_ = q_limited_;  // the wrist alone cannot level the tool: use every joint
+        r = project_to_constraint(model_, cp, all_joints_, q_reproj_, frames_);
+      }
+      out.projection = r.status;
+      out.constraint_iterations = r.iterations;
+      if (r.status != ProjectionStatus::kConverged) {
+        out.flags |= kFlagConstraintNotConverged;
+        status = ControllerStatus::kConstraintFallback;
+        // Keep the last feasible command: brake towards it within the limits.
+        out.limit_scale = limit(q_prev_, dt, q_limited_, limit_flags);
+        break;
+      }
+      const std::uint32_t clamp_flags = clamp_to_box(q_reproj_, dt, q_limited_);
+      limit_flags |= attempt_flags | clamp_flags;
+      if ((clamp_flags & (kFlagPositionLimited | kFlagVelocityLimited | kFlagAccelerationLimited)) == 0)
+        break;
     }
   }
   out.flags |= limit_flags;

@@ -157,7 +157,9 @@ class Controller {
   void compute_cap(const ProximitySummary& summary, double dt_s, ControllerOutput& out) noexcept;
   Box velocity_box(int j, double dt_s) const noexcept;
   /// Limits the step from q_prev_ to `q_target`; returns the blend factor s and ORs flags.
-  double limit(const JointVec& q_target, double dt_s, JointVec& q_out, std::uint32_t& flags) const noexcept;
+  /// `s_max` caps the blend factor (used to slow the arm when the wrist cannot follow).
+  double limit(const JointVec& q_target, double dt_s, JointVec& q_out, std::uint32_t& flags,
+               double s_max = 1.0) const noexcept;
   /// Per-joint clamp of the step from q_prev_ to `q` into the velocity boxes; returns flags.
   std::uint32_t clamp_to_box(const JointVec& q, double dt_s, JointVec& q_out) const noexcept;
   ConstraintParams constraint_params() const noexcept;
