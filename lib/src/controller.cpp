@@ -307,8 +307,7 @@ void Controller::compute_cap(const ProximitySummary& summary, double dt_s, Contr
   // Preparatory term (eqs. 4-5) on the VSJ cylinder; obstacle = |f|-weighted mean of the
   // per-cylinder obstacle centroids.
   bool prepared = false;
-  if (model_.vsj_joint >= 0 && model_.vsj_cylinder >= 0 && weight_sum > 0.0 &&
-      config_.preparatory_gain > 0.0) {
+  if (model_.vsj_joint >= 0 && model_.vsj_cylinder >= 0 && weight_sum > 0.0) {
     const Vec3 obstacle = centroid_sum / weight_sum;
     const auto& cyl = model_.cylinders[static_cast<std::size_t>(model_.vsj_cylinder)];
     const Iso3 frame = cylinder_frame(model_, frames_, model_.vsj_cylinder);
@@ -321,7 +320,8 @@ void Controller::compute_cap(const ProximitySummary& summary, double dt_s, Contr
       preparatory_gradient(frame, angle, obstacle, j6_, gradient_);
       const PreparatoryParams pp{config_.preparatory_gain, config_.preparatory_rate_max_rad_s,
                                  config_.preparatory_min_sensitivity};
-      prepared = preparatory_step(angle, gradient_, preparatory_mask_, pp, dt_s, out.dq_preparatory);
+      prepared = config_.preparatory_gain > 0.0 &&
+                 preparatory_step(angle, gradient_, preparatory_mask_, pp, dt_s, out.dq_preparatory);
     }
   }
   if (!prepared) {
