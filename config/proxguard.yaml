@@ -40,6 +40,7 @@ sensor:
     scenario: scenarios/paper-demo.yaml
     loop: true
     noise_m: 0.0            # extra Gaussian depth noise, metres
+    rate: 1.0               # 1 = real time at sensor.fps, 0 = as fast as possible
   freenect:
     device: 0               # Kinect index
 
@@ -79,12 +80,14 @@ realtime:
   policy: enforce           # enforce (fatal on failure) | warn (log once, go on)
   lock_memory: true
   # Fits a 2-core machine: sensor capture, the PXI link and the monitor share CPU 0;
-  # classification and control (the hot path) run on CPU 1.
-  capture:  {cpu: 0, priority: 80}
+  # classification and control (the hot path) run on CPU 1. On CPU 0 the link (short bursts,
+  # on the latency path to the PXI) preempts the monitor, which preempts capture (the sim
+  # source renders there; a real Kinect's USB transfers are buffered by the kernel).
+  capture:  {cpu: 0, priority: 70}
   classify: {cpu: 1, priority: 70}
   control:  {cpu: 1, priority: 75}
-  link:     {cpu: 0, priority: 60}
-  monitor:  {cpu: 0, priority: 50}
+  link:     {cpu: 0, priority: 85}
+  monitor:  {cpu: 0, priority: 80}
   frame_pool_size: 8
 
 monitor:

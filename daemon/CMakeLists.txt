@@ -11,3 +11,10 @@ proxguard_setup_target(proxguard_runtime)
 # Boost.Asio 1.74's scheduler trips GCC 12's -Wnull-dereference after inlining (a false positive
 # inside the library, not in our code).
 target_compile_options(proxguard_runtime PRIVATE -Wno-null-dereference)
+
+# proxguardd: the daemon executable.
+add_executable(proxguardd ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
+target_link_libraries(proxguardd PRIVATE proxguard::runtime)
+proxguard_setup_target(proxguardd)
+target_compile_options(proxguardd PRIVATE -Wno-null-dereference)
+install(TARGETS proxguardd RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -8,12 +8,18 @@
 #include <string>
 
 #include "proxguard/config.hpp"
+#include "proxguard/latest_value.hpp"
+
+namespace proxguard {
+struct MeasuredJointState;
+}
 
 namespace proxguard::daemon {
 
 enum class SourceStatus {
   kFrame,     ///< a frame is in *filled
   kDropped,   ///< a frame arrived but there was no spare buffer; it was discarded (counted)
+  kBadFrame,  ///< a frame arrived but could not be read (corrupt file); skipped and counted
   kTimeout,   ///< nothing within the timeout (the monitor decides whether that is a stall)
   kEnd,       ///< the recording ended (replay without loop, fakenect at its end)
   kError,     ///< the device failed or disappeared; call reconnect()
@@ -46,6 +52,9 @@ class FrameSource {
   virtual void stop() = 0;
 
   [[nodiscard]] virtual const char* name() const noexcept = 0;
+
+  /// The measured joint state (the sim source draws the arm there). Default: unused.
+  virtual void attach_joint_state(const LatestValue<MeasuredJointState>* /*state*/) noexcept {}
 };
 
 }  // namespace proxguard::daemon

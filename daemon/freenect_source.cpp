@@ -21,6 +21,8 @@ const char* source_status_name(SourceStatus s) noexcept {
       return "frame";
     case SourceStatus::kDropped:
       return "dropped";
+    case SourceStatus::kBadFrame:
+      return "bad-frame";
     case SourceStatus::kTimeout:
       return "timeout";
     case SourceStatus::kEnd:

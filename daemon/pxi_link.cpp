@@ -341,6 +341,7 @@ struct PxiLink::Impl {
       pc.velocity_rad_s = c.velocity_rad_s;
       const std::uint32_t seq = send(pc);
       if (seq != 0) {
+        (void)link.sent_.try_push(PxiSentRecord{c.source_timestamp_ns, PxiLink::now_ns(), seq});
         bump(link.counters_.commands_sent);
         link.counters_.last_command_sequence.store(seq, std::memory_order_relaxed);
       }

@@ -57,6 +57,13 @@ struct MeasuredJointState {
   std::array<double, kMaxJoints> velocity_rad_s{};
 };
 
+/// A command the link thread has written to the socket (for the deadline monitor).
+struct PxiSentRecord {
+  std::uint64_t source_timestamp_ns = 0;  ///< PxiLinkCommand::source_timestamp_ns (frame receipt)
+  std::uint64_t sent_ns = 0;              ///< PxiLink::now_ns() when the write was started
+  std::uint32_t sequence = 0;             ///< header sequence of the command frame
+};
+
 enum class PxiLinkRequest : std::uint8_t { kCommand, kHold };
 
 /// One request from the control thread.
@@ -134,6 +141,9 @@ class PxiLink {
 
   /// Latest measured joint state (any thread; LatestValue::read for a consistent snapshot).
   [[nodiscard]] const LatestValue<MeasuredJointState>& joint_state() const noexcept { return state_; }
+  /// One record per command written to the socket, oldest first (single consumer: the monitor
+  /// thread). Records that find the ring full are dropped. Real-time safe.
+  bool pop_sent(PxiSentRecord& out) noexcept { return sent_.try_pop(out); }
   /// True between a completed handshake and the next failure. Any thread, real-time safe.
   [[nodiscard]] bool connected() const noexcept { return connected_.load(std::memory_order_acquire); }
   /// Current PXI session id (0 when down). Any thread, real-time safe.
@@ -159,6 +169,7 @@ class PxiLink {
   std::atomic<bool> connected_{false};
   std::atomic<std::uint32_t> session_id_{0};
   SpscRing<PxiLinkCommand> commands_;
+  SpscRing<PxiSentRecord> sent_{256};  ///< link thread -> monitor
   int wake_fd_ = -1;  ///< eventfd: submit() -> link thread
 
   // Counters: written by the link thread (relaxed increments: they are statistics, nothing is

@@ -422,6 +422,9 @@ const std::vector<Field>& schema() {
                      "sim source: scenario YAML (default scenarios/paper-demo.yaml)",
                      PG_REF(sensor.sim_scenario)));
     v.push_back(boolean("sensor.sim.loop", false, "sim source: loop the scenario", PG_REF(sensor.sim_loop)));
+    v.push_back(real("sensor.sim.rate", "", ge(0.0), false,
+                     "sim source: pace frames at fps * rate in wall time; 0 = as fast as possible (soak)",
+                     PG_REF(sensor.sim_rate)));
     v.push_back(real("sensor.sim.noise_m", "m", between(0.0, 0.1), false,
                      "sim source: Gaussian depth noise sigma", PG_REF(sensor.sim_noise_m)));
     v.push_back(integer("sensor.freenect.device", "", 0, 15, false, "freenect source: device index",

@@ -38,6 +38,7 @@ void DeadlineMonitor::on_cycle(const CycleRecord& record) noexcept {
   ring_next_ = (ring_next_ + 1) % ring_.size();
   if (ring_count_ < ring_.size()) ++ring_count_;
   ++cycles_;
+  if (!record.expect_send) return;  // held on purpose: no command, no deadline
   const bool sent = record.sent_ns != 0 && record.receipt_ns != 0;
   const std::int64_t latency_ns = sent ? record.sent_ns - record.receipt_ns : 0;
   if (sent) latency_.add(latency_ns / 1000);

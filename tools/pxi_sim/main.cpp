@@ -31,6 +31,7 @@
 #include <vector>
 
 #include "proxguard/config.hpp"
+#include "proxguard/effective_config.hpp"
 #include "proxguard/error.hpp"
 #include "proxguard/pxi_protocol.hpp"
 #include "proxguard/robot.hpp"
@@ -513,7 +514,7 @@ int run(int argc, char** argv) {
   }
   if (config_file.empty()) throw InputError("--config FILE is required (see --help)");
 
-  const Config cfg = load_config(config_file, overrides);
+  const Config cfg = load_effective_config(config_file, overrides);
   const RobotModel robot = load_robot(cfg);  // robot.home (when set) already replaces the file's home
   const JointVec home = robot.home;
 

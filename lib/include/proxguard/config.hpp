@@ -61,6 +61,7 @@ struct SensorConfig {
   bool replay_loop = false;
   std::filesystem::path sim_scenario;  ///< resolved against the config folder
   bool sim_loop = true;
+  double sim_rate = 1.0;                 ///< 1 = real time at fps, 0 = as fast as possible
   double sim_noise_m = 0.0;  ///< extra Gaussian depth noise of the sim source
   int freenect_device = 0;
 };
@@ -114,7 +115,7 @@ struct ThreadConfig {
 struct RealtimeConfig {
   RealtimePolicy policy = RealtimePolicy::kEnforce;
   bool lock_memory = true;
-  ThreadConfig capture{0, 80}, classify{1, 70}, control{1, 75}, link{0, 60}, monitor{0, 50};
+  ThreadConfig capture{0, 70}, classify{1, 70}, control{1, 75}, link{0, 85}, monitor{0, 80};
   int frame_pool_size = 8;
 };
 

@@ -19,6 +19,7 @@ struct CycleRecord {
   std::int64_t classified_ns = 0;      ///< classify thread finished
   std::int64_t controlled_ns = 0;      ///< control thread produced the command
   std::int64_t sent_ns = 0;            ///< link thread wrote the command to the socket
+  bool expect_send = true;             ///< false: held on purpose (no command), not a miss
   std::uint8_t mode = 0;               ///< controller mode (ControllerMode value)
   std::uint8_t status = 0;             ///< controller status code
   std::int32_t obstacle_points = 0;
@@ -51,7 +52,8 @@ class DeadlineMonitor {
   explicit DeadlineMonitor(const DeadlineParams& params);
 
   /// Account one completed cycle (sent_ns set) or a cycle that never reached the socket
-  /// (sent_ns == 0: counts as a miss). Real-time safe.
+  /// (sent_ns == 0: counts as a miss unless expect_send is false, i.e. the controller held on
+  /// purpose). Real-time safe.
   void on_cycle(const CycleRecord& record) noexcept;
 
   /// A frame arrived at the capture thread at `receipt_ns` (used for gap and stall detection
