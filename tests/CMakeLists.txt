@@ -13,6 +13,7 @@ endif()
 set(PROXGUARD_OPS_DAEMON_SOURCES_control_server_test ${PROJECT_SOURCE_DIR}/daemon/control_server.cpp)
 set(PROXGUARD_OPS_DAEMON_SOURCES_notify_test ${PROJECT_SOURCE_DIR}/daemon/notify.cpp)
 set(PROXGUARD_OPS_DAEMON_SOURCES_recorder_test ${PROJECT_SOURCE_DIR}/daemon/recorder.cpp)
+set(PROXGUARD_OPS_DAEMON_SOURCES_metrics_server_test ${PROJECT_SOURCE_DIR}/daemon/metrics_server.cpp)
 
 # Unit tests: one executable per file in tests/unit, discovered by ctest.
 file(GLOB PROXGUARD_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*_test.cpp)
