@@ -8,29 +8,21 @@ else()
   get_filename_component(PROXGUARD_DATA_DEFAULT "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
 endif()
 
-# Daemon-side operations pieces (issue 6) are self-contained: their tests compile the daemon
-# sources they exercise directly, independent of the daemon's own targets.
-set(PROXGUARD_OPS_DAEMON_SOURCES_control_server_test ${PROJECT_SOURCE_DIR}/daemon/control_server.cpp)
-set(PROXGUARD_OPS_DAEMON_SOURCES_notify_test ${PROJECT_SOURCE_DIR}/daemon/notify.cpp)
-set(PROXGUARD_OPS_DAEMON_SOURCES_recorder_test ${PROJECT_SOURCE_DIR}/daemon/recorder.cpp)
-set(PROXGUARD_OPS_DAEMON_SOURCES_metrics_server_test ${PROJECT_SOURCE_DIR}/daemon/metrics_server.cpp)
-
 # Unit tests: one executable per file in tests/unit, discovered by ctest.
 # Extra libraries of single tests: set(PROXGUARD_TEST_LIBS_<name> targets...) before the loop.
 # orocos KDL is a test-only dependency (independent FK/Jacobian reference for robot_test).
 find_package(orocos_kdl REQUIRED)
 set(PROXGUARD_TEST_LIBS_robot_test ${orocos_kdl_LIBRARIES})
+# Operations pieces of the daemon (issue 6), tested in-process against proxguard::runtime.
+foreach(t control_server_test notify_test recorder_test metrics_server_test)
+  set(PROXGUARD_TEST_LIBS_${t} proxguard::runtime)
+endforeach()
 
 file(GLOB PROXGUARD_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*_test.cpp)
 foreach(src ${PROXGUARD_UNIT_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE proxguard::core GTest::gtest_main GTest::gmock)
-  if(DEFINED PROXGUARD_OPS_DAEMON_SOURCES_${name})
-    target_sources(${name} PRIVATE ${PROXGUARD_OPS_DAEMON_SOURCES_${name}})
-    target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/daemon)
-    target_link_libraries(${name} PRIVATE Threads::Threads)
-  endif()
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   if(DEFINED PROXGUARD_TEST_LIBS_${name})
     target_link_libraries(${name} PRIVATE ${PROXGUARD_TEST_LIBS_${name}})
@@ -57,9 +49,8 @@ foreach(script ${PROXGUARD_CLI_TESTS})
 endforeach()
 
 # Stand-in daemon for the proxguardctl contract test (tests/cli/proxguardctl.sh).
-add_executable(fake_control_server support/fake_control_server.cpp ${PROJECT_SOURCE_DIR}/daemon/control_server.cpp)
-target_include_directories(fake_control_server PRIVATE ${PROJECT_SOURCE_DIR}/daemon)
-target_link_libraries(fake_control_server PRIVATE proxguard::core Threads::Threads)
+add_executable(fake_control_server support/fake_control_server.cpp)
+target_link_libraries(fake_control_server PRIVATE proxguard::runtime)
 proxguard_setup_target(fake_control_server)
 
 # Replays a recording through Debian's fakenect library (tests/unit/recording_test.cpp).
