@@ -20,6 +20,7 @@ want="./lib/systemd/system/proxguardd.service ./etc/proxguard/proxguard.yaml
 ./usr/share/doc/proxguard/control-protocol.md"
 # Binaries of other branches, once their targets exist in this build.
 [ -x "$bin/daemon/proxguardd" ] && want="$want ./usr/bin/proxguardd"
+[ -x "$bin/tools/proxguard-pxi-sim" ] && want="$want ./usr/bin/proxguard-pxi-sim"
 [ -d "$src/config/robots" ] && want="$want ./usr/share/proxguard/robots/"
 [ -d "$src/config/scenarios" ] && want="$want ./usr/share/proxguard/scenarios/"
 for f in $want; do grep -qxF "$f" "$tmp/files" || { echo "missing in package: $f"; cat "$tmp/files"; exit 1; }; done
