@@ -13,3 +13,22 @@ if(TARGET proxguard_runtime AND TARGET proxguard-pxi-sim)
   proxguard_setup_target(pxi_link_integration_test)
   gtest_discover_tests(pxi_link_integration_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration TIMEOUT 60)
 endif()
+
+# proxguardd end to end: the daemon and the PXI simulator as separate processes.
+if(TARGET proxguardd AND TARGET proxguard-pxi-sim)
+  foreach(name daemon_integration_test)
+    add_executable(${name} ${name}.cpp)
+    target_link_libraries(${name} PRIVATE proxguard::core GTest::gtest_main nlohmann_json::nlohmann_json)
+    target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+    target_compile_definitions(${name} PRIVATE
+      PROXGUARD_PXI_SIM_PATH="$<TARGET_FILE:proxguard-pxi-sim>"
+      PROXGUARDD_PATH="$<TARGET_FILE:proxguardd>"
+      PROXGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+      PROXGUARD_BINARY_DIR="${PROJECT_BINARY_DIR}"
+      PROXGUARD_DATA_DEFAULT="${PROXGUARD_DATA_DEFAULT}")
+    add_dependencies(${name} proxguard-pxi-sim proxguardd)
+    proxguard_setup_target(${name})
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "integration;daemon" TIMEOUT 120
+                         RUN_SERIAL TRUE)
+  endforeach()
+endif()
