@@ -10,3 +10,8 @@ proxguard_setup_target(proxguard_runtime)
 # Boost.Asio 1.74's scheduler trips GCC 12's -Wnull-dereference after inlining (a false positive
 # inside the library, not in our code).
 target_compile_options(proxguard_runtime PRIVATE -Wno-null-dereference)
+if(PROXGUARD_SANITIZE STREQUAL "thread")
+  # Asio's handler recycling uses std::atomic_thread_fence, which GCC's -Wtsan reports as
+  # unsupported; the warning is about Asio internals (our own code uses no standalone fence).
+  target_compile_options(proxguard_runtime PRIVATE -Wno-tsan)
+endif()

@@ -253,10 +253,27 @@ struct PxiLink::Impl {
         bump(link.counters_.states_rx);
         break;
       }
-      case PxiMessageType::kHeartbeat:
+      case PxiMessageType::kHeartbeat: {
+        // The PXI echoes the header timestamp of our heartbeat (our clock): a round trip.
+        if (m.heartbeat.session_id != session || m.heartbeat.echo_timestamp_ns == 0 ||
+            m.heartbeat.echo_timestamp_ns > now) {
+          break;
+        }
+        const std::uint64_t rtt = now - m.heartbeat.echo_timestamp_ns;
+        link.counters_.last_rtt_ns.store(rtt, std::memory_order_relaxed);
+        if (rtt > link.counters_.max_rtt_ns.load(std::memory_order_relaxed)) {
+          link.counters_.max_rtt_ns.store(rtt, std::memory_order_relaxed);  // single writer
+        }
+        if (rtt > static_cast<std::uint64_t>(cfg.heartbeat_timeout_s * 1e9)) {
+          bump(link.counters_.rtt_timeouts);
+          fail("heartbeat",
+               "round trip " + std::to_string(rtt / 1'000'000) + " ms > link.heartbeat_timeout_s", false);
+        }
+        break;
+      }
       case PxiMessageType::kCommand:
       case PxiMessageType::kHold:
-        break;  // a heartbeat only proves the PXI alive (last_rx_ns); the others are not for us
+        break;  // not for the controller
     }
   }
 
@@ -524,6 +541,9 @@ PxiLinkCounters PxiLink::counters() const {
   c.connect_failures = counters_.connect_failures.load(r);
   c.handshake_failures = counters_.handshake_failures.load(r);
   c.heartbeat_timeouts = counters_.heartbeat_timeouts.load(r);
+  c.rtt_timeouts = counters_.rtt_timeouts.load(r);
+  c.last_rtt_ns = counters_.last_rtt_ns.load(r);
+  c.max_rtt_ns = counters_.max_rtt_ns.load(r);
   c.io_errors = counters_.io_errors.load(r);
   c.frames_rx = counters_.frames_rx.load(r);
   c.frames_tx = counters_.frames_tx.load(r);

@@ -10,8 +10,9 @@
 // 127.0.0.1; no name resolution), TCP_NODELAY, connect timeout link.connect_timeout_s, then a
 // hello handshake: the PXI's hello must arrive within link.connect_timeout_s, name the PXI role,
 // the same joint count and the protocol version (a frame of another version fails the
-// connection). Heartbeats every link.heartbeat_period_s; no frame from the PXI for
-// link.heartbeat_timeout_s = link down. Every failure closes the socket and reconnects after an
+// connection). Heartbeats every link.heartbeat_period_s; the PXI echoes them. No frame from the
+// PXI for link.heartbeat_timeout_s, or a heartbeat round trip longer than that (a PXI whose
+// replies are delayed), = link down. Every failure closes the socket and reconnects after an
 // exponential back-off from link.reconnect_min_s doubling up to link.reconnect_max_s (reset
 // by a completed handshake).
 //
@@ -85,6 +86,9 @@ struct PxiLinkCounters {
   std::uint64_t connect_failures = 0;       ///< TCP connect refused / timed out
   std::uint64_t handshake_failures = 0;     ///< no/invalid hello, wrong joint count or role
   std::uint64_t heartbeat_timeouts = 0;     ///< PXI silent for heartbeat_timeout_s
+  std::uint64_t rtt_timeouts = 0;           ///< heartbeat round trip > heartbeat_timeout_s (delayed PXI)
+  std::uint64_t last_rtt_ns = 0;            ///< last heartbeat round trip
+  std::uint64_t max_rtt_ns = 0;             ///< largest heartbeat round trip
   std::uint64_t io_errors = 0;              ///< read/write errors, EOF, send buffer overflow
   std::uint64_t frames_rx = 0;
   std::uint64_t frames_tx = 0;
@@ -166,10 +170,11 @@ class PxiLink {
   struct AtomicCounters {
     std::atomic<std::uint32_t> peer_software_version{0};
     std::atomic<std::uint64_t> connects{0}, reconnects{0}, disconnects{0}, connect_failures{0},
-        handshake_failures{0}, heartbeat_timeouts{0}, io_errors{0}, frames_rx{0}, frames_tx{0}, states_rx{0},
-        states_wrong_session{0}, sequence_gaps{0}, commands_submitted{0}, commands_sent{0},
-        commands_dropped_ring_full{0}, commands_dropped_disconnected{0}, commands_dropped_stale_session{0},
-        commands_dropped_too_old{0}, commands_dropped_invalid{0}, holds_sent{0};
+        handshake_failures{0}, heartbeat_timeouts{0}, rtt_timeouts{0}, last_rtt_ns{0}, max_rtt_ns{0},
+        io_errors{0}, frames_rx{0}, frames_tx{0}, states_rx{0}, states_wrong_session{0}, sequence_gaps{0},
+        commands_submitted{0}, commands_sent{0}, commands_dropped_ring_full{0},
+        commands_dropped_disconnected{0}, commands_dropped_stale_session{0}, commands_dropped_too_old{0},
+        commands_dropped_invalid{0}, holds_sent{0};
     std::atomic<std::uint32_t> last_command_sequence{0};
     std::array<std::atomic<std::uint64_t>, kPxiDecodeStatusCount> decode_errors{};
   };

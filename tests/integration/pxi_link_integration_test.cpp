@@ -200,6 +200,7 @@ TEST(PxiLinkIntegration, CommandsFlowAndTheArmMovesTowardsTheTarget) {
   EXPECT_GT(c.commands_sent, 20U);
   EXPECT_GT(c.states_rx, 50U);  // >= 100 Hz for 1.5 s
   EXPECT_EQ(c.sequence_gaps, 0U);
+  EXPECT_GT(c.last_rtt_ns, 0U) << "heartbeats are echoed";
   for (std::size_t k = 2; k < c.decode_errors.size(); ++k) EXPECT_EQ(c.decode_errors[k], 0U) << k;
   EXPECT_EQ(c.last_peer, "127.0.0.1:" + std::to_string(sim.port()));
   EXPECT_EQ(sim.terminate(), 0) << "SIGTERM must exit 0";
@@ -290,6 +291,21 @@ TEST(PxiLinkIntegration, WrongProtocolVersionNeverConnects) {
   EXPECT_FALSE(c.connected);
   EXPECT_EQ(c.connects, 0U);
   EXPECT_EQ(c.states_rx, 0U);
+}
+
+TEST(PxiLinkIntegration, DelayedRepliesTakeTheLinkDown) {
+  test::TempDir dir;
+  // 350 ms late: the hello still arrives within connect_timeout_s (0.5 s), but every heartbeat
+  // round trip exceeds heartbeat_timeout_s (0.25 s).
+  SimProcess sim(dir, 0, {"--fault", "delay-ms=350"});
+  ASSERT_TRUE(sim.started());
+  LinkThread lt(link_config(sim.port()));
+  PxiLink& link = lt.link();
+  ASSERT_TRUE(wait_until([&] { return link.counters().rtt_timeouts >= 1; }));
+  const auto c = link.counters();
+  EXPECT_GE(c.connects, 1U);
+  EXPECT_GE(c.disconnects, 1U);
+  EXPECT_GT(c.max_rtt_ns, 250'000'000U);
 }
 
 TEST(PxiLinkIntegration, SilentPeerTimesOutAndNanStatesAreRejected) {
