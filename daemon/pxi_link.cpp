@@ -15,11 +15,14 @@
 #include <boost/asio/write.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
+#include <cstddef>
 #include <cstring>
 #include <span>
 #include <stdexcept>
 #include <system_error>
+#include <type_traits>
 
 #include <spdlog/spdlog.h>
 
@@ -42,6 +45,83 @@ std::chrono::nanoseconds seconds_to_ns(double s) {
 
 // Relaxed increment: counters are statistics, they order nothing.
 void bump(std::atomic<std::uint64_t>& c) { c.fetch_add(1, std::memory_order_relaxed); }
+
+// Fixed handler memory for one kind of asynchronous operation, plugged into Asio through the
+// handler's associated allocator. Asio 1.74's own recycling keeps a single cached block per
+// thread, which several concurrent operations (read, write, wake-up, heartbeat) keep evicting, so
+// without this the link thread would allocate for nearly every frame. Two slots per kind: a
+// re-armed timer can hold the old (cancelled) and the new wait at once. Link thread only.
+class HandlerSlab {
+ public:
+  void* allocate(std::size_t n) {
+    for (Slot& s : slots_) {
+      if (!s.used && n <= kSlotBytes) {
+        s.used = true;
+        return s.bytes;
+      }
+    }
+    return ::operator new(n);  // larger or more concurrent than planned: correct, just not free
+  }
+  void deallocate(void* p) noexcept {
+    for (Slot& s : slots_) {
+      if (p == s.bytes) {
+        s.used = false;
+        return;
+      }
+    }
+    ::operator delete(p);
+  }
+
+ private:
+  static constexpr std::size_t kSlotBytes = 640;
+  struct Slot {
+    alignas(std::max_align_t) unsigned char bytes[kSlotBytes];
+    bool used = false;
+  };
+  std::array<Slot, 2> slots_{};
+};
+
+template <typename T>
+class SlabAllocator {
+ public:
+  using value_type = T;
+  explicit SlabAllocator(HandlerSlab& slab) noexcept : slab_(&slab) {}
+  template <typename U>
+  SlabAllocator(const SlabAllocator<U>& other) noexcept : slab_(other.slab()) {}  // rebind
+  T* allocate(std::size_t n) { return static_cast<T*>(slab_->allocate(sizeof(T) * n)); }
+  void deallocate(T* p, std::size_t /*n*/) noexcept { slab_->deallocate(p); }
+  [[nodiscard]] HandlerSlab* slab() const noexcept { return slab_; }
+  friend bool operator==(const SlabAllocator& a, const SlabAllocator& b) noexcept {
+    return a.slab_ == b.slab_;
+  }
+  friend bool operator!=(const SlabAllocator& a, const SlabAllocator& b) noexcept {
+    return a.slab_ != b.slab_;
+  }
+
+ private:
+  HandlerSlab* slab_;
+};
+
+template <typename Handler>
+class SlabHandler {
+ public:
+  using allocator_type = SlabAllocator<Handler>;
+  SlabHandler(HandlerSlab& slab, Handler h) : slab_(&slab), handler_(std::move(h)) {}
+  [[nodiscard]] allocator_type get_allocator() const noexcept { return allocator_type(*slab_); }
+  template <typename... Args>
+  void operator()(Args&&... args) {
+    handler_(std::forward<Args>(args)...);
+  }
+
+ private:
+  HandlerSlab* slab_;
+  Handler handler_;
+};
+
+template <typename Handler>
+SlabHandler<std::decay_t<Handler>> with_slab(HandlerSlab& slab, Handler&& h) {
+  return SlabHandler<std::decay_t<Handler>>(slab, std::forward<Handler>(h));
+}
 
 }  // namespace
 
@@ -92,11 +172,11 @@ struct PxiLink::Impl {
       on_connected();
     });
     timer.expires_after(seconds_to_ns(cfg.connect_timeout_s));
-    timer.async_wait([this, gen](const error_code& e) {
+    timer.async_wait(with_slab(timer_slab, [this, gen](const error_code& e) {
       if (e || gen != generation || phase != Phase::kConnecting) return;
       bump(link.counters_.connect_failures);
       fail("connect", "timed out", false);
-    });
+    }));
   }
 
   void on_connected() {
@@ -119,11 +199,11 @@ struct PxiLink::Impl {
     start_read(generation);
     const std::uint64_t gen = generation;
     timer.expires_after(seconds_to_ns(cfg.connect_timeout_s));
-    timer.async_wait([this, gen](const error_code& e) {
+    timer.async_wait(with_slab(timer_slab, [this, gen](const error_code& e) {
       if (e || gen != generation || phase != Phase::kHandshake) return;
       bump(link.counters_.handshake_failures);
       fail("handshake", "no hello from the PXI", false);
-    });
+    }));
   }
 
   void on_hello(const PxiHello& hello) {
@@ -181,25 +261,27 @@ struct PxiLink::Impl {
     phase = Phase::kBackoff;
     const std::uint64_t gen = generation;
     timer.expires_after(backoff);
-    timer.async_wait([this, gen](const error_code& e) {
+    timer.async_wait(with_slab(timer_slab, [this, gen](const error_code& e) {
       if (e || gen != generation) return;
       start_connect();
-    });
+    }));
     backoff = std::min(backoff * 2, seconds_to_ns(cfg.reconnect_max_s));
   }
 
   // ---- receiving ----
 
   void start_read(std::uint64_t gen) {
-    socket.async_read_some(asio::buffer(rx), [this, gen](const error_code& e, std::size_t n) {
-      if (gen != generation || phase == Phase::kStopped) return;
-      if (e) {
-        fail("read", e == asio::error::eof ? std::string("peer closed the connection") : e.message(), true);
-        return;
-      }
-      on_bytes(std::span<const std::uint8_t>(rx.data(), n), gen);
-      if (gen == generation) start_read(gen);
-    });
+    socket.async_read_some(
+        asio::buffer(rx), with_slab(read_slab, [this, gen](const error_code& e, std::size_t n) {
+          if (gen != generation || phase == Phase::kStopped) return;
+          if (e) {
+            fail("read", e == asio::error::eof ? std::string("peer closed the connection") : e.message(),
+                 true);
+            return;
+          }
+          on_bytes(std::span<const std::uint8_t>(rx.data(), n), gen);
+          if (gen == generation) start_read(gen);
+        }));
   }
 
   void on_bytes(std::span<const std::uint8_t> chunk, std::uint64_t gen) {
@@ -281,7 +363,7 @@ struct PxiLink::Impl {
 
   void schedule_heartbeat(std::uint64_t gen) {
     heartbeat_timer.expires_after(seconds_to_ns(cfg.heartbeat_period_s));
-    heartbeat_timer.async_wait([this, gen](const error_code& e) {
+    heartbeat_timer.async_wait(with_slab(heartbeat_slab, [this, gen](const error_code& e) {
       if (e || gen != generation || phase != Phase::kConnected) return;
       const std::uint64_t now = PxiLink::now_ns();
       if (now - last_rx_ns > static_cast<std::uint64_t>(cfg.heartbeat_timeout_s * 1e9)) {
@@ -294,14 +376,14 @@ struct PxiLink::Impl {
       hb.echo_timestamp_ns = last_rx_timestamp_ns;
       send(hb);
       schedule_heartbeat(gen);
-    });
+    }));
   }
 
   // ---- commands from the control thread ----
 
   void start_wake_wait() {
     wake.async_read_some(asio::buffer(&wake_value, sizeof(wake_value)),
-                         [this](const error_code& e, std::size_t) {
+                         with_slab(wake_slab, [this](const error_code& e, std::size_t) {
                            if (e) {
                              if (e != asio::error::operation_aborted && phase != Phase::kStopped) {
                                spdlog::error("pxi link: eventfd read: {}", e.message());
@@ -310,7 +392,7 @@ struct PxiLink::Impl {
                            }
                            drain_commands();
                            start_wake_wait();
-                         });
+                         }));
   }
 
   void drop_queued(std::atomic<std::uint64_t>& counter) {
@@ -397,7 +479,7 @@ struct PxiLink::Impl {
     writing = true;
     const std::uint64_t gen = generation;
     asio::async_write(socket, asio::buffer(tx_inflight.data(), n),
-                      [this, gen](const error_code& e, std::size_t) {
+                      with_slab(write_slab, [this, gen](const error_code& e, std::size_t) {
                         writing = false;
                         if (gen != generation) return;
                         if (e) {
@@ -405,7 +487,7 @@ struct PxiLink::Impl {
                           return;
                         }
                         start_write();
-                      });
+                      }));
   }
 
   // ---- stop ----
@@ -426,7 +508,7 @@ struct PxiLink::Impl {
     timer.cancel();
     heartbeat_timer.cancel();
     stop_timer.expires_after(std::chrono::milliseconds(200));  // bound on flushing the hold
-    stop_timer.async_wait([this](const error_code&) { finish_stop(); });
+    stop_timer.async_wait(with_slab(stop_slab, [this](const error_code&) { finish_stop(); }));
     if (!writing) finish_stop();
   }
 
@@ -443,6 +525,8 @@ struct PxiLink::Impl {
   LinkConfig cfg;
   int joints;
   Options opts;
+  // Declared before io: the io_context's destructor returns pending handlers' memory to them.
+  HandlerSlab read_slab, write_slab, wake_slab, heartbeat_slab, timer_slab, stop_slab;
   asio::io_context io;
   tcp::socket socket;
   asio::steady_timer timer;            ///< connect / handshake timeout, back-off

@@ -16,6 +16,10 @@
 // exponential back-off from link.reconnect_min_s doubling up to link.reconnect_max_s (reset
 // by a completed handshake).
 //
+// Allocation: after the connection is up, the link thread makes no heap allocation (Asio
+// operations use fixed per-operation handler memory; tests/integration/pxi_link_alloc_test.cpp
+// counts it). Connecting, failures and logging may allocate.
+//
 // Stale commands are never replayed:
 //  - every command names the PXI session id and joint-state sequence it was computed from
 //    (copy them from the MeasuredJointState you used); the link drops a command whose session is
