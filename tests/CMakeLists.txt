@@ -52,3 +52,7 @@ foreach(script ${PROXGUARD_CLI_TESTS})
   add_test(NAME cli.${name} COMMAND bash ${script} $<TARGET_FILE:proxguard> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
   set_tests_properties(cli.${name} PROPERTIES LABELS cli ENVIRONMENT "PROXGUARD_DATA=${PROXGUARD_DATA_DEFAULT}")
 endforeach()
+
+if(PROXGUARD_BUILD_FUZZERS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/CMakeLists.txt)
+  add_subdirectory(fuzz)
+endif()
