@@ -442,6 +442,15 @@ struct PxiLink::Impl {
       if (seq != 0) {
         bump(link.counters_.commands_sent);
         link.counters_.last_command_sequence.store(seq, std::memory_order_relaxed);
+        // The write was started (Asio writes speculatively at once when no write is in
+        // flight): record the send time for the deadline monitor.
+        PxiSentRecord rec;
+        rec.command_sequence = seq;
+        rec.state_sequence = c.state_sequence;
+        rec.created_ns = c.created_ns;
+        rec.source_timestamp_ns = c.source_timestamp_ns;
+        rec.sent_ns = PxiLink::now_ns();
+        if (!link.sent_.try_push(rec)) bump(link.counters_.sent_records_dropped);
       }
     }
   }
@@ -556,7 +565,7 @@ struct PxiLink::Impl {
 PxiLink::PxiLink(const LinkConfig& config, int num_joints) : PxiLink(config, num_joints, Options{}) {}
 
 PxiLink::PxiLink(const LinkConfig& config, int num_joints, Options options)
-    : commands_(options.command_ring_capacity) {
+    : commands_(options.command_ring_capacity), sent_(options.sent_ring_capacity) {
   if (num_joints < 1 || num_joints > kMaxJoints) {
     throw ConfigError("PxiLink: " + std::to_string(num_joints) + " joints: must be 1.." +
                       std::to_string(kMaxJoints));
@@ -643,6 +652,7 @@ PxiLinkCounters PxiLink::counters() const {
   c.commands_dropped_invalid = counters_.commands_dropped_invalid.load(r);
   c.holds_sent = counters_.holds_sent.load(r);
   c.last_command_sequence = counters_.last_command_sequence.load(r);
+  c.sent_records_dropped = counters_.sent_records_dropped.load(r);
   for (std::size_t k = 0; k < c.decode_errors.size(); ++k)
     c.decode_errors[k] = counters_.decode_errors[k].load(r);
   if (c.connects > 0) c.last_peer = impl_->peer_text;

@@ -79,6 +79,16 @@ struct PxiLinkCommand {
   std::array<double, kMaxJoints> velocity_rad_s{};
 };
 
+/// One command handed to the socket (PxiLink::pop_sent), for the deadline monitor: host receipt
+/// of the sensor frame (source_timestamp_ns) -> command written (sent_ns), all PxiLink::now_ns().
+struct PxiSentRecord {
+  std::uint32_t command_sequence = 0;  ///< header sequence of the command frame
+  std::uint32_t state_sequence = 0;    ///< PXI joint state it was computed from
+  std::uint64_t created_ns = 0;
+  std::uint64_t source_timestamp_ns = 0;
+  std::uint64_t sent_ns = 0;
+};
+
 /// Plain copy of the counters (PxiLink::counters()).
 struct PxiLinkCounters {
   bool connected = false;
@@ -108,6 +118,7 @@ struct PxiLinkCounters {
   std::uint64_t commands_dropped_invalid = 0;  ///< wrong joint count
   std::uint64_t holds_sent = 0;
   std::uint32_t last_command_sequence = 0;  ///< header sequence of the last command sent
+  std::uint64_t sent_records_dropped = 0;   ///< PxiSentRecord ring full (nobody pops it)
   std::array<std::uint64_t, kPxiDecodeStatusCount> decode_errors{};  ///< indexed by PxiDecodeStatus
   std::string
       last_peer;  ///< "address:port" of the last connected peer (always the configured one), empty if none
@@ -118,6 +129,7 @@ class PxiLink {
   struct Options {
     double command_max_age_s = 1.0 / 30.0;   ///< drop commands older than one control cycle
     std::size_t command_ring_capacity = 16;  ///< power of two
+    std::size_t sent_ring_capacity = 64;     ///< power of two (PxiSentRecord ring)
   };
 
   /// Validates the peer address (throws ConfigError naming link.pxi.host) and preallocates
@@ -139,6 +151,10 @@ class PxiLink {
   bool submit(const PxiLinkCommand& command) noexcept;
   /// Control thread only (same producer as submit). Queues a hold message. Real-time safe.
   bool request_hold(PxiHoldReason reason) noexcept;
+
+  /// One consumer thread (the deadline monitor): the next record of a command handed to the
+  /// socket, false when none. Records are dropped (counted) while nobody pops. Real-time safe.
+  bool pop_sent(PxiSentRecord& out) noexcept { return sent_.try_pop(out); }
 
   /// Latest measured joint state (any thread; LatestValue::read for a consistent snapshot).
   [[nodiscard]] const LatestValue<MeasuredJointState>& joint_state() const noexcept { return state_; }
@@ -167,7 +183,8 @@ class PxiLink {
   std::atomic<bool> connected_{false};
   std::atomic<std::uint32_t> session_id_{0};
   SpscRing<PxiLinkCommand> commands_;
-  int wake_fd_ = -1;  ///< eventfd: submit() -> link thread
+  SpscRing<PxiSentRecord> sent_;  ///< link thread -> monitor thread
+  int wake_fd_ = -1;              ///< eventfd: submit() -> link thread
 
   // Counters: written by the link thread (relaxed increments: they are statistics, nothing is
   // ordered by them), except commands_submitted / dropped_ring_full (producer thread).
@@ -178,7 +195,7 @@ class PxiLink {
         io_errors{0}, frames_rx{0}, frames_tx{0}, states_rx{0}, states_wrong_session{0}, sequence_gaps{0},
         commands_submitted{0}, commands_sent{0}, commands_dropped_ring_full{0},
         commands_dropped_disconnected{0}, commands_dropped_stale_session{0}, commands_dropped_too_old{0},
-        commands_dropped_invalid{0}, holds_sent{0};
+        commands_dropped_invalid{0}, holds_sent{0}, sent_records_dropped{0};
     std::atomic<std::uint32_t> last_command_sequence{0};
     std::array<std::atomic<std::uint64_t>, kPxiDecodeStatusCount> decode_errors{};
   };

@@ -3,7 +3,9 @@
 // reports the disconnect, reconnects, drops the stale commands and the first command after the
 // reconnect is built on (and accepted against) a joint state of the new session; faults
 // (corruption, wrong version, delayed replies, a silent peer, NaN states) are counted and survived.
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 
 #include "pxi_sim_process.hpp"
@@ -62,6 +64,24 @@ TEST(PxiLinkIntegration, CommandsFlowAndTheArmMovesTowardsTheTarget) {
   EXPECT_GT(c.states_rx, 50U);  // >= 100 Hz for 1.5 s
   EXPECT_EQ(c.sequence_gaps, 0U);
   EXPECT_GT(c.last_rtt_ns, 0U) << "heartbeats are echoed";
+
+  // Every command sent left a record for the deadline monitor, in order, with sane times.
+  PxiSentRecord rec;
+  std::uint32_t last_seq = 0;
+  std::uint64_t records = 0;
+  std::uint64_t max_submit_to_send_ns = 0;
+  while (link.pop_sent(rec)) {
+    EXPECT_GT(rec.command_sequence, last_seq);
+    EXPECT_GE(rec.sent_ns, rec.created_ns);
+    max_submit_to_send_ns = std::max(max_submit_to_send_ns, rec.sent_ns - rec.created_ns);
+    last_seq = rec.command_sequence;
+    ++records;
+  }
+  EXPECT_EQ(records + c.sent_records_dropped, c.commands_sent);
+  std::printf(
+      "figures: %llu commands, submit->socket max %.3f ms, heartbeat round trip last %.3f ms max %.3f ms\n",
+      static_cast<unsigned long long>(c.commands_sent), static_cast<double>(max_submit_to_send_ns) * 1e-6,
+      static_cast<double>(c.last_rtt_ns) * 1e-6, static_cast<double>(c.max_rtt_ns) * 1e-6);
   for (std::size_t k = 2; k < c.decode_errors.size(); ++k) EXPECT_EQ(c.decode_errors[k], 0U) << k;
   EXPECT_EQ(c.last_peer, "127.0.0.1:" + std::to_string(sim.port()));
   EXPECT_EQ(sim.terminate(), 0) << "SIGTERM must exit 0";
