@@ -159,6 +159,20 @@ TEST(PxiLinkIntegration, CorruptFramesAreCountedAndTheStreamResynchronises) {
   EXPECT_GT(c.sequence_gaps, 0U) << "rejected frames show up as sequence gaps";
 }
 
+TEST(PxiLinkIntegration, DroppedConnectionsAreReconnectedWithBackoff) {
+  test::TempDir dir;
+  SimProcess sim(dir, 0, {"--fault", "drop-after=30"});  // ~0.3 s of joint states per connection
+  ASSERT_TRUE(sim.started());
+  LinkThread lt(link_config(sim.port()));
+  PxiLink& link = lt.link();
+  ASSERT_TRUE(wait_until([&] { return link.counters().reconnects >= 3; }, 10000ms));
+  const auto c = link.counters();
+  EXPECT_GE(c.disconnects, 3U);
+  EXPECT_GE(c.io_errors, 3U);
+  EXPECT_GT(c.states_rx, 3U * 20U);
+  EXPECT_EQ(c.handshake_failures, 0U);
+}
+
 TEST(PxiLinkIntegration, WrongProtocolVersionNeverConnects) {
   test::TempDir dir;
   SimProcess sim(dir, 0, {"--fault", "version=2"});
