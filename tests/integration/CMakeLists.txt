@@ -1,7 +1,7 @@
 # Integration tests: GoogleTest executables that spawn the real tools (proxguard-pxi-sim, ...)
 # as separate processes over loopback TCP. Label: integration.
 if(TARGET proxguard_runtime AND TARGET proxguard-pxi-sim)
-  foreach(name pxi_link_integration_test pxi_link_alloc_test)
+  foreach(name pxi_link_integration_test pxi_link_alloc_test pxi_sim_test)
     add_executable(${name} ${name}.cpp)
     target_link_libraries(${name} PRIVATE proxguard::runtime GTest::gtest_main)
     target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
