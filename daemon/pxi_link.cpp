@@ -257,6 +257,7 @@ struct PxiLink::Impl {
     heartbeat_timer.cancel();
     decoder.reset();
     tx_pending_size = 0;
+    writing = false;  // the closed socket's write completes as aborted and is ignored (generation)
     drop_queued(link.counters_.commands_dropped_disconnected);
     phase = Phase::kBackoff;
     const std::uint64_t gen = generation;
@@ -489,8 +490,8 @@ struct PxiLink::Impl {
     const std::uint64_t gen = generation;
     asio::async_write(socket, asio::buffer(tx_inflight.data(), n),
                       with_slab(write_slab, [this, gen](const error_code& e, std::size_t) {
+                        if (gen != generation) return;  // a write of a closed connection: touch nothing
                         writing = false;
-                        if (gen != generation) return;
                         if (e) {
                           fail("write", e.message(), true);
                           return;
