@@ -61,3 +61,7 @@ if(TARGET recording_test)
   add_dependencies(recording_test fakenect_probe)
   target_compile_definitions(recording_test PRIVATE PROXGUARD_FAKENECT_PROBE="$<TARGET_FILE:fakenect_probe>")
 endif()
+
+if(PROXGUARD_BUILD_FUZZERS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/CMakeLists.txt)
+  add_subdirectory(fuzz)
+endif()
