@@ -11,6 +11,7 @@
 #include <initializer_list>
 #include <limits>
 #include <numbers>
+#include <random>
 
 #include "proxguard/error.hpp"
 
@@ -238,7 +239,9 @@ bool add_robot(Scene& scene, const RobotModel& model, const LinkFrames& frames) 
 // Renderer
 
 DepthRenderer::DepthRenderer(const CameraConfig& camera, int width, int height, const RenderOptions& options)
-    : width_(width), height_(height), options_(options), rng_(options.seed) {
+    : width_(width), height_(height), options_(options) {
+  reseed(options.seed);
+  build_encoder();
   if (width <= 0 || height <= 0 || width > 4096 || height > 4096)
     throw ConfigError("DepthRenderer: image size " + std::to_string(width) + "x" + std::to_string(height) +
                       ": must be 1..4096 in each direction");
@@ -295,16 +298,20 @@ void DepthRenderer::cast(const Scene& scene, const Iso3& pose) {
         r1 = std::min(r1, static_cast<int>(std::ceil(ay_ * std::tan(ay + sy) + by_)));
       }
     }
+    const Vec3 col_x = rot.col(0);
     for (int r = r0; r <= r1; ++r) {
+      const Vec3 row_base = rot.col(1) * ty_[static_cast<std::size_t>(r)] + rot.col(2);
       for (int col = c0; col <= c1; ++col) {
-        const Vec3 d = rot * Vec3(tx_[static_cast<std::size_t>(col)], ty_[static_cast<std::size_t>(r)], 1.0);
+        const Vec3 d = row_base + col_x * tx_[static_cast<std::size_t>(col)];
         const Hit h = intersect(d);
         const std::size_t i =
             static_cast<std::size_t>(r) * static_cast<std::size_t>(width_) + static_cast<std::size_t>(col);
         if (h.t < z_[i] && h.t <= max_range) {
           z_[i] = h.t;
-          const double nn = h.normal.norm();
-          cos_[i] = nn > 0.0 ? static_cast<float>(std::abs(h.normal.dot(d)) / (nn * d.norm())) : 1.0f;
+          if (need_cos_) {
+            const double nn2 = h.normal.squaredNorm() * d.squaredNorm();
+            cos_[i] = nn2 > 0.0 ? static_cast<float>(std::abs(h.normal.dot(d)) / std::sqrt(nn2)) : 1.0f;
+          }
         }
       }
     }
@@ -338,18 +345,22 @@ void DepthRenderer::cast(const Scene& scene, const Iso3& pose) {
 }
 
 void DepthRenderer::render_depth(const Scene& scene, const Iso3& sensor_pose_in_base, float* depth_m_out) {
+  need_cos_ = false;
   cast(scene, sensor_pose_in_base);
+  need_cos_ = true;
   for (std::size_t i = 0; i < z_.size(); ++i)
     depth_m_out[i] = z_[i] < kInf ? static_cast<float>(z_[i]) : std::numeric_limits<float>::quiet_NaN();
 }
 
 void DepthRenderer::render(const Scene& scene, const Iso3& sensor_pose_in_base, std::uint16_t* raw_out) {
+  need_cos_ = options_.grazing_max_deg < 90.0;
   cast(scene, sensor_pose_in_base);
   const float cos_min = static_cast<float>(std::cos(options_.grazing_max_deg * std::numbers::pi / 180.0));
-  std::normal_distribution<double> gauss(0.0, 1.0);
-  std::uniform_real_distribution<double> uni(0.0, 1.0);
   const bool noisy = options_.noise_sigma_m > 0.0;
   const bool dropouts = options_.dropout_probability > 0.0;
+  // Dropout test on the top 53 bits of the generator: u < p  <=>  bits < p * 2^53.
+  const auto drop_below =
+      static_cast<std::uint64_t>(std::clamp(options_.dropout_probability, 0.0, 1.0) * 9007199254740992.0);
   for (std::size_t i = 0; i < z_.size(); ++i) {
     double z = z_[i];
     if (!(z < kInf) || z < options_.min_range_m || z > options_.max_range_m || cos_[i] < cos_min) {
@@ -358,14 +369,70 @@ void DepthRenderer::render(const Scene& scene, const Iso3& sensor_pose_in_base, 
     }
     if (noisy) {
       const double sigma = options_.noise_quadratic ? options_.noise_sigma_m * z * z : options_.noise_sigma_m;
-      z += sigma * gauss(rng_);
+      z += sigma * gauss_[static_cast<std::size_t>(next_random() >> (64 - kGaussBits))];
     }
-    if (dropouts && uni(rng_) < options_.dropout_probability) {
+    if (dropouts && (next_random() >> 11) < drop_below) {
       raw_out[i] = kKinectNoReading;
       continue;
     }
-    raw_out[i] = kinect_raw_from_depth_m(z);
+    raw_out[i] = encode(z);
   }
+}
+
+std::uint16_t DepthRenderer::encode(double z) const {
+  // Same result as kinect_raw_from_depth_m (boundaries found by bisection on it), without atan.
+  if (!(z >= raw_boundary_m_[0]) || !(z < kEncodeTableMaxM)) return kinect_raw_from_depth_m(z);
+  const auto c = static_cast<std::size_t>((z - raw_boundary_m_[0]) * kEncodeCellsPerMetre);
+  std::size_t k = encode_start_[c];
+  while (k < 2047 && z >= raw_boundary_m_[k + 1]) ++k;
+  return static_cast<std::uint16_t>(k);
+}
+
+void DepthRenderer::build_encoder() {
+  // raw_boundary_m_[k] = smallest depth that encodes to raw >= k, for k = 0..2047, found by
+  // bisection on kinect_raw_from_depth_m itself so the table agrees with it exactly. The tan
+  // fit saturates at raw ~1093 (z -> infinity), so boundaries above what 60 m encodes to stay
+  // at 60 m (never reached by the table, which ends at kEncodeTableMaxM).
+  auto raw_at = [](double z) {
+    const std::uint16_t r = kinect_raw_from_depth_m(z);
+    return r == kKinectNoReading ? -1 : static_cast<int>(r);  // only near depths give no reading
+  };
+  raw_boundary_m_.resize(2048);
+  for (int k = 0; k < 2048; ++k) {
+    double lo = 0.05, hi = 60.0;
+    for (int it = 0; it < 200; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      if (mid <= lo || mid >= hi) break;
+      (raw_at(mid) >= k ? hi : lo) = mid;
+    }
+    raw_boundary_m_[static_cast<std::size_t>(k)] = hi;
+  }
+  const double span = kEncodeTableMaxM - raw_boundary_m_[0];
+  encode_start_.resize(static_cast<std::size_t>(span * kEncodeCellsPerMetre) + 1);
+  std::size_t k = 0;
+  for (std::size_t c = 0; c < encode_start_.size(); ++c) {
+    const double z0 = raw_boundary_m_[0] + static_cast<double>(c) / kEncodeCellsPerMetre;
+    while (k < 2047 && z0 >= raw_boundary_m_[k + 1]) ++k;
+    encode_start_[c] = static_cast<std::uint16_t>(k);
+  }
+}
+
+void DepthRenderer::reseed(std::uint64_t seed) {
+  // Standard normal samples drawn once from the seed (std::normal_distribution on mt19937_64),
+  // then indexed by a xorshift generator per pixel: cheap and reproducible.
+  std::mt19937_64 mt(seed);
+  std::normal_distribution<double> g(0.0, 1.0);
+  gauss_.resize(std::size_t{1} << kGaussBits);
+  for (double& v : gauss_) v = g(mt);
+  state_ = mt() | 1u;
+}
+
+std::uint64_t DepthRenderer::next_random() {
+  // xorshift64* (Marsaglia's xorshift with a multiplicative output scramble).
+  state_ ^= state_ >> 12;
+  state_ ^= state_ << 25;
+  state_ ^= state_ >> 27;
+  return state_ * 2685821657736338717ULL;
 }
 
 // ---------------------------------------------------------------------------------------------

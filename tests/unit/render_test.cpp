@@ -54,6 +54,24 @@ TEST(KinectEncoding, HandValuesAndRoundTrip) {
   }
 }
 
+TEST(Renderer, TableEncoderEqualsExactEncoder) {
+  const DepthRenderer r(paper_camera(), 4, 4);
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> u(0.2, 14.0);
+  for (int i = 0; i < 200000; ++i) {
+    const double z = u(rng);
+    ASSERT_EQ(r.encode_depth(z), kinect_raw_from_depth_m(z)) << z;
+  }
+  // Exactly at and next to quantisation boundaries.
+  for (int raw = 1; raw < 1080; raw += 7) {
+    const double zb = 0.1236 * std::tan((raw - 0.5) / 2842.5 + 1.1863);
+    for (const double z : {std::nextafter(zb, 0.0), zb, std::nextafter(zb, 100.0)})
+      ASSERT_EQ(r.encode_depth(z), kinect_raw_from_depth_m(z)) << z;
+  }
+  EXPECT_EQ(r.encode_depth(0.1), kKinectNoReading);
+  EXPECT_EQ(r.encode_depth(std::nan("")), kKinectNoReading);
+}
+
 TEST(Renderer, SphereOnAxisHandComputed) {
   RenderOptions no_grazing;
   no_grazing.grazing_max_deg = 90.0;  // keep the silhouette's grazing rim for the count

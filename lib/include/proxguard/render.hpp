@@ -9,7 +9,6 @@
 
 #include <array>
 #include <cstdint>
-#include <random>
 #include <vector>
 
 #include "proxguard/config.hpp"
@@ -114,6 +113,9 @@ class DepthRenderer {
   /// noise, no quantisation, no grazing or range dropouts. Real-time safe.
   void render_depth(const Scene& scene, const Iso3& sensor_pose_in_base, float* depth_m_out);
 
+  /// The renderer's table-driven encoder (exactly kinect_raw_from_depth_m, faster). Real-time safe.
+  [[nodiscard]] std::uint16_t encode_depth(double z_m) const { return encode(z_m); }
+
   /// Ray direction (z = 1) of a pixel in the sensor frame. Real-time safe.
   [[nodiscard]] Vec3 ray(int col, int row) const {
     return Vec3(tx_[static_cast<std::size_t>(col)], ty_[static_cast<std::size_t>(row)], 1.0);
@@ -123,7 +125,9 @@ class DepthRenderer {
     return Eigen::Vector2d(ax_ * p_sensor.x() / p_sensor.z() + bx_, ay_ * p_sensor.y() / p_sensor.z() + by_);
   }
 
-  void reseed(std::uint64_t seed) { rng_.seed(seed); }
+  /// Restart the noise/dropout sequence from `seed`. Allocates the noise table on first use
+  /// only (construction does it); real-time safe afterwards.
+  void reseed(std::uint64_t seed);
   [[nodiscard]] int width() const { return width_; }
   [[nodiscard]] int height() const { return height_; }
   [[nodiscard]] const RenderOptions& options() const { return options_; }
@@ -139,7 +143,17 @@ class DepthRenderer {
   std::vector<double> tx_, ty_;
   std::vector<double> z_;   // nearest hit, z depth
   std::vector<float> cos_;  // |cos| between ray and surface normal at the hit
-  std::mt19937_64 rng_;
+  std::uint64_t next_random();
+  [[nodiscard]] std::uint16_t encode(double z) const;
+  void build_encoder();
+  static constexpr double kEncodeCellsPerMetre = 4000.0;  // 0.25 mm cells
+  static constexpr double kEncodeTableMaxM = 12.0;        // beyond: the exact function
+  std::vector<double> raw_boundary_m_;                    // 2048 quantisation boundaries
+  std::vector<std::uint16_t> encode_start_;               // first raw of each cell
+  static constexpr int kGaussBits = 16;
+  std::vector<double> gauss_;  // 2^16 standard normal samples
+  std::uint64_t state_ = 1;
+  bool need_cos_ = true;
 };
 
 // ---------------------------------------------------------------------------------------------
