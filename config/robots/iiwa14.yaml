@@ -54,12 +54,12 @@ cylinders:
   - name: upper_arm
     attached_link: 2
     covered_links: [2, 3]
-    radius_m: 0.150
+    radius_m: 0.150   # computed minimal radius 0.075 m; 0.15 as on SS-Arm I (margin)
     repulsive_joints: [1, 2]
   - name: lower_arm
     attached_link: 4
     covered_links: [4, 7]
-    radius_m: 0.220
+    radius_m: 0.280   # Section 2.2 rule: minimal radius over the joint ranges (computed 0.276 m)
     repulsive_joints: [3, 4]
 
 # No VSJ on the iiwa; joint 2 (A2) is used so that eqs. 4-5 run unchanged. A2's axis is the

@@ -56,13 +56,13 @@ cylinders:
   - name: upper_arm
     attached_link: 2
     covered_links: [2, 3]
-    radius_m: 0.130
+    radius_m: 0.155   # Section 2.2 rule: minimal radius over the joint ranges (computed 0.153 m)
     offset: {xyz: [0, 0, 0], rpy: [pi/2, 0, 0]}
     repulsive_joints: [1, 2]
   - name: lower_arm
     attached_link: 4
     covered_links: [4, 7]
-    radius_m: 0.200
+    radius_m: 0.315   # computed minimal radius 0.314 m (the wrist offset and hand swing wide)
     offset: {xyz: [-0.04125, 0, 0], rpy: [-pi/2, 0, 0]}
     repulsive_joints: [3, 4]
 

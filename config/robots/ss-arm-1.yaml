@@ -75,6 +75,8 @@ capsules:
 # along the forearm, so no offset is needed. length_m (optional) overrides the length computed at
 # home as the sum of the covered link lengths (here 0.32 m and 0.40 m). repulsive_joints are the
 # 1-based joints whose pseudo-inverse moves the cylinder in eq. 3 (q1 = (t1, t2), q2 = (t3, t4)).
+# With the assumed capsules, minimal_cylinder_radius() gives 0.080 m and 0.247 m over the joint
+# ranges, inside the paper's 0.150 m and 0.250 m (robot_test checks this for every robot).
 cylinders:
   - name: upper_arm
     attached_link: 2

@@ -194,6 +194,8 @@ TEST_P(ShippedRobot, CylinderFramesAndRadius) {
     // capsule end point lies within it (radially).
     const double r = minimal_cylinder_radius(m, k, 300, 7);
     EXPECT_GT(r, 0.0);
+    // Section 2.2: the configured radius contains the covered links at any configuration.
+    EXPECT_LE(minimal_cylinder_radius(m, k, 2000, 8), c.radius_m) << GetParam() << " " << c.name;
     const Iso3 inv = cf.inverse();
     for (int i = 0; i < m.num_capsules; ++i) {
       const CapsuleSpec& cap = m.capsules[static_cast<std::size_t>(i)];
