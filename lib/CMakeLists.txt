@@ -7,11 +7,14 @@ target_include_directories(proxguard_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(proxguard_core PUBLIC Eigen3::Eigen yaml-cpp spdlog::spdlog
-                      PRIVATE PkgConfig::LIBPNG PkgConfig::LIBHWY)
+                      PRIVATE PkgConfig::LIBPNG)
 target_compile_features(proxguard_core PUBLIC cxx_std_20)
 proxguard_setup_target(proxguard_core)
 # The scalar reference and the SIMD classification pass must round identically (labels are
 # compared bit for bit): no contraction of a*b+c into FMA anywhere in the library.
 target_compile_options(proxguard_core PRIVATE -ffp-contract=off)
+# Highway is used header-only (classify_simd.cpp dispatches itself): linking libhwy.so would
+# run its load-time RDTSCP, which valgrind cannot execute.
+target_include_directories(proxguard_core SYSTEM PRIVATE ${LIBHWY_INCLUDE_DIRS})
 # Highway's foreach_target.h re-includes classify_simd.cpp by a path relative to the include path.
 target_include_directories(proxguard_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

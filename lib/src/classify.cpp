@@ -20,7 +20,8 @@ Classifier::Classifier(const Camera& camera, int sensor_width, int sensor_height
       lut_(gate),
       width_(0),
       height_(0),
-      num_cylinders_(num_cylinders) {
+      num_cylinders_(num_cylinders),
+      simd_target_(detail::best_simd_target()) {
   if (num_cylinders < 1 || num_cylinders > kMaxCylinders) {
     throw ConfigError("robot cylinders: " + std::to_string(num_cylinders) + " cylinders: must be 1.." +
                       std::to_string(kMaxCylinders));
@@ -122,7 +123,7 @@ ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, co
   detail::FrameAccum acc;
   if (raw == nullptr) decode_depth_m(metres, sensor_width_, sensor_height_, gate_, decimate_, depth_.data());
   if (impl == ClassifyImpl::kSimd) {
-    detail::classify_simd(a, acc);
+    detail::classify_simd(a, acc, simd_target_);
   } else {
     detail::classify_scalar_rows(a, acc);
   }
@@ -160,6 +161,15 @@ ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, co
     }
   }
   return ClassifyStatus::kOk;
+}
+
+const char* Classifier::simd_target() const noexcept { return detail::simd_target_name(simd_target_); }
+
+bool Classifier::set_simd_target(const std::string& name) {
+  const int t = name.empty() ? detail::best_simd_target() : detail::find_simd_target(name);
+  if (t < 0) return false;
+  simd_target_ = t;
+  return true;
 }
 
 void Classifier::base_points(const Iso3& base_from_sensor, std::span<float> xyz) const noexcept {

@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <string>
 
 #include "proxguard/depth.hpp"
 #include "proxguard/force_law.hpp"
@@ -190,7 +191,13 @@ inline void classify_scalar_rows(const KernelArgs& a, FrameAccum& acc) noexcept 
   }
 }
 
-/// SIMD pass (classify_simd.cpp): decode (when a.raw) + classify every row, dispatched.
-void classify_simd(const KernelArgs& a, FrameAccum& acc) noexcept;
+/// SIMD pass (classify_simd.cpp): decode (when a.raw) + classify every row with compiled
+/// target `target` (an index from best_simd_target() / find_simd_target()).
+void classify_simd(const KernelArgs& a, FrameAccum& acc, int target) noexcept;
+/// Index of the best compiled target this CPU supports (CPUID). Real-time safe.
+int best_simd_target() noexcept;
+/// Index of the named target when compiled and supported, else -1.
+int find_simd_target(const std::string& name) noexcept;
+const char* simd_target_name(int target) noexcept;
 
 }  // namespace proxguard::detail

@@ -1,6 +1,10 @@
-// SIMD classification pass (Section 2.3, Tables 1-2, eq. 1), Highway dynamic dispatch: this
-// file is compiled once per x86 target (SSSE3, SSE4, AVX2, AVX3) and the best one the CPU
-// supports is chosen at run time (valgrind reports no AVX-512, so it runs AVX2 there).
+// SIMD classification pass (Section 2.3, Tables 1-2, eq. 1) with Highway: this file is
+// compiled once per x86 target (foreach_target.h: SSSE3, SSE4, AVX2, AVX3 and the scalar
+// baseline) and the Classifier picks the best one the CPU supports at construction. The
+// dispatch is our own (CPUID via __builtin_cpu_supports, which also checks that the OS saves
+// the AVX/AVX-512 state) rather than HWY_DYNAMIC_DISPATCH: that needs libhwy.so, whose load-time
+// initialiser executes RDTSCP, which valgrind 3.19 cannot decode (SIGILL). The ops used here are
+// header-only, so nothing links libhwy. Under valgrind (no AVX-512 in its CPUID) AVX2 runs.
 // Structure of arrays, branch-free lanes, no allocation. Row by row: decode the raw row(s)
 // into the depth row (LUT gather, nearest-of-2x2 decimation), then classify that row while it
 // is in L1. Per pixel: p = d * (ray_x[c], ray_y[r], 1); per cylinder one affine transform,
@@ -27,7 +31,7 @@ using DU = hn::RebindToUnsigned<DF>;
 #if HWY_TARGET == HWY_SCALAR
 // Baseline x86-64 without SSSE3: Highway's HWY_SCALAR lacks the u16 repartitions used below;
 // the scalar reference is the same computation.
-void ClassifyRows(const KernelArgs& a, FrameAccum& acc) { classify_scalar_rows(a, acc); }
+void ClassifyRows(const KernelArgs& a, FrameAccum& acc) noexcept { classify_scalar_rows(a, acc); }
 #else
 void DecodeRow(const KernelArgs& a, int r, float* HWY_RESTRICT out) {
   const DF df;
@@ -256,7 +260,7 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
   }
 }
 
-void ClassifyRows(const KernelArgs& a, FrameAccum& acc) {
+void ClassifyRows(const KernelArgs& a, FrameAccum& acc) noexcept {
   switch (a.num_cyl) {
     case 1:
       ClassifyRowsK<1>(a, acc);
@@ -275,8 +279,6 @@ void ClassifyRows(const KernelArgs& a, FrameAccum& acc) {
 
 #endif  // HWY_TARGET == HWY_SCALAR
 
-const char* TargetName() { return hwy::TargetName(HWY_TARGET); }
-
 }  // namespace HWY_NAMESPACE
 }  // namespace proxguard::detail
 HWY_AFTER_NAMESPACE();
@@ -290,35 +292,84 @@ HWY_AFTER_NAMESPACE();
 namespace proxguard {
 namespace detail {
 
-HWY_EXPORT(ClassifyRows);
-HWY_EXPORT(TargetName);
+namespace {
 
-void classify_simd(const KernelArgs& a, FrameAccum& acc) noexcept {
-  HWY_DYNAMIC_DISPATCH(ClassifyRows)(a, acc);
+struct SimdTargetEntry {
+  const char* name;
+  bool (*supported)();
+  void (*run)(const KernelArgs&, FrameAccum&);
+};
+
+// Requirements as Highway 1.0.3 defines its x86 targets (hwy/targets.cc feature groups).
+bool has_ssse3() {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("ssse3") != 0;
+}
+bool has_sse4() {
+  return has_ssse3() && __builtin_cpu_supports("sse4.1") && __builtin_cpu_supports("sse4.2") &&
+         __builtin_cpu_supports("pclmul") && __builtin_cpu_supports("aes");
+}
+bool has_avx2() {
+  return has_sse4() && __builtin_cpu_supports("avx") && __builtin_cpu_supports("avx2") &&
+         __builtin_cpu_supports("bmi") && __builtin_cpu_supports("bmi2") && __builtin_cpu_supports("fma") &&
+         __builtin_cpu_supports("f16c") && __builtin_cpu_supports("lzcnt") && __builtin_cpu_supports("movbe");
+}
+bool has_avx3() {
+  return has_avx2() && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
+         __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512bw");
+}
+bool always() { return true; }
+
+/// Best first. Only targets foreach_target.h compiled (HWY_TARGETS) are listed.
+constexpr SimdTargetEntry kTargets[] = {
+#if HWY_TARGETS & HWY_AVX3
+    {"AVX3", has_avx3, N_AVX3::ClassifyRows},
+#endif
+#if HWY_TARGETS & HWY_AVX2
+    {"AVX2", has_avx2, N_AVX2::ClassifyRows},
+#endif
+#if HWY_TARGETS & HWY_SSE4
+    {"SSE4", has_sse4, N_SSE4::ClassifyRows},
+#endif
+#if HWY_TARGETS & HWY_SSSE3
+    {"SSSE3", has_ssse3, N_SSSE3::ClassifyRows},
+#endif
+    {"SCALAR", always, classify_scalar_rows},
+};
+constexpr int kNumTargets = static_cast<int>(sizeof(kTargets) / sizeof(kTargets[0]));
+
+}  // namespace
+
+int best_simd_target() noexcept {
+  for (int i = 0; i < kNumTargets; ++i) {
+    if (kTargets[i].supported()) return i;
+  }
+  return kNumTargets - 1;
+}
+
+int find_simd_target(const std::string& name) noexcept {
+  for (int i = 0; i < kNumTargets; ++i) {
+    if (name == kTargets[i].name && kTargets[i].supported()) return i;
+  }
+  return -1;
+}
+
+const char* simd_target_name(int target) noexcept { return kTargets[target].name; }
+
+void classify_simd(const KernelArgs& a, FrameAccum& acc, int target) noexcept {
+  kTargets[target].run(a, acc);
 }
 
 }  // namespace detail
 
-const char* simd_target_name() { return HWY_DYNAMIC_DISPATCH(detail::TargetName)(); }
+const char* simd_target_name() { return detail::simd_target_name(detail::best_simd_target()); }
 
 std::vector<std::string> simd_targets() {
   std::vector<std::string> names;
-  for (const std::int64_t t : hwy::SupportedAndGeneratedTargets()) names.emplace_back(hwy::TargetName(t));
-  return names;
-}
-
-bool simd_force_target(const std::string& name) {
-  hwy::SetSupportedTargetsForTest(0);  // back to what the CPU supports
-  hwy::GetChosenTarget().Update(hwy::SupportedTargets());
-  if (name.empty()) return true;
-  for (const std::int64_t t : hwy::SupportedAndGeneratedTargets()) {
-    if (name == hwy::TargetName(t)) {
-      hwy::SetSupportedTargetsForTest(t);
-      hwy::GetChosenTarget().Update(hwy::SupportedTargets());
-      return true;
-    }
+  for (const auto& t : detail::kTargets) {
+    if (t.supported()) names.emplace_back(t.name);
   }
-  return false;
+  return names;
 }
 
 }  // namespace proxguard

@@ -73,9 +73,21 @@ TEST(Pose, FixedAxisRollPitchYaw) {
   pose.xyz = Vec3(1.0, 2.0, 3.0);
   pose.rpy = Vec3(0.3, -0.2, 0.7);
   const Iso3 t = pose.isometry();
-  const auto rx = [](double a) { Mat3 m; m << 1, 0, 0, 0, std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a); return m; };
-  const auto ry = [](double a) { Mat3 m; m << std::cos(a), 0, std::sin(a), 0, 1, 0, -std::sin(a), 0, std::cos(a); return m; };
-  const auto rz = [](double a) { Mat3 m; m << std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a), 0, 0, 0, 1; return m; };
+  const auto rx = [](double a) {
+    Mat3 m;
+    m << 1, 0, 0, 0, std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a);
+    return m;
+  };
+  const auto ry = [](double a) {
+    Mat3 m;
+    m << std::cos(a), 0, std::sin(a), 0, 1, 0, -std::sin(a), 0, std::cos(a);
+    return m;
+  };
+  const auto rz = [](double a) {
+    Mat3 m;
+    m << std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a), 0, 0, 0, 1;
+    return m;
+  };
   EXPECT_TRUE(t.linear().isApprox(rz(0.7) * ry(-0.2) * rx(0.3), 1e-12));
   EXPECT_TRUE(t.translation().isApprox(pose.xyz));
   // Pure yaw of 90 deg maps x to y.
@@ -93,7 +105,8 @@ TEST(RealData, TumPngUnprojectsConsistentlyWithFx525) {
   cfg.cy = 239.5;
   const Camera cam(cfg, 640, 480, false);
   std::vector<float> m(img.samples.size());
-  decode_depth(img.samples.data(), 640, 480, DepthFormat::kTum, KinectDepthLut{}, DepthGate{0.1F, 20.0F}, false, m.data());
+  decode_depth(img.samples.data(), 640, 480, DepthFormat::kTum, KinectDepthLut{}, DepthGate{0.1F, 20.0F},
+               false, m.data());
   // Unprojecting then projecting with TUM's published intrinsics returns each pixel, and the
   // decoded depth equals value / 5000 m.
   int checked = 0;

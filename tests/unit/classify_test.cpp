@@ -65,10 +65,12 @@ TEST(Classify, HandComputedLabelsAndForces) {
   table.build(UnitLaw{}, 1.0);
   for (const ClassifyImpl impl : {ClassifyImpl::kScalar, ClassifyImpl::kSimd}) {
     ProximitySummary s;
-    ASSERT_EQ(cl.classify_m(depth, Iso3::Identity(), {&cyl, 1}, table, hand_params(Classification::kUnion), s, impl),
+    ASSERT_EQ(cl.classify_m(depth, Iso3::Identity(), {&cyl, 1}, table, hand_params(Classification::kUnion), s,
+                            impl),
               ClassifyStatus::kOk);
-    const std::vector<Label> expect = {Label::kManipulator, Label::kObstacle, Label::kIgnored, Label::kInvalid,
-                                       Label::kObstacle,    Label::kObstacle, Label::kInvalid, Label::kInvalid};
+    const std::vector<Label> expect = {Label::kManipulator, Label::kObstacle, Label::kIgnored,
+                                       Label::kInvalid,     Label::kObstacle, Label::kObstacle,
+                                       Label::kInvalid,     Label::kInvalid};
     ASSERT_EQ(std::vector<Label>(cl.labels().begin(), cl.labels().end()), expect);
     EXPECT_EQ(cl.deciding_cylinder()[0], 0);
     EXPECT_EQ(cl.deciding_cylinder()[1], 0);
@@ -119,14 +121,16 @@ TEST(Classify, PaperAndUnionDiffer) {
   table.build(UnitLaw{}, 1.0);
   for (const ClassifyImpl impl : {ClassifyImpl::kScalar, ClassifyImpl::kSimd}) {
     ProximitySummary su, sp;
-    ASSERT_EQ(cl.classify_m(depth, Iso3::Identity(), cyl, table, hand_params(Classification::kUnion), su, impl),
-              ClassifyStatus::kOk);
+    ASSERT_EQ(
+        cl.classify_m(depth, Iso3::Identity(), cyl, table, hand_params(Classification::kUnion), su, impl),
+        ClassifyStatus::kOk);
     EXPECT_EQ(cl.labels()[1], Label::kObstacle);
     EXPECT_EQ(cl.deciding_cylinder()[1], 0);
     EXPECT_EQ(cl.labels()[2], Label::kManipulator);
     EXPECT_EQ(cl.deciding_cylinder()[2], 1);
-    ASSERT_EQ(cl.classify_m(depth, Iso3::Identity(), cyl, table, hand_params(Classification::kPaper), sp, impl),
-              ClassifyStatus::kOk);
+    ASSERT_EQ(
+        cl.classify_m(depth, Iso3::Identity(), cyl, table, hand_params(Classification::kPaper), sp, impl),
+        ClassifyStatus::kOk);
     EXPECT_EQ(cl.labels()[0], Label::kManipulator);
     EXPECT_EQ(cl.labels()[1], Label::kIgnored);
     EXPECT_EQ(cl.deciding_cylinder()[1], kNoCylinder);
@@ -170,7 +174,8 @@ std::array<CylinderPose, 2> random_arm(std::mt19937& rng) {
   std::uniform_real_distribution<double> j(-0.1, 0.1);
   const auto pose = [&](Vec3 origin, Vec3 axis) {
     Iso3 sensor_from_cyl = Iso3::Identity();
-    sensor_from_cyl.linear() = Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), axis.normalized()).toRotationMatrix();
+    sensor_from_cyl.linear() =
+        Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), axis.normalized()).toRotationMatrix();
     sensor_from_cyl.translation() = origin;
     return sensor_from_cyl.inverse();
   };
@@ -181,8 +186,8 @@ std::array<CylinderPose, 2> random_arm(std::mt19937& rng) {
   return {CylinderPose{pose(o0, a0), 0.15, 0.6}, CylinderPose{pose(o1, a1), 0.25, 0.5}};
 }
 
-void expect_same(const Classifier& ref, const ProximitySummary& a, const Classifier& simd, const ProximitySummary& b,
-                 const std::string& what) {
+void expect_same(const Classifier& ref, const ProximitySummary& a, const Classifier& simd,
+                 const ProximitySummary& b, const std::string& what) {
   ASSERT_EQ(ref.pixels(), simd.pixels());
   std::size_t label_diff = 0, cyl_diff = 0, depth_diff = 0;
   for (std::size_t i = 0; i < ref.pixels(); ++i) {
@@ -208,23 +213,24 @@ void expect_same(const Classifier& ref, const ProximitySummary& a, const Classif
     const double scale = std::max(p.force_magnitude_sum, 1e-30);
     EXPECT_LE((p.force - q.force).norm(), 1e-5 * scale) << what << " cyl " << k;
     EXPECT_LE(std::abs(p.force_magnitude_sum - q.force_magnitude_sum), 1e-5 * scale) << what;
-    EXPECT_LE(std::abs(p.obstacle_area_m2 - q.obstacle_area_m2), 1e-5 * std::max(p.obstacle_area_m2, 1e-30)) << what;
-    EXPECT_LE((p.application_point - q.application_point).norm(), 1e-5 * (1.0 + p.application_point.norm())) << what;
-    EXPECT_LE((p.obstacle_centroid - q.obstacle_centroid).norm(), 1e-5 * (1.0 + p.obstacle_centroid.norm())) << what;
+    EXPECT_LE(std::abs(p.obstacle_area_m2 - q.obstacle_area_m2), 1e-5 * std::max(p.obstacle_area_m2, 1e-30))
+        << what;
+    EXPECT_LE((p.application_point - q.application_point).norm(), 1e-5 * (1.0 + p.application_point.norm()))
+        << what;
+    EXPECT_LE((p.obstacle_centroid - q.obstacle_centroid).norm(), 1e-5 * (1.0 + p.obstacle_centroid.norm()))
+        << what;
   }
 }
 
-class AllTargets : public ::testing::Test {
- protected:
-  void TearDown() override { simd_force_target(""); }
-};
-
-TEST_F(AllTargets, SimdEqualsScalarOnSeededRandomFrames) {
+TEST(AllTargets, SimdEqualsScalarOnSeededRandomFrames) {
   const std::vector<std::string> targets = simd_targets();
   ASSERT_FALSE(targets.empty());
   std::string names;
   for (const auto& t : targets) names += " " + t;
-  std::printf("SIMD targets compiled and supported:%s (dispatch picks %s)\n", names.c_str(), targets.front().c_str());
+  std::printf("SIMD targets compiled and supported:%s (dispatch picks %s)\n", names.c_str(),
+              simd_target_name());
+  EXPECT_EQ(targets.front(), simd_target_name());
+  EXPECT_EQ(targets.back(), "SCALAR");
   std::mt19937 rng(20240611);
   SigmoidForceLaw law;
   law.rho_m = 0.45;
@@ -249,15 +255,18 @@ TEST_F(AllTargets, SimdEqualsScalarOnSeededRandomFrames) {
         ClassifyParams p;
         p.semantics = sem;
         ProximitySummary a;
-        ASSERT_EQ(ref.classify(frame, Iso3::Identity(), arm, table, p, a, ClassifyImpl::kScalar), ClassifyStatus::kOk);
+        ASSERT_EQ(ref.classify(frame, Iso3::Identity(), arm, table, p, a, ClassifyImpl::kScalar),
+                  ClassifyStatus::kOk);
         obstacle_frames += a.cylinders[0].obstacle_points > 0 && a.cylinders[1].obstacle_points > 0;
         for (const std::string& t : targets) {
-          ASSERT_TRUE(simd_force_target(t));
-          ASSERT_EQ(std::string(simd_target_name()), t);
+          ASSERT_TRUE(simd.set_simd_target(t));
+          ASSERT_EQ(std::string(simd.simd_target()), t);
           ProximitySummary b;
-          ASSERT_EQ(simd.classify(frame, Iso3::Identity(), arm, table, p, b, ClassifyImpl::kSimd), ClassifyStatus::kOk);
+          ASSERT_EQ(simd.classify(frame, Iso3::Identity(), arm, table, p, b, ClassifyImpl::kSimd),
+                    ClassifyStatus::kOk);
           expect_same(ref, a, simd, b,
-                      t + (decimate ? " 320" : " 640") + (sem == Classification::kPaper ? " paper" : " union") +
+                      t + (decimate ? " 320" : " 640") +
+                          (sem == Classification::kPaper ? " paper" : " union") +
                           (fmt == DepthFormat::kKinect11 ? " kinect11" : " mm"));
         }
       }
@@ -266,7 +275,7 @@ TEST_F(AllTargets, SimdEqualsScalarOnSeededRandomFrames) {
   EXPECT_EQ(obstacle_frames, 8);  // every frame exercised both cylinders' force sums
 }
 
-TEST_F(AllTargets, OddWidthUsesScalarTail) {
+TEST(AllTargets, OddWidthUsesScalarTail) {
   std::mt19937 rng(5);
   CameraConfig cfg;
   const Camera cam(cfg, 250, 37, false);
@@ -281,8 +290,9 @@ TEST_F(AllTargets, OddWidthUsesScalarTail) {
   ProximitySummary a, b;
   ASSERT_EQ(ref.classify(frame, Iso3::Identity(), arm, table, ClassifyParams{}, a, ClassifyImpl::kScalar),
             ClassifyStatus::kOk);
+  EXPECT_FALSE(simd.set_simd_target("NEON"));
   for (const std::string& t : simd_targets()) {
-    ASSERT_TRUE(simd_force_target(t));
+    ASSERT_TRUE(simd.set_simd_target(t));
     ASSERT_EQ(simd.classify(frame, Iso3::Identity(), arm, table, ClassifyParams{}, b, ClassifyImpl::kSimd),
               ClassifyStatus::kOk);
     expect_same(ref, a, simd, b, t + " 250x37");
@@ -307,8 +317,10 @@ void real_frame_check(const std::filesystem::path& file) {
       ClassifyParams p;
       p.semantics = sem;
       ProximitySummary a, b;
-      ASSERT_EQ(ref.classify(img.samples, pose.isometry(), arm, table, p, a, ClassifyImpl::kScalar), ClassifyStatus::kOk);
-      ASSERT_EQ(simd.classify(img.samples, pose.isometry(), arm, table, p, b, ClassifyImpl::kSimd), ClassifyStatus::kOk);
+      ASSERT_EQ(ref.classify(img.samples, pose.isometry(), arm, table, p, a, ClassifyImpl::kScalar),
+                ClassifyStatus::kOk);
+      ASSERT_EQ(simd.classify(img.samples, pose.isometry(), arm, table, p, b, ClassifyImpl::kSimd),
+                ClassifyStatus::kOk);
       EXPECT_GT(a.valid_points, 0);
       expect_same(ref, a, simd, b, file.filename().string() + (decimate ? " 320" : " 640"));
     }

@@ -5,5 +5,7 @@
 namespace proxguard::tool {
 
 int cmd_config(int argc, char** argv);
+int cmd_classify(int argc, char** argv);
+int cmd_bench(int argc, char** argv);
 
 }  // namespace proxguard::tool

@@ -17,6 +17,10 @@ struct Command {
 constexpr Command kCommands[] = {
     {"config", proxguard::tool::cmd_config,
      "config check FILE [--set KEY=VALUE ...]: validate, print the effective config"},
+    {"classify", proxguard::tool::cmd_classify,
+     "classify --config FILE --depth FILE --joints q1,...,qn [--json] [--out-png F] [--out-ply F]: label a "
+     "depth frame"},
+    {"bench", proxguard::tool::cmd_bench, "bench [--case NAME] [--iterations N] --json: hot-path benchmarks"},
 };
 
 void usage(std::FILE* out) {

@@ -19,6 +19,9 @@
 // less than min_obstacle_area_m2 reports no obstacle (count 0, no force, distance +inf); the
 // per-pixel labels are left as they are.
 //
+// Dispatch: each Classifier picks the best compiled SIMD target at construction (no global
+// state); set_simd_target() selects another for tests and benchmarks.
+//
 // Numerics: both implementations evaluate the same float operations in the same order (the
 // library is compiled with -ffp-contract=off), so labels, deciding cylinders, the minimum
 // distance and its pixel are identical; the sums differ only by summation order (the SIMD
@@ -64,18 +67,13 @@ enum class ClassifyImpl { kScalar, kSimd };
 /// Status of a classify() call (real-time code returns codes, never throws).
 enum class ClassifyStatus { kOk, kBadFrameSize, kBadCylinderCount, kBadPose };
 
-/// Name of the SIMD target the run-time dispatch chooses on this CPU ("AVX3", "AVX2", "SSE4",
-/// ...). The first call initialises Highway's dispatch (not real-time safe); later calls are.
+/// Name of the best SIMD target compiled in and supported by this CPU ("AVX3" = AVX-512,
+/// "AVX2", "SSE4", "SSSE3", "SCALAR"), as every Classifier chooses it at construction.
+/// Real-time safe (CPUID only).
 [[nodiscard]] const char* simd_target_name();
 
-/// The SIMD targets compiled in and supported by this CPU, best first (e.g. AVX3, AVX2, SSE4).
-/// Not real-time safe.
+/// All compiled targets this CPU supports, best first. Not real-time safe (allocates).
 [[nodiscard]] std::vector<std::string> simd_targets();
-
-/// Test/bench hook: make the dispatch use the named target from simd_targets() (false when it
-/// is not one of them); "" restores the CPU's best. Changes Highway's process-wide dispatch
-/// state: call it only when no classify() runs concurrently. Not real-time safe.
-bool simd_force_target(const std::string& name);
 
 /// Sized at construction (sensor resolution, camera, decimation, format, gate, cylinder count):
 /// every buffer is preallocated there (not real-time safe; throws ConfigError). classify() is
@@ -103,6 +101,12 @@ class Classifier {
   [[nodiscard]] std::size_t pixels() const noexcept { return depth_.size(); }
   [[nodiscard]] int num_cylinders() const noexcept { return num_cylinders_; }
   [[nodiscard]] const Camera& camera() const noexcept { return camera_; }
+  /// The SIMD target ClassifyImpl::kSimd runs (the CPU's best unless set_simd_target()).
+  [[nodiscard]] const char* simd_target() const noexcept;
+  /// Run the SIMD pass with the named target from simd_targets() (tests, bench); "" = the
+  /// CPU's best. Returns false (and changes nothing) for an unknown or unsupported name.
+  /// Not real-time safe.
+  bool set_simd_target(const std::string& name);
   /// Results of the last classify(), row-major, width() x height().
   [[nodiscard]] std::span<const float> depth_m() const noexcept { return depth_; }  ///< kInvalidDepth = none
   [[nodiscard]] std::span<const Label> labels() const noexcept { return labels_; }
@@ -125,6 +129,7 @@ class Classifier {
   KinectDepthLut lut_;
   int width_, height_;
   int num_cylinders_;
+  int simd_target_;
   std::vector<float> depth_;
   std::vector<Label> labels_;
   std::vector<std::uint8_t> deciding_;

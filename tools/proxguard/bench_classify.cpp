@@ -1,0 +1,158 @@
+// Benchmark cases of the classification hot path (issue 3, Performance): decode + classify +
+// force sums of one Kinect 11-bit frame, two cylinders, on a synthetic cell rendered
+// analytically here (floor, back wall, a two-cylinder arm, a person-sized sphere and a box
+// next to it), about 20% obstacle pixels at 640x480 (see docs/performance.md).
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "bench.hpp"
+#include "proxguard/camera.hpp"
+#include "proxguard/classify.hpp"
+#include "proxguard/depth.hpp"
+#include "proxguard/force_law.hpp"
+
+namespace proxguard::tool {
+
+namespace {
+
+struct Ray {
+  Vec3 o, d;
+};
+
+/// Smallest t > 0 where the ray hits a solid finite cylinder (axis z of `pose`, 0..len), or nullopt.
+std::optional<double> hit_cylinder(const Ray& ray_s, const Iso3& cyl_from_sensor, double r, double len) {
+  const Vec3 o = cyl_from_sensor * ray_s.o;
+  const Vec3 d = cyl_from_sensor.linear() * ray_s.d;
+  const double a = d.x() * d.x() + d.y() * d.y();
+  const double b = 2.0 * (o.x() * d.x() + o.y() * d.y());
+  const double c = o.x() * o.x() + o.y() * o.y() - r * r;
+  const double disc = b * b - 4.0 * a * c;
+  if (a < 1e-12 || disc < 0.0) return std::nullopt;
+  const double t = (-b - std::sqrt(disc)) / (2.0 * a);
+  const double z = o.z() + t * d.z();
+  if (t > 0.0 && z >= 0.0 && z <= len) return t;
+  return std::nullopt;
+}
+
+std::optional<double> hit_sphere(const Ray& ray, const Vec3& centre, double r) {
+  const Vec3 oc = ray.o - centre;
+  const double a = ray.d.squaredNorm();
+  const double b = 2.0 * oc.dot(ray.d);
+  const double c = oc.squaredNorm() - r * r;
+  const double disc = b * b - 4.0 * a * c;
+  if (disc < 0.0) return std::nullopt;
+  const double t = (-b - std::sqrt(disc)) / (2.0 * a);
+  return t > 0.0 ? std::optional<double>(t) : std::nullopt;
+}
+
+std::optional<double> hit_box(const Ray& ray, const Vec3& lo, const Vec3& hi) {
+  double t0 = 0.0, t1 = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < 3; ++i) {
+    const double inv = 1.0 / ray.d[i];
+    double a = (lo[i] - ray.o[i]) * inv, b = (hi[i] - ray.o[i]) * inv;
+    if (a > b) std::swap(a, b);
+    t0 = std::max(t0, a);
+    t1 = std::min(t1, b);
+  }
+  return t0 < t1 && t0 > 0.0 ? std::optional<double>(t0) : std::nullopt;
+}
+
+Iso3 cylinder_from_sensor(const Vec3& origin, const Vec3& axis) {
+  Iso3 sensor_from_cyl = Iso3::Identity();
+  sensor_from_cyl.linear() =
+      Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), axis.normalized()).toRotationMatrix();
+  sensor_from_cyl.translation() = origin;
+  return sensor_from_cyl.inverse();
+}
+
+/// The bench cell, all in the sensor frame (x right, y down, z forward).
+struct Cell {
+  std::array<CylinderPose, 2> cylinders;
+  std::vector<std::uint16_t> raw;  ///< 640x480 Kinect 11-bit
+};
+
+Cell make_cell() {
+  Cell cell;
+  // Approximating cylinders (Section 2.2): upper arm r = 0.15 rising from the floor, lower arm
+  // r = 0.25 reaching to the right and slightly towards the sensor.
+  const Vec3 o0(-0.3, 0.85, 1.45), a0(0.0, -1.0, 0.0);
+  const Vec3 o1(-0.3, 0.30, 1.45), a1(1.0, 0.05, -0.25);
+  cell.cylinders = {CylinderPose{cylinder_from_sensor(o0, a0), 0.15, 0.55},
+                    CylinderPose{cylinder_from_sensor(o1, a1), 0.25, 0.8}};
+  const Camera cam(CameraConfig{}, 640, 480, false);
+  cell.raw.resize(640 * 480);
+  for (int r = 0; r < 480; ++r) {
+    for (int c = 0; c < 640; ++c) {
+      const std::size_t i = static_cast<std::size_t>(r) * 640 + static_cast<std::size_t>(c);
+      const Ray ray{Vec3::Zero(), Vec3(cam.ray_x()[i], cam.ray_y()[i], 1.0)};
+      double t = 3.6;                                          // back wall
+      if (ray.d.y() > 0.0) t = std::min(t, 0.85 / ray.d.y());  // floor 0.85 m below the sensor
+      // The true links, thinner than the approximating cylinders.
+      if (auto h = hit_cylinder(ray, cell.cylinders[0].cylinder_from_sensor, 0.07, 0.55)) t = std::min(t, *h);
+      if (auto h = hit_cylinder(ray, cell.cylinders[1].cylinder_from_sensor, 0.09, 0.8)) t = std::min(t, *h);
+      // A person's torso (sphere) next to the lower arm and a table-top box.
+      if (auto h = hit_sphere(ray, Vec3(0.15, 0.02, 1.25), 0.34)) t = std::min(t, *h);
+      if (auto h = hit_box(ray, Vec3(-0.85, 0.3, 1.2), Vec3(-0.5, 0.85, 1.9))) t = std::min(t, *h);
+      // Depth along the optical axis = t (ray z = 1); Kinect quantisation (inverse tan fit).
+      std::uint16_t v = static_cast<std::uint16_t>(std::lround((std::atan(t / 0.1236) - 1.1863) * 2842.5));
+      if ((r * 131 + c * 71) % 53 == 0) v = kKinectNoReading;  // sparse missing pixels
+      cell.raw[i] = v;
+    }
+  }
+  return cell;
+}
+
+struct ClassifyBenchState {
+  Cell cell;
+  Camera camera;
+  Classifier classifier;
+  ForceTable table;
+  ProximitySummary summary;
+  ClassifyImpl impl;
+  ClassifyBenchState(bool decimate, ClassifyImpl i, const std::string& target = "")
+      : cell(make_cell()),
+        camera(CameraConfig{}, 640, 480, decimate),
+        classifier(camera, 640, 480, decimate, DepthFormat::kKinect11, DepthGate{}, 2),
+        impl(i) {
+    table.build(SigmoidForceLaw{1.0, 0.45, 6.0}, 0.45);
+    (void)classifier.set_simd_target(target);  // checked by cmd_bench
+  }
+  void run() {
+    (void)classifier.classify(cell.raw, Iso3::Identity(), cell.cylinders, table, ClassifyParams{}, summary,
+                              impl);
+  }
+};
+
+BenchCase classify_case(const char* name, bool decimate, ClassifyImpl impl, const std::string& target) {
+  // ns_per_pixel counts the 640x480 sensor pixels decoded in both cases.
+  return BenchCase{name, 640.0 * 480.0, [decimate, impl, target]() {
+                     auto state = std::make_shared<ClassifyBenchState>(decimate, impl, target);
+                     return std::function<void()>([state]() { state->run(); });
+                   }};
+}
+
+}  // namespace
+
+std::vector<BenchCase> classify_bench_cases(const std::string& simd_target) {
+  return {classify_case("classify-scalar-640", false, ClassifyImpl::kScalar, simd_target),
+          classify_case("classify-simd-640", false, ClassifyImpl::kSimd, simd_target),
+          classify_case("classify-scalar-320", true, ClassifyImpl::kScalar, simd_target),
+          classify_case("classify-simd-320", true, ClassifyImpl::kSimd, simd_target)};
+}
+
+/// Label fractions of the bench cell (for docs/performance.md; `proxguard bench --describe`).
+std::array<double, 4> classify_bench_fractions(bool decimate) {
+  ClassifyBenchState s(decimate, ClassifyImpl::kScalar);
+  s.run();
+  const double n = static_cast<double>(s.classifier.pixels());
+  return {s.summary.ignored_points / n, s.summary.manipulator_points / n, s.summary.obstacle_points / n,
+          s.summary.invalid_points / n};
+}
+
+}  // namespace proxguard::tool

@@ -1,0 +1,192 @@
+// proxguard classify --config FILE --depth FILE --joints q1,...,qn [--format auto|kinect11|mm|tum]
+//   [--impl scalar|simd] [--out-png FILE] [--out-ply FILE] [--json] [--set KEY=VALUE ...]
+// One depth frame through the perception pass (Section 2): decode, classify against the
+// cylinders posed by the forward kinematics at --joints, the proximity summary (eq. 1).
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "cli.hpp"
+#include "commands.hpp"
+#include "proxguard/camera.hpp"
+#include "proxguard/classify.hpp"
+#include "proxguard/config.hpp"
+#include "proxguard/depth_io.hpp"
+#include "proxguard/error.hpp"
+#include "proxguard/force_law.hpp"
+#include "proxguard/robot.hpp"
+
+namespace proxguard::tool {
+
+namespace {
+
+int usage() {
+  std::fprintf(stderr,
+               "usage: proxguard classify --config FILE --depth FILE --joints q1,...,qn\n"
+               "         [--format auto|kinect11|mm|tum] [--impl scalar|simd] [--out-png FILE]\n"
+               "         [--out-ply FILE] [--json] [--set KEY=VALUE ...]\n");
+  return 2;
+}
+
+const char* status_text(ClassifyStatus s) {
+  switch (s) {
+    case ClassifyStatus::kOk:
+      return "ok";
+    case ClassifyStatus::kBadFrameSize:
+      return "frame size does not match the sensor";
+    case ClassifyStatus::kBadCylinderCount:
+      return "cylinder count does not match the robot";
+    case ClassifyStatus::kBadPose:
+      return "a cylinder or sensor pose is not finite";
+  }
+  return "unknown status";
+}
+
+}  // namespace
+
+int cmd_classify(int argc, char** argv) {
+  std::string config_file, depth_file, joints_text, png_file, ply_file;
+  DepthFileFormat format = DepthFileFormat::kAuto;
+  ClassifyImpl impl = ClassifyImpl::kSimd;
+  bool json = false;
+  std::vector<Override> overrides;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    const bool has_value = i + 1 < argc;
+    if (a == "--config" && has_value) {
+      config_file = argv[++i];
+    } else if (a == "--depth" && has_value) {
+      depth_file = argv[++i];
+    } else if (a == "--joints" && has_value) {
+      joints_text = argv[++i];
+    } else if (a == "--format" && has_value) {
+      format = parse_depth_file_format(argv[++i], "--format");
+    } else if (a == "--impl" && has_value) {
+      const std::string v = argv[++i];
+      if (v == "scalar") {
+        impl = ClassifyImpl::kScalar;
+      } else if (v == "simd") {
+        impl = ClassifyImpl::kSimd;
+      } else {
+        throw InputError("--impl " + v + ": must be scalar or simd");
+      }
+    } else if (a == "--out-png" && has_value) {
+      png_file = argv[++i];
+    } else if (a == "--out-ply" && has_value) {
+      ply_file = argv[++i];
+    } else if (a == "--json") {
+      json = true;
+    } else if (a == "--set" && has_value) {
+      overrides.push_back(parse_override(argv[++i]));
+    } else {
+      return usage();
+    }
+  }
+  if (config_file.empty() || depth_file.empty() || joints_text.empty()) return usage();
+
+  const Config cfg = load_config(config_file, overrides);
+  const RobotModel robot = load_robot(cfg.robot.description);
+  const std::vector<double> q_list = parse_number_list("--joints", joints_text);
+  if (static_cast<int>(q_list.size()) != robot.num_joints) {
+    throw InputError("--joints " + joints_text + ": " + std::to_string(q_list.size()) + " values, robot " +
+                     robot.name + " has " + std::to_string(robot.num_joints) + " joints");
+  }
+  JointVec q(robot.num_joints);
+  for (int j = 0; j < robot.num_joints; ++j) q[j] = q_list[static_cast<std::size_t>(j)];
+  const Iso3 base_from_sensor = cfg.sensor.pose.isometry();
+  if (!base_from_sensor.matrix().allFinite()) {
+    throw InputError(config_file + ": sensor.pose: not finite");
+  }
+
+  const DepthImage img = read_depth_file(depth_file, format);
+  if (img.width != cfg.sensor.width || img.height != cfg.sensor.height) {
+    throw InputError(depth_file + ": image is " + std::to_string(img.width) + "x" +
+                     std::to_string(img.height) + " but sensor.width x sensor.height is " +
+                     std::to_string(cfg.sensor.width) + "x" + std::to_string(cfg.sensor.height));
+  }
+
+  LinkFrames frames;
+  forward_kinematics(robot, q, frames);
+  std::vector<CylinderPose> cylinders(static_cast<std::size_t>(robot.num_cylinders));
+  for (int k = 0; k < robot.num_cylinders; ++k) {
+    const Iso3 base_from_cyl = cylinder_frame(robot, frames, k);
+    if (!base_from_cyl.matrix().allFinite()) {
+      throw InputError("--joints " + joints_text + ": cylinder " +
+                       robot.cylinders[static_cast<std::size_t>(k)].name + " pose is not finite");
+    }
+    cylinders[static_cast<std::size_t>(k)] = CylinderPose{
+        base_from_cyl.inverse() * base_from_sensor, robot.cylinders[static_cast<std::size_t>(k)].radius_m,
+        robot.cylinders[static_cast<std::size_t>(k)].length_m};
+  }
+
+  const bool decimate = cfg.perception.decimate;
+  const Camera camera(cfg.sensor.camera, img.width, img.height, decimate);
+  Classifier classifier(camera, img.width, img.height, decimate, img.format, DepthGate::from(cfg.perception),
+                        robot.num_cylinders);
+  // Eq. 1: the default bounded sigmoid over the sensing range (the control issue owns the law).
+  ForceTable table;
+  table.build(SigmoidForceLaw{1.0, cfg.perception.sensing_range_m, 6.0}, cfg.perception.sensing_range_m);
+  ProximitySummary summary;
+  const auto t0 = std::chrono::steady_clock::now();
+  const ClassifyStatus st = classifier.classify(img.samples, base_from_sensor, cylinders, table,
+                                                ClassifyParams::from(cfg.perception), summary, impl);
+  const auto t1 = std::chrono::steady_clock::now();
+  if (st != ClassifyStatus::kOk) throw InputError(depth_file + ": " + status_text(st));
+  const double elapsed_us = std::chrono::duration<double, std::micro>(t1 - t0).count();
+
+  if (!png_file.empty()) {
+    std::vector<std::uint8_t> rgb(3 * classifier.pixels());
+    colour_labels(classifier.labels(), classifier.deciding_cylinder(), rgb);
+    write_png_rgb8(png_file, classifier.width(), classifier.height(), rgb);
+  }
+  if (!ply_file.empty()) {
+    std::vector<float> xyz(3 * classifier.pixels());
+    classifier.base_points(base_from_sensor, xyz);
+    write_classification_ply(ply_file, classifier.width(), classifier.height(), xyz, classifier.labels(),
+                             classifier.deciding_cylinder());
+  }
+
+  if (json) {
+    nlohmann::json out;
+    out["width"] = classifier.width();
+    out["height"] = classifier.height();
+    out["valid"] = summary.valid_points;
+    out["counts"] = {{"ignored", summary.ignored_points},
+                     {"manipulator", summary.manipulator_points},
+                     {"obstacle", summary.obstacle_points},
+                     {"invalid", summary.invalid_points}};
+    nlohmann::json cyl = nlohmann::json::array();
+    for (int k = 0; k < robot.num_cylinders; ++k) {
+      const CylinderProximity& p = summary.cylinders[static_cast<std::size_t>(k)];
+      nlohmann::json c = {{"name", robot.cylinders[static_cast<std::size_t>(k)].name},
+                          {"manipulator", p.manipulator_points},
+                          {"obstacle", p.obstacle_points},
+                          {"force", {p.force.x(), p.force.y(), p.force.z()}}};
+      // JSON has no infinity: null when the cylinder sees no obstacle.
+      c["min_distance_m"] =
+          std::isfinite(p.min_distance_m) ? nlohmann::json(p.min_distance_m) : nlohmann::json(nullptr);
+      cyl.push_back(c);
+    }
+    out["cylinders"] = cyl;
+    out["elapsed_us"] = elapsed_us;
+    std::cout << out.dump() << "\n";
+  } else {
+    std::printf("%dx%d valid %d: ignored %d manipulator %d obstacle %d invalid %d (%.1f us, %s)\n",
+                classifier.width(), classifier.height(), summary.valid_points, summary.ignored_points,
+                summary.manipulator_points, summary.obstacle_points, summary.invalid_points, elapsed_us,
+                impl == ClassifyImpl::kSimd ? classifier.simd_target() : "scalar");
+    for (int k = 0; k < robot.num_cylinders; ++k) {
+      const CylinderProximity& p = summary.cylinders[static_cast<std::size_t>(k)];
+      std::printf("  %-12s manipulator %6d obstacle %6d min %.3f m force (%.4g, %.4g, %.4g)\n",
+                  robot.cylinders[static_cast<std::size_t>(k)].name.c_str(), p.manipulator_points,
+                  p.obstacle_points, p.min_distance_m, p.force.x(), p.force.y(), p.force.z());
+    }
+  }
+  return 0;
+}
+
+}  // namespace proxguard::tool
