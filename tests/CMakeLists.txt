@@ -8,6 +8,12 @@ else()
   get_filename_component(PROXGUARD_DATA_DEFAULT "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
 endif()
 
+# Daemon-side operations pieces (issue 6) are self-contained: their tests compile the daemon
+# sources they exercise directly, independent of the daemon's own targets.
+set(PROXGUARD_OPS_DAEMON_SOURCES_control_server_test ${PROJECT_SOURCE_DIR}/daemon/control_server.cpp)
+set(PROXGUARD_OPS_DAEMON_SOURCES_notify_test ${PROJECT_SOURCE_DIR}/daemon/notify.cpp)
+set(PROXGUARD_OPS_DAEMON_SOURCES_recorder_test ${PROJECT_SOURCE_DIR}/daemon/recorder.cpp)
+
 # Unit tests: one executable per file in tests/unit, discovered by ctest.
 # Extra libraries of single tests: set(PROXGUARD_TEST_LIBS_<name> targets...) before the loop.
 # orocos KDL is a test-only dependency (independent FK/Jacobian reference for robot_test).
@@ -19,6 +25,11 @@ foreach(src ${PROXGUARD_UNIT_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE proxguard::core GTest::gtest_main GTest::gmock)
+  if(DEFINED PROXGUARD_OPS_DAEMON_SOURCES_${name})
+    target_sources(${name} PRIVATE ${PROXGUARD_OPS_DAEMON_SOURCES_${name}})
+    target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/daemon)
+    target_link_libraries(${name} PRIVATE Threads::Threads)
+  endif()
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   if(DEFINED PROXGUARD_TEST_LIBS_${name})
     target_link_libraries(${name} PRIVATE ${PROXGUARD_TEST_LIBS_${name}})
@@ -43,3 +54,18 @@ foreach(script ${PROXGUARD_CLI_TESTS})
   add_test(NAME cli.${name} COMMAND bash ${script} $<TARGET_FILE:proxguard> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
   set_tests_properties(cli.${name} PROPERTIES LABELS cli ENVIRONMENT "PROXGUARD_DATA=${PROXGUARD_DATA_DEFAULT}")
 endforeach()
+
+# Stand-in daemon for the proxguardctl contract test (tests/cli/proxguardctl.sh).
+add_executable(fake_control_server support/fake_control_server.cpp ${PROJECT_SOURCE_DIR}/daemon/control_server.cpp)
+target_include_directories(fake_control_server PRIVATE ${PROJECT_SOURCE_DIR}/daemon)
+target_link_libraries(fake_control_server PRIVATE proxguard::core Threads::Threads)
+proxguard_setup_target(fake_control_server)
+
+# Replays a recording through Debian's fakenect library (tests/unit/recording_test.cpp).
+add_executable(fakenect_probe support/fakenect_probe.cpp)
+target_link_libraries(fakenect_probe PRIVATE PkgConfig::LIBFREENECT)
+proxguard_setup_target(fakenect_probe)
+if(TARGET recording_test)
+  add_dependencies(recording_test fakenect_probe)
+  target_compile_definitions(recording_test PRIVATE PROXGUARD_FAKENECT_PROBE="$<TARGET_FILE:fakenect_probe>")
+endif()

@@ -21,6 +21,11 @@ constexpr Command kCommands[] = {
      "classify --config FILE --depth FILE --joints q1,...,qn [--json] [--out-png F] [--out-ply F]: label a "
      "depth frame"},
     {"bench", proxguard::tool::cmd_bench, "bench [--case NAME] [--iterations N] --json: hot-path benchmarks"},
+    {"calibrate", proxguard::tool::cmd_calibrate,
+     "calibrate --depth FILE [--config FILE] [--format F] [--out-png FILE]: sensor roll/pitch/height from a "
+     "plane"},
+    {"kin", proxguard::tool::cmd_kin,
+     "kin (--robot FILE | --config FILE) --joints q1,...,qn [--json]: FK, flange Jacobian, cylinder frames"},
 };
 
 void usage(std::FILE* out) {
