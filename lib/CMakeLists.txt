@@ -6,13 +6,8 @@ set_target_properties(proxguard_core PROPERTIES EXPORT_NAME core OUTPUT_NAME pro
 target_include_directories(proxguard_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-<<<<<<< HEAD
-target_link_libraries(proxguard_core PUBLIC Eigen3::Eigen yaml-cpp spdlog::spdlog
-                      PRIVATE PkgConfig::LIBPNG)
-=======
 target_link_libraries(proxguard_core PUBLIC Eigen3::Eigen yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json
-                      PRIVATE PkgConfig::LIBPNG PkgConfig::LIBHWY)
->>>>>>> main
+                      PRIVATE PkgConfig::LIBPNG)
 target_compile_features(proxguard_core PUBLIC cxx_std_20)
 proxguard_setup_target(proxguard_core)
 # The scalar reference and the SIMD classification pass must round identically (labels are
