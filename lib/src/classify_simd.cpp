@@ -91,6 +91,23 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
   const auto i0 = hn::Set(di, 0), i1 = hn::Set(di, 1), i2 = hn::Set(di, 2), i3 = hn::Set(di, 3);
   const auto i255 = hn::Set(di, kNoCylinder);
   const auto lane = hn::Iota(di, 0);
+  // Everything the inner loop reads is copied into locals first: the label stores go through
+  // uint8_t*, which may alias anything, so values read through `a` would be reloaded (and
+  // re-broadcast) after every store.
+  const int width = a.width;
+  const float* HWY_RESTRICT col_x = a.col_x;
+  std::uint8_t* HWY_RESTRICT labels_out = a.labels;
+  std::uint8_t* HWY_RESTRICT deciding_out = a.deciding;
+  const bool paper = a.paper;
+  hn::Vec<DF> cm[K][12], c_height[K], c_radius2[K], c_range2[K], c_radius[K];
+  for (int k = 0; k < K; ++k) {
+    const CylinderKernel& ck = a.cyl[static_cast<std::size_t>(k)];
+    for (int j = 0; j < 12; ++j) cm[k][j] = hn::Set(df, ck.m[static_cast<std::size_t>(j)]);
+    c_height[k] = hn::Set(df, ck.height_m);
+    c_radius2[k] = hn::Set(df, ck.radius2);
+    c_range2[k] = hn::Set(df, ck.range2);
+    c_radius[k] = hn::Set(df, ck.radius_m);
+  }
 
   for (int r = 0; r < a.height; ++r) {
     const std::size_t row_off = static_cast<std::size_t>(r) * static_cast<std::size_t>(a.width);
@@ -111,37 +128,29 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
     std::size_t n_cyl_manip[K] = {};
     std::size_t n_cyl_obst[K] = {};
     int c = 0;
-    for (; c + n <= a.width; c += n) {
+    for (; c + n <= width; c += n) {
       const auto d = hn::LoadU(df, depth + c);
       const auto valid = hn::Lt(d, inf);
-      const auto x = hn::Mul(d, hn::LoadU(df, a.col_x + c));
+      const auto x = hn::Mul(d, hn::LoadU(df, col_x + c));
       const auto y = hn::Mul(d, vry);
       const auto z = d;
       hn::Vec<DF> px[K], py[K], pz[K], r2[K];
       hn::Mask<DF> band[K], inside[K], near[K];
       for (int k = 0; k < K; ++k) {
-        const CylinderKernel& ck = a.cyl[static_cast<std::size_t>(k)];
-        const float* m = ck.m.data();
+        const hn::Vec<DF>* m = cm[k];
         // Section 2.3: into the body frame of cylinder k (same operation order as the scalar).
-        px[k] = hn::Add(hn::Add(hn::Add(hn::Mul(hn::Set(df, m[0]), x), hn::Mul(hn::Set(df, m[1]), y)),
-                                hn::Mul(hn::Set(df, m[2]), z)),
-                        hn::Set(df, m[3]));
-        py[k] = hn::Add(hn::Add(hn::Add(hn::Mul(hn::Set(df, m[4]), x), hn::Mul(hn::Set(df, m[5]), y)),
-                                hn::Mul(hn::Set(df, m[6]), z)),
-                        hn::Set(df, m[7]));
-        pz[k] = hn::Add(hn::Add(hn::Add(hn::Mul(hn::Set(df, m[8]), x), hn::Mul(hn::Set(df, m[9]), y)),
-                                hn::Mul(hn::Set(df, m[10]), z)),
-                        hn::Set(df, m[11]));
+        px[k] = hn::Add(hn::Add(hn::Add(hn::Mul(m[0], x), hn::Mul(m[1], y)), hn::Mul(m[2], z)), m[3]);
+        py[k] = hn::Add(hn::Add(hn::Add(hn::Mul(m[4], x), hn::Mul(m[5], y)), hn::Mul(m[6], z)), m[7]);
+        pz[k] = hn::Add(hn::Add(hn::Add(hn::Mul(m[8], x), hn::Mul(m[9], y)), hn::Mul(m[10], z)), m[11]);
         r2[k] = hn::Add(hn::Mul(px[k], px[k]), hn::Mul(py[k], py[k]));
-        band[k] = hn::And(
-            valid, hn::And(hn::Gt(pz[k], zero), hn::Lt(pz[k], hn::Set(df, ck.height_m))));  // Table 1 l.5
-        inside[k] = hn::And(band[k], hn::Lt(r2[k], hn::Set(df, ck.radius2)));               // l.7
-        near[k] = hn::AndNot(inside[k], hn::And(band[k], hn::Lt(r2[k], hn::Set(df, ck.range2))));  // l.9
+        band[k] = hn::And(valid, hn::And(hn::Gt(pz[k], zero), hn::Lt(pz[k], c_height[k])));  // Table 1 l.5
+        inside[k] = hn::And(band[k], hn::Lt(r2[k], c_radius2[k]));                           // l.7
+        near[k] = hn::AndNot(inside[k], hn::And(band[k], hn::Lt(r2[k], c_range2[k])));       // l.9
       }
       const auto kidx = [&](int k) { return k == 0 ? i0 : k == 1 ? i1 : k == 2 ? i2 : i3; };
       hn::Vec<DI> label, decider;
       hn::Mask<DF> obst;
-      if (a.paper) {
+      if (paper) {
         // Table 2: Table 1 with each cylinder in turn.
         label = hn::IfThenElse(hn::RebindMask(di, valid), i0, i3);
         decider = i255;
@@ -179,8 +188,8 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         n_manip += hn::CountTrue(df, manip);
       }
       n_invalid += static_cast<std::size_t>(n) - hn::CountTrue(df, valid);
-      hn::StoreU(hn::DemoteTo(d8, label), d8, a.labels + row_off + static_cast<std::size_t>(c));
-      hn::StoreU(hn::DemoteTo(d8, decider), d8, a.deciding + row_off + static_cast<std::size_t>(c));
+      hn::StoreU(hn::DemoteTo(d8, label), d8, labels_out + row_off + static_cast<std::size_t>(c));
+      hn::StoreU(hn::DemoteTo(d8, decider), d8, deciding_out + row_off + static_cast<std::size_t>(c));
       if (K > 1) {
         const auto is_m = hn::Eq(label, i1);
         for (int k = 0; k < K; ++k)
@@ -198,7 +207,7 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         row_any[k] = true;
         n_cyl_obst[k] += hn::CountTrue(df, cm);
         const auto radial = hn::Sqrt(r2[k]);
-        const auto s = hn::Sub(radial, hn::Set(df, a.cyl[static_cast<std::size_t>(k)].radius_m));
+        const auto s = hn::Sub(radial, c_radius[k]);
         // ForceTable::lookup, lane-wise (eq. 1 tabulated): clamp below, 0 past the range.
         auto xs = hn::Mul(s, inv_step);
         xs = hn::IfThenElse(hn::Lt(xs, zero), zero, xs);
