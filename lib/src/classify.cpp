@@ -1,6 +1,7 @@
 // Classifier: buffers, the scalar reference pass, and the summary (Section 2.3, eq. 1).
 #include "proxguard/classify.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -118,6 +119,50 @@ ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, co
     ck.radius_m = static_cast<float>(c.radius_m);
     ck.radius2 = static_cast<float>(c.radius_m * c.radius_m);
     ck.range2 = static_cast<float>(sr * sr);
+  }
+
+  // Image region of the sensing volumes (for the SIMD pass; the scalar reference evaluates every
+  // pixel, so the tests check that this region is conservative). Each sensing volume
+  // (0 < z < Kshp l_k, radial < max(SR, r_k)) lies in a box whose 8 corners are projected;
+  // a corner less than 1 cm in front of the sensor makes the region the whole image.
+  {
+    double u0 = 1e30, u1 = -1e30, v0 = 1e30, v1 = -1e30;
+    bool whole = false;
+    for (int k = 0; k < num_cylinders_ && !whole; ++k) {
+      const CylinderPose& c = cylinders[static_cast<std::size_t>(k)];
+      const Iso3 sensor_from_cyl = c.cylinder_from_sensor.inverse();
+      const double rr = std::max(sr, c.radius_m);
+      const double h = std::max(0.0, params.kshp * c.length_m);
+      for (int corner = 0; corner < 8; ++corner) {
+        const Vec3 q((corner & 1) != 0 ? rr : -rr, (corner & 2) != 0 ? rr : -rr, (corner & 4) != 0 ? h : 0.0);
+        const Vec3 p = sensor_from_cyl * q;
+        if (!(p.z() > 0.01)) {
+          whole = true;
+          break;
+        }
+        const double u = camera_.cx() + camera_.fx() * p.x() / p.z();
+        const double v = camera_.cy() + camera_.fy() * p.y() / p.z();
+        u0 = std::min(u0, u);
+        u1 = std::max(u1, u);
+        v0 = std::min(v0, v);
+        v1 = std::max(v1, v);
+      }
+    }
+    const auto clamp_px = [](double x, int hi) {
+      return static_cast<int>(std::clamp(x, -1.0, static_cast<double>(hi) + 1.0));
+    };
+    if (whole) {
+      a.roi_c0 = 0;
+      a.roi_c1 = width_ - 1;
+      a.roi_r0 = 0;
+      a.roi_r1 = height_ - 1;
+    } else {
+      // 2-pixel margin for the float rounding of the ray tables.
+      a.roi_c0 = clamp_px(std::floor(u0) - 2.0, width_);
+      a.roi_c1 = clamp_px(std::ceil(u1) + 2.0, width_);
+      a.roi_r0 = clamp_px(std::floor(v0) - 2.0, height_);
+      a.roi_r1 = clamp_px(std::ceil(v1) + 2.0, height_);
+    }
   }
 
   detail::FrameAccum acc;

@@ -64,6 +64,9 @@ struct KernelArgs {
   bool paper = false;
   std::array<CylinderKernel, kMaxCylinders> cyl{};
   const ForceTable* table = nullptr;
+  /// Conservative image region (inclusive) that contains every cylinder's sensing volume;
+  /// the SIMD pass labels pixels outside it ignored/invalid without the cylinder arithmetic.
+  int roi_c0 = 0, roi_c1 = -1, roi_r0 = 0, roi_r1 = -1;
   // outputs
   float* depth = nullptr;  ///< decoded (written by the pass when raw != nullptr, else input)
   std::uint8_t* labels = nullptr;

@@ -127,10 +127,21 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
     std::size_t n_manip = 0, n_obst = 0, n_invalid = 0;
     std::size_t n_cyl_manip[K] = {};
     std::size_t n_cyl_obst[K] = {};
+    const bool row_in = r >= a.roi_r0 && r <= a.roi_r1;
+    const int roi_c0 = a.roi_c0;
+    const int roi_c1 = a.roi_c1;
     int c = 0;
     for (; c + n <= width; c += n) {
       const auto d = hn::LoadU(df, depth + c);
       const auto valid = hn::Lt(d, inf);
+      if (!row_in || c + n <= roi_c0 || c > roi_c1) {
+        // Outside every sensing volume's image region: ignored or invalid, no cylinder work.
+        n_invalid += static_cast<std::size_t>(n) - hn::CountTrue(df, valid);
+        const auto label = hn::IfThenElse(hn::RebindMask(di, valid), i0, i3);
+        hn::StoreU(hn::DemoteTo(d8, label), d8, labels_out + row_off + static_cast<std::size_t>(c));
+        hn::StoreU(hn::DemoteTo(d8, i255), d8, deciding_out + row_off + static_cast<std::size_t>(c));
+        continue;
+      }
       const auto x = hn::Mul(d, hn::LoadU(df, col_x + c));
       const auto y = hn::Mul(d, vry);
       const auto z = d;

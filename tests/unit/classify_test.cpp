@@ -299,6 +299,45 @@ TEST(AllTargets, OddWidthUsesScalarTail) {
   }
 }
 
+TEST(AllTargets, ImageRegionCullingIsConservative) {
+  // Small cylinders at random places (also partly outside the view and behind the sensor) in a
+  // frame of random depths: the SIMD pass skips pixels outside the projected sensing volumes;
+  // the scalar reference evaluates every pixel, so equal labels mean the region is conservative.
+  std::mt19937 rng(99);
+  std::uniform_real_distribution<double> ux(-2.0, 2.0), uz(-0.5, 3.5), ua(-1.0, 1.0);
+  const Camera cam(CameraConfig{}, 640, 480, true);
+  Classifier ref(cam, 640, 480, true, DepthFormat::kKinect11, DepthGate{0.5F, 4.0F}, 1);
+  Classifier simd(cam, 640, 480, true, DepthFormat::kKinect11, DepthGate{0.5F, 4.0F}, 1);
+  std::vector<std::uint16_t> frame(640 * 480);
+  std::uniform_int_distribution<int> raw(450, 1060);
+  for (auto& v : frame) v = static_cast<std::uint16_t>(raw(rng));
+  ForceTable table;
+  table.build(SigmoidForceLaw{}, 0.45);
+  int seen = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    Iso3 sensor_from_cyl = Iso3::Identity();
+    sensor_from_cyl.linear() =
+        Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), Vec3(ua(rng), ua(rng), ua(rng)).normalized())
+            .toRotationMatrix();
+    sensor_from_cyl.translation() = Vec3(ux(rng), ux(rng) * 0.7, uz(rng));
+    const CylinderPose cyl{sensor_from_cyl.inverse(), 0.1, 0.3};
+    ClassifyParams p;
+    p.sensing_range_m = 0.25;
+    p.min_obstacle_points = 0;
+    ProximitySummary a, b;
+    ASSERT_EQ(ref.classify(frame, Iso3::Identity(), {&cyl, 1}, table, p, a, ClassifyImpl::kScalar),
+              ClassifyStatus::kOk);
+    for (const std::string& t : simd_targets()) {
+      ASSERT_TRUE(simd.set_simd_target(t));
+      ASSERT_EQ(simd.classify(frame, Iso3::Identity(), {&cyl, 1}, table, p, b, ClassifyImpl::kSimd),
+                ClassifyStatus::kOk);
+      expect_same(ref, a, simd, b, t + " trial " + std::to_string(trial));
+    }
+    seen += a.obstacle_points > 0 && a.obstacle_points + a.manipulator_points < a.valid_points / 4;
+  }
+  EXPECT_GT(seen, 10);  // many trials had a small sensing volume inside the view
+}
+
 void real_frame_check(const std::filesystem::path& file) {
   const DepthImage img = read_depth_file(file);
   ForceTable table;
