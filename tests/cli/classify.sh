@@ -8,7 +8,7 @@ tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 cfg=$src/config/proxguard.yaml
 q=0,0.5,0,1.0,0,0,0
 
-# A synthetic frame written by the tool's own writer is not available here, so use the real
+# Use the real
 # OpenISS frame when present, else a hand-made fakenect PGM (all 'no reading' but one block).
 frame=$(ls "$data"/kinect/openiss-table/d-*.pgm 2>/dev/null | head -1 || true)
 if [ -z "$frame" ]; then
