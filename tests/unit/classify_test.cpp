@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <random>
 
+#include "alloc_counter.hpp"
 #include "proxguard/depth_io.hpp"
 #include "test_support.hpp"
 
@@ -336,6 +337,36 @@ TEST(AllTargets, ImageRegionCullingIsConservative) {
     seen += a.obstacle_points > 0 && a.obstacle_points + a.manipulator_points < a.valid_points / 4;
   }
   EXPECT_GT(seen, 10);  // many trials had a small sensing volume inside the view
+}
+
+TEST(Classify, ClassifyAllocatesNothing) {
+  std::mt19937 rng(3);
+  const Camera cam(CameraConfig{}, 640, 480, true);
+  Classifier cl(cam, 640, 480, true, DepthFormat::kKinect11, DepthGate{0.5F, 4.0F}, 2);
+  std::vector<std::uint16_t> frame(640 * 480);
+  std::vector<float> frame_m(640 * 480, 1.5F);
+  std::uniform_int_distribution<int> raw(450, 1060);
+  for (auto& v : frame) v = static_cast<std::uint16_t>(raw(rng));
+  ForceTable table;
+  table.build(SigmoidForceLaw{}, 0.45);
+  const auto arm = random_arm(rng);
+  ProximitySummary s;
+  long allocations = 0;
+  {
+    test::AllocationScope scope;
+    for (const ClassifyImpl impl : {ClassifyImpl::kScalar, ClassifyImpl::kSimd}) {
+      for (const Classification sem : {Classification::kUnion, Classification::kPaper}) {
+        ClassifyParams p;
+        p.semantics = sem;
+        (void)cl.classify(frame, Iso3::Identity(), arm, table, p, s, impl);
+        (void)cl.classify_m(frame_m, Iso3::Identity(), arm, table, p, s, impl);
+      }
+    }
+    allocations = scope.count();
+  }
+  if (!test::kAllocCounterAvailable) GTEST_SKIP() << "allocation counting is off under sanitizers";
+  EXPECT_EQ(allocations, 0);
+  EXPECT_GT(s.valid_points, 0);
 }
 
 void real_frame_check(const std::filesystem::path& file) {
