@@ -134,12 +134,15 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
     for (; c + n <= width; c += n) {
       const auto d = hn::LoadU(df, depth + c);
       const auto valid = hn::Lt(d, inf);
-      if (!row_in || c + n <= roi_c0 || c > roi_c1) {
-        // Outside every sensing volume's image region: ignored or invalid, no cylinder work.
+      // Every lane ignored or invalid: no label composition, no counts beyond invalid.
+      const auto store_plain = [&]() {
         n_invalid += static_cast<std::size_t>(n) - hn::CountTrue(df, valid);
         const auto label = hn::IfThenElse(hn::RebindMask(di, valid), i0, i3);
         hn::StoreU(hn::DemoteTo(d8, label), d8, labels_out + row_off + static_cast<std::size_t>(c));
         hn::StoreU(hn::DemoteTo(d8, i255), d8, deciding_out + row_off + static_cast<std::size_t>(c));
+      };
+      if (!row_in || c + n <= roi_c0 || c > roi_c1) {
+        store_plain();  // outside every sensing volume's image region: no cylinder work
         continue;
       }
       const auto x = hn::Mul(d, hn::LoadU(df, col_x + c));
@@ -157,6 +160,16 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         band[k] = hn::And(valid, hn::And(hn::Gt(pz[k], zero), hn::Lt(pz[k], c_height[k])));  // Table 1 l.5
         inside[k] = hn::And(band[k], hn::Lt(r2[k], c_radius2[k]));                           // l.7
         near[k] = hn::AndNot(inside[k], hn::And(band[k], hn::Lt(r2[k], c_range2[k])));       // l.9
+      }
+      {
+        // No lane inside a cylinder or its sensing volume: ignored/invalid under both semantics
+        // (a 'paper' relabelling by a band without SR also yields ignored, cylinder 255).
+        auto any = hn::Or(inside[0], near[0]);
+        for (int k = 1; k < K; ++k) any = hn::Or(any, hn::Or(inside[k], near[k]));
+        if (hn::AllFalse(df, any)) {
+          store_plain();
+          continue;
+        }
       }
       const auto kidx = [&](int k) { return k == 0 ? i0 : k == 1 ? i1 : k == 2 ? i2 : i3; };
       hn::Vec<DI> label, decider;
