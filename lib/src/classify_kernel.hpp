@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <string>
 
 #include "proxguard/depth.hpp"
 #include "proxguard/force_law.hpp"
@@ -63,6 +64,9 @@ struct KernelArgs {
   bool paper = false;
   std::array<CylinderKernel, kMaxCylinders> cyl{};
   const ForceTable* table = nullptr;
+  /// Conservative image region (inclusive) that contains every cylinder's sensing volume;
+  /// the SIMD pass labels pixels outside it ignored/invalid without the cylinder arithmetic.
+  int roi_c0 = 0, roi_c1 = -1, roi_r0 = 0, roi_r1 = -1;
   // outputs
   float* depth = nullptr;  ///< decoded (written by the pass when raw != nullptr, else input)
   std::uint8_t* labels = nullptr;
@@ -190,7 +194,13 @@ inline void classify_scalar_rows(const KernelArgs& a, FrameAccum& acc) noexcept 
   }
 }
 
-/// SIMD pass (classify_simd.cpp): decode (when a.raw) + classify every row, dispatched.
-void classify_simd(const KernelArgs& a, FrameAccum& acc) noexcept;
+/// SIMD pass (classify_simd.cpp): decode (when a.raw) + classify every row with compiled
+/// target `target` (an index from best_simd_target() / find_simd_target()).
+void classify_simd(const KernelArgs& a, FrameAccum& acc, int target) noexcept;
+/// Index of the best compiled target this CPU supports (CPUID). Real-time safe.
+int best_simd_target() noexcept;
+/// Index of the named target when compiled and supported, else -1.
+int find_simd_target(const std::string& name) noexcept;
+const char* simd_target_name(int target) noexcept;
 
 }  // namespace proxguard::detail

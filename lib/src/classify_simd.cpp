@@ -1,6 +1,10 @@
-// SIMD classification pass (Section 2.3, Tables 1-2, eq. 1), Highway dynamic dispatch: this
-// file is compiled once per x86 target (SSSE3, SSE4, AVX2, AVX3) and the best one the CPU
-// supports is chosen at run time (valgrind reports no AVX-512, so it runs AVX2 there).
+// SIMD classification pass (Section 2.3, Tables 1-2, eq. 1) with Highway: this file is
+// compiled once per x86 target (foreach_target.h: SSSE3, SSE4, AVX2, AVX3 and the scalar
+// baseline) and the Classifier picks the best one the CPU supports at construction. The
+// dispatch is our own (CPUID via __builtin_cpu_supports, which also checks that the OS saves
+// the AVX/AVX-512 state) rather than HWY_DYNAMIC_DISPATCH: that needs libhwy.so, whose load-time
+// initialiser executes RDTSCP, which valgrind 3.19 cannot decode (SIGILL). The ops used here are
+// header-only, so nothing links libhwy. Under valgrind (no AVX-512 in its CPUID) AVX2 runs.
 // Structure of arrays, branch-free lanes, no allocation. Row by row: decode the raw row(s)
 // into the depth row (LUT gather, nearest-of-2x2 decimation), then classify that row while it
 // is in L1. Per pixel: p = d * (ray_x[c], ray_y[r], 1); per cylinder one affine transform,
@@ -27,7 +31,7 @@ using DU = hn::RebindToUnsigned<DF>;
 #if HWY_TARGET == HWY_SCALAR
 // Baseline x86-64 without SSSE3: Highway's HWY_SCALAR lacks the u16 repartitions used below;
 // the scalar reference is the same computation.
-void ClassifyRows(const KernelArgs& a, FrameAccum& acc) { classify_scalar_rows(a, acc); }
+void ClassifyRows(const KernelArgs& a, FrameAccum& acc) noexcept { classify_scalar_rows(a, acc); }
 #else
 void DecodeRow(const KernelArgs& a, int r, float* HWY_RESTRICT out) {
   const DF df;
@@ -87,6 +91,23 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
   const auto i0 = hn::Set(di, 0), i1 = hn::Set(di, 1), i2 = hn::Set(di, 2), i3 = hn::Set(di, 3);
   const auto i255 = hn::Set(di, kNoCylinder);
   const auto lane = hn::Iota(di, 0);
+  // Everything the inner loop reads is copied into locals first: the label stores go through
+  // uint8_t*, which may alias anything, so values read through `a` would be reloaded (and
+  // re-broadcast) after every store.
+  const int width = a.width;
+  const float* HWY_RESTRICT col_x = a.col_x;
+  std::uint8_t* HWY_RESTRICT labels_out = a.labels;
+  std::uint8_t* HWY_RESTRICT deciding_out = a.deciding;
+  const bool paper = a.paper;
+  hn::Vec<DF> cm[K][12], c_height[K], c_radius2[K], c_range2[K], c_radius[K];
+  for (int k = 0; k < K; ++k) {
+    const CylinderKernel& ck = a.cyl[static_cast<std::size_t>(k)];
+    for (int j = 0; j < 12; ++j) cm[k][j] = hn::Set(df, ck.m[static_cast<std::size_t>(j)]);
+    c_height[k] = hn::Set(df, ck.height_m);
+    c_radius2[k] = hn::Set(df, ck.radius2);
+    c_range2[k] = hn::Set(df, ck.range2);
+    c_radius[k] = hn::Set(df, ck.radius_m);
+  }
 
   for (int r = 0; r < a.height; ++r) {
     const std::size_t row_off = static_cast<std::size_t>(r) * static_cast<std::size_t>(a.width);
@@ -106,38 +127,54 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
     std::size_t n_manip = 0, n_obst = 0, n_invalid = 0;
     std::size_t n_cyl_manip[K] = {};
     std::size_t n_cyl_obst[K] = {};
+    const bool row_in = r >= a.roi_r0 && r <= a.roi_r1;
+    const int roi_c0 = a.roi_c0;
+    const int roi_c1 = a.roi_c1;
     int c = 0;
-    for (; c + n <= a.width; c += n) {
+    for (; c + n <= width; c += n) {
       const auto d = hn::LoadU(df, depth + c);
       const auto valid = hn::Lt(d, inf);
-      const auto x = hn::Mul(d, hn::LoadU(df, a.col_x + c));
+      // Every lane ignored or invalid: no label composition, no counts beyond invalid.
+      const auto store_plain = [&]() {
+        n_invalid += static_cast<std::size_t>(n) - hn::CountTrue(df, valid);
+        const auto label = hn::IfThenElse(hn::RebindMask(di, valid), i0, i3);
+        hn::StoreU(hn::DemoteTo(d8, label), d8, labels_out + row_off + static_cast<std::size_t>(c));
+        hn::StoreU(hn::DemoteTo(d8, i255), d8, deciding_out + row_off + static_cast<std::size_t>(c));
+      };
+      if (!row_in || c + n <= roi_c0 || c > roi_c1) {
+        store_plain();  // outside every sensing volume's image region: no cylinder work
+        continue;
+      }
+      const auto x = hn::Mul(d, hn::LoadU(df, col_x + c));
       const auto y = hn::Mul(d, vry);
       const auto z = d;
       hn::Vec<DF> px[K], py[K], pz[K], r2[K];
       hn::Mask<DF> band[K], inside[K], near[K];
       for (int k = 0; k < K; ++k) {
-        const CylinderKernel& ck = a.cyl[static_cast<std::size_t>(k)];
-        const float* m = ck.m.data();
+        const hn::Vec<DF>* m = cm[k];
         // Section 2.3: into the body frame of cylinder k (same operation order as the scalar).
-        px[k] = hn::Add(hn::Add(hn::Add(hn::Mul(hn::Set(df, m[0]), x), hn::Mul(hn::Set(df, m[1]), y)),
-                                hn::Mul(hn::Set(df, m[2]), z)),
-                        hn::Set(df, m[3]));
-        py[k] = hn::Add(hn::Add(hn::Add(hn::Mul(hn::Set(df, m[4]), x), hn::Mul(hn::Set(df, m[5]), y)),
-                                hn::Mul(hn::Set(df, m[6]), z)),
-                        hn::Set(df, m[7]));
-        pz[k] = hn::Add(hn::Add(hn::Add(hn::Mul(hn::Set(df, m[8]), x), hn::Mul(hn::Set(df, m[9]), y)),
-                                hn::Mul(hn::Set(df, m[10]), z)),
-                        hn::Set(df, m[11]));
+        px[k] = hn::Add(hn::Add(hn::Add(hn::Mul(m[0], x), hn::Mul(m[1], y)), hn::Mul(m[2], z)), m[3]);
+        py[k] = hn::Add(hn::Add(hn::Add(hn::Mul(m[4], x), hn::Mul(m[5], y)), hn::Mul(m[6], z)), m[7]);
+        pz[k] = hn::Add(hn::Add(hn::Add(hn::Mul(m[8], x), hn::Mul(m[9], y)), hn::Mul(m[10], z)), m[11]);
         r2[k] = hn::Add(hn::Mul(px[k], px[k]), hn::Mul(py[k], py[k]));
-        band[k] = hn::And(
-            valid, hn::And(hn::Gt(pz[k], zero), hn::Lt(pz[k], hn::Set(df, ck.height_m))));  // Table 1 l.5
-        inside[k] = hn::And(band[k], hn::Lt(r2[k], hn::Set(df, ck.radius2)));               // l.7
-        near[k] = hn::AndNot(inside[k], hn::And(band[k], hn::Lt(r2[k], hn::Set(df, ck.range2))));  // l.9
+        band[k] = hn::And(valid, hn::And(hn::Gt(pz[k], zero), hn::Lt(pz[k], c_height[k])));  // Table 1 l.5
+        inside[k] = hn::And(band[k], hn::Lt(r2[k], c_radius2[k]));                           // l.7
+        near[k] = hn::AndNot(inside[k], hn::And(band[k], hn::Lt(r2[k], c_range2[k])));       // l.9
+      }
+      {
+        // No lane inside a cylinder or its sensing volume: ignored/invalid under both semantics
+        // (a 'paper' relabelling by a band without SR also yields ignored, cylinder 255).
+        auto any = hn::Or(inside[0], near[0]);
+        for (int k = 1; k < K; ++k) any = hn::Or(any, hn::Or(inside[k], near[k]));
+        if (hn::AllFalse(df, any)) {
+          store_plain();
+          continue;
+        }
       }
       const auto kidx = [&](int k) { return k == 0 ? i0 : k == 1 ? i1 : k == 2 ? i2 : i3; };
       hn::Vec<DI> label, decider;
       hn::Mask<DF> obst;
-      if (a.paper) {
+      if (paper) {
         // Table 2: Table 1 with each cylinder in turn.
         label = hn::IfThenElse(hn::RebindMask(di, valid), i0, i3);
         decider = i255;
@@ -175,8 +212,8 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         n_manip += hn::CountTrue(df, manip);
       }
       n_invalid += static_cast<std::size_t>(n) - hn::CountTrue(df, valid);
-      hn::StoreU(hn::DemoteTo(d8, label), d8, a.labels + row_off + static_cast<std::size_t>(c));
-      hn::StoreU(hn::DemoteTo(d8, decider), d8, a.deciding + row_off + static_cast<std::size_t>(c));
+      hn::StoreU(hn::DemoteTo(d8, label), d8, labels_out + row_off + static_cast<std::size_t>(c));
+      hn::StoreU(hn::DemoteTo(d8, decider), d8, deciding_out + row_off + static_cast<std::size_t>(c));
       if (K > 1) {
         const auto is_m = hn::Eq(label, i1);
         for (int k = 0; k < K; ++k)
@@ -194,7 +231,7 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         row_any[k] = true;
         n_cyl_obst[k] += hn::CountTrue(df, cm);
         const auto radial = hn::Sqrt(r2[k]);
-        const auto s = hn::Sub(radial, hn::Set(df, a.cyl[static_cast<std::size_t>(k)].radius_m));
+        const auto s = hn::Sub(radial, c_radius[k]);
         // ForceTable::lookup, lane-wise (eq. 1 tabulated): clamp below, 0 past the range.
         auto xs = hn::Mul(s, inv_step);
         xs = hn::IfThenElse(hn::Lt(xs, zero), zero, xs);
@@ -256,7 +293,7 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
   }
 }
 
-void ClassifyRows(const KernelArgs& a, FrameAccum& acc) {
+void ClassifyRows(const KernelArgs& a, FrameAccum& acc) noexcept {
   switch (a.num_cyl) {
     case 1:
       ClassifyRowsK<1>(a, acc);
@@ -275,8 +312,6 @@ void ClassifyRows(const KernelArgs& a, FrameAccum& acc) {
 
 #endif  // HWY_TARGET == HWY_SCALAR
 
-const char* TargetName() { return hwy::TargetName(HWY_TARGET); }
-
 }  // namespace HWY_NAMESPACE
 }  // namespace proxguard::detail
 HWY_AFTER_NAMESPACE();
@@ -290,35 +325,84 @@ HWY_AFTER_NAMESPACE();
 namespace proxguard {
 namespace detail {
 
-HWY_EXPORT(ClassifyRows);
-HWY_EXPORT(TargetName);
+namespace {
 
-void classify_simd(const KernelArgs& a, FrameAccum& acc) noexcept {
-  HWY_DYNAMIC_DISPATCH(ClassifyRows)(a, acc);
+struct SimdTargetEntry {
+  const char* name;
+  bool (*supported)();
+  void (*run)(const KernelArgs&, FrameAccum&);
+};
+
+// Requirements as Highway 1.0.3 defines its x86 targets (hwy/targets.cc feature groups).
+bool has_ssse3() {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("ssse3") != 0;
+}
+bool has_sse4() {
+  return has_ssse3() && __builtin_cpu_supports("sse4.1") && __builtin_cpu_supports("sse4.2") &&
+         __builtin_cpu_supports("pclmul") && __builtin_cpu_supports("aes");
+}
+bool has_avx2() {
+  return has_sse4() && __builtin_cpu_supports("avx") && __builtin_cpu_supports("avx2") &&
+         __builtin_cpu_supports("bmi") && __builtin_cpu_supports("bmi2") && __builtin_cpu_supports("fma") &&
+         __builtin_cpu_supports("f16c") && __builtin_cpu_supports("lzcnt") && __builtin_cpu_supports("movbe");
+}
+bool has_avx3() {
+  return has_avx2() && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
+         __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512bw");
+}
+bool always() { return true; }
+
+/// Best first. Only targets foreach_target.h compiled (HWY_TARGETS) are listed.
+constexpr SimdTargetEntry kTargets[] = {
+#if HWY_TARGETS & HWY_AVX3
+    {"AVX3", has_avx3, N_AVX3::ClassifyRows},
+#endif
+#if HWY_TARGETS & HWY_AVX2
+    {"AVX2", has_avx2, N_AVX2::ClassifyRows},
+#endif
+#if HWY_TARGETS & HWY_SSE4
+    {"SSE4", has_sse4, N_SSE4::ClassifyRows},
+#endif
+#if HWY_TARGETS & HWY_SSSE3
+    {"SSSE3", has_ssse3, N_SSSE3::ClassifyRows},
+#endif
+    {"SCALAR", always, classify_scalar_rows},
+};
+constexpr int kNumTargets = static_cast<int>(sizeof(kTargets) / sizeof(kTargets[0]));
+
+}  // namespace
+
+int best_simd_target() noexcept {
+  for (int i = 0; i < kNumTargets; ++i) {
+    if (kTargets[i].supported()) return i;
+  }
+  return kNumTargets - 1;
+}
+
+int find_simd_target(const std::string& name) noexcept {
+  for (int i = 0; i < kNumTargets; ++i) {
+    if (name == kTargets[i].name && kTargets[i].supported()) return i;
+  }
+  return -1;
+}
+
+const char* simd_target_name(int target) noexcept { return kTargets[target].name; }
+
+void classify_simd(const KernelArgs& a, FrameAccum& acc, int target) noexcept {
+  kTargets[target].run(a, acc);
 }
 
 }  // namespace detail
 
-const char* simd_target_name() { return HWY_DYNAMIC_DISPATCH(detail::TargetName)(); }
+const char* simd_target_name() { return detail::simd_target_name(detail::best_simd_target()); }
 
 std::vector<std::string> simd_targets() {
   std::vector<std::string> names;
-  for (const std::int64_t t : hwy::SupportedAndGeneratedTargets()) names.emplace_back(hwy::TargetName(t));
-  return names;
-}
-
-bool simd_force_target(const std::string& name) {
-  hwy::SetSupportedTargetsForTest(0);  // back to what the CPU supports
-  hwy::GetChosenTarget().Update(hwy::SupportedTargets());
-  if (name.empty()) return true;
-  for (const std::int64_t t : hwy::SupportedAndGeneratedTargets()) {
-    if (name == hwy::TargetName(t)) {
-      hwy::SetSupportedTargetsForTest(t);
-      hwy::GetChosenTarget().Update(hwy::SupportedTargets());
-      return true;
-    }
+  for (const auto& t : detail::kTargets) {
+    if (t.supported()) names.emplace_back(t.name);
   }
-  return false;
+  return names;
 }
 
 }  // namespace proxguard
