@@ -20,8 +20,13 @@ constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 }
 
 Simulation::Simulation(const Config& config, const RobotModel& robot, const Scenario& scenario,
-                       Baseline baseline, std::uint64_t seed)
-    : config_(config), robot_(robot), scenario_(scenario), baseline_(baseline), seed_(seed) {
+                       Baseline baseline, std::uint64_t seed, bool fast_render)
+    : config_(config),
+      robot_(robot),
+      scenario_(scenario),
+      baseline_(baseline),
+      seed_(seed),
+      fast_render_(fast_render) {
   if (!scenario_.initial_joints.empty() &&
       static_cast<int>(scenario_.initial_joints.size()) != robot_.num_joints) {
     throw ConfigError(scenario_.source.string() + ": initial_joints: has " +
@@ -63,14 +68,19 @@ SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
   q0 = controller.last_command();  // clamped into the margins
   pxi.reset(q0, JointVec::Zero(n));
 
-  const int w = config_.sensor.width, h = config_.sensor.height;
+  const bool half = fast_render_ && config_.perception.decimate &&
+                    config_.sensor.camera.model == CameraModelKind::kPaper && config_.sensor.width % 2 == 0 &&
+                    config_.sensor.height % 2 == 0;
+  const int w = half ? config_.sensor.width / 2 : config_.sensor.width;
+  const int h = half ? config_.sensor.height / 2 : config_.sensor.height;
+  const bool decimate = half ? false : config_.perception.decimate;
   RenderOptions ro;
   ro.noise_sigma_m = config_.sensor.sim_noise_m;
   ro.seed = seed_;
   DepthRenderer renderer(config_.sensor.camera, w, h, ro);
-  const Camera camera(config_.sensor.camera, w, h, config_.perception.decimate);
-  Classifier classifier(camera, w, h, config_.perception.decimate, DepthFormat::kKinect11,
-                        DepthGate::from(config_.perception), robot_.num_cylinders);
+  const Camera camera(config_.sensor.camera, w, h, decimate);
+  Classifier classifier(camera, w, h, decimate, DepthFormat::kKinect11, DepthGate::from(config_.perception),
+                        robot_.num_cylinders);
   ForceTable table;
   const double sr = config_.perception.sensing_range_m;
   table.build(SigmoidForceLaw{1.0, sr, 6.0}, sr);
@@ -166,13 +176,13 @@ SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
 SimulationResult simulate_files(const std::filesystem::path& config_file,
                                 const std::filesystem::path& scenario_file, Baseline baseline,
                                 std::uint64_t seed, const std::vector<Override>& extra_overrides,
-                                std::vector<SimulationFrame>* trace) {
+                                std::vector<SimulationFrame>* trace, bool fast_render) {
   const Scenario scenario = load_scenario(scenario_file);
   std::vector<Override> overrides = scenario.overrides;
   overrides.insert(overrides.end(), extra_overrides.begin(), extra_overrides.end());
   const Config config = load_config(config_file, overrides);
   RobotModel robot = scenario.robot.empty() ? load_robot(config) : load_robot(scenario.robot);
-  Simulation sim(config, robot, scenario, baseline, seed);
+  Simulation sim(config, robot, scenario, baseline, seed, fast_render);
   return sim.run(trace);
 }
 

@@ -7,5 +7,6 @@ namespace proxguard::tool {
 int cmd_config(int argc, char** argv);
 int cmd_kin(int argc, char** argv);
 int cmd_calibrate(int argc, char** argv);
+int cmd_simulate(int argc, char** argv);
 
 }  // namespace proxguard::tool

@@ -22,6 +22,9 @@ constexpr Command kCommands[] = {
      "plane"},
     {"kin", proxguard::tool::cmd_kin,
      "kin (--robot FILE | --config FILE) --joints q1,...,qn [--json]: FK, flange Jacobian, cylinder frames"},
+    {"simulate", proxguard::tool::cmd_simulate,
+     "simulate --config FILE --scenario FILE [--baseline none|repulsive|full] [--seed N] [--json]: closed "
+     "loop"},
 };
 
 void usage(std::FILE* out) {

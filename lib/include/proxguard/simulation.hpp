@@ -67,8 +67,11 @@ class Simulation {
  public:
   /// `config` is the effective configuration (scenario overrides already applied); `robot` its
   /// robot (the scenario's when it names one). Not real-time safe.
+  /// `fast_render`: with perception.decimate and the paper camera model, render directly at the
+  /// decimated resolution (320x240) and classify without decimation: the same rays as the pixel
+  /// centres of the decimated image up to the 2x2 block choice, 4x fewer rays (tests use it).
   Simulation(const Config& config, const RobotModel& robot, const Scenario& scenario, Baseline baseline,
-             std::uint64_t seed);
+             std::uint64_t seed, bool fast_render = false);
 
   /// Run the whole scenario. `trace` (optional) receives one entry per frame.
   SimulationResult run(std::vector<SimulationFrame>* trace = nullptr);
@@ -79,6 +82,7 @@ class Simulation {
   Scenario scenario_;
   Baseline baseline_;
   std::uint64_t seed_;
+  bool fast_render_;
 };
 
 /// Convenience for the tool and tests: load the config (with the scenario's overrides, then
@@ -86,6 +90,6 @@ class Simulation {
 SimulationResult simulate_files(const std::filesystem::path& config_file,
                                 const std::filesystem::path& scenario_file, Baseline baseline,
                                 std::uint64_t seed, const std::vector<Override>& extra_overrides = {},
-                                std::vector<SimulationFrame>* trace = nullptr);
+                                std::vector<SimulationFrame>* trace = nullptr, bool fast_render = false);
 
 }  // namespace proxguard
