@@ -54,3 +54,7 @@ if(CLANG_FORMAT_EXE)
   add_custom_target(check-format COMMAND ${CLANG_FORMAT_EXE} --dry-run --Werror ${PROXGUARD_FORMAT_SOURCES}
                     COMMENT "clang-format --dry-run --Werror")
 endif()
+include(cmake/Packaging.cmake)
+if(PROXGUARD_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
+endif()
