@@ -9,5 +9,6 @@ int cmd_classify(int argc, char** argv);
 int cmd_bench(int argc, char** argv);
 int cmd_kin(int argc, char** argv);
 int cmd_calibrate(int argc, char** argv);
+int cmd_simulate(int argc, char** argv);
 
 }  // namespace proxguard::tool
