@@ -9,10 +9,10 @@
 namespace proxguard::test {
 namespace {
 
-std::vector<std::string> sim_cell(std::vector<std::string> extra = {}) {
-  std::vector<std::string> s = {"sensor.sim.loop=false"};
-  s.insert(s.end(), extra.begin(), extra.end());
-  return s;
+CellOptions sim_cell(std::vector<std::string> sets = {"sensor.sim.loop=false"}) {
+  CellOptions o;
+  o.daemon_sets = std::move(sets);
+  return o;
 }
 
 bool contains_in_order(const std::vector<std::string>& seq, const std::vector<std::string>& want) {
@@ -32,12 +32,12 @@ std::string join(const std::vector<std::string>& v) {
 // The loop works: commands flow, joint states come back, and the paper-demo scenario takes the
 // mode normal -> cap -> normal.
 TEST(Daemon, ClosedLoopNormalCapNormal) {
-  Cell cell({sim_cell()});
+  Cell cell(sim_cell());
   ASSERT_TRUE(cell.daemon().alive()) << cell.daemon().log();
-  ASSERT_TRUE(cell.wait_status([](const auto& s) { return s["mode"] == "normal"; }, 20s)) << cell.daemon().log();
+  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "normal"; }, 20s)) << cell.daemon().log();
   // The scenario lasts 10 s: the obstacle comes, stays, and leaves at about 6.5 s.
-  ASSERT_TRUE(cell.wait_status([](const auto& s) { return s["mode"] == "cap"; }, 20s)) << cell.daemon().log();
-  EXPECT_TRUE(cell.wait_status([](const auto& s) { return s["mode"] == "normal"; }, 20s)) << join(cell.mode_sequence());
+  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "cap"; }, 20s)) << cell.daemon().log();
+  EXPECT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "normal"; }, 20s)) << join(cell.mode_sequence());
   cell.stop_poller();
   EXPECT_TRUE(contains_in_order(cell.mode_sequence(), {"normal", "cap", "normal"})) << join(cell.mode_sequence());
   const auto s = cell.status();
@@ -55,19 +55,19 @@ TEST(Daemon, ClosedLoopNormalCapNormal) {
 
 // Killing and restarting the PXI simulator: hold, reconnect, resume, and no stale command.
 TEST(Daemon, PxiRestartHoldsReconnectsResumesWithoutStaleCommands) {
-  Cell cell({{"sensor.sim.loop=true", "link.reconnect_min_s=0.05", "link.reconnect_max_s=0.2"}});
-  ASSERT_TRUE(cell.wait_status([](const auto& s) { return s["mode"] == "normal" || s["mode"] == "cap"; }, 20s))
+  Cell cell(sim_cell({"sensor.sim.loop=true", "link.reconnect_min_s=0.05", "link.reconnect_max_s=0.2"}));
+  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "normal" || s["mode"] == "cap"; }, 20s))
       << cell.daemon().log();
   cell.sim().kill_hard();
-  EXPECT_TRUE(cell.wait_status([](const auto& s) { return s["mode"] == "hold" && !s["link"]["connected"].get<bool>(); }, 5s));
+  EXPECT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "hold" && !s["link"]["connected"].get<bool>(); }, 5s));
   EXPECT_EQ(cell.status()["hold_reason"], "link-down");
   cell.start_sim();  // same port
-  ASSERT_TRUE(cell.wait_status([](const auto& s) { return s["link"]["reconnects"].get<int>() >= 1; }, 15s))
+  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["link"]["reconnects"].get<int>() >= 1; }, 15s))
       << cell.daemon().log();
-  EXPECT_TRUE(cell.wait_status([](const auto& s) { return s["mode"] == "normal" || s["mode"] == "cap"; }, 10s))
+  EXPECT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "normal" || s["mode"] == "cap"; }, 10s))
       << cell.daemon().log();
   // The new simulator accepted commands and never saw one computed for the old session.
-  ASSERT_TRUE(cell.wait_status([](const auto& s) { return s["link_detail"]["commands_sent"].get<int>() > 30; }, 10s));
+  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["link_detail"]["commands_sent"].get<int>() > 30; }, 10s));
   EXPECT_EQ(cell.sim().log().find("rejected command"), std::string::npos) << cell.sim().log();
   cell.daemon().signal(SIGTERM);
   EXPECT_EQ(cell.daemon().wait(10s), 0);
@@ -93,10 +93,10 @@ TEST(Daemon, LiveReconfigurationIsValidatedAndAppliedBetweenFrames) {
                  "scenario: " + (source_dir() / "config/scenarios/paper-demo.yaml").string());
     std::ofstream(config) << text;
   }
-  CellOptions o{{"sensor.sim.loop=true"}};
+  CellOptions o = sim_cell({"sensor.sim.loop=true"});
   o.config = config;
   Cell cell(o);
-  ASSERT_TRUE(cell.wait_status([](const auto& s) { return s["mode"] != "starting"; }, 20s)) << cell.daemon().log();
+  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] != "starting"; }, 20s)) << cell.daemon().log();
 
   auto r = cell.request({{"cmd", "set"}, {"key", "kshp"}, {"value", 0.8}});
   EXPECT_FALSE(r.value("ok", true));
@@ -106,13 +106,13 @@ TEST(Daemon, LiveReconfigurationIsValidatedAndAppliedBetweenFrames) {
   const auto before = cell.status();
   r = cell.request({{"cmd", "set"}, {"key", "kshp"}, {"value", 1.3}});
   ASSERT_TRUE(r.value("ok", false)) << r.dump();
-  EXPECT_TRUE(cell.wait_status([](const auto& s) { return s["params"]["kshp"].get<double>() == 1.3; }, 2s));
+  EXPECT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["params"]["kshp"].get<double>() == 1.3; }, 2s));
   r = cell.request({{"cmd", "set"}, {"key", "sensing_range"}, {"value", 0.2}});
   EXPECT_FALSE(r.value("ok", true));
   EXPECT_NE(r.value("error", "").find("larger than the largest cylinder radius"), std::string::npos) << r.dump();
   r = cell.request({{"cmd", "set"}, {"key", "sensing_range"}, {"value", 0.5}});
   ASSERT_TRUE(r.value("ok", false)) << r.dump();
-  EXPECT_TRUE(cell.wait_status([](const auto& s) { return s["params"]["sensing_range_m"].get<double>() == 0.5; }, 2s));
+  EXPECT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["params"]["sensing_range_m"].get<double>() == 0.5; }, 2s));
   r = cell.request({{"cmd", "set"}, {"key", "sensor.source"}, {"value", "freenect"}});
   EXPECT_FALSE(r.value("ok", true));
   EXPECT_NE(r.value("error", "").find("needs a restart"), std::string::npos) << r.dump();
@@ -135,8 +135,8 @@ TEST(Daemon, LiveReconfigurationIsValidatedAndAppliedBetweenFrames) {
 
 // SIGTERM during cap: hold commanded to the PXI, clean exit 0.
 TEST(Daemon, SigtermDuringCapHoldsAndExitsZero) {
-  Cell cell({sim_cell()});
-  ASSERT_TRUE(cell.wait_status([](const auto& s) { return s["mode"] == "cap"; }, 20s)) << cell.daemon().log();
+  Cell cell(sim_cell());
+  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "cap"; }, 20s)) << cell.daemon().log();
   cell.daemon().signal(SIGTERM);
   EXPECT_EQ(cell.daemon().wait(10s), 0) << cell.daemon().log();
   EXPECT_TRUE(wait_for([&] { return cell.sim().log().find("holding (hold requested)") != std::string::npos; }, 5s))
