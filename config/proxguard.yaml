@@ -49,12 +49,18 @@ robot:
   home: []                  # joint angles in radians; empty = the robot file's home
 
 controller:
-  repulsive_gain_m_per_n: 0.02   # dx_i = gain * f_i (eq. 3) [runtime]
-  max_displacement_m: 0.02       # |dx_i| clamp per 33 ms cycle [runtime]
+  # dx_i = gain * f_i (eq. 3); f_i sums the sigmoid law (f_max = 1 per m^2 of obstacle surface)
+  # over the obstacle's pixels, so 1.0 m/N moves a cylinder ~1 cm per cycle for a hand-sized
+  # obstacle at half the sensing range. [runtime]
+  repulsive_gain_m_per_n: 1.0
+  max_displacement_m: 0.01       # |dx_i| clamp per 33 ms cycle [runtime]
   dls_damping_max: 0.05          # damped least squares lambda at a singularity
   dls_sigma_threshold: 0.05      # damping starts below this smallest singular value
   preparatory_gain: 0.3          # fraction of theta (eq. 4) applied per cycle [runtime]
   preparatory_rate_max_rad_s: 0.5  # [runtime]
+  preparatory_joints: cylinder   # cylinder (joints moving the cylinder) | vsj (eq. 5 literally) [runtime]
+  preparatory_min_sensitivity: 0.05  # rad/rad [runtime]
+  interpolation_safe_limits: true    # keep the PXI's Hermite interpolation within the limits
   task_constraint: true          # hold the glass upright (eqs. 6-8)
   constraint_epsilon: 1.0e-6
   constraint_max_iterations: 10

@@ -15,8 +15,8 @@
 #include "pipeline.hpp"
 #include "proxguard/config.hpp"
 #include "proxguard/control_protocol.hpp"
-#include "proxguard/effective_config.hpp"
 #include "proxguard/depth_io.hpp"
+#include "proxguard/effective_config.hpp"
 #include "proxguard/error.hpp"
 #include "proxguard/robot.hpp"
 #include "recorder.hpp"
@@ -30,24 +30,25 @@ namespace {
 void validate_with_robot(const Config& c, const RobotModel& robot) {
   const std::string file = c.source.empty() ? std::string("<defaults>") : c.source.filename().string();
   double largest = 0.0;
-  for (int i = 0; i < robot.num_cylinders; ++i) largest = std::max(largest, robot.cylinders[static_cast<std::size_t>(i)].radius_m);
+  for (int i = 0; i < robot.num_cylinders; ++i)
+    largest = std::max(largest, robot.cylinders[static_cast<std::size_t>(i)].radius_m);
   if (!(c.perception.sensing_range_m > largest)) {
     std::ostringstream os;
     os << file << ": perception.sensing_range_m = " << c.perception.sensing_range_m
-       << ": must be larger than the largest cylinder radius (" << largest << " m, " << robot.source.filename().string()
-       << ")";
+       << ": must be larger than the largest cylinder radius (" << largest << " m, "
+       << robot.source.filename().string() << ")";
     throw ConfigError(os.str());
   }
   if (!c.robot.home.empty() && static_cast<int>(c.robot.home.size()) != robot.num_joints) {
-    throw ConfigError(file + ": robot.home: has " + std::to_string(c.robot.home.size()) + " angles: must have one per joint (" +
-                      std::to_string(robot.num_joints) + ")");
+    throw ConfigError(file + ": robot.home: has " + std::to_string(c.robot.home.size()) +
+                      " angles: must have one per joint (" + std::to_string(robot.num_joints) + ")");
   }
   for (std::size_t i = 0; i < c.robot.home.size(); ++i) {
     const auto& l = robot.limits[i];
     if (c.robot.home[i] < l.position_min_rad || c.robot.home[i] > l.position_max_rad) {
-      throw ConfigError(file + ": robot.home[" + std::to_string(i) + "] = " + std::to_string(c.robot.home[i]) +
-                        ": must be within the joint limits [" + std::to_string(l.position_min_rad) + ", " +
-                        std::to_string(l.position_max_rad) + "]");
+      throw ConfigError(file + ": robot.home[" + std::to_string(i) +
+                        "] = " + std::to_string(c.robot.home[i]) + ": must be within the joint limits [" +
+                        std::to_string(l.position_min_rad) + ", " + std::to_string(l.position_max_rad) + "]");
     }
   }
 }
@@ -98,7 +99,8 @@ void persist_key(const std::filesystem::path& file, const std::string& key, cons
     auto& line = lines[static_cast<std::size_t>(node.Mark().line)];
     const auto col = static_cast<std::size_t>(node.Mark().column);
     std::size_t end = col;
-    while (end < line.size() && line[end] != ' ' && line[end] != '#' && line[end] != ',' && line[end] != '}') ++end;
+    while (end < line.size() && line[end] != ' ' && line[end] != '#' && line[end] != ',' && line[end] != '}')
+      ++end;
     line = line.substr(0, col) + value_yaml + line.substr(end);
     for (const auto& l : lines) out += l + "\n";
   } else {
@@ -136,7 +138,8 @@ class App {
     if (config_.realtime.lock_memory) {
       const RtResult r = lock_memory();
       if (!r.ok) {
-        if (config_.realtime.policy == RealtimePolicy::kEnforce) throw RtError(r.message + " (realtime.policy: enforce)");
+        if (config_.realtime.policy == RealtimePolicy::kEnforce)
+          throw RtError(r.message + " (realtime.policy: enforce)");
         spdlog::warn("{} (realtime.policy: warn, continuing)", r.message);
       }
     }
@@ -146,7 +149,8 @@ class App {
     so.socket_path = config_.control_socket.socket;
     so.group = config_.control_socket.group;
     so.max_request_bytes = static_cast<std::size_t>(config_.control_socket.max_request_bytes);
-    server_ = std::make_unique<ControlServer>(so, [this](const ctl::Request& r, const PeerCred& p) { return handle(r, p); });
+    server_ = std::make_unique<ControlServer>(
+        so, [this](const ctl::Request& r, const PeerCred& p) { return handle(r, p); });
     server_->start();
     spdlog::info("control socket {}", so.socket_path.string());
     return loop();
@@ -207,8 +211,15 @@ class App {
     (void)stop_recording();
     pipeline_->stop();
     const auto& s = pipeline_->stats();
-    spdlog::info("stopped: {} frames received, {} processed, {} dropped, {} deadline misses", s.received.load(),
-                 s.processed.load(), s.dropped.load(), s.deadline_misses.load());
+    const double closest = s.min_distance_seen_m.load();
+    spdlog::info(
+        "summary: {} frames received, {} processed, {} dropped; modes entered: cap {} times, hold {} times; "
+        "latency receipt->sent p50 {} us, p99 {} us, p99.9 {} us, max {} us; {} deadline misses; "
+        "closest obstacle {}",
+        s.received.load(), s.processed.load(), s.dropped.load(), s.cap_entries.load(), s.holds.load(),
+        s.p50_us.load(), s.p99_us.load(), s.p999_us.load(), s.max_us.load(), s.deadline_misses.load(),
+        std::isfinite(closest) ? fmt::format("{:.3f} m from the cylinder surfaces", closest)
+                               : std::string("none seen"));
     shutdown_logging();
     return 0;
   }
@@ -222,10 +233,12 @@ class App {
         spdlog::info("resumed: pipeline healthy");
       } else {
         spdlog::warn("hold: {}", hold_reason_name(static_cast<HoldReason>(reason)));
-        if (reason == static_cast<int>(HoldReason::kDeadlineMisses) || reason == static_cast<int>(HoldReason::kSensorStall)) {
+        if (reason == static_cast<int>(HoldReason::kDeadlineMisses) ||
+            reason == static_cast<int>(HoldReason::kSensorStall)) {
           for (const auto& r : pipeline_->history(16)) {
-            spdlog::warn("  frame {} receipt {} classified +{} us controlled +{} us sent +{} us mode {}", r.frame,
-                         r.receipt_ns, (r.classified_ns - r.receipt_ns) / 1000, (r.controlled_ns - r.receipt_ns) / 1000,
+            spdlog::warn("  frame {} receipt {} classified +{} us controlled +{} us sent +{} us mode {}",
+                         r.frame, r.receipt_ns, (r.classified_ns - r.receipt_ns) / 1000,
+                         (r.controlled_ns - r.receipt_ns) / 1000,
                          r.sent_ns ? (r.sent_ns - r.receipt_ns) / 1000 : -1, r.mode);
           }
         }
@@ -271,7 +284,10 @@ class App {
     if (std::isfinite(md)) st.min_distance_m = md;
     pipeline_->joints(st.joints.measured, st.joints.commanded);
     for (const auto& t : pipeline_->threads()) {
-      st.threads.push_back({t.name, t.cpu, t.policy == "SCHED_FIFO" ? "fifo" : t.policy == "SCHED_RR" ? "rr" : "other",
+      st.threads.push_back({t.name, t.cpu,
+                            t.policy == "SCHED_FIFO" ? "fifo"
+                            : t.policy == "SCHED_RR" ? "rr"
+                                                     : "other",
                             t.priority});
     }
     nlohmann::json j = ctl::to_json(st);
@@ -313,8 +329,10 @@ class App {
       if (!is_runtime_key(key)) restart.push_back(key);
     }
     const std::uint64_t version = ++params_version_;
-    if (!pipeline_->submit_params(runtime_params(next, version))) return ctl::error_reply("pipeline busy: try again");
-    if (next.logging.level != config_.logging.level && options_.log_level.empty()) set_log_level(next.logging.level);
+    if (!pipeline_->submit_params(runtime_params(next, version)))
+      return ctl::error_reply("pipeline busy: try again");
+    if (next.logging.level != config_.logging.level && options_.log_level.empty())
+      set_log_level(next.logging.level);
     // Keep the non-run-time part as it runs; only run-time keys changed.
     Config applied = config_;
     applied.perception.kshp = next.perception.kshp;
@@ -389,7 +407,8 @@ class App {
         v = v.substr(0, v.find("  #"));
         nlohmann::json extra;
         extra["key"] = key;
-        extra["value"] = YAML::Load(v).IsScalar() ? nlohmann::json::parse(v, nullptr, false) : nlohmann::json(v);
+        extra["value"] =
+            YAML::Load(v).IsScalar() ? nlohmann::json::parse(v, nullptr, false) : nlohmann::json(v);
         if (extra["value"].is_discarded()) extra["value"] = v;
         extra["runtime"] = is_runtime_key(key);
         return ctl::ok_reply(extra);
@@ -403,11 +422,13 @@ class App {
     if (!pipeline_->take_snapshot(snap, 1000)) return ctl::error_reply("no classified frame within 1 s");
     try {
       if (!r.png.empty()) {
-        std::vector<std::uint8_t> rgb(static_cast<std::size_t>(snap.width) * static_cast<std::size_t>(snap.height) * 3);
+        std::vector<std::uint8_t> rgb(static_cast<std::size_t>(snap.width) *
+                                      static_cast<std::size_t>(snap.height) * 3);
         colour_labels(snap.labels, snap.cylinder, rgb);
         write_png_rgb8(r.png, snap.width, snap.height, rgb);
       }
-      if (!r.ply.empty()) write_classification_ply(r.ply, snap.width, snap.height, snap.xyz, snap.labels, snap.cylinder);
+      if (!r.ply.empty())
+        write_classification_ply(r.ply, snap.width, snap.height, snap.xyz, snap.labels, snap.cylinder);
     } catch (const std::exception& e) {
       return ctl::error_reply(e.what());
     }
@@ -429,7 +450,8 @@ class App {
       recording_.reset();
       return ctl::error_reply(std::string("record start: ") + e.what());
     }
-    if (!pipeline_->set_recorder(recording_.get(), 1000)) spdlog::warn("recorder switch not acknowledged yet");
+    if (!pipeline_->set_recorder(recording_.get(), 1000))
+      spdlog::warn("recorder switch not acknowledged yet");
     spdlog::info("recording to {}", dir);
     return ctl::ok_reply(nlohmann::json{{"dir", dir}});
   }
@@ -440,7 +462,8 @@ class App {
       return ctl::error_reply("the control thread did not release the recorder; try again");
     }
     const auto st = recording_->stop();
-    nlohmann::json extra{{"dir", recording_->dir().string()}, {"written", st.written}, {"dropped", st.dropped}};
+    nlohmann::json extra{
+        {"dir", recording_->dir().string()}, {"written", st.written}, {"dropped", st.dropped}};
     if (!st.error.empty()) extra["error"] = st.error;
     spdlog::info("recording stopped: {} frames written, {} dropped", st.written, st.dropped);
     recording_.reset();

@@ -21,7 +21,8 @@ class Doorbell {
     // release: the pushed item is visible before the waiter sees the new count.
     count_.fetch_add(1, std::memory_order_release);
     if (sleeping_.load(std::memory_order_seq_cst)) {
-      syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&count_), FUTEX_WAKE_PRIVATE, 1, nullptr, nullptr, 0);
+      syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&count_), FUTEX_WAKE_PRIVATE, 1, nullptr, nullptr,
+              0);
     }
   }
 
@@ -33,7 +34,8 @@ class Doorbell {
   bool wait(std::uint32_t token, std::int64_t timeout_ns) noexcept {
     if (count_.load(std::memory_order_acquire) != token) return true;
     sleeping_.store(true, std::memory_order_seq_cst);
-    timespec ts{static_cast<time_t>(timeout_ns / 1'000'000'000), static_cast<long>(timeout_ns % 1'000'000'000)};
+    timespec ts{static_cast<time_t>(timeout_ns / 1'000'000'000),
+                static_cast<long>(timeout_ns % 1'000'000'000)};
     // FUTEX_WAIT returns at once when the count already differs from token (no lost wake-up).
     syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&count_), FUTEX_WAIT_PRIVATE, token, &ts, nullptr, 0);
     sleeping_.store(false, std::memory_order_relaxed);

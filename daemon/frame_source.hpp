@@ -43,7 +43,8 @@ class FrameSource {
   /// fill or keep (freenect keeps it as the buffer for the next frame); nullptr when the pool is
   /// empty. On kFrame, *filled is the pool buffer holding the frame. Blocks only while waiting
   /// for the frame; no allocation. Capture-thread only.
-  virtual SourceStatus next(std::uint16_t* spare, std::uint16_t** filled, FrameMeta& meta, int timeout_ms) = 0;
+  virtual SourceStatus next(std::uint16_t* spare, std::uint16_t** filled, FrameMeta& meta,
+                            int timeout_ms) = 0;
 
   /// Try to reopen after kError (back-off is the caller's). Not real-time safe.
   virtual bool reconnect() = 0;

@@ -67,7 +67,8 @@ Pipeline::Pipeline(const Config& config, const RobotModel& robot, std::unique_pt
   pool_.resize(n, nullptr);
   pool_records_.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
-    pool_[i] = static_cast<std::uint16_t*>(std::aligned_alloc(64, kSensorWidth * kSensorHeight * sizeof(std::uint16_t)));
+    pool_[i] = static_cast<std::uint16_t*>(
+        std::aligned_alloc(64, kSensorWidth * kSensorHeight * sizeof(std::uint16_t)));
     if (pool_[i] == nullptr) throw Error("pipeline: cannot allocate the frame pool");
     std::memset(pool_[i], 0, kSensorWidth * kSensorHeight * sizeof(std::uint16_t));  // prefault
     if (!free_ring_.try_push(static_cast<std::uint32_t>(i))) throw Error("pipeline: free ring too small");
@@ -77,7 +78,8 @@ Pipeline::Pipeline(const Config& config, const RobotModel& robot, std::unique_pt
                                              config.sensor.format, DepthGate::from(config.perception),
                                              robot.num_cylinders);
   classify_params_ = ClassifyParams::from(config.perception);
-  force_table_.build(SigmoidForceLaw{1.0, config.perception.sensing_range_m, 6.0}, config.perception.sensing_range_m);
+  force_table_.build(SigmoidForceLaw{1.0, config.perception.sensing_range_m, 6.0},
+                     config.perception.sensing_range_m);
   controller_ = std::make_unique<Controller>(robot_, config.control);
   link_ = std::make_unique<PxiLink>(config.link, robot.num_joints);
   source_->attach_joint_state(&link_->joint_state());
@@ -273,13 +275,15 @@ void Pipeline::classify_loop() {
     (void)sensor_from_base;
     const auto status = classifier_->classify(
         std::span<const std::uint16_t>(pool_[idx], static_cast<std::size_t>(kSensorWidth * kSensorHeight)),
-        base_from_sensor, std::span<const CylinderPose>(cylinders.data(), static_cast<std::size_t>(robot_.num_cylinders)),
+        base_from_sensor,
+        std::span<const CylinderPose>(cylinders.data(), static_cast<std::size_t>(robot_.num_cylinders)),
         force_table_, classify_params_, out.summary);
     if (status != ClassifyStatus::kOk) stats_.classify_errors.fetch_add(1, std::memory_order_relaxed);
     out.record = pool_records_[idx];
     out.record.classified_ns = monotonic_ns();
     out.q_measured = q;
-    if (snapshot_requested_.load(std::memory_order_acquire) && !snapshot_ready_.load(std::memory_order_acquire)) {
+    if (snapshot_requested_.load(std::memory_order_acquire) &&
+        !snapshot_ready_.load(std::memory_order_acquire)) {
       classifier_->base_points(base_from_sensor, std::span<float>(snapshot_.xyz));
       const auto labels = classifier_->labels();
       const auto deciding = classifier_->deciding_cylinder();
@@ -311,8 +315,8 @@ void Pipeline::control_loop() {
       // Idle: not using any recorder now, so acknowledge the requested one.
       recorder_in_use_.store(recorder_request_.load(std::memory_order_acquire), std::memory_order_release);
       // No frame: while the monitor holds (stall, link down), make sure the PXI holds too.
-      if (!classified_bell_.wait(token, static_cast<std::int64_t>(dt * 1e9)) && hold_.load(std::memory_order_acquire) &&
-          !was_holding) {
+      if (!classified_bell_.wait(token, static_cast<std::int64_t>(dt * 1e9)) &&
+          hold_.load(std::memory_order_acquire) && !was_holding) {
         (void)link_->request_hold(PxiHoldReason::kFault);
         was_holding = true;
       }
@@ -332,7 +336,8 @@ void Pipeline::control_loop() {
     in.record.controlled_ns = monotonic_ns();
     in.record.mode = static_cast<std::uint8_t>(out.mode);
     in.record.status = static_cast<std::uint8_t>(status);
-    if (out.projection != ProjectionStatus::kConverged) stats_.constraint_failures.fetch_add(1, std::memory_order_relaxed);
+    if (out.projection != ProjectionStatus::kConverged)
+      stats_.constraint_failures.fetch_add(1, std::memory_order_relaxed);
     int obstacle_points = 0;
     double min_d = std::numeric_limits<double>::infinity();
     for (int c = 0; c < in.summary.num_cylinders; ++c) {
@@ -344,6 +349,9 @@ void Pipeline::control_loop() {
     in.record.min_distance_m = static_cast<float>(min_d);
     stats_.obstacle_points.store(obstacle_points, std::memory_order_relaxed);
     stats_.min_distance_m.store(min_d, std::memory_order_relaxed);
+    if (min_d < stats_.min_distance_seen_m.load(std::memory_order_relaxed)) {
+      stats_.min_distance_seen_m.store(min_d, std::memory_order_relaxed);
+    }
     const int previous_mode = stats_.mode.exchange(static_cast<int>(out.mode), std::memory_order_relaxed);
     if (out.mode == ControllerMode::kCap && previous_mode != static_cast<int>(ControllerMode::kCap)) {
       stats_.cap_entries.fetch_add(1, std::memory_order_relaxed);
@@ -381,14 +389,19 @@ void Pipeline::control_loop() {
       meta.frame = in.record.frame;
       meta.wall_time_s = static_cast<double>(in.record.receipt_ns) * 1e-9;
       meta.device_timestamp = static_cast<std::uint32_t>(in.record.device_timestamp);
-      meta.mode = hold ? ctl::Mode::kHold : out.mode == ControllerMode::kCap ? ctl::Mode::kCap : ctl::Mode::kNormal;
-      for (int i = 0; i < robot_.num_joints; ++i) meta.measured_rad[static_cast<std::size_t>(i)] = in.q_measured(i);
+      meta.mode = hold                               ? ctl::Mode::kHold
+                  : out.mode == ControllerMode::kCap ? ctl::Mode::kCap
+                                                     : ctl::Mode::kNormal;
+      for (int i = 0; i < robot_.num_joints; ++i)
+        meta.measured_rad[static_cast<std::size_t>(i)] = in.q_measured(i);
       meta.commanded_rad = commanded;
       meta.perception_us = static_cast<double>(in.record.classified_ns - in.record.receipt_ns) * 1e-3;
       meta.control_us = static_cast<double>(in.record.controlled_ns - in.record.classified_ns) * 1e-3;
       meta.latency_us = static_cast<double>(in.record.controlled_ns - in.record.receipt_ns) * 1e-3;
       meta.obstacle_points = static_cast<std::uint64_t>(obstacle_points);
-      (void)rec->submit(std::span<const std::uint16_t>(pool_[in.pool_index], static_cast<std::size_t>(kSensorWidth * kSensorHeight)), meta);
+      (void)rec->submit(std::span<const std::uint16_t>(
+                            pool_[in.pool_index], static_cast<std::size_t>(kSensorWidth * kSensorHeight)),
+                        meta);
     }
     recorder_in_use_.store(rec, std::memory_order_release);
     (void)free_ring_.try_push(in.pool_index);  // cannot fail: one slot per pool frame
@@ -452,8 +465,8 @@ void Pipeline::monitor_loop() {
     }
     // Complete records in order: sent ones now, unsent ones once they are older than the budget.
     std::size_t done = 0;
-    while (done < pending_count_ &&
-           (pending_[done].sent_ns != 0 || now - pending_[done].receipt_ns > 2 * monitor_.params().budget_ns)) {
+    while (done < pending_count_ && (pending_[done].sent_ns != 0 ||
+                                     now - pending_[done].receipt_ns > 2 * monitor_.params().budget_ns)) {
       monitor_.on_cycle(pending_[done]);
       ++done;
     }
@@ -461,7 +474,8 @@ void Pipeline::monitor_loop() {
       for (std::size_t i = done; i < pending_count_; ++i) pending_[i - done] = pending_[i];
       pending_count_ -= done;
     }
-    if (history_requested_.load(std::memory_order_acquire) && !history_ready_.load(std::memory_order_acquire)) {
+    if (history_requested_.load(std::memory_order_acquire) &&
+        !history_ready_.load(std::memory_order_acquire)) {
       monitor_.copy_history(history_copy_, history_copy_.capacity());
       history_ready_.store(true, std::memory_order_release);
     }
@@ -470,8 +484,9 @@ void Pipeline::monitor_loop() {
     hold_.store(reason != HoldReason::kNone, std::memory_order_release);
     stats_.hold_reason.store(static_cast<int>(reason), std::memory_order_relaxed);
     if (now - fps_window_start >= 1'000'000'000) {
-      stats_.fps.store(static_cast<double>(fps_window_frames) * 1e9 / static_cast<double>(now - fps_window_start),
-                       std::memory_order_relaxed);
+      stats_.fps.store(
+          static_cast<double>(fps_window_frames) * 1e9 / static_cast<double>(now - fps_window_start),
+          std::memory_order_relaxed);
       fps_window_start = now;
       fps_window_frames = 0;
     }

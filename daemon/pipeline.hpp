@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -14,13 +15,13 @@
 
 #include "doorbell.hpp"
 #include "frame_source.hpp"
-#include "pxi_link.hpp"
 #include "proxguard/classify.hpp"
 #include "proxguard/config.hpp"
 #include "proxguard/controller.hpp"
 #include "proxguard/deadline.hpp"
 #include "proxguard/robot.hpp"
 #include "proxguard/spsc_ring.hpp"
+#include "pxi_link.hpp"
 #include "realtime.hpp"
 #include "recorder.hpp"
 
@@ -68,19 +69,21 @@ struct PipelineStats {
   std::atomic<std::uint64_t> source_reconnects{0};
   std::atomic<bool> source_connected{false};
   std::atomic<bool> source_ended{false};
-  std::atomic<int> mode{0};                  ///< ControllerMode, written by control
+  std::atomic<int> mode{0};  ///< ControllerMode, written by control
   std::atomic<int> obstacle_points{0};
   std::atomic<double> min_distance_m{0.0};
-  std::atomic<double> kshp{0.0};             ///< as applied by classify
+  std::atomic<double> min_distance_seen_m{std::numeric_limits<double>::infinity()};  ///< over the run
+  std::atomic<std::uint64_t> holds{0};  ///< monitor: times the pipeline entered hold
+  std::atomic<double> kshp{0.0};        ///< as applied by classify
   std::atomic<double> sensing_range_m{0.0};
   std::atomic<std::uint64_t> params_version{0};
   std::atomic<std::uint64_t> cap_entries{0};
   std::atomic<std::uint64_t> constraint_failures{0};
-  std::atomic<double> fps{0.0};              ///< monitor
+  std::atomic<double> fps{0.0};  ///< monitor
   std::atomic<std::uint64_t> deadline_misses{0};
   std::atomic<int> consecutive_misses{0};
   std::atomic<int> hold_reason{static_cast<int>(HoldReason::kStarting)};
-  std::atomic<bool> running{false};          ///< first command sent
+  std::atomic<bool> running{false};  ///< first command sent
   std::atomic<std::int64_t> p50_us{0}, p99_us{0}, p999_us{0}, max_us{0};
   std::atomic<std::uint64_t> latency_count{0};
 };
@@ -147,13 +150,13 @@ class Pipeline {
   int width_ = 640, height_ = 480;
   std::vector<std::uint16_t*> pool_;
   std::vector<CycleRecord> pool_records_;
-  SpscRing<std::uint32_t> free_ring_;       ///< control -> capture (return ring)
-  SpscRing<std::uint32_t> frame_ring_;      ///< capture -> classify
+  SpscRing<std::uint32_t> free_ring_;   ///< control -> capture (return ring)
+  SpscRing<std::uint32_t> frame_ring_;  ///< capture -> classify
   Doorbell frame_bell_;
   SpscRing<ClassifiedFrame> classified_ring_;  ///< classify -> control
   Doorbell classified_bell_;
-  SpscRing<CycleRecord> record_ring_;       ///< control -> monitor (completed cycle records)
-  SpscRing<std::int64_t> receipt_ring_;     ///< capture -> monitor (host receipt times)
+  SpscRing<CycleRecord> record_ring_;    ///< control -> monitor (completed cycle records)
+  SpscRing<std::int64_t> receipt_ring_;  ///< capture -> monitor (host receipt times)
   SpscRing<RuntimeParams> params_to_classify_;
   SpscRing<RuntimeParams> params_to_control_;
 

@@ -57,10 +57,12 @@ ReplaySource::ReplaySource(const std::filesystem::path& dir, double rate, bool l
     if (f.path().extension() == ".png") pngs.push_back(f.path());
   }
   std::sort(pngs.begin(), pngs.end());
-  if (pngs.empty()) throw InputError("sensor.replay.path = " + dir.string() + ": no INDEX.txt and no *.png files");
+  if (pngs.empty())
+    throw InputError("sensor.replay.path = " + dir.string() + ": no INDEX.txt and no *.png files");
   if (pngs.size() > kMaxPngFrames) {
     throw InputError("sensor.replay.path = " + dir.string() + ": " + std::to_string(pngs.size()) +
-                     " PNG files: at most " + std::to_string(kMaxPngFrames) + " are replayed (decoded at start)");
+                     " PNG files: at most " + std::to_string(kMaxPngFrames) +
+                     " are replayed (decoded at start)");
   }
   for (const auto& p : pngs) {
     const DepthImage img = read_depth_file(p);
@@ -109,7 +111,8 @@ bool ReplaySource::read_pgm_into(const std::string& path, std::uint16_t* out) no
     ok = digits;
     fields[f] = v;
   }
-  ok = ok && fields[0] == kWidth && fields[1] == kHeight && fields[2] > 255 && pos < static_cast<std::size_t>(n);
+  ok = ok && fields[0] == kWidth && fields[1] == kHeight && fields[2] > 255 &&
+       pos < static_cast<std::size_t>(n);
   if (ok) {
     const auto offset = static_cast<off_t>(pos + 1);
     const auto bytes = static_cast<ssize_t>(kPixels * sizeof(std::uint16_t));
@@ -121,7 +124,8 @@ bool ReplaySource::read_pgm_into(const std::string& path, std::uint16_t* out) no
   return ok;
 }
 
-SourceStatus ReplaySource::next(std::uint16_t* spare, std::uint16_t** filled, FrameMeta& meta, int timeout_ms) {
+SourceStatus ReplaySource::next(std::uint16_t* spare, std::uint16_t** filled, FrameMeta& meta,
+                                int timeout_ms) {
   if (ended_) return SourceStatus::kEnd;
   if (next_ >= frames()) {
     if (!loop_) {

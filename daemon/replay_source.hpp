@@ -39,14 +39,14 @@ class ReplaySource final : public FrameSource {
   std::filesystem::path dir_;
   double rate_;
   bool loop_;
-  std::vector<std::string> paths_;        ///< fakenect: full paths of the depth files
-  std::vector<double> times_s_;           ///< recorded wall times
-  std::vector<std::uint32_t> timestamps_; ///< device timestamps
+  std::vector<std::string> paths_;               ///< fakenect: full paths of the depth files
+  std::vector<double> times_s_;                  ///< recorded wall times
+  std::vector<std::uint32_t> timestamps_;        ///< device timestamps
   std::vector<std::vector<std::uint16_t>> png_;  ///< PNG folder, decoded at start (raw 11-bit)
-  std::vector<std::uint16_t> scratch_;    ///< used when no spare buffer is offered
-  std::vector<char> header_;              ///< PGM header scratch
+  std::vector<std::uint16_t> scratch_;           ///< used when no spare buffer is offered
+  std::vector<char> header_;                     ///< PGM header scratch
   std::size_t next_ = 0;
-  std::int64_t t0_ns_ = 0;                ///< host time of frame 0 of this pass
+  std::int64_t t0_ns_ = 0;  ///< host time of frame 0 of this pass
   double time0_s_ = 0.0;
   bool ended_ = false;
 };

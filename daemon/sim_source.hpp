@@ -10,10 +10,10 @@
 #include <memory>
 
 #include "frame_source.hpp"
-#include "pxi_link.hpp"
 #include "proxguard/render.hpp"
 #include "proxguard/robot.hpp"
 #include "proxguard/scenario.hpp"
+#include "pxi_link.hpp"
 
 namespace proxguard::daemon {
 

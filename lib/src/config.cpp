@@ -463,6 +463,19 @@ const std::vector<Field>& schema() {
                         "frames without obstacles before leaving cap", PG_REF(control.cap_leave_frames)));
     v.push_back(real("controller.position_margin_rad", "rad", ge(0.0), false,
                      "margin inside the joint position limits", PG_REF(control.position_margin_rad)));
+    v.push_back(enumeration<PreparatoryJoints>(
+        "controller.preparatory_joints",
+        {{"cylinder", PreparatoryJoints::kCylinder}, {"vsj", PreparatoryJoints::kVsj}}, true,
+        "preparatory term (eq. 5): cylinder = the smallest step of the joints that move the cylinder "
+        "cancelling theta; "
+        "vsj = the paper's literal single-joint form",
+        PG_REF(control.preparatory_joints)));
+    v.push_back(real("controller.preparatory_min_sensitivity", "rad/rad", ge(0.0), true,
+                     "no preparatory step when |d theta' / dq| is below this",
+                     PG_REF(control.preparatory_min_sensitivity)));
+    v.push_back(boolean("controller.interpolation_safe_limits", false,
+                        "limit commands so the PXI's Hermite interpolation stays within the joint limits",
+                        PG_REF(control.interpolation_safe_limits)));
     v.push_back(enumeration<TrajectoryMode>(
         "controller.trajectory", {{"hermite", TrajectoryMode::kHermite}, {"c2", TrajectoryMode::kC2}}, false,
         "PXI interpolation: hermite (stable) or c2 (the paper's, unstable)", PG_REF(control.trajectory)));

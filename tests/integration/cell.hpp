@@ -30,8 +30,9 @@ class Cell {
 
   void start_sim() {
     const auto port_file = dir_.path() / ("port-" + std::to_string(++sims_));
-    std::vector<std::string> args = {PROXGUARD_PXI_SIM_PATH, "--config", options_.config.string(), "--listen-port",
-                                     std::to_string(port_), "--port-file", port_file.string()};
+    std::vector<std::string> args = {
+        PROXGUARD_PXI_SIM_PATH, "--config",    options_.config.string(), "--listen-port",
+        std::to_string(port_),  "--port-file", port_file.string()};
     for (const auto& s : options_.daemon_sets) {
       args.push_back("--set");
       args.push_back(s);
@@ -66,7 +67,8 @@ class Cell {
   nlohmann::json request(const nlohmann::json& r) const { return control_request(socket_, r); }
 
   /// Wait until pred(status) holds (status polled every 20 ms).
-  bool wait_status(const std::function<bool(const nlohmann::json&)>& pred, std::chrono::milliseconds timeout) const {
+  bool wait_status(const std::function<bool(const nlohmann::json&)>& pred,
+                   std::chrono::milliseconds timeout) const {
     return wait_for(
         [&] {
           const auto s = status();

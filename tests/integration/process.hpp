@@ -40,7 +40,8 @@ inline bool wait_for(const std::function<bool()>& pred, std::chrono::millisecond
 
 class Process {
  public:
-  Process(std::vector<std::string> args, const std::filesystem::path& log, std::vector<std::string> env_extra = {})
+  Process(std::vector<std::string> args, const std::filesystem::path& log,
+          std::vector<std::string> env_extra = {})
       : log_(log) {
     std::vector<std::string> env;
     for (char** e = environ; *e != nullptr; ++e) env.emplace_back(*e);

@@ -61,7 +61,7 @@ struct SensorConfig {
   bool replay_loop = false;
   std::filesystem::path sim_scenario;  ///< resolved against the config folder
   bool sim_loop = true;
-  double sim_rate = 1.0;                 ///< 1 = real time at fps, 0 = as fast as possible
+  double sim_rate = 1.0;     ///< 1 = real time at fps, 0 = as fast as possible
   double sim_noise_m = 0.0;  ///< extra Gaussian depth noise of the sim source
   int freenect_device = 0;
 };
@@ -72,11 +72,11 @@ struct RobotConfig {
 };
 
 struct ControlConfig {
-  double repulsive_gain_m_per_n = 0.02;  ///< dx_i = gain * f_i (eq. 3)
-  double max_displacement_m = 0.02;      ///< clamp of |dx_i| per cycle
-  double dls_damping_max = 0.05;         ///< damped least squares: lambda at sigma = 0
-  double dls_sigma_threshold = 0.05;     ///< damping starts below this singular value
-  double preparatory_gain = 0.3;         ///< fraction of theta (eq. 4) applied per cycle
+  double repulsive_gain_m_per_n = 1.0;  ///< dx_i = gain * f_i (eq. 3)
+  double max_displacement_m = 0.01;     ///< clamp of |dx_i| per cycle
+  double dls_damping_max = 0.05;        ///< damped least squares: lambda at sigma = 0
+  double dls_sigma_threshold = 0.05;    ///< damping starts below this singular value
+  double preparatory_gain = 0.3;        ///< fraction of theta (eq. 4) applied per cycle
   double preparatory_rate_max_rad_s = 0.5;
   bool task_constraint = true;  ///< keep the tool z axis upright (eqs. 6-8)
   double constraint_epsilon = 1e-6;
@@ -86,7 +86,6 @@ struct ControlConfig {
   int cap_leave_frames = 10;
   double position_margin_rad = 0.05;
   TrajectoryMode trajectory = TrajectoryMode::kHermite;
-  // --- added by the control branch (controller.hpp) ---
   PreparatoryJoints preparatory_joints = PreparatoryJoints::kCylinder;  ///< cylinder | vsj
   double preparatory_min_sensitivity = 0.05;  ///< rad/rad: |d theta'/dq| below it, no preparatory step
   /// Limit the commands so that the PXI's Hermite interpolation of them (end velocity = backward
