@@ -11,6 +11,7 @@
 
 #include "control_server.hpp"
 #include "logging.hpp"
+#include "metrics_server.hpp"
 #include "notify.hpp"
 #include "pipeline.hpp"
 #include "proxguard/config.hpp"
@@ -153,6 +154,13 @@ class App {
         so, [this](const ctl::Request& r, const PeerCred& p) { return handle(r, p); });
     server_->start();
     spdlog::info("control socket {}", so.socket_path.string());
+    if (config_.metrics.enabled) {
+      // Loopback only (MetricsServer binds 127.0.0.1): by default the daemon listens on no TCP port.
+      metrics_ = std::make_unique<MetricsServer>(static_cast<std::uint16_t>(config_.metrics.port),
+                                                 [this] { return metrics_text(); });
+      metrics_->start();
+      spdlog::info("metrics on http://127.0.0.1:{}/metrics", config_.metrics.port);
+    }
     return loop();
   }
 
@@ -208,7 +216,8 @@ class App {
       }
     }
     server_->stop();
-    (void)stop_recording();
+    if (metrics_) metrics_->stop();
+    if (recording_) (void)stop_recording();
     pipeline_->stop();
     const auto& s = pipeline_->stats();
     const double closest = s.min_distance_seen_m.load();
@@ -250,6 +259,28 @@ class App {
       spdlog::info("mode {}", to_string(static_cast<ControllerMode>(mode)));
       last_mode_ = mode;
     }
+  }
+
+  std::string metrics_text() {
+    const auto& s = pipeline_->stats();
+    metrics::MetricsSnapshot m;
+    (void)pipeline_->latency_histogram(m.latency, 200);
+    m.deadline_misses = s.deadline_misses.load();
+    m.frames_received = s.received.load();
+    m.frames_processed = s.processed.load();
+    m.frames_dropped = s.dropped.load();
+    m.mode = status_mode(s);
+    const auto lc = pipeline_->link_counters();
+    m.link_connected = lc.connected;
+    m.link_reconnects = lc.reconnects;
+    std::uint64_t decode_errors = 0;
+    for (auto e : lc.decode_errors) decode_errors += e;
+    m.link_errors = lc.io_errors + lc.handshake_failures + lc.heartbeat_timeouts + decode_errors;
+    m.uptime_s = pipeline_->uptime_s();
+    m.obstacle_points = static_cast<std::uint64_t>(s.obstacle_points.load());
+    m.kshp = s.kshp.load();
+    m.sensing_range_m = s.sensing_range_m.load();
+    return metrics::format_prometheus(m);
   }
 
   nlohmann::json status_json() {
@@ -434,6 +465,8 @@ class App {
     }
     nlohmann::json extra;
     extra["frame"] = snap.frame;
+    if (!r.png.empty()) extra["png"] = r.png;
+    if (!r.ply.empty()) extra["ply"] = r.ply;
     extra["width"] = snap.width;
     extra["height"] = snap.height;
     return ctl::ok_reply(extra);
@@ -463,7 +496,7 @@ class App {
     }
     const auto st = recording_->stop();
     nlohmann::json extra{
-        {"dir", recording_->dir().string()}, {"written", st.written}, {"dropped", st.dropped}};
+        {"dir", recording_->dir().string()}, {"frames", st.written}, {"dropped", st.dropped}};
     if (!st.error.empty()) extra["error"] = st.error;
     spdlog::info("recording stopped: {} frames written, {} dropped", st.written, st.dropped);
     recording_.reset();
@@ -505,6 +538,7 @@ class App {
   std::unique_ptr<Pipeline> pipeline_;
   std::unique_ptr<Recorder> recording_;
   std::unique_ptr<ControlServer> server_;
+  std::unique_ptr<MetricsServer> metrics_;
   std::uint64_t params_version_ = 0;
   int last_reason_ = -1;
   int last_mode_ = -1;

@@ -441,14 +441,20 @@ void Pipeline::monitor_loop() {
       ++fps_window_frames;
     }
     // Join the control thread's records with the link's write times (keyed by receipt time).
+    const auto account = [this](const CycleRecord& rec) {
+      monitor_.on_cycle(rec);
+      if (rec.expect_send && rec.sent_ns != 0) {
+        prom_latency_.observe(static_cast<double>(rec.sent_ns - rec.receipt_ns) * 1e-9);
+      }
+    };
     CycleRecord r;
     while (record_ring_.try_pop(r)) {
       if (!r.expect_send) {
-        monitor_.on_cycle(r);
+        account(r);
         continue;
       }
       if (pending_count_ == pending_.size()) {  // full: the oldest never got written
-        monitor_.on_cycle(pending_[0]);
+        account(pending_[0]);
         for (std::size_t i = 1; i < pending_count_; ++i) pending_[i - 1] = pending_[i];
         --pending_count_;
       }
@@ -467,12 +473,16 @@ void Pipeline::monitor_loop() {
     std::size_t done = 0;
     while (done < pending_count_ && (pending_[done].sent_ns != 0 ||
                                      now - pending_[done].receipt_ns > 2 * monitor_.params().budget_ns)) {
-      monitor_.on_cycle(pending_[done]);
+      account(pending_[done]);
       ++done;
     }
     if (done > 0) {
       for (std::size_t i = done; i < pending_count_; ++i) pending_[i - done] = pending_[i];
       pending_count_ -= done;
+    }
+    if (prom_requested_.load(std::memory_order_acquire) && !prom_ready_.load(std::memory_order_acquire)) {
+      prom_latency_copy_ = prom_latency_;  // same bucket count: reuses the copy's storage
+      prom_ready_.store(true, std::memory_order_release);
     }
     if (history_requested_.load(std::memory_order_acquire) &&
         !history_ready_.load(std::memory_order_acquire)) {
@@ -554,6 +564,19 @@ void Pipeline::joints(std::vector<double>& measured, std::vector<double>& comman
   if (commanded_.read(c)) {
     for (int i = 0; i < robot_.num_joints; ++i) commanded.push_back(c[static_cast<std::size_t>(i)]);
   }
+}
+
+bool Pipeline::latency_histogram(metrics::LatencyHistogram& out, int timeout_ms) const {
+  prom_ready_.store(false, std::memory_order_release);
+  prom_requested_.store(true, std::memory_order_release);
+  bool ok = false;
+  for (int i = 0; i < timeout_ms && !ok; ++i) {
+    ok = prom_ready_.load(std::memory_order_acquire);
+    if (!ok) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  if (ok) out = prom_latency_copy_;
+  prom_requested_.store(false, std::memory_order_release);
+  return ok;
 }
 
 double Pipeline::uptime_s() const noexcept { return static_cast<double>(monotonic_ns() - start_ns_) * 1e-9; }

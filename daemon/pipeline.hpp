@@ -19,6 +19,7 @@
 #include "proxguard/config.hpp"
 #include "proxguard/controller.hpp"
 #include "proxguard/deadline.hpp"
+#include "proxguard/metrics.hpp"
 #include "proxguard/robot.hpp"
 #include "proxguard/spsc_ring.hpp"
 #include "pxi_link.hpp"
@@ -133,6 +134,11 @@ class Pipeline {
   /// thread only; not real-time safe.
   bool set_recorder(Recorder* recorder, int timeout_ms);
 
+  /// A copy of the Prometheus latency histogram (receipt -> written to the socket), taken by
+  /// the monitor thread on request; false when it did not answer within timeout_ms. Not
+  /// real-time safe (metrics server thread).
+  bool latency_histogram(metrics::LatencyHistogram& out, int timeout_ms) const;
+
  private:
   void capture_loop();
   void classify_loop();
@@ -184,6 +190,10 @@ class Pipeline {
   std::atomic<bool> history_requested_{false};
   std::atomic<bool> history_ready_{false};
   std::vector<CycleRecord> history_copy_;
+  metrics::LatencyHistogram prom_latency_;       ///< monitor thread
+  metrics::LatencyHistogram prom_latency_copy_;  ///< written by monitor on request
+  mutable std::atomic<bool> prom_requested_{false};
+  mutable std::atomic<bool> prom_ready_{false};
   std::array<CycleRecord, 32> pending_{};  ///< monitor: records waiting for their write time
   std::size_t pending_count_ = 0;
   std::atomic<bool> operator_hold_{false};

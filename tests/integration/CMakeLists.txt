@@ -25,10 +25,11 @@ if(TARGET proxguardd AND TARGET proxguard-pxi-sim)
     target_compile_definitions(${name} PRIVATE
       PROXGUARD_PXI_SIM_PATH="$<TARGET_FILE:proxguard-pxi-sim>"
       PROXGUARDD_PATH="$<TARGET_FILE:proxguardd>"
+      PROXGUARDCTL_PATH="$<TARGET_FILE:proxguardctl>"
       PROXGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
       PROXGUARD_BINARY_DIR="${PROJECT_BINARY_DIR}"
       PROXGUARD_DATA_DEFAULT="${PROXGUARD_DATA_DEFAULT}")
-    add_dependencies(${name} proxguard-pxi-sim proxguardd)
+    add_dependencies(${name} proxguard-pxi-sim proxguardd proxguardctl)
     proxguard_setup_target(${name})
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "integration;daemon" TIMEOUT 120
                          RUN_SERIAL TRUE)

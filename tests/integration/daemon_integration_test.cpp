@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <iterator>
 
 #include "cell.hpp"
 
@@ -157,6 +158,141 @@ TEST(Daemon, SigtermDuringCapHoldsAndExitsZero) {
   EXPECT_TRUE(
       wait_for([&] { return cell.sim().log().find("holding (hold requested)") != std::string::npos; }, 5s))
       << cell.sim().log();
+}
+
+}  // namespace
+}  // namespace proxguard::test
+
+namespace proxguard::test {
+namespace {
+
+struct Ctl {
+  int rc = -1;
+  std::string out;
+};
+
+/// Run proxguardctl (optionally as another user through setpriv) and capture its output.
+Ctl ctl(const Cell& cell, const std::vector<std::string>& args, bool as_nobody = false) {
+  static int n = 0;
+  const auto log = cell.dir().path() / ("ctl-" + std::to_string(++n) + ".log");
+  std::vector<std::string> argv;
+  if (as_nobody) argv = {"/usr/bin/setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"};
+  argv.push_back(PROXGUARDCTL_PATH);
+  argv.push_back("--socket");
+  argv.push_back(cell.socket().string());
+  argv.insert(argv.end(), args.begin(), args.end());
+  Process p(argv, log);
+  Ctl r;
+  r.rc = p.wait(30s);
+  r.out = p.log();
+  return r;
+}
+
+// Every proxguardctl command against the running daemon.
+TEST(Daemon, ProxguardctlCommandsAgainstTheRunningDaemon) {
+  Cell cell(sim_cell({"sensor.sim.loop=true"}));
+  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] != "starting"; }, 20s))
+      << cell.daemon().log();
+  auto r = ctl(cell, {"status"});
+  EXPECT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("sim"), std::string::npos) << r.out;
+  r = ctl(cell, {"status", "--json"});
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out, nullptr, false);
+  ASSERT_FALSE(j.is_discarded()) << r.out;
+  for (const char* key : {"mode", "uptime_s", "frames", "deadline", "latency_us", "sensor", "link", "params",
+                          "obstacle_points", "min_distance_m", "joints", "threads"}) {
+    EXPECT_TRUE(j.contains(key)) << key;
+  }
+  EXPECT_EQ(j["threads"].size(), 5U);
+  r = ctl(cell, {"get", "kshp"});
+  EXPECT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("1.2"), std::string::npos) << r.out;
+
+  r = ctl(cell, {"set", "kshp", "0.8"});
+  EXPECT_EQ(r.rc, 1) << r.out;
+  EXPECT_NE(r.out.find("must be >= 1.0"), std::string::npos) << r.out;
+  r = ctl(cell, {"set", "kshp", "1.3"});
+  EXPECT_EQ(r.rc, 0) << r.out;
+  EXPECT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["params"]["kshp"] == 1.3; }, 2s));
+  r = ctl(cell, {"set", "sensing_range", "0.5"});
+  EXPECT_EQ(r.rc, 0) << r.out;
+  EXPECT_TRUE(
+      cell.wait_status([](const nlohmann::json& s) { return s["params"]["sensing_range_m"] == 0.5; }, 2s));
+  r = ctl(cell, {"reload"});
+  EXPECT_EQ(r.rc, 0) << r.out;  // the file is valid; the --set values of the command line stay
+
+  r = ctl(cell, {"hold"});
+  EXPECT_EQ(r.rc, 0) << r.out;
+  EXPECT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "hold"; }, 3s));
+  EXPECT_EQ(cell.status()["hold_reason"], "operator");
+  r = ctl(cell, {"resume"});
+  EXPECT_EQ(r.rc, 0) << r.out;
+  EXPECT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] != "hold"; }, 5s));
+
+  const auto rec = cell.dir().path() / "rec";
+  r = ctl(cell, {"record", "start", rec.string()});
+  EXPECT_EQ(r.rc, 0) << r.out;
+  std::this_thread::sleep_for(1s);
+  r = ctl(cell, {"record", "stop"});
+  EXPECT_EQ(r.rc, 0) << r.out;
+  std::ifstream index(rec / "INDEX.txt");
+  int lines = 0;
+  for (std::string line; std::getline(index, line);) {
+    EXPECT_EQ(line.rfind("d-", 0), 0U) << line;
+    EXPECT_TRUE(std::filesystem::exists(rec / line)) << line;
+    ++lines;
+  }
+  EXPECT_GT(lines, 10);
+  EXPECT_TRUE(std::filesystem::exists(rec / "frames.csv"));
+
+  const auto png = cell.dir().path() / "snap.png";
+  const auto ply = cell.dir().path() / "snap.ply";
+  r = ctl(cell, {"snapshot", "--png", png.string(), "--ply", ply.string()});
+  EXPECT_EQ(r.rc, 0) << r.out;
+  EXPECT_GT(std::filesystem::file_size(png), 1000U);
+  std::ifstream plyin(ply);
+  std::string header;
+  for (std::string line; std::getline(plyin, line) && line != "end_header";) header += line + "\n";
+  EXPECT_NE(header.find("element vertex 76800"), std::string::npos);  // 320 x 240 after decimation
+
+  r = ctl(cell, {"watch", "--count", "1"});
+  EXPECT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("fps"), std::string::npos) << r.out;
+  r = ctl(cell, {"frobnicate"});
+  EXPECT_EQ(r.rc, 2) << r.out;
+
+  // A peer outside the control group (nobody, no supplementary groups) may read, not change.
+  if (::geteuid() == 0) {
+    std::filesystem::permissions(cell.socket(), std::filesystem::perms::all);  // let nobody connect at all
+    r = ctl(cell, {"status"}, true);
+    EXPECT_EQ(r.rc, 0) << r.out;
+    r = ctl(cell, {"set", "kshp", "1.5"}, true);
+    EXPECT_EQ(r.rc, 1) << r.out;
+    EXPECT_NE(r.out.find("permission denied"), std::string::npos) << r.out;
+    EXPECT_DOUBLE_EQ(cell.status()["params"]["kshp"].get<double>(), 1.3);
+  }
+  cell.daemon().signal(SIGTERM);
+  EXPECT_EQ(cell.daemon().wait(10s), 0);
+  r = ctl(cell, {"status"});
+  EXPECT_EQ(r.rc, 3) << r.out;  // daemon unreachable
+}
+
+// Prometheus metrics on loopback when enabled (and no TCP listener otherwise).
+TEST(Daemon, PrometheusMetricsOnLoopback) {
+  const int port = 20000 + static_cast<int>(::getpid() % 20000);
+  Cell cell(
+      sim_cell({"sensor.sim.loop=true", "metrics.enabled=true", "metrics.port=" + std::to_string(port)}));
+  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] != "starting"; }, 20s))
+      << cell.daemon().log();
+  std::this_thread::sleep_for(500ms);
+  Process curl({"/usr/bin/curl", "-s", "http://127.0.0.1:" + std::to_string(port) + "/metrics"},
+               cell.dir().path() / "curl.log");
+  ASSERT_EQ(curl.wait(20s), 0);
+  const std::string text = curl.log();
+  EXPECT_NE(text.find("proxguard_frames_received_total"), std::string::npos) << text;
+  EXPECT_NE(text.find("_bucket{le=\"+Inf\"}"), std::string::npos) << text;
+  EXPECT_NE(text.find("proxguard_mode{mode=\""), std::string::npos) << text;
 }
 
 }  // namespace
