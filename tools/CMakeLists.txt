@@ -2,7 +2,10 @@
 # and is registered in tools/proxguard/main.cpp.
 file(GLOB PROXGUARD_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/proxguard/*.cpp)
 add_executable(proxguard ${PROXGUARD_TOOL_SOURCES})
-target_link_libraries(proxguard PRIVATE proxguard::core)
+target_link_libraries(proxguard PRIVATE proxguard::core Boost::headers Threads::Threads)
+# `proxguard bench` (bench_runtime.cpp) loads the source tree's SS-Arm I for the control cases
+# (override: $PROXGUARD_BENCH_ROBOT).
+target_compile_definitions(proxguard PRIVATE PROXGUARD_SOURCE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
 proxguard_setup_target(proxguard)
 install(TARGETS proxguard RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 

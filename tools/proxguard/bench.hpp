@@ -4,10 +4,19 @@
 
 #include <array>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 namespace proxguard::tool {
+
+/// A case body with optional hooks (cases with extra JSON keys).
+struct BenchBody {
+  std::function<void()> run;                    ///< timed once per iteration
+  std::function<void()> begin_timed;            ///< optional: after the warm-up, before timing
+  std::function<void(long iterations)> batch;   ///< optional: one untimed batch after timing
+  std::function<void(nlohmann::json&)> report;  ///< optional: add keys to the case's row
+};
 
 struct BenchCase {
   std::string name;
@@ -15,11 +24,15 @@ struct BenchCase {
   double pixels = 0.0;
   /// Prepare the state (not timed) and return the body timed once per iteration.
   std::function<std::function<void()>()> setup;
+  /// Alternative to `setup` for cases with hooks (used when set).
+  std::function<BenchBody()> setup_reported;
 };
 
 /// classify-{scalar,simd}-{640,320}: decode + classify + force sums of a synthetic Kinect cell;
 /// the SIMD cases run `simd_target` ("" = the CPU's best). Providers share this signature.
 std::vector<BenchCase> classify_bench_cases(const std::string& simd_target);
+/// control-step, spsc, boost-spsc, pipeline (bench_runtime.cpp).
+std::vector<BenchCase> runtime_bench_cases(const std::string& simd_target);
 /// Fractions of ignored, manipulator, obstacle, invalid pixels of the classify bench cell.
 std::array<double, 4> classify_bench_fractions(bool decimate);
 

@@ -21,7 +21,7 @@ namespace {
 
 using Provider = std::vector<BenchCase> (*)(const std::string& simd_target);
 /// Add providers of other modules here (control-step, spsc, pipeline, ...).
-constexpr Provider kBenchProviders[] = {classify_bench_cases};
+constexpr Provider kBenchProviders[] = {classify_bench_cases, runtime_bench_cases};
 
 int usage() {
   std::fprintf(stderr,
@@ -98,8 +98,15 @@ int cmd_bench(int argc, char** argv) {
   nlohmann::json out = nlohmann::json::array();
   for (const auto& c : cases) {
     if (!only.empty() && c.name != only) continue;
-    const std::function<void()> body = c.setup();
+    BenchBody hooks;
+    if (c.setup_reported) {
+      hooks = c.setup_reported();
+    } else {
+      hooks.run = c.setup();
+    }
+    const std::function<void()> body = hooks.run;
     for (long i = 0; i < std::max(1L, iterations / 10); ++i) body();
+    if (hooks.begin_timed) hooks.begin_timed();
     std::vector<double> ns(static_cast<std::size_t>(repetitions));
     for (auto& t : ns) {
       const auto t0 = std::chrono::steady_clock::now();
@@ -111,10 +118,16 @@ int cmd_bench(int argc, char** argv) {
     const double best = ns.front();
     nlohmann::json row = {{"case", c.name}, {"iterations", iterations}, {"ns_per_iter", best}};
     row["ns_per_pixel"] = c.pixels > 0.0 ? nlohmann::json(best / c.pixels) : nlohmann::json(nullptr);
+    if (hooks.batch) hooks.batch(iterations);
+    if (hooks.report) hooks.report(row);
     out.push_back(row);
     if (!json) {
       std::printf("%-24s %10.1f ns/iter", c.name.c_str(), best);
       if (c.pixels > 0.0) std::printf("  %8.4f ns/pixel", best / c.pixels);
+      for (const auto& [key, value] : row.items()) {
+        if (key != "case" && key != "iterations" && key != "ns_per_iter" && key != "ns_per_pixel")
+          std::printf("  %s=%s", key.c_str(), value.dump().c_str());
+      }
       std::printf("\n");
     }
   }

@@ -1,10 +1,21 @@
 // proxguard simulate --config FILE --scenario FILE [--baseline none|repulsive|full] [--seed N]
 //                    [--set KEY=VALUE ...] [--json] [--trace FILE]
+// proxguard simulate --monte-carlo N --seed S [--config FILE] [--scenario BASE] [--fast] [--json]
 // The closed-loop simulator (lib/include/proxguard/simulation.hpp): render -> classify ->
 // control -> PXI trajectory generator, every frame period. Offline, single-threaded.
 // JSON contract (stable; outside checks use it):
 //   {"collisions","min_clearance_m","max_tilt_deg","return_error_deg","vsj_alignment_deg_p50",
 //    "cap_frames","frames"}  (vsj_alignment_deg_p50 is null when no cap frame had a V_obs').
+// Monte Carlo (monte_carlo.hpp: the randomised ranges): N trials drawn from seed S, each run for
+// the baselines none, repulsive and full on the identical trial; prints
+//   {"trials":[{single-run keys + "trial","seed","baseline", randomised parameters}, ...],
+//    "aggregate":{"none":{...},"repulsive":{...},"full":{...}}}
+// Aggregate per baseline: collisions = total collision frames over the trials; min_clearance_m
+// = worst (smallest); max_tilt_deg = worst (largest); return_error_deg = largest;
+// vsj_alignment_deg_p50 = median of the trials' medians (null when no trial had one);
+// cap_frames, frames = sums; collision_rate = fraction of trials with >= 1 collision frame;
+// collision_trials; trials; min_clearance_m_p5/p50/p95 = percentiles (nearest rank) of the
+// trials' minimum clearance.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -17,6 +28,9 @@
 #include "commands.hpp"
 #include "proxguard/config.hpp"
 #include "proxguard/error.hpp"
+#include "proxguard/monte_carlo.hpp"
+#include "proxguard/robot.hpp"
+#include "proxguard/scenario.hpp"
 #include "proxguard/simulation.hpp"
 
 namespace proxguard::tool {
@@ -30,8 +44,148 @@ int usage() {
       "                          [--seed N] [--set KEY=VALUE ...] [--json] [--trace FILE.csv] [--fast]\n"
       "  baseline none: no avoidance; repulsive: no preparatory term; full (default): both.\n"
       "  --trace writes one CSV row per frame (t, mode, clearance, tilt, theta, joints).\n"
-      "  --fast renders at the decimated resolution (paper camera model only).\n");
+      "  --fast renders at the decimated resolution (paper camera model only).\n"
+      "       proxguard simulate --monte-carlo N --seed S [--config FILE] [--scenario BASE] [--fast] --json\n"
+      "  N randomised trials (ranges: lib/include/proxguard/monte_carlo.hpp, docs/evaluation.md), each\n"
+      "  run for the baselines none, repulsive and full; defaults config/proxguard.yaml and\n"
+      "  config/scenarios/paper-demo.yaml.\n");
   return 2;
+}
+
+nlohmann::json result_json(const SimulationResult& r) {
+  nlohmann::json j;
+  j["collisions"] = r.collisions;
+  j["min_clearance_m"] = r.min_clearance_m;
+  j["max_tilt_deg"] = r.max_tilt_deg;
+  j["return_error_deg"] = r.return_error_deg;
+  if (std::isnan(r.vsj_alignment_deg_p50)) {
+    j["vsj_alignment_deg_p50"] = nullptr;
+  } else {
+    j["vsj_alignment_deg_p50"] = r.vsj_alignment_deg_p50;
+  }
+  j["cap_frames"] = r.cap_frames;
+  j["frames"] = r.frames;
+  return j;
+}
+
+nlohmann::json vec_json(const Vec3& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
+
+/// Nearest-rank percentile of a sorted, non-empty vector.
+double percentile(const std::vector<double>& sorted, double p) {
+  const auto n = sorted.size();
+  auto rank = static_cast<std::size_t>(std::ceil(p / 100.0 * static_cast<double>(n)));
+  rank = std::clamp<std::size_t>(rank, 1, n);
+  return sorted[rank - 1];
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const auto n = v.size();
+  return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+int run_monte_carlo(long n_trials, std::uint64_t seed, const std::string& config_file,
+                    const std::string& scenario_file, const std::vector<Override>& extra, bool fast,
+                    bool json) {
+  const Scenario base = load_scenario(scenario_file);
+  std::vector<Override> overrides = base.overrides;
+  overrides.insert(overrides.end(), extra.begin(), extra.end());
+  const Config config = load_config(config_file, overrides);
+  const RobotModel robot = base.robot.empty() ? load_robot(config) : load_robot(base.robot);
+  struct Named {
+    Baseline baseline;
+    const char* name;
+  };
+  const Named baselines[] = {
+      {Baseline::kNone, "none"}, {Baseline::kRepulsive, "repulsive"}, {Baseline::kFull, "full"}};
+  struct Acc {
+    std::vector<SimulationResult> results;
+  };
+  Acc acc[3];
+  nlohmann::json trials = nlohmann::json::array();
+  for (long i = 0; i < n_trials; ++i) {
+    const MonteCarloTrial t = make_monte_carlo_trial(base, robot, seed, static_cast<int>(i));
+    Config trial_config = config;
+    trial_config.sensor.sim_noise_m = t.noise_m;
+    for (int b = 0; b < 3; ++b) {
+      Simulation sim(trial_config, robot, t.scenario, baselines[b].baseline, t.seed, fast);
+      const SimulationResult r = sim.run();
+      acc[b].results.push_back(r);
+      nlohmann::json rec = result_json(r);
+      rec["trial"] = t.trial;
+      rec["seed"] = t.seed;
+      rec["baseline"] = baselines[b].name;
+      rec["shape"] = to_string(t.shape);
+      rec["size_m"] = t.size_m;
+      rec["target_link"] = t.target_link;
+      rec["target_capsule"] = t.target_capsule;
+      rec["target_m"] = vec_json(t.target_m);
+      rec["start_m"] = vec_json(t.start_m);
+      rec["approach_azimuth_deg"] = t.approach_azimuth_deg;
+      rec["approach_elevation_deg"] = t.approach_elevation_deg;
+      rec["start_distance_m"] = t.start_distance_m;
+      rec["speed_m_per_s"] = t.speed_m_per_s;
+      rec["wait_s"] = t.wait_s;
+      rec["dwell_s"] = t.dwell_s;
+      rec["noise_m"] = t.noise_m;
+      rec["duration_s"] = t.scenario.duration_s;
+      trials.push_back(rec);
+    }
+  }
+  nlohmann::json aggregate;
+  for (int b = 0; b < 3; ++b) {
+    const auto& rs = acc[b].results;
+    int collisions = 0, collision_trials = 0, cap_frames = 0, frames = 0;
+    double max_tilt = 0.0, max_return = 0.0;
+    std::vector<double> clearance, alignment;
+    for (const auto& r : rs) {
+      collisions += r.collisions;
+      collision_trials += r.collisions > 0 ? 1 : 0;
+      cap_frames += r.cap_frames;
+      frames += r.frames;
+      max_tilt = std::max(max_tilt, r.max_tilt_deg);
+      max_return = std::max(max_return, r.return_error_deg);
+      clearance.push_back(r.min_clearance_m);
+      if (!std::isnan(r.vsj_alignment_deg_p50)) alignment.push_back(r.vsj_alignment_deg_p50);
+    }
+    std::sort(clearance.begin(), clearance.end());
+    nlohmann::json a;
+    a["collisions"] = collisions;
+    a["min_clearance_m"] = clearance.empty() ? nlohmann::json(nullptr) : nlohmann::json(clearance.front());
+    a["max_tilt_deg"] = max_tilt;
+    a["return_error_deg"] = max_return;
+    a["vsj_alignment_deg_p50"] =
+        alignment.empty() ? nlohmann::json(nullptr) : nlohmann::json(median(alignment));
+    a["cap_frames"] = cap_frames;
+    a["frames"] = frames;
+    a["trials"] = rs.size();
+    a["collision_trials"] = collision_trials;
+    a["collision_rate"] =
+        rs.empty() ? 0.0 : static_cast<double>(collision_trials) / static_cast<double>(rs.size());
+    if (!clearance.empty()) {
+      a["min_clearance_m_p5"] = percentile(clearance, 5);
+      a["min_clearance_m_p50"] = percentile(clearance, 50);
+      a["min_clearance_m_p95"] = percentile(clearance, 95);
+    }
+    aggregate[baselines[b].name] = a;
+  }
+  if (json) {
+    nlohmann::json out;
+    out["trials"] = trials;
+    out["aggregate"] = aggregate;
+    std::printf("%s\n", out.dump().c_str());
+  } else {
+    std::printf("%-10s %8s %10s %14s %12s %12s\n", "baseline", "trials", "coll.rate", "min clear. m",
+                "max tilt", "max return");
+    for (const auto& nb : baselines) {
+      const auto& a = aggregate[nb.name];
+      std::printf("%-10s %8d %10.3f %14.4f %12.3f %12.3f\n", nb.name, a["trials"].get<int>(),
+                  a["collision_rate"].get<double>(),
+                  a["min_clearance_m"].is_null() ? 0.0 : a["min_clearance_m"].get<double>(),
+                  a["max_tilt_deg"].get<double>(), a["return_error_deg"].get<double>());
+    }
+  }
+  return 0;
 }
 
 }  // namespace
@@ -43,6 +197,7 @@ int cmd_simulate(int argc, char** argv) {
   bool json = false;
   bool fast = false;
   std::vector<Override> overrides;
+  long monte_carlo = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const bool has_value = i + 1 < argc;
@@ -76,6 +231,15 @@ int cmd_simulate(int argc, char** argv) {
       overrides.push_back(parse_override(argv[++i]));
     } else if (a == "--trace" && has_value) {
       trace_file = argv[++i];
+    } else if (a == "--monte-carlo" && has_value) {
+      const std::string s = argv[++i];
+      char* end = nullptr;
+      monte_carlo = std::strtol(s.c_str(), &end, 10);
+      if (s.empty() || end == nullptr || *end != '\0' || monte_carlo <= 0 || monte_carlo > 1000000) {
+        std::fprintf(stderr, "proxguard simulate: --monte-carlo %s: must be an integer in 1..1000000\n",
+                     s.c_str());
+        return usage();
+      }
     } else if (a == "--fast") {
       fast = true;
     } else if (a == "--json") {
@@ -86,6 +250,20 @@ int cmd_simulate(int argc, char** argv) {
     } else {
       std::fprintf(stderr, "proxguard simulate: unexpected argument '%s'\n", a.c_str());
       return usage();
+    }
+  }
+  if (monte_carlo > 0) {
+    if (!trace_file.empty()) {
+      std::fprintf(stderr, "proxguard simulate: --trace is for single runs, not --monte-carlo\n");
+      return usage();
+    }
+    try {
+      return run_monte_carlo(monte_carlo, seed, config_file.empty() ? "config/proxguard.yaml" : config_file,
+                             scenario_file.empty() ? "config/scenarios/paper-demo.yaml" : scenario_file,
+                             overrides, fast, json);
+    } catch (const Error& e) {
+      std::fprintf(stderr, "proxguard simulate: %s\n", e.what());
+      return 1;
     }
   }
   if (config_file.empty() || scenario_file.empty()) {

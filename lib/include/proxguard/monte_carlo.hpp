@@ -1,0 +1,91 @@
+// Monte Carlo trials for the collision-avoidance evaluation (issue 7, item 3; the paper's
+// future work, Section 5: "a framework to evaluate the collision avoidance that considers the
+// acceleration, velocity, joint limits and inertia of the robot"). A trial is one obstacle on an
+// approach-dwell-retreat path aimed at a point of the robot's TRUE link geometry (the capsules
+// of the robot file), so that without avoidance most trials hit the arm. The plant is the
+// Simulation's (simulation.hpp): the PXI cubic trajectory generator with the robot's velocity
+// and acceleration limits.
+//
+// The randomisation ranges are kMonteCarloRanges below (the one place; docs/evaluation.md
+// quotes them). Per trial (all uniform unless stated):
+//   shape          sphere, box or capsule (1/3 each)
+//   sphere         radius_m in [0.04, 0.10]
+//   box            half extents each in [0.03, 0.10] m, rpy each in [-pi, pi]
+//   capsule        radius_m in [0.03, 0.07], axis length in [0.10, 0.30] m, axis direction
+//                  uniform on the sphere
+//   target         a capsule of a link covered by some cylinder (uniform among them), a point
+//                  u in [0, 1] along its segment, at the initial pose
+//   approach       direction u_a: azimuth uniform in [0, 2 pi) around the target capsule's
+//                  axis, elevation in [-30, 30] deg out of the plane perpendicular to it (for a
+//                  point-like capsule, the axis is the base z axis); when the start point would
+//                  lie below z = 0.10 m, the vertical component of u_a is mirrored
+//   start distance the path starts at target + d u_a, d in [0.70, 0.90] m (outside every
+//                  sensing volume for the sensing ranges in use)
+//   path           wait at the start for [0.3, 1.0] s, move to the target at speed
+//                  v in [0.15, 0.45] m/s, dwell at the target (the obstacle's reference point
+//                  on the capsule axis) for [0.0, 1.5] s, retreat to the start at the same speed
+//   duration       the retreat's end + 3.0 s (time to return to the initial pose)
+//   sensor noise   sensor.sim.noise_m in [0.0, 0.01] m (extra Gaussian depth noise)
+// Trial i of a study with seed S draws its parameters from SplitMix64(S + i) and uses S + i as
+// the renderer's noise seed: the trials are the same for every baseline.
+//
+// Construction-time code (not real-time safe; allocates): this is offline evaluation.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "proxguard/config.hpp"
+#include "proxguard/robot.hpp"
+#include "proxguard/scenario.hpp"
+
+namespace proxguard {
+
+struct MonteCarloRanges {
+  double sphere_radius_min_m = 0.04, sphere_radius_max_m = 0.10;
+  double box_half_min_m = 0.03, box_half_max_m = 0.10;
+  double capsule_radius_min_m = 0.03, capsule_radius_max_m = 0.07;
+  double capsule_length_min_m = 0.10, capsule_length_max_m = 0.30;
+  double elevation_max_deg = 30.0;
+  double min_start_height_m = 0.10;
+  double start_distance_min_m = 0.70, start_distance_max_m = 0.90;
+  double wait_min_s = 0.3, wait_max_s = 1.0;
+  double speed_min_m_per_s = 0.15, speed_max_m_per_s = 0.45;
+  double dwell_min_s = 0.0, dwell_max_s = 1.5;
+  double return_time_s = 3.0;
+  double noise_min_m = 0.0, noise_max_m = 0.01;
+};
+
+inline constexpr MonteCarloRanges kMonteCarloRanges{};
+
+/// The randomised parameters of one trial (reported per trial in the JSON).
+struct MonteCarloTrial {
+  int trial = 0;
+  std::uint64_t seed = 0;  ///< S + trial: parameter stream and renderer noise seed
+  ObstacleShape shape = ObstacleShape::kSphere;
+  double size_m = 0.0;  ///< sphere/capsule radius, box largest half extent
+  int target_capsule = -1;
+  int target_link = 0;
+  Vec3 target_m = Vec3::Zero();
+  Vec3 start_m = Vec3::Zero();
+  double approach_azimuth_deg = 0.0;
+  double approach_elevation_deg = 0.0;
+  double start_distance_m = 0.0;
+  double speed_m_per_s = 0.0;
+  double wait_s = 0.0;
+  double dwell_s = 0.0;
+  double noise_m = 0.0;
+  Scenario scenario;  ///< the base scenario with this trial's obstacle and duration
+};
+
+/// Draw trial `trial` of the study with seed `seed`. `base` gives the robot, sensor pose,
+/// initial joints, task constraint and overrides (its obstacles are replaced); `robot` is the
+/// base scenario's robot. Throws ConfigError when the robot has no capsule on a covered link.
+/// Not real-time safe.
+MonteCarloTrial make_monte_carlo_trial(const Scenario& base, const RobotModel& robot, std::uint64_t seed,
+                                       int trial, const MonteCarloRanges& ranges = kMonteCarloRanges);
+
+/// "sphere", "box", "capsule".
+const char* to_string(ObstacleShape shape);
+
+}  // namespace proxguard

@@ -1,0 +1,156 @@
+// Monte Carlo trials. See monte_carlo.hpp (the ranges are documented there, once).
+#include "proxguard/monte_carlo.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <vector>
+
+#include "proxguard/error.hpp"
+
+namespace proxguard {
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+constexpr double kDegToRad = kPi / 180.0;
+
+/// SplitMix64 (Steele, Lea, Flood 2014): a small, well-mixed, portable generator, so the trials
+/// are the same on every standard library (std::uniform_real_distribution is not portable).
+class SplitMix64 {
+ public:
+  explicit SplitMix64(std::uint64_t seed) : state_(seed) {}
+  std::uint64_t next() {
+    std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ULL);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    return z ^ (z >> 31);
+  }
+  /// Uniform in [0, 1) with 53 random bits.
+  double unit() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
+  double uniform(double lo, double hi) { return lo + (hi - lo) * unit(); }
+  int index(int n) { return static_cast<int>(unit() * n); }
+
+ private:
+  std::uint64_t state_;
+};
+
+/// Unit vector perpendicular to `axis` (any).
+Vec3 any_perpendicular(const Vec3& axis) {
+  const Vec3 helper = std::abs(axis.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
+  return axis.cross(helper).normalized();
+}
+
+}  // namespace
+
+const char* to_string(ObstacleShape shape) {
+  switch (shape) {
+    case ObstacleShape::kSphere:
+      return "sphere";
+    case ObstacleShape::kBox:
+      return "box";
+    case ObstacleShape::kCapsule:
+      return "capsule";
+  }
+  return "unknown";
+}
+
+MonteCarloTrial make_monte_carlo_trial(const Scenario& base, const RobotModel& robot, std::uint64_t seed,
+                                       int trial, const MonteCarloRanges& ranges) {
+  // Candidate targets: capsules of links covered by some cylinder (the base column, link 1 in
+  // ss-arm-1, is covered by none: no controller could move it away).
+  std::vector<int> candidates;
+  for (int c = 0; c < robot.num_capsules; ++c) {
+    const int link = robot.capsules[static_cast<std::size_t>(c)].link;
+    for (int k = 0; k < robot.num_cylinders; ++k) {
+      const auto& cyl = robot.cylinders[static_cast<std::size_t>(k)];
+      if (link >= cyl.first_covered_link && link <= cyl.last_covered_link) {
+        candidates.push_back(c);
+        break;
+      }
+    }
+  }
+  if (candidates.empty()) {
+    throw ConfigError(robot.source.string() +
+                      ": capsules: Monte Carlo needs a capsule on a link covered by a cylinder");
+  }
+
+  MonteCarloTrial t;
+  t.trial = trial;
+  t.seed = seed + static_cast<std::uint64_t>(trial);
+  SplitMix64 rng(t.seed);
+
+  // Initial pose and its true geometry.
+  JointVec q0 = robot.home;
+  for (std::size_t i = 0; i < base.initial_joints.size(); ++i)
+    q0[static_cast<Eigen::Index>(i)] = base.initial_joints[i];
+  LinkFrames frames;
+  forward_kinematics(robot, q0, frames);
+
+  ObstacleSpec ob;
+  ob.name = "mc-obstacle";
+  const int shape = rng.index(3);
+  if (shape == 0) {
+    ob.shape = ObstacleShape::kSphere;
+    ob.radius_m = rng.uniform(ranges.sphere_radius_min_m, ranges.sphere_radius_max_m);
+    t.size_m = ob.radius_m;
+  } else if (shape == 1) {
+    ob.shape = ObstacleShape::kBox;
+    for (int a = 0; a < 3; ++a)
+      ob.half_extents_m[a] = rng.uniform(ranges.box_half_min_m, ranges.box_half_max_m);
+    for (int a = 0; a < 3; ++a) ob.rpy_rad[a] = rng.uniform(-kPi, kPi);
+    t.size_m = ob.half_extents_m.maxCoeff();
+  } else {
+    ob.shape = ObstacleShape::kCapsule;
+    ob.radius_m = rng.uniform(ranges.capsule_radius_min_m, ranges.capsule_radius_max_m);
+    const double length = rng.uniform(ranges.capsule_length_min_m, ranges.capsule_length_max_m);
+    // Uniform direction on the sphere: z uniform in [-1, 1], azimuth uniform.
+    const double z = rng.uniform(-1.0, 1.0);
+    const double phi = rng.uniform(0.0, 2.0 * kPi);
+    const double rxy = std::sqrt(std::max(0.0, 1.0 - z * z));
+    ob.axis_m = length * Vec3(rxy * std::cos(phi), rxy * std::sin(phi), z);
+    t.size_m = ob.radius_m;
+  }
+  t.shape = ob.shape;
+
+  // Target point on the true geometry.
+  t.target_capsule = candidates[static_cast<std::size_t>(rng.index(static_cast<int>(candidates.size())))];
+  t.target_link = robot.capsules[static_cast<std::size_t>(t.target_capsule)].link;
+  const Capsule cap = capsule_in_base(robot, frames, t.target_capsule);
+  const double u = rng.unit();
+  t.target_m = cap.a + u * (cap.b - cap.a);
+
+  // Approach direction around the capsule's axis.
+  const Vec3 seg = cap.b - cap.a;
+  const Vec3 axis = seg.norm() > 1e-6 ? Vec3(seg.normalized()) : Vec3(Vec3::UnitZ());
+  const Vec3 e1 = any_perpendicular(axis);
+  const Vec3 e2 = axis.cross(e1);
+  t.approach_azimuth_deg = rng.uniform(0.0, 360.0);
+  t.approach_elevation_deg = rng.uniform(-ranges.elevation_max_deg, ranges.elevation_max_deg);
+  const double az = t.approach_azimuth_deg * kDegToRad;
+  const double el = t.approach_elevation_deg * kDegToRad;
+  Vec3 dir = std::cos(el) * (std::cos(az) * e1 + std::sin(az) * e2) + std::sin(el) * axis;
+  t.start_distance_m = rng.uniform(ranges.start_distance_min_m, ranges.start_distance_max_m);
+  if (t.target_m.z() + t.start_distance_m * dir.z() < ranges.min_start_height_m) dir.z() = -dir.z();
+  dir.normalize();
+  t.start_m = t.target_m + t.start_distance_m * dir;
+
+  // Timing.
+  t.wait_s = rng.uniform(ranges.wait_min_s, ranges.wait_max_s);
+  t.speed_m_per_s = rng.uniform(ranges.speed_min_m_per_s, ranges.speed_max_m_per_s);
+  t.dwell_s = rng.uniform(ranges.dwell_min_s, ranges.dwell_max_s);
+  t.noise_m = rng.uniform(ranges.noise_min_m, ranges.noise_max_m);
+  const double travel_s = t.start_distance_m / t.speed_m_per_s;
+  const double t_arrive = t.wait_s + travel_s;
+  const double t_leave = t_arrive + std::max(t.dwell_s, 1e-3);  // times strictly increasing
+  const double t_back = t_leave + travel_s;
+  ob.path = {Waypoint{0.0, t.start_m}, Waypoint{t.wait_s, t.start_m}, Waypoint{t_arrive, t.target_m},
+             Waypoint{t_leave, t.target_m}, Waypoint{t_back, t.start_m}};
+
+  t.scenario = base;
+  t.scenario.obstacles = {ob};
+  t.scenario.duration_s = t_back + ranges.return_time_s;
+  return t;
+}
+
+}  // namespace proxguard

@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# proxguard simulate --monte-carlo: JSON shape, determinism (same seed -> same output),
+# different seeds differ, every trial runs for the three baselines.
+set -euo pipefail
+tool=$1
+src=$2
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+run() {
+  "$tool" simulate --monte-carlo 2 --seed "$1" --config "$src/config/proxguard.yaml" \
+    --scenario "$src/config/scenarios/paper-demo.yaml" --fast --json
+}
+run 5 > "$tmp/a.json"
+run 5 > "$tmp/b.json"
+run 6 > "$tmp/c.json"
+cmp -s "$tmp/a.json" "$tmp/b.json" || { echo "same seed, different output"; exit 1; }
+if cmp -s "$tmp/a.json" "$tmp/c.json"; then echo "different seeds, same output"; exit 1; fi
+python3 - "$tmp/a.json" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1]))
+assert set(d) == {"trials", "aggregate"}, d.keys()
+single = {"collisions", "min_clearance_m", "max_tilt_deg", "return_error_deg", "vsj_alignment_deg_p50",
+          "cap_frames", "frames"}
+assert len(d["trials"]) == 6, len(d["trials"])
+for r in d["trials"]:
+    assert single <= set(r), r
+    for k in ["trial", "seed", "baseline", "shape", "size_m", "target_m", "start_m", "speed_m_per_s",
+              "dwell_s", "noise_m", "approach_azimuth_deg", "approach_elevation_deg"]:
+        assert k in r, k
+    assert r["seed"] == 5 + r["trial"]
+assert sorted((r["trial"], r["baseline"]) for r in d["trials"]) == \
+    sorted((t, b) for t in (0, 1) for b in ("none", "repulsive", "full"))
+# identical trials for every baseline
+for t in (0, 1):
+    ps = {json.dumps([r["shape"], r["size_m"], r["start_m"], r["target_m"], r["speed_m_per_s"]])
+          for r in d["trials"] if r["trial"] == t}
+    assert len(ps) == 1, ps
+assert set(d["aggregate"]) == {"none", "repulsive", "full"}
+for b, a in d["aggregate"].items():
+    assert single <= set(a) and "collision_rate" in a, a
+    rs = [r for r in d["trials"] if r["baseline"] == b]
+    assert a["collision_rate"] == sum(r["collisions"] > 0 for r in rs) / len(rs)
+    assert a["min_clearance_m"] == min(r["min_clearance_m"] for r in rs)
+    assert a["max_tilt_deg"] == max(r["max_tilt_deg"] for r in rs)
+    assert a["frames"] == sum(r["frames"] for r in rs)
+# without avoidance the designed trials hit the arm
+assert d["aggregate"]["none"]["collision_rate"] > 0
+PY
+if "$tool" simulate --monte-carlo 0 --seed 1 --json 2> /dev/null; then echo "N = 0 accepted"; exit 1; fi
+echo ok

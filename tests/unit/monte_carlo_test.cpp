@@ -1,0 +1,131 @@
+// Monte Carlo trial generator (monte_carlo.hpp): deterministic per (seed, trial), different for
+// different seeds, parameters inside the documented ranges, the path passes through a point of
+// the true link geometry (so without avoidance the obstacle penetrates the arm), the start lies
+// outside every sensing volume, and a real closed-loop run without avoidance collides.
+#include "proxguard/monte_carlo.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "proxguard/config.hpp"
+#include "proxguard/simulation.hpp"
+#include "test_support.hpp"
+
+namespace proxguard {
+namespace {
+
+struct Fixture {
+  Scenario base = load_scenario(test::source_dir() / "config/scenarios/paper-demo.yaml");
+  RobotModel robot = load_robot(base.robot);
+  JointVec q0() const {
+    JointVec q = robot.home;
+    for (std::size_t i = 0; i < base.initial_joints.size(); ++i)
+      q[static_cast<Eigen::Index>(i)] = base.initial_joints[i];
+    return q;
+  }
+};
+
+TEST(MonteCarlo, SameSeedAndTrialGiveTheSameTrial) {
+  Fixture f;
+  for (int i = 0; i < 5; ++i) {
+    const auto a = make_monte_carlo_trial(f.base, f.robot, 42, i);
+    const auto b = make_monte_carlo_trial(f.base, f.robot, 42, i);
+    EXPECT_EQ(a.seed, 42U + static_cast<unsigned>(i));
+    EXPECT_EQ(a.shape, b.shape);
+    EXPECT_EQ(a.size_m, b.size_m);
+    EXPECT_EQ(a.start_m, b.start_m);
+    EXPECT_EQ(a.target_m, b.target_m);
+    EXPECT_EQ(a.speed_m_per_s, b.speed_m_per_s);
+    EXPECT_EQ(a.scenario.duration_s, b.scenario.duration_s);
+  }
+}
+
+TEST(MonteCarlo, DifferentSeedsDiffer) {
+  Fixture f;
+  const auto a = make_monte_carlo_trial(f.base, f.robot, 1, 0);
+  const auto b = make_monte_carlo_trial(f.base, f.robot, 1000, 0);
+  EXPECT_NE(a.start_m, b.start_m);
+  EXPECT_NE(a.speed_m_per_s, b.speed_m_per_s);
+}
+
+TEST(MonteCarlo, ParametersStayInTheDocumentedRangesAndCoverEveryShape) {
+  Fixture f;
+  const auto& r = kMonteCarloRanges;
+  int shapes[3] = {0, 0, 0};
+  for (int i = 0; i < 300; ++i) {
+    const auto t = make_monte_carlo_trial(f.base, f.robot, 7, i);
+    ++shapes[static_cast<int>(t.shape)];
+    ASSERT_EQ(t.scenario.obstacles.size(), 1U);
+    const auto& ob = t.scenario.obstacles[0];
+    switch (t.shape) {
+      case ObstacleShape::kSphere:
+        EXPECT_GE(ob.radius_m, r.sphere_radius_min_m);
+        EXPECT_LE(ob.radius_m, r.sphere_radius_max_m);
+        break;
+      case ObstacleShape::kBox:
+        EXPECT_GE(ob.half_extents_m.minCoeff(), r.box_half_min_m);
+        EXPECT_LE(ob.half_extents_m.maxCoeff(), r.box_half_max_m);
+        break;
+      case ObstacleShape::kCapsule:
+        EXPECT_GE(ob.radius_m, r.capsule_radius_min_m);
+        EXPECT_LE(ob.radius_m, r.capsule_radius_max_m);
+        EXPECT_GE(ob.axis_m.norm(), r.capsule_length_min_m - 1e-12);
+        EXPECT_LE(ob.axis_m.norm(), r.capsule_length_max_m + 1e-12);
+        break;
+    }
+    EXPECT_GE(t.speed_m_per_s, r.speed_min_m_per_s);
+    EXPECT_LE(t.speed_m_per_s, r.speed_max_m_per_s);
+    EXPECT_GE(t.dwell_s, r.dwell_min_s);
+    EXPECT_LE(t.dwell_s, r.dwell_max_s);
+    EXPECT_GE(t.noise_m, r.noise_min_m);
+    EXPECT_LE(t.noise_m, r.noise_max_m);
+    EXPECT_NEAR((t.start_m - t.target_m).norm(), t.start_distance_m, 1e-9);
+    EXPECT_GE(t.start_m.z(), r.min_start_height_m - 1e-9) << "trial " << i;
+    EXPECT_GE(std::abs(t.approach_elevation_deg), 0.0);
+    EXPECT_LE(std::abs(t.approach_elevation_deg), r.elevation_max_deg);
+    // Path: start, wait, target, dwell, back to the start; the run lasts return_time_s longer.
+    ASSERT_EQ(ob.path.size(), 5U);
+    EXPECT_EQ(ob.path[2].xyz_m, t.target_m);
+    EXPECT_EQ(ob.path[4].xyz_m, t.start_m);
+    EXPECT_NEAR(ob.path[2].t_s - ob.path[1].t_s, t.start_distance_m / t.speed_m_per_s, 1e-9);
+    EXPECT_NEAR(t.scenario.duration_s, ob.path[4].t_s + r.return_time_s, 1e-9);
+  }
+  for (int s = 0; s < 3; ++s) EXPECT_GT(shapes[s], 60) << "shape " << s;
+}
+
+TEST(MonteCarlo, PathsHitTheStillArmAndStartOutsideTheSensingVolumes) {
+  Fixture f;
+  LinkFrames frames;
+  forward_kinematics(f.robot, f.q0(), frames);
+  for (int i = 0; i < 100; ++i) {
+    const auto t = make_monte_carlo_trial(f.base, f.robot, 11, i);
+    const auto& ob = t.scenario.obstacles[0];
+    // At the target (dwell) the obstacle penetrates the arm held at its initial pose.
+    EXPECT_LT(obstacle_clearance(t.scenario, ob.path[2].t_s, f.robot, frames), 0.0) << "trial " << i;
+    // At the start it is clear of the arm by more than the largest cylinder radius.
+    EXPECT_GT(obstacle_clearance(t.scenario, 0.0, f.robot, frames), 0.15) << "trial " << i;
+  }
+}
+
+TEST(MonteCarlo, ClosedLoopWithoutAvoidanceCollides) {
+  Fixture f;
+  const Config config = load_config(test::source_dir() / "config/proxguard.yaml", f.base.overrides);
+  // Trial 0 of seed 3, closed loop (render, classify, control with gains 0, PXI generator).
+  const auto t = make_monte_carlo_trial(f.base, f.robot, 3, 0);
+  Config c = config;
+  c.sensor.sim_noise_m = t.noise_m;
+  Simulation sim(c, f.robot, t.scenario, Baseline::kNone, t.seed, true);
+  const auto r = sim.run();
+  EXPECT_GT(r.collisions, 0);
+  EXPECT_LT(r.min_clearance_m, 0.0);
+}
+
+TEST(MonteCarlo, ObstacleShapeNames) {
+  EXPECT_STREQ(to_string(ObstacleShape::kSphere), "sphere");
+  EXPECT_STREQ(to_string(ObstacleShape::kBox), "box");
+  EXPECT_STREQ(to_string(ObstacleShape::kCapsule), "capsule");
+}
+
+}  // namespace
+}  // namespace proxguard

@@ -1,0 +1,406 @@
+// Benchmark cases of the control step, the SPSC rings and an in-process pipeline (issue 7,
+// item 4). See docs/performance.md for the figures and how they were measured.
+//   control-step  one Controller::step for SS-Arm I (7 joints, two cylinders) in cap mode with
+//                 both cylinders seeing an obstacle: repulsive term (eqs. 2-3), preparatory term
+//                 (eqs. 4-5), limits, task-constraint projection (eqs. 6-8). Extra key
+//                 "allocations_per_iter": heap allocations counted (tests/alloc_counter.hpp
+//                 interposes malloc in this executable) over one timed batch, divided by the
+//                 iterations.
+//   spsc          proxguard::SpscRing<Payload64> (capacity 1024): one iteration = 4096 items
+//                 pushed by the benchmark thread and popped by a consumer thread; extra keys
+//                 "items_per_iter", "ns_per_item".
+//   boost-spsc    the same with boost::lockfree::spsc_queue<Payload64> (runtime capacity 1024).
+//   pipeline      640x480 Kinect frames through capture (copy into a pool slot, this thread) ->
+//                 decode + classify (SIMD, thread 2) -> control step (thread 3), connected by
+//                 SpscRing<uint32_t> rings (pool of 2 frames: free / ready indices) and an
+//                 SpscRing of summaries; one iteration = one frame admitted. Latency = capture
+//                 start to control step done, per frame; extra keys latency_ns_p50/p99/p999/max
+//                 and "latency_frames" (frames in the timed repetitions).
+// Waiting threads spin with std::this_thread::yield() (2 shared cores: a pure spin would starve
+// the other stage).
+#include <algorithm>
+#include <atomic>
+#include <boost/lockfree/spsc_queue.hpp>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "../../tests/alloc_counter.hpp"
+#include "bench.hpp"
+#include "proxguard/camera.hpp"
+#include "proxguard/classify.hpp"
+#include "proxguard/config.hpp"
+#include "proxguard/controller.hpp"
+#include "proxguard/error.hpp"
+#include "proxguard/force_law.hpp"
+#include "proxguard/robot.hpp"
+#include "proxguard/spsc_ring.hpp"
+
+#ifndef PROXGUARD_SOURCE_CONFIG_DIR
+#define PROXGUARD_SOURCE_CONFIG_DIR "config"
+#endif
+
+namespace proxguard::tool {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+std::int64_t now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
+}
+
+/// The robot of the control benchmarks: $PROXGUARD_BENCH_ROBOT or the source tree's SS-Arm I.
+RobotModel bench_robot() {
+  const char* env = std::getenv("PROXGUARD_BENCH_ROBOT");
+  return load_robot(env != nullptr ? std::string(env)
+                                   : std::string(PROXGUARD_SOURCE_CONFIG_DIR) + "/robots/ss-arm-1.yaml");
+}
+
+/// The paper-demo pose (forearm horizontal, glass upright).
+JointVec bench_pose(const RobotModel& robot) {
+  JointVec q = robot.home;
+  const double demo[] = {0.0, 0.4, 0.0, -1.2, 0.0, -0.029204, 0.0};
+  if (robot.num_joints == 7) {
+    for (int j = 0; j < 7; ++j) q[j] = demo[j];
+  }
+  return q;
+}
+
+/// Both cylinders see an obstacle 0.12 m from their surface, sideways (+y of the base).
+ProximitySummary cap_summary(const RobotModel& robot, const JointVec& q) {
+  LinkFrames frames;
+  forward_kinematics(robot, q, frames);
+  ProximitySummary s;
+  s.num_cylinders = robot.num_cylinders;
+  for (int c = 0; c < robot.num_cylinders; ++c) {
+    const auto& spec = robot.cylinders[static_cast<std::size_t>(c)];
+    const Iso3 f = cylinder_frame(robot, frames, c);
+    const Vec3 app = f * Vec3(0.0, 0.0, 0.5 * spec.length_m);
+    auto& p = s.cylinders[static_cast<std::size_t>(c)];
+    p.obstacle_points = 300;
+    p.manipulator_points = 2000;
+    p.obstacle_area_m2 = 0.01;
+    p.min_distance_m = 0.12;
+    p.obstacle_centroid = app + Vec3(0.0, spec.radius_m + 0.12, 0.05);
+    p.min_point = p.obstacle_centroid;
+    p.force = Vec3(0.0, -1e-4, 0.0);  // tiny: the arm barely drifts over the benchmark
+    p.force_magnitude_sum = 1e-4;
+    p.application_point = app;
+  }
+  s.obstacle_points = 300 * robot.num_cylinders;
+  s.valid_points = 640 * 480;
+  return s;
+}
+
+struct ControlBenchState {
+  RobotModel robot;
+  Controller controller;
+  ProximitySummary summary;
+  JointVec q;
+  ControllerOutput out;
+  long allocations = 0;
+  long counted_iterations = 0;
+  explicit ControlBenchState(const ControlConfig& cc)
+      : robot(bench_robot()), controller(robot, cc), summary(), q(bench_pose(robot)) {
+    controller.reset(q);
+    q = controller.last_command();
+    summary = cap_summary(robot, q);
+    for (int i = 0; i < 2 * cc.cap_enter_frames + 1; ++i) step();
+    if (out.mode != ControllerMode::kCap)
+      throw InputError("bench control-step: controller did not enter cap mode");
+  }
+  void step() {
+    (void)controller.step(summary, q, 1.0 / 30.0, out);
+    q = out.q_command;  // the PXI follows the command exactly
+  }
+};
+
+ControlConfig bench_control_config() {
+  ControlConfig cc;
+  cc.task_constraint = true;
+  return cc;
+}
+
+BenchCase control_step_case() {
+  BenchCase c;
+  c.name = "control-step";
+  c.setup_reported = []() {
+    auto state = std::make_shared<ControlBenchState>(bench_control_config());
+    BenchBody b;
+    b.run = [state]() { state->step(); };
+    b.batch = [state](long iterations) {
+      // One extra counted batch (not timed): allocations of `iterations` steps.
+      test::AllocationScope scope;
+      for (long i = 0; i < iterations; ++i) state->step();
+      state->allocations = scope.count();
+      state->counted_iterations = iterations;
+    };
+    b.report = [state](nlohmann::json& row) {
+      row["allocations_per_iter"] = test::kAllocCounterAvailable && state->counted_iterations > 0
+                                        ? nlohmann::json(static_cast<double>(state->allocations) /
+                                                         static_cast<double>(state->counted_iterations))
+                                        : nlohmann::json(nullptr);
+      row["mode"] = to_string(state->out.mode);
+    };
+    return b;
+  };
+  return c;
+}
+
+struct Payload64 {
+  std::uint64_t words[8];
+};
+static_assert(sizeof(Payload64) == 64);
+
+constexpr long kItemsPerIter = 4096;
+constexpr std::size_t kRingCapacity = 1024;
+
+/// Two-thread ring benchmark: this thread pushes, a consumer thread pops; `Ring` adapts both.
+template <typename Ring>
+struct RingBenchState {
+  Ring ring;
+  std::atomic<long> consumed{0};
+  std::atomic<bool> stop{false};
+  std::uint64_t checksum = 0;
+  long produced = 0;
+  std::thread consumer;
+  RingBenchState() : ring(kRingCapacity) {
+    consumer = std::thread([this]() {
+      Payload64 p{};
+      long n = 0;
+      std::uint64_t sum = 0;
+      while (!stop.load(std::memory_order_relaxed)) {
+        int got = 0;
+        while (pop(ring, p)) {
+          sum += p.words[0];
+          ++got;
+        }
+        if (got == 0) {
+          std::this_thread::yield();
+          continue;
+        }
+        n += got;
+        consumed.store(n, std::memory_order_release);
+      }
+      checksum = sum;
+    });
+  }
+  ~RingBenchState() {
+    stop = true;
+    consumer.join();
+  }
+  RingBenchState(const RingBenchState&) = delete;
+  RingBenchState& operator=(const RingBenchState&) = delete;
+  void run() {
+    Payload64 p{};
+    for (long i = 0; i < kItemsPerIter; ++i) {
+      p.words[0] = static_cast<std::uint64_t>(produced + i);
+      while (!push(ring, p)) std::this_thread::yield();
+    }
+    produced += kItemsPerIter;
+    while (consumed.load(std::memory_order_acquire) < produced) std::this_thread::yield();
+  }
+  static bool push(SpscRing<Payload64>& r, const Payload64& p) { return r.try_push(p); }
+  static bool pop(SpscRing<Payload64>& r, Payload64& p) { return r.try_pop(p); }
+  static bool push(boost::lockfree::spsc_queue<Payload64>& r, const Payload64& p) { return r.push(p); }
+  static bool pop(boost::lockfree::spsc_queue<Payload64>& r, Payload64& p) { return r.pop(p); }
+};
+
+template <typename Ring>
+BenchCase ring_case(const char* name) {
+  BenchCase c;
+  c.name = name;
+  c.setup_reported = []() {
+    auto state = std::make_shared<RingBenchState<Ring>>();
+    BenchBody b;
+    b.run = [state]() { state->run(); };
+    b.report = [](nlohmann::json& row) {
+      row["items_per_iter"] = kItemsPerIter;
+      row["ns_per_item"] = row["ns_per_iter"].get<double>() / static_cast<double>(kItemsPerIter);
+    };
+    return b;
+  };
+  return c;
+}
+
+/// A synthetic 640x480 Kinect frame: a wall at 2 m with a sphere-like bump in front of the arm
+/// (enough obstacle pixels near the cylinders for cap mode); the classify case's cell is in
+/// bench_classify.cpp, this one is simpler on purpose (the pipeline measures the plumbing too).
+std::vector<std::uint16_t> pipeline_frame(const Camera& cam) {
+  std::vector<std::uint16_t> raw(640 * 480);
+  for (int r = 0; r < 480; ++r) {
+    for (int c = 0; c < 640; ++c) {
+      const auto i = static_cast<std::size_t>(r) * 640 + static_cast<std::size_t>(c);
+      const double x = cam.ray_x()[i], y = cam.ray_y()[i];
+      double t = 2.0;
+      const double d2 = (x - 0.05) * (x - 0.05) + (y - 0.0) * (y - 0.0);
+      if (d2 < 0.04) t = 1.2 + 2.0 * d2;
+      raw[i] = static_cast<std::uint16_t>(std::lround((std::atan(t / 0.1236) - 1.1863) * 2842.5));
+    }
+  }
+  return raw;
+}
+
+constexpr int kPoolFrames = 2;
+
+struct PipelineState {
+  RobotModel robot;
+  Camera camera;
+  Classifier classifier;
+  ForceTable table;
+  Controller controller;
+  std::vector<std::uint16_t> source;
+  std::vector<std::vector<std::uint16_t>> pool;
+  std::vector<std::int64_t> t_capture;  ///< per pool slot
+  std::vector<CylinderPose> cylinders;
+  SpscRing<std::uint32_t> free_ring{4}, ready_ring{4};
+  struct Summary {
+    ProximitySummary summary;
+    std::int64_t t_capture_ns;
+  };
+  SpscRing<Summary> summary_ring{4};
+  std::vector<std::int64_t> latency_ns;
+  std::atomic<long> latency_count{0};
+  std::atomic<long> admitted{0};
+  std::atomic<bool> stop{false};
+  std::thread classify_thread, control_thread;
+
+  PipelineState()
+      : robot(bench_robot()),
+        camera(CameraConfig{}, 640, 480, false),
+        classifier(camera, 640, 480, false, DepthFormat::kKinect11, DepthGate{}, robot.num_cylinders),
+        controller(robot, bench_control_config()),
+        source(pipeline_frame(camera)),
+        pool(kPoolFrames, std::vector<std::uint16_t>(640 * 480)),
+        t_capture(kPoolFrames, 0),
+        cylinders(static_cast<std::size_t>(robot.num_cylinders)),
+        latency_ns(1 << 20, 0) {
+    table.build(SigmoidForceLaw{1.0, 0.45, 6.0}, 0.45);
+    const JointVec q = bench_pose(robot);
+    controller.reset(q);
+    LinkFrames frames;
+    forward_kinematics(robot, q, frames);
+    // Sensor 1.5 m in front of the arm looking at it: base_from_sensor maps sensor z to base -x.
+    Iso3 base_from_sensor = Iso3::Identity();
+    base_from_sensor.linear() << 0, 0, -1, 1, 0, 0, 0, -1, 0;
+    base_from_sensor.translation() = Vec3(1.5, 0.0, 0.6);
+    sensor_ = base_from_sensor;
+    for (int c = 0; c < robot.num_cylinders; ++c) {
+      const auto& spec = robot.cylinders[static_cast<std::size_t>(c)];
+      cylinders[static_cast<std::size_t>(c)] = CylinderPose{
+          cylinder_frame(robot, frames, c).inverse() * base_from_sensor, spec.radius_m, spec.length_m};
+    }
+    for (std::uint32_t i = 0; i < kPoolFrames; ++i) (void)free_ring.try_push(i);
+    classify_thread = std::thread([this]() { classify_loop(); });
+    control_thread = std::thread([this]() { control_loop(); });
+  }
+  ~PipelineState() {
+    drain();
+    stop = true;
+    classify_thread.join();
+    control_thread.join();
+  }
+  PipelineState(const PipelineState&) = delete;
+  PipelineState& operator=(const PipelineState&) = delete;
+
+  /// Capture stage (the benchmark thread): one frame into a free pool slot.
+  void run() {
+    std::uint32_t slot = 0;
+    while (!free_ring.try_pop(slot)) std::this_thread::yield();
+    t_capture[slot] = now_ns();
+    std::memcpy(pool[slot].data(), source.data(), source.size() * sizeof(std::uint16_t));
+    while (!ready_ring.try_push(slot)) std::this_thread::yield();
+    admitted.fetch_add(1, std::memory_order_relaxed);
+  }
+  void drain() {
+    while (latency_count.load(std::memory_order_acquire) < admitted.load(std::memory_order_relaxed))
+      std::this_thread::yield();
+  }
+  void classify_loop() {
+    ClassifyParams params;
+    Summary out;
+    while (!stop.load(std::memory_order_relaxed)) {
+      std::uint32_t slot = 0;
+      if (!ready_ring.try_pop(slot)) {
+        std::this_thread::yield();
+        continue;
+      }
+      out.t_capture_ns = t_capture[slot];
+      (void)classifier.classify(pool[slot], sensor_, cylinders, table, params, out.summary);
+      (void)free_ring.try_push(slot);  // never full: at most kPoolFrames indices exist
+      while (!summary_ring.try_push(out)) std::this_thread::yield();
+    }
+  }
+  void control_loop() {
+    ControllerOutput out;
+    JointVec q = controller.last_command();
+    while (!stop.load(std::memory_order_relaxed)) {
+      Summary s;
+      if (!summary_ring.try_pop(s)) {
+        std::this_thread::yield();
+        continue;
+      }
+      (void)controller.step(s.summary, q, 1.0 / 30.0, out);
+      q = out.q_command;
+      const long n = latency_count.load(std::memory_order_relaxed);
+      latency_ns[static_cast<std::size_t>(n) % latency_ns.size()] = now_ns() - s.t_capture_ns;
+      latency_count.store(n + 1, std::memory_order_release);
+    }
+  }
+  long timed_start = 0;
+  Iso3 sensor_ = Iso3::Identity();
+};
+
+BenchCase pipeline_case() {
+  BenchCase c;
+  c.name = "pipeline";
+  c.pixels = 640.0 * 480.0;
+  c.setup_reported = []() {
+    auto state = std::make_shared<PipelineState>();
+    BenchBody b;
+    b.run = [state]() { state->run(); };
+    b.begin_timed = [state]() {
+      state->drain();
+      state->timed_start = state->latency_count.load();
+    };
+    b.report = [state](nlohmann::json& row) {
+      state->drain();
+      const long end = state->latency_count.load();
+      const long n = std::min<long>(end - state->timed_start, static_cast<long>(state->latency_ns.size()));
+      std::vector<std::int64_t> v;
+      v.reserve(static_cast<std::size_t>(n));
+      for (long i = end - n; i < end; ++i)
+        v.push_back(state->latency_ns[static_cast<std::size_t>(i) % state->latency_ns.size()]);
+      std::sort(v.begin(), v.end());
+      auto pct = [&v](double p) -> nlohmann::json {
+        if (v.empty()) return nullptr;
+        auto rank = static_cast<std::size_t>(std::ceil(p / 100.0 * static_cast<double>(v.size())));
+        rank = std::clamp<std::size_t>(rank, 1, v.size());
+        return v[rank - 1];
+      };
+      row["latency_frames"] = v.size();
+      row["latency_ns_p50"] = pct(50.0);
+      row["latency_ns_p99"] = pct(99.0);
+      row["latency_ns_p999"] = pct(99.9);
+      row["latency_ns_max"] = v.empty() ? nlohmann::json(nullptr) : nlohmann::json(v.back());
+    };
+    return b;
+  };
+  return c;
+}
+
+}  // namespace
+
+std::vector<BenchCase> runtime_bench_cases(const std::string& /*simd_target*/) {
+  return {control_step_case(), ring_case<SpscRing<Payload64>>("spsc"),
+          ring_case<boost::lockfree::spsc_queue<Payload64>>("boost-spsc"), pipeline_case()};
+}
+
+}  // namespace proxguard::tool
