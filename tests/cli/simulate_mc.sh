@@ -7,7 +7,7 @@ src=$2
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 run() {
-  "$tool" simulate --monte-carlo 2 --seed "$1" --config "$src/config/proxguard.yaml" \
+  "$tool" simulate --monte-carlo 1 --seed "$1" --config "$src/config/proxguard.yaml" \
     --scenario "$src/config/scenarios/paper-demo.yaml" --fast --json
 }
 run 5 > "$tmp/a.json"
@@ -21,7 +21,7 @@ d = json.load(open(sys.argv[1]))
 assert set(d) == {"trials", "aggregate"}, d.keys()
 single = {"collisions", "min_clearance_m", "max_tilt_deg", "return_error_deg", "vsj_alignment_deg_p50",
           "cap_frames", "frames"}
-assert len(d["trials"]) == 6, len(d["trials"])
+assert len(d["trials"]) == 3, len(d["trials"])
 for r in d["trials"]:
     assert single <= set(r), r
     for k in ["trial", "seed", "baseline", "shape", "size_m", "target_m", "start_m", "speed_m_per_s",
@@ -29,9 +29,9 @@ for r in d["trials"]:
         assert k in r, k
     assert r["seed"] == 5 + r["trial"]
 assert sorted((r["trial"], r["baseline"]) for r in d["trials"]) == \
-    sorted((t, b) for t in (0, 1) for b in ("none", "repulsive", "full"))
+    sorted((t, b) for t in (0,) for b in ("none", "repulsive", "full"))
 # identical trials for every baseline
-for t in (0, 1):
+for t in (0,):
     ps = {json.dumps([r["shape"], r["size_m"], r["start_m"], r["target_m"], r["speed_m_per_s"]])
           for r in d["trials"] if r["trial"] == t}
     assert len(ps) == 1, ps

@@ -1,7 +1,7 @@
 // Monte Carlo trial generator (monte_carlo.hpp): deterministic per (seed, trial), different for
 // different seeds, parameters inside the documented ranges, the path passes through a point of
-// the true link geometry (so without avoidance the obstacle penetrates the arm), the start lies
-// outside every sensing volume, and a real closed-loop run without avoidance collides.
+// the true link geometry (so without avoidance the obstacle penetrates the arm), the start is
+// clear of the arm, and a real closed-loop run without avoidance collides.
 #include "proxguard/monte_carlo.hpp"
 
 #include <gtest/gtest.h>
@@ -94,7 +94,7 @@ TEST(MonteCarlo, ParametersStayInTheDocumentedRangesAndCoverEveryShape) {
   for (int s = 0; s < 3; ++s) EXPECT_GT(shapes[s], 60) << "shape " << s;
 }
 
-TEST(MonteCarlo, PathsHitTheStillArmAndStartOutsideTheSensingVolumes) {
+TEST(MonteCarlo, PathsHitTheStillArmAndStartClearOfIt) {
   Fixture f;
   LinkFrames frames;
   forward_kinematics(f.robot, f.q0(), frames);

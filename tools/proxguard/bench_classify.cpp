@@ -131,10 +131,13 @@ struct ClassifyBenchState {
 
 BenchCase classify_case(const char* name, bool decimate, ClassifyImpl impl, const std::string& target) {
   // ns_per_pixel counts the 640x480 sensor pixels decoded in both cases.
-  return BenchCase{name, 640.0 * 480.0, [decimate, impl, target]() {
+  return BenchCase{name,
+                   640.0 * 480.0,
+                   [decimate, impl, target]() {
                      auto state = std::make_shared<ClassifyBenchState>(decimate, impl, target);
                      return std::function<void()>([state]() { state->run(); });
-                   }};
+                   },
+                   {}};
 }
 
 }  // namespace

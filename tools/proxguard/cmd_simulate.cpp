@@ -1,6 +1,7 @@
 // proxguard simulate --config FILE --scenario FILE [--baseline none|repulsive|full] [--seed N]
 //                    [--set KEY=VALUE ...] [--json] [--trace FILE]
-// proxguard simulate --monte-carlo N --seed S [--config FILE] [--scenario BASE] [--fast] [--json]
+// proxguard simulate --monte-carlo N --seed S [--config FILE] [--scenario BASE] [--fast] [--jobs J]
+//                    [--json]   (J worker threads; the output does not depend on J)
 // The closed-loop simulator (lib/include/proxguard/simulation.hpp): render -> classify ->
 // control -> PXI trajectory generator, every frame period. Offline, single-threaded.
 // JSON contract (stable; outside checks use it):
@@ -16,12 +17,16 @@
 // cap_frames, frames = sums; collision_rate = fraction of trials with >= 1 collision frame;
 // collision_trials; trials; min_clearance_m_p5/p50/p95 = percentiles (nearest rank) of the
 // trials' minimum clearance.
+#include <array>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "cli.hpp"
@@ -45,7 +50,8 @@ int usage() {
       "  baseline none: no avoidance; repulsive: no preparatory term; full (default): both.\n"
       "  --trace writes one CSV row per frame (t, mode, clearance, tilt, theta, joints).\n"
       "  --fast renders at the decimated resolution (paper camera model only).\n"
-      "       proxguard simulate --monte-carlo N --seed S [--config FILE] [--scenario BASE] [--fast] --json\n"
+      "       proxguard simulate --monte-carlo N --seed S [--config FILE] [--scenario BASE] [--fast]\n"
+      "                          [--jobs J] --json\n"
       "  N randomised trials (ranges: lib/include/proxguard/monte_carlo.hpp, docs/evaluation.md), each\n"
       "  run for the baselines none, repulsive and full; defaults config/proxguard.yaml and\n"
       "  config/scenarios/paper-demo.yaml.\n");
@@ -86,7 +92,7 @@ double median(std::vector<double> v) {
 
 int run_monte_carlo(long n_trials, std::uint64_t seed, const std::string& config_file,
                     const std::string& scenario_file, const std::vector<Override>& extra, bool fast,
-                    bool json) {
+                    bool json, int jobs) {
   const Scenario base = load_scenario(scenario_file);
   std::vector<Override> overrides = base.overrides;
   overrides.insert(overrides.end(), extra.begin(), extra.end());
@@ -102,14 +108,42 @@ int run_monte_carlo(long n_trials, std::uint64_t seed, const std::string& config
     std::vector<SimulationResult> results;
   };
   Acc acc[3];
+  // Trials are independent: `jobs` worker threads take trial indices from a counter and store
+  // results by index, so the output does not depend on the number of jobs.
+  std::vector<MonteCarloTrial> specs;
+  specs.reserve(static_cast<std::size_t>(n_trials));
+  for (long i = 0; i < n_trials; ++i)
+    specs.push_back(make_monte_carlo_trial(base, robot, seed, static_cast<int>(i)));
+  std::vector<std::array<SimulationResult, 3>> results(static_cast<std::size_t>(n_trials));
+  std::atomic<long> next{0};
+  std::mutex error_mutex;
+  std::string error;
+  auto worker = [&]() {
+    for (long i = next++; i < n_trials; i = next++) {
+      const MonteCarloTrial& t = specs[static_cast<std::size_t>(i)];
+      Config trial_config = config;
+      trial_config.sensor.sim_noise_m = t.noise_m;
+      try {
+        for (int b = 0; b < 3; ++b) {
+          Simulation sim(trial_config, robot, t.scenario, baselines[b].baseline, t.seed, fast);
+          results[static_cast<std::size_t>(i)][static_cast<std::size_t>(b)] = sim.run();
+        }
+      } catch (const Error& e) {
+        const std::lock_guard<std::mutex> lock(error_mutex);
+        if (error.empty()) error = "trial " + std::to_string(i) + ": " + e.what();
+      }
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int k = 1; k < jobs; ++k) threads.emplace_back(worker);
+  worker();
+  for (auto& th : threads) th.join();
+  if (!error.empty()) throw InputError(error);
   nlohmann::json trials = nlohmann::json::array();
   for (long i = 0; i < n_trials; ++i) {
-    const MonteCarloTrial t = make_monte_carlo_trial(base, robot, seed, static_cast<int>(i));
-    Config trial_config = config;
-    trial_config.sensor.sim_noise_m = t.noise_m;
+    const MonteCarloTrial& t = specs[static_cast<std::size_t>(i)];
     for (int b = 0; b < 3; ++b) {
-      Simulation sim(trial_config, robot, t.scenario, baselines[b].baseline, t.seed, fast);
-      const SimulationResult r = sim.run();
+      const SimulationResult& r = results[static_cast<std::size_t>(i)][static_cast<std::size_t>(b)];
       acc[b].results.push_back(r);
       nlohmann::json rec = result_json(r);
       rec["trial"] = t.trial;
@@ -198,6 +232,7 @@ int cmd_simulate(int argc, char** argv) {
   bool fast = false;
   std::vector<Override> overrides;
   long monte_carlo = 0;
+  int jobs = 1;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const bool has_value = i + 1 < argc;
@@ -240,6 +275,14 @@ int cmd_simulate(int argc, char** argv) {
                      s.c_str());
         return usage();
       }
+    } else if (a == "--jobs" && has_value) {
+      const std::string s = argv[++i];
+      char* end = nullptr;
+      jobs = static_cast<int>(std::strtol(s.c_str(), &end, 10));
+      if (s.empty() || end == nullptr || *end != '\0' || jobs < 1 || jobs > 64) {
+        std::fprintf(stderr, "proxguard simulate: --jobs %s: must be an integer in 1..64\n", s.c_str());
+        return usage();
+      }
     } else if (a == "--fast") {
       fast = true;
     } else if (a == "--json") {
@@ -260,7 +303,7 @@ int cmd_simulate(int argc, char** argv) {
     try {
       return run_monte_carlo(monte_carlo, seed, config_file.empty() ? "config/proxguard.yaml" : config_file,
                              scenario_file.empty() ? "config/scenarios/paper-demo.yaml" : scenario_file,
-                             overrides, fast, json);
+                             overrides, fast, json, jobs);
     } catch (const Error& e) {
       std::fprintf(stderr, "proxguard simulate: %s\n", e.what());
       return 1;

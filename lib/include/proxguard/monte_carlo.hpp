@@ -19,8 +19,8 @@
 //                  axis, elevation in [-30, 30] deg out of the plane perpendicular to it (for a
 //                  point-like capsule, the axis is the base z axis); when the start point would
 //                  lie below z = 0.10 m, the vertical component of u_a is mirrored
-//   start distance the path starts at target + d u_a, d in [0.70, 0.90] m (outside every
-//                  sensing volume for the sensing ranges in use)
+//   start distance the path starts at target + d u_a, d in [0.70, 0.90] m (the tests check
+//                  that the start is more than 0.15 m clear of the arm)
 //   path           wait at the start for [0.3, 1.0] s, move to the target at speed
 //                  v in [0.15, 0.45] m/s, dwell at the target (the obstacle's reference point
 //                  on the capsule axis) for [0.0, 1.5] s, retreat to the start at the same speed
