@@ -496,7 +496,7 @@ class App {
     }
     const auto st = recording_->stop();
     nlohmann::json extra{
-        {"dir", recording_->dir().string()}, {"frames", st.written}, {"dropped", st.dropped}};
+        {"dir", recording_->dir().string()}, {"frames", st.written}, {"written", st.written}, {"dropped", st.dropped}};
     if (!st.error.empty()) extra["error"] = st.error;
     spdlog::info("recording stopped: {} frames written, {} dropped", st.written, st.dropped);
     recording_.reset();
