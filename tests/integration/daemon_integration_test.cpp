@@ -34,19 +34,24 @@ std::string join(const std::vector<std::string>& v) {
 TEST(Daemon, ClosedLoopNormalCapNormal) {
   Cell cell(sim_cell());
   ASSERT_TRUE(cell.daemon().alive()) << cell.daemon().log();
-  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "normal"; }, 20s)) << cell.daemon().log();
+  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "normal"; }, 20s))
+      << cell.daemon().log();
   // The scenario lasts 10 s: the obstacle comes, stays, and leaves at about 6.5 s.
-  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "cap"; }, 20s)) << cell.daemon().log();
-  EXPECT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "normal"; }, 20s)) << join(cell.mode_sequence());
+  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "cap"; }, 20s))
+      << cell.daemon().log();
+  EXPECT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "normal"; }, 20s))
+      << join(cell.mode_sequence());
   cell.stop_poller();
-  EXPECT_TRUE(contains_in_order(cell.mode_sequence(), {"normal", "cap", "normal"})) << join(cell.mode_sequence());
+  EXPECT_TRUE(contains_in_order(cell.mode_sequence(), {"normal", "cap", "normal"}))
+      << join(cell.mode_sequence());
   const auto s = cell.status();
   EXPECT_TRUE(s["link"]["connected"].get<bool>());
   EXPECT_GT(s["frames"]["processed"].get<std::uint64_t>(), 150U);
   ASSERT_EQ(s["joints"]["measured"].size(), 7U);
   ASSERT_EQ(s["joints"]["commanded"].size(), 7U);
   // Joint states come back: the measured pose follows the commands.
-  for (int i = 0; i < 7; ++i) EXPECT_NEAR(s["joints"]["measured"][i].get<double>(), s["joints"]["commanded"][i].get<double>(), 0.05);
+  for (int i = 0; i < 7; ++i)
+    EXPECT_NEAR(s["joints"]["measured"][i].get<double>(), s["joints"]["commanded"][i].get<double>(), 0.05);
   EXPECT_EQ(s["frames"]["received"].get<std::uint64_t>(),
             s["frames"]["processed"].get<std::uint64_t>() + s["frames"]["dropped"].get<std::uint64_t>());
   cell.daemon().signal(SIGTERM);
@@ -56,18 +61,24 @@ TEST(Daemon, ClosedLoopNormalCapNormal) {
 // Killing and restarting the PXI simulator: hold, reconnect, resume, and no stale command.
 TEST(Daemon, PxiRestartHoldsReconnectsResumesWithoutStaleCommands) {
   Cell cell(sim_cell({"sensor.sim.loop=true", "link.reconnect_min_s=0.05", "link.reconnect_max_s=0.2"}));
-  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "normal" || s["mode"] == "cap"; }, 20s))
+  ASSERT_TRUE(cell.wait_status(
+      [](const nlohmann::json& s) { return s["mode"] == "normal" || s["mode"] == "cap"; }, 20s))
       << cell.daemon().log();
   cell.sim().kill_hard();
-  EXPECT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "hold" && !s["link"]["connected"].get<bool>(); }, 5s));
+  EXPECT_TRUE(cell.wait_status(
+      [](const nlohmann::json& s) { return s["mode"] == "hold" && !s["link"]["connected"].get<bool>(); },
+      5s));
   EXPECT_EQ(cell.status()["hold_reason"], "link-down");
   cell.start_sim();  // same port
-  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["link"]["reconnects"].get<int>() >= 1; }, 15s))
+  ASSERT_TRUE(
+      cell.wait_status([](const nlohmann::json& s) { return s["link"]["reconnects"].get<int>() >= 1; }, 15s))
       << cell.daemon().log();
-  EXPECT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "normal" || s["mode"] == "cap"; }, 10s))
+  EXPECT_TRUE(cell.wait_status(
+      [](const nlohmann::json& s) { return s["mode"] == "normal" || s["mode"] == "cap"; }, 10s))
       << cell.daemon().log();
   // The new simulator accepted commands and never saw one computed for the old session.
-  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["link_detail"]["commands_sent"].get<int>() > 30; }, 10s));
+  ASSERT_TRUE(cell.wait_status(
+      [](const nlohmann::json& s) { return s["link_detail"]["commands_sent"].get<int>() > 30; }, 10s));
   EXPECT_EQ(cell.sim().log().find("rejected command"), std::string::npos) << cell.sim().log();
   cell.daemon().signal(SIGTERM);
   EXPECT_EQ(cell.daemon().wait(10s), 0);
@@ -96,31 +107,34 @@ TEST(Daemon, LiveReconfigurationIsValidatedAndAppliedBetweenFrames) {
   CellOptions o = sim_cell({"sensor.sim.loop=true"});
   o.config = config;
   Cell cell(o);
-  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] != "starting"; }, 20s)) << cell.daemon().log();
+  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] != "starting"; }, 20s))
+      << cell.daemon().log();
 
   auto r = cell.request({{"cmd", "set"}, {"key", "kshp"}, {"value", 0.8}});
   EXPECT_FALSE(r.value("ok", true));
-  EXPECT_NE(r.value("error", "").find("perception.kshp = 0.8: must be >= 1.0"), std::string::npos) << r.dump();
+  EXPECT_NE(r.value("error", "").find("perception.kshp = 0.8: must be >= 1.0"), std::string::npos)
+      << r.dump();
   EXPECT_DOUBLE_EQ(cell.status()["params"]["kshp"].get<double>(), 1.2);
 
   const auto before = cell.status();
   r = cell.request({{"cmd", "set"}, {"key", "kshp"}, {"value", 1.3}});
   ASSERT_TRUE(r.value("ok", false)) << r.dump();
-  EXPECT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["params"]["kshp"].get<double>() == 1.3; }, 2s));
+  EXPECT_TRUE(
+      cell.wait_status([](const nlohmann::json& s) { return s["params"]["kshp"].get<double>() == 1.3; }, 2s));
   r = cell.request({{"cmd", "set"}, {"key", "sensing_range"}, {"value", 0.2}});
   EXPECT_FALSE(r.value("ok", true));
-  EXPECT_NE(r.value("error", "").find("larger than the largest cylinder radius"), std::string::npos) << r.dump();
+  EXPECT_NE(r.value("error", "").find("larger than the largest cylinder radius"), std::string::npos)
+      << r.dump();
   r = cell.request({{"cmd", "set"}, {"key", "sensing_range"}, {"value", 0.5}});
   ASSERT_TRUE(r.value("ok", false)) << r.dump();
-  EXPECT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["params"]["sensing_range_m"].get<double>() == 0.5; }, 2s));
+  EXPECT_TRUE(cell.wait_status(
+      [](const nlohmann::json& s) { return s["params"]["sensing_range_m"].get<double>() == 0.5; }, 2s));
   r = cell.request({{"cmd", "set"}, {"key", "sensor.source"}, {"value", "freenect"}});
   EXPECT_FALSE(r.value("ok", true));
   EXPECT_NE(r.value("error", "").find("needs a restart"), std::string::npos) << r.dump();
 
   // A broken YAML on reload changes nothing.
-  {
-    std::ofstream(config, std::ios::app) << "perception: [broken\n";
-  }
+  { std::ofstream(config, std::ios::app) << "perception: [broken\n"; }
   r = cell.request({{"cmd", "reload"}});
   EXPECT_FALSE(r.value("ok", true));
   EXPECT_NE(r.value("error", "").find("proxguard.yaml:"), std::string::npos) << r.dump();
@@ -136,10 +150,12 @@ TEST(Daemon, LiveReconfigurationIsValidatedAndAppliedBetweenFrames) {
 // SIGTERM during cap: hold commanded to the PXI, clean exit 0.
 TEST(Daemon, SigtermDuringCapHoldsAndExitsZero) {
   Cell cell(sim_cell());
-  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "cap"; }, 20s)) << cell.daemon().log();
+  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "cap"; }, 20s))
+      << cell.daemon().log();
   cell.daemon().signal(SIGTERM);
   EXPECT_EQ(cell.daemon().wait(10s), 0) << cell.daemon().log();
-  EXPECT_TRUE(wait_for([&] { return cell.sim().log().find("holding (hold requested)") != std::string::npos; }, 5s))
+  EXPECT_TRUE(
+      wait_for([&] { return cell.sim().log().find("holding (hold requested)") != std::string::npos; }, 5s))
       << cell.sim().log();
 }
 

@@ -1,0 +1,367 @@
+// Fault injection with real processes (issue 8 item 1): proxguardd and proxguard-pxi-sim over
+// loopback TCP, with faults injected by the simulator (--fault ...), by the sensor source (a
+// generated fakenect dump with a gap and an end), by a competing SCHED_FIFO load on the classify
+// CPU, and by bad reconfiguration requests. Each test states the safe behaviour it asserts.
+// Bounds are in frames/cycles or generous waits; nothing asserts on elapsed time.
+#include <gtest/gtest.h>
+#include <sched.h>
+
+#include <cmath>
+#include <fstream>
+
+#include "cell.hpp"
+#include "proxguard/recording.hpp"
+
+namespace proxguard::test {
+namespace {
+
+CellOptions cell_with(std::vector<std::string> sets, std::vector<std::string> sim_args = {}) {
+  CellOptions o;
+  o.daemon_sets = std::move(sets);
+  o.sim_args = std::move(sim_args);
+  return o;
+}
+
+bool running(const nlohmann::json& s) { return s["mode"] == "normal" || s["mode"] == "cap"; }
+
+std::uint64_t u64(const nlohmann::json& j) { return j.get<std::uint64_t>(); }
+
+std::string timeline(const std::vector<nlohmann::json>& samples) {
+  std::string out;
+  std::string last;
+  for (const auto& s : samples) {
+    const std::string m = s.value("mode", "") + "/" + s.value("hold_reason", "") +
+                          (s["link"]["connected"].get<bool>() ? "/up" : "/down");
+    if (m != last) out += (out.empty() ? "" : " -> ") + m;
+    last = m;
+  }
+  return out;
+}
+
+// A fakenect-format dump: one 640x480 depth file (every sample `raw`), referenced by INDEX.txt
+// lines at the given wall times through symbolic links (fakenect and the replay source open each
+// name; one real file keeps the folder small).
+void write_dump(const std::filesystem::path& dir, const std::vector<double>& times_s, std::uint16_t raw) {
+  std::filesystem::create_directories(dir);
+  const auto data = dir / "depth.bin";
+  {
+    std::ofstream out(data, std::ios::binary);
+    out << "P5 640 480 65535\n";
+    const std::vector<std::uint16_t> samples(640 * 480, raw);  // little-endian host = fakenect order
+    out.write(reinterpret_cast<const char*>(samples.data()),
+              static_cast<std::streamsize>(samples.size() * 2));
+  }
+  std::ofstream index(dir / "INDEX.txt");
+  for (std::size_t i = 0; i < times_s.size(); ++i) {
+    const std::string name =
+        recording::depth_file_name(1000.0 + times_s[i], static_cast<std::uint32_t>(i * 2'000'000));
+    std::filesystem::create_symlink(data, dir / name);
+    index << name << "\n";
+  }
+}
+
+std::vector<double> frame_times(int frames, double start_s, double fps = 30.0) {
+  std::vector<double> t;
+  for (int i = 0; i < frames; ++i) t.push_back(start_s + i / fps);
+  return t;
+}
+
+// ---- PXI link ---------------------------------------------------------------------------------
+
+// Safe behaviour: the simulator dies (SIGKILL) -> hold at once: every status sample that shows
+// the link down, from the second one on (one 30 ms poll = about one 33 ms cycle), shows `hold`
+// with reason link-down. Restart -> reconnect, resume, and the new simulator never receives a
+// command computed for the old session (it logs `rejected command` for those).
+TEST(DaemonFaults, PxiKilledHoldsWithinOneCycleAndResumesWithoutStaleCommands) {
+  Cell cell(cell_with({"sensor.sim.loop=true", "link.reconnect_min_s=0.05", "link.reconnect_max_s=0.2"}));
+  ASSERT_TRUE(cell.wait_status(running, 20s)) << cell.daemon().log();
+  const std::size_t before = cell.samples().size();
+  cell.sim().kill_hard();
+  ASSERT_TRUE(
+      cell.wait_status([](const nlohmann::json& s) { return !s["link"]["connected"].get<bool>(); }, 5s));
+  std::this_thread::sleep_for(300ms);  // let the poller take several samples while the link is down
+  cell.start_sim();
+  ASSERT_TRUE(
+      cell.wait_status([](const nlohmann::json& s) { return s["link"]["reconnects"].get<int>() >= 1; }, 15s))
+      << cell.daemon().log();
+  ASSERT_TRUE(cell.wait_status(running, 10s)) << cell.daemon().log();
+  ASSERT_TRUE(cell.wait_status(
+      [](const nlohmann::json& s) { return s["link_detail"]["commands_sent"].get<int>() > 60; }, 10s));
+  const auto samples = cell.samples();
+  int down = 0;
+  for (std::size_t i = before; i < samples.size(); ++i) {
+    if (samples[i]["link"]["connected"].get<bool>()) {
+      if (down > 0) break;  // back up: the outage is over
+      continue;
+    }
+    ++down;
+    if (down >= 2) {
+      EXPECT_EQ(samples[i]["mode"], "hold") << "sample " << down << " of the outage: " << timeline(samples);
+      EXPECT_EQ(samples[i]["hold_reason"], "link-down") << timeline(samples);
+    }
+  }
+  EXPECT_GE(down, 3) << "the poller should have seen the outage: " << timeline(samples);
+  EXPECT_EQ(cell.sim().log().find("rejected command"), std::string::npos) << cell.sim().log();
+  cell.daemon().signal(SIGTERM);
+  EXPECT_EQ(cell.daemon().wait(10s), 0);
+}
+
+// Safe behaviour: a PXI whose replies arrive 2 s late (longer than link.connect_timeout_s) never
+// completes the handshake: the daemon never leaves hold, sends no command, counts the failures as
+// link errors, and keeps trying.
+TEST(DaemonFaults, PxiDelayedRepliesNeverLeaveHold) {
+  Cell cell(cell_with({"sensor.sim.loop=true", "link.reconnect_min_s=0.05", "link.reconnect_max_s=0.2"},
+                      {"--fault", "delay-ms=2000"}));
+  ASSERT_TRUE(cell.daemon().alive()) << cell.daemon().log();
+  EXPECT_TRUE(
+      cell.wait_status([](const nlohmann::json& s) { return s["link"]["errors"].get<int>() >= 2; }, 15s))
+      << cell.daemon().log();
+  cell.stop_poller();
+  const auto s = cell.status();
+  EXPECT_EQ(u64(s["link_detail"]["commands_sent"]), 0U);
+  EXPECT_FALSE(s["link"]["connected"].get<bool>());
+  for (const auto& x : cell.samples()) EXPECT_FALSE(running(x)) << timeline(cell.samples());
+  EXPECT_EQ(s["mode"], "hold") << s.dump();
+  EXPECT_EQ(s["hold_reason"], "link-down");
+  EXPECT_TRUE(cell.daemon().alive());
+}
+
+// Safe behaviour: corrupted (one bit flipped) and truncated (half a frame) frames from the PXI
+// are rejected by the CRC/length checks and counted as decode errors; the decoder resynchronises
+// on the next magic, so the link stays (or comes back) up and commands keep flowing.
+void expect_resynchronised(const std::string& fault) {
+  Cell cell(cell_with({"sensor.sim.loop=true", "link.reconnect_min_s=0.05", "link.reconnect_max_s=0.2"},
+                      {"--fault", fault}));
+  ASSERT_TRUE(cell.wait_status(
+      [](const nlohmann::json& s) { return s["link_detail"]["decode_errors"].get<int>() >= 5; }, 20s))
+      << fault << "\n"
+      << cell.daemon().log();
+  ASSERT_TRUE(cell.wait_status(running, 10s)) << fault << ": " << timeline(cell.samples());
+  const auto a = cell.status();
+  // 30 more commands (about 1 s of frames) after the errors began: the stream goes on.
+  ASSERT_TRUE(cell.wait_status(
+      [&](const nlohmann::json& s) {
+        return u64(s["link_detail"]["commands_sent"]) >= u64(a["link_detail"]["commands_sent"]) + 30 &&
+               u64(s["link_detail"]["decode_errors"]) > u64(a["link_detail"]["decode_errors"]);
+      },
+      15s))
+      << fault << ": " << cell.status().dump();
+  const auto b = cell.status();
+  EXPECT_TRUE(running(b)) << fault << ": " << timeline(cell.samples());
+  EXPECT_TRUE(b["link"]["connected"].get<bool>());
+  for (const auto& q : b["joints"]["measured"]) EXPECT_TRUE(std::isfinite(q.get<double>()));
+  EXPECT_EQ(cell.sim().log().find("rejected command"), std::string::npos) << cell.sim().log();
+  cell.daemon().signal(SIGTERM);
+  EXPECT_EQ(cell.daemon().wait(10s), 0) << fault;
+}
+
+TEST(DaemonFaults, PxiCorruptFramesAreCountedAndTheStreamResynchronises) {
+  expect_resynchronised("corrupt-every=7");
+}
+
+TEST(DaemonFaults, PxiTruncatedFramesAreCountedAndTheStreamResynchronises) {
+  expect_resynchronised("truncate-every=7");
+}
+
+// Safe behaviour: a PXI speaking another protocol version is refused at the first frame; the
+// daemon never leaves hold, sends no command, counts the errors, and keeps serving status.
+TEST(DaemonFaults, PxiWrongProtocolVersionNeverLeavesHold) {
+  Cell cell(cell_with({"sensor.sim.loop=true", "link.reconnect_min_s=0.05", "link.reconnect_max_s=0.2"},
+                      {"--fault", "version=2"}));
+  ASSERT_TRUE(cell.daemon().alive()) << cell.daemon().log();
+  EXPECT_TRUE(cell.wait_status(
+      [](const nlohmann::json& s) { return s["link_detail"]["decode_errors"].get<int>() >= 3; }, 15s))
+      << cell.daemon().log();
+  cell.stop_poller();
+  const auto s = cell.status();
+  EXPECT_GE(s["link"]["errors"].get<int>(), 3);
+  EXPECT_EQ(u64(s["link_detail"]["commands_sent"]), 0U);
+  EXPECT_FALSE(s["link"]["connected"].get<bool>());
+  for (const auto& x : cell.samples()) EXPECT_FALSE(running(x)) << timeline(cell.samples());
+  EXPECT_EQ(s["mode"], "hold");
+  EXPECT_EQ(s["hold_reason"], "link-down");
+}
+
+// Safe behaviour: joint states with NaN are rejected by the decoder (counted), never reach the
+// controller (the measured joints stay finite), and the good states keep the loop running.
+TEST(DaemonFaults, PxiNanJointStatesAreRejected) {
+  Cell cell(cell_with({"sensor.sim.loop=true"}, {"--fault", "nan-every=5"}));
+  ASSERT_TRUE(cell.wait_status(
+      [](const nlohmann::json& s) { return s["link_detail"]["decode_errors"].get<int>() >= 10; }, 20s))
+      << cell.daemon().log();
+  ASSERT_TRUE(cell.wait_status(running, 10s)) << timeline(cell.samples());
+  cell.stop_poller();
+  for (const auto& x : cell.samples()) {
+    for (const auto& q : x["joints"]["measured"]) ASSERT_TRUE(std::isfinite(q.get<double>())) << x.dump();
+    for (const auto& q : x["joints"]["commanded"]) ASSERT_TRUE(std::isfinite(q.get<double>())) << x.dump();
+  }
+  EXPECT_TRUE(cell.daemon().alive());
+  cell.daemon().signal(SIGTERM);
+  EXPECT_EQ(cell.daemon().wait(10s), 0);
+}
+
+// ---- Sensor ------------------------------------------------------------------------------------
+
+// Safe behaviour: the replay stalls (a 1.5 s gap in the recording) -> hold with reason
+// sensor-stall, resume when frames flow again; the recording ends (no loop) -> hold again, the
+// source reports the end, the daemon stays up and keeps serving status.
+TEST(DaemonFaults, SensorStallHoldsResumesAndEndHolds) {
+  TempDir dump;
+  auto times = frame_times(120, 0.0);                      // 4 s of frames
+  const auto more = frame_times(120, times.back() + 1.5);  // 1.5 s gap, then 4 s more
+  times.insert(times.end(), more.begin(), more.end());
+  write_dump(dump.path() / "rec", times, 2047);  // 2047: no reading (an empty scene)
+  Cell cell(cell_with({"sensor.source=replay", "sensor.replay.path=" + (dump.path() / "rec").string(),
+                       "sensor.replay.loop=false"}));
+  ASSERT_TRUE(cell.wait_status(running, 20s)) << cell.daemon().log();
+  EXPECT_TRUE(
+      cell.wait_status([](const nlohmann::json& s) { return s["hold_reason"] == "sensor-stall"; }, 10s))
+      << timeline(cell.samples());
+  const auto stalled = cell.status();
+  EXPECT_TRUE(cell.wait_status(
+      [&](const nlohmann::json& s) {
+        return running(s) && u64(s["frames"]["received"]) > u64(stalled["frames"]["received"]);
+      },
+      10s))
+      << timeline(cell.samples());
+  EXPECT_TRUE(
+      cell.wait_status([](const nlohmann::json& s) { return s["source_detail"]["ended"].get<bool>(); }, 15s))
+      << timeline(cell.samples());
+  EXPECT_TRUE(cell.wait_status(
+      [](const nlohmann::json& s) { return s["mode"] == "hold" && s["hold_reason"] == "sensor-stall"; }, 5s))
+      << timeline(cell.samples());
+  std::this_thread::sleep_for(500ms);
+  const auto s = cell.status();
+  ASSERT_FALSE(s.is_null()) << "the daemon must keep serving status after the end";
+  EXPECT_EQ(s["mode"], "hold");
+  // Every frame of the recording arrived (frames the pipeline had no buffer for count as dropped).
+  EXPECT_EQ(u64(s["frames"]["received"]), times.size());
+  EXPECT_EQ(u64(s["frames"]["received"]), u64(s["frames"]["processed"]) + u64(s["frames"]["dropped"]));
+  EXPECT_TRUE(cell.daemon().alive());
+  cell.daemon().signal(SIGTERM);
+  EXPECT_EQ(cell.daemon().wait(10s), 0) << cell.daemon().log();
+}
+
+// Safe behaviour: the freenect source through Debian's fakenect reaches the end of its
+// recording (freenect_process_events returns -1) -> the source reports the end, hold with reason
+// sensor-stall, the daemon stays up. At the end of a fakenect recording the source does not try
+// to reopen the device (source_detail.reconnects stays 0): there is nothing to reconnect to.
+TEST(DaemonFaults, FreenectThroughFakenectEndHolds) {
+  if (!std::filesystem::exists("/usr/lib/x86_64-linux-gnu/fakenect/libfreenect.so.0")) {
+    GTEST_SKIP() << "Debian's fakenect library is not installed (/usr/lib/x86_64-linux-gnu/fakenect)";
+  }
+  TempDir dump;
+  const auto times = frame_times(150, 0.0);
+  write_dump(dump.path() / "rec", times, 2047);
+  CellOptions o = cell_with({"sensor.source=freenect"});
+  o.daemon_env = {"LD_LIBRARY_PATH=/usr/lib/x86_64-linux-gnu/fakenect",
+                  "FAKENECT_PATH=" + (dump.path() / "rec").string()};
+  Cell cell(o);
+  ASSERT_TRUE(cell.daemon().alive()) << cell.daemon().log();
+  EXPECT_TRUE(
+      cell.wait_status([](const nlohmann::json& s) { return s["source_detail"]["ended"].get<bool>(); }, 20s))
+      << cell.daemon().log();
+  EXPECT_TRUE(cell.wait_status(
+      [](const nlohmann::json& s) { return s["mode"] == "hold" && s["hold_reason"] == "sensor-stall"; }, 5s))
+      << timeline(cell.samples());
+  const auto s = cell.status();
+  EXPECT_EQ(u64(s["frames"]["received"]), times.size()) << s.dump();
+  EXPECT_EQ(u64(s["source_detail"]["reconnects"]), 0U);
+  EXPECT_FALSE(s["sensor"]["connected"].get<bool>());
+  EXPECT_TRUE(cell.daemon().alive());
+  cell.daemon().signal(SIGTERM);
+  EXPECT_EQ(cell.daemon().wait(10s), 0) << cell.daemon().log();
+}
+
+// ---- Overload ----------------------------------------------------------------------------------
+
+// Safe behaviour: a SCHED_FIFO busy loop above the classify/control priorities on their CPU for
+// 3 s -> deadline misses counted, hold after K (monitor.hold_after_consecutive_misses)
+// consecutive misses with reason deadline-misses, and recovery once the load stops.
+TEST(DaemonFaults, OverloadOnTheClassifyCpuHoldsAndRecovers) {
+  if (sysconf(_SC_NPROCESSORS_ONLN) < 2)
+    GTEST_SKIP() << "needs CPU 1 (the classify CPU of the default config)";
+  {
+    sched_param p{};
+    p.sched_priority = 1;
+    if (sched_setscheduler(0, SCHED_FIFO, &p) != 0) GTEST_SKIP() << "SCHED_FIFO not permitted here";
+    p.sched_priority = 0;
+    sched_setscheduler(0, SCHED_OTHER, &p);
+  }
+  if (!std::filesystem::exists("/usr/bin/stress-ng")) GTEST_SKIP() << "stress-ng not installed";
+  Cell cell(cell_with({"sensor.sim.loop=true"}));
+  ASSERT_TRUE(cell.wait_status(running, 20s)) << cell.daemon().log();
+  const auto before = cell.status();
+  bool fifo = false;
+  for (const auto& t : before["threads"]) fifo = fifo || t["policy"] == "fifo";
+  Process stress({"/usr/bin/stress-ng", "--cpu", "1", "--taskset", "1", "--sched", "fifo", "--sched-prio",
+                  "90", "--timeout", "3s", "--quiet"},
+                 cell.dir().path() / "stress.log");
+  EXPECT_TRUE(
+      cell.wait_status([](const nlohmann::json& s) { return s["hold_reason"] == "deadline-misses"; }, 15s))
+      << "threads fifo: " << fifo << "; " << timeline(cell.samples()) << "\n"
+      << stress.log();
+  EXPECT_EQ(stress.wait(20s), 0) << stress.log();
+  ASSERT_TRUE(cell.wait_status(running, 15s)) << timeline(cell.samples());
+  const auto after = cell.status();
+  const auto k =
+      static_cast<std::uint64_t>(3);  // monitor.hold_after_consecutive_misses of the default config
+  EXPECT_GE(u64(after["deadline"]["misses"]), u64(before["deadline"]["misses"]) + k);
+  cell.daemon().signal(SIGTERM);
+  EXPECT_EQ(cell.daemon().wait(10s), 0);
+}
+
+// ---- Bad reconfiguration during cap --------------------------------------------------------------
+
+// Safe behaviour: while in cap, a broken YAML on reload and out-of-range values are rejected
+// with the reason, the parameters (and their version) do not change, no frame is dropped.
+TEST(DaemonFaults, BadReconfigurationDuringCapChangesNothing) {
+  TempDir dir;
+  const auto config = dir.path() / "proxguard.yaml";
+  {
+    std::ifstream in(source_dir() / "config/proxguard.yaml");
+    std::stringstream s;
+    s << in.rdbuf();
+    std::string text = s.str();
+    for (const std::string from : {"description: robots/", "scenario: scenarios/"}) {
+      const auto pos = text.find(from);
+      ASSERT_NE(pos, std::string::npos) << from;
+      const std::string key = from.substr(0, from.find(' ') + 1);
+      const std::string folder = from.substr(from.find(' ') + 1);
+      text.replace(pos, from.size(), key + (source_dir() / "config" / folder).string());
+    }
+    std::ofstream(config) << text;
+  }
+  CellOptions o = cell_with({"sensor.sim.loop=true"});
+  o.config = config;
+  Cell cell(o);
+  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "cap"; }, 25s))
+      << cell.daemon().log();
+  const auto before = cell.status();
+  const std::vector<nlohmann::json> bad = {
+      {{"cmd", "set"}, {"key", "kshp"}, {"value", 0.8}},
+      {{"cmd", "set"}, {"key", "kshp"}, {"value", "abc"}},
+      {{"cmd", "set"}, {"key", "sensing_range"}, {"value", 0.1}},
+      {{"cmd", "set"}, {"key", "sensing_range"}, {"value", 100.0}},
+      {{"cmd", "set"}, {"key", "controller.cap_leave_frames"}, {"value", -3}},
+  };
+  for (const auto& r : bad) {
+    const auto reply = cell.request(r);
+    EXPECT_FALSE(reply.value("ok", true)) << r.dump() << " -> " << reply.dump();
+    EXPECT_FALSE(reply.value("error", "").empty()) << r.dump() << " -> " << reply.dump();
+  }
+  std::ofstream(config, std::ios::app) << "perception: [broken\n";
+  const auto reply = cell.request({{"cmd", "reload"}});
+  EXPECT_FALSE(reply.value("ok", true)) << reply.dump();
+  EXPECT_NE(reply.value("error", "").find("proxguard.yaml:"), std::string::npos) << reply.dump();
+  const auto after = cell.status();
+  EXPECT_EQ(after["params"], before["params"]);
+  EXPECT_EQ(after["params_version"], before["params_version"]);
+  EXPECT_EQ(u64(after["frames"]["dropped"]), u64(before["frames"]["dropped"]));
+  EXPECT_GT(u64(after["frames"]["processed"]), u64(before["frames"]["processed"]));
+  cell.daemon().signal(SIGTERM);
+  EXPECT_EQ(cell.daemon().wait(10s), 0);
+}
+
+}  // namespace
+}  // namespace proxguard::test
