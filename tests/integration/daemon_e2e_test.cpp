@@ -9,6 +9,9 @@
 //  - within 3 s after the obstacle has left (its last waypoint, t = 6.5 s) the arm is back
 //    within 1 deg (every joint) of its pose before the obstacle came;
 //  - no deadline miss.
+// GCC 12 reports false "potential null pointer dereference" inside nlohmann::json::value().
+#pragma GCC diagnostic ignored "-Wnull-dereference"
+
 #include <gtest/gtest.h>
 
 #include <cmath>

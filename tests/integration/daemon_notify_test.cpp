@@ -2,6 +2,9 @@
 // datagram socket (a filesystem path, then an abstract name "@..."), runs proxguardd with
 // NOTIFY_SOCKET and WATCHDOG_USEC, and reads what arrives: READY=1 once the pipeline runs,
 // STATUS= lines, WATCHDOG=1 only while the pipeline is healthy, STOPPING=1 on SIGTERM.
+// GCC 12 reports false "potential null pointer dereference" inside nlohmann::json::value().
+#pragma GCC diagnostic ignored "-Wnull-dereference"
+
 #include <gtest/gtest.h>
 #include <sys/socket.h>
 #include <sys/un.h>

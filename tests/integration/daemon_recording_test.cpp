@@ -4,6 +4,9 @@
 //    virtually in the scene by tests/config/walkin.yaml: normal -> cap -> normal, every one of
 //    the 346 frames processed, no deadline miss;
 //  - issue 6: a recording made by the daemon (`record start DIR`) replays through fakenect.
+// GCC 12 reports false "potential null pointer dereference" inside nlohmann::json::value().
+#pragma GCC diagnostic ignored "-Wnull-dereference"
+
 #include <gtest/gtest.h>
 
 #include <fstream>
