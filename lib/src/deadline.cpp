@@ -38,7 +38,23 @@ void DeadlineMonitor::on_cycle(const CycleRecord& record) noexcept {
   ring_next_ = (ring_next_ + 1) % ring_.size();
   if (ring_count_ < ring_.size()) ++ring_count_;
   ++cycles_;
-  if (!record.expect_send) return;  // held on purpose: no command, no deadline
+  if (!record.expect_send) {
+    // Held on purpose: no command, so no deadline and no miss. But while the controller holds
+    // (for instance because of the misses), every cycle is held: the pipeline's health is then
+    // judged by receipt -> controlled within the budget, else a miss hold would never end.
+    const bool timely = record.receipt_ns != 0 && record.controlled_ns != 0 &&
+                        record.controlled_ns - record.receipt_ns <= params_.budget_ns;
+    if (!timely) {
+      good_streak_ = 0;
+      return;
+    }
+    ++good_streak_;
+    if (miss_hold_ && good_streak_ >= params_.resume_after_good_cycles) {
+      miss_hold_ = false;
+      consecutive_misses_ = 0;
+    }
+    return;
+  }
   const bool sent = record.sent_ns != 0 && record.receipt_ns != 0;
   const std::int64_t latency_ns = sent ? record.sent_ns - record.receipt_ns : 0;
   if (sent) latency_.add(latency_ns / 1000);

@@ -252,7 +252,7 @@ TEST(DaemonFaults, SensorStallHoldsResumesAndEndHolds) {
 // sensor-stall, the daemon stays up. At the end of a fakenect recording the source does not try
 // to reopen the device (source_detail.reconnects stays 0): there is nothing to reconnect to.
 TEST(DaemonFaults, FreenectThroughFakenectEndHolds) {
-  if (!std::filesystem::exists("/usr/lib/x86_64-linux-gnu/fakenect/libfreenect.so.0")) {
+  if (!std::filesystem::exists("/usr/lib/x86_64-linux-gnu/fakenect/libfreenect.so.0.5")) {
     GTEST_SKIP() << "Debian's fakenect library is not installed (/usr/lib/x86_64-linux-gnu/fakenect)";
   }
   TempDir dump;

@@ -19,7 +19,7 @@ namespace {
 
 constexpr const char* kFakenectLib = "/usr/lib/x86_64-linux-gnu/fakenect";
 
-bool have_fakenect() { return std::filesystem::exists(std::string(kFakenectLib) + "/libfreenect.so.0"); }
+bool have_fakenect() { return std::filesystem::exists(std::string(kFakenectLib) + "/libfreenect.so.0.5"); }
 
 std::uint64_t u64(const nlohmann::json& j) { return j.get<std::uint64_t>(); }
 

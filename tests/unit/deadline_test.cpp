@@ -87,6 +87,39 @@ TEST(DeadlineMonitor, HoldsAfterKConsecutiveMissesAndResumes) {
   EXPECT_EQ(m.holds(), 1U);
 }
 
+// While the controller holds because of the misses, no command is sent (expect_send false): those
+// held cycles must be able to end the hold when they are timely, and late held cycles must not.
+TEST(DeadlineMonitor, HeldCyclesWithinBudgetEndAMissHold) {
+  DeadlineParams p;
+  p.hold_after_consecutive_misses = 3;
+  p.resume_after_good_cycles = 3;
+  DeadlineMonitor m(p);
+  std::int64_t t = 1000 * kMs;
+  auto frame = [&](std::uint64_t n, std::int64_t latency, bool sent) {
+    m.on_frame_received(t);
+    CycleRecord r = cycle(n, t, latency);
+    if (!sent) {
+      r.expect_send = false;
+      r.sent_ns = 0;
+    }
+    m.on_cycle(r);
+    t += p.frame_period_ns;
+    return m.on_tick(t - p.frame_period_ns + 1 * kMs, true);  // frames keep coming: no stall
+  };
+  for (std::uint64_t n = 1; n <= 3; ++n) frame(n, 136 * kMs, true);  // startup backlog: 3 misses
+  ASSERT_EQ(m.hold_reason(), HoldReason::kDeadlineMisses);
+  // Held and late (controlled 50 ms after receipt): still unhealthy.
+  EXPECT_EQ(frame(4, 100 * kMs, false), HoldReason::kDeadlineMisses);
+  EXPECT_EQ(frame(5, 100 * kMs, false), HoldReason::kDeadlineMisses);
+  EXPECT_EQ(frame(6, 100 * kMs, false), HoldReason::kDeadlineMisses);
+  // Held and timely (controlled 0.5 ms after receipt): the third one ends the hold.
+  EXPECT_EQ(frame(7, 1 * kMs, false), HoldReason::kDeadlineMisses);
+  EXPECT_EQ(frame(8, 1 * kMs, false), HoldReason::kDeadlineMisses);
+  EXPECT_EQ(frame(9, 1 * kMs, false), HoldReason::kNone);
+  EXPECT_EQ(m.misses(), 3U);  // held cycles are never misses
+  EXPECT_EQ(m.consecutive_misses(), 0);
+}
+
 TEST(DeadlineMonitor, AnUnsentCycleIsAMiss) {
   DeadlineMonitor m(DeadlineParams{});
   CycleRecord r = cycle(1, 5 * kMs, 0);

@@ -53,7 +53,9 @@ class DeadlineMonitor {
 
   /// Account one completed cycle (sent_ns set) or a cycle that never reached the socket
   /// (sent_ns == 0: counts as a miss unless expect_send is false, i.e. the controller held on
-  /// purpose). Real-time safe.
+  /// purpose). A held cycle is never a miss; it counts as healthy toward resuming from a miss
+  /// hold when receipt -> controlled is within the budget (while held, nothing is sent, so
+  /// without this a miss hold would never end). Real-time safe.
   void on_cycle(const CycleRecord& record) noexcept;
 
   /// A frame arrived at the capture thread at `receipt_ns` (used for gap and stall detection
