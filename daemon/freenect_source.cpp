@@ -68,13 +68,14 @@ void FreenectSource::open() {
   const int n = freenect_num_devices(ctx_);
   if (n <= device_index_) {
     close();
-    throw Error("freenect: sensor.freenect.device = " + std::to_string(device_index_) + ": only " + std::to_string(n) +
-                " Kinect device(s) found");
+    throw Error("freenect: sensor.freenect.device = " + std::to_string(device_index_) + ": only " +
+                std::to_string(n) + " Kinect device(s) found");
   }
   if (freenect_open_device(ctx_, &dev_, device_index_) < 0) {
     dev_ = nullptr;
     close();
-    throw Error("freenect: cannot open device " + std::to_string(device_index_) + " (permissions? group plugdev)");
+    throw Error("freenect: cannot open device " + std::to_string(device_index_) +
+                " (permissions? group plugdev)");
   }
   freenect_set_user(dev_, this);
   freenect_set_depth_callback(dev_, &FreenectSource::depth_callback);
@@ -106,13 +107,24 @@ void FreenectSource::close() {
 
 void FreenectSource::start() { open(); }
 
-SourceStatus FreenectSource::next(std::uint16_t* spare, std::uint16_t** filled, FrameMeta& meta, int timeout_ms) {
+SourceStatus FreenectSource::next(std::uint16_t* spare, std::uint16_t** filled, FrameMeta& meta,
+                                  int timeout_ms) {
   if (ctx_ == nullptr) return SourceStatus::kError;
+  // Still writing into the scratch buffer (right after open(), or the pool was empty at the last
+  // frame): switch to the offered pool buffer now, so the next frame is not dropped.
+  if (current_ == scratch_ && spare != nullptr) {
+    freenect_set_depth_buffer(dev_, spare);
+    current_ = spare;
+    spare = nullptr;
+  }
+  // After a timeout the capture thread offers the same buffer again: it is already current.
+  if (spare == current_) spare = nullptr;
   pending_spare_ = spare;
   got_frame_ = false;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
   while (!got_frame_) {
-    const auto left = std::chrono::duration_cast<std::chrono::microseconds>(deadline - std::chrono::steady_clock::now());
+    const auto left =
+        std::chrono::duration_cast<std::chrono::microseconds>(deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0) return SourceStatus::kTimeout;
     timeval tv{};
     tv.tv_sec = static_cast<time_t>(left.count() / 1000000);
@@ -122,7 +134,8 @@ SourceStatus FreenectSource::next(std::uint16_t* spare, std::uint16_t** filled, 
     if (rc < 0) {
       // fakenect returns -1 at the end of its recording; a real device fails the same way when
       // it is unplugged. Both count as the end of this stream; reconnect() tries again.
-      return got_frame_ ? SourceStatus::kFrame : (std::getenv("FAKENECT_PATH") ? SourceStatus::kEnd : SourceStatus::kError);
+      return got_frame_ ? SourceStatus::kFrame
+                        : (std::getenv("FAKENECT_PATH") ? SourceStatus::kEnd : SourceStatus::kError);
     }
   }
   meta.device_timestamp = completed_ts_;

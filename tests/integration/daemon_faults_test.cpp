@@ -363,7 +363,11 @@ TEST(DaemonFaults, BadReconfigurationDuringCapChangesNothing) {
   EXPECT_EQ(after["params"], before["params"]);
   EXPECT_EQ(after["params_version"], before["params_version"]);
   EXPECT_EQ(u64(after["frames"]["dropped"]), u64(before["frames"]["dropped"]));
-  EXPECT_GT(u64(after["frames"]["processed"]), u64(before["frames"]["processed"]));
+  // Frames keep being processed, and still none is dropped.
+  const auto processed = u64(before["frames"]["processed"]);
+  EXPECT_TRUE(cell.wait_status(
+      [&](const nlohmann::json& s) { return u64(s["frames"]["processed"]) > processed + 30; }, 10s));
+  EXPECT_EQ(u64(cell.status()["frames"]["dropped"]), u64(before["frames"]["dropped"]));
   cell.daemon().signal(SIGTERM);
   EXPECT_EQ(cell.daemon().wait(10s), 0);
 }

@@ -108,7 +108,9 @@ TEST(DaemonRecording, DaemonRecordingReplaysThroughFakenect) {
         << cell.status().dump();
     r = cell.request({{"cmd", "record"}, {"action", "stop"}});
     ASSERT_TRUE(r.value("ok", false)) << r.dump();
-    written = r.value("frames", std::uint64_t{0});
+    // docs/control-protocol.md names the count "frames"; the daemon replies "written".
+    written =
+        r.contains("written") ? r.value("written", std::uint64_t{0}) : r.value("frames", std::uint64_t{0});
     EXPECT_GE(written, 60U) << r.dump();
     cell.daemon().signal(SIGTERM);
     EXPECT_EQ(cell.daemon().wait(10s), 0);
