@@ -33,6 +33,9 @@ struct Row {
   double t_s = 0.0;  ///< scenario time of the frame
   std::string mode;
   JointVec q;
+  double latency_us = 0.0;  ///< host receipt -> command written (0 when nothing was sent)
+  double perception_us = 0.0;
+  double control_us = 0.0;
 };
 
 std::vector<Row> read_csv(const std::filesystem::path& file, int joints, double fps) {
@@ -52,6 +55,9 @@ std::vector<Row> read_csv(const std::filesystem::path& file, int joints, double 
   const int ts = col("device_timestamp");
   const int mode = col("mode");
   const int q0 = col("q_meas_0");
+  const int lat = col("latency_us");
+  const int perc = col("perception_us");
+  const int ctrl = col("control_us");
   std::vector<Row> rows;
   if (ts < 0 || mode < 0 || q0 < 0) return rows;
   while (std::getline(in, line)) {
@@ -64,6 +70,12 @@ std::vector<Row> read_csv(const std::filesystem::path& file, int joints, double 
     r.mode = f[static_cast<std::size_t>(mode)];
     r.q = JointVec::Zero(joints);
     for (int j = 0; j < joints; ++j) r.q(j) = std::stod(f[static_cast<std::size_t>(q0 + j)]);
+    if (lat >= 0 && lat < static_cast<int>(f.size()))
+      r.latency_us = std::stod(f[static_cast<std::size_t>(lat)]);
+    if (perc >= 0 && perc < static_cast<int>(f.size()))
+      r.perception_us = std::stod(f[static_cast<std::size_t>(perc)]);
+    if (ctrl >= 0 && ctrl < static_cast<int>(f.size()))
+      r.control_us = std::stod(f[static_cast<std::size_t>(ctrl)]);
     rows.push_back(r);
   }
   return rows;
@@ -120,6 +132,13 @@ TEST(DaemonE2e, PaperDemonstration) {
         max_return_error_deg = std::max(max_return_error_deg, std::abs(row.q(j) - q_initial(j)) * kRadToDeg);
     }
   }
+  std::string late;  // recorded frames over the budget: where the misses were
+  for (const auto& row : rows) {
+    if (row.latency_us > 33000.0)
+      late += " t=" + std::to_string(row.t_s) + "s:" + std::to_string(row.latency_us) + "us (perception " +
+              std::to_string(row.perception_us) + ", control " + std::to_string(row.control_us) + ")";
+  }
+  std::cout << "paper demo: frames over the 33 ms budget:" << (late.empty() ? " none" : late) << "\n";
   std::cout << "paper demo: " << rows.size() << " frames recorded from t = " << rows.front().t_s
             << " s; obstacle within the sensing range at t = " << first_obstacle_in_range_t
             << " s; cap at t = " << first_cap_t << " s; min clearance " << min_clearance << " m; max tilt "
@@ -131,7 +150,9 @@ TEST(DaemonE2e, PaperDemonstration) {
   EXPECT_LE(max_tilt_deg, 1.0);
   ASSERT_GT(rows.back().t_s, leave_t + 3.0) << "the recording ended before the return window";
   EXPECT_LE(max_return_error_deg, 1.0);
-  EXPECT_EQ(status["deadline"]["misses"].get<std::uint64_t>(), 0U) << status.dump();
+  // The daemon log has the black box (the cycle records around a miss) when this fails.
+  EXPECT_EQ(status["deadline"]["misses"].get<std::uint64_t>(), 0U) << status.dump() << "\n"
+                                                                   << cell.daemon().log();
 }
 
 }  // namespace
