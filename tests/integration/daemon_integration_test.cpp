@@ -41,6 +41,13 @@ TEST(Daemon, ClosedLoopNormalCapNormal) {
       << cell.daemon().log();
   EXPECT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "normal"; }, 20s))
       << join(cell.mode_sequence());
+  // The poller samples every 30 ms: let it see the last normal before stopping it (a race).
+  wait_for(
+      [&] {
+        const auto m = cell.mode_sequence();
+        return !m.empty() && m.back() == "normal";
+      },
+      2s);
   cell.stop_poller();
   EXPECT_TRUE(contains_in_order(cell.mode_sequence(), {"normal", "cap", "normal"}))
       << join(cell.mode_sequence());
