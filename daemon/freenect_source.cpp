@@ -110,6 +110,15 @@ void FreenectSource::start() { open(); }
 SourceStatus FreenectSource::next(std::uint16_t* spare, std::uint16_t** filled, FrameMeta& meta,
                                   int timeout_ms) {
   if (ctx_ == nullptr) return SourceStatus::kError;
+  // Still writing into the scratch buffer (right after open(), or the pool was empty at the last
+  // frame): switch to the offered pool buffer now, so the next frame is not dropped.
+  if (current_ == scratch_ && spare != nullptr) {
+    freenect_set_depth_buffer(dev_, spare);
+    current_ = spare;
+    spare = nullptr;
+  }
+  // After a timeout the capture thread offers the same buffer again: it is already current.
+  if (spare == current_) spare = nullptr;
   pending_spare_ = spare;
   got_frame_ = false;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);

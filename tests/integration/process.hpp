@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -28,6 +29,15 @@ extern char** environ;
 namespace proxguard::test {
 
 using namespace std::chrono_literals;
+
+/// Deadline-miss counts are wall-clock properties of the whole machine: they are asserted to be
+/// zero only on a machine dedicated to the run (PROXGUARD_DEDICATED_MACHINE=1, as on the control
+/// PC), and reported otherwise. On a shared CI host other processes' real-time threads and the
+/// kernel's RT throttling can stall any thread for tens of milliseconds.
+inline bool dedicated_machine() {
+  const char* v = std::getenv("PROXGUARD_DEDICATED_MACHINE");
+  return v != nullptr && std::string(v) == "1";
+}
 
 inline bool wait_for(const std::function<bool()>& pred, std::chrono::milliseconds timeout) {
   const auto deadline = std::chrono::steady_clock::now() + timeout;
