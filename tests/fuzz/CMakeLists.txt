@@ -1,19 +1,57 @@
-# libFuzzer targets (-DPROXGUARD_BUILD_FUZZERS=ON with clang). Each compiles only the sources
-# it exercises, so a fuzz build does not need the whole library.
-#   CXX=clang++ cmake -S . -B build-fuzz -DPROXGUARD_BUILD_FUZZERS=ON -DPROXGUARD_BUILD_TESTS=OFF
-#   ninja -C build-fuzz control_request_fuzz && build-fuzz/tests/fuzz/control_request_fuzz -max_total_time=60
+# libFuzzer targets (-DPROXGUARD_BUILD_FUZZERS=ON with clang).
+#   cmake -S . -B build/asan -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang \
+#         -DPROXGUARD_SANITIZE=address,undefined -DPROXGUARD_BUILD_FUZZERS=ON
+#   ninja -C build/asan config_load_fuzz && build/asan/tests/fuzz/config_load_fuzz tests/fuzz/config_load_fuzz
+# Seed corpora: tests/fuzz/<name>/ (read; new inputs go to <build>/tests/fuzz/corpus-<name>,
+# crash artifacts to <build>/tests/fuzz/artifacts-<name>/). ctest labels: `fuzz` = a short smoke
+# run (part of the default suite in a fuzz build, e.g. the sanitizer build of tools/run-tests
+# --sanitizers), `fuzz-long` = 10 million executions (excluded by tools/run-tests; run with
+# `ctest --test-dir build/asan -L fuzz-long`, results in docs/reliability.md).
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "PROXGUARD_BUILD_FUZZERS needs clang (libFuzzer); CXX is ${CMAKE_CXX_COMPILER_ID}")
 endif()
-set(PROXGUARD_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer)
-function(proxguard_fuzzer name)
+set(PROXGUARD_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+
+# The library once more, with coverage instrumentation (fuzzer-no-link), for the fuzzers that
+# exercise loaders spread over several sources (config + schema + robot + scenario + depth I/O).
+file(GLOB PROXGUARD_FUZZ_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/lib/src/*.cpp)
+add_library(proxguard_fuzz_core STATIC ${PROXGUARD_FUZZ_CORE_SOURCES})
+target_include_directories(proxguard_fuzz_core PUBLIC ${PROJECT_SOURCE_DIR}/lib/include
+                           PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
+target_link_libraries(proxguard_fuzz_core PUBLIC Eigen3::Eigen yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json
+                      PkgConfig::LIBPNG PkgConfig::LIBHWY)
+target_compile_features(proxguard_fuzz_core PUBLIC cxx_std_20)
+target_compile_options(proxguard_fuzz_core PRIVATE -ffp-contract=off -fsanitize=fuzzer-no-link,address,undefined
+                       -fno-sanitize-recover=all -fno-omit-frame-pointer)
+proxguard_setup_target(proxguard_fuzz_core)
+
+# proxguard_fuzzer(NAME SMOKE_RUNS SOURCES...): the executable, its smoke and long ctest entries.
+function(proxguard_fuzzer name smoke_runs)
   add_executable(${name} ${ARGN})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/lib/include)
   target_link_libraries(${name} PRIVATE nlohmann_json::nlohmann_json Eigen3::Eigen)
   target_compile_options(${name} PRIVATE ${PROXGUARD_FUZZ_FLAGS})
   target_link_options(${name} PRIVATE ${PROXGUARD_FUZZ_FLAGS})
+  target_compile_definitions(${name} PRIVATE PROXGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   proxguard_setup_target(${name})
+  set(seeds ${CMAKE_CURRENT_SOURCE_DIR}/${name})
+  set(work ${CMAKE_CURRENT_BINARY_DIR}/corpus-${name})
+  set(artifacts ${CMAKE_CURRENT_BINARY_DIR}/artifacts-${name}/)
+  file(MAKE_DIRECTORY ${work} ${artifacts})
+  set(common -artifact_prefix=${artifacts} -timeout=30 -print_final_stats=1 ${work})
+  if(IS_DIRECTORY ${seeds})
+    list(APPEND common ${seeds})
+  endif()
+  add_test(NAME fuzz_smoke.${name} COMMAND ${name} -runs=${smoke_runs} -seed=1 ${common})
+  set_tests_properties(fuzz_smoke.${name} PROPERTIES LABELS fuzz TIMEOUT 600)
+  add_test(NAME fuzz_long.${name} COMMAND ${name} -runs=10000000 -seed=2 ${common})
+  set_tests_properties(fuzz_long.${name} PROPERTIES LABELS fuzz-long TIMEOUT 36000)
 endfunction()
-proxguard_fuzzer(control_request_fuzz control_request_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/control_protocol.cpp)
-proxguard_fuzzer(fakenect_index_fuzz fakenect_index_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/recording.cpp
+
+proxguard_fuzzer(control_request_fuzz 50000 control_request_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/control_protocol.cpp)
+proxguard_fuzzer(fakenect_index_fuzz 50000 fakenect_index_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/recording.cpp
                  ${PROJECT_SOURCE_DIR}/lib/src/control_protocol.cpp)
+foreach(name config_load_fuzz robot_load_fuzz scenario_load_fuzz depth_file_fuzz)
+  proxguard_fuzzer(${name} 20000 ${name}.cpp)
+  target_link_libraries(${name} PRIVATE proxguard_fuzz_core)
+endforeach()

@@ -13,3 +13,27 @@ if(TARGET proxguard_runtime AND TARGET proxguard-pxi-sim)
   proxguard_setup_target(pxi_link_integration_test)
   gtest_discover_tests(pxi_link_integration_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration TIMEOUT 60)
 endif()
+
+# The real-time path allocates nothing (in-process Pipeline + a proxguard-pxi-sim process) and
+# the soak (proxguardd + proxguard-pxi-sim processes, label `soak`, outside the default suite).
+if(TARGET proxguard_runtime AND TARGET proxguard-pxi-sim AND TARGET proxguardd)
+  foreach(name rt_alloc_test soak_test)
+    add_executable(${name} ${name}.cpp)
+    target_link_libraries(${name} PRIVATE proxguard::runtime GTest::gtest_main)
+    target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+    target_compile_definitions(${name} PRIVATE
+      PROXGUARD_PXI_SIM_PATH="$<TARGET_FILE:proxguard-pxi-sim>"
+      PROXGUARD_DAEMON_PATH="$<TARGET_FILE:proxguardd>"
+      PROXGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+      PROXGUARD_BINARY_DIR="${PROJECT_BINARY_DIR}"
+      PROXGUARD_DATA_DEFAULT="${PROXGUARD_DATA_DEFAULT}")
+    add_dependencies(${name} proxguard-pxi-sim proxguardd)
+    proxguard_setup_target(${name})
+  endforeach()
+  # backtrace_symbols_fd names the allocating functions of a failure (dynamic symbol table).
+  set_target_properties(rt_alloc_test PROPERTIES ENABLE_EXPORTS ON)
+  add_test(NAME rt_alloc_test COMMAND rt_alloc_test)
+  set_tests_properties(rt_alloc_test PROPERTIES LABELS integration TIMEOUT 900)
+  add_test(NAME soak_test COMMAND soak_test)
+  set_tests_properties(soak_test PROPERTIES LABELS soak TIMEOUT 36000)
+endif()

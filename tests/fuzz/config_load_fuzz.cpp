@@ -1,0 +1,22 @@
+// libFuzzer: load_config (YAML parse + schema validation) on arbitrary bytes either returns a
+// Config or throws ConfigError/InputError; any other exception, a crash or a sanitizer report is a
+// bug. A loaded config must also survive dump_config and load_robot (the daemon's next steps).
+#include <cstddef>
+#include <cstdint>
+
+#include "fuzz_files.hpp"
+#include "proxguard/config.hpp"
+#include "proxguard/error.hpp"
+#include "proxguard/robot.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  const auto file = proxguard::fuzz::write_input("proxguard.yaml", data, size);
+  try {
+    const proxguard::Config config = proxguard::load_config(file);
+    (void)proxguard::dump_config(config);
+    (void)proxguard::load_robot(config);
+  } catch (const proxguard::Error&) {
+    // rejected with a message: the expected outcome for bad input
+  }
+  return 0;
+}

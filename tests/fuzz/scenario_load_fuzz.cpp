@@ -1,0 +1,25 @@
+// libFuzzer: load_scenario (obstacle paths, initial joints, overrides, robot reference) on
+// arbitrary bytes either returns a Scenario or throws proxguard::Error; anything else is a bug.
+// A loaded scenario's obstacle positions must be finite over its duration.
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstdlib>
+
+#include "fuzz_files.hpp"
+#include "proxguard/error.hpp"
+#include "proxguard/scenario.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  const auto file = proxguard::fuzz::write_input("scn/scenario.yaml", data, size);
+  try {
+    const proxguard::Scenario scenario = proxguard::load_scenario(file);
+    for (const auto& obstacle : scenario.obstacles) {
+      for (double t_s = 0.0; t_s <= scenario.duration_s; t_s += scenario.duration_s / 8.0 + 1e-3) {
+        if (!proxguard::obstacle_position(obstacle, t_s).allFinite()) std::abort();
+      }
+    }
+  } catch (const proxguard::Error&) {
+  }
+  return 0;
+}

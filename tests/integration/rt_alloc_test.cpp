@@ -1,0 +1,386 @@
+// The real-time path allocates nothing: the real Pipeline (sim source, sensor.sim.rate 0 = frames
+// as fast as the loop allows) runs in-process against a real proxguard-pxi-sim child process;
+// after a warm-up of 100 processed frames the heap hooks are armed for at least 1000 more
+// processed frames, and the capture, classify, control and link threads must have made
+// 0 allocations and 0 frees in that window.
+//
+// Method. This executable replaces every allocation entry point of the process:
+//   - malloc, calloc, realloc, free, aligned_alloc, posix_memalign, memalign, valloc (forwarding
+//     to glibc's __libc_* implementations, so no dlsym(RTLD_NEXT) bootstrap problem), and
+//   - every form of operator new / operator delete (plain, [], nothrow, sized, align_val_t),
+//     which call the same counting functions (counted once, not again in malloc).
+// While armed (a global atomic flag), an allocation or free is counted in the calling thread's
+// slot of a fixed global table (kSlots entries, no allocation): a thread claims a free slot on
+// its first counted call with a compare-exchange of 0 -> its kernel tid (lock-free) and caches
+// the slot index in a constant-initialised thread_local int (static TLS in the executable: no
+// allocation to reach it). The first kTraces allocations of each slot also store a backtrace()
+// into the slot's fixed buffer (backtrace() is called once before arming so that its lazy
+// loading of libgcc_s is not counted; a thread_local guard keeps the hook from re-entering).
+// After disarming, while the pipeline threads still run, each slot's tid is mapped to its thread
+// name through /proc/self/task/<tid>/comm (Pipeline::thread_setup names them). On a failure the
+// stored backtraces are printed with backtrace_symbols_fd (no allocation; -rdynamic gives names;
+// `addr2line -e rt_alloc_test` resolves the rest).
+// Under AddressSanitizer/ThreadSanitizer (which own malloc) the hooks are compiled out: the
+// pipeline still runs the same frames (so TSan/ASan watch its threads) but nothing is counted
+// and the allocation assertions are skipped (reported in the output).
+#include <execinfo.h>
+#include <malloc.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/syscall.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <atomic>
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <functional>
+#include <new>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define PROXGUARD_RT_ALLOC_HOOKS 0
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(memory_sanitizer)
+#define PROXGUARD_RT_ALLOC_HOOKS 0
+#else
+#define PROXGUARD_RT_ALLOC_HOOKS 1
+#endif
+#else
+#define PROXGUARD_RT_ALLOC_HOOKS 1
+#endif
+
+namespace alloc_hooks {
+
+constexpr int kSlots = 256;
+constexpr int kTraces = 4;
+constexpr int kTraceDepth = 32;
+
+struct Slot {
+  std::atomic<int> tid{0};
+  std::atomic<std::uint64_t> allocs{0};
+  std::atomic<std::uint64_t> frees{0};
+  std::atomic<int> traces{0};
+  std::array<std::array<void*, kTraceDepth>, kTraces> trace{};
+  std::array<int, kTraces> depth{};
+};
+
+std::atomic<bool> g_armed{false};
+std::atomic<std::uint64_t> g_overflow{0};  // counted calls of threads that found no free slot
+std::array<Slot, kSlots> g_slots;
+constinit thread_local int t_slot = -1;
+constinit thread_local bool t_in_hook = false;
+
+inline Slot* my_slot() {
+  if (t_slot >= 0) return &g_slots[static_cast<std::size_t>(t_slot)];
+  const int tid = static_cast<int>(syscall(SYS_gettid));
+  for (int i = 0; i < kSlots; ++i) {
+    int expected = 0;
+    auto& s = g_slots[static_cast<std::size_t>(i)];
+    if (s.tid.load(std::memory_order_relaxed) == tid ||
+        s.tid.compare_exchange_strong(expected, tid, std::memory_order_acq_rel)) {
+      t_slot = i;
+      return &s;
+    }
+  }
+  return nullptr;
+}
+
+inline void count(bool is_alloc) {
+  if (!g_armed.load(std::memory_order_relaxed) || t_in_hook) return;
+  t_in_hook = true;
+  Slot* s = my_slot();
+  if (s == nullptr) {
+    g_overflow.fetch_add(1, std::memory_order_relaxed);
+  } else if (is_alloc) {
+    s->allocs.fetch_add(1, std::memory_order_relaxed);
+    const int k = s->traces.fetch_add(1, std::memory_order_relaxed);
+    if (k < kTraces) {
+      s->depth[static_cast<std::size_t>(k)] =
+          backtrace(s->trace[static_cast<std::size_t>(k)].data(), kTraceDepth);
+    }
+  } else {
+    s->frees.fetch_add(1, std::memory_order_relaxed);
+  }
+  t_in_hook = false;
+}
+
+void reset() {
+  for (auto& s : g_slots) {
+    s.allocs = 0;
+    s.frees = 0;
+    s.traces = 0;
+  }
+  g_overflow = 0;
+}
+
+}  // namespace alloc_hooks
+
+#if PROXGUARD_RT_ALLOC_HOOKS
+extern "C" {
+void* __libc_malloc(std::size_t size);
+void* __libc_calloc(std::size_t n, std::size_t size);
+void* __libc_realloc(void* p, std::size_t size);
+void* __libc_memalign(std::size_t alignment, std::size_t size);
+void* __libc_valloc(std::size_t size);
+void __libc_free(void* p);
+
+void* malloc(std::size_t size) noexcept {
+  alloc_hooks::count(true);
+  return __libc_malloc(size);
+}
+void* calloc(std::size_t n, std::size_t size) noexcept {
+  alloc_hooks::count(true);
+  return __libc_calloc(n, size);
+}
+void* realloc(void* p, std::size_t size) noexcept {
+  alloc_hooks::count(true);
+  return __libc_realloc(p, size);
+}
+void free(void* p) noexcept {
+  if (p != nullptr) alloc_hooks::count(false);
+  __libc_free(p);
+}
+void* memalign(std::size_t alignment, std::size_t size) noexcept {
+  alloc_hooks::count(true);
+  return __libc_memalign(alignment, size);
+}
+void* aligned_alloc(std::size_t alignment, std::size_t size) noexcept {
+  alloc_hooks::count(true);
+  return __libc_memalign(alignment, size);
+}
+void* valloc(std::size_t size) noexcept {
+  alloc_hooks::count(true);
+  return __libc_valloc(size);
+}
+int posix_memalign(void** out, std::size_t alignment, std::size_t size) noexcept {
+  alloc_hooks::count(true);
+  void* p = __libc_memalign(alignment, size);
+  if (p == nullptr) return 12;  // ENOMEM
+  *out = p;
+  return 0;
+}
+}
+
+namespace {
+void* counted_new(std::size_t size, std::size_t alignment) {
+  alloc_hooks::count(true);
+  if (size == 0) size = 1;
+  void* p = alignment > alignof(std::max_align_t) ? __libc_memalign(alignment, size) : __libc_malloc(size);
+  if (p == nullptr) throw std::bad_alloc();
+  return p;
+}
+void counted_delete(void* p) noexcept {
+  if (p == nullptr) return;
+  alloc_hooks::count(false);
+  __libc_free(p);
+}
+}  // namespace
+
+void* operator new(std::size_t size) { return counted_new(size, 0); }
+void* operator new[](std::size_t size) { return counted_new(size, 0); }
+void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
+  try {
+    return counted_new(size, 0);
+  } catch (...) {
+    return nullptr;
+  }
+}
+void* operator new[](std::size_t size, const std::nothrow_t&) noexcept {
+  try {
+    return counted_new(size, 0);
+  } catch (...) {
+    return nullptr;
+  }
+}
+void* operator new(std::size_t size, std::align_val_t a) {
+  return counted_new(size, static_cast<std::size_t>(a));
+}
+void* operator new[](std::size_t size, std::align_val_t a) {
+  return counted_new(size, static_cast<std::size_t>(a));
+}
+void* operator new(std::size_t size, std::align_val_t a, const std::nothrow_t&) noexcept {
+  try {
+    return counted_new(size, static_cast<std::size_t>(a));
+  } catch (...) {
+    return nullptr;
+  }
+}
+void* operator new[](std::size_t size, std::align_val_t a, const std::nothrow_t&) noexcept {
+  try {
+    return counted_new(size, static_cast<std::size_t>(a));
+  } catch (...) {
+    return nullptr;
+  }
+}
+void operator delete(void* p) noexcept { counted_delete(p); }
+void operator delete[](void* p) noexcept { counted_delete(p); }
+void operator delete(void* p, std::size_t) noexcept { counted_delete(p); }
+void operator delete[](void* p, std::size_t) noexcept { counted_delete(p); }
+void operator delete(void* p, const std::nothrow_t&) noexcept { counted_delete(p); }
+void operator delete[](void* p, const std::nothrow_t&) noexcept { counted_delete(p); }
+void operator delete(void* p, std::align_val_t) noexcept { counted_delete(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { counted_delete(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { counted_delete(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { counted_delete(p); }
+void operator delete(void* p, std::align_val_t, const std::nothrow_t&) noexcept { counted_delete(p); }
+void operator delete[](void* p, std::align_val_t, const std::nothrow_t&) noexcept { counted_delete(p); }
+#endif  // PROXGUARD_RT_ALLOC_HOOKS
+
+#include "pipeline.hpp"
+#include "proxguard/effective_config.hpp"
+#include "proxguard/robot.hpp"
+#include "sources.hpp"
+#include "test_support.hpp"
+
+extern char** environ;
+
+namespace proxguard {
+namespace {
+
+using namespace std::chrono_literals;
+
+bool wait_until(const std::function<bool()>& pred, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (pred()) return true;
+    std::this_thread::sleep_for(5ms);
+  }
+  return pred();
+}
+
+// One proxguard-pxi-sim child process on an ephemeral port.
+class PxiSim {
+ public:
+  explicit PxiSim(const test::TempDir& dir) {
+    const std::string port_file = (dir.path() / "pxi-port").string();
+    std::vector<std::string> args = {PROXGUARD_PXI_SIM_PATH,
+                                     "--config",
+                                     (test::source_dir() / "config/proxguard.yaml").string(),
+                                     "--listen-port",
+                                     "0",
+                                     "--port-file",
+                                     port_file};
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    if (posix_spawn(&pid_, argv[0], nullptr, nullptr, argv.data(), environ) != 0) pid_ = -1;
+    (void)wait_until(
+        [&] {
+          std::ifstream in(port_file);
+          return static_cast<bool>(in >> port_);
+        },
+        10s);
+  }
+  ~PxiSim() {
+    if (pid_ > 0) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+    }
+  }
+  PxiSim(const PxiSim&) = delete;
+  PxiSim& operator=(const PxiSim&) = delete;
+  [[nodiscard]] int port() const { return port_; }
+
+ private:
+  pid_t pid_ = -1;
+  int port_ = 0;
+};
+
+std::string thread_name(int tid) {
+  std::ifstream in("/proc/self/task/" + std::to_string(tid) + "/comm");
+  std::string name;
+  std::getline(in, name);
+  return name.empty() ? "(exited)" : name;
+}
+
+TEST(RtAlloc, CaptureClassifyControlLinkAllocateNothingAfterWarmUp) {
+  test::TempDir dir;
+  PxiSim pxi(dir);
+  ASSERT_GT(pxi.port(), 0) << "proxguard-pxi-sim did not report its port";
+  const Config cfg = load_effective_config(test::source_dir() / "config/proxguard.yaml",
+                                           {{"realtime.policy", "warn"},
+                                            {"realtime.lock_memory", "false"},
+                                            {"sensor.source", "sim"},
+                                            {"sensor.sim.rate", "0"},
+                                            {"control.socket", (dir.path() / "ctl.sock").string()},
+                                            {"link.pxi.host", "127.0.0.1"},
+                                            {"link.pxi.port", std::to_string(pxi.port())}});
+  const RobotModel robot = load_robot(cfg);
+  daemon::Pipeline pipeline(cfg, robot, daemon::make_source(cfg, robot));
+  (void)pipeline.start();  // realtime.policy warn: priorities/affinity may be refused here
+
+  // Warm-up: the link connected and 100 frames through to the controller.
+  const auto& stats = pipeline.stats();
+  ASSERT_TRUE(wait_until([&] { return pipeline.link_connected() && stats.processed.load() >= 100; }, 120s))
+      << "no warm-up: processed " << stats.processed.load() << ", link connected "
+      << pipeline.link_connected();
+  void* probe[4];
+  (void)backtrace(probe, 4);  // loads libgcc_s now, outside the armed window
+  alloc_hooks::reset();
+  const std::uint64_t armed_at = stats.processed.load();
+  alloc_hooks::g_armed.store(true);
+  const bool enough = wait_until([&] { return stats.processed.load() >= armed_at + 1000; }, 600s);
+  alloc_hooks::g_armed.store(false);
+  const std::uint64_t frames = stats.processed.load() - armed_at;
+
+  // Map slots to thread names while the pipeline threads still run.
+  struct Row {
+    std::string name;
+    int slot;
+    std::uint64_t allocs, frees;
+  };
+  std::vector<Row> rows;
+  rows.reserve(alloc_hooks::kSlots);
+  for (int i = 0; i < alloc_hooks::kSlots; ++i) {
+    const auto& s = alloc_hooks::g_slots[static_cast<std::size_t>(i)];
+    const int tid = s.tid.load();
+    if (tid == 0) continue;
+    rows.push_back({thread_name(tid), i, s.allocs.load(), s.frees.load()});
+  }
+  const bool link_ok = pipeline.link_connected();
+  pipeline.stop();
+
+  ASSERT_TRUE(enough) << "only " << frames << " frames in the armed window";
+  EXPECT_TRUE(link_ok) << "the PXI link dropped during the armed window";
+  if (!PROXGUARD_RT_ALLOC_HOOKS) {
+    std::printf("allocation hooks are off under sanitizers (they own malloc): %llu frames run, not counted\n",
+                static_cast<unsigned long long>(frames));
+    return;
+  }
+  EXPECT_EQ(alloc_hooks::g_overflow.load(), 0u) << "more threads than slots";
+  std::printf("armed window: %llu frames processed\n", static_cast<unsigned long long>(frames));
+  int seen = 0;
+  for (const auto& r : rows) {
+    std::printf("  thread %-16s allocations %8llu frees %8llu\n", r.name.c_str(),
+                static_cast<unsigned long long>(r.allocs), static_cast<unsigned long long>(r.frees));
+    const bool rt = r.name == "capture" || r.name == "classify" || r.name == "control" || r.name == "link";
+    if (!rt) continue;
+    ++seen;
+    EXPECT_EQ(r.allocs, 0u) << "thread " << r.name << " allocated on the real-time path";
+    EXPECT_EQ(r.frees, 0u) << "thread " << r.name << " freed on the real-time path";
+    if (r.allocs != 0) {
+      const auto& s = alloc_hooks::g_slots[static_cast<std::size_t>(r.slot)];
+      for (int k = 0; k < alloc_hooks::kTraces && k < s.traces.load(); ++k) {
+        std::fprintf(stderr, "--- allocation %d on %s:\n", k, r.name.c_str());
+        backtrace_symbols_fd(s.trace[static_cast<std::size_t>(k)].data(),
+                             s.depth[static_cast<std::size_t>(k)], 2);
+      }
+    }
+  }
+  // A thread that made no counted call has no slot: that is the success case, so `seen` may be
+  // below 4; the threads are alive (frames flowed through all of them).
+  EXPECT_LE(seen, 4);
+}
+
+}  // namespace
+}  // namespace proxguard

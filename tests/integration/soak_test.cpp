@@ -1,0 +1,227 @@
+// Soak (ctest label `soak`, outside the default suite): the real proxguardd process with the sim
+// source at sensor.sim.rate 0 (frames as fast as the pipeline takes them) against a real
+// proxguard-pxi-sim process, for 108,000 processed frames (one hour of Kinect frames at 30 FPS;
+// PROXGUARD_SOAK_FRAMES overrides, e.g. for the shorter LeakSanitizer run in the ASan build).
+// Asserts:
+//   - resident memory (VmRSS of /proc/<pid>/status) grows by less than 1 MB between the
+//     warm-up sample (after kWarmupFrames) and the end;
+//   - the counters of the control socket's status JSON are consistent while running
+//     (0 <= received - processed - dropped <= frames in flight, which the pool bounds) and exactly
+//     after the daemon stopped (its final "stopped: R received, P processed, D dropped, M
+//     deadline misses" log line: R = P + D);
+//   - no deadline miss (monitor.budget_ms) and the PXI link stayed up (no reconnect, no error);
+//   - SIGTERM -> exit status 0 (under AddressSanitizer, LeakSanitizer runs at exit and turns a
+//     leak into a non-zero status, so the same assertion is the leak check).
+// The figures go to stdout (and docs/reliability.md).
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <functional>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "ctl_client.hpp"
+#include "test_support.hpp"
+
+extern char** environ;
+
+namespace proxguard {
+namespace {
+
+using namespace std::chrono_literals;
+
+constexpr std::uint64_t kWarmupFrames = 3000;
+constexpr std::uint64_t kPoolBound = 64;  // frames that can be in flight (pool + rings), generous
+
+bool wait_until(const std::function<bool()>& pred, std::chrono::milliseconds timeout,
+                std::chrono::milliseconds poll = 20ms) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (pred()) return true;
+    std::this_thread::sleep_for(poll);
+  }
+  return pred();
+}
+
+// A child process; stdout+stderr go to `log`.
+class Child {
+ public:
+  Child(std::vector<std::string> args, const std::filesystem::path& log) {
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_adddup2(&fa, 1, 2);
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    if (posix_spawn(&pid_, argv[0], &fa, nullptr, argv.data(), environ) != 0) pid_ = -1;
+    posix_spawn_file_actions_destroy(&fa);
+  }
+  ~Child() {
+    if (pid_ > 0) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+    }
+  }
+  Child(const Child&) = delete;
+  Child& operator=(const Child&) = delete;
+  [[nodiscard]] pid_t pid() const { return pid_; }
+  /// SIGTERM, wait up to `timeout`; the exit status, or -1 (signalled / SIGKILLed after timeout).
+  int terminate(std::chrono::seconds timeout) {
+    ::kill(pid_, SIGTERM);
+    int status = 0;
+    const bool exited = wait_until([&] { return ::waitpid(pid_, &status, WNOHANG) == pid_; }, timeout);
+    if (!exited) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, &status, 0);
+      pid_ = -1;
+      return -1;
+    }
+    pid_ = -1;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+
+ private:
+  pid_t pid_ = -1;
+};
+
+long vm_rss_kb(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::strtol(line.c_str() + 6, nullptr, 10);
+  }
+  return -1;
+}
+
+std::string read_file(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::optional<nlohmann::json> status(const std::filesystem::path& socket) {
+  test::LineClient c(socket);
+  if (!c.connected() || !c.send("{\"cmd\":\"status\"}\n")) return std::nullopt;
+  const auto line = c.read_line(5000);
+  if (!line) return std::nullopt;
+  auto j = nlohmann::json::parse(*line, nullptr, false);
+  if (j.is_discarded() || !j.value("ok", false)) return std::nullopt;
+  return j.at("status");
+}
+
+TEST(Soak, FramesThroughSimAndPxiSimMemoryStableCountersConsistent) {
+  std::uint64_t total = 108'000;
+  if (const char* env = std::getenv("PROXGUARD_SOAK_FRAMES")) total = std::strtoull(env, nullptr, 10);
+  ASSERT_GT(total, kWarmupFrames);
+  test::TempDir dir;
+  const std::string config = (test::source_dir() / "config/proxguard.yaml").string();
+  const auto port_file = dir.path() / "pxi-port";
+  Child pxi(
+      {PROXGUARD_PXI_SIM_PATH, "--config", config, "--listen-port", "0", "--port-file", port_file.string()},
+      dir.path() / "pxi.log");
+  int port = 0;
+  ASSERT_TRUE(wait_until(
+      [&] {
+        std::ifstream in(port_file);
+        return static_cast<bool>(in >> port);
+      },
+      30s));
+  const auto socket = dir.path() / "ctl.sock";
+  const auto log = dir.path() / "proxguardd.log";
+  const auto t0 = std::chrono::steady_clock::now();
+  Child daemon({PROXGUARD_DAEMON_PATH, "--config", config, "--set", "realtime.policy=warn", "--set",
+                "realtime.lock_memory=false", "--set", "sensor.source=sim", "--set", "sensor.sim.rate=0",
+                "--set", "control.socket=" + socket.string(), "--set", "link.pxi.host=127.0.0.1", "--set",
+                "link.pxi.port=" + std::to_string(port), "--log-level", "info"},
+               log);
+  ASSERT_GT(daemon.pid(), 0);
+
+  nlohmann::json st;
+  auto processed = [&] { return st["frames"]["processed"].get<std::uint64_t>(); };
+  std::uint64_t worst_in_flight = 0;
+  bool consistent = true;
+  auto poll_until = [&](std::uint64_t frames, std::chrono::seconds timeout) {
+    return wait_until(
+        [&] {
+          const auto s = status(socket);
+          if (!s) return false;
+          st = *s;
+          const auto r = st["frames"]["received"].get<std::uint64_t>();
+          const auto p = st["frames"]["processed"].get<std::uint64_t>();
+          const auto d = st["frames"]["dropped"].get<std::uint64_t>();
+          // Read in one snapshot but not atomically: processed/dropped may run ahead of the
+          // received value by the frames counted between the loads; allow the pool bound both ways.
+          const std::int64_t in_flight = static_cast<std::int64_t>(r) - static_cast<std::int64_t>(p + d);
+          if (in_flight < -static_cast<std::int64_t>(kPoolBound) ||
+              in_flight > static_cast<std::int64_t>(kPoolBound))
+            consistent = false;
+          if (in_flight > 0 && static_cast<std::uint64_t>(in_flight) > worst_in_flight)
+            worst_in_flight = static_cast<std::uint64_t>(in_flight);
+          return p >= frames;
+        },
+        timeout, 200ms);
+  };
+  ASSERT_TRUE(poll_until(kWarmupFrames, 600s)) << "no warm-up; daemon log:\n" << read_file(log);
+  const long rss_warm_kb = vm_rss_kb(daemon.pid());
+  const auto warm_status = st;
+  ASSERT_TRUE(poll_until(total, 36000s)) << "stopped early; daemon log:\n" << read_file(log);
+  const long rss_end_kb = vm_rss_kb(daemon.pid());
+  const auto t_end = std::chrono::steady_clock::now();
+  const auto end_status = st;
+  const int exit_status = daemon.terminate(60s);
+  const std::string text = read_file(log);
+
+  const double wall_s = std::chrono::duration<double>(t_end - t0).count();
+  std::printf("soak: %llu frames processed in %.1f s (%.0f frames/s), received %llu, dropped %llu\n",
+              static_cast<unsigned long long>(processed()), wall_s, static_cast<double>(processed()) / wall_s,
+              static_cast<unsigned long long>(end_status["frames"]["received"].get<std::uint64_t>()),
+              static_cast<unsigned long long>(end_status["frames"]["dropped"].get<std::uint64_t>()));
+  std::printf("soak: VmRSS %ld kB after %llu frames, %ld kB at the end (growth %ld kB)\n", rss_warm_kb,
+              static_cast<unsigned long long>(warm_status["frames"]["processed"].get<std::uint64_t>()),
+              rss_end_kb, rss_end_kb - rss_warm_kb);
+  std::printf("soak: deadline misses %llu (budget %.1f ms), latency p50 %s p99 %s p999 %s max %s us\n",
+              static_cast<unsigned long long>(end_status["deadline"]["misses"].get<std::uint64_t>()),
+              end_status["deadline"]["budget_ms"].get<double>(),
+              end_status["latency_us"]["p50"].dump().c_str(), end_status["latency_us"]["p99"].dump().c_str(),
+              end_status["latency_us"]["p999"].dump().c_str(),
+              end_status["latency_us"]["max"].dump().c_str());
+  std::printf("soak: link reconnects %s errors %s; worst in flight %llu\n",
+              end_status["link"]["reconnects"].dump().c_str(), end_status["link"]["errors"].dump().c_str(),
+              static_cast<unsigned long long>(worst_in_flight));
+
+  EXPECT_GT(rss_warm_kb, 0);
+  EXPECT_LT(rss_end_kb - rss_warm_kb, 1024) << "resident memory grew by more than 1 MB";
+  EXPECT_TRUE(consistent) << "received - processed - dropped outside [-" << kPoolBound << ", " << kPoolBound
+                          << "]";
+  EXPECT_EQ(end_status["deadline"]["misses"].get<std::uint64_t>(), 0u);
+  EXPECT_TRUE(end_status["link"]["connected"].get<bool>());
+  EXPECT_EQ(end_status["link"]["reconnects"].get<std::uint64_t>(), 0u);
+  EXPECT_EQ(exit_status, 0) << "daemon log:\n" << text.substr(text.size() > 20000 ? text.size() - 20000 : 0);
+  const std::regex stopped(
+      R"(stopped: (\d+) frames received, (\d+) processed, (\d+) dropped, (\d+) deadline misses)");
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(text, m, stopped)) << "no final counters in the log";
+  const auto r = std::stoull(m[1]), p = std::stoull(m[2]), d = std::stoull(m[3]);
+  std::printf("soak: final received %llu = processed %llu + dropped %llu\n", r, p, d);
+  EXPECT_EQ(r, p + d);
+  EXPECT_GE(p, total);
+}
+
+}  // namespace
+}  // namespace proxguard
