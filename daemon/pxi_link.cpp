@@ -43,6 +43,67 @@ std::chrono::nanoseconds seconds_to_ns(double s) {
 // Relaxed increment: counters are statistics, they order nothing.
 void bump(std::atomic<std::uint64_t>& c) { c.fetch_add(1, std::memory_order_relaxed); }
 
+// Allocation-free steady state (tests/integration/rt_alloc_test.cpp found 251 operator new
+// calls per 1000 frames on the link thread): Asio allocates each asynchronous operation's state
+// through the handler's associated allocator, and its default per-thread recycling cache holds
+// too few blocks for the link's four recurring operations (socket read, eventfd wake-up read,
+// write, heartbeat timer) outstanding at once. Each of them gets its own HandlerSlot: fixed
+// storage for its one outstanding operation. Asio frees an operation's memory before it calls
+// the handler, so the handler's re-arm finds its slot free. Oversized or overlapping requests
+// fall back to operator new (correct, and counted by rt_alloc_test). Link thread only.
+class HandlerSlot {
+ public:
+  void* allocate(std::size_t bytes) {
+    if (!in_use_ && bytes <= sizeof(storage_)) {
+      in_use_ = true;
+      return storage_;
+    }
+    return ::operator new(bytes);
+  }
+  void deallocate(void* p) noexcept {
+    if (p == static_cast<void*>(storage_)) {
+      in_use_ = false;
+    } else {
+      ::operator delete(p);
+    }
+  }
+
+ private:
+  alignas(std::max_align_t) unsigned char storage_[1024];
+  bool in_use_ = false;
+};
+
+template <class T>
+struct SlotAllocator {
+  using value_type = T;
+  HandlerSlot* slot;
+  explicit SlotAllocator(HandlerSlot& s) noexcept : slot(&s) {}
+  template <class U>
+  SlotAllocator(const SlotAllocator<U>& other) noexcept : slot(other.slot) {}  // NOLINT: rebinding
+  T* allocate(std::size_t n) { return static_cast<T*>(slot->allocate(sizeof(T) * n)); }
+  void deallocate(T* p, std::size_t) noexcept { slot->deallocate(p); }
+  friend bool operator==(const SlotAllocator& a, const SlotAllocator& b) noexcept { return a.slot == b.slot; }
+  friend bool operator!=(const SlotAllocator& a, const SlotAllocator& b) noexcept { return a.slot != b.slot; }
+};
+
+// A completion handler whose associated allocator (allocator_type/get_allocator) is its slot.
+template <class Handler>
+struct SlotHandler {
+  using allocator_type = SlotAllocator<Handler>;
+  HandlerSlot* slot;
+  Handler handler;
+  [[nodiscard]] allocator_type get_allocator() const noexcept { return allocator_type(*slot); }
+  template <class... Args>
+  void operator()(Args&&... args) {
+    handler(std::forward<Args>(args)...);
+  }
+};
+
+template <class Handler>
+SlotHandler<std::decay_t<Handler>> in_slot(HandlerSlot& slot, Handler&& handler) {
+  return {&slot, std::forward<Handler>(handler)};
+}
+
 }  // namespace
 
 struct PxiLink::Impl {
@@ -191,15 +252,17 @@ struct PxiLink::Impl {
   // ---- receiving ----
 
   void start_read(std::uint64_t gen) {
-    socket.async_read_some(asio::buffer(rx), [this, gen](const error_code& e, std::size_t n) {
-      if (gen != generation || phase == Phase::kStopped) return;
-      if (e) {
-        fail("read", e == asio::error::eof ? std::string("peer closed the connection") : e.message(), true);
-        return;
-      }
-      on_bytes(std::span<const std::uint8_t>(rx.data(), n), gen);
-      if (gen == generation) start_read(gen);
-    });
+    socket.async_read_some(
+        asio::buffer(rx), in_slot(read_slot, [this, gen](const error_code& e, std::size_t n) {
+          if (gen != generation || phase == Phase::kStopped) return;
+          if (e) {
+            fail("read", e == asio::error::eof ? std::string("peer closed the connection") : e.message(),
+                 true);
+            return;
+          }
+          on_bytes(std::span<const std::uint8_t>(rx.data(), n), gen);
+          if (gen == generation) start_read(gen);
+        }));
   }
 
   void on_bytes(std::span<const std::uint8_t> chunk, std::uint64_t gen) {
@@ -264,7 +327,7 @@ struct PxiLink::Impl {
 
   void schedule_heartbeat(std::uint64_t gen) {
     heartbeat_timer.expires_after(seconds_to_ns(cfg.heartbeat_period_s));
-    heartbeat_timer.async_wait([this, gen](const error_code& e) {
+    heartbeat_timer.async_wait(in_slot(heartbeat_slot, [this, gen](const error_code& e) {
       if (e || gen != generation || phase != Phase::kConnected) return;
       const std::uint64_t now = PxiLink::now_ns();
       if (now - last_rx_ns > static_cast<std::uint64_t>(cfg.heartbeat_timeout_s * 1e9)) {
@@ -277,14 +340,14 @@ struct PxiLink::Impl {
       hb.echo_timestamp_ns = last_rx_timestamp_ns;
       send(hb);
       schedule_heartbeat(gen);
-    });
+    }));
   }
 
   // ---- commands from the control thread ----
 
   void start_wake_wait() {
     wake.async_read_some(asio::buffer(&wake_value, sizeof(wake_value)),
-                         [this](const error_code& e, std::size_t) {
+                         in_slot(wake_slot, [this](const error_code& e, std::size_t) {
                            if (e) {
                              if (e != asio::error::operation_aborted && phase != Phase::kStopped) {
                                spdlog::error("pxi link: eventfd read: {}", e.message());
@@ -293,7 +356,7 @@ struct PxiLink::Impl {
                            }
                            drain_commands();
                            start_wake_wait();
-                         });
+                         }));
   }
 
   void drop_queued(std::atomic<std::uint64_t>& counter) {
@@ -381,7 +444,7 @@ struct PxiLink::Impl {
     writing = true;
     const std::uint64_t gen = generation;
     asio::async_write(socket, asio::buffer(tx_inflight.data(), n),
-                      [this, gen](const error_code& e, std::size_t) {
+                      in_slot(write_slot, [this, gen](const error_code& e, std::size_t) {
                         writing = false;
                         if (gen != generation) return;
                         if (e) {
@@ -389,7 +452,7 @@ struct PxiLink::Impl {
                           return;
                         }
                         start_write();
-                      });
+                      }));
   }
 
   // ---- stop ----
@@ -447,6 +510,8 @@ struct PxiLink::Impl {
   PxiStreamDecoder decoder;
   PxiMessage msg;
   std::array<std::uint8_t, 4096> rx{};
+  // Storage of the recurring asynchronous operations (see HandlerSlot; rt_alloc_test).
+  HandlerSlot read_slot, wake_slot, write_slot, heartbeat_slot;
   std::array<std::uint8_t, kTxBytes> tx_pending{};
   std::array<std::uint8_t, kTxBytes> tx_inflight{};
   std::size_t tx_pending_size = 0;

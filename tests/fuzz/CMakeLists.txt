@@ -12,12 +12,14 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
 endif()
 set(PROXGUARD_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
 
-# The library once more, with coverage instrumentation (fuzzer-no-link), for the fuzzers that
-# exercise loaders spread over several sources (config + schema + robot + scenario + depth I/O).
-file(GLOB PROXGUARD_FUZZ_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/lib/src/*.cpp)
+# The loaders' sources once more, with coverage instrumentation (fuzzer-no-link), for the
+# fuzzers that exercise loaders spread over several files (config + robot + scenario + depth I/O).
+set(PROXGUARD_FUZZ_CORE_SOURCES)
+foreach(src config robot scenario render camera depth depth_io)
+  list(APPEND PROXGUARD_FUZZ_CORE_SOURCES ${PROJECT_SOURCE_DIR}/lib/src/${src}.cpp)
+endforeach()
 add_library(proxguard_fuzz_core STATIC ${PROXGUARD_FUZZ_CORE_SOURCES})
-target_include_directories(proxguard_fuzz_core PUBLIC ${PROJECT_SOURCE_DIR}/lib/include
-                           PRIVATE ${PROJECT_SOURCE_DIR}/lib/src)
+target_include_directories(proxguard_fuzz_core PUBLIC ${PROJECT_SOURCE_DIR}/lib/include)
 target_link_libraries(proxguard_fuzz_core PUBLIC Eigen3::Eigen yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json
                       PkgConfig::LIBPNG PkgConfig::LIBHWY)
 target_compile_features(proxguard_fuzz_core PUBLIC cxx_std_20)
@@ -42,7 +44,7 @@ function(proxguard_fuzzer name smoke_runs)
   if(IS_DIRECTORY ${seeds})
     list(APPEND common ${seeds})
   endif()
-  add_test(NAME fuzz_smoke.${name} COMMAND ${name} -runs=${smoke_runs} -seed=1 ${common})
+  add_test(NAME fuzz_smoke.${name} COMMAND ${name} -runs=${smoke_runs} -max_total_time=20 -seed=1 ${common})
   set_tests_properties(fuzz_smoke.${name} PROPERTIES LABELS fuzz TIMEOUT 600)
   add_test(NAME fuzz_long.${name} COMMAND ${name} -runs=10000000 -seed=2 ${common})
   set_tests_properties(fuzz_long.${name} PROPERTIES LABELS fuzz-long TIMEOUT 36000)

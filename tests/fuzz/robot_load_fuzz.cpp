@@ -17,7 +17,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (model.num_joints < 1 || model.num_joints > proxguard::kMaxJoints) std::abort();
     if (model.num_cylinders < 0 || model.num_cylinders > proxguard::kMaxCylinders) std::abort();
     proxguard::LinkFrames frames;
-    proxguard::forward_kinematics(model, proxguard::JointVec::Zero(), frames);
+    proxguard::forward_kinematics(model, proxguard::JointVec::Zero(model.num_joints), frames);
   } catch (const proxguard::Error&) {
   }
   return 0;

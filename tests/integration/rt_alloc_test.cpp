@@ -329,6 +329,10 @@ TEST(RtAlloc, CaptureClassifyControlLinkAllocateNothingAfterWarmUp) {
   alloc_hooks::reset();
   const std::uint64_t armed_at = stats.processed.load();
   alloc_hooks::g_armed.store(true);
+  // Self-check of the hooks: one allocation on this (main) thread must be counted.
+  void* (*volatile checked_malloc)(std::size_t) = std::malloc;
+  std::free(checked_malloc(16));
+  const int main_tid = static_cast<int>(syscall(SYS_gettid));
   const bool enough = wait_until([&] { return stats.processed.load() >= armed_at + 1000; }, 600s);
   alloc_hooks::g_armed.store(false);
   const std::uint64_t frames = stats.processed.load() - armed_at;
@@ -359,6 +363,11 @@ TEST(RtAlloc, CaptureClassifyControlLinkAllocateNothingAfterWarmUp) {
   }
   EXPECT_EQ(alloc_hooks::g_overflow.load(), 0u) << "more threads than slots";
   std::printf("armed window: %llu frames processed\n", static_cast<unsigned long long>(frames));
+  bool main_counted = false;
+  for (const auto& s : alloc_hooks::g_slots) {
+    if (s.tid.load() == main_tid && s.allocs.load() >= 1 && s.frees.load() >= 1) main_counted = true;
+  }
+  EXPECT_TRUE(main_counted) << "the hooks did not count the main thread's malloc/free: they are not live";
   int seen = 0;
   for (const auto& r : rows) {
     std::printf("  thread %-16s allocations %8llu frees %8llu\n", r.name.c_str(),
