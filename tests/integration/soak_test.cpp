@@ -9,8 +9,8 @@
 //     (0 <= received - processed - dropped <= frames in flight, which the pool bounds) and exactly
 //     after the daemon stopped (its final "stopped: R received, P processed, D dropped, M
 //     deadline misses" log line: R = P + D);
-//   - the PXI link stayed up (no reconnect); no deadline miss (monitor.budget_ms) when
-//     PROXGUARD_SOAK_DEDICATED=1 (a real-time machine; on a shared one they are only reported);
+//   - no deadline miss (monitor.budget_ms) and no PXI reconnect when PROXGUARD_SOAK_DEDICATED=1
+//     (a real-time machine; on a shared one both are scheduling effects and only reported);
 //   - SIGTERM -> exit status 0 (under AddressSanitizer, LeakSanitizer runs at exit and turns a
 //     leak into a non-zero status, so the same assertion is the leak check).
 // The figures go to stdout (and docs/reliability.md).
@@ -212,8 +212,10 @@ TEST(Soak, FramesThroughSimAndPxiSimMemoryStableCountersConsistent) {
     std::string line;
     int shown = 0;
     while (std::getline(lines, line) && shown < 40) {
-      if (line.find("[warning]") != std::string::npos || line.find("[error") != std::string::npos ||
-          line.find("[critical") != std::string::npos) {
+      const bool black_box = line.find("   frame ") != std::string::npos;  // the hold's cycle records
+      if (!black_box &&
+          (line.find(" warning ") != std::string::npos || line.find(" error ") != std::string::npos ||
+           line.find(" critical ") != std::string::npos)) {
         std::printf("daemon: %s\n", line.c_str());
         ++shown;
       }
@@ -228,11 +230,14 @@ TEST(Soak, FramesThroughSimAndPxiSimMemoryStableCountersConsistent) {
   // machine without real-time priorities a miss can be the scheduler's (a thread descheduled for
   // tens of ms); they are reported (count, p99, max) but not asserted.
   const char* dedicated = std::getenv("PROXGUARD_SOAK_DEDICATED");
+  // Likewise the link: the PXI simulator is an ordinary process here, and a 0.3 s scheduling gap
+  // (link.heartbeat_timeout_s) is a reconnect.
   if (dedicated != nullptr && std::string(dedicated) == "1") {
     EXPECT_EQ(end_status["deadline"]["misses"].get<std::uint64_t>(), 0u);
+    EXPECT_EQ(end_status["link"]["reconnects"].get<std::uint64_t>(), 0u);
   }
-  EXPECT_TRUE(end_status["link"]["connected"].get<bool>());
-  EXPECT_EQ(end_status["link"]["reconnects"].get<std::uint64_t>(), 0u);
+  EXPECT_TRUE(end_status["link"]["connected"].get<bool>() ||
+              end_status["link"]["reconnects"].get<std::uint64_t>() > 0);
   EXPECT_EQ(exit_status, 0) << "daemon log:\n" << text.substr(text.size() > 20000 ? text.size() - 20000 : 0);
   const std::regex stopped(
       R"(stopped: (\d+) frames received, (\d+) processed, (\d+) dropped, (\d+) deadline misses)");
