@@ -54,7 +54,8 @@ class Reader {
                   std::initializer_list<std::string_view> allowed) const {
     require_map(map, prefix.empty() ? "(document)" : prefix);
     for (const auto& kv : map) {
-      const std::string k = kv.first.as<std::string>();
+      // A non-scalar key (`? [a, b]: 1`) is an unknown key, not a YAML::BadConversion escaping.
+      const std::string k = kv.first.IsScalar() ? kv.first.Scalar() : "(non-scalar key)";
       if (std::find(allowed.begin(), allowed.end(), k) == allowed.end()) {
         std::string list;
         for (auto a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);

@@ -28,11 +28,21 @@ class Reader {
     throw ConfigError(os.str());
   }
 
+  /// A scalar as a string (fuzzing found `robot:` given a list escaping as YAML::BadConversion).
+  std::string text(const YAML::Node& n, const std::string& key) const {
+    if (!n.IsScalar()) fail(n, key, "must be a string");
+    try {
+      return n.as<std::string>();
+    } catch (const YAML::Exception&) {
+      fail(n, key, "must be a string");
+    }
+  }
+
   void check_keys(const YAML::Node& map, const std::string& prefix,
                   const std::set<std::string>& allowed) const {
     if (!map.IsMap()) fail(map, prefix.empty() ? "(top level)" : prefix, "must be a mapping");
     for (const auto& kv : map) {
-      const auto k = kv.first.as<std::string>();
+      const auto k = text(kv.first, prefix.empty() ? "(key)" : prefix + ".(key)");
       if (allowed.count(k) == 0) {
         std::string list;
         for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
@@ -89,7 +99,7 @@ Scenario load_scenario(const std::filesystem::path& file) {
   s.source = file;
   const auto dir = file.parent_path();
   if (root["robot"]) {
-    const auto p = std::filesystem::path(root["robot"].as<std::string>());
+    const auto p = std::filesystem::path(rd.text(root["robot"], "robot"));
     s.robot = p.is_absolute() ? p : dir / p;
   }
   if (root["sensor_pose"]) s.sensor_pose = rd.pose(root["sensor_pose"], "sensor_pose");
@@ -115,7 +125,7 @@ Scenario load_scenario(const std::filesystem::path& file) {
     for (const auto& kv : ov) {
       YAML::Emitter e;
       e << YAML::Flow << kv.second;
-      s.overrides.push_back({kv.first.as<std::string>(), e.c_str()});
+      s.overrides.push_back({rd.text(kv.first, "overrides.(key)"), e.c_str()});
     }
   }
   const auto obs = root["obstacles"];
@@ -128,10 +138,10 @@ Scenario load_scenario(const std::filesystem::path& file) {
     const std::string key = "obstacles[" + std::to_string(i) + "]";
     rd.check_keys(o, key, {"name", "shape", "radius_m", "half_extents_m", "rpy", "axis_m", "path"});
     ObstacleSpec spec;
-    spec.name = o["name"] ? o["name"].as<std::string>() : "obstacle" + std::to_string(i);
+    spec.name = o["name"] ? rd.text(o["name"], key + ".name") : "obstacle" + std::to_string(i);
     const auto shape = o["shape"];
     if (!shape) rd.fail(o, key + ".shape", "required: sphere | box | capsule");
-    const auto sh = shape.as<std::string>();
+    const auto sh = rd.text(shape, key + ".shape");
     if (sh == "sphere") {
       spec.shape = ObstacleShape::kSphere;
     } else if (sh == "box") {

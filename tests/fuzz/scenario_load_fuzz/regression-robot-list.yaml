@@ -1,0 +1,3 @@
+description: x
+robot: 
+      - {t: 0.0, xyz: [0.3, 0.3, 0.3]}
