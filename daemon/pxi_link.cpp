@@ -15,11 +15,14 @@
 #include <boost/asio/write.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
+#include <cstddef>
 #include <cstring>
 #include <span>
 #include <stdexcept>
 #include <system_error>
+#include <type_traits>
 
 #include <spdlog/spdlog.h>
 
@@ -43,65 +46,81 @@ std::chrono::nanoseconds seconds_to_ns(double s) {
 // Relaxed increment: counters are statistics, they order nothing.
 void bump(std::atomic<std::uint64_t>& c) { c.fetch_add(1, std::memory_order_relaxed); }
 
-// Allocation-free steady state (tests/integration/rt_alloc_test.cpp found 251 operator new
-// calls per 1000 frames on the link thread): Asio allocates each asynchronous operation's state
-// through the handler's associated allocator, and its default per-thread recycling cache holds
-// too few blocks for the link's four recurring operations (socket read, eventfd wake-up read,
-// write, heartbeat timer) outstanding at once. Each of them gets its own HandlerSlot: fixed
-// storage for its one outstanding operation. Asio frees an operation's memory before it calls
-// the handler, so the handler's re-arm finds its slot free. Oversized or overlapping requests
-// fall back to operator new (correct, and counted by rt_alloc_test). Link thread only.
-class HandlerSlot {
+// Fixed handler memory for one kind of asynchronous operation, plugged into Asio through the
+// handler's associated allocator. Asio 1.74's own recycling keeps a single cached block per
+// thread, which several concurrent operations (read, write, wake-up, heartbeat) keep evicting, so
+// without this the link thread would allocate for nearly every frame. Two slots per kind: a
+// re-armed timer can hold the old (cancelled) and the new wait at once. Link thread only.
+class HandlerSlab {
  public:
-  void* allocate(std::size_t bytes) {
-    if (!in_use_ && bytes <= sizeof(storage_)) {
-      in_use_ = true;
-      return storage_;
+  void* allocate(std::size_t n) {
+    for (Slot& s : slots_) {
+      if (!s.used && n <= kSlotBytes) {
+        s.used = true;
+        return s.bytes;
+      }
     }
-    return ::operator new(bytes);
+    return ::operator new(n);  // larger or more concurrent than planned: correct, just not free
   }
   void deallocate(void* p) noexcept {
-    if (p == static_cast<void*>(storage_)) {
-      in_use_ = false;
-    } else {
-      ::operator delete(p);
+    for (Slot& s : slots_) {
+      if (p == s.bytes) {
+        s.used = false;
+        return;
+      }
     }
+    ::operator delete(p);
   }
 
  private:
-  alignas(std::max_align_t) unsigned char storage_[1024];
-  bool in_use_ = false;
+  static constexpr std::size_t kSlotBytes = 640;
+  struct Slot {
+    alignas(std::max_align_t) unsigned char bytes[kSlotBytes];
+    bool used = false;
+  };
+  std::array<Slot, 2> slots_{};
 };
 
-template <class T>
-struct SlotAllocator {
+template <typename T>
+class SlabAllocator {
+ public:
   using value_type = T;
-  HandlerSlot* slot;
-  explicit SlotAllocator(HandlerSlot& s) noexcept : slot(&s) {}
-  template <class U>
-  SlotAllocator(const SlotAllocator<U>& other) noexcept : slot(other.slot) {}  // NOLINT: rebinding
-  T* allocate(std::size_t n) { return static_cast<T*>(slot->allocate(sizeof(T) * n)); }
-  void deallocate(T* p, std::size_t) noexcept { slot->deallocate(p); }
-  friend bool operator==(const SlotAllocator& a, const SlotAllocator& b) noexcept { return a.slot == b.slot; }
-  friend bool operator!=(const SlotAllocator& a, const SlotAllocator& b) noexcept { return a.slot != b.slot; }
-};
-
-// A completion handler whose associated allocator (allocator_type/get_allocator) is its slot.
-template <class Handler>
-struct SlotHandler {
-  using allocator_type = SlotAllocator<Handler>;
-  HandlerSlot* slot;
-  Handler handler;
-  [[nodiscard]] allocator_type get_allocator() const noexcept { return allocator_type(*slot); }
-  template <class... Args>
-  void operator()(Args&&... args) {
-    handler(std::forward<Args>(args)...);
+  explicit SlabAllocator(HandlerSlab& slab) noexcept : slab_(&slab) {}
+  template <typename U>
+  SlabAllocator(const SlabAllocator<U>& other) noexcept : slab_(other.slab()) {}  // rebind
+  T* allocate(std::size_t n) { return static_cast<T*>(slab_->allocate(sizeof(T) * n)); }
+  void deallocate(T* p, std::size_t /*n*/) noexcept { slab_->deallocate(p); }
+  [[nodiscard]] HandlerSlab* slab() const noexcept { return slab_; }
+  friend bool operator==(const SlabAllocator& a, const SlabAllocator& b) noexcept {
+    return a.slab_ == b.slab_;
   }
+  friend bool operator!=(const SlabAllocator& a, const SlabAllocator& b) noexcept {
+    return a.slab_ != b.slab_;
+  }
+
+ private:
+  HandlerSlab* slab_;
 };
 
-template <class Handler>
-SlotHandler<std::decay_t<Handler>> in_slot(HandlerSlot& slot, Handler&& handler) {
-  return {&slot, std::forward<Handler>(handler)};
+template <typename Handler>
+class SlabHandler {
+ public:
+  using allocator_type = SlabAllocator<Handler>;
+  SlabHandler(HandlerSlab& slab, Handler h) : slab_(&slab), handler_(std::move(h)) {}
+  [[nodiscard]] allocator_type get_allocator() const noexcept { return allocator_type(*slab_); }
+  template <typename... Args>
+  void operator()(Args&&... args) {
+    handler_(std::forward<Args>(args)...);
+  }
+
+ private:
+  HandlerSlab* slab_;
+  Handler handler_;
+};
+
+template <typename Handler>
+SlabHandler<std::decay_t<Handler>> with_slab(HandlerSlab& slab, Handler&& h) {
+  return SlabHandler<std::decay_t<Handler>>(slab, std::forward<Handler>(h));
 }
 
 }  // namespace
@@ -153,11 +172,11 @@ struct PxiLink::Impl {
       on_connected();
     });
     timer.expires_after(seconds_to_ns(cfg.connect_timeout_s));
-    timer.async_wait([this, gen](const error_code& e) {
+    timer.async_wait(with_slab(timer_slab, [this, gen](const error_code& e) {
       if (e || gen != generation || phase != Phase::kConnecting) return;
       bump(link.counters_.connect_failures);
       fail("connect", "timed out", false);
-    });
+    }));
   }
 
   void on_connected() {
@@ -180,11 +199,11 @@ struct PxiLink::Impl {
     start_read(generation);
     const std::uint64_t gen = generation;
     timer.expires_after(seconds_to_ns(cfg.connect_timeout_s));
-    timer.async_wait([this, gen](const error_code& e) {
+    timer.async_wait(with_slab(timer_slab, [this, gen](const error_code& e) {
       if (e || gen != generation || phase != Phase::kHandshake) return;
       bump(link.counters_.handshake_failures);
       fail("handshake", "no hello from the PXI", false);
-    });
+    }));
   }
 
   void on_hello(const PxiHello& hello) {
@@ -238,14 +257,15 @@ struct PxiLink::Impl {
     heartbeat_timer.cancel();
     decoder.reset();
     tx_pending_size = 0;
+    writing = false;  // the closed socket's write completes as aborted and is ignored (generation)
     drop_queued(link.counters_.commands_dropped_disconnected);
     phase = Phase::kBackoff;
     const std::uint64_t gen = generation;
     timer.expires_after(backoff);
-    timer.async_wait([this, gen](const error_code& e) {
+    timer.async_wait(with_slab(timer_slab, [this, gen](const error_code& e) {
       if (e || gen != generation) return;
       start_connect();
-    });
+    }));
     backoff = std::min(backoff * 2, seconds_to_ns(cfg.reconnect_max_s));
   }
 
@@ -253,7 +273,7 @@ struct PxiLink::Impl {
 
   void start_read(std::uint64_t gen) {
     socket.async_read_some(
-        asio::buffer(rx), in_slot(read_slot, [this, gen](const error_code& e, std::size_t n) {
+        asio::buffer(rx), with_slab(read_slab, [this, gen](const error_code& e, std::size_t n) {
           if (gen != generation || phase == Phase::kStopped) return;
           if (e) {
             fail("read", e == asio::error::eof ? std::string("peer closed the connection") : e.message(),
@@ -316,10 +336,27 @@ struct PxiLink::Impl {
         bump(link.counters_.states_rx);
         break;
       }
-      case PxiMessageType::kHeartbeat:
+      case PxiMessageType::kHeartbeat: {
+        // The PXI echoes the header timestamp of our heartbeat (our clock): a round trip.
+        if (m.heartbeat.session_id != session || m.heartbeat.echo_timestamp_ns == 0 ||
+            m.heartbeat.echo_timestamp_ns > now) {
+          break;
+        }
+        const std::uint64_t rtt = now - m.heartbeat.echo_timestamp_ns;
+        link.counters_.last_rtt_ns.store(rtt, std::memory_order_relaxed);
+        if (rtt > link.counters_.max_rtt_ns.load(std::memory_order_relaxed)) {
+          link.counters_.max_rtt_ns.store(rtt, std::memory_order_relaxed);  // single writer
+        }
+        if (rtt > static_cast<std::uint64_t>(cfg.heartbeat_timeout_s * 1e9)) {
+          bump(link.counters_.rtt_timeouts);
+          fail("heartbeat",
+               "round trip " + std::to_string(rtt / 1'000'000) + " ms > link.heartbeat_timeout_s", false);
+        }
+        break;
+      }
       case PxiMessageType::kCommand:
       case PxiMessageType::kHold:
-        break;  // a heartbeat only proves the PXI alive (last_rx_ns); the others are not for us
+        break;  // not for the controller
     }
   }
 
@@ -327,7 +364,7 @@ struct PxiLink::Impl {
 
   void schedule_heartbeat(std::uint64_t gen) {
     heartbeat_timer.expires_after(seconds_to_ns(cfg.heartbeat_period_s));
-    heartbeat_timer.async_wait(in_slot(heartbeat_slot, [this, gen](const error_code& e) {
+    heartbeat_timer.async_wait(with_slab(heartbeat_slab, [this, gen](const error_code& e) {
       if (e || gen != generation || phase != Phase::kConnected) return;
       const std::uint64_t now = PxiLink::now_ns();
       if (now - last_rx_ns > static_cast<std::uint64_t>(cfg.heartbeat_timeout_s * 1e9)) {
@@ -347,7 +384,7 @@ struct PxiLink::Impl {
 
   void start_wake_wait() {
     wake.async_read_some(asio::buffer(&wake_value, sizeof(wake_value)),
-                         in_slot(wake_slot, [this](const error_code& e, std::size_t) {
+                         with_slab(wake_slab, [this](const error_code& e, std::size_t) {
                            if (e) {
                              if (e != asio::error::operation_aborted && phase != Phase::kStopped) {
                                spdlog::error("pxi link: eventfd read: {}", e.message());
@@ -404,9 +441,17 @@ struct PxiLink::Impl {
       pc.velocity_rad_s = c.velocity_rad_s;
       const std::uint32_t seq = send(pc);
       if (seq != 0) {
-        (void)link.sent_.try_push(PxiSentRecord{c.source_timestamp_ns, PxiLink::now_ns(), seq});
         bump(link.counters_.commands_sent);
         link.counters_.last_command_sequence.store(seq, std::memory_order_relaxed);
+        // The write was started (Asio writes speculatively at once when no write is in
+        // flight): record the send time for the deadline monitor.
+        PxiSentRecord rec;
+        rec.command_sequence = seq;
+        rec.state_sequence = c.state_sequence;
+        rec.created_ns = c.created_ns;
+        rec.source_timestamp_ns = c.source_timestamp_ns;
+        rec.sent_ns = PxiLink::now_ns();
+        if (!link.sent_.try_push(rec)) bump(link.counters_.sent_records_dropped);
       }
     }
   }
@@ -444,9 +489,9 @@ struct PxiLink::Impl {
     writing = true;
     const std::uint64_t gen = generation;
     asio::async_write(socket, asio::buffer(tx_inflight.data(), n),
-                      in_slot(write_slot, [this, gen](const error_code& e, std::size_t) {
+                      with_slab(write_slab, [this, gen](const error_code& e, std::size_t) {
+                        if (gen != generation) return;  // a write of a closed connection: touch nothing
                         writing = false;
-                        if (gen != generation) return;
                         if (e) {
                           fail("write", e.message(), true);
                           return;
@@ -473,7 +518,7 @@ struct PxiLink::Impl {
     timer.cancel();
     heartbeat_timer.cancel();
     stop_timer.expires_after(std::chrono::milliseconds(200));  // bound on flushing the hold
-    stop_timer.async_wait([this](const error_code&) { finish_stop(); });
+    stop_timer.async_wait(with_slab(stop_slab, [this](const error_code&) { finish_stop(); }));
     if (!writing) finish_stop();
   }
 
@@ -490,6 +535,8 @@ struct PxiLink::Impl {
   LinkConfig cfg;
   int joints;
   Options opts;
+  // Declared before io: the io_context's destructor returns pending handlers' memory to them.
+  HandlerSlab read_slab, write_slab, wake_slab, heartbeat_slab, timer_slab, stop_slab;
   asio::io_context io;
   tcp::socket socket;
   asio::steady_timer timer;            ///< connect / handshake timeout, back-off
@@ -510,8 +557,6 @@ struct PxiLink::Impl {
   PxiStreamDecoder decoder;
   PxiMessage msg;
   std::array<std::uint8_t, 4096> rx{};
-  // Storage of the recurring asynchronous operations (see HandlerSlot; rt_alloc_test).
-  HandlerSlot read_slot, wake_slot, write_slot, heartbeat_slot;
   std::array<std::uint8_t, kTxBytes> tx_pending{};
   std::array<std::uint8_t, kTxBytes> tx_inflight{};
   std::size_t tx_pending_size = 0;
@@ -521,7 +566,7 @@ struct PxiLink::Impl {
 PxiLink::PxiLink(const LinkConfig& config, int num_joints) : PxiLink(config, num_joints, Options{}) {}
 
 PxiLink::PxiLink(const LinkConfig& config, int num_joints, Options options)
-    : commands_(options.command_ring_capacity) {
+    : commands_(options.command_ring_capacity), sent_(options.sent_ring_capacity) {
   if (num_joints < 1 || num_joints > kMaxJoints) {
     throw ConfigError("PxiLink: " + std::to_string(num_joints) + " joints: must be 1.." +
                       std::to_string(kMaxJoints));
@@ -590,6 +635,9 @@ PxiLinkCounters PxiLink::counters() const {
   c.connect_failures = counters_.connect_failures.load(r);
   c.handshake_failures = counters_.handshake_failures.load(r);
   c.heartbeat_timeouts = counters_.heartbeat_timeouts.load(r);
+  c.rtt_timeouts = counters_.rtt_timeouts.load(r);
+  c.last_rtt_ns = counters_.last_rtt_ns.load(r);
+  c.max_rtt_ns = counters_.max_rtt_ns.load(r);
   c.io_errors = counters_.io_errors.load(r);
   c.frames_rx = counters_.frames_rx.load(r);
   c.frames_tx = counters_.frames_tx.load(r);
@@ -605,6 +653,7 @@ PxiLinkCounters PxiLink::counters() const {
   c.commands_dropped_invalid = counters_.commands_dropped_invalid.load(r);
   c.holds_sent = counters_.holds_sent.load(r);
   c.last_command_sequence = counters_.last_command_sequence.load(r);
+  c.sent_records_dropped = counters_.sent_records_dropped.load(r);
   for (std::size_t k = 0; k < c.decode_errors.size(); ++k)
     c.decode_errors[k] = counters_.decode_errors[k].load(r);
   if (c.connects > 0) c.last_peer = impl_->peer_text;

@@ -10,10 +10,15 @@
 // 127.0.0.1; no name resolution), TCP_NODELAY, connect timeout link.connect_timeout_s, then a
 // hello handshake: the PXI's hello must arrive within link.connect_timeout_s, name the PXI role,
 // the same joint count and the protocol version (a frame of another version fails the
-// connection). Heartbeats every link.heartbeat_period_s; no frame from the PXI for
-// link.heartbeat_timeout_s = link down. Every failure closes the socket and reconnects after an
+// connection). Heartbeats every link.heartbeat_period_s; the PXI echoes them. No frame from the
+// PXI for link.heartbeat_timeout_s, or a heartbeat round trip longer than that (a PXI whose
+// replies are delayed), = link down. Every failure closes the socket and reconnects after an
 // exponential back-off from link.reconnect_min_s doubling up to link.reconnect_max_s (reset
 // by a completed handshake).
+//
+// Allocation: after the connection is up, the link thread makes no heap allocation (Asio
+// operations use fixed per-operation handler memory; tests/integration/pxi_link_alloc_test.cpp
+// counts it). Connecting, failures and logging may allocate.
 //
 // Stale commands are never replayed:
 //  - every command names the PXI session id and joint-state sequence it was computed from
@@ -57,13 +62,6 @@ struct MeasuredJointState {
   std::array<double, kMaxJoints> velocity_rad_s{};
 };
 
-/// A command the link thread has written to the socket (for the deadline monitor).
-struct PxiSentRecord {
-  std::uint64_t source_timestamp_ns = 0;  ///< PxiLinkCommand::source_timestamp_ns (frame receipt)
-  std::uint64_t sent_ns = 0;              ///< PxiLink::now_ns() when the write was started
-  std::uint32_t sequence = 0;             ///< header sequence of the command frame
-};
-
 enum class PxiLinkRequest : std::uint8_t { kCommand, kHold };
 
 /// One request from the control thread.
@@ -81,6 +79,16 @@ struct PxiLinkCommand {
   std::array<double, kMaxJoints> velocity_rad_s{};
 };
 
+/// One command handed to the socket (PxiLink::pop_sent), for the deadline monitor: host receipt
+/// of the sensor frame (source_timestamp_ns) -> command written (sent_ns), all PxiLink::now_ns().
+struct PxiSentRecord {
+  std::uint32_t command_sequence = 0;  ///< header sequence of the command frame
+  std::uint32_t state_sequence = 0;    ///< PXI joint state it was computed from
+  std::uint64_t created_ns = 0;
+  std::uint64_t source_timestamp_ns = 0;
+  std::uint64_t sent_ns = 0;
+};
+
 /// Plain copy of the counters (PxiLink::counters()).
 struct PxiLinkCounters {
   bool connected = false;
@@ -92,6 +100,9 @@ struct PxiLinkCounters {
   std::uint64_t connect_failures = 0;       ///< TCP connect refused / timed out
   std::uint64_t handshake_failures = 0;     ///< no/invalid hello, wrong joint count or role
   std::uint64_t heartbeat_timeouts = 0;     ///< PXI silent for heartbeat_timeout_s
+  std::uint64_t rtt_timeouts = 0;           ///< heartbeat round trip > heartbeat_timeout_s (delayed PXI)
+  std::uint64_t last_rtt_ns = 0;            ///< last heartbeat round trip
+  std::uint64_t max_rtt_ns = 0;             ///< largest heartbeat round trip
   std::uint64_t io_errors = 0;              ///< read/write errors, EOF, send buffer overflow
   std::uint64_t frames_rx = 0;
   std::uint64_t frames_tx = 0;
@@ -107,6 +118,7 @@ struct PxiLinkCounters {
   std::uint64_t commands_dropped_invalid = 0;  ///< wrong joint count
   std::uint64_t holds_sent = 0;
   std::uint32_t last_command_sequence = 0;  ///< header sequence of the last command sent
+  std::uint64_t sent_records_dropped = 0;   ///< PxiSentRecord ring full (nobody pops it)
   std::array<std::uint64_t, kPxiDecodeStatusCount> decode_errors{};  ///< indexed by PxiDecodeStatus
   std::string
       last_peer;  ///< "address:port" of the last connected peer (always the configured one), empty if none
@@ -117,6 +129,7 @@ class PxiLink {
   struct Options {
     double command_max_age_s = 1.0 / 30.0;   ///< drop commands older than one control cycle
     std::size_t command_ring_capacity = 16;  ///< power of two
+    std::size_t sent_ring_capacity = 64;     ///< power of two (PxiSentRecord ring)
   };
 
   /// Validates the peer address (throws ConfigError naming link.pxi.host) and preallocates
@@ -139,11 +152,12 @@ class PxiLink {
   /// Control thread only (same producer as submit). Queues a hold message. Real-time safe.
   bool request_hold(PxiHoldReason reason) noexcept;
 
+  /// One consumer thread (the deadline monitor): the next record of a command handed to the
+  /// socket, false when none. Records are dropped (counted) while nobody pops. Real-time safe.
+  bool pop_sent(PxiSentRecord& out) noexcept { return sent_.try_pop(out); }
+
   /// Latest measured joint state (any thread; LatestValue::read for a consistent snapshot).
   [[nodiscard]] const LatestValue<MeasuredJointState>& joint_state() const noexcept { return state_; }
-  /// One record per command written to the socket, oldest first (single consumer: the monitor
-  /// thread). Records that find the ring full are dropped. Real-time safe.
-  bool pop_sent(PxiSentRecord& out) noexcept { return sent_.try_pop(out); }
   /// True between a completed handshake and the next failure. Any thread, real-time safe.
   [[nodiscard]] bool connected() const noexcept { return connected_.load(std::memory_order_acquire); }
   /// Current PXI session id (0 when down). Any thread, real-time safe.
@@ -169,18 +183,19 @@ class PxiLink {
   std::atomic<bool> connected_{false};
   std::atomic<std::uint32_t> session_id_{0};
   SpscRing<PxiLinkCommand> commands_;
-  SpscRing<PxiSentRecord> sent_{256};  ///< link thread -> monitor
-  int wake_fd_ = -1;  ///< eventfd: submit() -> link thread
+  SpscRing<PxiSentRecord> sent_;  ///< link thread -> monitor thread
+  int wake_fd_ = -1;              ///< eventfd: submit() -> link thread
 
   // Counters: written by the link thread (relaxed increments: they are statistics, nothing is
   // ordered by them), except commands_submitted / dropped_ring_full (producer thread).
   struct AtomicCounters {
     std::atomic<std::uint32_t> peer_software_version{0};
     std::atomic<std::uint64_t> connects{0}, reconnects{0}, disconnects{0}, connect_failures{0},
-        handshake_failures{0}, heartbeat_timeouts{0}, io_errors{0}, frames_rx{0}, frames_tx{0}, states_rx{0},
-        states_wrong_session{0}, sequence_gaps{0}, commands_submitted{0}, commands_sent{0},
-        commands_dropped_ring_full{0}, commands_dropped_disconnected{0}, commands_dropped_stale_session{0},
-        commands_dropped_too_old{0}, commands_dropped_invalid{0}, holds_sent{0};
+        handshake_failures{0}, heartbeat_timeouts{0}, rtt_timeouts{0}, last_rtt_ns{0}, max_rtt_ns{0},
+        io_errors{0}, frames_rx{0}, frames_tx{0}, states_rx{0}, states_wrong_session{0}, sequence_gaps{0},
+        commands_submitted{0}, commands_sent{0}, commands_dropped_ring_full{0},
+        commands_dropped_disconnected{0}, commands_dropped_stale_session{0}, commands_dropped_too_old{0},
+        commands_dropped_invalid{0}, holds_sent{0}, sent_records_dropped{0};
     std::atomic<std::uint32_t> last_command_sequence{0};
     std::array<std::atomic<std::uint64_t>, kPxiDecodeStatusCount> decode_errors{};
   };

@@ -2,7 +2,7 @@
 #   cmake -S . -B build/asan -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang \
 #         -DPROXGUARD_SANITIZE=address,undefined -DPROXGUARD_BUILD_FUZZERS=ON
 #   ninja -C build/asan config_load_fuzz && build/asan/tests/fuzz/config_load_fuzz tests/fuzz/config_load_fuzz
-# Seed corpora: tests/fuzz/<name>/ (read; new inputs go to <build>/tests/fuzz/corpus-<name>,
+# Seed corpora: tests/fuzz/<name>/ or tests/fuzz/corpus/<name>/ (read; new inputs go to <build>/tests/fuzz/corpus-<name>,
 # crash artifacts to <build>/tests/fuzz/artifacts-<name>/). ctest labels: `fuzz` = a short smoke
 # run (part of the default suite in a fuzz build, e.g. the sanitizer build of tools/run-tests
 # --sanitizers), `fuzz-long` = 10 million executions (excluded by tools/run-tests; run with
@@ -41,15 +41,18 @@ function(proxguard_fuzzer name smoke_runs)
   set(artifacts ${CMAKE_CURRENT_BINARY_DIR}/artifacts-${name}/)
   file(MAKE_DIRECTORY ${work} ${artifacts})
   set(common -artifact_prefix=${artifacts} -timeout=30 -print_final_stats=1 ${work})
-  if(IS_DIRECTORY ${seeds})
-    list(APPEND common ${seeds})
-  endif()
+  foreach(dir ${seeds} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})  # both seed layouts
+    if(IS_DIRECTORY ${dir})
+      list(APPEND common ${dir})
+    endif()
+  endforeach()
   add_test(NAME fuzz_smoke.${name} COMMAND ${name} -runs=${smoke_runs} -max_total_time=20 -seed=1 ${common})
   set_tests_properties(fuzz_smoke.${name} PROPERTIES LABELS fuzz TIMEOUT 600)
   add_test(NAME fuzz_long.${name} COMMAND ${name} -runs=10000000 -seed=2 ${common})
   set_tests_properties(fuzz_long.${name} PROPERTIES LABELS fuzz-long TIMEOUT 36000)
 endfunction()
 
+proxguard_fuzzer(pxi_decoder_fuzz 50000 pxi_decoder_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/pxi_protocol.cpp)
 proxguard_fuzzer(control_request_fuzz 50000 control_request_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/control_protocol.cpp)
 proxguard_fuzzer(fakenect_index_fuzz 50000 fakenect_index_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/recording.cpp
                  ${PROJECT_SOURCE_DIR}/lib/src/control_protocol.cpp)
