@@ -226,16 +226,17 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
       const auto area = hn::Mul(hn::Mul(d, d), inv_ff);
       const auto index = hn::Add(lane, hn::Set(di, static_cast<std::int32_t>(row_off) + c));
       for (int k = 0; k < K; ++k) {
-        const auto cm = hn::And(obst, near[k]);
-        if (hn::AllFalse(df, cm)) continue;
+        const auto obst_k =
+            hn::And(obst, near[k]);  // not `cm`: that shadowed the cm[K][12] array (clang -Wshadow)
+        if (hn::AllFalse(df, obst_k)) continue;
         row_any[k] = true;
-        n_cyl_obst[k] += hn::CountTrue(df, cm);
+        n_cyl_obst[k] += hn::CountTrue(df, obst_k);
         const auto radial = hn::Sqrt(r2[k]);
         const auto s = hn::Sub(radial, c_radius[k]);
         // ForceTable::lookup, lane-wise (eq. 1 tabulated): clamp below, 0 past the range.
         auto xs = hn::Mul(s, inv_step);
         xs = hn::IfThenElse(hn::Lt(xs, zero), zero, xs);
-        const auto in_range = hn::And(cm, hn::Lt(xs, last_sample));
+        const auto in_range = hn::And(obst_k, hn::Lt(xs, last_sample));
         xs = hn::IfThenElseZero(in_range, xs);
         const auto idx = hn::ConvertTo(di, xs);
         const auto t = hn::Sub(xs, hn::ConvertTo(df, idx));
@@ -244,14 +245,14 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         const auto fv = hn::IfThenElseZero(in_range, hn::Add(hn::Mul(v0, hn::Sub(one, t)), hn::Mul(v1, t)));
         const auto f = hn::Mul(area, fv);
         const auto g = hn::Div(f, radial);
-        s_area[k] = hn::Add(s_area[k], hn::IfThenElseZero(cm, area));
-        s_f[k] = hn::Add(s_f[k], hn::IfThenElseZero(cm, f));
-        s_dx[k] = hn::Add(s_dx[k], hn::IfThenElseZero(cm, hn::Mul(g, px[k])));
-        s_dy[k] = hn::Add(s_dy[k], hn::IfThenElseZero(cm, hn::Mul(g, py[k])));
-        s_px[k] = hn::Add(s_px[k], hn::IfThenElseZero(cm, hn::Mul(f, px[k])));
-        s_py[k] = hn::Add(s_py[k], hn::IfThenElseZero(cm, hn::Mul(f, py[k])));
-        s_pz[k] = hn::Add(s_pz[k], hn::IfThenElseZero(cm, hn::Mul(f, pz[k])));
-        const auto better = hn::And(cm, hn::Lt(s, s_min[k]));  // strict: first pixel of a lane wins ties
+        s_area[k] = hn::Add(s_area[k], hn::IfThenElseZero(obst_k, area));
+        s_f[k] = hn::Add(s_f[k], hn::IfThenElseZero(obst_k, f));
+        s_dx[k] = hn::Add(s_dx[k], hn::IfThenElseZero(obst_k, hn::Mul(g, px[k])));
+        s_dy[k] = hn::Add(s_dy[k], hn::IfThenElseZero(obst_k, hn::Mul(g, py[k])));
+        s_px[k] = hn::Add(s_px[k], hn::IfThenElseZero(obst_k, hn::Mul(f, px[k])));
+        s_py[k] = hn::Add(s_py[k], hn::IfThenElseZero(obst_k, hn::Mul(f, py[k])));
+        s_pz[k] = hn::Add(s_pz[k], hn::IfThenElseZero(obst_k, hn::Mul(f, pz[k])));
+        const auto better = hn::And(obst_k, hn::Lt(s, s_min[k]));  // strict: first pixel of a lane wins ties
         s_min[k] = hn::IfThenElse(better, s, s_min[k]);
         s_imin[k] = hn::IfThenElse(hn::RebindMask(di, better), index, s_imin[k]);
       }
@@ -342,10 +343,20 @@ bool has_sse4() {
   return has_ssse3() && __builtin_cpu_supports("sse4.1") && __builtin_cpu_supports("sse4.2") &&
          __builtin_cpu_supports("pclmul") && __builtin_cpu_supports("aes");
 }
+// clang before 16 cannot query f16c, lzcnt and movbe with __builtin_cpu_supports (a compile error
+// in the clang sanitizer builds); there, assume them with AVX2 + BMI2 + FMA, which every such x86
+// CPU (Intel Haswell, AMD Zen and later) has.
+bool has_f16c_lzcnt_movbe() {
+#if defined(__clang__) && __clang_major__ < 16
+  return true;
+#else
+  return __builtin_cpu_supports("f16c") && __builtin_cpu_supports("lzcnt") && __builtin_cpu_supports("movbe");
+#endif
+}
 bool has_avx2() {
   return has_sse4() && __builtin_cpu_supports("avx") && __builtin_cpu_supports("avx2") &&
          __builtin_cpu_supports("bmi") && __builtin_cpu_supports("bmi2") && __builtin_cpu_supports("fma") &&
-         __builtin_cpu_supports("f16c") && __builtin_cpu_supports("lzcnt") && __builtin_cpu_supports("movbe");
+         has_f16c_lzcnt_movbe();
 }
 bool has_avx3() {
   return has_avx2() && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&

@@ -55,7 +55,9 @@ class SpscRing {
     for (std::uint64_t t = tail_.value.load(std::memory_order_relaxed); t != head; ++t) {
       slot_ptr(t)->~T();
     }
-    ::operator delete (slots_, allocation_bytes(), std::align_val_t{kSlotAlign});
+    // Unsized form: clang 14 declares sized deallocation only with -fsized-deallocation, so the
+    // sized call did not compile in the clang sanitizer builds (build/asan, build/tsan).
+    ::operator delete (slots_, std::align_val_t{kSlotAlign});
   }
 
   SpscRing(const SpscRing&) = delete;
