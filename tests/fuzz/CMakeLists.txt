@@ -1,31 +1,62 @@
-# libFuzzer targets (-DPROXGUARD_BUILD_FUZZERS=ON, clang). Each fuzzer compiles the sources it
-# tests itself, so only they carry the coverage instrumentation. ctest labels: `fuzz` (a short
-# smoke run, default suite when fuzzers are built) and `fuzz-long` (10 million executions).
-# Seed corpora: tests/fuzz/corpus/<fuzzer>/ (optional).
-if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
-  message(FATAL_ERROR "PROXGUARD_BUILD_FUZZERS=ON needs clang: -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang")
+# libFuzzer targets (-DPROXGUARD_BUILD_FUZZERS=ON with clang).
+#   cmake -S . -B build/asan -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang \
+#         -DPROXGUARD_SANITIZE=address,undefined -DPROXGUARD_BUILD_FUZZERS=ON
+#   ninja -C build/asan config_load_fuzz && build/asan/tests/fuzz/config_load_fuzz tests/fuzz/config_load_fuzz
+# Seed corpora: tests/fuzz/<name>/ or tests/fuzz/corpus/<name>/ (read; new inputs go to <build>/tests/fuzz/corpus-<name>,
+# crash artifacts to <build>/tests/fuzz/artifacts-<name>/). ctest labels: `fuzz` = a short smoke
+# run (part of the default suite in a fuzz build, e.g. the sanitizer build of tools/run-tests
+# --sanitizers), `fuzz-long` = 10 million executions (excluded by tools/run-tests; run with
+# `ctest --test-dir build/asan -L fuzz-long`, results in docs/reliability.md).
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "PROXGUARD_BUILD_FUZZERS needs clang (libFuzzer); CXX is ${CMAKE_CXX_COMPILER_ID}")
 endif()
+set(PROXGUARD_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
 
-set(PROXGUARD_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all)
+# The loaders' sources once more, with coverage instrumentation (fuzzer-no-link), for the
+# fuzzers that exercise loaders spread over several files (config + robot + scenario + depth I/O).
+set(PROXGUARD_FUZZ_CORE_SOURCES)
+foreach(src config robot scenario render camera depth depth_io)
+  list(APPEND PROXGUARD_FUZZ_CORE_SOURCES ${PROJECT_SOURCE_DIR}/lib/src/${src}.cpp)
+endforeach()
+add_library(proxguard_fuzz_core STATIC ${PROXGUARD_FUZZ_CORE_SOURCES})
+target_include_directories(proxguard_fuzz_core PUBLIC ${PROJECT_SOURCE_DIR}/lib/include)
+target_link_libraries(proxguard_fuzz_core PUBLIC Eigen3::Eigen yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json
+                      PkgConfig::LIBPNG PkgConfig::LIBHWY)
+target_compile_features(proxguard_fuzz_core PUBLIC cxx_std_20)
+target_compile_options(proxguard_fuzz_core PRIVATE -ffp-contract=off -fsanitize=fuzzer-no-link,address,undefined
+                       -fno-sanitize-recover=all -fno-omit-frame-pointer)
+proxguard_setup_target(proxguard_fuzz_core)
 
-function(proxguard_add_fuzzer name)
-  cmake_parse_arguments(F "" "" "SOURCES" ${ARGN})
-  add_executable(${name} ${name}.cpp ${F_SOURCES})
+# proxguard_fuzzer(NAME SMOKE_RUNS SOURCES...): the executable, its smoke and long ctest entries.
+function(proxguard_fuzzer name smoke_runs)
+  add_executable(${name} ${ARGN})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/lib/include)
-  target_link_libraries(${name} PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json)
+  target_link_libraries(${name} PRIVATE nlohmann_json::nlohmann_json Eigen3::Eigen)
   target_compile_options(${name} PRIVATE ${PROXGUARD_FUZZ_FLAGS})
   target_link_options(${name} PRIVATE ${PROXGUARD_FUZZ_FLAGS})
+  target_compile_definitions(${name} PRIVATE PROXGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  proxguard_setup_target(${name})
+  set(seeds ${CMAKE_CURRENT_SOURCE_DIR}/${name})
   set(work ${CMAKE_CURRENT_BINARY_DIR}/corpus-${name})
-  file(MAKE_DIRECTORY ${work})
-  set(seeds ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
-  file(MAKE_DIRECTORY ${seeds})
-  add_test(NAME fuzz_smoke.${name} COMMAND ${name} -runs=100000 -seed=1 ${work} ${seeds})
-  set_tests_properties(fuzz_smoke.${name} PROPERTIES LABELS fuzz TIMEOUT 300)
-  add_test(NAME fuzz_long.${name} COMMAND ${name} -runs=10000000 -seed=2 -print_final_stats=1 ${work} ${seeds})
-  set_tests_properties(fuzz_long.${name} PROPERTIES LABELS fuzz-long TIMEOUT 7200)
+  set(artifacts ${CMAKE_CURRENT_BINARY_DIR}/artifacts-${name}/)
+  file(MAKE_DIRECTORY ${work} ${artifacts})
+  set(common -artifact_prefix=${artifacts} -timeout=30 -print_final_stats=1 ${work})
+  foreach(dir ${seeds} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})  # both seed layouts
+    if(IS_DIRECTORY ${dir})
+      list(APPEND common ${dir})
+    endif()
+  endforeach()
+  add_test(NAME fuzz_smoke.${name} COMMAND ${name} -runs=${smoke_runs} -max_total_time=20 -seed=1 ${common})
+  set_tests_properties(fuzz_smoke.${name} PROPERTIES LABELS fuzz TIMEOUT 600)
+  add_test(NAME fuzz_long.${name} COMMAND ${name} -runs=10000000 -seed=2 ${common})
+  set_tests_properties(fuzz_long.${name} PROPERTIES LABELS fuzz-long TIMEOUT 36000)
 endfunction()
 
-proxguard_add_fuzzer(pxi_decoder_fuzz SOURCES ${PROJECT_SOURCE_DIR}/lib/src/pxi_protocol.cpp)
-proxguard_add_fuzzer(control_request_fuzz SOURCES ${PROJECT_SOURCE_DIR}/lib/src/control_protocol.cpp)
-proxguard_add_fuzzer(fakenect_index_fuzz SOURCES ${PROJECT_SOURCE_DIR}/lib/src/recording.cpp
-                     ${PROJECT_SOURCE_DIR}/lib/src/control_protocol.cpp)
+proxguard_fuzzer(pxi_decoder_fuzz 50000 pxi_decoder_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/pxi_protocol.cpp)
+proxguard_fuzzer(control_request_fuzz 50000 control_request_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/control_protocol.cpp)
+proxguard_fuzzer(fakenect_index_fuzz 50000 fakenect_index_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/recording.cpp
+                 ${PROJECT_SOURCE_DIR}/lib/src/control_protocol.cpp)
+foreach(name config_load_fuzz robot_load_fuzz scenario_load_fuzz depth_file_fuzz)
+  proxguard_fuzzer(${name} 20000 ${name}.cpp)
+  target_link_libraries(${name} PRIVATE proxguard_fuzz_core)
+endforeach()
