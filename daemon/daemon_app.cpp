@@ -495,8 +495,10 @@ class App {
       return ctl::error_reply("the control thread did not release the recorder; try again");
     }
     const auto st = recording_->stop();
-    nlohmann::json extra{
-        {"dir", recording_->dir().string()}, {"frames", st.written}, {"written", st.written}, {"dropped", st.dropped}};
+    nlohmann::json extra{{"dir", recording_->dir().string()},
+                         {"frames", st.written},
+                         {"written", st.written},
+                         {"dropped", st.dropped}};
     if (!st.error.empty()) extra["error"] = st.error;
     spdlog::info("recording stopped: {} frames written, {} dropped", st.written, st.dropped);
     recording_.reset();

@@ -152,9 +152,11 @@ TEST(DaemonE2e, PaperDemonstration) {
   EXPECT_LE(max_return_error_deg, 1.0);
   // The daemon log has the black box (the cycle records around a miss) when this fails.
   if (dedicated_machine()) {
-    EXPECT_EQ(status["deadline"]["misses"].get<std::uint64_t>(), 0U) << status.dump() << "\n" << cell.daemon().log();
+    EXPECT_EQ(status["deadline"]["misses"].get<std::uint64_t>(), 0U) << status.dump() << "\n"
+                                                                     << cell.daemon().log();
   } else {
-    ::testing::Test::RecordProperty("deadline_misses", std::to_string(status["deadline"]["misses"].get<std::uint64_t>()));
+    ::testing::Test::RecordProperty("deadline_misses",
+                                    std::to_string(status["deadline"]["misses"].get<std::uint64_t>()));
     std::cout << "paper demo: deadline misses asserted only with PROXGUARD_DEDICATED_MACHINE=1\n";
   }
 }
