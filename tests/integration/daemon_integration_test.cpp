@@ -6,6 +6,7 @@
 #include <iterator>
 
 #include "cell.hpp"
+#include "proxguard/config.hpp"
 
 namespace proxguard::test {
 namespace {
@@ -141,13 +142,28 @@ TEST(Daemon, LiveReconfigurationIsValidatedAndAppliedBetweenFrames) {
   EXPECT_FALSE(r.value("ok", true));
   EXPECT_NE(r.value("error", "").find("needs a restart"), std::string::npos) << r.dump();
 
+  // set --persist writes the value back into the file in place (comments kept), atomically.
+  r = cell.request({{"cmd", "set"}, {"key", "kshp"}, {"value", 1.4}, {"persist", true}});
+  ASSERT_TRUE(r.value("ok", false)) << r.dump();
+  EXPECT_TRUE(
+      cell.wait_status([](const nlohmann::json& s) { return s["params"]["kshp"].get<double>() == 1.4; }, 2s));
+  {
+    std::ifstream in(config);
+    std::stringstream text;
+    text << in.rdbuf();
+    EXPECT_NE(text.str().find("  kshp: 1.4 "), std::string::npos) << text.str().substr(0, 400);
+    EXPECT_NE(text.str().find("# sensing height parameter Kshp"), std::string::npos);  // comment kept
+    EXPECT_DOUBLE_EQ(load_config(config).perception.kshp, 1.4);
+    EXPECT_FALSE(std::filesystem::exists(config.string() + ".tmp." + std::to_string(cell.daemon().pid())));
+  }
+
   // A broken YAML on reload changes nothing.
   { std::ofstream(config, std::ios::app) << "perception: [broken\n"; }
   r = cell.request({{"cmd", "reload"}});
   EXPECT_FALSE(r.value("ok", true));
   EXPECT_NE(r.value("error", "").find("proxguard.yaml:"), std::string::npos) << r.dump();
   const auto after = cell.status();
-  EXPECT_DOUBLE_EQ(after["params"]["kshp"].get<double>(), 1.3);
+  EXPECT_DOUBLE_EQ(after["params"]["kshp"].get<double>(), 1.4);
   EXPECT_DOUBLE_EQ(after["params"]["sensing_range_m"].get<double>(), 0.5);
   // No frame was dropped by any of it.
   EXPECT_EQ(after["frames"]["dropped"].get<int>(), before["frames"]["dropped"].get<int>());
