@@ -167,6 +167,23 @@ TEST(Daemon, LiveReconfigurationIsValidatedAndAppliedBetweenFrames) {
   EXPECT_DOUBLE_EQ(after["params"]["sensing_range_m"].get<double>(), 0.5);
   // No frame was dropped by any of it.
   EXPECT_EQ(after["frames"]["dropped"].get<int>(), before["frames"]["dropped"].get<int>());
+
+  // SIGHUP re-reads the (now repaired) file like `reload`.
+  {
+    std::ifstream in(config);
+    std::stringstream text;
+    text << in.rdbuf();
+    std::string t = text.str();
+    t = t.substr(0, t.rfind("perception: [broken"));
+    const auto k = t.find("  kshp: 1.4 ");
+    ASSERT_NE(k, std::string::npos);
+    t.replace(k, 12, "  kshp: 1.6 ");
+    std::ofstream(config, std::ios::trunc) << t;
+  }
+  cell.daemon().signal(SIGHUP);
+  EXPECT_TRUE(
+      cell.wait_status([](const nlohmann::json& s) { return s["params"]["kshp"].get<double>() == 1.6; }, 5s))
+      << cell.daemon().log();
   cell.daemon().signal(SIGTERM);
   EXPECT_EQ(cell.daemon().wait(10s), 0);
 }
