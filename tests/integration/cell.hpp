@@ -11,6 +11,22 @@
 
 namespace proxguard::test {
 
+/// True when `want` appears in `seq` as a subsequence (e.g. a mode timeline).
+inline bool contains_in_order(const std::vector<std::string>& seq, const std::vector<std::string>& want) {
+  std::size_t k = 0;
+  for (const auto& m : seq) {
+    if (k < want.size() && m == want[k]) ++k;
+  }
+  return k == want.size();
+}
+
+/// "a -> b -> c", for failure messages.
+inline std::string join(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : " -> ") + x;
+  return s;
+}
+
 struct CellOptions {
   std::vector<std::string> daemon_sets;  ///< extra --set for proxguardd (and the simulator)
   std::vector<std::string> sim_args;     ///< extra proxguard-pxi-sim arguments (faults)

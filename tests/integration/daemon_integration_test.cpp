@@ -17,20 +17,6 @@ CellOptions sim_cell(std::vector<std::string> sets = {"sensor.sim.loop=false"}) 
   return o;
 }
 
-bool contains_in_order(const std::vector<std::string>& seq, const std::vector<std::string>& want) {
-  std::size_t k = 0;
-  for (const auto& m : seq) {
-    if (k < want.size() && m == want[k]) ++k;
-  }
-  return k == want.size();
-}
-
-std::string join(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : " -> ") + x;
-  return s;
-}
-
 // The loop works: commands flow, joint states come back, and the paper-demo scenario takes the
 // mode normal -> cap -> normal.
 TEST(Daemon, ClosedLoopNormalCapNormal) {

@@ -23,20 +23,6 @@ bool have_fakenect() { return std::filesystem::exists(std::string(kFakenectLib) 
 
 std::uint64_t u64(const nlohmann::json& j) { return j.get<std::uint64_t>(); }
 
-bool contains_in_order(const std::vector<std::string>& seq, const std::vector<std::string>& want) {
-  std::size_t k = 0;
-  for (const auto& m : seq) {
-    if (k < want.size() && m == want[k]) ++k;
-  }
-  return k == want.size();
-}
-
-std::string join(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : " -> ") + x;
-  return s;
-}
-
 std::size_t depth_lines(const std::filesystem::path& index) {
   std::ifstream in(index);
   std::size_t n = 0;
