@@ -153,7 +153,6 @@ class Pipeline {
   std::unique_ptr<PxiLink> link_;
 
   // Frame pool: raw 11-bit frames, 640x480, 64-byte aligned, allocated once.
-  int width_ = 640, height_ = 480;
   std::vector<std::uint16_t*> pool_;
   std::vector<CycleRecord> pool_records_;
   SpscRing<std::uint32_t> free_ring_;   ///< control -> capture (return ring)
