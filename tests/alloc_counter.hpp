@@ -6,10 +6,18 @@
 // kAllocCounterAvailable is false; tests then skip the allocation assertion.
 #pragma once
 
+#include <stdlib.h>  // NOLINT(modernize-deprecated-headers): glibc's own declarations come first
+
 #include <atomic>
 #include <cstddef>
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#if defined(__x86_64__) || defined(__i386__)
+#include <mm_malloc.h>  // clang's redeclaration of posix_memalign, before our definition
+#endif
+
+#include "sanitizer_detect.hpp"
+
+#if PROXGUARD_TEST_MALLOC_INTERPOSED
 #define PROXGUARD_ALLOC_COUNTER 0
 #else
 #define PROXGUARD_ALLOC_COUNTER 1

@@ -47,14 +47,10 @@
 
 #include <gtest/gtest.h>
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#include "../sanitizer_detect.hpp"
+
+#if PROXGUARD_TEST_MALLOC_INTERPOSED
 #define PROXGUARD_RT_ALLOC_HOOKS 0
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(memory_sanitizer)
-#define PROXGUARD_RT_ALLOC_HOOKS 0
-#else
-#define PROXGUARD_RT_ALLOC_HOOKS 1
-#endif
 #else
 #define PROXGUARD_RT_ALLOC_HOOKS 1
 #endif

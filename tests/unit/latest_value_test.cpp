@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "../sanitizer_detect.hpp"
+
 #include <array>
 #include <atomic>
 #include <cstdint>
@@ -81,7 +83,7 @@ TEST(LatestValue, OddSizedPayloadRoundTrips) {
 }
 
 TEST(LatestValue, SnapshotsStayConsistentUnderAConcurrentWriter) {
-#if defined(__SANITIZE_THREAD__)
+#if PROXGUARD_TEST_TSAN
   constexpr std::uint64_t kWrites = 100'000;
 #else
   constexpr std::uint64_t kWrites = 1'000'000;

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "../sanitizer_detect.hpp"
+
 #include <array>
 #include <cstdint>
 #include <stdexcept>
@@ -134,7 +136,7 @@ TEST(SpscRing, FailedPushConstructsNothing) {
 }
 
 TEST(SpscRing, TwoThreadsTransferMillionsInOrder) {
-#if defined(__SANITIZE_THREAD__)
+#if PROXGUARD_TEST_TSAN
   constexpr std::uint64_t kItems = 1'000'000;
 #else
   constexpr std::uint64_t kItems = 4'000'000;

@@ -90,7 +90,8 @@ Cell make_cell() {
   for (int r = 0; r < 480; ++r) {
     for (int c = 0; c < 640; ++c) {
       const std::size_t i = static_cast<std::size_t>(r) * 640 + static_cast<std::size_t>(c);
-      const Ray ray{Vec3::Zero(), Vec3(cam.ray_x()[i], cam.ray_y()[i], 1.0)};
+      const Ray ray{Vec3::Zero(),
+                    Vec3(static_cast<double>(cam.ray_x()[i]), static_cast<double>(cam.ray_y()[i]), 1.0)};
       double t = 3.6;                                          // back wall
       if (ray.d.y() > 0.0) t = std::min(t, 0.85 / ray.d.y());  // floor 0.85 m below the sensor
       // The true links, thinner than the approximating cylinders.

@@ -238,7 +238,7 @@ std::vector<std::uint16_t> pipeline_frame(const Camera& cam) {
   for (int r = 0; r < 480; ++r) {
     for (int c = 0; c < 640; ++c) {
       const auto i = static_cast<std::size_t>(r) * 640 + static_cast<std::size_t>(c);
-      const double x = cam.ray_x()[i], y = cam.ray_y()[i];
+      const double x = static_cast<double>(cam.ray_x()[i]), y = static_cast<double>(cam.ray_y()[i]);
       double t = 2.0;
       const double d2 = (x - 0.05) * (x - 0.05) + (y - 0.0) * (y - 0.0);
       if (d2 < 0.04) t = 1.2 + 2.0 * d2;
