@@ -334,6 +334,8 @@ class App {
                         {"decode_errors", decode_errors}};
     j["source_detail"] = {{"errors", s.source_errors.load()},
                           {"reconnects", s.source_reconnects.load()},
+                          {"reconnect_attempts", s.source_reconnect_attempts.load()},
+                          {"backoff_ms", s.source_backoff_ms.load()},
                           {"ended", s.source_ended.load()}};
     j["cap_entries"] = s.cap_entries.load();
     j["constraint_failures"] = s.constraint_failures.load();

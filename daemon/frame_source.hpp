@@ -21,8 +21,8 @@ enum class SourceStatus {
   kDropped,   ///< a frame arrived but there was no spare buffer; it was discarded (counted)
   kBadFrame,  ///< a frame arrived but could not be read (corrupt file); skipped and counted
   kTimeout,   ///< nothing within the timeout (the monitor decides whether that is a stall)
-  kEnd,       ///< the recording ended (replay without loop, fakenect at its end)
-  kError,     ///< the device failed or disappeared; call reconnect()
+  kEnd,       ///< the recording ended (replay without loop): nothing more will come
+  kError,     ///< the device failed or disappeared; call reconnect() (with back-off)
 };
 
 const char* source_status_name(SourceStatus s) noexcept;
@@ -53,6 +53,10 @@ class FrameSource {
   virtual void stop() = 0;
 
   [[nodiscard]] virtual const char* name() const noexcept = 0;
+
+  /// Consecutive kTimeout results after which the capture thread treats the device as lost and
+  /// reconnects (0: never; a paused recording is a stall, not a lost device). Real-time safe.
+  [[nodiscard]] virtual int lost_after_timeouts() const noexcept { return 0; }
 
   /// The measured joint state (the sim source draws the arm there). Default: unused.
   virtual void attach_joint_state(const LatestValue<MeasuredJointState>* /*state*/) noexcept {}

@@ -3,7 +3,7 @@
 #include <sys/time.h>
 
 #include <chrono>
-#include <cstdlib>
+#include <cstdlib>  // std::aligned_alloc
 #include <string>
 
 #include "proxguard/error.hpp"
@@ -85,7 +85,9 @@ void FreenectSource::open() {
     close();
     throw Error("freenect: cannot select FREENECT_DEPTH_11BIT at 640x480");
   }
-  current_ = scratch_;
+  // After a reconnect keep the buffer of the previous session: it is a pool frame the capture
+  // thread handed over, and dropping it would shrink the pool by one at every reconnect.
+  if (current_ == nullptr) current_ = scratch_;
   freenect_set_depth_buffer(dev_, current_);
   if (freenect_start_depth(dev_) < 0) {
     close();
@@ -132,10 +134,11 @@ SourceStatus FreenectSource::next(std::uint16_t* spare, std::uint16_t** filled, 
     // Blocks in libusb (or fakenect's sleep) until the next transfer: the capture thread's wait.
     const int rc = freenect_process_events_timeout(ctx_, &tv);
     if (rc < 0) {
-      // fakenect returns -1 at the end of its recording; a real device fails the same way when
-      // it is unplugged. Both count as the end of this stream; reconnect() tries again.
-      return got_frame_ ? SourceStatus::kFrame
-                        : (std::getenv("FAKENECT_PATH") ? SourceStatus::kEnd : SourceStatus::kError);
+      // The device is gone: libusb reports an unplugged Kinect this way, and Debian's fakenect
+      // returns -1 once its recording is exhausted (a device that never comes back: reopening
+      // succeeds, but it delivers nothing). The capture thread reconnects with back-off.
+      if (got_frame_) break;
+      return SourceStatus::kError;
     }
   }
   meta.device_timestamp = completed_ts_;

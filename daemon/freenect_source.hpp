@@ -20,6 +20,9 @@ class FreenectSource final : public FrameSource {
   bool reconnect() override;
   void stop() override;
   [[nodiscard]] const char* name() const noexcept override { return "freenect"; }
+  /// A Kinect that sends nothing for 15 timeouts (2 frame periods each, about 1 s) is treated as
+  /// unplugged: libusb does not always report a vanished device as an error.
+  [[nodiscard]] int lost_after_timeouts() const noexcept override { return 15; }
 
  private:
   static void depth_callback(freenect_device* dev, void* depth, std::uint32_t timestamp);

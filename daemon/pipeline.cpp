@@ -177,17 +177,26 @@ void Pipeline::capture_loop() {
   std::uint32_t spare = 0;
   bool have_spare = free_ring_.try_pop(spare);
   std::uint64_t seq = 0;
-  std::int64_t backoff_ns = 100'000'000;
+  constexpr std::int64_t kFirstBackoffNs = 100'000'000;  // 0.1 s, doubling up to 2 s
+  constexpr std::int64_t kMaxBackoffNs = 2'000'000'000;
+  std::int64_t backoff_ns = kFirstBackoffNs;
+  int timeouts = 0;  // consecutive kTimeout results
+  const int lost_after = source_->lost_after_timeouts();
   while (!stop_.load(std::memory_order_acquire)) {
     if (!have_spare) have_spare = free_ring_.try_pop(spare);
     std::uint16_t* filled = nullptr;
     FrameMeta meta;
-    const SourceStatus st = source_->next(have_spare ? pool_[spare] : nullptr, &filled, meta, 2 * period_ms);
+    SourceStatus st = source_->next(have_spare ? pool_[spare] : nullptr, &filled, meta, 2 * period_ms);
     const std::int64_t now = monotonic_ns();
     if (st == SourceStatus::kFrame || st == SourceStatus::kDropped) {
       stats_.received.fetch_add(1, std::memory_order_relaxed);
       (void)receipt_ring_.try_push(now);
-      backoff_ns = 100'000'000;
+      backoff_ns = kFirstBackoffNs;
+      timeouts = 0;
+      stats_.source_backoff_ms.store(0, std::memory_order_relaxed);
+    } else if (st == SourceStatus::kTimeout) {
+      // A device that stays silent is treated as lost (the monitor holds after 2 periods anyway).
+      if (lost_after > 0 && ++timeouts >= lost_after) st = SourceStatus::kError;
     }
     if (st == SourceStatus::kFrame) {
       // The spare (if any) now belongs to the source; `filled` is the frame to classify.
@@ -216,14 +225,23 @@ void Pipeline::capture_loop() {
       // A finished recording is a stalled sensor: the monitor holds; try again slowly.
       sleep_until_ns(now + 200'000'000);
     } else if (st == SourceStatus::kError) {
+      // Device lost: reconnect with exponential back-off (0.1 s, 0.2 s, ... 2 s), reset by the
+      // next frame. The wait is cut into slices so that stop() is not delayed by it.
       stats_.source_errors.fetch_add(1, std::memory_order_relaxed);
       stats_.source_connected.store(false, std::memory_order_release);
-      sleep_until_ns(now + backoff_ns);
-      backoff_ns = std::min<std::int64_t>(backoff_ns * 2, 2'000'000'000);
+      stats_.source_backoff_ms.store(backoff_ns / 1'000'000, std::memory_order_relaxed);
+      const std::int64_t until = now + backoff_ns;
+      while (!stop_.load(std::memory_order_acquire) && monotonic_ns() < until) {
+        sleep_until_ns(std::min(until, monotonic_ns() + 50'000'000));
+      }
+      if (stop_.load(std::memory_order_acquire)) break;
+      backoff_ns = std::min(backoff_ns * 2, kMaxBackoffNs);
+      timeouts = 0;
+      stats_.source_reconnect_attempts.fetch_add(1, std::memory_order_relaxed);
       if (source_->reconnect()) {
         stats_.source_reconnects.fetch_add(1, std::memory_order_relaxed);
         stats_.source_connected.store(true, std::memory_order_release);
-        have_spare = free_ring_.try_pop(spare);
+        if (!have_spare) have_spare = free_ring_.try_pop(spare);  // never overwrite a held spare
       }
     }
   }

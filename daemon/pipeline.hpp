@@ -67,7 +67,9 @@ struct PipelineStats {
   std::atomic<std::uint64_t> processed{0};  ///< control
   std::atomic<std::uint64_t> classify_errors{0};
   std::atomic<std::uint64_t> source_errors{0};
-  std::atomic<std::uint64_t> source_reconnects{0};
+  std::atomic<std::uint64_t> source_reconnects{0};          ///< reopened (reconnect() succeeded)
+  std::atomic<std::uint64_t> source_reconnect_attempts{0};  ///< reconnect() calls
+  std::atomic<std::int64_t> source_backoff_ms{0};  ///< wait before the next attempt (0: none pending)
   std::atomic<bool> source_connected{false};
   std::atomic<bool> source_ended{false};
   std::atomic<int> mode{0};  ///< ControllerMode, written by control

@@ -11,6 +11,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <set>
 
 #include "cell.hpp"
 #include "proxguard/recording.hpp"
@@ -247,11 +248,14 @@ TEST(DaemonFaults, SensorStallHoldsResumesAndEndHolds) {
   EXPECT_EQ(cell.daemon().wait(10s), 0) << cell.daemon().log();
 }
 
-// Safe behaviour: the freenect source through Debian's fakenect reaches the end of its
-// recording (freenect_process_events returns -1) -> the source reports the end, hold with reason
-// sensor-stall, the daemon stays up. At the end of a fakenect recording the source does not try
-// to reopen the device (source_detail.reconnects stays 0): there is nothing to reconnect to.
-TEST(DaemonFaults, FreenectThroughFakenectEndHolds) {
+// Safe behaviour: the Kinect disappears (the freenect source through Debian's fakenect: at the
+// end of its recording freenect_process_events returns -1, as libusb does for an unplugged
+// device, and a reopened fakenect never delivers again: a device that does not come back) ->
+// hold with reason sensor-stall, the device is reported lost, and the source retries with
+// exponential back-off, 0.1 s doubling up to the 2 s cap, while the daemon stays up and stops
+// cleanly. (Resuming after the device returns cannot be produced with fakenect; the resume
+// after a sensor stall is SensorStallHoldsAndResumes, on the replay source.)
+TEST(DaemonFaults, FreenectDeviceLostHoldsAndReconnectsWithBackoff) {
   if (!std::filesystem::exists("/usr/lib/x86_64-linux-gnu/fakenect/libfreenect.so.0.5")) {
     GTEST_SKIP() << "Debian's fakenect library is not installed (/usr/lib/x86_64-linux-gnu/fakenect)";
   }
@@ -264,17 +268,40 @@ TEST(DaemonFaults, FreenectThroughFakenectEndHolds) {
   Cell cell(o);
   ASSERT_TRUE(cell.daemon().alive()) << cell.daemon().log();
   EXPECT_TRUE(
-      cell.wait_status([](const nlohmann::json& s) { return s["source_detail"]["ended"].get<bool>(); }, 20s))
+      cell.wait_status([](const nlohmann::json& s) { return u64(s["source_detail"]["errors"]) >= 1; }, 20s))
       << cell.daemon().log();
   EXPECT_TRUE(cell.wait_status(
       [](const nlohmann::json& s) { return s["mode"] == "hold" && s["hold_reason"] == "sensor-stall"; }, 5s))
       << timeline(cell.samples());
+  // Attempts after 0.1 + 0.2 + 0.4 + 0.8 + 1.6 s of back-off; the sixth waits the 2 s cap.
+  EXPECT_TRUE(cell.wait_status(
+      [](const nlohmann::json& s) { return u64(s["source_detail"]["reconnect_attempts"]) >= 6; }, 15s))
+      << cell.status().dump();
+  cell.stop_poller();
   const auto s = cell.status();
   EXPECT_EQ(u64(s["frames"]["received"]), times.size()) << s.dump();
-  EXPECT_EQ(u64(s["source_detail"]["reconnects"]), 0U);
-  EXPECT_FALSE(s["sensor"]["connected"].get<bool>());
+  EXPECT_FALSE(s["source_detail"]["ended"].get<bool>()) << "a lost device is not the end of a stream";
+  EXPECT_EQ(s["mode"], "hold");
+  // The back-off seen by the poller (every 20 ms): never decreasing while no frame arrives,
+  // each value 0.1 s * 2^k, reaching the cap, and the wait before attempt k + 1 is
+  // min(0.1 s * 2^k, 2 s): a fixed retry interval or an uncapped one fails here.
+  std::int64_t last = 0;
+  std::set<std::int64_t> seen;
+  for (const auto& sample : cell.samples()) {
+    if (!sample.contains("source_detail")) continue;
+    const auto b = sample["source_detail"]["backoff_ms"].get<std::int64_t>();
+    if (b == 0) continue;  // before the device was lost
+    EXPECT_GE(b, last) << "back-off decreased without a frame";
+    last = b;
+    seen.insert(b);
+  }
+  const std::set<std::int64_t> allowed{100, 200, 400, 800, 1600, 2000};
+  for (const auto b : seen) EXPECT_TRUE(allowed.count(b) == 1) << "unexpected back-off " << b << " ms";
+  EXPECT_TRUE(seen.count(800) == 1 && seen.count(1600) == 1 && seen.count(2000) == 1)
+      << "the back-off must double up to the 2 s cap";
+  EXPECT_GE(u64(s["source_detail"]["reconnect_attempts"]), u64(s["source_detail"]["reconnects"]));
   EXPECT_TRUE(cell.daemon().alive());
-  cell.daemon().signal(SIGTERM);
+  cell.daemon().signal(SIGTERM);  // during a back-off wait: the stop must not wait for it
   EXPECT_EQ(cell.daemon().wait(10s), 0) << cell.daemon().log();
 }
 

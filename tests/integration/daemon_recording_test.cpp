@@ -23,6 +23,10 @@ bool have_fakenect() { return std::filesystem::exists(std::string(kFakenectLib) 
 
 std::uint64_t u64(const nlohmann::json& j) { return j.get<std::uint64_t>(); }
 
+// At the end of its recording fakenect fails like an unplugged Kinect: the freenect source
+// reports the device lost (source_detail.errors) and starts reconnecting.
+bool device_lost(const nlohmann::json& s) { return u64(s["source_detail"]["errors"]) >= 1; }
+
 std::size_t depth_lines(const std::filesystem::path& index) {
   std::ifstream in(index);
   std::size_t n = 0;
@@ -47,10 +51,8 @@ TEST(DaemonRecording, WalkInThroughFakenectGoesNormalCapNormalWithEveryFrame) {
   o.daemon_env = {std::string("LD_LIBRARY_PATH=") + kFakenectLib, "FAKENECT_PATH=" + dump.string()};
   Cell cell(o);
   ASSERT_TRUE(cell.daemon().alive()) << cell.daemon().log();
-  // 12 s of recording at its recorded timing; then fakenect reports the end.
-  ASSERT_TRUE(
-      cell.wait_status([](const nlohmann::json& s) { return s["source_detail"]["ended"].get<bool>(); }, 60s))
-      << cell.daemon().log();
+  // 12 s of recording at its recorded timing; then fakenect fails like an unplugged device.
+  ASSERT_TRUE(cell.wait_status(device_lost, 60s)) << cell.daemon().log();
   // Let the last frames leave the pipeline.
   ASSERT_TRUE(cell.wait_status(
       [](const nlohmann::json& s) {
@@ -114,9 +116,7 @@ TEST(DaemonRecording, DaemonRecordingReplaysThroughFakenect) {
   o.daemon_env = {std::string("LD_LIBRARY_PATH=") + kFakenectLib, "FAKENECT_PATH=" + rec.string()};
   Cell replay(o);
   ASSERT_TRUE(replay.daemon().alive()) << replay.daemon().log();
-  ASSERT_TRUE(replay.wait_status(
-      [](const nlohmann::json& s) { return s["source_detail"]["ended"].get<bool>(); }, 30s))
-      << replay.daemon().log();
+  ASSERT_TRUE(replay.wait_status(device_lost, 30s)) << replay.daemon().log();
   const auto s = replay.status();
   EXPECT_EQ(u64(s["frames"]["received"]), written) << s.dump();
   EXPECT_EQ(s["sensor"]["source"], "freenect");
