@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -249,7 +250,7 @@ TEST(Trajectory, BadInputLeavesTheSegmentUnchanged) {
   CubicTrajectory traj(2, limits(1.0, 5.0), TrajectoryMode::kHermite);
   traj.reset(vec({0.1, 0.2}), vec({0.0, 0.0}));
   EXPECT_EQ(traj.set_target(vec({0.1}), vec({0.0}), kT), TrajectoryStatus::kBadInput);
-  EXPECT_EQ(traj.set_target(vec({0.1, NAN}), vec({0.0, 0.0}), kT), TrajectoryStatus::kBadInput);
+  EXPECT_EQ(traj.set_target(vec({0.1, std::numeric_limits<double>::quiet_NaN()}), vec({0.0, 0.0}), kT), TrajectoryStatus::kBadInput);
   EXPECT_EQ(traj.set_target(vec({0.1, 0.2}), vec({0.0, 0.0}), 0.0), TrajectoryStatus::kBadInput);
   JointVec q, v, a;
   traj.sample(0.5, q, v, a);
