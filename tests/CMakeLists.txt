@@ -44,6 +44,11 @@ endif()
 file(GLOB PROXGUARD_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.sh)
 foreach(script ${PROXGUARD_CLI_TESTS})
   get_filename_component(name ${script} NAME_WE)
+  # A package of a sanitizer build cannot be linked by an ordinary consumer project (its static
+  # library needs the sanitizer runtime): the package test belongs to the plain builds.
+  if(name STREQUAL "package_deb" AND PROXGUARD_SANITIZE)
+    continue()
+  endif()
   add_test(NAME cli.${name} COMMAND bash ${script} $<TARGET_FILE:proxguard> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
   set_tests_properties(cli.${name} PROPERTIES LABELS cli ENVIRONMENT "PROXGUARD_DATA=${PROXGUARD_DATA_DEFAULT}")
 endforeach()

@@ -69,6 +69,10 @@ class Cell {
                                      "control.socket=" + socket_.string(),
                                      "--set",
                                      "link.pxi.port=" + std::to_string(port_)};
+    for (const auto& s : sanitizer_daemon_sets()) {  // before the test's own: it may override
+      args.push_back("--set");
+      args.push_back(s);
+    }
     for (const auto& s : options_.daemon_sets) {
       args.push_back("--set");
       args.push_back(s);

@@ -321,6 +321,12 @@ TEST(DaemonFaults, OverloadOnTheClassifyCpuHoldsAndRecovers) {
     sched_setscheduler(0, SCHED_OTHER, &p);
   }
   if (!std::filesystem::exists("/usr/bin/stress-ng")) GTEST_SKIP() << "stress-ng not installed";
+  if (kSanitizerSlowdown != 1) {
+    // The sanitized daemon runs with a stretched deadline (sanitizer_daemon_sets) that a 3 s
+    // stall does not exceed often enough for K consecutive misses; deadline accounting is a
+    // timing behaviour, checked by this test in the plain build.
+    GTEST_SKIP() << "deadline accounting under overload is tested in the non-sanitizer build";
+  }
   Cell cell(cell_with({"sensor.sim.loop=true"}));
   ASSERT_TRUE(cell.wait_status(running, 20s)) << cell.daemon().log();
   const auto before = cell.status();

@@ -41,7 +41,7 @@ TEST(Daemon, ClosedLoopNormalCapNormal) {
       << join(cell.mode_sequence());
   const auto s = cell.status();
   EXPECT_TRUE(s["link"]["connected"].get<bool>());
-  EXPECT_GT(s["frames"]["processed"].get<std::uint64_t>(), 150U);
+  EXPECT_GT(s["frames"]["processed"].get<std::uint64_t>(), 150U / kSanitizerSlowdown);
   ASSERT_EQ(s["joints"]["measured"].size(), 7U);
   ASSERT_EQ(s["joints"]["commanded"].size(), 7U);
   // Joint states come back: the measured pose follows the commands.

@@ -4,6 +4,8 @@
 // never comes true, never because the machine was slow.
 #pragma once
 
+#include "../sanitizer_detect.hpp"
+
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
@@ -39,8 +41,23 @@ inline bool dedicated_machine() {
   return v != nullptr && std::string(v) == "1";
 }
 
+/// How much slower the processes under test run in this build: 1, 4 under AddressSanitizer,
+/// 8 under ThreadSanitizer. Every wait_for timeout is multiplied by it (timeouts are upper
+/// bounds for a behaviour, so only a failing test waits longer), and frame-rate-dependent
+/// thresholds divide by it.
+inline constexpr int kSanitizerSlowdown = PROXGUARD_TEST_TSAN ? 8 : (PROXGUARD_TEST_ASAN ? 4 : 1);
+
+/// The daemon's extra settings in this build: sanitizers slow the pipeline several-fold, so the
+/// 33 ms deadline would put it in hold (deadline-misses) before any behaviour under test could
+/// be seen; a sanitized daemon gets a budget of 33 ms x kSanitizerSlowdown x 3. Tests that
+/// check deadline accounting itself (overload) still exceed it by far.
+inline std::vector<std::string> sanitizer_daemon_sets() {
+  if (kSanitizerSlowdown == 1) return {};
+  return {"monitor.budget_ms=" + std::to_string(33 * kSanitizerSlowdown * 3)};
+}
+
 inline bool wait_for(const std::function<bool()>& pred, std::chrono::milliseconds timeout) {
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  const auto deadline = std::chrono::steady_clock::now() + timeout * kSanitizerSlowdown;
   while (std::chrono::steady_clock::now() < deadline) {
     if (pred()) return true;
     std::this_thread::sleep_for(20ms);

@@ -316,11 +316,17 @@ TEST(AllTargets, ImageRegionCullingIsConservative) {
   table.build(SigmoidForceLaw{}, 0.45);
   int seen = 0;
   for (int trial = 0; trial < 40; ++trial) {
+    // One draw per statement: the order of evaluation of function arguments differs between
+    // compilers (GCC right to left, clang left to right), and the trials must be the same.
+    Vec3 axis, position;
+    for (int k = 0; k < 3; ++k) axis[k] = ua(rng);
+    position.x() = ux(rng);
+    position.y() = ux(rng) * 0.7;
+    position.z() = uz(rng);
     Iso3 sensor_from_cyl = Iso3::Identity();
     sensor_from_cyl.linear() =
-        Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), Vec3(ua(rng), ua(rng), ua(rng)).normalized())
-            .toRotationMatrix();
-    sensor_from_cyl.translation() = Vec3(ux(rng), ux(rng) * 0.7, uz(rng));
+        Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), axis.normalized()).toRotationMatrix();
+    sensor_from_cyl.translation() = position;
     const CylinderPose cyl{sensor_from_cyl.inverse(), 0.1, 0.3};
     ClassifyParams p;
     p.sensing_range_m = 0.25;
