@@ -146,9 +146,17 @@ TEST(DaemonE2e, PaperDemonstration) {
             << status["deadline"]["misses"] << "; latency_us " << status["latency_us"].dump() << "\n";
   EXPECT_GE(first_cap_t, 0.0) << "the mode never entered cap";
   EXPECT_GT(first_cap_t, 1.0) << "cap before the obstacle started moving toward the arm";
+  ASSERT_GT(rows.back().t_s, leave_t + 3.0) << "the recording ended before the return window";
+  if (kSanitizerSlowdown != 1) {
+    // A sanitized daemon and simulator run several times slower than the 30 Hz loop the
+    // avoidance is tuned for (the sim source renders a frame in ~80 ms under ASan): the
+    // closed-loop figures (clearance, tilt, return) are asserted in the plain build only; here
+    // the run checks the same path for memory errors, undefined behaviour and data races.
+    std::cout << "paper demo: closed-loop figures not asserted in a sanitizer build\n";
+    return;
+  }
   EXPECT_GT(min_clearance, 0.0) << "contact with the true link geometry";
   EXPECT_LE(max_tilt_deg, 1.0);
-  ASSERT_GT(rows.back().t_s, leave_t + 3.0) << "the recording ended before the return window";
   EXPECT_LE(max_return_error_deg, 1.0);
   // The daemon log has the black box (the cycle records around a miss) when this fails.
   if (dedicated_machine()) {

@@ -90,7 +90,9 @@ TEST(DaemonFaults, PxiKilledHoldsWithinOneCycleAndResumesWithoutStaleCommands) {
       << cell.daemon().log();
   ASSERT_TRUE(cell.wait_status(running, 10s)) << cell.daemon().log();
   ASSERT_TRUE(cell.wait_status(
-      [](const nlohmann::json& s) { return s["link_detail"]["commands_sent"].get<int>() > 60; }, 10s));
+      [](const nlohmann::json& s) { return s["link_detail"]["commands_sent"].get<int>() > 60; }, 10s))
+      << cell.status().dump() << "\n"
+      << cell.daemon().log();
   const auto samples = cell.samples();
   int down = 0;
   for (std::size_t i = before; i < samples.size(); ++i) {

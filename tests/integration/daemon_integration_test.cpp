@@ -269,7 +269,7 @@ TEST(Daemon, ProxguardctlCommandsAgainstTheRunningDaemon) {
     EXPECT_TRUE(std::filesystem::exists(rec / line)) << line;
     ++lines;
   }
-  EXPECT_GT(lines, 10);
+  EXPECT_GT(lines, 10 / kSanitizerSlowdown);  // 1 s of frames (30 Hz; slower under a sanitizer)
   EXPECT_TRUE(std::filesystem::exists(rec / "frames.csv"));
 
   const auto png = cell.dir().path() / "snap.png";

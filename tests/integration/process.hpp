@@ -47,13 +47,23 @@ inline bool dedicated_machine() {
 /// thresholds divide by it.
 inline constexpr int kSanitizerSlowdown = PROXGUARD_TEST_TSAN ? 8 : (PROXGUARD_TEST_ASAN ? 4 : 1);
 
-/// The daemon's extra settings in this build: sanitizers slow the pipeline several-fold, so the
-/// 33 ms deadline would put it in hold (deadline-misses) before any behaviour under test could
-/// be seen; a sanitized daemon gets a budget of 33 ms x kSanitizerSlowdown x 3. Tests that
-/// check deadline accounting itself (overload) still exceed it by far.
+/// The daemon's extra settings in this build. Sanitizers slow the pipeline several-fold, so:
+/// the 33 ms deadline would put it in hold (deadline-misses) before any behaviour under test
+/// could be seen, so a sanitized daemon gets a budget of 33 ms x kSanitizerSlowdown x 3 and a
+/// stall threshold of 2 x kSanitizerSlowdown frame periods (the sim source renders more slowly
+/// than 30 Hz); and its
+/// threads run under SCHED_OTHER (priority 0), because a SCHED_FIFO thread doing several times
+/// its normal work (run as root, ctest -j2 starts two daemons on the same pinned CPUs) starves
+/// the PXI simulator and the other test of CPU. The timing behaviour itself (overload, deadline
+/// misses) is tested in the plain build.
 inline std::vector<std::string> sanitizer_daemon_sets() {
   if (kSanitizerSlowdown == 1) return {};
-  return {"monitor.budget_ms=" + std::to_string(33 * kSanitizerSlowdown * 3)};
+  std::vector<std::string> sets = {"monitor.budget_ms=" + std::to_string(33 * kSanitizerSlowdown * 3),
+                                   "monitor.stall_frames=" + std::to_string(2 * kSanitizerSlowdown)};
+  for (const char* t : {"capture", "classify", "control", "link", "monitor"}) {
+    sets.push_back(std::string("realtime.") + t + ".priority=0");
+  }
+  return sets;
 }
 
 inline bool wait_for(const std::function<bool()>& pred, std::chrono::milliseconds timeout) {

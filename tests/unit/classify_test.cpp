@@ -315,7 +315,7 @@ TEST(AllTargets, ImageRegionCullingIsConservative) {
   ForceTable table;
   table.build(SigmoidForceLaw{}, 0.45);
   int seen = 0;
-  for (int trial = 0; trial < 40; ++trial) {
+  for (int trial = 0; trial < 100; ++trial) {
     // One draw per statement: the order of evaluation of function arguments differs between
     // compilers (GCC right to left, clang left to right), and the trials must be the same.
     Vec3 axis, position;
