@@ -18,7 +18,7 @@ target_link_libraries(proxguardd PRIVATE proxguard::runtime)
 proxguard_setup_target(proxguardd)
 target_compile_options(proxguardd PRIVATE -Wno-null-dereference)
 install(TARGETS proxguardd RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-if(PROXGUARD_SANITIZE STREQUAL "thread")
+if(PROXGUARD_SANITIZE STREQUAL "thread" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   # Asio's handler recycling uses std::atomic_thread_fence, which GCC's -Wtsan reports as
   # unsupported; the warning is about Asio internals (our own code uses no standalone fence).
   target_compile_options(proxguard_runtime PRIVATE -Wno-tsan)

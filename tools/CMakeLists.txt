@@ -16,7 +16,7 @@ proxguard_setup_target(proxguard-pxi-sim)
 # Boost.Asio 1.74's scheduler trips GCC 12's -Wnull-dereference after inlining (a false positive
 # inside the library, not in our code).
 target_compile_options(proxguard-pxi-sim PRIVATE -Wno-null-dereference)
-if(PROXGUARD_SANITIZE STREQUAL "thread")
+if(PROXGUARD_SANITIZE STREQUAL "thread" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   # Asio's handler recycling uses std::atomic_thread_fence, which GCC's -Wtsan reports as
   # unsupported; the warning is about Asio internals (our own code uses no standalone fence).
   target_compile_options(proxguard-pxi-sim PRIVATE -Wno-tsan)
