@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <mutex>
 #include <sstream>
 
 #include "control_server.hpp"
@@ -187,7 +188,11 @@ class App {
       }
       if (sig == SIGHUP) {
         notifier.reloading();
-        const auto reply = reload();
+        nlohmann::json reply;
+        {
+          const std::lock_guard<std::mutex> lock(app_mutex_);  // vs the control socket's thread
+          reply = reload();
+        }
         spdlog::info("SIGHUP: {}", reply.dump());
         notifier.ready();
       }
@@ -508,6 +513,10 @@ class App {
   }
 
   nlohmann::json handle(const ctl::Request& r, const PeerCred&) {
+    // The control socket's thread and the main thread (SIGHUP reload) both read and write
+    // config_, overrides_, params_version_ and recording_, and both feed the pipeline's
+    // parameter ring (one producer at a time): one request at a time (found by ThreadSanitizer).
+    const std::lock_guard<std::mutex> lock(app_mutex_);
     switch (r.cmd) {
       case ctl::Command::kStatus:
         return ctl::ok_reply(nlohmann::json{{"status", status_json()}});
@@ -536,6 +545,7 @@ class App {
   }
 
   AppOptions options_;
+  std::mutex app_mutex_;  ///< serialises handle() (control socket thread) and SIGHUP reload (main)
   std::vector<Override> overrides_;
   Config config_;
   RobotModel robot_;

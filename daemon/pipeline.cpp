@@ -146,12 +146,12 @@ std::vector<std::string> Pipeline::start() {
 
 void Pipeline::stop() {
   if (threads_.empty() && !link_thread_.joinable()) return;
-  // Safe state first: hold at the measured pose, and give the link a moment to send it.
+  // Safe state first: the controller stops commanding motion at once (hold_), then the stages
+  // stop. The explicit hold to the PXI is requested only after the control thread has been
+  // joined: the link's command ring has one producer, the control thread, and the join hands
+  // that role to this thread (found by ThreadSanitizer: requesting it earlier made two
+  // producers race on the ring).
   hold_.store(true, std::memory_order_release);
-  (void)link_->request_hold(PxiHoldReason::kShutdown);
-  for (int i = 0; i < 50 && link_->connected() && link_->counters().holds_sent == 0; ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  }
   stop_.store(true, std::memory_order_release);
   frame_bell_.ring();
   classified_bell_.ring();
@@ -159,6 +159,11 @@ void Pipeline::stop() {
     if (t.joinable()) t.join();
   }
   threads_.clear();
+  const std::uint64_t holds_before = link_->counters().holds_sent;
+  (void)link_->request_hold(PxiHoldReason::kShutdown);
+  for (int i = 0; i < 100 && link_->connected() && link_->counters().holds_sent == holds_before; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
   link_->stop();
   if (link_thread_.joinable()) link_thread_.join();
 }
