@@ -2,7 +2,9 @@
 #include "proxguard/classify.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "classify_kernel.hpp"
@@ -48,6 +50,26 @@ Classifier::Classifier(const Camera& camera, int sensor_width, int sensor_height
   depth_.assign(out.pixels(), kInvalidDepth);
   labels_.assign(out.pixels(), Label::kInvalid);
   deciding_.assign(out.pixels(), kNoCylinder);
+  row_bounds_.assign(static_cast<std::size_t>(height_) * kMaxCylinders, detail::RowBound{});
+  lut_padded_.assign(KinectDepthLut::kSize + 2 * detail::kLutPad, kInvalidDepth);
+  std::copy(lut_.metres.begin(), lut_.metres.end(), lut_padded_.begin() + detail::kLutPad);
+  {
+    // The tan fit is increasing and gated, so the finite entries form one range; check it.
+    int lo = 0;
+    while (lo < KinectDepthLut::kSize && !(lut_.metres[static_cast<std::size_t>(lo)] < kInvalidDepth)) ++lo;
+    int hi = KinectDepthLut::kSize - 1;
+    while (hi >= lo && !(lut_.metres[static_cast<std::size_t>(hi)] < kInvalidDepth)) --hi;
+    bool contiguous = true;
+    for (int v = lo; v <= hi; ++v)
+      contiguous = contiguous && lut_.metres[static_cast<std::size_t>(v)] < kInvalidDepth;
+    if (contiguous && lo <= hi) {
+      lut_finite_lo_ = lo;
+      lut_finite_hi_ = hi;
+    }
+  }
+  const float* cx = camera_.column_ray_x();
+  columns_increasing_ = true;
+  for (int c = 1; c < width_; ++c) columns_increasing_ = columns_increasing_ && cx[c] > cx[c - 1];
 }
 
 ClassifyStatus Classifier::classify(std::span<const std::uint16_t> frame, const Iso3& base_from_sensor,
@@ -74,6 +96,89 @@ namespace {
 
 bool finite_iso(const Iso3& t) { return t.matrix().allFinite(); }
 
+/// The SIMD pass's early-out bounds (detail::RowBound), for every row and cylinder.
+///
+/// Cylinder k's volume and sensing volume together are {0 < z < Kshp l_k, radial < max(SR, r_k)}
+/// in its body frame (Section 2.3, Table 1 lines 5-9). That set lies in the box
+/// [-R, R]^2 x [0, Kshp l_k], R = max(SR, r_k); we inflate the box by `eps` on every side (far
+/// more than the float rounding of the pass's transform, ~1e-6 of the coordinates) and slice it
+/// with the plane of image row r, {y = ray_y[r] z} (every pixel of the row lies on it: the pass
+/// computes p = d (ray_x[c], ray_y[r], 1)). The slice is a convex polygon whose vertices are
+/// the box corners on the plane and the crossings of the 12 box edges; its z range bounds the
+/// depth d and, when every vertex has z > 0, its x/z range bounds ray_x[c] (x/z is
+/// linear-fractional, so its extremes over the polygon are at vertices), hence the columns. A
+/// pixel outside either range is not in the inflated box, so the pass's float evaluation
+/// cannot put it inside cylinder k or its sensing volume. Real-time safe (no allocation).
+void compute_row_bounds(const Camera& camera, bool columns_increasing, int width, int height,
+                        std::span<const CylinderPose> cylinders, const ClassifyParams& params,
+                        float gate_max_m, detail::RowBound* out) noexcept {
+  const float* col_x = camera.column_ray_x();
+  const float* row_y = camera.row_ray_y();
+  for (std::size_t k = 0; k < cylinders.size(); ++k) {
+    const CylinderPose& c = cylinders[k];
+    const Iso3 sensor_from_cyl = c.cylinder_from_sensor.inverse();
+    const double h = std::max(0.0, params.kshp * c.length_m);
+    const double reach = std::max(params.sensing_range_m, c.radius_m);
+    const double scale = sensor_from_cyl.translation().norm() + static_cast<double>(gate_max_m) + h + reach;
+    const double eps = 1e-3 + 1e-4 * scale;
+    const double rr = reach + eps;
+    std::array<Vec3, 8> p;
+    for (int i = 0; i < 8; ++i) {
+      const Vec3 q((i & 1) != 0 ? rr : -rr, (i & 2) != 0 ? rr : -rr, (i & 4) != 0 ? h + eps : -eps);
+      p[static_cast<std::size_t>(i)] = sensor_from_cyl * q;
+    }
+    for (int r = 0; r < height; ++r) {
+      const double ry = static_cast<double>(row_y[r]);
+      std::array<double, 8> s;
+      for (std::size_t i = 0; i < 8; ++i) s[i] = p[i].y() - ry * p[i].z();
+      double z0 = std::numeric_limits<double>::infinity(), z1 = -z0, t0 = z0, t1 = -z0;
+      bool any = false, behind = false;
+      const auto add = [&](const Vec3& v) {
+        any = true;
+        z0 = std::min(z0, v.z());
+        z1 = std::max(z1, v.z());
+        if (v.z() > 1e-6) {
+          t0 = std::min(t0, v.x() / v.z());
+          t1 = std::max(t1, v.x() / v.z());
+        } else {
+          behind = true;
+        }
+      };
+      for (std::size_t i = 0; i < 8; ++i) {
+        if (s[i] == 0.0) add(p[i]);
+        for (std::size_t bit = 1; bit < 8; bit <<= 1) {  // the 3 edges from corner i to a higher corner
+          const std::size_t j = i | bit;
+          if (j == i) continue;
+          if ((s[i] < 0.0 && s[j] > 0.0) || (s[i] > 0.0 && s[j] < 0.0)) {
+            add(p[i] + (s[i] / (s[i] - s[j])) * (p[j] - p[i]));
+          }
+        }
+      }
+      detail::RowBound& b = out[static_cast<std::size_t>(r) * kMaxCylinders + k];
+      if (!any) {
+        b = detail::RowBound{};  // empty
+        continue;
+      }
+      // The float rounding of the bounds (< 1e-6 of them) is far inside eps.
+      b.z_lo_m = static_cast<float>(z0 - eps);
+      b.z_hi_m = static_cast<float>(z1 + eps);
+      b.c0 = 0;
+      b.c1 = width - 1;
+      if (!behind && columns_increasing) {
+        const double lo = t0 - 1e-6 * (1.0 + std::abs(t0));
+        const double hi = t1 + 1e-6 * (1.0 + std::abs(t1));
+        // First column with ray_x >= lo, last with ray_x <= hi, one column of margin each.
+        const float* first = std::lower_bound(col_x, col_x + width, lo,
+                                              [](float v, double x) { return static_cast<double>(v) < x; });
+        const float* last = std::upper_bound(col_x, col_x + width, hi,
+                                             [](double x, float v) { return x < static_cast<double>(v); });
+        b.c0 = std::max(0, static_cast<int>(first - col_x) - 1);
+        b.c1 = std::min(width - 1, static_cast<int>(last - col_x));
+      }
+    }
+  }
+}
+
 }  // namespace
 
 ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, const Iso3& base_from_sensor,
@@ -89,6 +194,9 @@ ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, co
   a.decimate = decimate_;
   a.kinect11 = format_ == DepthFormat::kKinect11;
   a.lut = lut_.metres.data();
+  a.lut_padded = lut_padded_.data();
+  a.lut_lo = lut_finite_lo_;
+  a.lut_hi = lut_finite_hi_;
   a.scale = depth_scale_m(format_);
   a.gate_min = gate_.min_m;
   a.gate_max = gate_.max_m;
@@ -121,48 +229,12 @@ ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, co
     ck.range2 = static_cast<float>(sr * sr);
   }
 
-  // Image region of the sensing volumes (for the SIMD pass; the scalar reference evaluates every
-  // pixel, so the tests check that this region is conservative). Each sensing volume
-  // (0 < z < Kshp l_k, radial < max(SR, r_k)) lies in a box whose 8 corners are projected;
-  // a corner less than 1 cm in front of the sensor makes the region the whole image.
-  {
-    double u0 = 1e30, u1 = -1e30, v0 = 1e30, v1 = -1e30;
-    bool whole = false;
-    for (int k = 0; k < num_cylinders_ && !whole; ++k) {
-      const CylinderPose& c = cylinders[static_cast<std::size_t>(k)];
-      const Iso3 sensor_from_cyl = c.cylinder_from_sensor.inverse();
-      const double rr = std::max(sr, c.radius_m);
-      const double h = std::max(0.0, params.kshp * c.length_m);
-      for (int corner = 0; corner < 8; ++corner) {
-        const Vec3 q((corner & 1) != 0 ? rr : -rr, (corner & 2) != 0 ? rr : -rr, (corner & 4) != 0 ? h : 0.0);
-        const Vec3 p = sensor_from_cyl * q;
-        if (!(p.z() > 0.01)) {
-          whole = true;
-          break;
-        }
-        const double u = camera_.cx() + camera_.fx() * p.x() / p.z();
-        const double v = camera_.cy() + camera_.fy() * p.y() / p.z();
-        u0 = std::min(u0, u);
-        u1 = std::max(u1, u);
-        v0 = std::min(v0, v);
-        v1 = std::max(v1, v);
-      }
-    }
-    const auto clamp_px = [](double x, int hi) {
-      return static_cast<int>(std::clamp(x, -1.0, static_cast<double>(hi) + 1.0));
-    };
-    if (whole) {
-      a.roi_c0 = 0;
-      a.roi_c1 = width_ - 1;
-      a.roi_r0 = 0;
-      a.roi_r1 = height_ - 1;
-    } else {
-      // 2-pixel margin for the float rounding of the ray tables.
-      a.roi_c0 = clamp_px(std::floor(u0) - 2.0, width_);
-      a.roi_c1 = clamp_px(std::ceil(u1) + 2.0, width_);
-      a.roi_r0 = clamp_px(std::floor(v0) - 2.0, height_);
-      a.roi_r1 = clamp_px(std::ceil(v1) + 2.0, height_);
-    }
+  // Per-row bounds of the sensing volumes (the SIMD pass's early-out; the scalar reference
+  // evaluates every pixel, so the tests check that the bounds are conservative).
+  if (impl == ClassifyImpl::kSimd) {
+    compute_row_bounds(camera_, columns_increasing_, width_, height_, cylinders, params, gate_.max_m,
+                       row_bounds_.data());
+    a.bounds = row_bounds_.data();
   }
 
   detail::FrameAccum acc;

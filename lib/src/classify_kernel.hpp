@@ -9,6 +9,7 @@
 #include <limits>
 #include <string>
 
+#include "proxguard/classify.hpp"
 #include "proxguard/depth.hpp"
 #include "proxguard/force_law.hpp"
 #include "proxguard/proximity.hpp"
@@ -52,7 +53,12 @@ struct KernelArgs {
   bool decimate = false;
   bool kinect11 = true;
   const float* lut = nullptr;  ///< KinectDepthLut::metres
-  float scale = 0.0F;          ///< metres per count (mm / TUM)
+  /// The same table with kLutPad entries of padding on both sides (lut_padded[kLutPad + v] ==
+  /// lut[v]), for the SIMD decode's window lookups, and the raw range [lut_lo, lut_hi] on which
+  /// the table is finite (kInvalidDepth outside it); lut_lo > lut_hi disables the windows.
+  const float* lut_padded = nullptr;
+  int lut_lo = 1, lut_hi = 0;
+  float scale = 0.0F;  ///< metres per count (mm / TUM)
   float gate_min = 0.5F, gate_max = 4.0F;
   // image
   int width = 0, height = 0;
@@ -64,14 +70,18 @@ struct KernelArgs {
   bool paper = false;
   std::array<CylinderKernel, kMaxCylinders> cyl{};
   const ForceTable* table = nullptr;
-  /// Conservative image region (inclusive) that contains every cylinder's sensing volume;
-  /// the SIMD pass labels pixels outside it ignored/invalid without the cylinder arithmetic.
-  int roi_c0 = 0, roi_c1 = -1, roi_r0 = 0, roi_r1 = -1;
+  /// Per-row conservative bounds of each cylinder's sensing volume ([row * kMaxCylinders + k],
+  /// see compute_row_bounds in classify.cpp); the SIMD pass labels vectors that lie outside
+  /// every bound ignored/invalid without the cylinder arithmetic. Set for the SIMD pass only.
+  const RowBound* bounds = nullptr;
   // outputs
   float* depth = nullptr;  ///< decoded (written by the pass when raw != nullptr, else input)
   std::uint8_t* labels = nullptr;
   std::uint8_t* deciding = nullptr;
 };
+
+/// Padding of KernelArgs::lut_padded on each side (at least half the widest vector, 16 lanes).
+inline constexpr int kLutPad = 16;
 
 /// Gate exactly as DepthGate::apply.
 inline float gate(const KernelArgs& a, float d) noexcept {

@@ -52,6 +52,41 @@ void DecodeRow(const KernelArgs& a, int r, float* HWY_RESTRICT out) {
     const auto d = hn::Mul(hn::ConvertTo(df, hn::BitCast(di, v)), vscale);
     return hn::IfThenElse(hn::And(hn::Ge(d, vmin), hn::Le(d, vmax)), d, inf);
   };
+  // Window lookup of the Kinect table (instead of a gather): neighbouring pixels have nearly the
+  // same raw value, so the table entries a vector needs usually lie in the n entries
+  // lut[base - n/2 .. base + n/2) around its first sample; one load and one in-register
+  // permutation fetch them. Lanes outside the table's finite range [lut_lo, lut_hi] decode to
+  // kInvalidDepth without the table (the table holds exactly that there). The result equals
+  // lut[min(v, kSize - 1)] lane for lane; `fits` says whether every lane in range hit the window.
+  const bool windows = a.kinect11 && a.lut_lo <= a.lut_hi;
+  // (Highway 1.0.3 has only < and > for integer lanes.)
+  const auto w_lo = hn::Set(di, a.lut_lo - 1);
+  const auto w_hi = hn::Set(di, a.lut_hi + 1);
+  const auto w_n = hn::Set(di, n);
+  const auto w_mask = hn::Set(di, n - 1);
+  const auto w_minus1 = hn::Set(di, -1);
+  struct Window {
+    hn::Vec<DI> idx;
+    hn::Mask<DI> in_range;
+  };
+  const auto window_index = [&](hn::Vec<DU> v, hn::Vec<DI> vbase, bool& fits) {
+    const auto vi = hn::BitCast(di, hn::Min(v, max_index));
+    const auto in_range = hn::And(hn::Gt(vi, w_lo), hn::Lt(vi, w_hi));
+    const auto idx = hn::Sub(vi, vbase);
+    const auto hit = hn::And(hn::Gt(idx, w_minus1), hn::Lt(idx, w_n));
+    fits = fits && hn::AllTrue(di, hn::Or(hn::Not(in_range), hit));
+    return Window{hn::And(idx, w_mask), in_range};
+  };
+  const auto window_lookup = [&](hn::Vec<DF> table, const Window& w) {
+    const auto got = hn::TableLookupLanes(table, hn::IndicesFromVec(df, w.idx));
+    return hn::IfThenElse(hn::RebindMask(df, w.in_range), got, inf);
+  };
+  // Window start for a first sample `first` (clamped like the gather), as an index into the
+  // padded table: [kLutPad + first - n/2, + n) lies inside it since kLutPad >= n/2.
+  const auto window_start = [&](std::uint16_t first) {
+    const int f = first < KinectDepthLut::kSize ? first : KinectDepthLut::kSize - 1;
+    return f - n / 2;
+  };
   int c = 0;
   if (a.decimate) {
     const std::uint16_t* p0 = a.raw + static_cast<std::size_t>(2 * r) * in_w;
@@ -60,16 +95,43 @@ void DecodeRow(const KernelArgs& a, int r, float* HWY_RESTRICT out) {
       // 2N samples as N u32 lanes: low half = even column, high half = odd column.
       const auto v0 = hn::BitCast(du, hn::LoadU(d16full, p0 + 2 * c));
       const auto v1 = hn::BitCast(du, hn::LoadU(d16full, p1 + 2 * c));
-      const auto a0 = decode(hn::And(v0, lo_mask));
-      const auto b0 = decode(hn::ShiftRight<16>(v0));
-      const auto a1 = decode(hn::And(v1, lo_mask));
-      const auto b1 = decode(hn::ShiftRight<16>(v1));
+      const auto e0 = hn::And(v0, lo_mask), o0 = hn::ShiftRight<16>(v0);
+      const auto e1 = hn::And(v1, lo_mask), o1 = hn::ShiftRight<16>(v1);
+      if (windows) {
+        const int start = window_start(p0[2 * c]);
+        const auto vbase = hn::Set(di, start);
+        bool fits = true;
+        const Window we0 = window_index(e0, vbase, fits), wo0 = window_index(o0, vbase, fits);
+        const Window we1 = window_index(e1, vbase, fits), wo1 = window_index(o1, vbase, fits);
+        if (fits) {
+          const auto table = hn::LoadU(df, a.lut_padded + kLutPad + start);
+          const auto a0 = window_lookup(table, we0), b0 = window_lookup(table, wo0);
+          const auto a1 = window_lookup(table, we1), b1 = window_lookup(table, wo1);
+          hn::StoreU(hn::Min(hn::Min(a0, b0), hn::Min(a1, b1)), df, out + c);  // nearest wins
+          continue;
+        }
+      }
+      const auto a0 = decode(e0);
+      const auto b0 = decode(o0);
+      const auto a1 = decode(e1);
+      const auto b1 = decode(o1);
       hn::StoreU(hn::Min(hn::Min(a0, b0), hn::Min(a1, b1)), df, out + c);  // nearest wins
     }
   } else {
     const std::uint16_t* p = a.raw + static_cast<std::size_t>(r) * in_w;
-    for (; c + n <= a.width; c += n)
-      hn::StoreU(decode(hn::PromoteTo(du, hn::LoadU(d16half, p + c))), df, out + c);
+    for (; c + n <= a.width; c += n) {
+      const auto v = hn::PromoteTo(du, hn::LoadU(d16half, p + c));
+      if (windows) {
+        const int start = window_start(p[c]);
+        bool fits = true;
+        const Window w = window_index(v, hn::Set(di, start), fits);
+        if (fits) {
+          hn::StoreU(window_lookup(hn::LoadU(df, a.lut_padded + kLutPad + start), w), df, out + c);
+          continue;
+        }
+      }
+      hn::StoreU(decode(v), df, out + c);
+    }
   }
   for (; c < a.width; ++c) out[c] = decode_pixel(a, r, c);
 }
@@ -127,9 +189,18 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
     std::size_t n_manip = 0, n_obst = 0, n_invalid = 0;
     std::size_t n_cyl_manip[K] = {};
     std::size_t n_cyl_obst[K] = {};
-    const bool row_in = r >= a.roi_r0 && r <= a.roi_r1;
-    const int roi_c0 = a.roi_c0;
-    const int roi_c1 = a.roi_c1;
+    // This row's bounds of the sensing volumes (compute_row_bounds, classify.cpp).
+    const RowBound* rb = a.bounds + static_cast<std::size_t>(r) * kMaxCylinders;
+    hn::Vec<DF> b_lo[K], b_hi[K];
+    int b_c0[K], b_c1[K];
+    bool row_any_bound = false;
+    for (int k = 0; k < K; ++k) {
+      b_lo[k] = hn::Set(df, rb[k].z_lo_m);
+      b_hi[k] = hn::Set(df, rb[k].z_hi_m);
+      b_c0[k] = rb[k].c0;
+      b_c1[k] = rb[k].c1;
+      row_any_bound = row_any_bound || rb[k].c0 <= rb[k].c1;
+    }
     int c = 0;
     for (; c + n <= width; c += n) {
       const auto d = hn::LoadU(df, depth + c);
@@ -141,8 +212,17 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         hn::StoreU(hn::DemoteTo(d8, label), d8, labels_out + row_off + static_cast<std::size_t>(c));
         hn::StoreU(hn::DemoteTo(d8, i255), d8, deciding_out + row_off + static_cast<std::size_t>(c));
       };
-      if (!row_in || c + n <= roi_c0 || c > roi_c1) {
-        store_plain();  // outside every sensing volume's image region: no cylinder work
+      // Early-out: cylinder k can only claim a lane whose depth and column lie within its row
+      // bound (conservative), so a vector outside every bound is ignored/invalid.
+      bool need[K];
+      bool need_any = false;
+      for (int k = 0; k < K; ++k) {
+        need[k] = row_any_bound && c + n > b_c0[k] && c <= b_c1[k] &&
+                  !hn::AllFalse(df, hn::And(hn::Ge(d, b_lo[k]), hn::Le(d, b_hi[k])));
+        need_any = need_any || need[k];
+      }
+      if (!need_any) {
+        store_plain();
         continue;
       }
       const auto x = hn::Mul(d, hn::LoadU(df, col_x + c));
@@ -151,6 +231,13 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
       hn::Vec<DF> px[K], py[K], pz[K], r2[K];
       hn::Mask<DF> band[K], inside[K], near[K];
       for (int k = 0; k < K; ++k) {
+        if (!paper && !need[k]) {
+          // Union semantics use only `inside` and `near` of cylinder k, both false in every
+          // lane outside its bound. (Table 2's relabelling also uses the band: not skipped.)
+          px[k] = py[k] = pz[k] = r2[k] = zero;
+          band[k] = inside[k] = near[k] = hn::FirstN(df, 0);
+          continue;
+        }
         const hn::Vec<DF>* m = cm[k];
         // Section 2.3: into the body frame of cylinder k (same operation order as the scalar).
         px[k] = hn::Add(hn::Add(hn::Add(hn::Mul(m[0], x), hn::Mul(m[1], y)), hn::Mul(m[2], z)), m[3]);

@@ -43,6 +43,19 @@
 
 namespace proxguard {
 
+namespace detail {
+/// Conservative bound of one cylinder's sensing volume on one image row (the SIMD pass's
+/// early-out; see Classifier::run): a pixel of the row whose depth lies outside [z_lo_m, z_hi_m]
+/// or whose column lies outside [c0, c1] is in neither the cylinder nor its sensing volume.
+/// Empty when c0 > c1.
+struct RowBound {
+  float z_lo_m = 0.0F;
+  float z_hi_m = -1.0F;
+  std::int32_t c0 = 0;
+  std::int32_t c1 = -1;
+};
+}  // namespace detail
+
 /// One cylinder of the approximation, posed for this frame.
 struct CylinderPose {
   Iso3 cylinder_from_sensor = Iso3::Identity();  ///< maps sensor-frame points into the cylinder frame
@@ -133,6 +146,10 @@ class Classifier {
   std::vector<float> depth_;
   std::vector<Label> labels_;
   std::vector<std::uint8_t> deciding_;
+  std::vector<float> lut_padded_;  ///< lut_ with kLutPad entries before and after (SIMD decode windows)
+  int lut_finite_lo_ = 1, lut_finite_hi_ = 0;  ///< lut_ is finite exactly on [lo, hi] (else lo > hi)
+  std::vector<detail::RowBound> row_bounds_;   ///< height() x kMaxCylinders, rewritten per frame
+  bool columns_increasing_ = false;            ///< column ray table strictly increasing
 };
 
 }  // namespace proxguard
