@@ -10,6 +10,12 @@
 //                 pushed by the benchmark thread and popped by a consumer thread; extra keys
 //                 "items_per_iter", "ns_per_item".
 //   boost-spsc    the same with boost::lockfree::spsc_queue<Payload64> (runtime capacity 1024).
+//                 Both ring cases pin producer and consumer to two different CPUs when the
+//                 process may use at least 2 (JSON "pinned", "producer_cpu", "consumer_cpu",
+//                 or "pin_note" when unpinned); run them with --interleave to alternate their
+//                 repetitions in one run.
+//   spsc-1t, boost-spsc-1t  single thread, 16 x (256 pushes, 256 pops) per iteration: the
+//                 repeatable instruction count of one push + pop under callgrind.
 //   pipeline      640x480 Kinect frames through capture (copy into a pool slot, this thread) ->
 //                 decode + classify (SIMD, thread 2) -> control step (thread 3), connected by
 //                 SpscRing<uint32_t> rings (pool of 2 frames: free / ready indices) and an
@@ -18,6 +24,9 @@
 //                 and "latency_frames" (frames in the timed repetitions).
 // Waiting threads spin with std::this_thread::yield() (2 shared cores: a pure spin would starve
 // the other stage).
+#include <pthread.h>
+#include <sched.h>
+
 #include <algorithm>
 #include <atomic>
 #include <boost/lockfree/spsc_queue.hpp>
@@ -162,50 +171,148 @@ static_assert(sizeof(Payload64) == 64);
 constexpr long kItemsPerIter = 4096;
 constexpr std::size_t kRingCapacity = 1024;
 
+/// CPU pinning of the two ring threads: the producer (the benchmark thread) on the first CPU of
+/// the process's affinity set, the consumer on the second; with fewer than 2 CPUs both run
+/// unpinned (reported in the JSON row).
+struct RingPinning {
+  bool pinned = false;
+  int producer_cpu = -1;
+  int consumer_cpu = -1;
+  std::string note;
+  cpu_set_t saved{};  ///< the benchmark thread's affinity before pinning (restored afterwards)
+};
+
+/// The CPUs the benchmark thread may use, as first seen (before any ring case pinned it: with
+/// --interleave a second ring case is set up while the first one's pinning is in force).
+const cpu_set_t* initial_affinity() {
+  static const struct Initial {
+    cpu_set_t set{};
+    bool ok = false;
+    Initial() {
+      CPU_ZERO(&set);
+      ok = pthread_getaffinity_np(pthread_self(), sizeof(set), &set) == 0;
+    }
+  } initial;
+  return initial.ok ? &initial.set : nullptr;
+}
+
+RingPinning plan_pinning() {
+  RingPinning p;
+  const cpu_set_t* first = initial_affinity();
+  if (first == nullptr) {
+    p.note = "pthread_getaffinity_np failed: unpinned";
+    return p;
+  }
+  const cpu_set_t set = *first;
+  std::vector<int> cpus;
+  for (int i = 0; i < CPU_SETSIZE; ++i) {
+    if (CPU_ISSET(i, &set)) cpus.push_back(i);
+  }
+  if (cpus.size() < 2) {
+    p.note = "fewer than 2 CPUs available: unpinned";
+    return p;
+  }
+  if (pthread_getaffinity_np(pthread_self(), sizeof(p.saved), &p.saved) != 0) {
+    p.note = "pthread_getaffinity_np failed: unpinned";
+    return p;
+  }
+  p.producer_cpu = cpus[0];
+  p.consumer_cpu = cpus[1];
+  p.pinned = true;
+  return p;
+}
+
+bool pin_this_thread(int cpu) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  CPU_SET(cpu, &set);
+  return pthread_setaffinity_np(pthread_self(), sizeof(set), &set) == 0;
+}
+
+/// Busy-wait step: with each thread on its own CPU, `spins` pause instructions between yields
+/// (the other side is running and answers within ~100 ns); unpinned (possibly one CPU for
+/// both), yield at once: a pure spin would starve the other side for a whole time slice.
+inline void ring_wait(bool pinned, int& spins) {
+  if (pinned && ++spins < 256) {
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#endif
+    return;
+  }
+  spins = 0;
+  std::this_thread::yield();
+}
+
 /// Two-thread ring benchmark: this thread pushes, a consumer thread pops; `Ring` adapts both.
+/// Pinned to two CPUs when available (RingPinning). Between iterations the consumer sleeps on
+/// an atomic wait (so a ring case set up next to another, `--interleave`, does not steal CPU
+/// while the other is timed); within an iteration both sides spin.
 template <typename Ring>
 struct RingBenchState {
   Ring ring;
+  RingPinning pin;
+  std::atomic<long> target{0};  ///< items the producer will have pushed at the end of this iteration
   std::atomic<long> consumed{0};
   std::atomic<bool> stop{false};
+  std::atomic<bool> consumer_pinned{false};
   std::uint64_t checksum = 0;
   long produced = 0;
   std::thread consumer;
-  RingBenchState() : ring(kRingCapacity) {
+  RingBenchState() : ring(kRingCapacity), pin(plan_pinning()) {
     consumer = std::thread([this]() {
+      if (pin.pinned) consumer_pinned = pin_this_thread(pin.consumer_cpu);
       Payload64 p{};
       long n = 0;
+      int spins = 0;
       std::uint64_t sum = 0;
-      while (!stop.load(std::memory_order_relaxed)) {
+      for (;;) {
+        const long t = target.load(std::memory_order_acquire);
+        if (stop.load(std::memory_order_acquire)) break;
+        if (n >= t) {
+          target.wait(t, std::memory_order_acquire);  // idle until the next iteration (or stop)
+          continue;
+        }
         int got = 0;
         while (pop(ring, p)) {
           sum += p.words[0];
           ++got;
         }
         if (got == 0) {
-          std::this_thread::yield();
+          ring_wait(pin.pinned, spins);
           continue;
         }
+        spins = 0;
         n += got;
         consumed.store(n, std::memory_order_release);
       }
       checksum = sum;
     });
+    if (pin.pinned && !pin_this_thread(pin.producer_cpu)) {
+      pin.pinned = false;
+      pin.note = "pthread_setaffinity_np failed: unpinned";
+    }
   }
   ~RingBenchState() {
-    stop = true;
+    stop.store(true, std::memory_order_release);
+    target.fetch_add(1, std::memory_order_acq_rel);
+    target.notify_all();
     consumer.join();
+    if (pin.producer_cpu >= 0) (void)pthread_setaffinity_np(pthread_self(), sizeof(pin.saved), &pin.saved);
   }
   RingBenchState(const RingBenchState&) = delete;
   RingBenchState& operator=(const RingBenchState&) = delete;
   void run() {
+    const bool spin_pinned = pin.pinned && consumer_pinned.load(std::memory_order_relaxed);
+    target.store(produced + kItemsPerIter, std::memory_order_release);
+    target.notify_one();
     Payload64 p{};
+    int spins = 0;
     for (long i = 0; i < kItemsPerIter; ++i) {
       p.words[0] = static_cast<std::uint64_t>(produced + i);
-      while (!push(ring, p)) std::this_thread::yield();
+      while (!push(ring, p)) ring_wait(spin_pinned, spins);
     }
     produced += kItemsPerIter;
-    while (consumed.load(std::memory_order_acquire) < produced) std::this_thread::yield();
+    while (consumed.load(std::memory_order_acquire) < produced) ring_wait(spin_pinned, spins);
   }
   static bool push(SpscRing<Payload64>& r, const Payload64& p) { return r.try_push(p); }
   static bool pop(SpscRing<Payload64>& r, Payload64& p) { return r.try_pop(p); }
@@ -221,6 +328,57 @@ BenchCase ring_case(const char* name) {
     auto state = std::make_shared<RingBenchState<Ring>>();
     BenchBody b;
     b.run = [state]() { state->run(); };
+    b.report = [state](nlohmann::json& row) {
+      row["items_per_iter"] = kItemsPerIter;
+      row["ns_per_item"] = row["ns_per_iter"].get<double>() / static_cast<double>(kItemsPerIter);
+      const bool pinned = state->pin.pinned && state->consumer_pinned.load();
+      row["pinned"] = pinned;
+      if (pinned) {
+        row["producer_cpu"] = state->pin.producer_cpu;
+        row["consumer_cpu"] = state->pin.consumer_cpu;
+      } else {
+        row["pin_note"] =
+            state->pin.note.empty() ? std::string("consumer could not be pinned") : state->pin.note;
+      }
+    };
+    return b;
+  };
+  return c;
+}
+
+/// Single-thread ring loop for instruction counts (valgrind --tool=callgrind): one iteration =
+/// 16 rounds of 256 pushes then 256 pops (4096 items through the ring, never full or empty
+/// mid-round). The same code for both rings; `ring_1t_iteration` is the function to read in
+/// callgrind_annotate.
+template <typename Ring>
+[[gnu::noinline]] std::uint64_t ring_1t_iteration(Ring& ring, std::uint64_t seed) {
+  Payload64 p{};
+  std::uint64_t sum = 0;
+  for (int round = 0; round < 16; ++round) {
+    for (int i = 0; i < 256; ++i) {
+      p.words[0] = seed + static_cast<std::uint64_t>(i);
+      (void)RingBenchState<Ring>::push(ring, p);
+    }
+    for (int i = 0; i < 256; ++i) {
+      (void)RingBenchState<Ring>::pop(ring, p);
+      sum += p.words[0];
+    }
+  }
+  return sum;
+}
+
+template <typename Ring>
+BenchCase ring_1t_case(const char* name) {
+  BenchCase c;
+  c.name = name;
+  c.setup_reported = []() {
+    struct State {
+      Ring ring{kRingCapacity};
+      std::uint64_t sum = 0;
+    };
+    auto state = std::make_shared<State>();
+    BenchBody b;
+    b.run = [state]() { state->sum += ring_1t_iteration(state->ring, state->sum); };
     b.report = [](nlohmann::json& row) {
       row["items_per_iter"] = kItemsPerIter;
       row["ns_per_item"] = row["ns_per_iter"].get<double>() / static_cast<double>(kItemsPerIter);
@@ -399,8 +557,12 @@ BenchCase pipeline_case() {
 }  // namespace
 
 std::vector<BenchCase> runtime_bench_cases(const std::string& /*simd_target*/) {
-  return {control_step_case(), ring_case<SpscRing<Payload64>>("spsc"),
-          ring_case<boost::lockfree::spsc_queue<Payload64>>("boost-spsc"), pipeline_case()};
+  return {control_step_case(),
+          ring_case<SpscRing<Payload64>>("spsc"),
+          ring_case<boost::lockfree::spsc_queue<Payload64>>("boost-spsc"),
+          ring_1t_case<SpscRing<Payload64>>("spsc-1t"),
+          ring_1t_case<boost::lockfree::spsc_queue<Payload64>>("boost-spsc-1t"),
+          pipeline_case()};
 }
 
 }  // namespace proxguard::tool

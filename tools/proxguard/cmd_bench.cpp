@@ -2,6 +2,9 @@
 // Each case: setup (untimed), warm-up (iterations/10, at least 1), then R repetitions of N
 // iterations, each timed with steady_clock; the BEST (fastest) repetition is reported (the
 // machine is shared: the fastest run is the least disturbed one).
+// --case takes a comma-separated list. --interleave sets up every selected case first, then
+// times repetition 1 of each case, repetition 2 of each case, ... (for ratios measured under the
+// same load; meant for cases whose idle state uses no CPU, e.g. spsc and boost-spsc).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -26,7 +29,8 @@ constexpr Provider kBenchProviders[] = {classify_bench_cases, runtime_bench_case
 int usage() {
   std::fprintf(stderr,
                "usage: proxguard bench [--case NAME] [--iterations N] [--repetitions R] [--list] "
-               "[--describe] [--target NAME] --json\n"
+               "[--describe] [--target NAME] [--interleave] --json\n"
+               "  --case A,B,...: only these cases; --interleave: alternate their repetitions\n"
                "  best of R (default 7) timed runs of N iterations (default 200) after a warm-up\n");
   return 2;
 }
@@ -48,6 +52,7 @@ int cmd_bench(int argc, char** argv) {
   long repetitions = 7;
   bool json = false;
   bool list = false;
+  bool interleave = false;
   std::string target;  // SIMD target of the classify cases, "" = the CPU's best
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -66,6 +71,8 @@ int cmd_bench(int argc, char** argv) {
         throw InputError("--target " + target + ": not compiled or not supported here (available:" + known +
                          ")");
       }
+    } else if (a == "--interleave") {
+      interleave = true;
     } else if (a == "--json") {
       json = true;
     } else if (a == "--describe") {
@@ -89,37 +96,55 @@ int cmd_bench(int argc, char** argv) {
     for (const auto& c : cases) std::cout << c.name << "\n";
     return 0;
   }
-  if (!only.empty() &&
-      std::none_of(cases.begin(), cases.end(), [&](const BenchCase& c) { return c.name == only; })) {
-    std::string names;
-    for (const auto& c : cases) names += " " + c.name;
-    throw InputError("--case " + only + ": unknown case (known:" + names + ")");
+  std::vector<std::string> selected;
+  for (std::size_t pos = 0; !only.empty() && pos <= only.size();) {
+    const std::size_t comma = std::min(only.find(',', pos), only.size());
+    selected.push_back(only.substr(pos, comma - pos));
+    pos = comma + 1;
   }
-  nlohmann::json out = nlohmann::json::array();
-  for (const auto& c : cases) {
-    if (!only.empty() && c.name != only) continue;
+  for (const auto& name : selected) {
+    if (std::none_of(cases.begin(), cases.end(), [&](const BenchCase& c) { return c.name == name; })) {
+      std::string names;
+      for (const auto& c : cases) names += " " + c.name;
+      throw InputError("--case " + name + ": unknown case (known:" + names + ")");
+    }
+  }
+  const auto wanted = [&](const BenchCase& c) {
+    return selected.empty() || std::find(selected.begin(), selected.end(), c.name) != selected.end();
+  };
+  struct Running {
+    const BenchCase* c;
     BenchBody hooks;
+    std::vector<double> ns;
+  };
+  const auto start = [&](const BenchCase& c) {
+    Running r{&c, {}, std::vector<double>(static_cast<std::size_t>(repetitions))};
     if (c.setup_reported) {
-      hooks = c.setup_reported();
+      r.hooks = c.setup_reported();
     } else {
-      hooks.run = c.setup();
+      r.hooks.run = c.setup();
     }
-    const std::function<void()> body = hooks.run;
-    for (long i = 0; i < std::max(1L, iterations / 10); ++i) body();
-    if (hooks.begin_timed) hooks.begin_timed();
-    std::vector<double> ns(static_cast<std::size_t>(repetitions));
-    for (auto& t : ns) {
-      const auto t0 = std::chrono::steady_clock::now();
-      for (long i = 0; i < iterations; ++i) body();
-      const auto t1 = std::chrono::steady_clock::now();
-      t = std::chrono::duration<double, std::nano>(t1 - t0).count() / static_cast<double>(iterations);
-    }
-    std::sort(ns.begin(), ns.end());
-    const double best = ns.front();
+    for (long i = 0; i < std::max(1L, iterations / 10); ++i) r.hooks.run();
+    if (r.hooks.begin_timed) r.hooks.begin_timed();
+    return r;
+  };
+  const auto time_one = [&](Running& r, std::size_t rep) {
+    const std::function<void()>& body = r.hooks.run;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (long i = 0; i < iterations; ++i) body();
+    const auto t1 = std::chrono::steady_clock::now();
+    r.ns[rep] = std::chrono::duration<double, std::nano>(t1 - t0).count() / static_cast<double>(iterations);
+  };
+  nlohmann::json out = nlohmann::json::array();
+  const auto finish = [&](Running& r) {
+    std::sort(r.ns.begin(), r.ns.end());
+    const double best = r.ns.front();
+    const BenchCase& c = *r.c;
     nlohmann::json row = {{"case", c.name}, {"iterations", iterations}, {"ns_per_iter", best}};
     row["ns_per_pixel"] = c.pixels > 0.0 ? nlohmann::json(best / c.pixels) : nlohmann::json(nullptr);
-    if (hooks.batch) hooks.batch(iterations);
-    if (hooks.report) hooks.report(row);
+    if (interleave) row["interleaved"] = true;
+    if (r.hooks.batch) r.hooks.batch(iterations);
+    if (r.hooks.report) r.hooks.report(row);
     out.push_back(row);
     if (!json) {
       std::printf("%-24s %10.1f ns/iter", c.name.c_str(), best);
@@ -129,6 +154,25 @@ int cmd_bench(int argc, char** argv) {
           std::printf("  %s=%s", key.c_str(), value.dump().c_str());
       }
       std::printf("\n");
+    }
+  };
+  if (interleave) {
+    std::vector<Running> running;
+    running.reserve(cases.size());
+    for (const auto& c : cases) {
+      if (wanted(c)) running.push_back(start(c));
+    }
+    for (std::size_t rep = 0; rep < static_cast<std::size_t>(repetitions); ++rep) {
+      for (auto& r : running) time_one(r, rep);
+    }
+    for (auto& r : running) finish(r);
+    while (!running.empty()) running.pop_back();  // tear down in reverse order of setup
+  } else {
+    for (const auto& c : cases) {
+      if (!wanted(c)) continue;
+      Running r = start(c);
+      for (std::size_t rep = 0; rep < static_cast<std::size_t>(repetitions); ++rep) time_one(r, rep);
+      finish(r);
     }
   }
   if (json) std::cout << out.dump() << "\n";
