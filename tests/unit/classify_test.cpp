@@ -11,6 +11,7 @@
 
 #include "alloc_counter.hpp"
 #include "proxguard/depth_io.hpp"
+#include "proxguard/render.hpp"
 #include "test_support.hpp"
 
 namespace proxguard {
@@ -337,6 +338,121 @@ TEST(AllTargets, ImageRegionCullingIsConservative) {
     seen += a.obstacle_points > 0 && a.obstacle_points + a.manipulator_points < a.valid_points / 4;
   }
   EXPECT_GT(seen, 10);  // many trials had a small sensing volume inside the view
+}
+
+/// Depth along pixel ray u (sensor frame, z = 1) at which the point lands on a boundary of
+/// cylinder `cyl`'s volume or sensing volume (kind 0: radial = SR, 1: radial = r, 2: z = 0,
+/// 3: z = Kshp l, 4: radial = SR on the far side), or NaN when the ray misses it.
+double boundary_depth(const CylinderPose& cyl, const ClassifyParams& p, const Vec3& u, int kind) {
+  const Vec3 a = cyl.cylinder_from_sensor.linear() * u;  // p_cyl(d) = d a + b
+  const Vec3 b = cyl.cylinder_from_sensor.translation();
+  if (kind == 2 || kind == 3) {
+    const double z = kind == 2 ? 0.0 : p.kshp * cyl.length_m;
+    return std::abs(a.z()) < 1e-12 ? std::nan("") : (z - b.z()) / a.z();
+  }
+  const double r = kind == 1 ? cyl.radius_m : p.sensing_range_m;
+  const double qa = a.x() * a.x() + a.y() * a.y();
+  const double qb = 2.0 * (a.x() * b.x() + a.y() * b.y());
+  const double qc = b.x() * b.x() + b.y() * b.y() - r * r;
+  const double disc = qb * qb - 4.0 * qa * qc;
+  if (qa < 1e-12 || disc < 0.0) return std::nan("");
+  return (-qb + (kind == 4 ? 1.0 : -1.0) * std::sqrt(disc)) / (2.0 * qa);
+}
+
+TEST(AllTargets, EarlyOutsAreExactAtTheBounds) {
+  // Property test of the SIMD pass's shortcuts against the scalar reference (which evaluates
+  // every pixel with the full arithmetic): the per-row sensing-volume bounds (vectors and
+  // cylinders skipped), and the Kinect decode windows (table entries fetched by an in-register
+  // permutation instead of a gather). Seeded random cylinders (1-2, anywhere in front of or
+  // beside the sensor, random radius, length, Kshp, SR); half of the pixels are put exactly on
+  // (and 1-2 float ulps either side of) a boundary of some cylinder's volume or sensing volume:
+  // radial = SR, radial = r, z = 0, z = Kshp l. Metres frames test the bounds on those exact
+  // points; Kinect frames of smooth surfaces with steps and holes test the decode windows (both
+  // the window and the gather fallback) and the bounds on quantised depths. Labels, deciding
+  // cylinders, depths, counts and minima must be bit-identical for every compiled target.
+  std::mt19937 rng(7031);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  ForceTable table;
+  table.build(SigmoidForceLaw{1.0, 0.6, 6.0}, 0.6);
+  const std::vector<std::string> targets = simd_targets();
+  long boundary_pixels = 0, claimed = 0;
+  for (int trial = 0; trial < 10; ++trial) {
+    const bool decimate = trial % 3 == 2;
+    const int ncyl = 1 + trial % 2;
+    const Camera cam(CameraConfig{}, 640, 480, decimate);
+    const int w = cam.width(), h = cam.height();
+    ClassifyParams p;
+    p.kshp = 1.0 + 0.5 * u01(rng);
+    p.sensing_range_m = 0.1 + 0.5 * u01(rng);
+    p.min_obstacle_points = 0;
+    std::vector<CylinderPose> cyl;
+    for (int k = 0; k < ncyl; ++k) {
+      Iso3 sensor_from_cyl = Iso3::Identity();
+      const Vec3 axis(u01(rng) - 0.5, u01(rng) - 0.5, u01(rng) - 0.5);
+      sensor_from_cyl.linear() =
+          Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), axis.normalized()).toRotationMatrix();
+      sensor_from_cyl.translation() = Vec3(2.0 * u01(rng) - 1.0, 1.4 * u01(rng) - 0.7, 0.3 + 2.5 * u01(rng));
+      cyl.push_back(CylinderPose{sensor_from_cyl.inverse(), 0.05 + 0.25 * u01(rng), 0.1 + 0.7 * u01(rng)});
+    }
+    // Metres frame at the decoded resolution's rays (the sensor frame has 2x2 blocks of equal
+    // depth when decimating, so the decoded pixel keeps the boundary depth).
+    const int sw = 640, sh = 480;
+    std::vector<float> metres(static_cast<std::size_t>(sw) * sh);
+    std::vector<std::uint16_t> raw(metres.size());
+    const double slope = 0.002 * (u01(rng) - 0.5);
+    for (int r = 0; r < h; ++r) {
+      for (int c = 0; c < w; ++c) {
+        const Vec3 u(cam.column_ray_x()[c], cam.row_ray_y()[r], 1.0);
+        double d = std::nan("");
+        if (u01(rng) < 0.5) {
+          d = boundary_depth(cyl[static_cast<std::size_t>(rng() % cyl.size())], p, u,
+                             static_cast<int>(rng() % 5));
+        }
+        float f = 0.5F + 3.5F * static_cast<float>(u01(rng));
+        if (std::isfinite(d) && d > 0.5 && d < 4.0) {
+          f = static_cast<float>(d);
+          const int ulps = static_cast<int>(rng() % 5) - 2;
+          for (int i = 0; i < std::abs(ulps); ++i) f = std::nextafter(f, ulps > 0 ? 10.0F : 0.0F);
+          ++boundary_pixels;
+        }
+        if (u01(rng) < 0.02) f = 0.0F;  // missing
+        // Smooth Kinect surface: a tilted plane with a step every 37 columns, holes.
+        const double smooth = 1.2 + slope * c + 0.001 * r + ((c / 37) % 3 == 0 ? 0.4 : 0.0);
+        const std::uint16_t v = u01(rng) < 0.03 ? kKinectNoReading : kinect_raw_from_depth_m(smooth);
+        const int f2 = decimate ? 2 : 1;
+        for (int dr = 0; dr < f2; ++dr) {
+          for (int dc = 0; dc < f2; ++dc) {
+            const auto i = static_cast<std::size_t>(r * f2 + dr) * sw + static_cast<std::size_t>(c * f2 + dc);
+            metres[i] = f;
+            raw[i] = v;
+          }
+        }
+      }
+    }
+    Classifier ref(cam, sw, sh, decimate, DepthFormat::kKinect11, DepthGate{0.5F, 4.0F}, ncyl);
+    Classifier simd(cam, sw, sh, decimate, DepthFormat::kKinect11, DepthGate{0.5F, 4.0F}, ncyl);
+    for (const Classification sem : {Classification::kUnion, Classification::kPaper}) {
+      p.semantics = sem;
+      for (const bool kinect : {false, true}) {
+        ProximitySummary a, b;
+        const auto run = [&](Classifier& cl, ClassifyImpl impl, ProximitySummary& s) {
+          return kinect ? cl.classify(raw, Iso3::Identity(), cyl, table, p, s, impl)
+                        : cl.classify_m(metres, Iso3::Identity(), cyl, table, p, s, impl);
+        };
+        ASSERT_EQ(run(ref, ClassifyImpl::kScalar, a), ClassifyStatus::kOk);
+        claimed += a.manipulator_points + a.obstacle_points;
+        for (const std::string& t : targets) {
+          ASSERT_TRUE(simd.set_simd_target(t));
+          ASSERT_EQ(run(simd, ClassifyImpl::kSimd, b), ClassifyStatus::kOk);
+          expect_same(ref, a, simd, b,
+                      t + " trial " + std::to_string(trial) + (kinect ? " kinect" : " metres") +
+                          (sem == Classification::kPaper ? " paper" : " union"));
+        }
+      }
+    }
+  }
+  EXPECT_GT(boundary_pixels, 100000);  // the boundaries were hit often
+  EXPECT_GT(claimed, 100000);          // and many pixels were manipulator or obstacle
 }
 
 TEST(Classify, ClassifyAllocatesNothing) {
