@@ -127,8 +127,23 @@ void compute_row_bounds(const Camera& camera, bool columns_increasing, int width
       const Vec3 q((i & 1) != 0 ? rr : -rr, (i & 2) != 0 ? rr : -rr, (i & 4) != 0 ? h + eps : -eps);
       p[static_cast<std::size_t>(i)] = sensor_from_cyl * q;
     }
+    // With every corner in front of the sensor, row planes with ray_y outside the corners'
+    // y/z range leave all corners on one side: those rows miss the box.
+    double ry_lo = -std::numeric_limits<double>::infinity(), ry_hi = -ry_lo;
+    if (std::all_of(p.begin(), p.end(), [](const Vec3& v) { return v.z() > 1e-6; })) {
+      ry_lo = -ry_lo;
+      ry_hi = -ry_hi;
+      for (const Vec3& v : p) {
+        ry_lo = std::min(ry_lo, v.y() / v.z());
+        ry_hi = std::max(ry_hi, v.y() / v.z());
+      }
+    }
     for (int r = 0; r < height; ++r) {
       const double ry = static_cast<double>(row_y[r]);
+      if (ry < ry_lo || ry > ry_hi) {
+        out[static_cast<std::size_t>(r) * kMaxCylinders + k] = detail::RowBound{};  // empty
+        continue;
+      }
       std::array<double, 8> s;
       for (std::size_t i = 0; i < 8; ++i) s[i] = p[i].y() - ry * p[i].z();
       double z0 = std::numeric_limits<double>::infinity(), z1 = -z0, t0 = z0, t1 = -z0;
