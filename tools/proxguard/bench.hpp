@@ -35,5 +35,7 @@ std::vector<BenchCase> classify_bench_cases(const std::string& simd_target);
 std::vector<BenchCase> runtime_bench_cases(const std::string& simd_target);
 /// Fractions of ignored, manipulator, obstacle, invalid pixels of the classify bench cell.
 std::array<double, 4> classify_bench_fractions(bool decimate);
+/// The same for the paper-demo frame of the classify-*-640-demo cases.
+std::array<double, 4> classify_demo_fractions(double t_s);
 
 }  // namespace proxguard::tool

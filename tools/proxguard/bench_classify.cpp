@@ -14,8 +14,16 @@
 #include "bench.hpp"
 #include "proxguard/camera.hpp"
 #include "proxguard/classify.hpp"
+#include "proxguard/config.hpp"
 #include "proxguard/depth.hpp"
 #include "proxguard/force_law.hpp"
+#include "proxguard/render.hpp"
+#include "proxguard/robot.hpp"
+#include "proxguard/scenario.hpp"
+
+#ifndef PROXGUARD_SOURCE_CONFIG_DIR
+#define PROXGUARD_SOURCE_CONFIG_DIR "config"
+#endif
 
 namespace proxguard::tool {
 
@@ -108,6 +116,81 @@ Cell make_cell() {
   return cell;
 }
 
+/// The paper-demo frame (config/proxguard.yaml + config/scenarios/paper-demo.yaml, as the
+/// daemon's sim source renders it): SS-Arm I at the scenario's initial pose, its true link
+/// capsules and the ball at t = 2.5 s (approaching the forearm), 640x480 Kinect 11-bit through the
+/// project's DepthRenderer, no noise; the scene has no floor or walls, so most pixels have no
+/// reading. Cylinders and parameters (Kshp, SR, gate) from the config.
+struct DemoFrame {
+  Config config;
+  std::vector<CylinderPose> cylinders;
+  std::vector<std::uint16_t> raw;
+  Iso3 base_from_sensor = Iso3::Identity();
+};
+
+DemoFrame make_demo_frame(double t_s) {
+  DemoFrame f;
+  const std::string dir = PROXGUARD_SOURCE_CONFIG_DIR;
+  f.config = load_config(dir + "/proxguard.yaml");
+  const Scenario scenario = load_scenario(dir + "/scenarios/paper-demo.yaml");
+  const RobotModel robot = scenario.robot.empty() ? load_robot(f.config) : load_robot(scenario.robot);
+  JointVec q = robot.home;
+  for (std::size_t i = 0; i < scenario.initial_joints.size(); ++i)
+    q[static_cast<Eigen::Index>(i)] = scenario.initial_joints[i];
+  LinkFrames frames;
+  forward_kinematics(robot, q, frames);
+  f.base_from_sensor =
+      scenario.sensor_pose ? scenario.sensor_pose->isometry() : f.config.sensor.pose.isometry();
+  Scene scene;
+  add_robot(scene, robot, frames);
+  add_obstacles(scenario, t_s, scene);
+  DepthRenderer renderer(f.config.sensor.camera, 640, 480);
+  f.raw.resize(640 * 480);
+  renderer.render(scene, f.base_from_sensor, f.raw.data());
+  for (int c = 0; c < robot.num_cylinders; ++c) {
+    const auto& spec = robot.cylinders[static_cast<std::size_t>(c)];
+    f.cylinders.push_back(CylinderPose{cylinder_frame(robot, frames, c).inverse() * f.base_from_sensor,
+                                       spec.radius_m, spec.length_m});
+  }
+  return f;
+}
+
+constexpr double kDemoTime =
+    2.5;  // the ball approaching the forearm (obstacle pixels; at 3 s it is inside the cylinder)
+
+struct DemoBenchState {
+  DemoFrame frame;
+  Camera camera;
+  Classifier classifier;
+  ForceTable table;
+  ProximitySummary summary;
+  ClassifyImpl impl;
+  DemoBenchState(ClassifyImpl i, const std::string& target, double t_s = kDemoTime)
+      : frame(make_demo_frame(t_s)),
+        camera(frame.config.sensor.camera, 640, 480, false),
+        classifier(camera, 640, 480, false, DepthFormat::kKinect11, DepthGate::from(frame.config.perception),
+                   static_cast<int>(frame.cylinders.size())),
+        impl(i) {
+    const double sr = frame.config.perception.sensing_range_m;
+    table.build(SigmoidForceLaw{1.0, sr, 6.0}, sr);
+    (void)classifier.set_simd_target(target);
+  }
+  void run() {
+    (void)classifier.classify(frame.raw, frame.base_from_sensor, frame.cylinders, table,
+                              ClassifyParams::from(frame.config.perception), summary, impl);
+  }
+};
+
+BenchCase demo_case(const char* name, ClassifyImpl impl, const std::string& target) {
+  return BenchCase{name,
+                   640.0 * 480.0,
+                   [impl, target]() {
+                     auto state = std::make_shared<DemoBenchState>(impl, target);
+                     return std::function<void()>([state]() { state->run(); });
+                   },
+                   {}};
+}
+
 struct ClassifyBenchState {
   Cell cell;
   Camera camera;
@@ -146,10 +229,20 @@ std::vector<BenchCase> classify_bench_cases(const std::string& simd_target) {
   return {classify_case("classify-scalar-640", false, ClassifyImpl::kScalar, simd_target),
           classify_case("classify-simd-640", false, ClassifyImpl::kSimd, simd_target),
           classify_case("classify-scalar-320", true, ClassifyImpl::kScalar, simd_target),
-          classify_case("classify-simd-320", true, ClassifyImpl::kSimd, simd_target)};
+          classify_case("classify-simd-320", true, ClassifyImpl::kSimd, simd_target),
+          demo_case("classify-scalar-640-demo", ClassifyImpl::kScalar, simd_target),
+          demo_case("classify-simd-640-demo", ClassifyImpl::kSimd, simd_target)};
 }
 
 /// Label fractions of the bench cell (for docs/performance.md; `proxguard bench --describe`).
+std::array<double, 4> classify_demo_fractions(double t_s) {
+  DemoBenchState s(ClassifyImpl::kScalar, "", t_s);
+  s.run();
+  const double n = static_cast<double>(s.classifier.pixels());
+  return {s.summary.ignored_points / n, s.summary.manipulator_points / n, s.summary.obstacle_points / n,
+          s.summary.invalid_points / n};
+}
+
 std::array<double, 4> classify_bench_fractions(bool decimate) {
   ClassifyBenchState s(decimate, ClassifyImpl::kScalar);
   s.run();

@@ -81,6 +81,12 @@ int cmd_bench(int argc, char** argv) {
         std::printf("classify cell %s: ignored %.3f manipulator %.3f obstacle %.3f invalid %.3f\n",
                     dec ? "320x240" : "640x480", f[0], f[1], f[2], f[3]);
       }
+      for (const double t : {2.0, 2.5, 3.0, 3.5, 4.0}) {
+        const auto f = classify_demo_fractions(t);
+        std::printf(
+            "paper-demo frame 640x480 t=%.1f s: ignored %.3f manipulator %.3f obstacle %.3f invalid %.3f\n",
+            t, f[0], f[1], f[2], f[3]);
+      }
       return 0;
     } else if (a == "--list") {
       list = true;
