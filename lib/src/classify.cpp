@@ -70,6 +70,9 @@ Classifier::Classifier(const Camera& camera, int sensor_width, int sensor_height
   const float* cx = camera_.column_ray_x();
   columns_increasing_ = true;
   for (int c = 1; c < width_; ++c) columns_increasing_ = columns_increasing_ && cx[c] > cx[c - 1];
+  const float* ry = camera_.row_ray_y();
+  rows_increasing_ = true;
+  for (int r = 1; r < height_; ++r) rows_increasing_ = rows_increasing_ && ry[r] > ry[r - 1];
 }
 
 ClassifyStatus Classifier::classify(std::span<const std::uint16_t> frame, const Iso3& base_from_sensor,
@@ -101,16 +104,19 @@ bool finite_iso(const Iso3& t) { return t.matrix().allFinite(); }
 /// Cylinder k's volume and sensing volume together are {0 < z < Kshp l_k, radial < max(SR, r_k)}
 /// in its body frame (Section 2.3, Table 1 lines 5-9). That set lies in the box
 /// [-R, R]^2 x [0, Kshp l_k], R = max(SR, r_k); we inflate the box by `eps` on every side (far
-/// more than the float rounding of the pass's transform, ~1e-6 of the coordinates) and slice it
-/// with the plane of image row r, {y = ray_y[r] z} (every pixel of the row lies on it: the pass
-/// computes p = d (ray_x[c], ray_y[r], 1)). The slice is a convex polygon whose vertices are
-/// the box corners on the plane and the crossings of the 12 box edges; its z range bounds the
+/// more than the float rounding of the pass's transform, ~1e-6 of the coordinates). Every pixel
+/// of image row r lies on the plane {y = ray_y[r] z} (the pass computes
+/// p = d (ray_x[c], ray_y[r], 1)). For a block of rows r0..r1 with increasing ray_y, the pixels
+/// lie in the wedge between the planes of r0 and r1; box and wedge intersect in a convex
+/// polytope whose vertices are the box corners inside the wedge and the crossings of the 12 box
+/// edges with the two planes (with the box in front of the sensor, z > 0; otherwise blocks of
+/// one row, a single plane, whose slice may extend behind the sensor). Its z range bounds the
 /// depth d and, when every vertex has z > 0, its x/z range bounds ray_x[c] (x/z is
-/// linear-fractional, so its extremes over the polygon are at vertices), hence the columns. A
-/// pixel outside either range is not in the inflated box, so the pass's float evaluation
-/// cannot put it inside cylinder k or its sensing volume. Real-time safe (no allocation).
-void compute_row_bounds(const Camera& camera, bool columns_increasing, int width, int height,
-                        std::span<const CylinderPose> cylinders, const ClassifyParams& params,
+/// linear-fractional, so its extremes over the polytope are at vertices), hence the columns. A
+/// pixel outside either range is not in the inflated box, so the pass's float evaluation cannot
+/// put it inside cylinder k or its sensing volume. Real-time safe (no allocation).
+void compute_row_bounds(const Camera& camera, bool columns_increasing, bool rows_increasing, int width,
+                        int height, std::span<const CylinderPose> cylinders, const ClassifyParams& params,
                         float gate_max_m, detail::RowBound* out) noexcept {
   const float* col_x = camera.column_ray_x();
   const float* row_y = camera.row_ray_y();
@@ -127,25 +133,26 @@ void compute_row_bounds(const Camera& camera, bool columns_increasing, int width
       const Vec3 q((i & 1) != 0 ? rr : -rr, (i & 2) != 0 ? rr : -rr, (i & 4) != 0 ? h + eps : -eps);
       p[static_cast<std::size_t>(i)] = sensor_from_cyl * q;
     }
-    // With every corner in front of the sensor, row planes with ray_y outside the corners'
-    // y/z range leave all corners on one side: those rows miss the box.
+    // With every corner in front of the sensor, planes with ray_y outside the corners' y/z range
+    // leave all corners on one side and miss the box; blocks of 8 rows are then safe.
+    const bool in_front = std::all_of(p.begin(), p.end(), [](const Vec3& v) { return v.z() > 1e-6; });
     double ry_lo = -std::numeric_limits<double>::infinity(), ry_hi = -ry_lo;
-    if (std::all_of(p.begin(), p.end(), [](const Vec3& v) { return v.z() > 1e-6; })) {
+    std::array<double, 8> slope{};  // corner y/z
+    if (in_front) {
       ry_lo = -ry_lo;
       ry_hi = -ry_hi;
-      for (const Vec3& v : p) {
-        ry_lo = std::min(ry_lo, v.y() / v.z());
-        ry_hi = std::max(ry_hi, v.y() / v.z());
+      for (std::size_t i = 0; i < 8; ++i) {
+        slope[i] = p[i].y() / p[i].z();
+        ry_lo = std::min(ry_lo, slope[i]);
+        ry_hi = std::max(ry_hi, slope[i]);
       }
     }
-    for (int r = 0; r < height; ++r) {
-      const double ry = static_cast<double>(row_y[r]);
-      if (ry < ry_lo || ry > ry_hi) {
-        out[static_cast<std::size_t>(r) * kMaxCylinders + k] = detail::RowBound{};  // empty
-        continue;
-      }
-      std::array<double, 8> s;
-      for (std::size_t i = 0; i < 8; ++i) s[i] = p[i].y() - ry * p[i].z();
+    const int block = in_front && rows_increasing ? 8 : 1;
+    for (int r0 = 0; r0 < height; r0 += block) {
+      const int r1 = std::min(height - 1, r0 + block - 1);
+      const double ry_a = static_cast<double>(row_y[r0]);
+      const double ry_b = static_cast<double>(row_y[r1]);
+      detail::RowBound b;  // empty
       double z0 = std::numeric_limits<double>::infinity(), z1 = -z0, t0 = z0, t1 = -z0;
       bool any = false, behind = false;
       const auto add = [&](const Vec3& v) {
@@ -159,37 +166,48 @@ void compute_row_bounds(const Camera& camera, bool columns_increasing, int width
           behind = true;
         }
       };
-      for (std::size_t i = 0; i < 8; ++i) {
-        if (s[i] == 0.0) add(p[i]);
-        for (std::size_t bit = 1; bit < 8; bit <<= 1) {  // the 3 edges from corner i to a higher corner
-          const std::size_t j = i | bit;
-          if (j == i) continue;
-          if ((s[i] < 0.0 && s[j] > 0.0) || (s[i] > 0.0 && s[j] < 0.0)) {
-            add(p[i] + (s[i] / (s[i] - s[j])) * (p[j] - p[i]));
+      const auto slice = [&](double ry) {
+        std::array<double, 8> s;
+        for (std::size_t i = 0; i < 8; ++i) s[i] = p[i].y() - ry * p[i].z();
+        for (std::size_t i = 0; i < 8; ++i) {
+          if (s[i] == 0.0) add(p[i]);
+          for (std::size_t bit = 1; bit < 8; bit <<= 1) {  // the 3 edges from corner i to a higher corner
+            const std::size_t j = i | bit;
+            if (j == i) continue;
+            if ((s[i] < 0.0 && s[j] > 0.0) || (s[i] > 0.0 && s[j] < 0.0)) {
+              add(p[i] + (s[i] / (s[i] - s[j])) * (p[j] - p[i]));
+            }
+          }
+        }
+      };
+      if (!(ry_b < ry_lo || ry_a > ry_hi)) {
+        slice(ry_a);
+        if (r1 != r0) {
+          slice(ry_b);
+          for (std::size_t i = 0; i < 8; ++i) {
+            if (slope[i] >= ry_a && slope[i] <= ry_b) add(p[i]);  // corners inside the wedge
           }
         }
       }
-      detail::RowBound& b = out[static_cast<std::size_t>(r) * kMaxCylinders + k];
-      if (!any) {
-        b = detail::RowBound{};  // empty
-        continue;
+      if (any) {
+        // The float rounding of the bounds (< 1e-6 of them) is far inside eps.
+        b.z_lo_m = static_cast<float>(z0 - eps);
+        b.z_hi_m = static_cast<float>(z1 + eps);
+        b.c0 = 0;
+        b.c1 = width - 1;
+        if (!behind && columns_increasing) {
+          const double lo = t0 - 1e-6 * (1.0 + std::abs(t0));
+          const double hi = t1 + 1e-6 * (1.0 + std::abs(t1));
+          // First column with ray_x >= lo, last with ray_x <= hi, one column of margin each.
+          const float* first = std::lower_bound(col_x, col_x + width, lo,
+                                                [](float v, double x) { return static_cast<double>(v) < x; });
+          const float* last = std::upper_bound(col_x, col_x + width, hi,
+                                               [](double x, float v) { return x < static_cast<double>(v); });
+          b.c0 = std::max(0, static_cast<int>(first - col_x) - 1);
+          b.c1 = std::min(width - 1, static_cast<int>(last - col_x));
+        }
       }
-      // The float rounding of the bounds (< 1e-6 of them) is far inside eps.
-      b.z_lo_m = static_cast<float>(z0 - eps);
-      b.z_hi_m = static_cast<float>(z1 + eps);
-      b.c0 = 0;
-      b.c1 = width - 1;
-      if (!behind && columns_increasing) {
-        const double lo = t0 - 1e-6 * (1.0 + std::abs(t0));
-        const double hi = t1 + 1e-6 * (1.0 + std::abs(t1));
-        // First column with ray_x >= lo, last with ray_x <= hi, one column of margin each.
-        const float* first = std::lower_bound(col_x, col_x + width, lo,
-                                              [](float v, double x) { return static_cast<double>(v) < x; });
-        const float* last = std::upper_bound(col_x, col_x + width, hi,
-                                             [](double x, float v) { return x < static_cast<double>(v); });
-        b.c0 = std::max(0, static_cast<int>(first - col_x) - 1);
-        b.c1 = std::min(width - 1, static_cast<int>(last - col_x));
-      }
+      for (int r = r0; r <= r1; ++r) out[static_cast<std::size_t>(r) * kMaxCylinders + k] = b;
     }
   }
 }
@@ -247,8 +265,8 @@ ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, co
   // Per-row bounds of the sensing volumes (the SIMD pass's early-out; the scalar reference
   // evaluates every pixel, so the tests check that the bounds are conservative).
   if (impl == ClassifyImpl::kSimd) {
-    compute_row_bounds(camera_, columns_increasing_, width_, height_, cylinders, params, gate_.max_m,
-                       row_bounds_.data());
+    compute_row_bounds(camera_, columns_increasing_, rows_increasing_, width_, height_, cylinders, params,
+                       gate_.max_m, row_bounds_.data());
     a.bounds = row_bounds_.data();
   }
 

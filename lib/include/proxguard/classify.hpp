@@ -150,6 +150,7 @@ class Classifier {
   int lut_finite_lo_ = 1, lut_finite_hi_ = 0;  ///< lut_ is finite exactly on [lo, hi] (else lo > hi)
   std::vector<detail::RowBound> row_bounds_;   ///< height() x kMaxCylinders, rewritten per frame
   bool columns_increasing_ = false;            ///< column ray table strictly increasing
+  bool rows_increasing_ = false;               ///< row ray table strictly increasing
 };
 
 }  // namespace proxguard
