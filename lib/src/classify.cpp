@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <string>
 
@@ -51,6 +52,7 @@ Classifier::Classifier(const Camera& camera, int sensor_width, int sensor_height
   labels_.assign(out.pixels(), Label::kInvalid);
   deciding_.assign(out.pixels(), kNoCylinder);
   row_bounds_.assign(static_cast<std::size_t>(height_) * kMaxCylinders, detail::RowBound{});
+  force_pairs_.assign(ForceTable::kSamples, 0);
   lut_padded_.assign(KinectDepthLut::kSize + 2 * detail::kLutPad, kInvalidDepth);
   std::copy(lut_.metres.begin(), lut_.metres.end(), lut_padded_.begin() + detail::kLutPad);
   {
@@ -268,6 +270,13 @@ ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, co
     compute_row_bounds(camera_, columns_increasing_, rows_increasing_, width_, height_, cylinders, params,
                        gate_.max_m, row_bounds_.data());
     a.bounds = row_bounds_.data();
+    for (std::size_t i = 0; i < force_pairs_.size(); ++i) {
+      std::uint32_t lo = 0, hi = 0;
+      std::memcpy(&lo, &table.value[i], sizeof(lo));
+      std::memcpy(&hi, &table.value[i + 1], sizeof(hi));
+      force_pairs_[i] = static_cast<std::int64_t>((static_cast<std::uint64_t>(hi) << 32) | lo);
+    }
+    a.force_pairs = force_pairs_.data();
   }
 
   detail::FrameAccum acc;

@@ -70,6 +70,8 @@ struct KernelArgs {
   bool paper = false;
   std::array<CylinderKernel, kMaxCylinders> cyl{};
   const ForceTable* table = nullptr;
+  /// Entry i = (value[i], value[i + 1]) of *table as two floats (low word first), i < kSamples.
+  const std::int64_t* force_pairs = nullptr;
   /// Per-row conservative bounds of each cylinder's sensing volume ([row * kMaxCylinders + k],
   /// see compute_row_bounds in classify.cpp); the SIMD pass labels vectors that lie outside
   /// every bound ignored/invalid without the cylinder arithmetic. Set for the SIMD pass only.

@@ -150,6 +150,7 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
   const auto last_sample = hn::Set(df, static_cast<float>(ForceTable::kSamples - 1));
   const float* table0 = a.table->value.data();
   const float* table1 = table0 + 1;
+  const std::int64_t* HWY_RESTRICT pairs = a.force_pairs;
   const auto i0 = hn::Set(di, 0), i1 = hn::Set(di, 1), i2 = hn::Set(di, 2), i3 = hn::Set(di, 3);
   const auto i255 = hn::Set(di, kNoCylinder);
   const auto lane = hn::Iota(di, 0);
@@ -327,8 +328,21 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         xs = hn::IfThenElseZero(in_range, xs);
         const auto idx = hn::ConvertTo(di, xs);
         const auto t = hn::Sub(xs, hn::ConvertTo(df, idx));
+#if HWY_TARGET == HWY_AVX2 || HWY_TARGET == HWY_AVX3
+        // value[i] and value[i + 1] with one 64-bit gather per half vector (half the elements
+        // of two 32-bit gathers): pairs[i] holds both floats, low word = value[i].
+        const hn::Repartition<std::int64_t, DF> d64;
+        const hn::Half<DI> dih;
+        const auto g_lo =
+            hn::BitCast(df, hn::GatherIndex(d64, pairs, hn::PromoteTo(d64, hn::LowerHalf(dih, idx))));
+        const auto g_hi =
+            hn::BitCast(df, hn::GatherIndex(d64, pairs, hn::PromoteTo(d64, hn::UpperHalf(dih, idx))));
+        const auto v0 = hn::ConcatEven(df, g_hi, g_lo);
+        const auto v1 = hn::ConcatOdd(df, g_hi, g_lo);
+#else
         const auto v0 = hn::GatherIndex(df, table0, idx);
         const auto v1 = hn::GatherIndex(df, table1, idx);
+#endif
         const auto fv = hn::IfThenElseZero(in_range, hn::Add(hn::Mul(v0, hn::Sub(one, t)), hn::Mul(v1, t)));
         const auto f = hn::Mul(area, fv);
         const auto g = hn::Div(f, radial);
