@@ -6,11 +6,12 @@
 // initialiser executes RDTSCP, which valgrind 3.19 cannot decode (SIGILL). The ops used here are
 // header-only, so nothing links libhwy. Under valgrind (no AVX-512 in its CPUID) AVX2 runs.
 // Structure of arrays, branch-free lanes, no allocation. Row by row: decode the raw row(s)
-// into the depth row (LUT gather, nearest-of-2x2 decimation), then classify that row while it
-// is in L1. Per pixel: p = d * (ray_x[c], ray_y[r], 1); per cylinder one affine transform,
-// radial^2 compares, the height band; obstacle lanes only (a vector with none skips the work)
-// pay for sqrt, the table gather and the accumulation. Every float operation matches
-// classify_pixel() (classify_kernel.hpp) in order, so labels and minima are bit-identical.
+// into the depth row (LUT table windows, gather fallback; nearest-of-2x2 decimation), then
+// classify that row while it is in L1; vectors outside every cylinder's per-row bound
+// (compute_row_bounds, classify.cpp) skip the cylinder arithmetic. Per pixel: p = d * (ray_x[c], ray_y[r],
+// 1); per cylinder one affine transform, radial^2 compares, the height band; obstacle lanes only (a vector
+// with none skips the work) pay for sqrt, the table gather and the accumulation. Every float operation
+// matches classify_pixel() (classify_kernel.hpp) in order, so labels and minima are bit-identical.
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "classify_simd.cpp"
 #include <hwy/foreach_target.h>  // IWYU pragma: keep

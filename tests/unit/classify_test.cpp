@@ -303,8 +303,9 @@ TEST(AllTargets, OddWidthUsesScalarTail) {
 
 TEST(AllTargets, ImageRegionCullingIsConservative) {
   // Small cylinders at random places (also partly outside the view and behind the sensor) in a
-  // frame of random depths: the SIMD pass skips pixels outside the projected sensing volumes;
-  // the scalar reference evaluates every pixel, so equal labels mean the region is conservative.
+  // frame of random depths: the SIMD pass skips pixels outside the per-row bounds of the sensing
+  // volumes; the scalar reference evaluates every pixel, so equal labels mean the bounds are
+  // conservative.
   std::mt19937 rng(99);
   std::uniform_real_distribution<double> ux(-2.0, 2.0), uz(-0.5, 3.5), ua(-1.0, 1.0);
   const Camera cam(CameraConfig{}, 640, 480, true);
