@@ -37,5 +37,20 @@ else:
     assert 0 < r["latency_ns_p50"] <= r["latency_ns_p99"] <= r["latency_ns_p999"] <= r["latency_ns_max"], r
 '
 done
+# --interleave with a comma list: one row per case, in table order, marked interleaved; the ring
+# rows say whether they ran pinned (and where) or why not.
+"$tool" bench --case boost-spsc,spsc,spsc-1t,boost-spsc-1t,classify-simd-640-demo --interleave --iterations 1 \
+  --repetitions 2 --json | python3 -c '
+import json, sys
+rows = json.load(sys.stdin)
+assert [r["case"] for r in rows] == ["classify-simd-640-demo", "spsc", "boost-spsc", "spsc-1t", "boost-spsc-1t"], rows
+for r in rows:
+    assert r["interleaved"] is True and r["ns_per_iter"] > 0, r
+    if r["case"] in ("spsc", "boost-spsc"):
+        assert ("producer_cpu" in r and r["producer_cpu"] != r["consumer_cpu"]) if r["pinned"] else r["pin_note"], r
+    if r["case"].endswith("-1t"):
+        assert r["items_per_iter"] == 4096 and r["ns_per_item"] > 0, r
+'
 if "$tool" bench --case nope --json 2> /dev/null; then echo "unknown case accepted"; exit 1; fi
+if "$tool" bench --case spsc,nope --json 2> /dev/null; then echo "unknown case in a list accepted"; exit 1; fi
 echo ok
