@@ -41,7 +41,7 @@ TEST(Daemon, ClosedLoopNormalCapNormal) {
       << join(cell.mode_sequence());
   const auto s = cell.status();
   EXPECT_TRUE(s["link"]["connected"].get<bool>());
-  EXPECT_GT(s["frames"]["processed"].get<std::uint64_t>(), 150U);
+  EXPECT_GT(s["frames"]["processed"].get<std::uint64_t>(), 150U / kSanitizerSlowdown);
   ASSERT_EQ(s["joints"]["measured"].size(), 7U);
   ASSERT_EQ(s["joints"]["commanded"].size(), 7U);
   // Joint states come back: the measured pose follows the commands.
@@ -269,7 +269,7 @@ TEST(Daemon, ProxguardctlCommandsAgainstTheRunningDaemon) {
     EXPECT_TRUE(std::filesystem::exists(rec / line)) << line;
     ++lines;
   }
-  EXPECT_GT(lines, 10);
+  EXPECT_GT(lines, 10 / kSanitizerSlowdown);  // 1 s of frames (30 Hz; slower under a sanitizer)
   EXPECT_TRUE(std::filesystem::exists(rec / "frames.csv"));
 
   const auto png = cell.dir().path() / "snap.png";
