@@ -394,12 +394,20 @@ TEST(AllTargets, EarlyOutsAreExactAtTheBounds) {
     p.min_obstacle_points = 0;
     std::vector<CylinderPose> cyl;
     for (int k = 0; k < ncyl; ++k) {
+      // One draw per statement (the evaluation order of function arguments differs between
+      // GCC and clang; the trials must be the same).
+      Vec3 axis, position;
+      for (int i = 0; i < 3; ++i) axis[i] = u01(rng) - 0.5;
+      position.x() = 2.0 * u01(rng) - 1.0;
+      position.y() = 1.4 * u01(rng) - 0.7;
+      position.z() = 0.3 + 2.5 * u01(rng);
       Iso3 sensor_from_cyl = Iso3::Identity();
-      const Vec3 axis(u01(rng) - 0.5, u01(rng) - 0.5, u01(rng) - 0.5);
       sensor_from_cyl.linear() =
           Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), axis.normalized()).toRotationMatrix();
-      sensor_from_cyl.translation() = Vec3(2.0 * u01(rng) - 1.0, 1.4 * u01(rng) - 0.7, 0.3 + 2.5 * u01(rng));
-      cyl.push_back(CylinderPose{sensor_from_cyl.inverse(), 0.05 + 0.25 * u01(rng), 0.1 + 0.7 * u01(rng)});
+      sensor_from_cyl.translation() = position;
+      const double radius = 0.05 + 0.25 * u01(rng);
+      const double length = 0.1 + 0.7 * u01(rng);
+      cyl.push_back(CylinderPose{sensor_from_cyl.inverse(), radius, length});
     }
     // Metres frame at the decoded resolution's rays (the sensor frame has 2x2 blocks of equal
     // depth when decimating, so the decoded pixel keeps the boundary depth).
@@ -409,11 +417,13 @@ TEST(AllTargets, EarlyOutsAreExactAtTheBounds) {
     const double slope = 0.002 * (u01(rng) - 0.5);
     for (int r = 0; r < h; ++r) {
       for (int c = 0; c < w; ++c) {
-        const Vec3 u(cam.column_ray_x()[c], cam.row_ray_y()[r], 1.0);
+        const Vec3 u(static_cast<double>(cam.column_ray_x()[c]), static_cast<double>(cam.row_ray_y()[r]),
+                     1.0);
         double d = std::nan("");
         if (u01(rng) < 0.5) {
-          d = boundary_depth(cyl[static_cast<std::size_t>(rng() % cyl.size())], p, u,
-                             static_cast<int>(rng() % 5));
+          const auto which = static_cast<std::size_t>(rng() % cyl.size());
+          const auto kind = static_cast<int>(rng() % 5);
+          d = boundary_depth(cyl[which], p, u, kind);
         }
         float f = 0.5F + 3.5F * static_cast<float>(u01(rng));
         if (std::isfinite(d) && d > 0.5 && d < 4.0) {
