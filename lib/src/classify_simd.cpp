@@ -149,9 +149,12 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
   const auto inv_ff = hn::Set(df, a.inv_ff);
   const auto inv_step = hn::Set(df, a.table->inv_step);
   const auto last_sample = hn::Set(df, static_cast<float>(ForceTable::kSamples - 1));
+#if HWY_TARGET == HWY_AVX2 || HWY_TARGET == HWY_AVX3
+  const std::int64_t* HWY_RESTRICT pairs = a.force_pairs;
+#else
   const float* table0 = a.table->value.data();
   const float* table1 = table0 + 1;
-  const std::int64_t* HWY_RESTRICT pairs = a.force_pairs;
+#endif
   const auto i0 = hn::Set(di, 0), i1 = hn::Set(di, 1), i2 = hn::Set(di, 2), i3 = hn::Set(di, 3);
   const auto i255 = hn::Set(di, kNoCylinder);
   const auto lane = hn::Iota(di, 0);
