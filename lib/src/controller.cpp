@@ -120,6 +120,7 @@ Controller::Controller(const RobotModel& model, const ControlConfig& config)
   q_desired_ = JointVec::Zero(n_);
   dq_cyl_ = JointVec::Zero(n_);
   gradient_ = JointVec::Zero(n_);
+  for (auto& a : gate_normals_) a = JointVec::Zero(n_);
   jt_ = Jacobian3::Zero(3, n_);
   j6_ = Jacobian6::Zero(6, n_);
   reset(model.home);
@@ -323,6 +324,37 @@ void Controller::compute_cap(const ProximitySummary& summary, double dt_s, Contr
       prepared = config_.preparatory_gain > 0.0 &&
                  preparatory_step(angle, gradient_, preparatory_mask_, pp, dt_s, out.dq_preparatory);
     }
+  }
+  if (prepared) {
+    // Clearance gate (preparatory.hpp): per cylinder with obstacle points, neither its force
+    // application point (direction: the repulsive force) nor its axis point nearest to the
+    // nearest obstacle point (direction: away from that point) may move towards the obstacle.
+    int m = 0;
+    for (int c = 0; c < nc; ++c) {
+      const auto& cp = summary.cylinders[static_cast<std::size_t>(c)];
+      if (cp.obstacle_points <= 0) continue;
+      const auto& cyl = model_.cylinders[static_cast<std::size_t>(c)];
+      const Iso3 frame = cylinder_frame(model_, frames_, c);
+      const Vec3 axis = frame.linear().col(2);
+      auto add = [&](const Vec3& point, const Vec3& away) {
+        const double n = away.norm();
+        if (!(n > 0.0) || !point.allFinite() || !away.allFinite() || m >= kMaxGateConstraints) return;
+        point_jacobian_translational(model_, frames_, cyl.attached_link, point, jt_);
+        JointVec& a = gate_normals_[static_cast<std::size_t>(m++)];
+        a.noalias() = jt_.transpose() * (away / n);
+        for (int j = 0; j < n_; ++j) {
+          if (!preparatory_mask_[static_cast<std::size_t>(j)]) a[j] = 0.0;
+        }
+      };
+      add(cp.application_point, cp.force);
+      if (std::isfinite(cp.min_distance_m) && cp.min_point.allFinite()) {
+        const double u = std::clamp(axis.dot(cp.min_point - frame.translation()), 0.0, cyl.length_m);
+        const Vec3 c_axis = frame.translation() + u * axis;
+        add(c_axis, c_axis - cp.min_point);
+      }
+    }
+    const GateResult gate = clearance_gate(gate_normals_, m, out.dq_preparatory);
+    if (gate != GateResult::kUnchanged) out.flags |= kFlagPreparatoryGated;
   }
   if (!prepared) {
     out.dq_preparatory.setZero(n_);

@@ -1,6 +1,7 @@
 // Preparatory term (eqs. 4-5). See preparatory.hpp for the geometry and the generalisation.
 #include "proxguard/preparatory.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -81,6 +82,41 @@ bool preparatory_step(const PreparatoryAngle& angle, const JointVec& gradient,
   const double peak = dq.cwiseAbs().maxCoeff();
   if (peak > cap) dq *= (cap > 0.0 ? cap / peak : 0.0);
   return dq.allFinite();
+}
+
+GateResult clearance_gate(const std::array<JointVec, kMaxGateConstraints>& normals, int count,
+                          JointVec& dq) noexcept {
+  const int m = std::clamp(count, 0, kMaxGateConstraints);
+  if (!dq.allFinite()) {
+    dq.setZero();
+    return GateResult::kZeroed;
+  }
+  auto violated = [&](int k, double tol) {
+    const JointVec& a = normals[static_cast<std::size_t>(k)];
+    if (a.size() != dq.size()) return false;
+    const double an = a.norm();
+    return an > 0.0 && a.dot(dq) < -tol * an * dq.norm();
+  };
+  bool any = false;
+  for (int k = 0; k < m; ++k) any |= violated(k, 0.0);
+  if (!any) return GateResult::kUnchanged;
+  constexpr int kSweeps = 8;
+  for (int sweep = 0; sweep < kSweeps; ++sweep) {
+    for (int k = 0; k < m; ++k) {
+      const JointVec& a = normals[static_cast<std::size_t>(k)];
+      if (a.size() != dq.size()) continue;
+      const double a2 = a.squaredNorm();
+      const double d = a.dot(dq);
+      if (a2 > 0.0 && d < 0.0) dq -= (d / a2) * a;  // onto the plane a . dq = 0
+    }
+  }
+  for (int k = 0; k < m; ++k) {
+    if (violated(k, 1e-9) || !dq.allFinite()) {
+      dq.setZero();
+      return GateResult::kZeroed;
+    }
+  }
+  return GateResult::kProjected;
 }
 
 }  // namespace proxguard

@@ -5,7 +5,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <initializer_list>
 #include <numbers>
+#include <random>
 
 namespace proxguard {
 namespace {
@@ -150,6 +152,80 @@ TEST(Preparatory, FullStepAlignsToFirstOrder) {
   }
   a = preparatory_angle(Chain::frame(q1, q2), 0.4, soft, obstacle);
   EXPECT_LT(std::abs(a.theta_rad), 1e-6);  // Newton on theta': quadratic convergence
+}
+
+JointVec jv(std::initializer_list<double> v) {
+  JointVec q(static_cast<Eigen::Index>(v.size()));
+  Eigen::Index i = 0;
+  for (double x : v) q[i++] = x;
+  return q;
+}
+
+TEST(ClearanceGate, LeavesAFeasibleStepAlone) {
+  std::array<JointVec, kMaxGateConstraints> a{};
+  a[0] = jv({1.0, 0.0});
+  JointVec dq = jv({0.5, -2.0});  // a . dq = 0.5 >= 0
+  EXPECT_EQ(clearance_gate(a, 1, dq), GateResult::kUnchanged);
+  EXPECT_EQ(dq, jv({0.5, -2.0}));
+}
+
+TEST(ClearanceGate, OneConstraintIsTheOrthogonalProjectionHandComputed) {
+  std::array<JointVec, kMaxGateConstraints> a{};
+  a[0] = jv({-1.0, 1.0});
+  JointVec dq = jv({1.0, 0.0});  // a . dq = -1, |a|^2 = 2: dq + 0.5 a = (0.5, 0.5)
+  EXPECT_EQ(clearance_gate(a, 1, dq), GateResult::kProjected);
+  EXPECT_NEAR(dq[0], 0.5, 1e-15);
+  EXPECT_NEAR(dq[1], 0.5, 1e-15);
+}
+
+TEST(ClearanceGate, OpposedConstraintsKeepOnlyTheFreeDirection) {
+  std::array<JointVec, kMaxGateConstraints> a{};
+  a[0] = jv({1.0, 0.0, 0.0});
+  a[1] = jv({-1.0, 0.0, 0.0});
+  JointVec dq = jv({-0.3, 0.2, 0.1});  // violates a[0]; after it, x = 0 satisfies both
+  EXPECT_EQ(clearance_gate(a, 2, dq), GateResult::kProjected);
+  EXPECT_NEAR(dq[0], 0.0, 1e-15);
+  EXPECT_NEAR(dq[1], 0.2, 1e-15);
+  EXPECT_NEAR(dq[2], 0.1, 1e-15);
+}
+
+TEST(ClearanceGate, NormalsThatCannotMoveAreSkippedAndCountIsClamped) {
+  std::array<JointVec, kMaxGateConstraints> a{};
+  a[0] = jv({0.0, 0.0});
+  JointVec dq = jv({1.0, 1.0});
+  EXPECT_EQ(clearance_gate(a, 1, dq), GateResult::kUnchanged);
+  EXPECT_EQ(clearance_gate(a, 100, dq), GateResult::kUnchanged);  // others have size 0: skipped
+  EXPECT_EQ(dq, jv({1.0, 1.0}));
+}
+
+// Seeded property test: after the gate every constraint holds (or dq = 0), and the step never
+// grows (each projection onto a plane through the origin is non-expansive).
+TEST(ClearanceGate, ResultIsFeasibleAndNoLargerForRandomCones) {
+  std::mt19937_64 rng(20261213);
+  std::normal_distribution<double> g(0.0, 1.0);
+  int projected = 0, zeroed = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    const int n = 2 + trial % 6;
+    const int m = 1 + trial % kMaxGateConstraints;
+    std::array<JointVec, kMaxGateConstraints> a{};
+    for (int k = 0; k < m; ++k) {
+      a[static_cast<std::size_t>(k)].resize(n);
+      for (int j = 0; j < n; ++j) a[static_cast<std::size_t>(k)][j] = g(rng);
+    }
+    JointVec dq(n);
+    for (int j = 0; j < n; ++j) dq[j] = g(rng);
+    const double before = dq.norm();
+    const GateResult r = clearance_gate(a, m, dq);
+    projected += r == GateResult::kProjected ? 1 : 0;
+    zeroed += r == GateResult::kZeroed ? 1 : 0;
+    EXPECT_LE(dq.norm(), before * (1.0 + 1e-12));
+    for (int k = 0; k < m; ++k) {
+      const auto& ak = a[static_cast<std::size_t>(k)];
+      EXPECT_GE(ak.dot(dq), -1e-9 * ak.norm() * before) << "trial " << trial << " constraint " << k;
+    }
+  }
+  EXPECT_GT(projected, 500);  // the test exercises the projection, not only the fallback
+  EXPECT_LT(zeroed, 2000);
 }
 
 }  // namespace

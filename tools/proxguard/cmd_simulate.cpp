@@ -1,7 +1,10 @@
 // proxguard simulate --config FILE --scenario FILE [--baseline none|repulsive|full] [--seed N]
 //                    [--set KEY=VALUE ...] [--json] [--trace FILE]
 // proxguard simulate --monte-carlo N --seed S [--config FILE] [--scenario BASE] [--fast] [--jobs J]
-//                    [--json]   (J worker threads; the output does not depend on J)
+//                    [--ranges default|wide] [--json]   (J worker threads; the output does not
+//                    depend on J; ranges: monte_carlo.hpp)
+// proxguard simulate --monte-carlo N --seed S --trial K [--baseline B] [--trace FILE] [...]
+//                    only trial K of that study, one baseline (diagnosis; one JSON record)
 // The closed-loop simulator (lib/include/proxguard/simulation.hpp): render -> classify ->
 // control -> PXI trajectory generator, every frame period. Offline, single-threaded.
 // JSON contract (stable; outside checks use it):
@@ -48,10 +51,11 @@ int usage() {
       "usage: proxguard simulate --config FILE --scenario FILE [--baseline none|repulsive|full]\n"
       "                          [--seed N] [--set KEY=VALUE ...] [--json] [--trace FILE.csv] [--fast]\n"
       "  baseline none: no avoidance; repulsive: no preparatory term; full (default): both.\n"
-      "  --trace writes one CSV row per frame (t, mode, clearance, tilt, theta, joints).\n"
+      "  --trace writes one CSV row per frame (t, mode, clearance, tilt, theta, flags, joints).\n"
       "  --fast renders at the decimated resolution (paper camera model only).\n"
       "       proxguard simulate --monte-carlo N --seed S [--config FILE] [--scenario BASE] [--fast]\n"
-      "                          [--jobs J] --json\n"
+      "                          [--jobs J] [--ranges default|wide] --json\n"
+      "       [--trial K [--baseline B] [--trace FILE.csv]]: run only trial K of the study, one baseline\n"
       "  N randomised trials (ranges: lib/include/proxguard/monte_carlo.hpp, docs/evaluation.md), each\n"
       "  run for the baselines none, repulsive and full; defaults config/proxguard.yaml and\n"
       "  config/scenarios/paper-demo.yaml.\n");
@@ -90,9 +94,31 @@ double median(std::vector<double> v) {
   return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
+int write_trace(const std::string& trace_file, const std::vector<SimulationFrame>& trace) {
+  std::ofstream out(trace_file);
+  if (!out) {
+    std::fprintf(stderr, "proxguard simulate: --trace %s: cannot write\n", trace_file.c_str());
+    return 1;
+  }
+  out << "t_s,mode,status,clearance_m,tilt_deg,obstacle_points,theta_deg,theta_valid,flags,limit_scale";
+  if (!trace.empty()) {
+    for (Eigen::Index j = 0; j < trace.front().q.size(); ++j) out << ",q" << (j + 1) << "_rad";
+  }
+  out << "\n";
+  for (const auto& f : trace) {
+    out << f.t_s << ',' << to_string(f.mode) << ',' << to_string(f.status) << ',' << f.clearance_m << ','
+        << f.tilt_deg << ',' << f.obstacle_points << ',' << f.theta_deg << ',' << (f.theta_valid ? 1 : 0)
+        << ',' << f.flags << ',' << f.limit_scale;
+    for (Eigen::Index j = 0; j < f.q.size(); ++j) out << ',' << f.q[j];
+    out << "\n";
+  }
+  return 0;
+}
+
 int run_monte_carlo(long n_trials, std::uint64_t seed, const std::string& config_file,
                     const std::string& scenario_file, const std::vector<Override>& extra, bool fast,
-                    bool json, int jobs) {
+                    bool json, int jobs, const MonteCarloRanges& ranges, long only_trial,
+                    Baseline only_baseline, const std::string& trace_file) {
   const Scenario base = load_scenario(scenario_file);
   std::vector<Override> overrides = base.overrides;
   overrides.insert(overrides.end(), extra.begin(), extra.end());
@@ -110,10 +136,33 @@ int run_monte_carlo(long n_trials, std::uint64_t seed, const std::string& config
   Acc acc[3];
   // Trials are independent: `jobs` worker threads take trial indices from a counter and store
   // results by index, so the output does not depend on the number of jobs.
+  if (only_trial >= 0) {
+    // One trial, one baseline (diagnosis: --trial K [--baseline B] [--trace FILE]).
+    const MonteCarloTrial t = make_monte_carlo_trial(base, robot, seed, static_cast<int>(only_trial), ranges);
+    Config trial_config = config;
+    trial_config.sensor.sim_noise_m = t.noise_m;
+    Simulation sim(trial_config, robot, t.scenario, only_baseline, t.seed, fast);
+    std::vector<SimulationFrame> trace;
+    const SimulationResult r = sim.run(trace_file.empty() ? nullptr : &trace);
+    if (!trace_file.empty() && write_trace(trace_file, trace) != 0) return 1;
+    nlohmann::json rec = result_json(r);
+    rec["trial"] = t.trial;
+    rec["target_link"] = t.target_link;
+    rec["shape"] = to_string(t.shape);
+    rec["size_m"] = t.size_m;
+    rec["target_m"] = vec_json(t.target_m);
+    rec["start_m"] = vec_json(t.start_m);
+    rec["speed_m_per_s"] = t.speed_m_per_s;
+    rec["wait_s"] = t.wait_s;
+    rec["dwell_s"] = t.dwell_s;
+    rec["duration_s"] = t.scenario.duration_s;
+    std::printf("%s\n", rec.dump().c_str());
+    return 0;
+  }
   std::vector<MonteCarloTrial> specs;
   specs.reserve(static_cast<std::size_t>(n_trials));
   for (long i = 0; i < n_trials; ++i)
-    specs.push_back(make_monte_carlo_trial(base, robot, seed, static_cast<int>(i)));
+    specs.push_back(make_monte_carlo_trial(base, robot, seed, static_cast<int>(i), ranges));
   std::vector<std::array<SimulationResult, 3>> results(static_cast<std::size_t>(n_trials));
   std::atomic<long> next{0};
   std::mutex error_mutex;
@@ -232,6 +281,8 @@ int cmd_simulate(int argc, char** argv) {
   bool fast = false;
   std::vector<Override> overrides;
   long monte_carlo = 0;
+  long only_trial = -1;
+  MonteCarloRanges ranges = kMonteCarloRanges;
   int jobs = 1;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -275,6 +326,24 @@ int cmd_simulate(int argc, char** argv) {
                      s.c_str());
         return usage();
       }
+    } else if (a == "--trial" && has_value) {
+      const std::string s = argv[++i];
+      char* end = nullptr;
+      only_trial = std::strtol(s.c_str(), &end, 10);
+      if (s.empty() || end == nullptr || *end != '\0' || only_trial < 0) {
+        std::fprintf(stderr, "proxguard simulate: --trial %s: must be a non-negative integer\n", s.c_str());
+        return usage();
+      }
+    } else if (a == "--ranges" && has_value) {
+      const std::string s = argv[++i];
+      if (s == "default") {
+        ranges = kMonteCarloRanges;
+      } else if (s == "wide") {
+        ranges = kMonteCarloRangesWide;
+      } else {
+        std::fprintf(stderr, "proxguard simulate: --ranges %s: must be default or wide\n", s.c_str());
+        return usage();
+      }
     } else if (a == "--jobs" && has_value) {
       const std::string s = argv[++i];
       char* end = nullptr;
@@ -296,14 +365,19 @@ int cmd_simulate(int argc, char** argv) {
     }
   }
   if (monte_carlo > 0) {
-    if (!trace_file.empty()) {
-      std::fprintf(stderr, "proxguard simulate: --trace is for single runs, not --monte-carlo\n");
+    if (!trace_file.empty() && only_trial < 0) {
+      std::fprintf(stderr, "proxguard simulate: --trace is for single runs (--monte-carlo with --trial K)\n");
+      return usage();
+    }
+    if (only_trial >= monte_carlo) {
+      std::fprintf(stderr, "proxguard simulate: --trial %ld: must be below --monte-carlo %ld\n", only_trial,
+                   monte_carlo);
       return usage();
     }
     try {
       return run_monte_carlo(monte_carlo, seed, config_file.empty() ? "config/proxguard.yaml" : config_file,
                              scenario_file.empty() ? "config/scenarios/paper-demo.yaml" : scenario_file,
-                             overrides, fast, json, jobs);
+                             overrides, fast, json, jobs, ranges, only_trial, baseline, trace_file);
     } catch (const Error& e) {
       std::fprintf(stderr, "proxguard simulate: %s\n", e.what());
       return 1;
@@ -322,24 +396,7 @@ int cmd_simulate(int argc, char** argv) {
     std::fprintf(stderr, "proxguard simulate: %s\n", e.what());
     return 1;
   }
-  if (!trace_file.empty()) {
-    std::ofstream out(trace_file);
-    if (!out) {
-      std::fprintf(stderr, "proxguard simulate: --trace %s: cannot write\n", trace_file.c_str());
-      return 1;
-    }
-    out << "t_s,mode,status,clearance_m,tilt_deg,obstacle_points,theta_deg,theta_valid";
-    if (!trace.empty()) {
-      for (Eigen::Index j = 0; j < trace.front().q.size(); ++j) out << ",q" << (j + 1) << "_rad";
-    }
-    out << "\n";
-    for (const auto& f : trace) {
-      out << f.t_s << ',' << to_string(f.mode) << ',' << to_string(f.status) << ',' << f.clearance_m << ','
-          << f.tilt_deg << ',' << f.obstacle_points << ',' << f.theta_deg << ',' << (f.theta_valid ? 1 : 0);
-      for (Eigen::Index j = 0; j < f.q.size(); ++j) out << ',' << f.q[j];
-      out << "\n";
-    }
-  }
+  if (!trace_file.empty() && write_trace(trace_file, trace) != 0) return 1;
   if (json) {
     nlohmann::json j;
     j["collisions"] = r.collisions;

@@ -88,6 +88,7 @@ enum ControllerFlag : std::uint32_t {
   kFlagConstraintDegraded = 1U << 5,   ///< limits moved the command off the manifold (tilt > eps)
   kFlagPreparatoryInactive = 1U << 6,  ///< in cap mode, no preparatory step (no direction/sensitivity)
   kFlagDlsDamped = 1U << 7,            ///< some repulsive pseudo-inverse was damped (near-singular)
+  kFlagPreparatoryGated = 1U << 8,     ///< the clearance gate changed (or zeroed) dq_p
 };
 
 struct ControllerOutput {
@@ -180,6 +181,7 @@ class Controller {
   LinkFrames frames_;
   JointVec q_target_, q_desired_, q_limited_, q_reproj_, dq_cyl_, gradient_;
   Jacobian3 jt_;
+  std::array<JointVec, kMaxGateConstraints> gate_normals_{};  ///< clearance gate scratch (cap mode)
   Jacobian6 j6_;
 };
 

@@ -57,6 +57,7 @@ struct MonteCarloRanges {
 };
 
 inline constexpr MonteCarloRanges kMonteCarloRanges{};
+inline constexpr MonteCarloRanges kMonteCarloRangesWide{};
 
 /// The randomised parameters of one trial (reported per trial in the JSON).
 struct MonteCarloTrial {

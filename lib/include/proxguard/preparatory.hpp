@@ -29,6 +29,7 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 
 #include "proxguard/types.hpp"
 
@@ -71,5 +72,28 @@ struct PreparatoryParams {
 bool preparatory_step(const PreparatoryAngle& angle, const JointVec& gradient,
                       const std::array<bool, kMaxJoints>& mask, const PreparatoryParams& params, double dt_s,
                       JointVec& dq) noexcept;
+
+/// Outcome of clearance_gate().
+enum class GateResult : std::uint8_t {
+  kUnchanged = 0,  ///< dq already satisfied every constraint
+  kProjected,      ///< dq was projected onto the feasible cone
+  kZeroed,         ///< no feasible projection found in the fixed number of sweeps: dq = 0
+};
+
+/// Upper bound on the constraints of clearance_gate() (two per cylinder).
+inline constexpr int kMaxGateConstraints = 2 * kMaxCylinders;
+
+/// Clearance gate of the preparatory step (our addition; the paper's eq. 8 adds dq_p
+/// unconditionally). Each constraint k is a joint-space normal a_k = J_k^T n_k, with n_k the
+/// unit direction in which a point of a cylinder moves AWAY from its obstacle and J_k that
+/// point's translational Jacobian: a_k . dq >= 0 means dq does not move the point towards the
+/// obstacle (to first order). The preparatory step only turns the VSJ; it must never trade
+/// clearance for alignment, so dq is replaced by a point of the cone {a_k . dq >= 0 for all k}:
+/// cyclic projections onto the violated half-spaces (8 sweeps; exact for one constraint, and
+/// for several it returns a feasible point close to the projection), and dq = 0 if a constraint
+/// is still violated by more than 1e-9 |a_k| |dq| after them (dq = 0 always satisfies the cone).
+/// Normals with |a_k| = 0 (the point cannot move) are skipped. Real-time safe.
+GateResult clearance_gate(const std::array<JointVec, kMaxGateConstraints>& normals, int count,
+                          JointVec& dq) noexcept;
 
 }  // namespace proxguard
