@@ -56,7 +56,7 @@ const char* to_string(ObstacleShape shape) {
 }
 
 MonteCarloTrial make_monte_carlo_trial(const Scenario& base, const RobotModel& robot, std::uint64_t seed,
-                                       int trial, const MonteCarloRanges& ranges) {
+                                       int trial, const MonteCarloRanges& ranges, int redraw) {
   // Candidate targets: capsules of links covered by some cylinder (the base column, link 1 in
   // ss-arm-1, is covered by none: no controller could move it away).
   std::vector<int> candidates;
@@ -77,7 +77,9 @@ MonteCarloTrial make_monte_carlo_trial(const Scenario& base, const RobotModel& r
 
   MonteCarloTrial t;
   t.trial = trial;
-  t.seed = seed + static_cast<std::uint64_t>(trial);
+  t.redraw = std::max(0, redraw);
+  t.seed =
+      seed + static_cast<std::uint64_t>(trial) + static_cast<std::uint64_t>(t.redraw) * 0x9E3779B97F4A7C15ULL;
   SplitMix64 rng(t.seed);
 
   // Initial pose and its true geometry.
@@ -94,12 +96,14 @@ MonteCarloTrial make_monte_carlo_trial(const Scenario& base, const RobotModel& r
     ob.shape = ObstacleShape::kSphere;
     ob.radius_m = rng.uniform(ranges.sphere_radius_min_m, ranges.sphere_radius_max_m);
     t.size_m = ob.radius_m;
+    t.inscribed_m = ob.radius_m;
   } else if (shape == 1) {
     ob.shape = ObstacleShape::kBox;
     for (int a = 0; a < 3; ++a)
       ob.half_extents_m[a] = rng.uniform(ranges.box_half_min_m, ranges.box_half_max_m);
     for (int a = 0; a < 3; ++a) ob.rpy_rad[a] = rng.uniform(-kPi, kPi);
     t.size_m = ob.half_extents_m.maxCoeff();
+    t.inscribed_m = ob.half_extents_m.minCoeff();
   } else {
     ob.shape = ObstacleShape::kCapsule;
     ob.radius_m = rng.uniform(ranges.capsule_radius_min_m, ranges.capsule_radius_max_m);
@@ -110,6 +114,7 @@ MonteCarloTrial make_monte_carlo_trial(const Scenario& base, const RobotModel& r
     const double rxy = std::sqrt(std::max(0.0, 1.0 - z * z));
     ob.axis_m = length * Vec3(rxy * std::cos(phi), rxy * std::sin(phi), z);
     t.size_m = ob.radius_m;
+    t.inscribed_m = ob.radius_m;
   }
   t.shape = ob.shape;
 
@@ -142,6 +147,7 @@ MonteCarloTrial make_monte_carlo_trial(const Scenario& base, const RobotModel& r
   t.noise_m = rng.uniform(ranges.noise_min_m, ranges.noise_max_m);
   const double travel_s = t.start_distance_m / t.speed_m_per_s;
   const double t_arrive = t.wait_s + travel_s;
+  t.arrive_s = t_arrive;
   const double t_leave = t_arrive + std::max(t.dwell_s, 1e-3);  // times strictly increasing
   const double t_back = t_leave + travel_s;
   ob.path = {Waypoint{0.0, t.start_m}, Waypoint{t.wait_s, t.start_m}, Waypoint{t_arrive, t.target_m},
@@ -151,6 +157,45 @@ MonteCarloTrial make_monte_carlo_trial(const Scenario& base, const RobotModel& r
   t.scenario.obstacles = {ob};
   t.scenario.duration_s = t_back + ranges.return_time_s;
   return t;
+}
+
+Avoidability assess_avoidability(const MonteCarloTrial& trial, const RobotModel& robot,
+                                 double none_first_cap_s, double none_first_collision_s) {
+  Avoidability a;
+  a.observable = std::isfinite(none_first_cap_s) && none_first_cap_s < none_first_collision_s;
+  const auto& capsule = robot.capsules.at(static_cast<std::size_t>(trial.target_capsule));
+  a.required_m = capsule.radius_m + trial.inscribed_m;
+  // Jacobian of the target point at the initial pose (the trial's scenario gives it).
+  JointVec q0 = robot.home;
+  for (std::size_t i = 0; i < trial.scenario.initial_joints.size(); ++i)
+    q0[static_cast<Eigen::Index>(i)] = trial.scenario.initial_joints[i];
+  LinkFrames frames;
+  forward_kinematics(robot, q0, frames);
+  Jacobian3 j = Jacobian3::Zero(3, robot.num_joints);
+  point_jacobian_translational(robot, frames, trial.target_link, trial.target_m, j);
+  // max over unit d of sum_j c_j |J_j . d| = max over sign vectors s of |sum_j s_j c_j J_j|
+  // (the support of the zonotope {J diag(c) u : |u|_inf <= 1} is attained at a vertex).
+  auto bound = [&](bool accel) {
+    const int n = robot.num_joints;
+    double best = 0.0;
+    for (std::uint32_t signs = 0; signs < (1U << n); ++signs) {
+      Vec3 v = Vec3::Zero();
+      for (int k = 0; k < n; ++k) {
+        const auto& l = robot.limits[static_cast<std::size_t>(k)];
+        const double c = accel ? l.acceleration_max_rad_s2 : l.velocity_max_rad_s;
+        v += ((signs >> k) & 1U ? c : -c) * j.col(k);
+      }
+      best = std::max(best, v.norm());
+    }
+    return best;
+  };
+  a.escape_speed_m_s = bound(false);
+  a.escape_accel_m_s2 = bound(true);
+  a.warning_s = a.observable ? std::max(0.0, trial.arrive_s - none_first_cap_s) : 0.0;
+  const double v = a.escape_speed_m_s, acc = a.escape_accel_m_s2, t = a.warning_s;
+  if (v > 0.0 && acc > 0.0) a.reach_m = t <= v / acc ? 0.5 * acc * t * t : v * t - v * v / (2.0 * acc);
+  a.escapable = a.reach_m >= a.required_m;
+  return a;
 }
 
 }  // namespace proxguard

@@ -137,6 +137,7 @@ SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
     fr.limit_scale = out.limit_scale;
     fr.clearance_m = std::numeric_limits<double>::infinity();
     if (out.mode == ControllerMode::kCap) {
+      if (result.cap_frames == 0) result.first_cap_s = t;
       ++result.cap_frames;
       if (out.preparatory_valid) alignment_deg.push_back(std::abs(out.theta_rad) * kRadToDeg);
     }
@@ -154,6 +155,7 @@ SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
     }
     result.min_clearance_m = std::min(result.min_clearance_m, fr.clearance_m);
     result.max_tilt_deg = std::max(result.max_tilt_deg, fr.tilt_deg);
+    if (collided && result.collisions == 0) result.first_collision_s = t;
     result.collisions += collided ? 1 : 0;
     if (trace != nullptr) trace->push_back(fr);
   }

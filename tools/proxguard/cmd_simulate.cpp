@@ -138,9 +138,18 @@ int run_monte_carlo(long n_trials, std::uint64_t seed, const std::string& config
   // results by index, so the output does not depend on the number of jobs.
   if (only_trial >= 0) {
     // One trial, one baseline (diagnosis: --trial K [--baseline B] [--trace FILE]).
-    const MonteCarloTrial t = make_monte_carlo_trial(base, robot, seed, static_cast<int>(only_trial), ranges);
+    MonteCarloTrial t;
     Config trial_config = config;
-    trial_config.sensor.sim_noise_m = t.noise_m;
+    Avoidability av;
+    for (int a = 0; a <= ranges.max_redraws; ++a) {  // the same draw the study keeps
+      t = make_monte_carlo_trial(base, robot, seed, static_cast<int>(only_trial), ranges, a);
+      trial_config.sensor.sim_noise_m = t.noise_m;
+      if (!ranges.reject_unavoidable) break;
+      const SimulationResult rn =
+          Simulation(trial_config, robot, t.scenario, Baseline::kNone, t.seed, fast).run();
+      av = assess_avoidability(t, robot, rn.first_cap_s, rn.first_collision_s);
+      if (av.avoidable()) break;
+    }
     Simulation sim(trial_config, robot, t.scenario, only_baseline, t.seed, fast);
     std::vector<SimulationFrame> trace;
     const SimulationResult r = sim.run(trace_file.empty() ? nullptr : &trace);
@@ -156,26 +165,45 @@ int run_monte_carlo(long n_trials, std::uint64_t seed, const std::string& config
     rec["wait_s"] = t.wait_s;
     rec["dwell_s"] = t.dwell_s;
     rec["duration_s"] = t.scenario.duration_s;
+    rec["redraw"] = t.redraw;
     std::printf("%s\n", rec.dump().c_str());
     return 0;
   }
-  std::vector<MonteCarloTrial> specs;
-  specs.reserve(static_cast<std::size_t>(n_trials));
-  for (long i = 0; i < n_trials; ++i)
-    specs.push_back(make_monte_carlo_trial(base, robot, seed, static_cast<int>(i), ranges));
+  // Trial i: draws a = 0, 1, ... until one passes assess_avoidability() (or the first draw,
+  // without reject_unavoidable); `none` runs first, since the criterion needs it.
+  std::vector<MonteCarloTrial> specs(static_cast<std::size_t>(n_trials));
+  std::vector<Avoidability> avoid(static_cast<std::size_t>(n_trials));
+  std::vector<std::array<int, 2>> rejected(static_cast<std::size_t>(n_trials), {0, 0});
   std::vector<std::array<SimulationResult, 3>> results(static_cast<std::size_t>(n_trials));
   std::atomic<long> next{0};
   std::mutex error_mutex;
   std::string error;
   auto worker = [&]() {
     for (long i = next++; i < n_trials; i = next++) {
-      const MonteCarloTrial& t = specs[static_cast<std::size_t>(i)];
-      Config trial_config = config;
-      trial_config.sensor.sim_noise_m = t.noise_m;
+      const auto ui = static_cast<std::size_t>(i);
       try {
-        for (int b = 0; b < 3; ++b) {
-          Simulation sim(trial_config, robot, t.scenario, baselines[b].baseline, t.seed, fast);
-          results[static_cast<std::size_t>(i)][static_cast<std::size_t>(b)] = sim.run();
+        for (int a = 0;; ++a) {
+          if (a > ranges.max_redraws) {
+            throw ConfigError("Monte Carlo: trial " + std::to_string(i) + ": no avoidable draw in " +
+                              std::to_string(ranges.max_redraws + 1) + " draws");
+          }
+          specs[ui] = make_monte_carlo_trial(base, robot, seed, static_cast<int>(i), ranges, a);
+          const MonteCarloTrial& t = specs[ui];
+          Config trial_config = config;
+          trial_config.sensor.sim_noise_m = t.noise_m;
+          Simulation none(trial_config, robot, t.scenario, Baseline::kNone, t.seed, fast);
+          results[ui][0] = none.run();
+          avoid[ui] =
+              assess_avoidability(t, robot, results[ui][0].first_cap_s, results[ui][0].first_collision_s);
+          if (ranges.reject_unavoidable && !avoid[ui].avoidable()) {
+            ++rejected[ui][avoid[ui].observable ? 1 : 0];
+            continue;
+          }
+          for (int b = 1; b < 3; ++b) {
+            Simulation sim(trial_config, robot, t.scenario, baselines[b].baseline, t.seed, fast);
+            results[ui][static_cast<std::size_t>(b)] = sim.run();
+          }
+          break;
         }
       } catch (const Error& e) {
         const std::lock_guard<std::mutex> lock(error_mutex);
@@ -212,6 +240,14 @@ int run_monte_carlo(long n_trials, std::uint64_t seed, const std::string& config
       rec["dwell_s"] = t.dwell_s;
       rec["noise_m"] = t.noise_m;
       rec["duration_s"] = t.scenario.duration_s;
+      rec["redraw"] = t.redraw;
+      const Avoidability& av = avoid[static_cast<std::size_t>(i)];
+      rec["observable"] = av.observable;
+      rec["escapable"] = av.escapable;
+      rec["warning_s"] = av.warning_s;
+      rec["required_m"] = av.required_m;
+      rec["reach_m"] = av.reach_m;
+      rec["escape_speed_m_per_s"] = av.escape_speed_m_s;
       trials.push_back(rec);
     }
   }
@@ -252,12 +288,27 @@ int run_monte_carlo(long n_trials, std::uint64_t seed, const std::string& config
     }
     aggregate[baselines[b].name] = a;
   }
+  nlohmann::json study;
+  int unobservable = 0, unescapable = 0;
+  for (const auto& r : rejected) {
+    unobservable += r[0];
+    unescapable += r[1];
+  }
+  study["ranges"] = ranges.reject_unavoidable ? "default" : "wide";
+  study["seed"] = seed;
+  study["trials"] = n_trials;
+  study["draws"] = n_trials + unobservable + unescapable;
+  study["rejected_unobservable"] = unobservable;
+  study["rejected_unescapable"] = unescapable;
   if (json) {
     nlohmann::json out;
+    out["study"] = study;
     out["trials"] = trials;
     out["aggregate"] = aggregate;
     std::printf("%s\n", out.dump().c_str());
   } else {
+    std::printf("%ld trials (%d draws; rejected: %d unobservable, %d unescapable)\n", n_trials,
+                study["draws"].get<int>(), unobservable, unescapable);
     std::printf("%-10s %8s %10s %14s %12s %12s\n", "baseline", "trials", "coll.rate", "min clear. m",
                 "max tilt", "max return");
     for (const auto& nb : baselines) {

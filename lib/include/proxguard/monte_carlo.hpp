@@ -27,7 +27,33 @@
 //   duration       the retreat's end + 3.0 s (time to return to the initial pose)
 //   sensor noise   sensor.sim.noise_m in [0.0, 0.01] m (extra Gaussian depth noise)
 // Trial i of a study with seed S draws its parameters from SplitMix64(S + i) and uses S + i as
-// the renderer's noise seed: the trials are the same for every baseline.
+// the renderer's noise seed: the trials are the same for every baseline. Redraw a (a >= 1, see
+// below) uses S + i + a * 0x9E3779B97F4A7C15 instead.
+//
+// Unavoidable trials (reject_unavoidable, on in kMonteCarloRanges, off in
+// kMonteCarloRangesWide): a draw is rejected and trial i redrawn (a = 1, 2, ... up to
+// max_redraws) when it fails one of two necessary conditions of avoidance, computed from the
+// `none` run of the draw (assess_avoidability()):
+//   observable  the controller enters cap mode before the first collision of the still arm.
+//               Until its first cap frame every baseline commands the initial pose, sees the
+//               same frames (same noise seed) and so follows the `none` run exactly: if
+//               contact comes first, every baseline collides. (This is where obstacles that
+//               approach through a cylinder's end cap, the blind spot of the sensing volume of
+//               Section 2.3, or stay outside the field of view, end up.)
+//   escapable   the target point can move clear of the obstacle before the obstacle reaches
+//               the target: at the end of the approach the obstacle's reference point sits on
+//               the target, so the point must have moved by at least r_link + r_in (the target
+//               capsule's radius plus the radius of the obstacle's inscribed ball: sphere and
+//               capsule radius, box smallest half extent) within T = t_arrive - t_first_cap.
+//               Upper bound of any controller: the point's speed and acceleration in any
+//               direction are at most v_esc = max_|d|=1 sum_j v_max_j |J_j . d| and a_esc (the
+//               same with a_max_j), J the point's translational Jacobian at the initial pose
+//               (joints moving its link, the robot's own limits, linearised at the initial
+//               pose), so from rest it covers at most a T^2/2 (T <= v/a) or v T - v^2/(2a).
+//               The shoulder housing of SS-Arm I (a sphere at the intersection of the axes of
+//               joints 1-3) has J = 0: no joint can move it, every such trial is rejected.
+// The study reports the rejected draws per reason; `--ranges wide` (kMonteCarloRangesWide)
+// keeps every first draw (the earlier, harder study) so nothing is hidden.
 //
 // Construction-time code (not real-time safe; allocates): this is offline evaluation.
 #pragma once
@@ -54,10 +80,18 @@ struct MonteCarloRanges {
   double dwell_min_s = 0.0, dwell_max_s = 1.5;
   double return_time_s = 3.0;
   double noise_min_m = 0.0, noise_max_m = 0.01;
+  bool reject_unavoidable = true;  ///< redraw draws that fail assess_avoidability()
+  int max_redraws = 50;            ///< then the study fails (ConfigError) rather than loop
 };
 
 inline constexpr MonteCarloRanges kMonteCarloRanges{};
-inline constexpr MonteCarloRanges kMonteCarloRangesWide{};
+/// The same ranges without the rejection: every first draw is kept (harder; includes trials no
+/// controller can avoid).
+inline constexpr MonteCarloRanges kMonteCarloRangesWide = [] {
+  MonteCarloRanges r;
+  r.reject_unavoidable = false;
+  return r;
+}();
 
 /// The randomised parameters of one trial (reported per trial in the JSON).
 struct MonteCarloTrial {
@@ -76,7 +110,10 @@ struct MonteCarloTrial {
   double wait_s = 0.0;
   double dwell_s = 0.0;
   double noise_m = 0.0;
-  Scenario scenario;  ///< the base scenario with this trial's obstacle and duration
+  double arrive_s = 0.0;     ///< time the obstacle reaches the target (end of the approach)
+  double inscribed_m = 0.0;  ///< radius of the obstacle's inscribed ball about its reference point
+  int redraw = 0;            ///< a: 0 = the first draw of trial i
+  Scenario scenario;         ///< the base scenario with this trial's obstacle and duration
 };
 
 /// Draw trial `trial` of the study with seed `seed`. `base` gives the robot, sensor pose,
@@ -84,7 +121,26 @@ struct MonteCarloTrial {
 /// base scenario's robot. Throws ConfigError when the robot has no capsule on a covered link.
 /// Not real-time safe.
 MonteCarloTrial make_monte_carlo_trial(const Scenario& base, const RobotModel& robot, std::uint64_t seed,
-                                       int trial, const MonteCarloRanges& ranges = kMonteCarloRanges);
+                                       int trial, const MonteCarloRanges& ranges = kMonteCarloRanges,
+                                       int redraw = 0);
+
+/// The two necessary conditions of avoidance (see the file comment) of a trial, from its run
+/// without avoidance (`none`: first_cap_s, first_collision_s).
+struct Avoidability {
+  bool observable = false;
+  bool escapable = false;
+  double warning_s = 0.0;          ///< t_arrive - t_first_cap (0 when not observable)
+  double required_m = 0.0;         ///< r_link + r_in
+  double reach_m = 0.0;            ///< the bound on the target point's displacement in warning_s
+  double escape_speed_m_s = 0.0;   ///< v_esc
+  double escape_accel_m_s2 = 0.0;  ///< a_esc
+  [[nodiscard]] bool avoidable() const noexcept { return observable && escapable; }
+};
+
+/// `none_first_cap_s` / `none_first_collision_s`: SimulationResult of the trial's `none` run.
+/// Not real-time safe (setup code).
+Avoidability assess_avoidability(const MonteCarloTrial& trial, const RobotModel& robot,
+                                 double none_first_cap_s, double none_first_collision_s);
 
 /// "sphere", "box", "capsule".
 const char* to_string(ObstacleShape shape);

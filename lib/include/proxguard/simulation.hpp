@@ -23,6 +23,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -46,6 +47,10 @@ struct SimulationResult {
   double vsj_alignment_deg_p50 = 0.0;  ///< NaN when there was no cap frame with a valid V_obs'
   int cap_frames = 0;
   int frames = 0;
+  /// Time of the first frame in cap mode / of the first frame with a collision; +infinity when
+  /// there was none (the Monte Carlo avoidability criterion, monte_carlo.hpp, uses them).
+  double first_cap_s = std::numeric_limits<double>::infinity();
+  double first_collision_s = std::numeric_limits<double>::infinity();
 };
 
 /// Per-frame trace (for tests and plots).
