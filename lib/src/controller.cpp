@@ -445,12 +445,26 @@ ControllerStatus Controller::step(const ProximitySummary& summary, const JointVe
   out.limit_scale = limit(q_target_, dt, q_limited_, limit_flags);
   if (project) {
     // If the wrist cannot follow within its limits (step 3 clamps it), slow the arm down:
-    // retry with the blend factor halved, down to coasting (s = 0).
+    // retry with the blend factor halved, down to coasting (s = 0); in normal mode, last, the
+    // arm joints brake (target = the previous command): coasting keeps the arm's velocity, and
+    // with it the tilt rate the wrist could not follow. (In cap mode the escape is not braked
+    // for the glass; the Monte Carlo study showed that letting the repulsive step through
+    // instead costs the glass several degrees of tilt in the paper demo, so cap mode keeps
+    // the ladder down to coasting.)
     const ConstraintParams cp = constraint_params();
-    constexpr std::array<double, 5> kRetry = {1.0, 0.5, 0.25, 0.1, 0.0};
-    for (std::size_t attempt = 0; attempt < kRetry.size(); ++attempt) {
+    constexpr std::array<double, 6> kRetry = {1.0, 0.5, 0.25, 0.1, 0.0, -1.0};  // -1: brake
+    const std::size_t attempts = mode_ == ControllerMode::kCap ? kRetry.size() - 1 : kRetry.size();
+    for (std::size_t attempt = 0; attempt < attempts; ++attempt) {
       std::uint32_t attempt_flags = 0;
-      if (attempt > 0) out.limit_scale = limit(q_target_, dt, q_limited_, attempt_flags, kRetry[attempt]);
+      if (attempt > 0 && kRetry[attempt] < 0.0) {
+        q_desired_ = q_target_;
+        for (int j = 0; j < n_; ++j) {
+          if (!constraint_mask_[static_cast<std::size_t>(j)]) q_desired_[j] = q_prev_[j];
+        }
+        out.limit_scale = limit(q_desired_, dt, q_limited_, attempt_flags);
+      } else if (attempt > 0) {
+        out.limit_scale = limit(q_target_, dt, q_limited_, attempt_flags, kRetry[attempt]);
+      }
       q_reproj_ = q_limited_;
       ProjectionResult r = project_to_constraint(model_, cp, constraint_mask_, q_reproj_, frames_);
       if (r.status == ProjectionStatus::kSingular && constraint_mask_ != all_joints_) {

@@ -7,6 +7,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
+#include <random>
 
 #include "proxguard/config.hpp"
 #include "proxguard/simulation.hpp"
@@ -119,6 +121,97 @@ TEST(MonteCarlo, ClosedLoopWithoutAvoidanceCollides) {
   const auto r = sim.run();
   EXPECT_GT(r.collisions, 0);
   EXPECT_LT(r.min_clearance_m, 0.0);
+}
+
+TEST(MonteCarlo, WideRangesAreTheSameDrawsWithoutRejection) {
+  Fixture f;
+  EXPECT_TRUE(kMonteCarloRanges.reject_unavoidable);
+  EXPECT_FALSE(kMonteCarloRangesWide.reject_unavoidable);
+  for (int i = 0; i < 20; ++i) {
+    const auto a = make_monte_carlo_trial(f.base, f.robot, 1, i, kMonteCarloRanges);
+    const auto b = make_monte_carlo_trial(f.base, f.robot, 1, i, kMonteCarloRangesWide);
+    EXPECT_EQ(a.start_m, b.start_m);
+    EXPECT_EQ(a.speed_m_per_s, b.speed_m_per_s);
+    const auto c = make_monte_carlo_trial(f.base, f.robot, 1, i, kMonteCarloRanges, 1);  // a redraw
+    EXPECT_EQ(c.redraw, 1);
+    EXPECT_NE(c.start_m, a.start_m);
+  }
+}
+
+// The shoulder housing of SS-Arm I is a sphere at the intersection of the axes of joints 1-3:
+// no joint moves it, so no trial aimed at it is escapable, however long the warning.
+TEST(MonteCarlo, ShoulderHousingIsNeverEscapable) {
+  Fixture f;
+  int seen = 0;
+  for (int i = 0; i < 200; ++i) {
+    const auto t = make_monte_carlo_trial(f.base, f.robot, 5, i, kMonteCarloRangesWide);
+    if (t.target_link != 2) continue;
+    ++seen;
+    const Avoidability a = assess_avoidability(t, f.robot, 0.0, 1e9);
+    EXPECT_TRUE(a.observable);
+    EXPECT_NEAR(a.escape_speed_m_s, 0.0, 1e-12);
+    EXPECT_FALSE(a.escapable);
+  }
+  EXPECT_GT(seen, 5);
+}
+
+TEST(MonteCarlo, ObservableOnlyWhenCapModeComesBeforeContact) {
+  Fixture f;
+  const auto t = make_monte_carlo_trial(f.base, f.robot, 1, 0);
+  EXPECT_TRUE(assess_avoidability(t, f.robot, 1.0, 2.0).observable);
+  EXPECT_FALSE(assess_avoidability(t, f.robot, 2.0, 2.0).observable);
+  EXPECT_FALSE(assess_avoidability(t, f.robot, 3.0, 2.0).observable);
+  const double inf = std::numeric_limits<double>::infinity();
+  EXPECT_FALSE(assess_avoidability(t, f.robot, inf, 2.0).observable);
+  EXPECT_TRUE(assess_avoidability(t, f.robot, 1.0, inf).observable);
+  EXPECT_EQ(assess_avoidability(t, f.robot, inf, 2.0).reach_m, 0.0);
+}
+
+// v_esc against an independent estimate: the largest point speed over random unit directions d
+// of sum_j v_max_j |J_j . d| (a lower bound, close for many directions) and over random joint
+// velocities in the box (|J qd| is never above v_esc). The reach follows the bang-bang formula.
+TEST(MonteCarlo, EscapeSpeedIsTheMaximumPointSpeedInTheVelocityBox) {
+  Fixture f;
+  LinkFrames frames;
+  forward_kinematics(f.robot, f.q0(), frames);
+  std::mt19937_64 rng(99);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int checked = 0;
+  for (int i = 0; i < 40 && checked < 8; ++i) {
+    const auto t = make_monte_carlo_trial(f.base, f.robot, 9, i, kMonteCarloRangesWide);
+    if (t.target_link == 2) continue;
+    ++checked;
+    const double t_cap = t.arrive_s - 0.05;  // short warning: the acceleration phase
+    const Avoidability a = assess_avoidability(t, f.robot, t_cap, 1e9);
+    Jacobian3 j = Jacobian3::Zero(3, f.robot.num_joints);
+    point_jacobian_translational(f.robot, frames, t.target_link, t.target_m, j);
+    double best_dir = 0.0;
+    for (int k = 0; k < 20000; ++k) {
+      const Vec3 d = Vec3(g(rng), g(rng), g(rng)).normalized();
+      double s = 0.0;
+      for (int c = 0; c < f.robot.num_joints; ++c)
+        s += f.robot.limits[static_cast<std::size_t>(c)].velocity_max_rad_s * std::abs(j.col(c).dot(d));
+      best_dir = std::max(best_dir, s);
+    }
+    EXPECT_LE(best_dir, a.escape_speed_m_s * (1.0 + 1e-12));
+    EXPECT_GE(best_dir, 0.98 * a.escape_speed_m_s);
+    for (int k = 0; k < 2000; ++k) {
+      JointVec qd(f.robot.num_joints);
+      for (int c = 0; c < f.robot.num_joints; ++c)
+        qd[c] = u(rng) * f.robot.limits[static_cast<std::size_t>(c)].velocity_max_rad_s;
+      EXPECT_LE((j * qd).norm(), a.escape_speed_m_s * (1.0 + 1e-12));
+    }
+    ASSERT_GT(a.escape_accel_m_s2, 0.0);
+    EXPECT_NEAR(a.warning_s, 0.05, 1e-9);
+    if (0.05 <= a.escape_speed_m_s / a.escape_accel_m_s2) {
+      EXPECT_NEAR(a.reach_m, 0.5 * a.escape_accel_m_s2 * 0.05 * 0.05, 1e-12);
+    }
+    EXPECT_EQ(a.escapable, a.reach_m >= a.required_m);
+    const double r_link = f.robot.capsules[static_cast<std::size_t>(t.target_capsule)].radius_m;
+    EXPECT_NEAR(a.required_m, r_link + t.inscribed_m, 1e-15);
+  }
+  EXPECT_EQ(checked, 8);
 }
 
 TEST(MonteCarlo, ObstacleShapeNames) {

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "proxguard/error.hpp"
 #include "test_support.hpp"
 
@@ -30,12 +32,25 @@ TEST(Simulation, PaperDemoFullAvoidsKeepsTheGlassUprightAndReturns) {
   ASSERT_EQ(trace.size(), 300U);
   // It did enter cap mode while the ball approached and left it at the end.
   EXPECT_EQ(trace.back().mode, ControllerMode::kNormal);
+  // first_cap_s is the time of the first cap frame of the trace; no collision: +infinity.
+  double first_cap = -1.0;
+  for (const auto& fr : trace) {
+    if (fr.mode == ControllerMode::kCap) {
+      first_cap = fr.t_s;
+      break;
+    }
+  }
+  EXPECT_EQ(r.first_cap_s, first_cap);
+  EXPECT_TRUE(std::isinf(r.first_collision_s));
 }
 
 TEST(Simulation, PaperDemoWithoutAvoidanceCollides) {
   const auto r = run(Baseline::kNone);
   EXPECT_GT(r.collisions, 10);
   EXPECT_LT(r.min_clearance_m, 0.0);
+  // The ball is seen (cap mode, gains 0) before it reaches the still arm.
+  EXPECT_LT(r.first_cap_s, r.first_collision_s);
+  EXPECT_TRUE(std::isfinite(r.first_collision_s));
 }
 
 TEST(Simulation, PreparatoryTermAlignsBetterThanRepulsionAlone) {
