@@ -70,20 +70,46 @@ ProjectionResult project_to_constraint(const RobotModel& model, const Constraint
       r.status = ProjectionStatus::kConverged;
       return r;
     }
-    // e = 0 also upside down: beyond 90 deg of tilt this error would lead there; give up.
-    if (it >= params.max_iterations || v_tar.dot(v_cur) <= 0.0) {
+    if (it >= params.max_iterations) {
       r.status = ProjectionStatus::kNotConverged;
       return r;
     }
-    const Vec3 r1 = v_cur.cross(x_t), r2 = v_cur.cross(y_t);
-    for (int k = 0; k < n; ++k) {
-      if (free[static_cast<std::size_t>(k)]) {
-        const Vec3 w = joint_axis(model, frames, k);
-        j(0, k) = r1.dot(w);
-        j(1, k) = r2.dot(w);
-      } else {
-        j(0, k) = 0.0;
-        j(1, k) = 0.0;
+    // e = 0 also upside down, so beyond 90 deg of tilt a Gauss-Newton step on e would lead
+    // there. Below the horizon the step instead rotates V_cur towards V_tar about
+    // n = V_cur x V_tar by the tilt angle: e_rot = tilt n / |n| on the rows b_1, b_2 (a basis
+    // of the plane perpendicular to V_cur; d V_cur / d q_k = w_k x V_cur sees only the
+    // components of w_k in that plane). Defined for every tilt but exactly 180 deg (n = 0).
+    // (Before, the projection gave up beyond 90 deg, and the controller then braked to its
+    // last command every cycle: the arm stayed where it was, glass tilted, until a restart.)
+    const bool below = v_tar.dot(v_cur) <= 0.0;
+    Eigen::Vector2d e_step = e;
+    if (below) {
+      const Vec3 nrm = v_cur.cross(v_tar);
+      if (!(nrm.norm() > 1e-9)) {
+        r.status = ProjectionStatus::kNotConverged;
+        return r;
+      }
+      const Vec3 b1 = v_cur.unitOrthogonal();
+      const Vec3 b2 = v_cur.cross(b1);
+      const Vec3 e_rot = r.tilt_rad * nrm.normalized();
+      // The update below is dq = -J^T y with (J J^T) y = e_step: for these rows, e_step = -e_rot.
+      e_step = Eigen::Vector2d(-b1.dot(e_rot), -b2.dot(e_rot));
+      for (int k = 0; k < n; ++k) {
+        const Vec3 w = free[static_cast<std::size_t>(k)] ? joint_axis(model, frames, k) : Vec3::Zero();
+        j(0, k) = b1.dot(w);
+        j(1, k) = b2.dot(w);
+      }
+    } else {
+      const Vec3 r1 = v_cur.cross(x_t), r2 = v_cur.cross(y_t);
+      for (int k = 0; k < n; ++k) {
+        if (free[static_cast<std::size_t>(k)]) {
+          const Vec3 w = joint_axis(model, frames, k);
+          j(0, k) = r1.dot(w);
+          j(1, k) = r2.dot(w);
+        } else {
+          j(0, k) = 0.0;
+          j(1, k) = 0.0;
+        }
       }
     }
     Eigen::Matrix2d a = j * j.transpose();
@@ -92,7 +118,7 @@ ProjectionResult project_to_constraint(const RobotModel& model, const Constraint
       return r;
     }
     a.diagonal().array() += params.damping * params.damping;
-    const Eigen::Vector2d y = a.ldlt().solve(e);
+    const Eigen::Vector2d y = a.ldlt().solve(e_step);
     dq.noalias() = -(j.transpose() * y);
     cap_step(dq, params.max_step_rad);
     if (!dq.allFinite()) {

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <numbers>
 #include <random>
 
 #include "alloc_counter.hpp"
@@ -147,14 +148,38 @@ TEST(Constraint, FrozenJointsDoNotMove) {
 TEST(Constraint, UpsideDownIsNotProjected) {
   const RobotModel model = ss_arm();
   ConstraintParams params;
-  params.target_axis = -Vec3::UnitZ();  // home is upright, i.e. 180 deg from this target
   JointVec q = model.home;
   LinkFrames frames;
+  forward_kinematics(model, q, frames);
+  params.target_axis = -frames.tool.linear().col(2);  // exactly 180 deg: no rotation axis
   EXPECT_EQ(project_to_constraint(model, params, all_free(), q, frames).status,
             ProjectionStatus::kNotConverged);
   JointVec bad(3);
   bad.setZero();
   EXPECT_EQ(project_to_constraint(model, {}, all_free(), bad, frames).status, ProjectionStatus::kBadInput);
+}
+
+// Beyond 90 deg of tilt the Gauss-Newton error e would lead upside down; the projection rotates
+// the tool back above the horizon first (it returned kNotConverged here before).
+TEST(Constraint, TiltsBeyondNinetyDegreesAreProjected) {
+  const RobotModel model = ss_arm();
+  for (const double tilt_deg : {100.0, 134.0, 170.0}) {
+    for (const double azimuth : {0.0, 1.0, 2.5}) {
+      ConstraintParams params;
+      const double t = tilt_deg * std::numbers::pi / 180.0;
+      // The home glass is upright: a target tilted by `tilt_deg` from the vertical.
+      params.target_axis =
+          Vec3(std::sin(t) * std::cos(azimuth), std::sin(t) * std::sin(azimuth), std::cos(t));
+      params.max_iterations = 30;
+      JointVec q = model.home;
+      LinkFrames frames;
+      ASSERT_NEAR(tilt_angle_rad(params.target_axis, Vec3::UnitZ()), t, 1e-12);
+      const ProjectionResult r = project_to_constraint(model, params, all_free(), q, frames);
+      EXPECT_EQ(r.status, ProjectionStatus::kConverged) << tilt_deg << " deg, azimuth " << azimuth;
+      forward_kinematics(model, q, frames);
+      EXPECT_LT(tilt_angle_rad(params.target_axis, frames.tool.linear().col(2)), 1e-5);
+    }
+  }
 }
 
 TEST(Constraint, ProjectionAllocatesNothing) {

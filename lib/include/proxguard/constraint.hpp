@@ -18,8 +18,11 @@
 // has rank 2 at the solution. Gauss-Newton with the minimum-norm (slightly damped) pseudo-inverse
 //   q <- q - J_e^T (J_e J_e^T + mu^2 I)^-1 e
 // converges quadratically: 2-4 iterations from a few degrees. |e| = sin(tilt) for V_cur . V_tar > 0;
-// e = 0 also holds upside down, so convergence also requires V_cur . V_tar > 0, and a start
-// tilted by 90 deg or more is not projected (kNotConverged): the projection is a local one.
+// e = 0 also holds upside down, so convergence also requires V_cur . V_tar > 0. While the tool
+// is tilted by 90 deg or more, an iteration instead rotates V_cur towards V_tar about
+// V_cur x V_tar by the whole tilt (rows: a basis of the plane perpendicular to V_cur), so any
+// start but exactly upside down (kNotConverged) comes back above the horizon and then
+// converges as above. (Earlier versions returned kNotConverged beyond 90 deg.)
 //
 // All projection functions are real-time safe: they call forward_kinematics and joint_axis
 // (robot.hpp) on caller-provided scratch frames; no allocation, no exceptions.
