@@ -136,8 +136,39 @@ MonteCarloTrial make_monte_carlo_trial(const Scenario& base, const RobotModel& r
   const double el = t.approach_elevation_deg * kDegToRad;
   Vec3 dir = std::cos(el) * (std::cos(az) * e1 + std::sin(az) * e2) + std::sin(el) * axis;
   t.start_distance_m = rng.uniform(ranges.start_distance_min_m, ranges.start_distance_max_m);
-  if (t.target_m.z() + t.start_distance_m * dir.z() < ranges.min_start_height_m) dir.z() = -dir.z();
+  const double d_drawn = t.start_distance_m;
+  double bound = ob.radius_m;  // bounding sphere of the obstacle about its reference point
+  if (ob.shape == ObstacleShape::kBox) bound = ob.half_extents_m.norm();
+  if (ob.shape == ObstacleShape::kCapsule) bound = ob.radius_m + 0.5 * ob.axis_m.norm();
+  auto sensed = [&](const Vec3& p) {
+    for (int c = 0; c < robot.num_cylinders; ++c) {
+      const Iso3 f = cylinder_frame(robot, frames, c);
+      const Vec3 cyl_axis = f.linear().col(2);
+      const double len = ranges.kshp * robot.cylinders[static_cast<std::size_t>(c)].length_m;
+      const double u_ax = std::clamp(cyl_axis.dot(p - f.translation()), 0.0, len);
+      if ((p - (f.translation() + u_ax * cyl_axis)).norm() - bound <= ranges.sensing_range_m) return true;
+    }
+    return false;
+  };
+  // The start distance along a direction: drawn, then (start_outside_sensing) extended.
+  auto place = [&](const Vec3& d) {
+    double dist = d_drawn;
+    for (int k = 0; k < 100 && ranges.start_outside_sensing && sensed(t.target_m + dist * d); ++k)
+      dist += 0.01;
+    return dist;
+  };
+  bool mirrored = false;
+  if (t.target_m.z() + d_drawn * dir.z() < ranges.min_start_height_m) {
+    dir.z() = -dir.z();
+    mirrored = true;
+  }
   dir.normalize();
+  t.start_distance_m = place(dir);
+  if (!mirrored && t.target_m.z() + t.start_distance_m * dir.z() < ranges.min_start_height_m) {
+    dir.z() = -dir.z();  // the extension went below the height: mirrored after all
+    dir.normalize();
+    t.start_distance_m = place(dir);
+  }
   t.start_m = t.target_m + t.start_distance_m * dir;
 
   // Timing.

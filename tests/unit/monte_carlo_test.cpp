@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <random>
 
@@ -130,8 +131,10 @@ TEST(MonteCarlo, WideRangesAreTheSameDrawsWithoutRejection) {
   for (int i = 0; i < 20; ++i) {
     const auto a = make_monte_carlo_trial(f.base, f.robot, 1, i, kMonteCarloRanges);
     const auto b = make_monte_carlo_trial(f.base, f.robot, 1, i, kMonteCarloRangesWide);
-    EXPECT_EQ(a.start_m, b.start_m);
+    EXPECT_EQ(a.target_m, b.target_m);
     EXPECT_EQ(a.speed_m_per_s, b.speed_m_per_s);
+    EXPECT_EQ(a.approach_azimuth_deg, b.approach_azimuth_deg);
+    EXPECT_GE(a.start_distance_m, b.start_distance_m);  // only moved out of the sensing volumes
     const auto c = make_monte_carlo_trial(f.base, f.robot, 1, i, kMonteCarloRanges, 1);  // a redraw
     EXPECT_EQ(c.redraw, 1);
     EXPECT_NE(c.start_m, a.start_m);
@@ -212,6 +215,34 @@ TEST(MonteCarlo, EscapeSpeedIsTheMaximumPointSpeedInTheVelocityBox) {
     EXPECT_NEAR(a.required_m, r_link + t.inscribed_m, 1e-15);
   }
   EXPECT_EQ(checked, 8);
+}
+
+// With start_outside_sensing (default ranges) the obstacle at the start and back there after
+// the retreat is outside every sensing volume of the arm at its initial pose: closed loop
+// without avoidance, the first frame sees no obstacle and the run ends in normal mode.
+TEST(MonteCarlo, StartIsOutsideTheSensingVolumesOfTheInitialPose) {
+  Fixture f;
+  const Config config = load_config(test::source_dir() / "config/proxguard.yaml", f.base.overrides);
+  MonteCarloRanges ranges = kMonteCarloRanges;
+  ranges.sensing_range_m = config.perception.sensing_range_m;
+  ranges.kshp = config.perception.kshp;
+  int extended = 0;
+  for (int i = 0; i < 100 && extended < 3; ++i) {
+    const auto t = make_monte_carlo_trial(f.base, f.robot, 21, i, ranges);
+    const auto w = make_monte_carlo_trial(f.base, f.robot, 21, i, kMonteCarloRangesWide);
+    EXPECT_GE(t.start_distance_m, w.start_distance_m);
+    EXPECT_GE(t.start_m.z(), ranges.min_start_height_m);
+    if (!(t.start_distance_m > w.start_distance_m)) continue;  // closed loop only for moved starts
+    ++extended;
+    Config c = config;
+    c.sensor.sim_noise_m = t.noise_m;
+    std::vector<SimulationFrame> trace;
+    Simulation(c, f.robot, t.scenario, Baseline::kNone, t.seed, true).run(&trace);
+    ASSERT_FALSE(trace.empty());
+    EXPECT_EQ(trace.front().obstacle_points, 0) << "trial " << i;
+    EXPECT_EQ(trace.back().mode, ControllerMode::kNormal) << "trial " << i;
+  }
+  EXPECT_EQ(extended, 3);
 }
 
 TEST(MonteCarlo, ObstacleShapeNames) {

@@ -117,13 +117,16 @@ int write_trace(const std::string& trace_file, const std::vector<SimulationFrame
 
 int run_monte_carlo(long n_trials, std::uint64_t seed, const std::string& config_file,
                     const std::string& scenario_file, const std::vector<Override>& extra, bool fast,
-                    bool json, int jobs, const MonteCarloRanges& ranges, long only_trial,
+                    bool json, int jobs, const MonteCarloRanges& ranges_in, long only_trial,
                     Baseline only_baseline, const std::string& trace_file) {
   const Scenario base = load_scenario(scenario_file);
   std::vector<Override> overrides = base.overrides;
   overrides.insert(overrides.end(), extra.begin(), extra.end());
   const Config config = load_config(config_file, overrides);
   const RobotModel robot = base.robot.empty() ? load_robot(config) : load_robot(base.robot);
+  MonteCarloRanges ranges = ranges_in;
+  ranges.sensing_range_m = config.perception.sensing_range_m;
+  ranges.kshp = config.perception.kshp;
   struct Named {
     Baseline baseline;
     const char* name;

@@ -20,7 +20,15 @@
 //                  point-like capsule, the axis is the base z axis); when the start point would
 //                  lie below z = 0.10 m, the vertical component of u_a is mirrored
 //   start distance the path starts at target + d u_a, d in [0.70, 0.90] m (the tests check
-//                  that the start is more than 0.15 m clear of the arm)
+//                  that the start is more than 0.15 m clear of the arm); with
+//                  start_outside_sensing (default ranges; not the wide ones), d is then
+//                  increased in 1 cm steps (at most 1 m) until the obstacle at the start is
+//                  outside every sensing volume of the arm at its initial pose (surface of its
+//                  bounding sphere farther than SR from each cylinder's axis segment of length
+//                  Kshp l): the retreat then really takes the obstacle away, so "the arm returns
+//                  within 3 s after the obstacle has left" is a fair test. Before, about a
+//                  third of the paths ended inside the sensing volume of the initial pose, and
+//                  an arm that had escaped stayed (correctly) in cap mode to the end of the run.
 //   path           wait at the start for [0.3, 1.0] s, move to the target at speed
 //                  v in [0.15, 0.45] m/s, dwell at the target (the obstacle's reference point
 //                  on the capsule axis) for [0.0, 1.5] s, retreat to the start at the same speed
@@ -81,7 +89,10 @@ struct MonteCarloRanges {
   double return_time_s = 3.0;
   double noise_min_m = 0.0, noise_max_m = 0.01;
   bool reject_unavoidable = true;  ///< redraw draws that fail assess_avoidability()
-  int max_redraws = 50;            ///< then the study fails (ConfigError) rather than loop
+  bool start_outside_sensing = true;
+  double sensing_range_m = 0.45;  ///< SR and Kshp for start_outside_sensing: the study sets them
+  double kshp = 1.2;              ///< from perception.sensing_range_m and perception.kshp
+  int max_redraws = 50;           ///< then the study fails (ConfigError) rather than loop
 };
 
 inline constexpr MonteCarloRanges kMonteCarloRanges{};
@@ -90,6 +101,7 @@ inline constexpr MonteCarloRanges kMonteCarloRanges{};
 inline constexpr MonteCarloRanges kMonteCarloRangesWide = [] {
   MonteCarloRanges r;
   r.reject_unavoidable = false;
+  r.start_outside_sensing = false;
   return r;
 }();
 
