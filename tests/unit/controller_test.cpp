@@ -303,5 +303,43 @@ TEST(Controller, StepAllocatesNothing) {
   EXPECT_EQ(count, 0);
 }
 
+// Clearance gate (preparatory.hpp): over seeded random obstacles around the arm, the preparatory
+// step never moves a cylinder's force application point towards its obstacle (to first order:
+// J dq_p . f >= 0), and the gate is active for some of them (without it, eq. 5 turns the VSJ
+// towards the obstacle and moves the distal cylinder into the obstacle's path).
+TEST(Controller, PreparatoryStepNeverMovesACylinderTowardsItsObstacle) {
+  const RobotModel m = ss_arm();
+  ControlConfig cfg;
+  cfg.task_constraint = false;
+  std::mt19937_64 rng(424242);
+  std::uniform_real_distribution<double> u(-0.6, 0.6);
+  int gated = 0, checked = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    Controller ctrl(m, cfg);
+    ctrl.reset(m.home);
+    const int c = trial % m.num_cylinders;
+    const Vec3 obstacle = Vec3(0.3, 0.0, 0.6) + Vec3(u(rng), u(rng), u(rng));
+    ControllerOutput out;
+    for (int k = 0; k < cfg.cap_enter_frames; ++k)
+      ctrl.step(obstacle_summary(m, ctrl.last_command(), c, obstacle, 0.01), m.home, kDt, out);
+    if (out.mode != ControllerMode::kCap || out.dq_preparatory.isZero(0.0)) continue;
+    // The summary of the last step was built at the command before it.
+    LinkFrames f;
+    const JointVec q_before = ctrl.last_command() - out.v_command * kDt;
+    const ProximitySummary sum = obstacle_summary(m, q_before, c, obstacle, 0.01);
+    forward_kinematics(m, q_before, f);
+    const auto& cp = sum.cylinders[static_cast<std::size_t>(c)];
+    Jacobian3 j = Jacobian3::Zero(3, m.num_joints);
+    point_jacobian_translational(m, f, m.cylinders[static_cast<std::size_t>(c)].attached_link,
+                                 cp.application_point, j);
+    const double along = (j * out.dq_preparatory).dot(cp.force.normalized());
+    EXPECT_GE(along, -1e-9 * out.dq_preparatory.norm()) << "trial " << trial;
+    ++checked;
+    gated += (out.flags & kFlagPreparatoryGated) != 0 ? 1 : 0;
+  }
+  EXPECT_GT(checked, 50);
+  EXPECT_GT(gated, 5);
+}
+
 }  // namespace
 }  // namespace proxguard
