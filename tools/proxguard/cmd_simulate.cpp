@@ -12,8 +12,13 @@
 //    "cap_frames","frames"}  (vsj_alignment_deg_p50 is null when no cap frame had a V_obs').
 // Monte Carlo (monte_carlo.hpp: the randomised ranges): N trials drawn from seed S, each run for
 // the baselines none, repulsive and full on the identical trial; prints
-//   {"trials":[{single-run keys + "trial","seed","baseline", randomised parameters}, ...],
+//   {"study":{"ranges","seed","trials","draws","rejected_unobservable","rejected_unescapable"},
+//    "trials":[{single-run keys + "trial","seed","baseline", randomised parameters, "redraw",
+//               "observable","escapable","warning_s","required_m","reach_m",
+//               "escape_speed_m_per_s"}, ...],
 //    "aggregate":{"none":{...},"repulsive":{...},"full":{...}}}
+// (default ranges: draws failing assess_avoidability() are redrawn, monte_carlo.hpp; the
+// aggregate covers the kept trials; --ranges wide keeps every first draw).
 // Aggregate per baseline: collisions = total collision frames over the trials; min_clearance_m
 // = worst (smallest); max_tilt_deg = worst (largest); return_error_deg = largest;
 // vsj_alignment_deg_p50 = median of the trials' medians (null when no trial had one);
