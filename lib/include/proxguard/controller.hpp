@@ -7,7 +7,9 @@
 //    therefore returns to its initial pose when the obstacle has left.
 //  * cap (collision avoidance & preparation) — dq = dq_r + dq_p and q = q_c + dq (eq. 8), with
 //    dq_r the sum over cylinders of the repulsive term (eqs. 2-3, repulsive.hpp) and dq_p the
-//    preparatory term (eqs. 4-5, preparatory.hpp).
+//    preparatory term (eqs. 4-5, preparatory.hpp), passed through the clearance gate
+//    (clearance_gate(), our addition): dq_p never moves a cylinder's force application point,
+//    or its axis point nearest to the nearest obstacle point, towards that obstacle.
 //  * hold — stay at the measured pose latched when hold was requested (set_hold(true)); the
 //    runtime commands it on faults. No projection.
 // Hysteresis: normal -> cap after cap_enter_frames consecutive frames with an obstacle (any
@@ -39,7 +41,9 @@
 // in [0, 1] (direction kept; in cap mode the wrist joints coast here, since (2) sets them);
 // (2) the result is projected onto the constraint with the wrist joints; (3) each joint of the
 // projected pose is clamped into its box (only the wrist moved in (2); a residual tilt left by
-// the clamp is corrected in the next cycles and flagged kFlagConstraintDegraded).
+// the clamp is corrected in the next cycles and flagged kFlagConstraintDegraded). If (3) had to
+// clamp, (1)-(3) are retried with the blend factor 0.5, 0.25, 0.1, 0 (coasting) and, in normal
+// mode only, last with the arm joints braking (target = q_c).
 //
 // Construction validates the model and config (throws ConfigError); step(), reset(),
 // set_params(), set_hold(), set_nominal() are real-time safe (no allocation, no exceptions).
