@@ -120,6 +120,7 @@ Controller::Controller(const RobotModel& model, const ControlConfig& config)
   q_desired_ = JointVec::Zero(n_);
   dq_cyl_ = JointVec::Zero(n_);
   gradient_ = JointVec::Zero(n_);
+  for (auto& a : gate_normals_) a = JointVec::Zero(n_);
   jt_ = Jacobian3::Zero(3, n_);
   j6_ = Jacobian6::Zero(6, n_);
   reset(model.home);
@@ -324,6 +325,37 @@ void Controller::compute_cap(const ProximitySummary& summary, double dt_s, Contr
                  preparatory_step(angle, gradient_, preparatory_mask_, pp, dt_s, out.dq_preparatory);
     }
   }
+  if (prepared) {
+    // Clearance gate (preparatory.hpp): per cylinder with obstacle points, neither its force
+    // application point (direction: the repulsive force) nor its axis point nearest to the
+    // nearest obstacle point (direction: away from that point) may move towards the obstacle.
+    int m = 0;
+    for (int c = 0; c < nc; ++c) {
+      const auto& cp = summary.cylinders[static_cast<std::size_t>(c)];
+      if (cp.obstacle_points <= 0) continue;
+      const auto& cyl = model_.cylinders[static_cast<std::size_t>(c)];
+      const Iso3 frame = cylinder_frame(model_, frames_, c);
+      const Vec3 axis = frame.linear().col(2);
+      auto add = [&](const Vec3& point, const Vec3& away) {
+        const double n = away.norm();
+        if (!(n > 0.0) || !point.allFinite() || !away.allFinite() || m >= kMaxGateConstraints) return;
+        point_jacobian_translational(model_, frames_, cyl.attached_link, point, jt_);
+        JointVec& a = gate_normals_[static_cast<std::size_t>(m++)];
+        a.noalias() = jt_.transpose() * (away / n);
+        for (int j = 0; j < n_; ++j) {
+          if (!preparatory_mask_[static_cast<std::size_t>(j)]) a[j] = 0.0;
+        }
+      };
+      add(cp.application_point, cp.force);
+      if (std::isfinite(cp.min_distance_m) && cp.min_point.allFinite()) {
+        const double u = std::clamp(axis.dot(cp.min_point - frame.translation()), 0.0, cyl.length_m);
+        const Vec3 c_axis = frame.translation() + u * axis;
+        add(c_axis, c_axis - cp.min_point);
+      }
+    }
+    const GateResult gate = clearance_gate(gate_normals_, m, out.dq_preparatory);
+    if (gate != GateResult::kUnchanged) out.flags |= kFlagPreparatoryGated;
+  }
   if (!prepared) {
     out.dq_preparatory.setZero(n_);
     if (config_.preparatory_gain > 0.0) out.flags |= kFlagPreparatoryInactive;
@@ -413,12 +445,26 @@ ControllerStatus Controller::step(const ProximitySummary& summary, const JointVe
   out.limit_scale = limit(q_target_, dt, q_limited_, limit_flags);
   if (project) {
     // If the wrist cannot follow within its limits (step 3 clamps it), slow the arm down:
-    // retry with the blend factor halved, down to coasting (s = 0).
+    // retry with the blend factor halved, down to coasting (s = 0); in normal mode, last, the
+    // arm joints brake (target = the previous command): coasting keeps the arm's velocity, and
+    // with it the tilt rate the wrist could not follow. (In cap mode the escape is not braked
+    // for the glass; the Monte Carlo study showed that letting the repulsive step through
+    // instead costs the glass several degrees of tilt in the paper demo, so cap mode keeps
+    // the ladder down to coasting.)
     const ConstraintParams cp = constraint_params();
-    constexpr std::array<double, 5> kRetry = {1.0, 0.5, 0.25, 0.1, 0.0};
-    for (std::size_t attempt = 0; attempt < kRetry.size(); ++attempt) {
+    constexpr std::array<double, 6> kRetry = {1.0, 0.5, 0.25, 0.1, 0.0, -1.0};  // -1: brake
+    const std::size_t attempts = mode_ == ControllerMode::kCap ? kRetry.size() - 1 : kRetry.size();
+    for (std::size_t attempt = 0; attempt < attempts; ++attempt) {
       std::uint32_t attempt_flags = 0;
-      if (attempt > 0) out.limit_scale = limit(q_target_, dt, q_limited_, attempt_flags, kRetry[attempt]);
+      if (attempt > 0 && kRetry[attempt] < 0.0) {
+        q_desired_ = q_target_;
+        for (int j = 0; j < n_; ++j) {
+          if (!constraint_mask_[static_cast<std::size_t>(j)]) q_desired_[j] = q_prev_[j];
+        }
+        out.limit_scale = limit(q_desired_, dt, q_limited_, attempt_flags);
+      } else if (attempt > 0) {
+        out.limit_scale = limit(q_target_, dt, q_limited_, attempt_flags, kRetry[attempt]);
+      }
       q_reproj_ = q_limited_;
       ProjectionResult r = project_to_constraint(model_, cp, constraint_mask_, q_reproj_, frames_);
       if (r.status == ProjectionStatus::kSingular && constraint_mask_ != all_joints_) {

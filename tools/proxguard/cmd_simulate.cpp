@@ -1,7 +1,10 @@
 // proxguard simulate --config FILE --scenario FILE [--baseline none|repulsive|full] [--seed N]
 //                    [--set KEY=VALUE ...] [--json] [--trace FILE]
 // proxguard simulate --monte-carlo N --seed S [--config FILE] [--scenario BASE] [--fast] [--jobs J]
-//                    [--json]   (J worker threads; the output does not depend on J)
+//                    [--ranges default|wide] [--json]   (J worker threads; the output does not
+//                    depend on J; ranges: monte_carlo.hpp)
+// proxguard simulate --monte-carlo N --seed S --trial K [--baseline B] [--trace FILE] [...]
+//                    only trial K of that study, one baseline (diagnosis; one JSON record)
 // The closed-loop simulator (lib/include/proxguard/simulation.hpp): render -> classify ->
 // control -> PXI trajectory generator, every frame period. Offline, single-threaded.
 // JSON contract (stable; outside checks use it):
@@ -9,8 +12,13 @@
 //    "cap_frames","frames"}  (vsj_alignment_deg_p50 is null when no cap frame had a V_obs').
 // Monte Carlo (monte_carlo.hpp: the randomised ranges): N trials drawn from seed S, each run for
 // the baselines none, repulsive and full on the identical trial; prints
-//   {"trials":[{single-run keys + "trial","seed","baseline", randomised parameters}, ...],
+//   {"study":{"ranges","seed","trials","draws","rejected_unobservable","rejected_unescapable"},
+//    "trials":[{single-run keys + "trial","seed","baseline", randomised parameters, "redraw",
+//               "observable","escapable","warning_s","required_m","reach_m",
+//               "escape_speed_m_per_s"}, ...],
 //    "aggregate":{"none":{...},"repulsive":{...},"full":{...}}}
+// (default ranges: draws failing assess_avoidability() are redrawn, monte_carlo.hpp; the
+// aggregate covers the kept trials; --ranges wide keeps every first draw).
 // Aggregate per baseline: collisions = total collision frames over the trials; min_clearance_m
 // = worst (smallest); max_tilt_deg = worst (largest); return_error_deg = largest;
 // vsj_alignment_deg_p50 = median of the trials' medians (null when no trial had one);
@@ -48,10 +56,11 @@ int usage() {
       "usage: proxguard simulate --config FILE --scenario FILE [--baseline none|repulsive|full]\n"
       "                          [--seed N] [--set KEY=VALUE ...] [--json] [--trace FILE.csv] [--fast]\n"
       "  baseline none: no avoidance; repulsive: no preparatory term; full (default): both.\n"
-      "  --trace writes one CSV row per frame (t, mode, clearance, tilt, theta, joints).\n"
+      "  --trace writes one CSV row per frame (t, mode, clearance, tilt, theta, flags, joints).\n"
       "  --fast renders at the decimated resolution (paper camera model only).\n"
       "       proxguard simulate --monte-carlo N --seed S [--config FILE] [--scenario BASE] [--fast]\n"
-      "                          [--jobs J] --json\n"
+      "                          [--jobs J] [--ranges default|wide] --json\n"
+      "       [--trial K [--baseline B] [--trace FILE.csv]]: run only trial K of the study, one baseline\n"
       "  N randomised trials (ranges: lib/include/proxguard/monte_carlo.hpp, docs/evaluation.md), each\n"
       "  run for the baselines none, repulsive and full; defaults config/proxguard.yaml and\n"
       "  config/scenarios/paper-demo.yaml.\n");
@@ -90,14 +99,39 @@ double median(std::vector<double> v) {
   return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
+int write_trace(const std::string& trace_file, const std::vector<SimulationFrame>& trace) {
+  std::ofstream out(trace_file);
+  if (!out) {
+    std::fprintf(stderr, "proxguard simulate: --trace %s: cannot write\n", trace_file.c_str());
+    return 1;
+  }
+  out << "t_s,mode,status,clearance_m,tilt_deg,obstacle_points,theta_deg,theta_valid,flags,limit_scale";
+  if (!trace.empty()) {
+    for (Eigen::Index j = 0; j < trace.front().q.size(); ++j) out << ",q" << (j + 1) << "_rad";
+  }
+  out << "\n";
+  for (const auto& f : trace) {
+    out << f.t_s << ',' << to_string(f.mode) << ',' << to_string(f.status) << ',' << f.clearance_m << ','
+        << f.tilt_deg << ',' << f.obstacle_points << ',' << f.theta_deg << ',' << (f.theta_valid ? 1 : 0)
+        << ',' << f.flags << ',' << f.limit_scale;
+    for (Eigen::Index j = 0; j < f.q.size(); ++j) out << ',' << f.q[j];
+    out << "\n";
+  }
+  return 0;
+}
+
 int run_monte_carlo(long n_trials, std::uint64_t seed, const std::string& config_file,
                     const std::string& scenario_file, const std::vector<Override>& extra, bool fast,
-                    bool json, int jobs) {
+                    bool json, int jobs, const MonteCarloRanges& ranges_in, long only_trial,
+                    Baseline only_baseline, const std::string& trace_file) {
   const Scenario base = load_scenario(scenario_file);
   std::vector<Override> overrides = base.overrides;
   overrides.insert(overrides.end(), extra.begin(), extra.end());
   const Config config = load_config(config_file, overrides);
   const RobotModel robot = base.robot.empty() ? load_robot(config) : load_robot(base.robot);
+  MonteCarloRanges ranges = ranges_in;
+  ranges.sensing_range_m = config.perception.sensing_range_m;
+  ranges.kshp = config.perception.kshp;
   struct Named {
     Baseline baseline;
     const char* name;
@@ -110,23 +144,74 @@ int run_monte_carlo(long n_trials, std::uint64_t seed, const std::string& config
   Acc acc[3];
   // Trials are independent: `jobs` worker threads take trial indices from a counter and store
   // results by index, so the output does not depend on the number of jobs.
-  std::vector<MonteCarloTrial> specs;
-  specs.reserve(static_cast<std::size_t>(n_trials));
-  for (long i = 0; i < n_trials; ++i)
-    specs.push_back(make_monte_carlo_trial(base, robot, seed, static_cast<int>(i)));
+  if (only_trial >= 0) {
+    // One trial, one baseline (diagnosis: --trial K [--baseline B] [--trace FILE]).
+    MonteCarloTrial t;
+    Config trial_config = config;
+    Avoidability av;
+    for (int a = 0; a <= ranges.max_redraws; ++a) {  // the same draw the study keeps
+      t = make_monte_carlo_trial(base, robot, seed, static_cast<int>(only_trial), ranges, a);
+      trial_config.sensor.sim_noise_m = t.noise_m;
+      if (!ranges.reject_unavoidable) break;
+      const SimulationResult rn =
+          Simulation(trial_config, robot, t.scenario, Baseline::kNone, t.seed, fast).run();
+      av = assess_avoidability(t, robot, rn.first_cap_s, rn.first_collision_s);
+      if (av.avoidable()) break;
+    }
+    Simulation sim(trial_config, robot, t.scenario, only_baseline, t.seed, fast);
+    std::vector<SimulationFrame> trace;
+    const SimulationResult r = sim.run(trace_file.empty() ? nullptr : &trace);
+    if (!trace_file.empty() && write_trace(trace_file, trace) != 0) return 1;
+    nlohmann::json rec = result_json(r);
+    rec["trial"] = t.trial;
+    rec["target_link"] = t.target_link;
+    rec["shape"] = to_string(t.shape);
+    rec["size_m"] = t.size_m;
+    rec["target_m"] = vec_json(t.target_m);
+    rec["start_m"] = vec_json(t.start_m);
+    rec["speed_m_per_s"] = t.speed_m_per_s;
+    rec["wait_s"] = t.wait_s;
+    rec["dwell_s"] = t.dwell_s;
+    rec["duration_s"] = t.scenario.duration_s;
+    rec["redraw"] = t.redraw;
+    std::printf("%s\n", rec.dump().c_str());
+    return 0;
+  }
+  // Trial i: draws a = 0, 1, ... until one passes assess_avoidability() (or the first draw,
+  // without reject_unavoidable); `none` runs first, since the criterion needs it.
+  std::vector<MonteCarloTrial> specs(static_cast<std::size_t>(n_trials));
+  std::vector<Avoidability> avoid(static_cast<std::size_t>(n_trials));
+  std::vector<std::array<int, 2>> rejected(static_cast<std::size_t>(n_trials), {0, 0});
   std::vector<std::array<SimulationResult, 3>> results(static_cast<std::size_t>(n_trials));
   std::atomic<long> next{0};
   std::mutex error_mutex;
   std::string error;
   auto worker = [&]() {
     for (long i = next++; i < n_trials; i = next++) {
-      const MonteCarloTrial& t = specs[static_cast<std::size_t>(i)];
-      Config trial_config = config;
-      trial_config.sensor.sim_noise_m = t.noise_m;
+      const auto ui = static_cast<std::size_t>(i);
       try {
-        for (int b = 0; b < 3; ++b) {
-          Simulation sim(trial_config, robot, t.scenario, baselines[b].baseline, t.seed, fast);
-          results[static_cast<std::size_t>(i)][static_cast<std::size_t>(b)] = sim.run();
+        for (int a = 0;; ++a) {
+          if (a > ranges.max_redraws) {
+            throw ConfigError("Monte Carlo: trial " + std::to_string(i) + ": no avoidable draw in " +
+                              std::to_string(ranges.max_redraws + 1) + " draws");
+          }
+          specs[ui] = make_monte_carlo_trial(base, robot, seed, static_cast<int>(i), ranges, a);
+          const MonteCarloTrial& t = specs[ui];
+          Config trial_config = config;
+          trial_config.sensor.sim_noise_m = t.noise_m;
+          Simulation none(trial_config, robot, t.scenario, Baseline::kNone, t.seed, fast);
+          results[ui][0] = none.run();
+          avoid[ui] =
+              assess_avoidability(t, robot, results[ui][0].first_cap_s, results[ui][0].first_collision_s);
+          if (ranges.reject_unavoidable && !avoid[ui].avoidable()) {
+            ++rejected[ui][avoid[ui].observable ? 1 : 0];
+            continue;
+          }
+          for (int b = 1; b < 3; ++b) {
+            Simulation sim(trial_config, robot, t.scenario, baselines[b].baseline, t.seed, fast);
+            results[ui][static_cast<std::size_t>(b)] = sim.run();
+          }
+          break;
         }
       } catch (const Error& e) {
         const std::lock_guard<std::mutex> lock(error_mutex);
@@ -163,6 +248,14 @@ int run_monte_carlo(long n_trials, std::uint64_t seed, const std::string& config
       rec["dwell_s"] = t.dwell_s;
       rec["noise_m"] = t.noise_m;
       rec["duration_s"] = t.scenario.duration_s;
+      rec["redraw"] = t.redraw;
+      const Avoidability& av = avoid[static_cast<std::size_t>(i)];
+      rec["observable"] = av.observable;
+      rec["escapable"] = av.escapable;
+      rec["warning_s"] = av.warning_s;
+      rec["required_m"] = av.required_m;
+      rec["reach_m"] = av.reach_m;
+      rec["escape_speed_m_per_s"] = av.escape_speed_m_s;
       trials.push_back(rec);
     }
   }
@@ -203,12 +296,27 @@ int run_monte_carlo(long n_trials, std::uint64_t seed, const std::string& config
     }
     aggregate[baselines[b].name] = a;
   }
+  nlohmann::json study;
+  int unobservable = 0, unescapable = 0;
+  for (const auto& r : rejected) {
+    unobservable += r[0];
+    unescapable += r[1];
+  }
+  study["ranges"] = ranges.reject_unavoidable ? "default" : "wide";
+  study["seed"] = seed;
+  study["trials"] = n_trials;
+  study["draws"] = n_trials + unobservable + unescapable;
+  study["rejected_unobservable"] = unobservable;
+  study["rejected_unescapable"] = unescapable;
   if (json) {
     nlohmann::json out;
+    out["study"] = study;
     out["trials"] = trials;
     out["aggregate"] = aggregate;
     std::printf("%s\n", out.dump().c_str());
   } else {
+    std::printf("%ld trials (%d draws; rejected: %d unobservable, %d unescapable)\n", n_trials,
+                study["draws"].get<int>(), unobservable, unescapable);
     std::printf("%-10s %8s %10s %14s %12s %12s\n", "baseline", "trials", "coll.rate", "min clear. m",
                 "max tilt", "max return");
     for (const auto& nb : baselines) {
@@ -232,6 +340,8 @@ int cmd_simulate(int argc, char** argv) {
   bool fast = false;
   std::vector<Override> overrides;
   long monte_carlo = 0;
+  long only_trial = -1;
+  MonteCarloRanges ranges = kMonteCarloRanges;
   int jobs = 1;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -275,6 +385,24 @@ int cmd_simulate(int argc, char** argv) {
                      s.c_str());
         return usage();
       }
+    } else if (a == "--trial" && has_value) {
+      const std::string s = argv[++i];
+      char* end = nullptr;
+      only_trial = std::strtol(s.c_str(), &end, 10);
+      if (s.empty() || end == nullptr || *end != '\0' || only_trial < 0) {
+        std::fprintf(stderr, "proxguard simulate: --trial %s: must be a non-negative integer\n", s.c_str());
+        return usage();
+      }
+    } else if (a == "--ranges" && has_value) {
+      const std::string s = argv[++i];
+      if (s == "default") {
+        ranges = kMonteCarloRanges;
+      } else if (s == "wide") {
+        ranges = kMonteCarloRangesWide;
+      } else {
+        std::fprintf(stderr, "proxguard simulate: --ranges %s: must be default or wide\n", s.c_str());
+        return usage();
+      }
     } else if (a == "--jobs" && has_value) {
       const std::string s = argv[++i];
       char* end = nullptr;
@@ -296,14 +424,19 @@ int cmd_simulate(int argc, char** argv) {
     }
   }
   if (monte_carlo > 0) {
-    if (!trace_file.empty()) {
-      std::fprintf(stderr, "proxguard simulate: --trace is for single runs, not --monte-carlo\n");
+    if (!trace_file.empty() && only_trial < 0) {
+      std::fprintf(stderr, "proxguard simulate: --trace is for single runs (--monte-carlo with --trial K)\n");
+      return usage();
+    }
+    if (only_trial >= monte_carlo) {
+      std::fprintf(stderr, "proxguard simulate: --trial %ld: must be below --monte-carlo %ld\n", only_trial,
+                   monte_carlo);
       return usage();
     }
     try {
       return run_monte_carlo(monte_carlo, seed, config_file.empty() ? "config/proxguard.yaml" : config_file,
                              scenario_file.empty() ? "config/scenarios/paper-demo.yaml" : scenario_file,
-                             overrides, fast, json, jobs);
+                             overrides, fast, json, jobs, ranges, only_trial, baseline, trace_file);
     } catch (const Error& e) {
       std::fprintf(stderr, "proxguard simulate: %s\n", e.what());
       return 1;
@@ -322,24 +455,7 @@ int cmd_simulate(int argc, char** argv) {
     std::fprintf(stderr, "proxguard simulate: %s\n", e.what());
     return 1;
   }
-  if (!trace_file.empty()) {
-    std::ofstream out(trace_file);
-    if (!out) {
-      std::fprintf(stderr, "proxguard simulate: --trace %s: cannot write\n", trace_file.c_str());
-      return 1;
-    }
-    out << "t_s,mode,status,clearance_m,tilt_deg,obstacle_points,theta_deg,theta_valid";
-    if (!trace.empty()) {
-      for (Eigen::Index j = 0; j < trace.front().q.size(); ++j) out << ",q" << (j + 1) << "_rad";
-    }
-    out << "\n";
-    for (const auto& f : trace) {
-      out << f.t_s << ',' << to_string(f.mode) << ',' << to_string(f.status) << ',' << f.clearance_m << ','
-          << f.tilt_deg << ',' << f.obstacle_points << ',' << f.theta_deg << ',' << (f.theta_valid ? 1 : 0);
-      for (Eigen::Index j = 0; j < f.q.size(); ++j) out << ',' << f.q[j];
-      out << "\n";
-    }
-  }
+  if (!trace_file.empty() && write_trace(trace_file, trace) != 0) return 1;
   if (json) {
     nlohmann::json j;
     j["collisions"] = r.collisions;
