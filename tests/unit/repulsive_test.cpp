@@ -62,7 +62,8 @@ TEST(Repulsive, DisplacementIsGainTimesForceClampedPerCycle) {
   EXPECT_EQ(dx.z(), 0.0);
   const Vec3 small = repulsive_displacement(Vec3(0.0, 0.0, -0.5), 0.02, 0.02);  // 0.01 m, not clamped
   EXPECT_NEAR(small.z(), -0.01, 1e-15);
-  EXPECT_EQ(repulsive_displacement(Vec3(std::numeric_limits<double>::quiet_NaN(), 0.0, 0.0), 0.02, 0.02), Vec3::Zero());
+  EXPECT_EQ(repulsive_displacement(Vec3(std::numeric_limits<double>::quiet_NaN(), 0.0, 0.0), 0.02, 0.02),
+            Vec3::Zero());
 }
 
 TEST(Repulsive, GainBoundHandComputed) {

@@ -250,7 +250,8 @@ TEST(Trajectory, BadInputLeavesTheSegmentUnchanged) {
   CubicTrajectory traj(2, limits(1.0, 5.0), TrajectoryMode::kHermite);
   traj.reset(vec({0.1, 0.2}), vec({0.0, 0.0}));
   EXPECT_EQ(traj.set_target(vec({0.1}), vec({0.0}), kT), TrajectoryStatus::kBadInput);
-  EXPECT_EQ(traj.set_target(vec({0.1, std::numeric_limits<double>::quiet_NaN()}), vec({0.0, 0.0}), kT), TrajectoryStatus::kBadInput);
+  EXPECT_EQ(traj.set_target(vec({0.1, std::numeric_limits<double>::quiet_NaN()}), vec({0.0, 0.0}), kT),
+            TrajectoryStatus::kBadInput);
   EXPECT_EQ(traj.set_target(vec({0.1, 0.2}), vec({0.0, 0.0}), 0.0), TrajectoryStatus::kBadInput);
   JointVec q, v, a;
   traj.sample(0.5, q, v, a);
