@@ -18,7 +18,8 @@ if cmp -s "$tmp/a.json" "$tmp/c.json"; then echo "different seeds, same output";
 python3 - "$tmp/a.json" <<'PY'
 import json, sys
 d = json.load(open(sys.argv[1]))
-assert set(d) == {"trials", "aggregate"}, d.keys()
+assert {"trials", "aggregate"} <= set(d) <= {"trials", "aggregate", "study"}, d.keys()
+assert "ranges" in d.get("study", {"ranges": "default"}), d.get("study")
 single = {"collisions", "min_clearance_m", "max_tilt_deg", "return_error_deg", "vsj_alignment_deg_p50",
           "cap_frames", "frames"}
 assert len(d["trials"]) == 3, len(d["trials"])

@@ -238,11 +238,18 @@ TEST(DaemonFaults, SensorStallHoldsResumesAndEndHolds) {
   EXPECT_TRUE(cell.wait_status(
       [](const nlohmann::json& s) { return s["mode"] == "hold" && s["hold_reason"] == "sensor-stall"; }, 5s))
       << timeline(cell.samples());
-  std::this_thread::sleep_for(500ms);
+  // Every frame of the recording arrived (frames the pipeline had no buffer for count as
+  // dropped), and every one leaves the pipeline: processed or dropped, none lost in flight.
+  const bool settled = cell.wait_status(
+      [&](const nlohmann::json& st) {
+        return u64(st["frames"]["received"]) == times.size() &&
+               u64(st["frames"]["received"]) == u64(st["frames"]["processed"]) + u64(st["frames"]["dropped"]);
+      },
+      5s);
   const auto s = cell.status();
   ASSERT_FALSE(s.is_null()) << "the daemon must keep serving status after the end";
   EXPECT_EQ(s["mode"], "hold");
-  // Every frame of the recording arrived (frames the pipeline had no buffer for count as dropped).
+  EXPECT_TRUE(settled) << s.dump() << "\n" << cell.daemon().log();
   EXPECT_EQ(u64(s["frames"]["received"]), times.size());
   EXPECT_EQ(u64(s["frames"]["received"]), u64(s["frames"]["processed"]) + u64(s["frames"]["dropped"]));
   EXPECT_TRUE(cell.daemon().alive());
