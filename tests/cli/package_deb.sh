@@ -32,7 +32,10 @@ for d in 'libc6' 'libstdc++6' 'systemd'; do
 done
 dpkg-deb --ctrl-tarfile "$deb" | tar -xO ./conffiles > "$tmp/conffiles"
 [ "$(cat "$tmp/conffiles")" = /etc/proxguard/proxguard.yaml ] || { cat "$tmp/conffiles"; exit 1; }
-for s in postinst prerm postrm; do dpkg-deb --ctrl-tarfile "$deb" | tar -t | grep -qx "./$s"; done
+# (the listing is read whole first: `tar | grep -q` under pipefail fails at random when grep
+# exits before tar has written everything and tar dies of SIGPIPE)
+ctrl=$(dpkg-deb --ctrl-tarfile "$deb" | tar -t)
+for s in postinst prerm postrm; do grep -qx "./$s" <<< "$ctrl" || { echo "control archive lacks $s"; exit 1; }; done
 
 # The installed config: relative robot/scenario paths made absolute under /usr/share/proxguard.
 dpkg-deb -x "$deb" "$tmp/root"
