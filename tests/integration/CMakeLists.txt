@@ -31,7 +31,7 @@ if(TARGET proxguardd AND TARGET proxguard-pxi-sim)
       PROXGUARD_DATA_DEFAULT="${PROXGUARD_DATA_DEFAULT}")
     add_dependencies(${name} proxguard-pxi-sim proxguardd proxguardctl)
     proxguard_setup_target(${name})
-    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "integration;daemon" TIMEOUT 120
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration TIMEOUT 120
                          RUN_SERIAL TRUE)
   endforeach()
 endif()
