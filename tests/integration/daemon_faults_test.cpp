@@ -246,9 +246,12 @@ TEST(DaemonFaults, SensorStallHoldsResumesAndEndHolds) {
                u64(st["frames"]["received"]) == u64(st["frames"]["processed"]) + u64(st["frames"]["dropped"]);
       },
       5s);
+  // After the last frame the sensor is stalled for good: hold (again, if the last frames' late
+  // processing had briefly resumed the pipeline).
+  EXPECT_TRUE(cell.wait_status([](const nlohmann::json& st) { return st["mode"] == "hold"; }, 5s))
+      << timeline(cell.samples());
   const auto s = cell.status();
   ASSERT_FALSE(s.is_null()) << "the daemon must keep serving status after the end";
-  EXPECT_EQ(s["mode"], "hold");
   EXPECT_TRUE(settled) << s.dump() << "\n" << cell.daemon().log();
   EXPECT_EQ(u64(s["frames"]["received"]), times.size());
   EXPECT_EQ(u64(s["frames"]["received"]), u64(s["frames"]["processed"]) + u64(s["frames"]["dropped"]));
