@@ -457,19 +457,7 @@ int cmd_simulate(int argc, char** argv) {
   }
   if (!trace_file.empty() && write_trace(trace_file, trace) != 0) return 1;
   if (json) {
-    nlohmann::json j;
-    j["collisions"] = r.collisions;
-    j["min_clearance_m"] = r.min_clearance_m;
-    j["max_tilt_deg"] = r.max_tilt_deg;
-    j["return_error_deg"] = r.return_error_deg;
-    if (std::isnan(r.vsj_alignment_deg_p50)) {
-      j["vsj_alignment_deg_p50"] = nullptr;
-    } else {
-      j["vsj_alignment_deg_p50"] = r.vsj_alignment_deg_p50;
-    }
-    j["cap_frames"] = r.cap_frames;
-    j["frames"] = r.frames;
-    std::printf("%s\n", j.dump().c_str());
+    std::printf("%s\n", result_json(r).dump().c_str());
   } else {
     std::printf("collisions            %d frames\n", r.collisions);
     std::printf("min clearance         %.4f m\n", r.min_clearance_m);
