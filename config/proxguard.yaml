@@ -101,6 +101,7 @@ monitor:
   hold_after_consecutive_misses: 3   # K
   stall_frames: 2.0                  # sensor stall after this many frame periods -> hold
   history: 256                       # black-box ring of cycle records
+  max_tracking_error_rad: 0.25       # |commanded - measured| of any joint, 2 cycles in a row -> hold
 
 control:
   socket: /run/proxguard/control.sock

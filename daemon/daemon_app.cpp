@@ -344,6 +344,10 @@ class App {
                           {"ended", s.source_ended.load()}};
     j["cap_entries"] = s.cap_entries.load();
     j["constraint_failures"] = s.constraint_failures.load();
+    j["tracking"] = {{"error_rad", s.tracking_error_rad.load()},
+                     {"max_error_rad", s.max_tracking_error_rad.load()},
+                     {"faults", s.tracking_faults.load()},
+                     {"control_period_ms", s.control_period_s.load() * 1e3}};
     nlohmann::json rec;
     rec["active"] = recording_ != nullptr;
     if (recording_) {

@@ -16,6 +16,8 @@ namespace {
 
 constexpr int kSensorWidth = 640;
 constexpr int kSensorHeight = 480;
+/// Shortest control step, as a fraction of the frame period (frames that arrive in a burst).
+constexpr double kMinStepFraction = 0.1;
 
 std::size_t pow2_at_least(std::size_t n) {
   std::size_t c = 2;
@@ -332,6 +334,11 @@ void Pipeline::control_loop() {
   bool was_holding = true;
   std::uint32_t session = 0;  // PXI session the controller is synchronised with
   std::array<double, kMaxJoints> commanded{};
+  JointVec last_command = robot_.home;  // what the PXI was last told to do
+  TrackingParams tp;
+  tp.max_error_rad = config_.monitor.max_tracking_error_rad;
+  TrackingSupervisor tracking(tp);
+  std::int64_t last_step_ns = 0;
   while (!stop_.load(std::memory_order_acquire)) {
     const std::uint32_t token = classified_bell_.token();
     if (!classified_ring_.try_pop(in)) {
@@ -349,13 +356,45 @@ void Pipeline::control_loop() {
     while (params_to_control_.try_pop(p)) (void)controller_->set_params(p.control);
     // A new PXI session (first connection or a reconnect): resynchronise from the measured
     // state; nothing computed for the old session is ever sent.
+    bool resynchronised = false;
     if (in.have_state && in.state_session != session) {
       (void)controller_->reset(in.q_measured);
+      tracking.reset();
       session = in.state_session;
+      resynchronised = true;
     }
-    const bool hold = hold_.load(std::memory_order_acquire) || !in.have_state;
+    // Tracking supervision (tracking.hpp): the measured pose must follow the last command; a
+    // fault holds at once (this cycle sends nothing) and tells the monitor (reason tracking).
+    // When the held arm is at rest the controller restarts from where the arm is.
+    if (in.have_state) {
+      const bool was_faulted = tracking.faulted();
+      const bool faulted = tracking.update(last_command, in.q_measured, !was_holding && !resynchronised);
+      if (faulted != was_faulted) {
+        if (faulted) {
+          stats_.tracking_faults.fetch_add(1, std::memory_order_relaxed);
+        } else {
+          (void)controller_->reset(in.q_measured);
+        }
+        tracking_fault_.store(faulted, std::memory_order_release);
+      }
+      stats_.tracking_error_rad.store(tracking.error_rad(), std::memory_order_relaxed);
+      stats_.max_tracking_error_rad.store(tracking.max_error_rad(), std::memory_order_relaxed);
+    }
+    const bool hold = hold_.load(std::memory_order_acquire) || !in.have_state || tracking.faulted();
     controller_->set_hold(hold);
-    const auto status = controller_->step(in.summary, in.q_measured, dt, out);
+    // Step length: the time since the previous step, at most the frame period. A frame that
+    // comes late does not get a longer step (the PXI's segment is one period long), and frames
+    // that come in a burst (a stage catching up after being starved) get short ones, so the
+    // commanded path never runs faster than the joint limits allow in wall-clock time; before,
+    // every frame of a burst advanced the command by a whole period and the arm fell behind.
+    const std::int64_t step_ns = monotonic_ns();
+    double step_s = dt;
+    if (last_step_ns != 0) {
+      step_s = std::clamp(static_cast<double>(step_ns - last_step_ns) * 1e-9, kMinStepFraction * dt, dt);
+    }
+    last_step_ns = step_ns;
+    stats_.control_period_s.store(step_s, std::memory_order_relaxed);
+    const auto status = controller_->step(in.summary, in.q_measured, step_s, out);
     in.record.controlled_ns = monotonic_ns();
     in.record.mode = static_cast<std::uint8_t>(out.mode);
     in.record.status = static_cast<std::uint8_t>(status);
@@ -399,6 +438,7 @@ void Pipeline::control_loop() {
         cmd.velocity_rad_s[static_cast<std::size_t>(i)] = out.v_command(i);
         commanded[static_cast<std::size_t>(i)] = out.q_command(i);
       }
+      last_command = out.q_command;
       commanded_.write(commanded);
       // The link thread writes it at once (eventfd wake-up) and reports the write time through
       // PxiLink::pop_sent(); the monitor completes the record with it.
@@ -513,6 +553,7 @@ void Pipeline::monitor_loop() {
       history_ready_.store(true, std::memory_order_release);
     }
     monitor_.set_operator_hold(operator_hold_.load(std::memory_order_acquire));
+    monitor_.set_tracking_fault(tracking_fault_.load(std::memory_order_acquire));
     const HoldReason reason = monitor_.on_tick(now, link_->connected());
     hold_.store(reason != HoldReason::kNone, std::memory_order_release);
     stats_.hold_reason.store(static_cast<int>(reason), std::memory_order_relaxed);

@@ -22,6 +22,7 @@
 #include "proxguard/metrics.hpp"
 #include "proxguard/robot.hpp"
 #include "proxguard/spsc_ring.hpp"
+#include "proxguard/tracking.hpp"
 #include "pxi_link.hpp"
 #include "realtime.hpp"
 #include "recorder.hpp"
@@ -82,7 +83,11 @@ struct PipelineStats {
   std::atomic<std::uint64_t> params_version{0};
   std::atomic<std::uint64_t> cap_entries{0};
   std::atomic<std::uint64_t> constraint_failures{0};
-  std::atomic<double> fps{0.0};  ///< monitor
+  std::atomic<std::uint64_t> tracking_faults{0};    ///< control: tracking supervisor faults
+  std::atomic<double> tracking_error_rad{0.0};      ///< control: last |commanded - measured|
+  std::atomic<double> max_tracking_error_rad{0.0};  ///< control: largest, over the run
+  std::atomic<double> control_period_s{0.0};        ///< control: step length of the last cycle
+  std::atomic<double> fps{0.0};                     ///< monitor
   std::atomic<std::uint64_t> deadline_misses{0};
   std::atomic<int> consecutive_misses{0};
   std::atomic<int> hold_reason{static_cast<int>(HoldReason::kStarting)};
@@ -198,7 +203,8 @@ class Pipeline {
   std::array<CycleRecord, 32> pending_{};  ///< monitor: records waiting for their write time
   std::size_t pending_count_ = 0;
   std::atomic<bool> operator_hold_{false};
-  std::atomic<bool> hold_{true};  ///< monitor -> control: command hold
+  std::atomic<bool> tracking_fault_{false};  ///< control -> monitor (hold reason tracking)
+  std::atomic<bool> hold_{true};             ///< monitor -> control: command hold
 
   PipelineStats stats_;
   std::atomic<bool> stop_{false};

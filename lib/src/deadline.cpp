@@ -16,6 +16,8 @@ const char* hold_reason_name(HoldReason r) noexcept {
       return "deadline-misses";
     case HoldReason::kLinkDown:
       return "link-down";
+    case HoldReason::kTracking:
+      return "tracking";
     case HoldReason::kOperator:
       return "operator";
   }
@@ -88,6 +90,8 @@ HoldReason DeadlineMonitor::on_tick(std::int64_t now_ns, bool link_up) noexcept 
     next = HoldReason::kOperator;
   } else if (!link_up) {
     next = HoldReason::kLinkDown;
+  } else if (tracking_fault_) {
+    next = HoldReason::kTracking;
   } else if (stalled) {
     next = last_receipt_ns_ == 0 ? HoldReason::kStarting : HoldReason::kSensorStall;
   } else if (miss_hold_) {

@@ -26,6 +26,9 @@ CellOptions cell_with(std::vector<std::string> sets, std::vector<std::string> si
   return o;
 }
 
+// monitor.max_tracking_error_rad of config/proxguard.yaml; the joints' velocity limit is 1.5 rad/s.
+constexpr double kMaxTrackingErrorRad = 0.25;
+
 bool running(const nlohmann::json& s) { return s["mode"] == "normal" || s["mode"] == "cap"; }
 
 std::uint64_t u64(const nlohmann::json& j) { return j.get<std::uint64_t>(); }
@@ -206,6 +209,57 @@ TEST(DaemonFaults, PxiNanJointStatesAreRejected) {
   EXPECT_TRUE(cell.daemon().alive());
   cell.daemon().signal(SIGTERM);
   EXPECT_EQ(cell.daemon().wait(10s), 0);
+}
+
+// Safe behaviour: a PXI that takes the commands but does not move the arm (a stuck drive: joint
+// state and heartbeats go on) is caught by the tracking supervision: hold with reason tracking
+// while the command is still within monitor.max_tracking_error_rad (+ the two steps of the
+// fault's two cycles) of the measured pose, never further, however long the drive is stuck;
+// the daemon stays up, and once the drive follows again it resumes from where the arm is.
+TEST(DaemonFaults, PxiNotFollowingHoldsOnTrackingErrorAndResumes) {
+  const std::string freeze_ms = std::to_string(8000 * kSanitizerSlowdown);
+  Cell cell(cell_with({"sensor.sim.loop=true"},
+                      {"--fault", "freeze-after=1", "--fault", "freeze-for-ms=" + freeze_ms}));
+  ASSERT_TRUE(cell.daemon().alive()) << cell.daemon().log();
+  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["hold_reason"] == "tracking"; }, 30s))
+      << timeline(cell.samples()) << "\n"
+      << cell.status().dump();
+  const auto at_fault = cell.status();
+  EXPECT_GE(u64(at_fault["tracking"]["faults"]), 1U) << at_fault.dump();
+  // Resumes once the drive follows again (the sim's log says when) and stays healthy.
+  ASSERT_TRUE(wait_for([&] { return cell.sim().log().find("following commands again") != std::string::npos; },
+                       60000ms))
+      << cell.sim().log();
+  const std::uint64_t faults_after_freeze = u64(cell.status()["tracking"]["faults"]);
+  ASSERT_TRUE(
+      cell.wait_status([](const nlohmann::json& s) { return running(s) && s["hold_reason"] == "none"; }, 30s))
+      << timeline(cell.samples());
+  // Two more scenario loops' worth of frames with a drive that follows.
+  const std::uint64_t processed = u64(cell.status()["frames"]["processed"]);
+  ASSERT_TRUE(cell.wait_status(
+      [&](const nlohmann::json& s) {
+        return u64(s["frames"]["processed"]) >= processed + 200 / kSanitizerSlowdown;
+      },
+      60s));
+  cell.stop_poller();
+  const auto end = cell.status();
+  if (kSanitizerSlowdown == 1) {
+    // A drive that follows never trips the supervision (the sanitized, starved simulator may).
+    EXPECT_EQ(u64(end["tracking"]["faults"]), faults_after_freeze) << timeline(cell.samples());
+  }
+  const double bound = kMaxTrackingErrorRad + 2 * 1.5 / 30.0 + 0.02;
+  EXPECT_LE(end["tracking"]["max_error_rad"].get<double>(), bound) << end.dump();
+  for (const auto& x : cell.samples()) {
+    const auto& m = x["joints"]["measured"];
+    const auto& c = x["joints"]["commanded"];
+    if (m.size() != c.size()) continue;
+    for (std::size_t j = 0; j < m.size(); ++j) {
+      ASSERT_LE(std::abs(m[j].get<double>() - c[j].get<double>()), bound) << x.dump();
+    }
+  }
+  EXPECT_TRUE(cell.daemon().alive());
+  cell.daemon().signal(SIGTERM);
+  EXPECT_EQ(cell.daemon().wait(10s), 0) << cell.daemon().log();
 }
 
 // ---- Sensor ------------------------------------------------------------------------------------

@@ -44,12 +44,19 @@ TEST(Daemon, ClosedLoopNormalCapNormal) {
   EXPECT_GT(s["frames"]["processed"].get<std::uint64_t>(), 150U / kSanitizerSlowdown);
   ASSERT_EQ(s["joints"]["measured"].size(), 7U);
   ASSERT_EQ(s["joints"]["commanded"].size(), 7U);
-  // Joint states come back: the measured pose follows the commands. Asserted in the plain build:
-  // under ASan (frames 3x slower, the simulator starved) the commanded pose was seen up to
-  // 1.2 rad ahead of the measured one after the obstacle left (docs/reliability.md, open).
+  // Joint states come back: the measured pose follows the commands. In a sanitizer build the
+  // starved simulator may fall behind; the tracking supervision then holds before the command is
+  // more than monitor.max_tracking_error_rad (0.25) + two steps (2 x 1.5 rad/s / 30 Hz) away.
+  // (Before it, the commanded pose was seen 1.2 rad ahead of the measured one under ASan.)
+  const double tolerance = kSanitizerSlowdown == 1 ? 0.05 : 0.25 + 0.1 + 0.02;
+  for (int i = 0; i < 7; ++i) {
+    EXPECT_NEAR(s["joints"]["measured"][i].get<double>(), s["joints"]["commanded"][i].get<double>(),
+                tolerance);
+  }
+  EXPECT_LE(s["tracking"]["max_error_rad"].get<double>(), 0.25 + 0.1 + 0.02) << s.dump();
+  // A healthy PXI never trips the supervision.
   if (kSanitizerSlowdown == 1) {
-    for (int i = 0; i < 7; ++i)
-      EXPECT_NEAR(s["joints"]["measured"][i].get<double>(), s["joints"]["commanded"][i].get<double>(), 0.05);
+    EXPECT_EQ(s["tracking"]["faults"].get<std::uint64_t>(), 0U) << s.dump();
   }
   EXPECT_EQ(s["frames"]["received"].get<std::uint64_t>(),
             s["frames"]["processed"].get<std::uint64_t>() + s["frames"]["dropped"].get<std::uint64_t>());

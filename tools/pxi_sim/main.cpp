@@ -65,6 +65,9 @@ const char* const kUsage =
     "       truncate-every=N  send only the first half of every N-th frame\n"
     "       version=N         put protocol version N in every frame header\n"
     "       nan-every=N       put NaN in joint 0 of every N-th joint state\n"
+    "       freeze-after=N    a stuck drive: after N accepted commands, ignore every command\n"
+    "                         (joint state and heartbeats go on; the arm stays where it is)\n"
+    "       freeze-for-ms=N   end the freeze N milliseconds after it began (0: never, default)\n"
     "       seed=N            random seed of the corruption positions (default 1)\n"
     "  --help               this text\n"
     "\n"
@@ -78,6 +81,8 @@ struct Faults {
   std::uint64_t truncate_every = 0;
   std::optional<std::uint16_t> version;
   std::uint64_t nan_every = 0;
+  std::optional<std::uint64_t> freeze_after;
+  std::uint64_t freeze_for_ms = 0;
   std::uint64_t seed = 1;
 };
 
@@ -116,6 +121,10 @@ void parse_fault(const std::string& spec, Faults& f) {
     f.version = static_cast<std::uint16_t>(v);
   } else if (name == "nan-every") {
     f.nan_every = v;
+  } else if (name == "freeze-after") {
+    f.freeze_after = v;
+  } else if (name == "freeze-for-ms") {
+    f.freeze_for_ms = v;
   } else if (name == "seed") {
     f.seed = v;
   } else {
@@ -310,6 +319,7 @@ class Simulator {
       hold("hold command");
       return;
     }
+    if (frozen()) return;  // --fault freeze-after: accepted, never executed
     const int n = robot_.num_joints;
     JointVec target(n);
     JointVec target_v(n);
@@ -327,6 +337,22 @@ class Simulator {
     traj_.set_target(target, target_v, c.segment_duration_s, t_switch);
     segment_start_ns_ = t;
     holding_ = false;
+  }
+
+  // --fault freeze-after=N / freeze-for-ms=T: true while commands are to be ignored.
+  bool frozen() {
+    if (!faults_.freeze_after) return false;
+    if (freeze_start_ns_ == 0) {
+      if (accepted_commands_++ < *faults_.freeze_after) return false;
+      freeze_start_ns_ = now_ns();
+      std::fprintf(stderr, "pxi-sim: fault: ignoring commands from now on\n");
+    }
+    if (faults_.freeze_for_ms != 0 && now_ns() - freeze_start_ns_ >= faults_.freeze_for_ms * 1'000'000ULL) {
+      if (!freeze_over_) std::fprintf(stderr, "pxi-sim: fault: following commands again\n");
+      freeze_over_ = true;
+      return false;
+    }
+    return true;
   }
 
   void hold(const char* why) {
@@ -478,6 +504,9 @@ class Simulator {
   std::chrono::steady_clock::time_point next_tick_;
   std::uint64_t decode_errors_ = 0;
   std::uint64_t rejected_commands_ = 0;
+  std::uint64_t accepted_commands_ = 0;  // --fault freeze-after
+  std::uint64_t freeze_start_ns_ = 0;
+  bool freeze_over_ = false;
 };
 
 int run(int argc, char** argv) {

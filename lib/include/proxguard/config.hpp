@@ -121,8 +121,9 @@ struct RealtimeConfig {
 struct MonitorConfig {
   double budget_ms = 33.0;
   int hold_after_consecutive_misses = 3;
-  double stall_frames = 2.0;  ///< stall after this many frame periods without a frame
-  int history = 256;          ///< cycle records kept (black box)
+  double stall_frames = 2.0;             ///< stall after this many frame periods without a frame
+  int history = 256;                     ///< cycle records kept (black box)
+  double max_tracking_error_rad = 0.25;  ///< commanded - measured bound (tracking.hpp)
 };
 
 struct ControlSocketConfig {

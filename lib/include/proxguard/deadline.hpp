@@ -33,7 +33,8 @@ enum class HoldReason : std::uint8_t {
   kSensorStall,
   kDeadlineMisses,
   kLinkDown,
-  kOperator
+  kOperator,
+  kTracking  ///< the arm does not follow the commands (tracking.hpp)
 };
 const char* hold_reason_name(HoldReason r) noexcept;
 
@@ -72,6 +73,9 @@ class DeadlineMonitor {
   /// Operator hold/resume (proxguardctl hold / resume). Real-time safe.
   void set_operator_hold(bool hold) noexcept { operator_hold_ = hold; }
 
+  /// The control thread's tracking supervisor faulted / cleared (tracking.hpp). Real-time safe.
+  void set_tracking_fault(bool fault) noexcept { tracking_fault_ = fault; }
+
   [[nodiscard]] HoldReason hold_reason() const noexcept { return reason_; }
   [[nodiscard]] std::uint64_t cycles() const noexcept { return cycles_; }
   [[nodiscard]] std::uint64_t misses() const noexcept { return misses_; }
@@ -101,6 +105,7 @@ class DeadlineMonitor {
   std::int64_t max_lateness_ns_ = 0;
   bool stalled_ = false;
   bool operator_hold_ = false;
+  bool tracking_fault_ = false;
   bool miss_hold_ = false;
   HoldReason reason_ = HoldReason::kStarting;
 };
