@@ -4,11 +4,13 @@
 // PROXGUARD_SOAK_FRAMES overrides, e.g. for the shorter LeakSanitizer run in the ASan build).
 // Asserts:
 //   - resident memory (VmRSS of /proc/<pid>/status) grows by less than 1 MB between the
-//     warm-up sample (after kWarmupFrames) and the end;
+//     warm-up sample (after kWarmupFrames) and the end (not in a sanitizer build: ASan's
+//     quarantine keeps freed blocks, e.g. of the status requests, resident; LeakSanitizer at
+//     exit is the leak check there);
 //   - the counters of the control socket's status JSON are consistent while running
 //     (0 <= received - processed - dropped <= frames in flight, which the pool bounds) and exactly
-//     after the daemon stopped (its final "stopped: R received, P processed, D dropped, M
-//     deadline misses" log line: R = P + D);
+//     after the daemon stopped (its final "summary: R frames received, P processed, D dropped;
+//     ..." log line: R = P + D + the frames in flight);
 //   - no deadline miss (monitor.budget_ms) and no PXI reconnect when PROXGUARD_SOAK_DEDICATED=1
 //     (a real-time machine; on a shared one both are scheduling effects and only reported);
 //   - SIGTERM -> exit status 0 (under AddressSanitizer, LeakSanitizer runs at exit and turns a
@@ -35,6 +37,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "../sanitizer_detect.hpp"
 #include "ctl_client.hpp"
 #include "test_support.hpp"
 
@@ -222,7 +225,11 @@ TEST(Soak, FramesThroughSimAndPxiSimMemoryStableCountersConsistent) {
     }
   }
   EXPECT_GT(rss_warm_kb, 0);
-  EXPECT_LT(rss_end_kb - rss_warm_kb, 1024) << "resident memory grew by more than 1 MB";
+  if (!PROXGUARD_TEST_ASAN && !PROXGUARD_TEST_TSAN) {
+    EXPECT_LT(rss_end_kb - rss_warm_kb, 1024) << "resident memory grew by more than 1 MB";
+  } else {
+    std::printf("soak: VmRSS growth not asserted in a sanitizer build (allocator quarantine)\n");
+  }
   EXPECT_TRUE(consistent) << "received - processed - dropped outside [-" << kPoolBound << ", " << kPoolBound
                           << "]";
   // Deadline misses: on a dedicated real-time machine (PROXGUARD_SOAK_DEDICATED=1: SCHED_FIFO
@@ -240,7 +247,7 @@ TEST(Soak, FramesThroughSimAndPxiSimMemoryStableCountersConsistent) {
               end_status["link"]["reconnects"].get<std::uint64_t>() > 0);
   EXPECT_EQ(exit_status, 0) << "daemon log:\n" << text.substr(text.size() > 20000 ? text.size() - 20000 : 0);
   const std::regex stopped(
-      R"(stopped: (\d+) frames received, (\d+) processed, (\d+) dropped, (\d+) deadline misses)");
+      R"(summary: (\d+) frames received, (\d+) processed, (\d+) dropped; .* (\d+) deadline misses)");
   std::smatch m;
   ASSERT_TRUE(std::regex_search(text, m, stopped)) << "no final counters in the log";
   const auto r = std::stoull(m[1]), p = std::stoull(m[2]), d = std::stoull(m[3]);
