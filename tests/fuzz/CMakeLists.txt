@@ -10,7 +10,21 @@
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "PROXGUARD_BUILD_FUZZERS needs clang (libFuzzer); CXX is ${CMAKE_CXX_COMPILER_ID}")
 endif()
-set(PROXGUARD_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+# The sanitizers the fuzzers are built with. The default (ASan + UBSan) is what the smoke runs of
+# tools/run-tests --sanitizers use; 'undefined' (libFuzzer + UBSan, no ASan: about 3-10x more
+# executions per second) is for long runs whose corpus is then replayed once under the ASan build
+# (`<asan-build>/tests/fuzz/<name> <corpus> -runs=0`), see docs/reliability.md. Configure such a
+# build with PROXGUARD_SANITIZE empty or 'undefined' (that option applies to every target).
+set(PROXGUARD_FUZZ_SANITIZE "address,undefined" CACHE STRING "Fuzzer sanitizers: 'address,undefined' or 'undefined'")
+if(NOT PROXGUARD_FUZZ_SANITIZE MATCHES "^(address,undefined|undefined)$")
+  message(FATAL_ERROR "PROXGUARD_FUZZ_SANITIZE='${PROXGUARD_FUZZ_SANITIZE}': must be address,undefined or undefined")
+endif()
+if(PROXGUARD_SANITIZE MATCHES "address" AND NOT PROXGUARD_FUZZ_SANITIZE MATCHES "address")
+  message(FATAL_ERROR "PROXGUARD_FUZZ_SANITIZE='${PROXGUARD_FUZZ_SANITIZE}' with PROXGUARD_SANITIZE="
+                      "'${PROXGUARD_SANITIZE}': ASan would still be on; leave PROXGUARD_SANITIZE empty or 'undefined'")
+endif()
+message(STATUS "proxguard fuzzers: -fsanitize=fuzzer,${PROXGUARD_FUZZ_SANITIZE}")
+set(PROXGUARD_FUZZ_FLAGS -fsanitize=fuzzer,${PROXGUARD_FUZZ_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
 
 # The loaders' sources once more, with coverage instrumentation (fuzzer-no-link), for the
 # fuzzers that exercise loaders spread over several files (config + robot + scenario + depth I/O).
@@ -23,7 +37,7 @@ target_include_directories(proxguard_fuzz_core PUBLIC ${PROJECT_SOURCE_DIR}/lib/
 target_link_libraries(proxguard_fuzz_core PUBLIC Eigen3::Eigen yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json
                       PkgConfig::LIBPNG PkgConfig::LIBHWY)
 target_compile_features(proxguard_fuzz_core PUBLIC cxx_std_20)
-target_compile_options(proxguard_fuzz_core PRIVATE -ffp-contract=off -fsanitize=fuzzer-no-link,address,undefined
+target_compile_options(proxguard_fuzz_core PRIVATE -ffp-contract=off -fsanitize=fuzzer-no-link,${PROXGUARD_FUZZ_SANITIZE}
                        -fno-sanitize-recover=all -fno-omit-frame-pointer)
 proxguard_setup_target(proxguard_fuzz_core)
 

@@ -10,7 +10,8 @@
 #include "proxguard/robot.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  const auto file = proxguard::fuzz::write_input("proxguard.yaml", data, size);
+  static const proxguard::fuzz::InputFile input("proxguard.yaml");
+  const auto& file = input.write(data, size);
   try {
     const proxguard::Config config = proxguard::load_config(file);
     (void)proxguard::dump_config(config);

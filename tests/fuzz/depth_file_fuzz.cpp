@@ -16,7 +16,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       proxguard::DepthFileFormat::kAuto, proxguard::DepthFileFormat::kKinect11,
       proxguard::DepthFileFormat::kMillimetre, proxguard::DepthFileFormat::kTum};
   const auto format = kFormats[data[0] % 4];
-  const auto file = proxguard::fuzz::write_input("depth/input.img", data + 1, size - 1);
+  static const proxguard::fuzz::InputFile input("depth/input.img");
+  const auto& file = input.write(data + 1, size - 1);
   try {
     const proxguard::DepthImage image = proxguard::read_depth_file(file, format);
     if (image.width <= 0 || image.height <= 0) std::abort();

@@ -5,13 +5,13 @@
 // ../robots/ss-arm-1.yaml) resolve as they do for the real files.
 #pragma once
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <string>
 
 namespace proxguard::fuzz {
@@ -32,16 +32,36 @@ inline const std::filesystem::path& config_dir() {
   return dir;
 }
 
-/// Writes the input to <config_dir()>/<relative> and returns that path.
-inline std::filesystem::path write_input(const std::string& relative, const std::uint8_t* data,
-                                         std::size_t size) {
-  const std::filesystem::path file = config_dir() / relative;
-  std::filesystem::create_directories(file.parent_path());
-  std::ofstream out(file, std::ios::binary | std::ios::trunc);
-  out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
-  out.close();
-  if (!out) std::abort();
-  return file;
-}
+/// The file <config_dir()>/<relative> that each execution's input is written to. The file is
+/// created and kept open once per process; write() replaces its content with one pwrite and one
+/// ftruncate (no directory walk, no open/close per execution). The loader under test still
+/// opens and reads the file by path, as in production.
+class InputFile {
+ public:
+  explicit InputFile(const std::string& relative) : path_(config_dir() / relative) {
+    std::filesystem::create_directories(path_.parent_path());
+    fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+    if (fd_ < 0) std::abort();
+  }
+  InputFile(const InputFile&) = delete;
+  InputFile& operator=(const InputFile&) = delete;
+  ~InputFile() { ::close(fd_); }
+
+  /// Replaces the file's content with data[0, size) and returns its path.
+  const std::filesystem::path& write(const std::uint8_t* data, std::size_t size) const {
+    std::size_t done = 0;
+    while (done < size) {
+      const ssize_t n = ::pwrite(fd_, data + done, size - done, static_cast<off_t>(done));
+      if (n <= 0) std::abort();
+      done += static_cast<std::size_t>(n);
+    }
+    if (::ftruncate(fd_, static_cast<off_t>(size)) != 0) std::abort();
+    return path_;
+  }
+
+ private:
+  std::filesystem::path path_;
+  int fd_ = -1;
+};
 
 }  // namespace proxguard::fuzz

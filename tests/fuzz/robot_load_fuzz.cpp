@@ -11,7 +11,8 @@
 #include "proxguard/robot.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  const auto file = proxguard::fuzz::write_input("rob/robot.yaml", data, size);
+  static const proxguard::fuzz::InputFile input("rob/robot.yaml");
+  const auto& file = input.write(data, size);
   try {
     const proxguard::RobotModel model = proxguard::load_robot(file);
     if (model.num_joints < 1 || model.num_joints > proxguard::kMaxJoints) std::abort();

@@ -11,7 +11,8 @@
 #include "proxguard/scenario.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  const auto file = proxguard::fuzz::write_input("scn/scenario.yaml", data, size);
+  static const proxguard::fuzz::InputFile input("scn/scenario.yaml");
+  const auto& file = input.write(data, size);
   try {
     const proxguard::Scenario scenario = proxguard::load_scenario(file);
     for (const auto& obstacle : scenario.obstacles) {
