@@ -11,7 +11,7 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "PROXGUARD_BUILD_FUZZERS needs clang (libFuzzer); CXX is ${CMAKE_CXX_COMPILER_ID}")
 endif()
 # The sanitizers the fuzzers are built with. The default (ASan + UBSan) is what the smoke runs of
-# tools/run-tests --sanitizers use; 'undefined' (libFuzzer + UBSan, no ASan: about 3-10x more
+# tools/run-tests --sanitizers use; 'undefined' (libFuzzer + UBSan, no ASan: 2-7x more
 # executions per second) is for long runs whose corpus is then replayed once under the ASan build
 # (`<asan-build>/tests/fuzz/<name> <corpus> -runs=0`), see docs/reliability.md. Configure such a
 # build with PROXGUARD_SANITIZE empty or 'undefined' (that option applies to every target).
