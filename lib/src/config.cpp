@@ -6,10 +6,13 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <filesystem>
 #include <functional>
+#include <ios>
 #include <map>
 #include <set>
 #include <sstream>
+#include <system_error>
 
 #include "proxguard/error.hpp"
 
@@ -680,10 +683,15 @@ Override parse_override(const std::string& arg) {
 Config load_config(const std::filesystem::path& file, const std::vector<Override>& overrides) {
   YAML::Node root;
   const std::string label = file.filename().string();
-  if (!std::filesystem::is_regular_file(file))
-    throw ConfigError(file.string() + ": cannot read config file (not found)");
+  std::error_code ec;  // the overload that reports errors (ENAMETOOLONG, EACCES) instead of throwing
+  if (!std::filesystem::is_regular_file(file, ec)) {
+    throw ConfigError(file.string() + ": cannot read config file (" +
+                      (ec ? ec.message() : std::string("not a regular file")) + ")");
+  }
   try {
     root = YAML::LoadFile(file.string());
+  } catch (const std::ios_base::failure& e) {
+    throw ConfigError(file.string() + ": cannot read config file: " + e.what());
   } catch (const YAML::ParserException& e) {
     throw ConfigError(label + ":" + std::to_string(e.mark.line + 1) + ":" +
                       std::to_string(e.mark.column + 1) + ": YAML syntax error: " + e.msg);

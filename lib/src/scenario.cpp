@@ -5,9 +5,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <ios>
 #include <limits>
 #include <set>
 #include <sstream>
+#include <system_error>
 
 #include "proxguard/error.hpp"
 #include "proxguard/robot.hpp"
@@ -82,11 +85,20 @@ class Reader {
 }  // namespace
 
 Scenario load_scenario(const std::filesystem::path& file) {
+  // Only a regular file is read: YAML::LoadFile on a directory lets std::ios_base::failure escape
+  // (the robot loader's fuzz finding, lib/src/robot.cpp), on a FIFO it blocks.
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(file, ec)) {
+    throw ConfigError(file.string() + ": cannot read the scenario file (" +
+                      (ec ? ec.message() : std::string("not a regular file")) + ")");
+  }
   YAML::Node root;
   try {
     root = YAML::LoadFile(file.string());
   } catch (const YAML::BadFile&) {
     throw ConfigError(file.string() + ": cannot read the scenario file");
+  } catch (const std::ios_base::failure& e) {
+    throw ConfigError(file.string() + ": cannot read the scenario file: " + e.what());
   } catch (const YAML::Exception& e) {
     throw ConfigError(file.string() + ":" + std::to_string(e.mark.line + 1) +
                       ": YAML syntax error: " + e.msg);

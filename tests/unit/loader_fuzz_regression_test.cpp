@@ -1,10 +1,12 @@
 // Regression tests for the loader findings of the fuzzers (tests/fuzz, docs/reliability.md):
 // every malformed file must give a ConfigError naming the file and key, never another exception.
+#include <filesystem>
 #include <fstream>
 #include <string>
 
 #include <gtest/gtest.h>
 
+#include "proxguard/config.hpp"
 #include "proxguard/error.hpp"
 #include "proxguard/robot.hpp"
 #include "proxguard/scenario.hpp"
@@ -59,6 +61,32 @@ TEST(LoaderFuzzRegression, RobotNonScalarKeyIsAConfigError) {
   test::TempDir dir;
   const auto f = write(dir, "r.yaml", "? [a, b]\n: 1\n");
   expect_config_error([&] { (void)load_robot(f); }, "unknown key");
+}
+
+// config_load_fuzz crash-572efe8c... (third session, UBSan-only long run, after ~284,000
+// executions): `robot: {description: /}` loads as a config; load_robot(config) then gave the
+// directory to YAML::LoadFile, whose first read threw std::ios_base::failure ("Is a directory")
+// past yaml-cpp: std::terminate in proxguardd / `proxguard config check`.
+TEST(LoaderFuzzRegression, RobotDescriptionIsADirectoryIsAConfigError) {
+  test::TempDir dir;
+  const auto f = write(dir, "proxguard.yaml", "robot:\n  description: /\n");
+  const Config config = load_config(f);
+  EXPECT_EQ(config.robot.description, std::filesystem::path("/"));
+  expect_config_error([&] { (void)load_robot(config); }, "/: cannot open robot description");
+}
+
+// The same for every YAML loader given a directory, and for a path the kernel rejects
+// (ENAMETOOLONG: std::filesystem::is_regular_file(path) without an error_code throws
+// filesystem_error on it, which load_config used).
+TEST(LoaderFuzzRegression, LoadersGivenADirectoryOrAnOverlongPathThrowConfigError) {
+  test::TempDir dir;
+  expect_config_error([&] { (void)load_robot(dir.path()); }, "cannot open robot description");
+  expect_config_error([&] { (void)load_scenario(dir.path()); }, "cannot read the scenario file");
+  expect_config_error([&] { (void)load_config(dir.path()); }, "cannot read config file");
+  const std::filesystem::path overlong = dir.path() / std::string(5000, 'a');
+  expect_config_error([&] { (void)load_robot(overlong); }, "cannot open robot description");
+  expect_config_error([&] { (void)load_scenario(overlong); }, "cannot read the scenario file");
+  expect_config_error([&] { (void)load_config(overlong); }, "cannot read config file");
 }
 
 }  // namespace
