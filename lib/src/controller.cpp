@@ -185,34 +185,51 @@ bool Controller::set_nominal(const JointVec& q) noexcept {
 }
 
 Controller::Box Controller::velocity_box(int j, double dt_s) const noexcept {
+  // The box is on u = (q_k - q_{k-1}) / dt, the mean velocity of the step; the end velocity the
+  // PXI receives is v_k = u + beta (u - v_{k-1}) (knot_velocity(); beta = 0 without
+  // interpolation-safe limits). See controller.hpp for why this keeps the Hermite segment within
+  // the limits with |u - v_{k-1}| <= a_max dt / (4 - 2 beta).
   const auto& l = model_.limits[static_cast<std::size_t>(j)];
   const bool safe = config_.interpolation_safe_limits;
+  const double beta = safe ? kKnotVelocityBlend : 0.0;
   // kRound keeps the Hermite peaks of interpolation-safe commands strictly inside the limits.
   constexpr double kRound = 1.0 - 1e-6;
-  const double a = safe ? 0.25 * kRound * l.acceleration_max_rad_s2 : l.acceleration_max_rad_s2;
-  const double v_lim =
-      safe ? kRound * std::max(0.0, l.velocity_max_rad_s - l.acceleration_max_rad_s2 * dt_s / 12.0)
-           : l.velocity_max_rad_s;
+  const double a = safe ? kRound * l.acceleration_max_rad_s2 / (4.0 - 2.0 * beta) : l.acceleration_max_rad_s2;
+  const double v_lim = safe ? kRound * l.velocity_max_rad_s : l.velocity_max_rad_s;
   const double vp = v_prev_[j];
   Box b;
-  // Velocity and acceleration box.
-  b.vel_lo = -v_lim;
-  b.vel_hi = v_lim;
+  // Velocity box: |v_k| = |(1 + beta) u - beta v_{k-1}| <= v_lim (for beta >= 1/2 the Hermite
+  // velocity is monotone between v_{k-1} and v_k, so this bounds it over the whole segment).
+  b.vel_lo = (-v_lim + beta * vp) / (1.0 + beta);
+  b.vel_hi = (v_lim + beta * vp) / (1.0 + beta);
+  // Acceleration box around the previous end velocity.
   b.acc_lo = vp - a * dt_s;
   b.acc_hi = vp + a * dt_s;
   double lo = std::max(b.vel_lo, b.acc_lo);
   double hi = std::min(b.vel_hi, b.acc_hi);
   if (lo > hi) {  // only after a change of dt or limits: the velocity limit first
-    lo = hi = std::clamp(vp, -v_lim, v_lim);
+    lo = hi = std::clamp(vp, b.vel_lo, b.vel_hi);
     b.flags |= kFlagLimitConflict;
   }
-  // Braking bound: after this step the joint must still be able to stop at `a` before the limit:
-  // q_prev + v dt + v^2 / (2 a) <= q_max  <=>  v <= a (-dt + sqrt(dt^2 + 2 D / a)), D = q_max - q_prev.
+  // Braking bound: after this step the joint must still be able to stop before the limit,
+  // braking at u = v - a dt per step, which changes the end velocity by A dt, A = (1 + beta) a:
+  // q_k + max(v_k, 0)^2 / (2 A) <= q_max, with q_k = q_prev + u dt, v_k = (1 + beta) u - beta vp.
+  // With w = v_k >= 0: w^2 / (2 A) + c w + (c beta vp - D) = 0, c = dt / (1 + beta), D = q_max - q_prev;
+  // if even w = 0 overshoots (D < c beta vp), the bound is u = D / dt (then v_k <= 0). Braking
+  // keeps q + max(v, 0)^2 / (2 A) from growing, so the bound is recursively feasible.
+  const double acc_brake = (1.0 + beta) * a;
+  const double c = dt_s / (1.0 + beta);
+  auto brake_bound = [&](double d, double v0) {
+    const double rest = d - c * beta * v0;
+    if (rest < 0.0) return d / dt_s;
+    const double w = acc_brake * (-c + std::sqrt(c * c + 2.0 * rest / acc_brake));
+    return (w + beta * v0) / (1.0 + beta);
+  };
   const double q = q_prev_[j];
   const double d_hi = (l.position_max_rad - config_.position_margin_rad) - q;
   const double d_lo = q - (l.position_min_rad + config_.position_margin_rad);
-  b.brake_hi = d_hi >= 0.0 ? a * (-dt_s + std::sqrt(dt_s * dt_s + 2.0 * d_hi / a)) : d_hi / dt_s;
-  b.brake_lo = d_lo >= 0.0 ? -a * (-dt_s + std::sqrt(dt_s * dt_s + 2.0 * d_lo / a)) : -d_lo / dt_s;
+  b.brake_hi = brake_bound(d_hi, vp);
+  b.brake_lo = -brake_bound(d_lo, -vp);
   b.lo = std::max(lo, b.brake_lo);
   b.hi = std::min(hi, b.brake_hi);
   if (b.lo > b.hi) {
@@ -500,7 +517,15 @@ ControllerStatus Controller::step(const ProximitySummary& summary, const JointVe
       std::sin(out.tilt_rad) > config_.constraint_epsilon * (1.0 + 1e-6)) {
     out.flags |= kFlagConstraintDegraded;
   }
-  out.v_command = (q_limited_ - q_prev_) / dt;
+  {
+    // End (knot) velocity of the segment the PXI interpolates: v_k = u + beta (u - v_{k-1}).
+    const double beta = config_.interpolation_safe_limits ? kKnotVelocityBlend : 0.0;
+    out.v_command.resize(n_);
+    for (int j = 0; j < n_; ++j) {
+      const double u = (q_limited_[j] - q_prev_[j]) / dt;
+      out.v_command[j] = u + beta * (u - v_prev_[j]);
+    }
+  }
   v_prev_ = out.v_command;
   q_prev_ = q_limited_;
   out.q_command = q_limited_;

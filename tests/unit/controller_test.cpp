@@ -252,17 +252,34 @@ void random_property(bool interpolation_safe, std::uint32_t seed) {
     ASSERT_TRUE(out.q_command.allFinite());
     for (int j = 0; j < m.num_joints; ++j) {
       const auto& l = m.limits[static_cast<std::size_t>(j)];
-      const double a_lim = interpolation_safe ? 0.25 * l.acceleration_max_rad_s2 : l.acceleration_max_rad_s2;
-      const double v = (out.q_command[j] - q_prev[j]) / kDt;
-      const double a = (v - v_prev[j]) / kDt;
+      const double v = (out.q_command[j] - q_prev[j]) / kDt;  // mean velocity of the step
       ASSERT_GE(out.q_command[j], l.position_min_rad + cfg.position_margin_rad - 1e-12)
           << "k=" << k << " j=" << j;
       ASSERT_LE(out.q_command[j], l.position_max_rad - cfg.position_margin_rad + 1e-12)
           << "k=" << k << " j=" << j;
       ASSERT_LE(std::abs(v), l.velocity_max_rad_s * (1 + 1e-9)) << "k=" << k << " j=" << j;
-      ASSERT_LE(std::abs(a), a_lim * (1 + 1e-9) + 1e-9) << "k=" << k << " j=" << j;
-      ASSERT_NEAR(out.v_command[j], v, 1e-9);
-      v_prev[j] = v;
+      ASSERT_LE(std::abs(out.v_command[j]), l.velocity_max_rad_s * (1 + 1e-9)) << "k=" << k << " j=" << j;
+      if (interpolation_safe) {
+        // The cubic Hermite segment (q_prev, v_prev) -> (q_command, v_command) over dt, written
+        // out independently of trajectory.cpp and sampled densely: within v_max and a_max.
+        const double dq = out.q_command[j] - q_prev[j], v0 = v_prev[j], v1 = out.v_command[j];
+        const double c2 = (3.0 * dq - kDt * (2.0 * v0 + v1)) / (kDt * kDt);
+        const double c3 = (-2.0 * dq + kDt * (v0 + v1)) / (kDt * kDt * kDt);
+        for (int i = 0; i <= 64; ++i) {
+          const double t = kDt * i / 64.0;
+          const double vt = v0 + 2.0 * c2 * t + 3.0 * c3 * t * t;
+          const double at = 2.0 * c2 + 6.0 * c3 * t;
+          ASSERT_LE(std::abs(vt), l.velocity_max_rad_s * (1 + 1e-9)) << "k=" << k << " j=" << j;
+          ASSERT_LE(std::abs(at), l.acceleration_max_rad_s2 * (1 + 1e-9) + 1e-9) << "k=" << k << " j=" << j;
+        }
+        // Knot velocity blend (controller.hpp): v_k = u_k + beta (u_k - v_{k-1}).
+        ASSERT_NEAR(out.v_command[j], v + kKnotVelocityBlend * (v - v0), 1e-9);
+      } else {
+        const double a = (v - v_prev[j]) / kDt;
+        ASSERT_LE(std::abs(a), l.acceleration_max_rad_s2 * (1 + 1e-9) + 1e-9) << "k=" << k << " j=" << j;
+        ASSERT_NEAR(out.v_command[j], v, 1e-9);
+      }
+      v_prev[j] = out.v_command[j];
     }
     q_prev = out.q_command;
     const auto ps = pxi.set_target(out.q_command, out.v_command, kDt);
@@ -277,6 +294,39 @@ void random_property(bool interpolation_safe, std::uint32_t seed) {
 
 TEST(Controller, RandomInputsNeverViolateLimits) { random_property(false, 4242); }
 TEST(Controller, RandomInputsNeverViolateInterpolationSafeLimits) { random_property(true, 777); }
+
+// Interpolation-safe limits with the blended knot velocity (controller.hpp): from rest, a large
+// escape step changes a joint's velocity by (1 + beta) a_max dt / (4 - 2 beta) = a_max dt / 2 per
+// cycle (beta = 1/2), twice the a_max dt / 4 of a knot velocity equal to the mean velocity, and
+// the PXI's generator still follows every command without limiting.
+TEST(Controller, InterpolationSafeEscapeUsesHalfTheAcceleration) {
+  const RobotModel m = ss_arm();
+  ControlConfig cfg;
+  cfg.task_constraint = false;
+  cfg.cap_enter_frames = 1;
+  cfg.repulsive_gain_m_per_n = 1.0;
+  cfg.max_displacement_m = 0.05;  // far more than the acceleration allows in one cycle
+  cfg.preparatory_gain = 0.0;
+  Controller ctrl(m, cfg);
+  CubicTrajectory pxi(m.num_joints, m.limits, TrajectoryMode::kHermite);
+  pxi.reset(m.home, JointVec::Zero(m.num_joints));
+  ControllerOutput out;
+  const Vec3 obstacle(0.45, 0.25, 0.55);  // beside the forearm (cylinder 2)
+  double v_max_seen = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    ctrl.step(obstacle_summary(m, ctrl.last_command(), 1, obstacle, 10.0), m.home, kDt, out);
+    ASSERT_EQ(out.mode, ControllerMode::kCap);
+    EXPECT_EQ(pxi.set_target(out.q_command, out.v_command, kDt), TrajectoryStatus::kOk) << "k=" << k;
+    for (int j = 0; j < 4; ++j) {  // the arm joints (a_max 5 rad/s^2)
+      const double expected_max =
+          (k + 1) * 0.5 * m.limits[static_cast<std::size_t>(j)].acceleration_max_rad_s2 * kDt;
+      EXPECT_LE(std::abs(out.v_command[j]), expected_max * (1 + 1e-9)) << "k=" << k << " j=" << j;
+      if (k == 0) v_max_seen = std::max(v_max_seen, std::abs(out.v_command[j]));
+    }
+  }
+  // The binding joint reaches the full a_max dt / 2 (1 - 1e-6 rounding) in the first cycle.
+  EXPECT_NEAR(v_max_seen, 0.5 * 5.0 * kDt, 1e-6);
+}
 
 TEST(Controller, StepAllocatesNothing) {
   if (!test::kAllocCounterAvailable) GTEST_SKIP() << "allocation counter unavailable under sanitizers";
@@ -320,12 +370,13 @@ TEST(Controller, PreparatoryStepNeverMovesACylinderTowardsItsObstacle) {
     const int c = trial % m.num_cylinders;
     const Vec3 obstacle = Vec3(0.3, 0.0, 0.6) + Vec3(u(rng), u(rng), u(rng));
     ControllerOutput out;
-    for (int k = 0; k < cfg.cap_enter_frames; ++k)
-      ctrl.step(obstacle_summary(m, ctrl.last_command(), c, obstacle, 0.01), m.home, kDt, out);
+    JointVec q_before = ctrl.last_command();  // the summary of the last step is built here
+    for (int k = 0; k < cfg.cap_enter_frames; ++k) {
+      q_before = ctrl.last_command();
+      ctrl.step(obstacle_summary(m, q_before, c, obstacle, 0.01), m.home, kDt, out);
+    }
     if (out.mode != ControllerMode::kCap || out.dq_preparatory.isZero(0.0)) continue;
-    // The summary of the last step was built at the command before it.
     LinkFrames f;
-    const JointVec q_before = ctrl.last_command() - out.v_command * kDt;
     const ProximitySummary sum = obstacle_summary(m, q_before, c, obstacle, 0.01);
     forward_kinematics(m, q_before, f);
     const auto& cp = sum.cylinders[static_cast<std::size_t>(c)];

@@ -88,9 +88,9 @@ struct ControlConfig {
   TrajectoryMode trajectory = TrajectoryMode::kHermite;
   PreparatoryJoints preparatory_joints = PreparatoryJoints::kCylinder;  ///< cylinder | vsj
   double preparatory_min_sensitivity = 0.05;  ///< rad/rad: |d theta'/dq| below it, no preparatory step
-  /// Limit the commands so that the PXI's Hermite interpolation of them (end velocity = backward
-  /// difference) stays within the joint limits: |discrete accel| <= a_max / 4 and
-  /// |discrete velocity| <= v_max - a_max dt / 12 (see controller.hpp).
+  /// Limit the commands so that the PXI's Hermite interpolation of them stays within the joint
+  /// limits: blended knot velocity v_k = u_k + beta (u_k - v_{k-1}) and |u_k - v_{k-1}| <=
+  /// a_max dt / (4 - 2 beta), |v_k| <= v_max (see controller.hpp, kKnotVelocityBlend).
   bool interpolation_safe_limits = true;
 };
 

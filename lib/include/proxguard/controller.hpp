@@ -27,14 +27,24 @@
 // q_c (the command brakes to it) and the status is kConstraintFallback.
 //
 // Limits (never violated by the command; tests/unit/controller_test.cpp checks it over seeded
-// random inputs): with v_k = (q_k - q_{k-1}) / dt and a_k = (v_k - v_{k-1}) / dt per joint,
-//   |v_k| <= v_lim, |a_k| <= a_lim, and q_k inside [min + margin, max - margin]
-// whenever the previous command was (position limits use a braking bound: v_k is at most the
-// speed from which the joint can still stop at a_lim before the limit, which is recursively
-// feasible). With controller.interpolation_safe_limits (default) a_lim = a_max / 4 and
-// v_lim = v_max - a_max dt / 12: the cubic Hermite segment the PXI builds from (q_{k-1}, v_{k-1})
-// to (q_k, v_k) then peaks at |a| = 4 |a_k| <= a_max and |v| <= |v_k| + |a_k| dt / 3 <= v_max, so
-// the PXI interpolates the commands exactly without its own limiter engaging.
+// random inputs): with u_k = (q_k - q_{k-1}) / dt the mean velocity of a step and v_k the end
+// (knot) velocity sent to the PXI with q_k (ControllerOutput::v_command), per joint
+//   |u_k - v_{k-1}| <= a_lim dt, |v_k| <= v_lim, and q_k inside [min + margin, max - margin]
+// whenever the previous command was (position limits use a braking bound: after the step the
+// joint can still stop before the limit, which is recursively feasible).
+// Without controller.interpolation_safe_limits: v_k = u_k, a_lim = a_max, v_lim = v_max (the
+// PXI's own limiter may then have to deviate from the commands).
+// With controller.interpolation_safe_limits (default) the knot velocity is blended,
+// v_k = u_k + beta (u_k - v_{k-1}), beta = kKnotVelocityBlend, so that the cubic Hermite segment
+// the PXI builds from (q_{k-1}, v_{k-1}) to (q_k, v_k) stays within the limits: with
+// d = u_k - v_{k-1} its acceleration is linear in t from (4 - 2 beta) d / dt to (4 beta - 2) d / dt,
+// so |a| <= a_max for a_lim = a_max / (4 - 2 beta); for beta >= 1/2 both ends have the sign of d,
+// the velocity is monotone between v_{k-1} and v_k and |v| <= v_lim = v_max over the segment.
+// beta = 0 (the knot velocity = the mean velocity) needs a_lim = a_max / 4, and the joint's
+// velocity then changes by at most a_max / 4 per second; beta = 1/2 changes it by up to
+// (1 + beta) a_lim = a_max / 2 (twice the escape acceleration) while the knot velocity still
+// converges to the mean velocity (its deviation decays by the factor beta per step; beta = 1
+// would be the exact constant-acceleration parabola, but its deviation never decays).
 // Pipeline of one step: (1) the desired step is limited as a whole: per joint a velocity box is
 // intersected from the three limits, and the desired joint velocity vector is blended from the
 // feasible fallback v_f = clamp(v_{k-1}) towards the desired one by the largest common factor s
@@ -61,6 +71,9 @@
 #include "proxguard/types.hpp"
 
 namespace proxguard {
+
+/// Knot-velocity blend beta of the interpolation-safe limits (see above; in [1/2, 1)).
+inline constexpr double kKnotVelocityBlend = 0.5;
 
 enum class ControllerMode : std::uint8_t { kNormal = 0, kCap = 1, kHold = 2 };
 inline constexpr int kNumControllerModes = 3;
@@ -101,7 +114,7 @@ struct ControllerOutput {
   std::uint32_t flags = 0;
   bool obstacle = false;    ///< this frame had an obstacle (before hysteresis)
   JointVec q_command;       ///< joint target for this cycle, rad
-  JointVec v_command;       ///< (q_command - previous q_command) / dt, rad/s (PXI end velocity)
+  JointVec v_command;       ///< end (knot) velocity of the segment to q_command, rad/s (see above)
   JointVec dq_repulsive;    ///< dq_r (eq. 3, summed over cylinders), rad
   JointVec dq_preparatory;  ///< dq_p (eq. 5), rad
   double theta_rad = 0.0;   ///< eq. 4 (valid when preparatory_valid)
