@@ -67,6 +67,11 @@ controller:
   attraction_gain: 0.15          # normal mode: fraction of the error to home per cycle [runtime]
   cap_enter_frames: 2            # hysteresis, frames [runtime]
   cap_leave_frames: 10           # [runtime]
+  # An obstacle last seen within this distance of a cylinder surface that disappears (inside the
+  # cylinder, where it is labelled manipulator, or occluded) is assumed still there: cap mode
+  # goes on with its last summary for up to obstacle_memory_frames frames. [runtime]
+  obstacle_memory_distance_m: 0.10
+  obstacle_memory_frames: 30     # frames; 0 disables [runtime]
   position_margin_rad: 0.05
   trajectory: hermite            # hermite (stable) | c2 (the paper's literal scheme, unstable)
 

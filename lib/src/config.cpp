@@ -461,6 +461,13 @@ const std::vector<Field>& schema() {
                         "frames with obstacles before entering cap", PG_REF(control.cap_enter_frames)));
     v.push_back(integer("controller.cap_leave_frames", "frames", 1, 10000, true,
                         "frames without obstacles before leaving cap", PG_REF(control.cap_leave_frames)));
+    v.push_back(real("controller.obstacle_memory_distance_m", "m", ge(0.0), true,
+                     "an obstacle last seen closer than this to a cylinder surface is remembered when it "
+                     "disappears",
+                     PG_REF(control.obstacle_memory_distance_m)));
+    v.push_back(integer("controller.obstacle_memory_frames", "frames", 0, 10000, true,
+                        "frames cap mode goes on with the last summary after a close obstacle disappeared",
+                        PG_REF(control.obstacle_memory_frames)));
     v.push_back(real("controller.position_margin_rad", "rad", ge(0.0), false,
                      "margin inside the joint position limits", PG_REF(control.position_margin_rad)));
     v.push_back(enumeration<PreparatoryJoints>(

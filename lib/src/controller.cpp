@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "proxguard/error.hpp"
@@ -48,6 +49,10 @@ const char* Controller::check(const ControlConfig& c) noexcept {
   if (c.cap_enter_frames < 1) return "controller.cap_enter_frames: must be >= 1";
   if (c.cap_leave_frames < 1) return "controller.cap_leave_frames: must be >= 1";
   if (!finite_ge(c.position_margin_rad, 0.0)) return "controller.position_margin_rad: must be >= 0";
+  if (!finite_ge(c.obstacle_memory_distance_m, 0.0))
+    return "controller.obstacle_memory_distance_m: must be >= 0";
+  if (c.obstacle_memory_frames < 0 || c.obstacle_memory_frames > 10000)
+    return "controller.obstacle_memory_frames: must be in [0, 10000]";
   return "";
 }
 
@@ -159,6 +164,7 @@ bool Controller::reset(const JointVec& q_measured) noexcept {
   mode_ = hold_requested_ ? ControllerMode::kHold : ControllerMode::kNormal;
   obstacle_frames_ = 0;
   clear_frames_ = 0;
+  memory_left_ = 0;
   return true;
 }
 
@@ -306,6 +312,7 @@ void Controller::compute_cap(const ProximitySummary& summary, double dt_s, Contr
   for (int c = 0; c < nc; ++c) {
     const auto& cp = summary.cylinders[static_cast<std::size_t>(c)];
     if (cp.obstacle_points <= 0 || !cp.force.allFinite() || !cp.application_point.allFinite()) continue;
+    const auto& cyl = model_.cylinders[static_cast<std::size_t>(c)];
     if (cp.force_magnitude_sum > 0.0 && cp.obstacle_centroid.allFinite()) {
       centroid_sum += cp.force_magnitude_sum * cp.obstacle_centroid;
       weight_sum += cp.force_magnitude_sum;
@@ -313,7 +320,6 @@ void Controller::compute_cap(const ProximitySummary& summary, double dt_s, Contr
     const Vec3 dx =
         repulsive_displacement(cp.force, config_.repulsive_gain_m_per_n, config_.max_displacement_m);
     if (dx.squaredNorm() == 0.0) continue;
-    const auto& cyl = model_.cylinders[static_cast<std::size_t>(c)];
     point_jacobian_translational(model_, frames_, cyl.attached_link, cp.application_point, jt_);
     DlsInfo info;
     if (damped_least_squares(jt_, cyl.repulsive_joints, dx, dls, dq_cyl_, &info)) {
@@ -402,11 +408,32 @@ ControllerStatus Controller::step(const ProximitySummary& summary, const JointVe
     q_target_ = q_prev_;  // brake towards the last command
   } else {
     last_measured_ = q_measured;
+    double nearest_m = std::numeric_limits<double>::infinity();
     for (int c = 0; c < std::min(summary.num_cylinders, model_.num_cylinders); ++c) {
-      if (summary.cylinders[static_cast<std::size_t>(c)].obstacle_points > 0) out.obstacle = true;
+      const auto& cp = summary.cylinders[static_cast<std::size_t>(c)];
+      if (cp.obstacle_points > 0) {
+        out.obstacle = true;
+        nearest_m = std::min(nearest_m, cp.min_distance_m);
+      }
     }
-    // Mode machine with hysteresis.
+    // Obstacle memory: a close obstacle that disappears is assumed to be where it was last seen.
+    const ProximitySummary* cap_summary = &summary;
+    bool remembered = false;
     if (out.obstacle) {
+      remembered_ = summary;
+      memory_left_ = nearest_m < config_.obstacle_memory_distance_m ? config_.obstacle_memory_frames : 0;
+    } else if (memory_left_ > 0 && mode_ == ControllerMode::kCap) {
+      --memory_left_;
+      cap_summary = &remembered_;
+      remembered = true;
+      out.flags |= kFlagObstacleRemembered;
+    } else {
+      memory_left_ = 0;
+    }
+    // Mode machine with hysteresis (a remembered frame counts as neither).
+    if (remembered) {
+      // unchanged counters: cap mode goes on
+    } else if (out.obstacle) {
       ++obstacle_frames_;
       clear_frames_ = 0;
     } else {
@@ -440,7 +467,7 @@ ControllerStatus Controller::step(const ProximitySummary& summary, const JointVe
         }
         break;
       case ControllerMode::kCap:
-        compute_cap(summary, dt, out);
+        compute_cap(*cap_summary, dt, out);
         q_target_ = q_prev_ + out.dq_repulsive + out.dq_preparatory;  // eq. 8
         break;
     }

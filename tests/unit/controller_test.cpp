@@ -78,6 +78,7 @@ TEST(Controller, HysteresisDoesNotChatter) {
   ControlConfig cfg;
   cfg.cap_enter_frames = 2;
   cfg.cap_leave_frames = 5;
+  cfg.obstacle_memory_frames = 0;  // the hysteresis alone (the memory: ObstacleMemory... below)
   Controller ctrl(m, cfg);
   ControllerOutput out;
   const Vec3 obstacle(0.45, 0.25, 0.55);
@@ -97,6 +98,49 @@ TEST(Controller, HysteresisDoesNotChatter) {
   EXPECT_EQ(frame(true), ControllerMode::kCap);
   for (int k = 0; k < 4; ++k) EXPECT_EQ(frame(false), ControllerMode::kCap);
   EXPECT_EQ(frame(false), ControllerMode::kNormal);  // fifth consecutive clear frame
+}
+
+// Obstacle memory (controller.hpp): an obstacle that disappears after it was seen closer than
+// obstacle_memory_distance_m keeps cap mode going on the last summary (the arm goes on moving
+// away) for obstacle_memory_frames, then cap_leave_frames count; a far one that disappears
+// leaves after cap_leave_frames only (and without the memory every obstacle does).
+TEST(Controller, ObstacleMemoryKeepsEscapingFromAVanishedCloseObstacle) {
+  const RobotModel m = ss_arm();
+  ControlConfig cfg;
+  cfg.cap_enter_frames = 2;
+  cfg.cap_leave_frames = 5;
+  cfg.obstacle_memory_distance_m = 0.10;
+  cfg.obstacle_memory_frames = 12;
+  cfg.repulsive_gain_m_per_n = 0.02;
+  cfg.preparatory_gain = 0.0;
+  const Vec3 obstacle(0.45, 0.25, 0.55);  // beside the forearm (cylinder 2)
+  for (const double distance_m : {0.05, 0.30}) {
+    Controller ctrl(m, cfg);
+    ControllerOutput out;
+    for (int k = 0; k < 6; ++k) {
+      ProximitySummary s = obstacle_summary(m, ctrl.last_command(), 1, obstacle, 1.0);
+      s.cylinders[1].min_distance_m = distance_m;
+      ctrl.step(s, ctrl.last_command(), kDt, out);
+    }
+    ASSERT_EQ(out.mode, ControllerMode::kCap);
+    const bool close = distance_m < cfg.obstacle_memory_distance_m;
+    const int cap_frames =
+        close ? cfg.obstacle_memory_frames + cfg.cap_leave_frames - 1 : cfg.cap_leave_frames - 1;
+    for (int k = 0; k < cap_frames; ++k) {
+      ctrl.step(empty_summary(m), ctrl.last_command(), kDt, out);
+      EXPECT_EQ(out.mode, ControllerMode::kCap) << distance_m << " k=" << k;
+      const bool remembering = close && k < cfg.obstacle_memory_frames;
+      EXPECT_EQ((out.flags & kFlagObstacleRemembered) != 0, remembering) << distance_m << " k=" << k;
+      if (remembering) {
+        EXPECT_GT(out.dq_repulsive.norm(), 0.0) << "the escape goes on, k=" << k;
+        EXPECT_EQ(out.dq_repulsive[0], 0.0);  // joints 3-4 of cylinder 2, as for the seen obstacle
+      } else {
+        EXPECT_EQ(out.dq_repulsive.norm(), 0.0);
+      }
+    }
+    ctrl.step(empty_summary(m), ctrl.last_command(), kDt, out);
+    EXPECT_EQ(out.mode, ControllerMode::kNormal) << distance_m;
+  }
 }
 
 TEST(Controller, RepulsionPushesTheCylinderAwayAndTheArmReturns) {

@@ -84,6 +84,12 @@ struct ControlConfig {
   double attraction_gain = 0.15;  ///< normal mode: fraction of the error per cycle
   int cap_enter_frames = 2;       ///< hysteresis
   int cap_leave_frames = 10;
+  /// An obstacle last seen closer than this to a cylinder's surface that then disappears (inside
+  /// the cylinder volume, where Section 2.3 labels it manipulator, or occluded) is assumed to be
+  /// still there: cap mode goes on with its last proximity summary for up to
+  /// obstacle_memory_frames frames (0 disables). See controller.hpp.
+  double obstacle_memory_distance_m = 0.10;
+  int obstacle_memory_frames = 30;
   double position_margin_rad = 0.05;
   TrajectoryMode trajectory = TrajectoryMode::kHermite;
   PreparatoryJoints preparatory_joints = PreparatoryJoints::kCylinder;  ///< cylinder | vsj

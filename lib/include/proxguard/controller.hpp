@@ -15,6 +15,20 @@
 // Hysteresis: normal -> cap after cap_enter_frames consecutive frames with an obstacle (any
 // cylinder with obstacle_points > 0, i.e. after the classifier's speckle rejection); cap ->
 // normal after cap_leave_frames consecutive frames without one.
+// Obstacle memory (our addition): Section 2.3 labels every point inside a cylinder's radius
+// "manipulator", so an obstacle that gets inside the cylinder volume (the forearm cylinder's
+// radius is 0.25 m, five times the forearm's), or that the arm occludes, disappears from the
+// summary although it is still next to the arm; leaving cap mode then returns the arm into it.
+// When the last frame with an obstacle had one closer than controller.obstacle_memory_distance_m
+// to a cylinder surface, the frames without one that follow (up to
+// controller.obstacle_memory_frames) run cap mode on that last summary, as if the obstacle stayed
+// where it was last seen (flag kFlagObstacleRemembered), and count towards neither hysteresis
+// counter; cap_leave_frames starts counting after them. The arm therefore goes on moving away
+// (the remembered force, clamped to max_displacement_m per cycle, so at most
+// obstacle_memory_frames * max_displacement_m) instead of returning into the obstacle. A new
+// frame with an obstacle replaces the remembered summary. (Tried and not kept: pushing only
+// until the cylinder is obstacle_memory_distance_m from the remembered point and holding there:
+// the invisible obstacle kept coming and hit the held arm; docs/evaluation.md.)
 //
 // q_c (eq. 8) is the previous COMMAND (the trajectory the PXI is following), not the measured
 // pose: feeding measurement noise back into the command would make it jitter.
@@ -106,6 +120,7 @@ enum ControllerFlag : std::uint32_t {
   kFlagPreparatoryInactive = 1U << 6,  ///< in cap mode, no preparatory step (no direction/sensitivity)
   kFlagDlsDamped = 1U << 7,            ///< some repulsive pseudo-inverse was damped (near-singular)
   kFlagPreparatoryGated = 1U << 8,     ///< the clearance gate changed (or zeroed) dq_p
+  kFlagObstacleRemembered = 1U << 9,   ///< cap mode used the remembered summary (obstacle memory)
 };
 
 struct ControllerOutput {
@@ -194,6 +209,8 @@ class Controller {
   bool hold_requested_ = false;
   int obstacle_frames_ = 0;
   int clear_frames_ = 0;
+  int memory_left_ = 0;            ///< remembered frames left (obstacle memory)
+  ProximitySummary remembered_{};  ///< the last summary with an obstacle
   // Scratch (preallocated: fixed-size members).
   LinkFrames frames_;
   JointVec q_target_, q_desired_, q_limited_, q_reproj_, dq_cyl_, gradient_;
