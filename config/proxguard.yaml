@@ -54,6 +54,9 @@ controller:
   # obstacle at half the sensing range. [runtime]
   repulsive_gain_m_per_n: 1.0
   max_displacement_m: 0.01       # |dx_i| clamp per 33 ms cycle [runtime]
+  # f_i is scaled up as if the obstacle points covered at least this area (0.01 m^2: a 10 x 10 cm
+  # patch), so a small or partly visible obstacle is escaped from like a larger one; 0 = off.
+  repulsive_min_area_m2: 0.01    # [runtime]
   dls_damping_max: 0.05          # damped least squares lambda at a singularity
   dls_sigma_threshold: 0.05      # damping starts below this smallest singular value
   preparatory_gain: 0.3          # fraction of theta (eq. 4) applied per cycle [runtime]

@@ -439,6 +439,9 @@ const std::vector<Field>& schema() {
                      PG_REF(control.repulsive_gain_m_per_n)));
     v.push_back(real("controller.max_displacement_m", "m", gt(0.0), true, "clamp of |dx_i| per cycle",
                      PG_REF(control.max_displacement_m)));
+    v.push_back(real("controller.repulsive_min_area_m2", "m^2", ge(0.0), true,
+                     "f_i (eq. 3) is scaled as if the obstacle points covered at least this area (0 = off)",
+                     PG_REF(control.repulsive_min_area_m2)));
     v.push_back(real("controller.dls_damping_max", "", ge(0.0), false,
                      "damped least squares: lambda at sigma_min = 0", PG_REF(control.dls_damping_max)));
     v.push_back(real("controller.dls_sigma_threshold", "", gt(0.0), false,

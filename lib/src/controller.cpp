@@ -31,6 +31,7 @@ const char* Controller::check(const ControlConfig& c) noexcept {
   auto finite_gt = [](double v, double lo) { return std::isfinite(v) && v > lo; };
   if (!finite_ge(c.repulsive_gain_m_per_n, 0.0)) return "controller.repulsive_gain_m_per_n: must be >= 0";
   if (!finite_gt(c.max_displacement_m, 0.0)) return "controller.max_displacement_m: must be > 0";
+  if (!finite_ge(c.repulsive_min_area_m2, 0.0)) return "controller.repulsive_min_area_m2: must be >= 0";
   if (!finite_ge(c.dls_damping_max, 0.0)) return "controller.dls_damping_max: must be >= 0";
   if (!finite_gt(c.dls_sigma_threshold, 0.0)) return "controller.dls_sigma_threshold: must be > 0";
   if (!finite_ge(c.preparatory_gain, 0.0) || c.preparatory_gain > 1.0) {
@@ -317,8 +318,17 @@ void Controller::compute_cap(const ProximitySummary& summary, double dt_s, Contr
       centroid_sum += cp.force_magnitude_sum * cp.obstacle_centroid;
       weight_sum += cp.force_magnitude_sum;
     }
-    const Vec3 dx =
-        repulsive_displacement(cp.force, config_.repulsive_gain_m_per_n, config_.max_displacement_m);
+    // Area floor (our addition; controller.repulsive_min_area_m2): f_i sums eq. 1 over the
+    // obstacle's pixels, so a small or partly visible obstacle pushes the arm less than a large
+    // one at the same distance; below the floor area the force is scaled up to that of an
+    // obstacle of the floor area with the same mean force per area (the same proximity).
+    double area_scale = 1.0;
+    if (config_.repulsive_min_area_m2 > 0.0 && cp.obstacle_area_m2 > 0.0 &&
+        cp.obstacle_area_m2 < config_.repulsive_min_area_m2) {
+      area_scale = config_.repulsive_min_area_m2 / cp.obstacle_area_m2;
+    }
+    const Vec3 dx = repulsive_displacement(area_scale * cp.force, config_.repulsive_gain_m_per_n,
+                                           config_.max_displacement_m);
     if (dx.squaredNorm() == 0.0) continue;
     point_jacobian_translational(model_, frames_, cyl.attached_link, cp.application_point, jt_);
     DlsInfo info;

@@ -143,6 +143,42 @@ TEST(Controller, ObstacleMemoryKeepsEscapingFromAVanishedCloseObstacle) {
   }
 }
 
+// Area floor (controller.repulsive_min_area_m2): an obstacle seen over 1/20 of the floor area,
+// with the same force per area (the same proximity), gets the same first escape step as one of
+// the floor area; without the floor it gets 1/20 of it (eq. 3 as is).
+TEST(Controller, RepulsiveAreaFloorMakesTheEscapeIndependentOfTheVisibleArea) {
+  const RobotModel m = ss_arm();
+  const Vec3 obstacle(0.45, 0.25, 0.55);  // beside the forearm (cylinder 2)
+  auto first_step = [&](double floor_m2, double area_m2) {
+    ControlConfig cfg;
+    cfg.cap_enter_frames = 1;
+    cfg.preparatory_gain = 0.0;
+    cfg.task_constraint = false;
+    cfg.repulsive_gain_m_per_n = 0.1;  // 0.1 m/N * 0.02 N = 2 mm: below the 1 cm clamp
+    cfg.repulsive_min_area_m2 = floor_m2;
+    Controller ctrl(m, cfg);
+    ControllerOutput out;
+    const double force_per_m2 = 1.0;
+    ProximitySummary s = obstacle_summary(m, m.home, 1, obstacle, force_per_m2 * area_m2);
+    s.cylinders[1].obstacle_area_m2 = area_m2;
+    ctrl.step(s, m.home, kDt, out);
+    EXPECT_EQ(out.mode, ControllerMode::kCap);
+    return JointVec(out.dq_repulsive);
+  };
+  const JointVec big = first_step(0.02, 0.02);
+  const JointVec small = first_step(0.02, 0.001);
+  const JointVec small_off = first_step(0.0, 0.001);
+  ASSERT_GT(big.norm(), 1e-4);
+  EXPECT_LT((small - big).norm(), 1e-9 * big.norm());
+  EXPECT_LT((20.0 * small_off - big).norm(), 1e-9 * big.norm());
+  EXPECT_STREQ(Controller::check([] {
+                 ControlConfig c;
+                 c.repulsive_min_area_m2 = -1.0;
+                 return c;
+               }()),
+               "controller.repulsive_min_area_m2: must be >= 0");
+}
+
 TEST(Controller, RepulsionPushesTheCylinderAwayAndTheArmReturns) {
   const RobotModel m = ss_arm();
   ControlConfig cfg;

@@ -74,9 +74,12 @@ struct RobotConfig {
 struct ControlConfig {
   double repulsive_gain_m_per_n = 1.0;  ///< dx_i = gain * f_i (eq. 3)
   double max_displacement_m = 0.01;     ///< clamp of |dx_i| per cycle
-  double dls_damping_max = 0.05;        ///< damped least squares: lambda at sigma = 0
-  double dls_sigma_threshold = 0.05;    ///< damping starts below this singular value
-  double preparatory_gain = 0.3;        ///< fraction of theta (eq. 4) applied per cycle
+  /// f_i is scaled up as if the obstacle points covered at least this area (0 = eq. 3 as is):
+  /// the escape of a small or partly visible obstacle does not shrink with its area.
+  double repulsive_min_area_m2 = 0.01;
+  double dls_damping_max = 0.05;      ///< damped least squares: lambda at sigma = 0
+  double dls_sigma_threshold = 0.05;  ///< damping starts below this singular value
+  double preparatory_gain = 0.3;      ///< fraction of theta (eq. 4) applied per cycle
   double preparatory_rate_max_rad_s = 0.5;
   bool task_constraint = true;  ///< keep the tool z axis upright (eqs. 6-8)
   double constraint_epsilon = 1e-6;
