@@ -54,6 +54,9 @@ controller:
   # obstacle at half the sensing range. [runtime]
   repulsive_gain_m_per_n: 1.0
   max_displacement_m: 0.01       # |dx_i| clamp per 33 ms cycle [runtime]
+  # f_i is scaled up as if the obstacle points covered at least this area (0.01 m^2: a 10 x 10 cm
+  # patch), so a small or partly visible obstacle is escaped from like a larger one; 0 = off.
+  repulsive_min_area_m2: 0.01    # [runtime]
   dls_damping_max: 0.05          # damped least squares lambda at a singularity
   dls_sigma_threshold: 0.05      # damping starts below this smallest singular value
   preparatory_gain: 0.3          # fraction of theta (eq. 4) applied per cycle [runtime]
@@ -67,6 +70,11 @@ controller:
   attraction_gain: 0.15          # normal mode: fraction of the error to home per cycle [runtime]
   cap_enter_frames: 2            # hysteresis, frames [runtime]
   cap_leave_frames: 10           # [runtime]
+  # An obstacle last seen within this distance of a cylinder surface that disappears (inside the
+  # cylinder, where it is labelled manipulator, or occluded) is assumed still there: cap mode
+  # goes on with its last summary for up to obstacle_memory_frames frames. [runtime]
+  obstacle_memory_distance_m: 0.10
+  obstacle_memory_frames: 30     # frames; 0 disables [runtime]
   position_margin_rad: 0.05
   trajectory: hermite            # hermite (stable) | c2 (the paper's literal scheme, unstable)
 

@@ -442,6 +442,9 @@ const std::vector<Field>& schema() {
                      PG_REF(control.repulsive_gain_m_per_n)));
     v.push_back(real("controller.max_displacement_m", "m", gt(0.0), true, "clamp of |dx_i| per cycle",
                      PG_REF(control.max_displacement_m)));
+    v.push_back(real("controller.repulsive_min_area_m2", "m^2", ge(0.0), true,
+                     "f_i (eq. 3) is scaled as if the obstacle points covered at least this area (0 = off)",
+                     PG_REF(control.repulsive_min_area_m2)));
     v.push_back(real("controller.dls_damping_max", "", ge(0.0), false,
                      "damped least squares: lambda at sigma_min = 0", PG_REF(control.dls_damping_max)));
     v.push_back(real("controller.dls_sigma_threshold", "", gt(0.0), false,
@@ -464,6 +467,13 @@ const std::vector<Field>& schema() {
                         "frames with obstacles before entering cap", PG_REF(control.cap_enter_frames)));
     v.push_back(integer("controller.cap_leave_frames", "frames", 1, 10000, true,
                         "frames without obstacles before leaving cap", PG_REF(control.cap_leave_frames)));
+    v.push_back(real("controller.obstacle_memory_distance_m", "m", ge(0.0), true,
+                     "an obstacle last seen closer than this to a cylinder surface is remembered when it "
+                     "disappears",
+                     PG_REF(control.obstacle_memory_distance_m)));
+    v.push_back(integer("controller.obstacle_memory_frames", "frames", 0, 10000, true,
+                        "frames cap mode goes on with the last summary after a close obstacle disappeared",
+                        PG_REF(control.obstacle_memory_frames)));
     v.push_back(real("controller.position_margin_rad", "rad", ge(0.0), false,
                      "margin inside the joint position limits", PG_REF(control.position_margin_rad)));
     v.push_back(enumeration<PreparatoryJoints>(

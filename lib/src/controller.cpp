@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "proxguard/error.hpp"
@@ -30,6 +31,7 @@ const char* Controller::check(const ControlConfig& c) noexcept {
   auto finite_gt = [](double v, double lo) { return std::isfinite(v) && v > lo; };
   if (!finite_ge(c.repulsive_gain_m_per_n, 0.0)) return "controller.repulsive_gain_m_per_n: must be >= 0";
   if (!finite_gt(c.max_displacement_m, 0.0)) return "controller.max_displacement_m: must be > 0";
+  if (!finite_ge(c.repulsive_min_area_m2, 0.0)) return "controller.repulsive_min_area_m2: must be >= 0";
   if (!finite_ge(c.dls_damping_max, 0.0)) return "controller.dls_damping_max: must be >= 0";
   if (!finite_gt(c.dls_sigma_threshold, 0.0)) return "controller.dls_sigma_threshold: must be > 0";
   if (!finite_ge(c.preparatory_gain, 0.0) || c.preparatory_gain > 1.0) {
@@ -48,6 +50,10 @@ const char* Controller::check(const ControlConfig& c) noexcept {
   if (c.cap_enter_frames < 1) return "controller.cap_enter_frames: must be >= 1";
   if (c.cap_leave_frames < 1) return "controller.cap_leave_frames: must be >= 1";
   if (!finite_ge(c.position_margin_rad, 0.0)) return "controller.position_margin_rad: must be >= 0";
+  if (!finite_ge(c.obstacle_memory_distance_m, 0.0))
+    return "controller.obstacle_memory_distance_m: must be >= 0";
+  if (c.obstacle_memory_frames < 0 || c.obstacle_memory_frames > 10000)
+    return "controller.obstacle_memory_frames: must be in [0, 10000]";
   return "";
 }
 
@@ -159,6 +165,7 @@ bool Controller::reset(const JointVec& q_measured) noexcept {
   mode_ = hold_requested_ ? ControllerMode::kHold : ControllerMode::kNormal;
   obstacle_frames_ = 0;
   clear_frames_ = 0;
+  memory_left_ = 0;
   return true;
 }
 
@@ -185,34 +192,51 @@ bool Controller::set_nominal(const JointVec& q) noexcept {
 }
 
 Controller::Box Controller::velocity_box(int j, double dt_s) const noexcept {
+  // The box is on u = (q_k - q_{k-1}) / dt, the mean velocity of the step; the end velocity the
+  // PXI receives is v_k = u + beta (u - v_{k-1}) (knot_velocity(); beta = 0 without
+  // interpolation-safe limits). See controller.hpp for why this keeps the Hermite segment within
+  // the limits with |u - v_{k-1}| <= a_max dt / (4 - 2 beta).
   const auto& l = model_.limits[static_cast<std::size_t>(j)];
   const bool safe = config_.interpolation_safe_limits;
+  const double beta = safe ? kKnotVelocityBlend : 0.0;
   // kRound keeps the Hermite peaks of interpolation-safe commands strictly inside the limits.
   constexpr double kRound = 1.0 - 1e-6;
-  const double a = safe ? 0.25 * kRound * l.acceleration_max_rad_s2 : l.acceleration_max_rad_s2;
-  const double v_lim =
-      safe ? kRound * std::max(0.0, l.velocity_max_rad_s - l.acceleration_max_rad_s2 * dt_s / 12.0)
-           : l.velocity_max_rad_s;
+  const double a = safe ? kRound * l.acceleration_max_rad_s2 / (4.0 - 2.0 * beta) : l.acceleration_max_rad_s2;
+  const double v_lim = safe ? kRound * l.velocity_max_rad_s : l.velocity_max_rad_s;
   const double vp = v_prev_[j];
   Box b;
-  // Velocity and acceleration box.
-  b.vel_lo = -v_lim;
-  b.vel_hi = v_lim;
+  // Velocity box: |v_k| = |(1 + beta) u - beta v_{k-1}| <= v_lim (for beta >= 1/2 the Hermite
+  // velocity is monotone between v_{k-1} and v_k, so this bounds it over the whole segment).
+  b.vel_lo = (-v_lim + beta * vp) / (1.0 + beta);
+  b.vel_hi = (v_lim + beta * vp) / (1.0 + beta);
+  // Acceleration box around the previous end velocity.
   b.acc_lo = vp - a * dt_s;
   b.acc_hi = vp + a * dt_s;
   double lo = std::max(b.vel_lo, b.acc_lo);
   double hi = std::min(b.vel_hi, b.acc_hi);
   if (lo > hi) {  // only after a change of dt or limits: the velocity limit first
-    lo = hi = std::clamp(vp, -v_lim, v_lim);
+    lo = hi = std::clamp(vp, b.vel_lo, b.vel_hi);
     b.flags |= kFlagLimitConflict;
   }
-  // Braking bound: after this step the joint must still be able to stop at `a` before the limit:
-  // q_prev + v dt + v^2 / (2 a) <= q_max  <=>  v <= a (-dt + sqrt(dt^2 + 2 D / a)), D = q_max - q_prev.
+  // Braking bound: after this step the joint must still be able to stop before the limit,
+  // braking at u = v - a dt per step, which changes the end velocity by A dt, A = (1 + beta) a:
+  // q_k + max(v_k, 0)^2 / (2 A) <= q_max, with q_k = q_prev + u dt, v_k = (1 + beta) u - beta vp.
+  // With w = v_k >= 0: w^2 / (2 A) + c w + (c beta vp - D) = 0, c = dt / (1 + beta), D = q_max - q_prev;
+  // if even w = 0 overshoots (D < c beta vp), the bound is u = D / dt (then v_k <= 0). Braking
+  // keeps q + max(v, 0)^2 / (2 A) from growing, so the bound is recursively feasible.
+  const double acc_brake = (1.0 + beta) * a;
+  const double c = dt_s / (1.0 + beta);
+  auto brake_bound = [&](double d, double v0) {
+    const double rest = d - c * beta * v0;
+    if (rest < 0.0) return d / dt_s;
+    const double w = acc_brake * (-c + std::sqrt(c * c + 2.0 * rest / acc_brake));
+    return (w + beta * v0) / (1.0 + beta);
+  };
   const double q = q_prev_[j];
   const double d_hi = (l.position_max_rad - config_.position_margin_rad) - q;
   const double d_lo = q - (l.position_min_rad + config_.position_margin_rad);
-  b.brake_hi = d_hi >= 0.0 ? a * (-dt_s + std::sqrt(dt_s * dt_s + 2.0 * d_hi / a)) : d_hi / dt_s;
-  b.brake_lo = d_lo >= 0.0 ? -a * (-dt_s + std::sqrt(dt_s * dt_s + 2.0 * d_lo / a)) : -d_lo / dt_s;
+  b.brake_hi = brake_bound(d_hi, vp);
+  b.brake_lo = -brake_bound(d_lo, -vp);
   b.lo = std::max(lo, b.brake_lo);
   b.hi = std::min(hi, b.brake_hi);
   if (b.lo > b.hi) {
@@ -289,14 +313,23 @@ void Controller::compute_cap(const ProximitySummary& summary, double dt_s, Contr
   for (int c = 0; c < nc; ++c) {
     const auto& cp = summary.cylinders[static_cast<std::size_t>(c)];
     if (cp.obstacle_points <= 0 || !cp.force.allFinite() || !cp.application_point.allFinite()) continue;
+    const auto& cyl = model_.cylinders[static_cast<std::size_t>(c)];
     if (cp.force_magnitude_sum > 0.0 && cp.obstacle_centroid.allFinite()) {
       centroid_sum += cp.force_magnitude_sum * cp.obstacle_centroid;
       weight_sum += cp.force_magnitude_sum;
     }
-    const Vec3 dx =
-        repulsive_displacement(cp.force, config_.repulsive_gain_m_per_n, config_.max_displacement_m);
+    // Area floor (our addition; controller.repulsive_min_area_m2): f_i sums eq. 1 over the
+    // obstacle's pixels, so a small or partly visible obstacle pushes the arm less than a large
+    // one at the same distance; below the floor area the force is scaled up to that of an
+    // obstacle of the floor area with the same mean force per area (the same proximity).
+    double area_scale = 1.0;
+    if (config_.repulsive_min_area_m2 > 0.0 && cp.obstacle_area_m2 > 0.0 &&
+        cp.obstacle_area_m2 < config_.repulsive_min_area_m2) {
+      area_scale = config_.repulsive_min_area_m2 / cp.obstacle_area_m2;
+    }
+    const Vec3 dx = repulsive_displacement(area_scale * cp.force, config_.repulsive_gain_m_per_n,
+                                           config_.max_displacement_m);
     if (dx.squaredNorm() == 0.0) continue;
-    const auto& cyl = model_.cylinders[static_cast<std::size_t>(c)];
     point_jacobian_translational(model_, frames_, cyl.attached_link, cp.application_point, jt_);
     DlsInfo info;
     if (damped_least_squares(jt_, cyl.repulsive_joints, dx, dls, dq_cyl_, &info)) {
@@ -385,11 +418,32 @@ ControllerStatus Controller::step(const ProximitySummary& summary, const JointVe
     q_target_ = q_prev_;  // brake towards the last command
   } else {
     last_measured_ = q_measured;
+    double nearest_m = std::numeric_limits<double>::infinity();
     for (int c = 0; c < std::min(summary.num_cylinders, model_.num_cylinders); ++c) {
-      if (summary.cylinders[static_cast<std::size_t>(c)].obstacle_points > 0) out.obstacle = true;
+      const auto& cp = summary.cylinders[static_cast<std::size_t>(c)];
+      if (cp.obstacle_points > 0) {
+        out.obstacle = true;
+        nearest_m = std::min(nearest_m, cp.min_distance_m);
+      }
     }
-    // Mode machine with hysteresis.
+    // Obstacle memory: a close obstacle that disappears is assumed to be where it was last seen.
+    const ProximitySummary* cap_summary = &summary;
+    bool remembered = false;
     if (out.obstacle) {
+      remembered_ = summary;
+      memory_left_ = nearest_m < config_.obstacle_memory_distance_m ? config_.obstacle_memory_frames : 0;
+    } else if (memory_left_ > 0 && mode_ == ControllerMode::kCap) {
+      --memory_left_;
+      cap_summary = &remembered_;
+      remembered = true;
+      out.flags |= kFlagObstacleRemembered;
+    } else {
+      memory_left_ = 0;
+    }
+    // Mode machine with hysteresis (a remembered frame counts as neither).
+    if (remembered) {
+      // unchanged counters: cap mode goes on
+    } else if (out.obstacle) {
       ++obstacle_frames_;
       clear_frames_ = 0;
     } else {
@@ -423,7 +477,7 @@ ControllerStatus Controller::step(const ProximitySummary& summary, const JointVe
         }
         break;
       case ControllerMode::kCap:
-        compute_cap(summary, dt, out);
+        compute_cap(*cap_summary, dt, out);
         q_target_ = q_prev_ + out.dq_repulsive + out.dq_preparatory;  // eq. 8
         break;
     }
@@ -500,7 +554,15 @@ ControllerStatus Controller::step(const ProximitySummary& summary, const JointVe
       std::sin(out.tilt_rad) > config_.constraint_epsilon * (1.0 + 1e-6)) {
     out.flags |= kFlagConstraintDegraded;
   }
-  out.v_command = (q_limited_ - q_prev_) / dt;
+  {
+    // End (knot) velocity of the segment the PXI interpolates: v_k = u + beta (u - v_{k-1}).
+    const double beta = config_.interpolation_safe_limits ? kKnotVelocityBlend : 0.0;
+    out.v_command.resize(n_);
+    for (int j = 0; j < n_; ++j) {
+      const double u = (q_limited_[j] - q_prev_[j]) / dt;
+      out.v_command[j] = u + beta * (u - v_prev_[j]);
+    }
+  }
   v_prev_ = out.v_command;
   q_prev_ = q_limited_;
   out.q_command = q_limited_;

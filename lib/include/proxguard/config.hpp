@@ -74,9 +74,12 @@ struct RobotConfig {
 struct ControlConfig {
   double repulsive_gain_m_per_n = 1.0;  ///< dx_i = gain * f_i (eq. 3)
   double max_displacement_m = 0.01;     ///< clamp of |dx_i| per cycle
-  double dls_damping_max = 0.05;        ///< damped least squares: lambda at sigma = 0
-  double dls_sigma_threshold = 0.05;    ///< damping starts below this singular value
-  double preparatory_gain = 0.3;        ///< fraction of theta (eq. 4) applied per cycle
+  /// f_i is scaled up as if the obstacle points covered at least this area (0 = eq. 3 as is):
+  /// the escape of a small or partly visible obstacle does not shrink with its area.
+  double repulsive_min_area_m2 = 0.01;
+  double dls_damping_max = 0.05;      ///< damped least squares: lambda at sigma = 0
+  double dls_sigma_threshold = 0.05;  ///< damping starts below this singular value
+  double preparatory_gain = 0.3;      ///< fraction of theta (eq. 4) applied per cycle
   double preparatory_rate_max_rad_s = 0.5;
   bool task_constraint = true;  ///< keep the tool z axis upright (eqs. 6-8)
   double constraint_epsilon = 1e-6;
@@ -84,13 +87,19 @@ struct ControlConfig {
   double attraction_gain = 0.15;  ///< normal mode: fraction of the error per cycle
   int cap_enter_frames = 2;       ///< hysteresis
   int cap_leave_frames = 10;
+  /// An obstacle last seen closer than this to a cylinder's surface that then disappears (inside
+  /// the cylinder volume, where Section 2.3 labels it manipulator, or occluded) is assumed to be
+  /// still there: cap mode goes on with its last proximity summary for up to
+  /// obstacle_memory_frames frames (0 disables). See controller.hpp.
+  double obstacle_memory_distance_m = 0.10;
+  int obstacle_memory_frames = 30;
   double position_margin_rad = 0.05;
   TrajectoryMode trajectory = TrajectoryMode::kHermite;
   PreparatoryJoints preparatory_joints = PreparatoryJoints::kCylinder;  ///< cylinder | vsj
   double preparatory_min_sensitivity = 0.05;  ///< rad/rad: |d theta'/dq| below it, no preparatory step
-  /// Limit the commands so that the PXI's Hermite interpolation of them (end velocity = backward
-  /// difference) stays within the joint limits: |discrete accel| <= a_max / 4 and
-  /// |discrete velocity| <= v_max - a_max dt / 12 (see controller.hpp).
+  /// Limit the commands so that the PXI's Hermite interpolation of them stays within the joint
+  /// limits: blended knot velocity v_k = u_k + beta (u_k - v_{k-1}) and |u_k - v_{k-1}| <=
+  /// a_max dt / (4 - 2 beta), |v_k| <= v_max (see controller.hpp, kKnotVelocityBlend).
   bool interpolation_safe_limits = true;
 };
 
