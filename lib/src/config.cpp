@@ -534,8 +534,8 @@ const std::vector<Field>& schema() {
     v.push_back(integer("monitor.history", "cycles", 8, 100000, false,
                         "cycle records kept in the black-box ring", PG_REF(monitor.history)));
     v.push_back(real("monitor.max_tracking_error_rad", "rad", between(0.01, 3.14159), false,
-                     "largest |commanded - measured| of any joint for two control cycles in a row "
-                     "before hold (reason tracking)",
+                     "largest difference commanded - measured (absolute, any joint) for two control "
+                     "cycles in a row before hold (reason tracking)",
                      PG_REF(monitor.max_tracking_error_rad)));
     // --- control socket ---
     v.push_back(path("control.socket", false, "Unix socket of the status/control protocol",
