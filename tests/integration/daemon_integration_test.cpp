@@ -58,8 +58,14 @@ TEST(Daemon, ClosedLoopNormalCapNormal) {
   if (kSanitizerSlowdown == 1) {
     EXPECT_EQ(s["tracking"]["faults"].get<std::uint64_t>(), 0U) << s.dump();
   }
-  EXPECT_EQ(s["frames"]["received"].get<std::uint64_t>(),
-            s["frames"]["processed"].get<std::uint64_t>() + s["frames"]["dropped"].get<std::uint64_t>());
+  // Counters: every received frame is processed or dropped. The source is still producing, so a
+  // single sample can catch a frame between capture and control (it failed so once, 154 vs 153):
+  // wait for a sample with none in flight. A frame lost or counted twice never gives one.
+  const auto counted = [](const nlohmann::json& st) {
+    return st["frames"]["received"].get<std::uint64_t>() ==
+           st["frames"]["processed"].get<std::uint64_t>() + st["frames"]["dropped"].get<std::uint64_t>();
+  };
+  EXPECT_TRUE(cell.wait_status(counted, 5s)) << cell.status().dump();
   cell.daemon().signal(SIGTERM);
   EXPECT_EQ(cell.daemon().wait(10s), 0) << cell.daemon().log();
 }
