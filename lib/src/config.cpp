@@ -15,6 +15,7 @@
 #include <system_error>
 
 #include "proxguard/error.hpp"
+#include "yaml_file.hpp"
 
 namespace proxguard {
 
@@ -695,23 +696,7 @@ Override parse_override(const std::string& arg) {
 }
 
 Config load_config(const std::filesystem::path& file, const std::vector<Override>& overrides) {
-  YAML::Node root;
-  const std::string label = file.filename().string();
-  std::error_code ec;  // the overload that reports errors (ENAMETOOLONG, EACCES) instead of throwing
-  if (!std::filesystem::is_regular_file(file, ec)) {
-    throw ConfigError(file.string() + ": cannot read config file (" +
-                      (ec ? ec.message() : std::string("not a regular file")) + ")");
-  }
-  try {
-    root = YAML::LoadFile(file.string());
-  } catch (const std::ios_base::failure& e) {
-    throw ConfigError(file.string() + ": cannot read config file: " + e.what());
-  } catch (const YAML::ParserException& e) {
-    throw ConfigError(label + ":" + std::to_string(e.mark.line + 1) + ":" +
-                      std::to_string(e.mark.column + 1) + ": YAML syntax error: " + e.msg);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(file.string() + ": " + e.what());
-  }
+  YAML::Node root = detail::load_yaml_file(file, "config file", file.filename().string());
   const auto base = std::filesystem::absolute(file).parent_path();
   return load_tree(root, file, base, overrides);
 }

@@ -19,6 +19,7 @@
 
 #include "proxguard/config.hpp"
 #include "proxguard/error.hpp"
+#include "yaml_file.hpp"
 
 namespace proxguard {
 
@@ -331,25 +332,7 @@ double minimal_cylinder_radius(const RobotModel& model, int cylinder, int sample
 // Loader
 
 RobotModel load_robot(const std::filesystem::path& file) {
-  // YAML::LoadFile opens whatever std::ifstream opens: a directory "opens" and its first read
-  // throws std::ios_base::failure straight through yaml-cpp (found by config_load_fuzz with
-  // `robot: {description: /}`), a FIFO blocks. Only a regular file is read.
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(file, ec)) {
-    throw ConfigError(file.string() + ": cannot open robot description (" +
-                      (ec ? ec.message() : std::string("not a regular file")) + ")");
-  }
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(file.string());
-  } catch (const YAML::BadFile&) {
-    throw ConfigError(file.string() + ": cannot open robot description");
-  } catch (const std::ios_base::failure& e) {
-    throw ConfigError(file.string() + ": cannot read robot description: " + e.what());
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(file.string() + ":" + std::to_string(e.mark.line + 1) +
-                      ": YAML syntax error: " + e.msg);
-  }
+  YAML::Node root = detail::load_yaml_file(file, "robot description", file.string());
   const Reader rd(file);
   RobotModel m;
   m.source = file;

@@ -13,6 +13,7 @@
 #include <system_error>
 
 #include "proxguard/error.hpp"
+#include "yaml_file.hpp"
 #include "proxguard/robot.hpp"
 
 namespace proxguard {
@@ -85,24 +86,7 @@ class Reader {
 }  // namespace
 
 Scenario load_scenario(const std::filesystem::path& file) {
-  // Only a regular file is read: YAML::LoadFile on a directory lets std::ios_base::failure escape
-  // (the robot loader's fuzz finding, lib/src/robot.cpp), on a FIFO it blocks.
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(file, ec)) {
-    throw ConfigError(file.string() + ": cannot read the scenario file (" +
-                      (ec ? ec.message() : std::string("not a regular file")) + ")");
-  }
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(file.string());
-  } catch (const YAML::BadFile&) {
-    throw ConfigError(file.string() + ": cannot read the scenario file");
-  } catch (const std::ios_base::failure& e) {
-    throw ConfigError(file.string() + ": cannot read the scenario file: " + e.what());
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(file.string() + ":" + std::to_string(e.mark.line + 1) +
-                      ": YAML syntax error: " + e.msg);
-  }
+  YAML::Node root = detail::load_yaml_file(file, "scenario file", file.string());
   const Reader rd(file);
   rd.check_keys(root, "",
                 {"robot", "sensor_pose", "initial_joints", "task_constraint", "duration_s", "overrides",

@@ -44,7 +44,7 @@ set -e
 set +e
 "$tool" kin --robot "$tmp/missing.yaml" --joints 0 > /dev/null 2> "$tmp/err"; rc=$?
 set -e
-[ "$rc" -eq 1 ] && grep -q 'missing.yaml: cannot open' "$tmp/err" || { cat "$tmp/err"; exit 1; }
+[ "$rc" -eq 1 ] && grep -q 'missing.yaml: cannot read robot description (No such file or directory)' "$tmp/err" || { cat "$tmp/err"; exit 1; }
 set +e
 "$tool" kin --joints 0 > /dev/null 2>&1; rc=$?
 set -e

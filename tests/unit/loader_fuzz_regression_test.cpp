@@ -72,7 +72,7 @@ TEST(LoaderFuzzRegression, RobotDescriptionIsADirectoryIsAConfigError) {
   const auto f = write(dir, "proxguard.yaml", "robot:\n  description: /\n");
   const Config config = load_config(f);
   EXPECT_EQ(config.robot.description, std::filesystem::path("/"));
-  expect_config_error([&] { (void)load_robot(config); }, "/: cannot open robot description");
+  expect_config_error([&] { (void)load_robot(config); }, "/: cannot read robot description (not a regular file)");
 }
 
 // The same for every YAML loader given a directory, and for a path the kernel rejects
@@ -80,12 +80,12 @@ TEST(LoaderFuzzRegression, RobotDescriptionIsADirectoryIsAConfigError) {
 // filesystem_error on it, which load_config used).
 TEST(LoaderFuzzRegression, LoadersGivenADirectoryOrAnOverlongPathThrowConfigError) {
   test::TempDir dir;
-  expect_config_error([&] { (void)load_robot(dir.path()); }, "cannot open robot description");
-  expect_config_error([&] { (void)load_scenario(dir.path()); }, "cannot read the scenario file");
+  expect_config_error([&] { (void)load_robot(dir.path()); }, "cannot read robot description");
+  expect_config_error([&] { (void)load_scenario(dir.path()); }, "cannot read scenario file");
   expect_config_error([&] { (void)load_config(dir.path()); }, "cannot read config file");
   const std::filesystem::path overlong = dir.path() / std::string(5000, 'a');
-  expect_config_error([&] { (void)load_robot(overlong); }, "cannot open robot description");
-  expect_config_error([&] { (void)load_scenario(overlong); }, "cannot read the scenario file");
+  expect_config_error([&] { (void)load_robot(overlong); }, "cannot read robot description");
+  expect_config_error([&] { (void)load_scenario(overlong); }, "cannot read scenario file");
   expect_config_error([&] { (void)load_config(overlong); }, "cannot read config file");
 }
 

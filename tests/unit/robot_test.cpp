@@ -398,7 +398,7 @@ TEST(LoadRobot, Errors) {
     (void)load_robot("/nonexistent/robot.yaml");
     FAIL();
   } catch (const ConfigError& ex) {
-    EXPECT_THAT(std::string(ex.what()), HasSubstr("/nonexistent/robot.yaml: cannot open"));
+    EXPECT_THAT(std::string(ex.what()), HasSubstr("/nonexistent/robot.yaml: cannot read robot description (No such file or directory)"));
   }
 }
 
