@@ -298,17 +298,20 @@ void Pipeline::classify_loop() {
       cp.length_m = spec.length_m;
     }
     (void)sensor_from_base;
+    // Per-pixel outputs only for a pending snapshot; every other frame needs the summary only.
+    const bool take_snapshot = snapshot_requested_.load(std::memory_order_acquire) &&
+                               !snapshot_ready_.load(std::memory_order_acquire);
     const auto status = classifier_->classify(
         std::span<const std::uint16_t>(pool_[idx], static_cast<std::size_t>(kSensorWidth * kSensorHeight)),
         base_from_sensor,
         std::span<const CylinderPose>(cylinders.data(), static_cast<std::size_t>(robot_.num_cylinders)),
-        force_table_, classify_params_, out.summary);
+        force_table_, classify_params_, out.summary, ClassifyImpl::kSimd,
+        take_snapshot ? PixelOutputs::kStore : PixelOutputs::kSummaryOnly);
     if (status != ClassifyStatus::kOk) stats_.classify_errors.fetch_add(1, std::memory_order_relaxed);
     out.record = pool_records_[idx];
     out.record.classified_ns = monotonic_ns();
     out.q_measured = q;
-    if (snapshot_requested_.load(std::memory_order_acquire) &&
-        !snapshot_ready_.load(std::memory_order_acquire)) {
+    if (take_snapshot) {
       classifier_->base_points(base_from_sensor, std::span<float>(snapshot_.xyz));
       const auto labels = classifier_->labels();
       const auto deciding = classifier_->deciding_cylinder();

@@ -51,8 +51,10 @@ Classifier::Classifier(const Camera& camera, int sensor_width, int sensor_height
   depth_.assign(out.pixels(), kInvalidDepth);
   labels_.assign(out.pixels(), Label::kInvalid);
   deciding_.assign(out.pixels(), kNoCylinder);
+  row_depth_.assign(static_cast<std::size_t>(width_), kInvalidDepth);
   row_bounds_.assign(static_cast<std::size_t>(height_) * kMaxCylinders, detail::RowBound{});
   force_pairs_.assign(ForceTable::kSamples, 0);
+  force_padded_.assign(ForceTable::kSamples + 1 + detail::kLutPad, 0.0F);
   lut_padded_.assign(KinectDepthLut::kSize + 2 * detail::kLutPad, kInvalidDepth);
   std::copy(lut_.metres.begin(), lut_.metres.end(), lut_padded_.begin() + detail::kLutPad);
   {
@@ -80,21 +82,21 @@ Classifier::Classifier(const Camera& camera, int sensor_width, int sensor_height
 ClassifyStatus Classifier::classify(std::span<const std::uint16_t> frame, const Iso3& base_from_sensor,
                                     std::span<const CylinderPose> cylinders, const ForceTable& table,
                                     const ClassifyParams& params, ProximitySummary& summary,
-                                    ClassifyImpl impl) noexcept {
+                                    ClassifyImpl impl, PixelOutputs outputs) noexcept {
   if (frame.size() != static_cast<std::size_t>(sensor_width_) * static_cast<std::size_t>(sensor_height_)) {
     return ClassifyStatus::kBadFrameSize;
   }
-  return run(frame.data(), nullptr, base_from_sensor, cylinders, table, params, summary, impl);
+  return run(frame.data(), nullptr, base_from_sensor, cylinders, table, params, summary, impl, outputs);
 }
 
 ClassifyStatus Classifier::classify_m(std::span<const float> frame_m, const Iso3& base_from_sensor,
                                       std::span<const CylinderPose> cylinders, const ForceTable& table,
                                       const ClassifyParams& params, ProximitySummary& summary,
-                                      ClassifyImpl impl) noexcept {
+                                      ClassifyImpl impl, PixelOutputs outputs) noexcept {
   if (frame_m.size() != static_cast<std::size_t>(sensor_width_) * static_cast<std::size_t>(sensor_height_)) {
     return ClassifyStatus::kBadFrameSize;
   }
-  return run(nullptr, frame_m.data(), base_from_sensor, cylinders, table, params, summary, impl);
+  return run(nullptr, frame_m.data(), base_from_sensor, cylinders, table, params, summary, impl, outputs);
 }
 
 namespace {
@@ -219,7 +221,7 @@ void compute_row_bounds(const Camera& camera, bool columns_increasing, bool rows
 ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, const Iso3& base_from_sensor,
                                std::span<const CylinderPose> cylinders, const ForceTable& table,
                                const ClassifyParams& params, ProximitySummary& summary,
-                               ClassifyImpl impl) noexcept {
+                               ClassifyImpl impl, PixelOutputs outputs) noexcept {
   if (static_cast<int>(cylinders.size()) != num_cylinders_) return ClassifyStatus::kBadCylinderCount;
   if (!finite_iso(base_from_sensor)) return ClassifyStatus::kBadPose;
   detail::KernelArgs a;
@@ -246,6 +248,8 @@ ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, co
   a.depth = depth_.data();
   a.labels = reinterpret_cast<std::uint8_t*>(labels_.data());
   a.deciding = deciding_.data();
+  a.store_pixels = outputs == PixelOutputs::kStore;
+  a.row_depth = row_depth_.data();
   const double sr = params.sensing_range_m;
   for (int k = 0; k < num_cylinders_; ++k) {
     const CylinderPose& c = cylinders[static_cast<std::size_t>(k)];
@@ -277,6 +281,8 @@ ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, co
       force_pairs_[i] = static_cast<std::int64_t>((static_cast<std::uint64_t>(hi) << 32) | lo);
     }
     a.force_pairs = force_pairs_.data();
+    std::copy(table.value.begin(), table.value.end(), force_padded_.begin());
+    a.force_padded = force_padded_.data();
   }
 
   detail::FrameAccum acc;
@@ -309,7 +315,7 @@ ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, co
     p.min_distance_m = static_cast<double>(c.min_s);
     const auto mi = static_cast<std::size_t>(c.min_index);
     const Vec3f ps = camera_.unproject(static_cast<int>(mi / static_cast<std::size_t>(width_)),
-                                       static_cast<int>(mi % static_cast<std::size_t>(width_)), depth_[mi]);
+                                       static_cast<int>(mi % static_cast<std::size_t>(width_)), c.min_depth);
     p.min_point = base_from_sensor * ps.cast<double>();
     // Direction from the obstacle point towards the axis: -(px, py, 0) / radial.
     p.force = base_from_cyl.linear() * Vec3(-c.fdx, -c.fdy, 0.0);

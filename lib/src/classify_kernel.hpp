@@ -39,6 +39,7 @@ struct CylinderAccum {
   double fpz = 0.0;
   float min_s = std::numeric_limits<float>::infinity();
   std::int64_t min_index = -1;
+  float min_depth = kInvalidDepth;  ///< depth of pixel min_index (the summary's min_point)
 };
 
 struct FrameAccum {
@@ -72,6 +73,9 @@ struct KernelArgs {
   const ForceTable* table = nullptr;
   /// Entry i = (value[i], value[i + 1]) of *table as two floats (low word first), i < kSamples.
   const std::int64_t* force_pairs = nullptr;
+  /// table->value followed by kLutPad zeros (kSamples + 1 + kLutPad floats): the SIMD pass's
+  /// window lookups of value[i], value[i + 1] read up to a vector past value[kSamples - 1].
+  const float* force_padded = nullptr;
   /// Per-row conservative bounds of each cylinder's sensing volume ([row * kMaxCylinders + k],
   /// see compute_row_bounds in classify.cpp); the SIMD pass labels vectors that lie outside
   /// every bound ignored/invalid without the cylinder arithmetic. Set for the SIMD pass only.
@@ -80,6 +84,10 @@ struct KernelArgs {
   float* depth = nullptr;  ///< decoded (written by the pass when raw != nullptr, else input)
   std::uint8_t* labels = nullptr;
   std::uint8_t* deciding = nullptr;
+  /// false (PixelOutputs::kSummaryOnly): the pass writes no labels/deciding and, when raw !=
+  /// nullptr, decodes each row into row_depth (width floats) instead of depth.
+  bool store_pixels = true;
+  float* row_depth = nullptr;
 };
 
 /// Padding of KernelArgs::lut_padded on each side (at least half the widest vector, 16 lanes).
@@ -114,8 +122,10 @@ inline float force_lookup(const ForceTable& t, float s) noexcept { return t.look
 inline void classify_pixel(const KernelArgs& a, FrameAccum& acc, std::size_t index, float d, float rx,
                            float ry) noexcept {
   if (!(d < kInvalidDepth)) {
-    a.labels[index] = static_cast<std::uint8_t>(Label::kInvalid);
-    a.deciding[index] = kNoCylinder;
+    if (a.store_pixels) {
+      a.labels[index] = static_cast<std::uint8_t>(Label::kInvalid);
+      a.deciding[index] = kNoCylinder;
+    }
     ++acc.counts[static_cast<std::size_t>(Label::kInvalid)];
     return;
   }
@@ -164,8 +174,10 @@ inline void classify_pixel(const KernelArgs& a, FrameAccum& acc, std::size_t ind
       }
     }
   }
-  a.labels[index] = static_cast<std::uint8_t>(label);
-  a.deciding[index] = decider;
+  if (a.store_pixels) {
+    a.labels[index] = static_cast<std::uint8_t>(label);
+    a.deciding[index] = decider;
+  }
   ++acc.counts[static_cast<std::size_t>(label)];
   if (label == Label::kManipulator) ++acc.cyl[decider].manipulator;
   if (label != Label::kObstacle) return;
@@ -189,6 +201,7 @@ inline void classify_pixel(const KernelArgs& a, FrameAccum& acc, std::size_t ind
     if (s < c.min_s) {
       c.min_s = s;
       c.min_index = static_cast<std::int64_t>(index);
+      c.min_depth = d;
     }
   }
 }
@@ -200,8 +213,14 @@ inline void classify_scalar_rows(const KernelArgs& a, FrameAccum& acc) noexcept 
     for (int c = 0; c < a.width; ++c) {
       const std::size_t i =
           static_cast<std::size_t>(r) * static_cast<std::size_t>(a.width) + static_cast<std::size_t>(c);
-      if (a.raw != nullptr) a.depth[i] = decode_pixel(a, r, c);
-      classify_pixel(a, acc, i, a.depth[i], a.col_x[c], ry);
+      float d = 0.0F;
+      if (a.raw == nullptr) {
+        d = a.depth[i];
+      } else {
+        d = decode_pixel(a, r, c);
+        if (a.store_pixels) a.depth[i] = d;
+      }
+      classify_pixel(a, acc, i, d, a.col_x[c], ry);
     }
   }
 }

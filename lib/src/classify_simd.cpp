@@ -6,7 +6,8 @@
 // initialiser executes RDTSCP, which valgrind 3.19 cannot decode (SIGILL). The ops used here are
 // header-only, so nothing links libhwy. Under valgrind (no AVX-512 in its CPUID) AVX2 runs.
 // Structure of arrays, branch-free lanes, no allocation. Row by row: decode the raw row(s)
-// into the depth row (LUT table windows, gather fallback; nearest-of-2x2 decimation), then
+// into the depth row (LUT table windows, gather fallback; nearest-of-2x2 decimation; with
+// PixelOutputs::kSummaryOnly into a one-row buffer, and no label stores), then
 // classify that row while it is in L1; vectors outside every cylinder's per-row bound
 // (compute_row_bounds, classify.cpp) skip the cylinder arithmetic. Per pixel: p = d * (ray_x[c], ray_y[r],
 // 1); per cylinder one affine transform, radial^2 compares, the height band; obstacle lanes only (a vector
@@ -158,6 +159,9 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
   const auto i0 = hn::Set(di, 0), i1 = hn::Set(di, 1), i2 = hn::Set(di, 2), i3 = hn::Set(di, 3);
   const auto i255 = hn::Set(di, kNoCylinder);
   const auto lane = hn::Iota(di, 0);
+  const auto w_lanes = hn::Set(di, n);                        // force-table windows
+  const auto w_none = hn::Set(di, ForceTable::kSamples);      // min over no lane
+  const float* HWY_RESTRICT force_padded = a.force_padded;
   // Everything the inner loop reads is copied into locals first: the label stores go through
   // uint8_t*, which may alias anything, so values read through `a` would be reloaded (and
   // re-broadcast) after every store.
@@ -166,6 +170,7 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
   std::uint8_t* HWY_RESTRICT labels_out = a.labels;
   std::uint8_t* HWY_RESTRICT deciding_out = a.deciding;
   const bool paper = a.paper;
+  const bool store = a.store_pixels;  // PixelOutputs::kStore
   hn::Vec<DF> cm[K][12], c_height[K], c_radius2[K], c_range2[K], c_radius[K];
   for (int k = 0; k < K; ++k) {
     const CylinderKernel& ck = a.cyl[static_cast<std::size_t>(k)];
@@ -178,16 +183,17 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
 
   for (int r = 0; r < a.height; ++r) {
     const std::size_t row_off = static_cast<std::size_t>(r) * static_cast<std::size_t>(a.width);
-    float* HWY_RESTRICT depth = a.depth + row_off;
+    // kSummaryOnly decodes into the one-row buffer, which stays in L1.
+    float* HWY_RESTRICT depth = (a.raw != nullptr && !store) ? a.row_depth : a.depth + row_off;
     if (a.raw != nullptr) DecodeRow(a, r, depth);
     const auto vry = hn::Set(df, a.row_y[r]);
     // Per-row float accumulators, reduced into double at the end of the row.
-    hn::Vec<DF> s_area[K], s_f[K], s_dx[K], s_dy[K], s_px[K], s_py[K], s_pz[K], s_min[K];
+    hn::Vec<DF> s_area[K], s_f[K], s_dx[K], s_dy[K], s_px[K], s_py[K], s_pz[K], s_min[K], s_dmin[K];
     hn::Vec<DI> s_imin[K];
     bool row_any[K];
     for (int k = 0; k < K; ++k) {
       s_area[k] = s_f[k] = s_dx[k] = s_dy[k] = s_px[k] = s_py[k] = s_pz[k] = zero;
-      s_min[k] = inf;
+      s_min[k] = s_dmin[k] = inf;
       s_imin[k] = hn::Set(di, -1);
       row_any[k] = false;
     }
@@ -213,6 +219,7 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
       // Every lane ignored or invalid: no label composition, no counts beyond invalid.
       const auto store_plain = [&]() {
         n_invalid += static_cast<std::size_t>(n) - hn::CountTrue(df, valid);
+        if (!store) return;
         const auto label = hn::IfThenElse(hn::RebindMask(di, valid), i0, i3);
         hn::StoreU(hn::DemoteTo(d8, label), d8, labels_out + row_off + static_cast<std::size_t>(c));
         hn::StoreU(hn::DemoteTo(d8, i255), d8, deciding_out + row_off + static_cast<std::size_t>(c));
@@ -304,8 +311,10 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         n_manip += hn::CountTrue(df, manip);
       }
       n_invalid += static_cast<std::size_t>(n) - hn::CountTrue(df, valid);
-      hn::StoreU(hn::DemoteTo(d8, label), d8, labels_out + row_off + static_cast<std::size_t>(c));
-      hn::StoreU(hn::DemoteTo(d8, decider), d8, deciding_out + row_off + static_cast<std::size_t>(c));
+      if (store) {
+        hn::StoreU(hn::DemoteTo(d8, label), d8, labels_out + row_off + static_cast<std::size_t>(c));
+        hn::StoreU(hn::DemoteTo(d8, decider), d8, deciding_out + row_off + static_cast<std::size_t>(c));
+      }
       if (K > 1) {
         const auto is_m = hn::Eq(label, i1);
         for (int k = 0; k < K; ++k)
@@ -332,21 +341,37 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         xs = hn::IfThenElseZero(in_range, xs);
         const auto idx = hn::ConvertTo(di, xs);
         const auto t = hn::Sub(xs, hn::ConvertTo(df, idx));
+        hn::Vec<DF> v0, v1;  // value[idx], value[idx + 1]
+        // Window lookup (as DecodeRow's of the depth table): neighbouring obstacle pixels have
+        // nearly the same surface distance, so the in-range lanes' indices usually lie in
+        // [base, base + n), base their minimum; then one load of value[base..] and one of
+        // value[base + 1..] and two in-register permutations replace the gathers, with the
+        // same table entries (other lanes read entry base; fv zeroes them).
+        const auto in_range_i = hn::RebindMask(di, in_range);
+        const auto base = hn::MinOfLanes(di, hn::IfThenElse(in_range_i, idx, w_none));
+        const auto rel = hn::Sub(idx, base);
+        if (hn::AllTrue(di, hn::Or(hn::Not(in_range_i), hn::Lt(rel, w_lanes)))) {
+          const float* w = force_padded + hn::GetLane(base);  // base <= kSamples: padded
+          const auto lanes = hn::IndicesFromVec(df, hn::IfThenElseZero(in_range_i, rel));
+          v0 = hn::TableLookupLanes(hn::LoadU(df, w), lanes);
+          v1 = hn::TableLookupLanes(hn::LoadU(df, w + 1), lanes);
+        } else {
 #if HWY_TARGET == HWY_AVX2 || HWY_TARGET == HWY_AVX3
-        // value[i] and value[i + 1] with one 64-bit gather per half vector (half the elements
-        // of two 32-bit gathers): pairs[i] holds both floats, low word = value[i].
-        const hn::Repartition<std::int64_t, DF> d64;
-        const hn::Half<DI> dih;
-        const auto g_lo =
-            hn::BitCast(df, hn::GatherIndex(d64, pairs, hn::PromoteTo(d64, hn::LowerHalf(dih, idx))));
-        const auto g_hi =
-            hn::BitCast(df, hn::GatherIndex(d64, pairs, hn::PromoteTo(d64, hn::UpperHalf(dih, idx))));
-        const auto v0 = hn::ConcatEven(df, g_hi, g_lo);
-        const auto v1 = hn::ConcatOdd(df, g_hi, g_lo);
+          // value[i] and value[i + 1] with one 64-bit gather per half vector (half the elements
+          // of two 32-bit gathers): pairs[i] holds both floats, low word = value[i].
+          const hn::Repartition<std::int64_t, DF> d64;
+          const hn::Half<DI> dih;
+          const auto g_lo =
+              hn::BitCast(df, hn::GatherIndex(d64, pairs, hn::PromoteTo(d64, hn::LowerHalf(dih, idx))));
+          const auto g_hi =
+              hn::BitCast(df, hn::GatherIndex(d64, pairs, hn::PromoteTo(d64, hn::UpperHalf(dih, idx))));
+          v0 = hn::ConcatEven(df, g_hi, g_lo);
+          v1 = hn::ConcatOdd(df, g_hi, g_lo);
 #else
-        const auto v0 = hn::GatherIndex(df, table0, idx);
-        const auto v1 = hn::GatherIndex(df, table1, idx);
+          v0 = hn::GatherIndex(df, table0, idx);
+          v1 = hn::GatherIndex(df, table1, idx);
 #endif
+        }
         const auto fv = hn::IfThenElseZero(in_range, hn::Add(hn::Mul(v0, hn::Sub(one, t)), hn::Mul(v1, t)));
         const auto f = hn::Mul(area, fv);
         const auto g = hn::Div(f, radial);
@@ -359,6 +384,7 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         s_pz[k] = hn::Add(s_pz[k], hn::IfThenElseZero(obst_k, hn::Mul(f, pz[k])));
         const auto better = hn::And(obst_k, hn::Lt(s, s_min[k]));  // strict: first pixel of a lane wins ties
         s_min[k] = hn::IfThenElse(better, s, s_min[k]);
+        s_dmin[k] = hn::IfThenElse(better, d, s_dmin[k]);
         s_imin[k] = hn::IfThenElse(hn::RebindMask(di, better), index, s_imin[k]);
       }
     }
@@ -380,8 +406,10 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
       ca.fpy += sum(s_py[k]);
       ca.fpz += sum(s_pz[k]);
       HWY_ALIGN float mins[hn::MaxLanes(df)];
+      HWY_ALIGN float dmins[hn::MaxLanes(df)];
       HWY_ALIGN std::int32_t imins[hn::MaxLanes(df)];
       hn::Store(s_min[k], df, mins);
+      hn::Store(s_dmin[k], df, dmins);
       hn::Store(s_imin[k], di, imins);
       // Rows arrive in order, lanes hold their first minimum: the smallest index wins ties.
       for (int l = 0; l < n; ++l) {
@@ -389,6 +417,7 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         if (mins[l] < ca.min_s || (mins[l] == ca.min_s && imins[l] < ca.min_index)) {
           ca.min_s = mins[l];
           ca.min_index = imins[l];
+          ca.min_depth = dmins[l];
         }
       }
     }

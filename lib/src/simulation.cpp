@@ -118,7 +118,8 @@ SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
       cylinders[static_cast<std::size_t>(c)] = CylinderPose{
           cylinder_frame(robot_, frames_meas, c).inverse() * base_from_sensor, spec.radius_m, spec.length_m};
     }
-    const auto cs = classifier.classify(raw, base_from_sensor, cylinders, table, params, summary);
+    const auto cs = classifier.classify(raw, base_from_sensor, cylinders, table, params, summary,
+                                        ClassifyImpl::kSimd, PixelOutputs::kSummaryOnly);
     if (cs != ClassifyStatus::kOk)
       throw InputError("simulate: classification failed at t = " + std::to_string(t));
     controller.step(summary, q_meas, dt, out);

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -275,6 +276,92 @@ TEST(AllTargets, SimdEqualsScalarOnSeededRandomFrames) {
     }
   }
   EXPECT_EQ(obstacle_frames, 8);  // every frame exercised both cylinders' force sums
+}
+
+void expect_identical_summary(const ProximitySummary& a, const ProximitySummary& b, const std::string& what) {
+  EXPECT_EQ(a.num_cylinders, b.num_cylinders) << what;
+  EXPECT_EQ(a.valid_points, b.valid_points) << what;
+  EXPECT_EQ(a.ignored_points, b.ignored_points) << what;
+  EXPECT_EQ(a.manipulator_points, b.manipulator_points) << what;
+  EXPECT_EQ(a.obstacle_points, b.obstacle_points) << what;
+  EXPECT_EQ(a.invalid_points, b.invalid_points) << what;
+  for (int k = 0; k < a.num_cylinders; ++k) {
+    const auto& p = a.cylinders[static_cast<std::size_t>(k)];
+    const auto& q = b.cylinders[static_cast<std::size_t>(k)];
+    const std::string w = what + " cyl " + std::to_string(k);
+    EXPECT_EQ(p.manipulator_points, q.manipulator_points) << w;
+    EXPECT_EQ(p.obstacle_points, q.obstacle_points) << w;
+    EXPECT_EQ(p.obstacle_area_m2, q.obstacle_area_m2) << w;
+    EXPECT_EQ(p.min_distance_m, q.min_distance_m) << w;
+    EXPECT_EQ(p.min_point, q.min_point) << w;
+    EXPECT_EQ(p.force, q.force) << w;
+    EXPECT_EQ(p.force_magnitude_sum, q.force_magnitude_sum) << w;
+    EXPECT_EQ(p.application_point, q.application_point) << w;
+    EXPECT_EQ(p.obstacle_centroid, q.obstacle_centroid) << w;
+  }
+}
+
+TEST(AllTargets, SummaryOnlyGivesTheStoredSummaryAndStoresNoPixels) {
+  // PixelOutputs::kSummaryOnly (the daemon's every frame) must give the kStore summary bit for
+  // bit, with every implementation, size (640 and 320 wide, and 250 wide for the vector row
+  // tails), format and semantics; the min_point comes from the depth kept with the minimum,
+  // not from the (unwritten) depth image. A fresh classifier's labels stay kInvalid.
+  std::mt19937 rng(77);
+  ForceTable table;
+  table.build(SigmoidForceLaw{1.0, 0.45, 6.0}, 0.45);
+  std::vector<std::string> impls = simd_targets();
+  impls.emplace_back("reference");
+  struct Size {
+    int w, h;
+    bool decimate;
+  };
+  int with_obstacle = 0, runs = 0;
+  for (const Size sz : {Size{640, 480, false}, Size{640, 480, true}, Size{250, 37, false}}) {
+    const Camera cam(CameraConfig{}, sz.w, sz.h, sz.decimate);
+    for (const DepthFormat fmt : {DepthFormat::kKinect11, DepthFormat::kMillimetre}) {
+      std::vector<std::uint16_t> frame(static_cast<std::size_t>(sz.w * sz.h));
+      std::uniform_int_distribution<int> raw(450, 1060), mm(300, 4500), hole(0, 19);
+      for (auto& v : frame) {
+        v = static_cast<std::uint16_t>(fmt == DepthFormat::kKinect11 ? raw(rng) : mm(rng));
+        if (hole(rng) == 0) v = fmt == DepthFormat::kKinect11 ? kKinectNoReading : 0;
+      }
+      const auto arm = random_arm(rng);
+      for (const Classification sem : {Classification::kUnion, Classification::kPaper}) {
+        ClassifyParams p;
+        p.semantics = sem;
+        for (const std::string& t : impls) {
+          const bool ref = t == "reference";
+          const ClassifyImpl impl = ref ? ClassifyImpl::kScalar : ClassifyImpl::kSimd;
+          Classifier stored(cam, sz.w, sz.h, sz.decimate, fmt, DepthGate{0.5F, 4.0F}, 2);
+          Classifier summary_only(cam, sz.w, sz.h, sz.decimate, fmt, DepthGate{0.5F, 4.0F}, 2);
+          if (!ref) {
+            ASSERT_TRUE(stored.set_simd_target(t));
+            ASSERT_TRUE(summary_only.set_simd_target(t));
+          }
+          ProximitySummary a, b;
+          ASSERT_EQ(stored.classify(frame, Iso3::Identity(), arm, table, p, a, impl, PixelOutputs::kStore),
+                    ClassifyStatus::kOk);
+          ASSERT_EQ(summary_only.classify(frame, Iso3::Identity(), arm, table, p, b, impl,
+                                          PixelOutputs::kSummaryOnly),
+                    ClassifyStatus::kOk);
+          const std::string what = t + " " + std::to_string(sz.w) + (sz.decimate ? " decimated" : "") +
+                                   (fmt == DepthFormat::kKinect11 ? " kinect11" : " mm") +
+                                   (sem == Classification::kPaper ? " paper" : " union");
+          expect_identical_summary(a, b, what);
+          ++runs;
+          with_obstacle += a.cylinders[0].obstacle_points > 0 && a.cylinders[1].obstacle_points > 0;
+          EXPECT_TRUE(std::all_of(summary_only.labels().begin(), summary_only.labels().end(),
+                                  [](Label l) { return l == Label::kInvalid; }))
+              << what;
+          // The stored pass did write labels (the frame has valid pixels).
+          EXPECT_FALSE(std::all_of(stored.labels().begin(), stored.labels().end(),
+                                   [](Label l) { return l == Label::kInvalid; }))
+              << what;
+        }
+      }
+    }
+  }
+  EXPECT_EQ(with_obstacle, runs);  // every run exercised both cylinders' minima and force sums
 }
 
 TEST(AllTargets, OddWidthUsesScalarTail) {

@@ -166,27 +166,31 @@ struct DemoBenchState {
   ForceTable table;
   ProximitySummary summary;
   ClassifyImpl impl;
-  DemoBenchState(ClassifyImpl i, const std::string& target, double t_s = kDemoTime)
+  PixelOutputs outputs;
+  DemoBenchState(ClassifyImpl i, const std::string& target, double t_s = kDemoTime,
+                 PixelOutputs o = PixelOutputs::kStore)
       : frame(make_demo_frame(t_s)),
         camera(frame.config.sensor.camera, 640, 480, false),
         classifier(camera, 640, 480, false, DepthFormat::kKinect11, DepthGate::from(frame.config.perception),
                    static_cast<int>(frame.cylinders.size())),
-        impl(i) {
+        impl(i),
+        outputs(o) {
     const double sr = frame.config.perception.sensing_range_m;
     table.build(SigmoidForceLaw{1.0, sr, 6.0}, sr);
     (void)classifier.set_simd_target(target);
   }
   void run() {
     (void)classifier.classify(frame.raw, frame.base_from_sensor, frame.cylinders, table,
-                              ClassifyParams::from(frame.config.perception), summary, impl);
+                              ClassifyParams::from(frame.config.perception), summary, impl, outputs);
   }
 };
 
-BenchCase demo_case(const char* name, ClassifyImpl impl, const std::string& target) {
+BenchCase demo_case(const char* name, ClassifyImpl impl, const std::string& target,
+                    PixelOutputs outputs = PixelOutputs::kStore) {
   return BenchCase{name,
                    640.0 * 480.0,
-                   [impl, target]() {
-                     auto state = std::make_shared<DemoBenchState>(impl, target);
+                   [impl, target, outputs]() {
+                     auto state = std::make_shared<DemoBenchState>(impl, target, kDemoTime, outputs);
                      return std::function<void()>([state]() { state->run(); });
                    },
                    {}};
@@ -199,26 +203,30 @@ struct ClassifyBenchState {
   ForceTable table;
   ProximitySummary summary;
   ClassifyImpl impl;
-  ClassifyBenchState(bool decimate, ClassifyImpl i, const std::string& target = "")
+  PixelOutputs outputs;
+  ClassifyBenchState(bool decimate, ClassifyImpl i, const std::string& target = "",
+                     PixelOutputs o = PixelOutputs::kStore)
       : cell(make_cell()),
         camera(CameraConfig{}, 640, 480, decimate),
         classifier(camera, 640, 480, decimate, DepthFormat::kKinect11, DepthGate{}, 2),
-        impl(i) {
+        impl(i),
+        outputs(o) {
     table.build(SigmoidForceLaw{1.0, 0.45, 6.0}, 0.45);
     (void)classifier.set_simd_target(target);  // checked by cmd_bench
   }
   void run() {
     (void)classifier.classify(cell.raw, Iso3::Identity(), cell.cylinders, table, ClassifyParams{}, summary,
-                              impl);
+                              impl, outputs);
   }
 };
 
-BenchCase classify_case(const char* name, bool decimate, ClassifyImpl impl, const std::string& target) {
+BenchCase classify_case(const char* name, bool decimate, ClassifyImpl impl, const std::string& target,
+                        PixelOutputs outputs = PixelOutputs::kStore) {
   // ns_per_pixel counts the 640x480 sensor pixels decoded in both cases.
   return BenchCase{name,
                    640.0 * 480.0,
-                   [decimate, impl, target]() {
-                     auto state = std::make_shared<ClassifyBenchState>(decimate, impl, target);
+                   [decimate, impl, target, outputs]() {
+                     auto state = std::make_shared<ClassifyBenchState>(decimate, impl, target, outputs);
                      return std::function<void()>([state]() { state->run(); });
                    },
                    {}};
@@ -232,7 +240,14 @@ std::vector<BenchCase> classify_bench_cases(const std::string& simd_target) {
           classify_case("classify-scalar-320", true, ClassifyImpl::kScalar, simd_target),
           classify_case("classify-simd-320", true, ClassifyImpl::kSimd, simd_target),
           demo_case("classify-scalar-640-demo", ClassifyImpl::kScalar, simd_target),
-          demo_case("classify-simd-640-demo", ClassifyImpl::kSimd, simd_target)};
+          demo_case("classify-simd-640-demo", ClassifyImpl::kSimd, simd_target),
+          // What the daemon runs per frame (PixelOutputs::kSummaryOnly: no per-pixel outputs).
+          classify_case("classify-simd-640-summary", false, ClassifyImpl::kSimd, simd_target,
+                        PixelOutputs::kSummaryOnly),
+          classify_case("classify-simd-320-summary", true, ClassifyImpl::kSimd, simd_target,
+                        PixelOutputs::kSummaryOnly),
+          demo_case("classify-simd-640-demo-summary", ClassifyImpl::kSimd, simd_target,
+                    PixelOutputs::kSummaryOnly)};
 }
 
 /// Label fractions of the bench cell (for docs/performance.md; `proxguard bench --describe`).

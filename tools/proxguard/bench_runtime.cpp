@@ -491,7 +491,9 @@ struct PipelineState {
         continue;
       }
       out.t_capture_ns = t_capture[slot];
-      (void)classifier.classify(pool[slot], sensor_, cylinders, table, params, out.summary);
+      // As the daemon: summary only (no snapshot is ever pending here).
+      (void)classifier.classify(pool[slot], sensor_, cylinders, table, params, out.summary, ClassifyImpl::kSimd,
+                                PixelOutputs::kSummaryOnly);
       (void)free_ring.try_push(slot);  // never full: at most kPoolFrames indices exist
       while (!summary_ring.try_push(out)) std::this_thread::yield();
     }

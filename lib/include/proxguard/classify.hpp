@@ -77,6 +77,15 @@ struct ClassifyParams {
 
 enum class ClassifyImpl { kScalar, kSimd };
 
+/// What a classify() call writes besides the summary.
+///  - kStore: the per-pixel outputs (depth_m(), labels(), deciding_cylinder()) of this frame.
+///  - kSummaryOnly: the summary only; the per-pixel outputs are left unspecified (the SIMD
+///    pass decodes each row into a one-row buffer and stores no labels). The summary is the
+///    same, bit for bit, as with kStore. The daemon classifies every frame this way and asks
+///    for kStore only for a `proxguardctl snapshot`: the 6 bytes per pixel of outputs (1.8 MB
+///    at 640x480, more than L2) were most of the pass's memory traffic.
+enum class PixelOutputs { kStore, kSummaryOnly };
+
 /// Status of a classify() call (real-time code returns codes, never throws).
 enum class ClassifyStatus { kOk, kBadFrameSize, kBadCylinderCount, kBadPose };
 
@@ -98,16 +107,20 @@ class Classifier {
 
   /// Decode a 16-bit frame (sensor resolution, format given at construction), classify, fill
   /// `summary`. `base_from_sensor` is sensor.pose; `cylinders` has num_cylinders() entries.
+  /// `outputs`: see PixelOutputs. Real-time safe.
   ClassifyStatus classify(std::span<const std::uint16_t> frame, const Iso3& base_from_sensor,
                           std::span<const CylinderPose> cylinders, const ForceTable& table,
                           const ClassifyParams& params, ProximitySummary& summary,
-                          ClassifyImpl impl = ClassifyImpl::kSimd) noexcept;
+                          ClassifyImpl impl = ClassifyImpl::kSimd,
+                          PixelOutputs outputs = PixelOutputs::kStore) noexcept;
 
-  /// Same for a frame already in metres (NaN or 0 = missing; decoded by the scalar code).
+  /// Same for a frame already in metres (NaN or 0 = missing; decoded by the scalar code into
+  /// depth_m(), which is therefore written with either PixelOutputs). Real-time safe.
   ClassifyStatus classify_m(std::span<const float> frame_m, const Iso3& base_from_sensor,
                             std::span<const CylinderPose> cylinders, const ForceTable& table,
                             const ClassifyParams& params, ProximitySummary& summary,
-                            ClassifyImpl impl = ClassifyImpl::kSimd) noexcept;
+                            ClassifyImpl impl = ClassifyImpl::kSimd,
+                            PixelOutputs outputs = PixelOutputs::kStore) noexcept;
 
   [[nodiscard]] int width() const noexcept { return width_; }  ///< after decimation
   [[nodiscard]] int height() const noexcept { return height_; }
@@ -120,19 +133,21 @@ class Classifier {
   /// CPU's best. Returns false (and changes nothing) for an unknown or unsupported name.
   /// Not real-time safe.
   bool set_simd_target(const std::string& name);
-  /// Results of the last classify(), row-major, width() x height().
+  /// Results of the last classify() with PixelOutputs::kStore, row-major, width() x height()
+  /// (unspecified after a kSummaryOnly call).
   [[nodiscard]] std::span<const float> depth_m() const noexcept { return depth_; }  ///< kInvalidDepth = none
   [[nodiscard]] std::span<const Label> labels() const noexcept { return labels_; }
   [[nodiscard]] std::span<const std::uint8_t> deciding_cylinder() const noexcept { return deciding_; }
 
-  /// Base-frame points of the last frame (x, y, z interleaved, 3 * pixels() floats; NaN where
-  /// invalid). Not on the hot path, but real-time safe (writes into the caller's buffer).
+  /// Base-frame points of the last frame classified with PixelOutputs::kStore (x, y, z
+  /// interleaved, 3 * pixels() floats; NaN where invalid). Not on the hot path, but real-time safe (writes into the caller's buffer).
   void base_points(const Iso3& base_from_sensor, std::span<float> xyz) const noexcept;
 
  private:
   ClassifyStatus run(const std::uint16_t* raw, const float* metres, const Iso3& base_from_sensor,
                      std::span<const CylinderPose> cylinders, const ForceTable& table,
-                     const ClassifyParams& params, ProximitySummary& summary, ClassifyImpl impl) noexcept;
+                     const ClassifyParams& params, ProximitySummary& summary, ClassifyImpl impl,
+                     PixelOutputs outputs) noexcept;
 
   Camera camera_;  ///< copy (ray tables of the decoded image)
   int sensor_width_, sensor_height_;
@@ -146,9 +161,11 @@ class Classifier {
   std::vector<float> depth_;
   std::vector<Label> labels_;
   std::vector<std::uint8_t> deciding_;
+  std::vector<float> row_depth_;  ///< one decoded row (PixelOutputs::kSummaryOnly)
   std::vector<float> lut_padded_;  ///< lut_ with kLutPad entries before and after (SIMD decode windows)
   int lut_finite_lo_ = 1, lut_finite_hi_ = 0;  ///< lut_ is finite exactly on [lo, hi] (else lo > hi)
   std::vector<std::int64_t> force_pairs_;      ///< (value[i], value[i + 1]) of the call's force table
+  std::vector<float> force_padded_;            ///< the call's force table, then kLutPad zeros
   std::vector<detail::RowBound> row_bounds_;   ///< height() x kMaxCylinders, rewritten per frame
   bool columns_increasing_ = false;            ///< column ray table strictly increasing
   bool rows_increasing_ = false;               ///< row ray table strictly increasing
