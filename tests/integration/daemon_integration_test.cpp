@@ -2,11 +2,14 @@
 // when", issue 6's control-socket commands, issue 8's PXI and reconfiguration faults).
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstring>
 #include <fstream>
 #include <iterator>
 
 #include "cell.hpp"
 #include "proxguard/config.hpp"
+#include "proxguard/types.hpp"
 
 namespace proxguard::test {
 namespace {
@@ -298,6 +301,26 @@ TEST(Daemon, ProxguardctlCommandsAgainstTheRunningDaemon) {
   std::string header;
   for (std::string line; std::getline(plyin, line) && line != "end_header";) header += line + "\n";
   EXPECT_NE(header.find("element vertex 76800"), std::string::npos);  // 320 x 240 after decimation
+  {
+    // The snapshot's frame was classified with its per-pixel outputs (the daemon's other frames
+    // store none): the rendered arm gives manipulator points with finite coordinates and a
+    // cylinder index; a snapshot of a summary-only frame would hold the initial 'invalid'.
+    std::vector<char> body(76800 * 14);
+    plyin.read(body.data(), static_cast<std::streamsize>(body.size()));
+    ASSERT_EQ(plyin.gcount(), static_cast<std::streamsize>(body.size()));
+    int manipulator = 0, bad = 0;
+    for (std::size_t i = 0; i < 76800; ++i) {
+      const char* v = body.data() + 14 * i;
+      float xyz[3];
+      std::memcpy(xyz, v, sizeof(xyz));
+      if (v[12] != 1) continue;  // Label::kManipulator
+      ++manipulator;
+      bad += !(std::isfinite(xyz[0]) && std::isfinite(xyz[1]) && std::isfinite(xyz[2])) ||
+             static_cast<unsigned char>(v[13]) >= kMaxCylinders;
+    }
+    EXPECT_GT(manipulator, 100);
+    EXPECT_EQ(bad, 0);
+  }
 
   r = ctl(cell, {"watch", "--count", "1"});
   EXPECT_EQ(r.rc, 0) << r.out;
