@@ -271,7 +271,7 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         }
       }
       const auto kidx = [&](int k) { return k == 0 ? i0 : k == 1 ? i1 : k == 2 ? i2 : i3; };
-      hn::Vec<DI> label, decider;
+      hn::Vec<DI> label = i0, decider = i255;  // composed when stored or under `paper`
       hn::Mask<DF> obst;
       if (paper) {
         // Table 2: Table 1 with each cylinder in turn.
@@ -297,30 +297,41 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
           near_any = hn::Or(near_any, near[k]);
         }
         obst = hn::AndNot(manip, near_any);
-        auto dec_m = i255;
-        auto dec_o = i255;
-        for (int k = K - 1; k >= 0; --k) {
-          dec_m = hn::IfThenElse(hn::RebindMask(di, inside[k]), kidx(k), dec_m);
-          dec_o = hn::IfThenElse(hn::RebindMask(di, near[k]), kidx(k), dec_o);
-        }
-        const auto manip_i = hn::RebindMask(di, manip);
-        const auto obst_i = hn::RebindMask(di, obst);
-        decider = hn::IfThenElse(manip_i, dec_m, hn::IfThenElse(obst_i, dec_o, i255));
-        label = hn::IfThenElse(hn::RebindMask(di, valid),
-                               hn::IfThenElse(manip_i, i1, hn::IfThenElseZero(obst_i, i2)), i3);
         n_manip += hn::CountTrue(df, manip);
+        if (store) {
+          auto dec_m = i255;
+          auto dec_o = i255;
+          for (int k = K - 1; k >= 0; --k) {
+            dec_m = hn::IfThenElse(hn::RebindMask(di, inside[k]), kidx(k), dec_m);
+            dec_o = hn::IfThenElse(hn::RebindMask(di, near[k]), kidx(k), dec_o);
+          }
+          const auto manip_i = hn::RebindMask(di, manip);
+          const auto obst_i = hn::RebindMask(di, obst);
+          decider = hn::IfThenElse(manip_i, dec_m, hn::IfThenElse(obst_i, dec_o, i255));
+          label = hn::IfThenElse(hn::RebindMask(di, valid),
+                                 hn::IfThenElse(manip_i, i1, hn::IfThenElseZero(obst_i, i2)), i3);
+        } else if (K > 1) {
+          // Summary only: no labels to compose. A manipulator lane's deciding cylinder is the
+          // lowest-index one containing it, so count the lanes each cylinder claims first.
+          auto claimed = inside[0];
+          n_cyl_manip[0] += hn::CountTrue(df, inside[0]);
+          for (int k = 1; k < K; ++k) {
+            n_cyl_manip[k] += hn::CountTrue(df, hn::AndNot(claimed, inside[k]));
+            claimed = hn::Or(claimed, inside[k]);
+          }
+        }
       }
       n_invalid += static_cast<std::size_t>(n) - hn::CountTrue(df, valid);
       if (store) {
         hn::StoreU(hn::DemoteTo(d8, label), d8, labels_out + row_off + static_cast<std::size_t>(c));
         hn::StoreU(hn::DemoteTo(d8, decider), d8, deciding_out + row_off + static_cast<std::size_t>(c));
       }
-      if (K > 1) {
+      if (K == 1) {
+        n_cyl_manip[0] = n_manip;
+      } else if (paper || store) {  // (union, summary only: counted above from the masks)
         const auto is_m = hn::Eq(label, i1);
         for (int k = 0; k < K; ++k)
           n_cyl_manip[k] += hn::CountTrue(di, hn::And(is_m, hn::Eq(decider, kidx(k))));
-      } else {
-        n_cyl_manip[0] = n_manip;
       }
       if (hn::AllFalse(df, obst)) continue;
       n_obst += hn::CountTrue(df, obst);
