@@ -189,18 +189,22 @@ std::array<CylinderPose, 2> random_arm(std::mt19937& rng) {
   return {CylinderPose{pose(o0, a0), 0.15, 0.6}, CylinderPose{pose(o1, a1), 0.25, 0.5}};
 }
 
-void expect_same(const Classifier& ref, const ProximitySummary& a, const Classifier& simd,
-                 const ProximitySummary& b, const std::string& what) {
-  ASSERT_EQ(ref.pixels(), simd.pixels());
-  std::size_t label_diff = 0, cyl_diff = 0, depth_diff = 0;
-  for (std::size_t i = 0; i < ref.pixels(); ++i) {
-    label_diff += ref.labels()[i] != simd.labels()[i];
-    cyl_diff += ref.deciding_cylinder()[i] != simd.deciding_cylinder()[i];
-    depth_diff += ref.depth_m()[i] != simd.depth_m()[i];
+/// Uniformly random depths (Kinect raw 450-1060 or 300-4500 mm) with 1 in 20 samples missing.
+std::vector<std::uint16_t> random_frame(std::mt19937& rng, int w, int h, DepthFormat fmt) {
+  std::vector<std::uint16_t> frame(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
+  std::uniform_int_distribution<int> raw(450, 1060), mm(300, 4500), hole(0, 19);
+  for (auto& v : frame) {
+    v = static_cast<std::uint16_t>(fmt == DepthFormat::kKinect11 ? raw(rng) : mm(rng));
+    if (hole(rng) == 0) v = fmt == DepthFormat::kKinect11 ? kKinectNoReading : 0;
   }
-  EXPECT_EQ(label_diff, 0U) << what;
-  EXPECT_EQ(cyl_diff, 0U) << what;
-  EXPECT_EQ(depth_diff, 0U) << what;
+  return frame;
+}
+
+/// The summaries agree: counts, minima and their points exactly; the sums within `rel` of
+/// their scale (the SIMD pass sums in another order; 0 = bit for bit).
+void expect_same_summary(const ProximitySummary& a, const ProximitySummary& b, const std::string& what,
+                         double rel) {
+  EXPECT_EQ(a.num_cylinders, b.num_cylinders) << what;
   EXPECT_EQ(a.valid_points, b.valid_points) << what;
   EXPECT_EQ(a.ignored_points, b.ignored_points) << what;
   EXPECT_EQ(a.manipulator_points, b.manipulator_points) << what;
@@ -214,15 +218,30 @@ void expect_same(const Classifier& ref, const ProximitySummary& a, const Classif
     EXPECT_EQ(p.min_distance_m, q.min_distance_m) << what << " cyl " << k;
     EXPECT_EQ(p.min_point, q.min_point) << what << " cyl " << k;
     const double scale = std::max(p.force_magnitude_sum, 1e-30);
-    EXPECT_LE((p.force - q.force).norm(), 1e-5 * scale) << what << " cyl " << k;
-    EXPECT_LE(std::abs(p.force_magnitude_sum - q.force_magnitude_sum), 1e-5 * scale) << what;
-    EXPECT_LE(std::abs(p.obstacle_area_m2 - q.obstacle_area_m2), 1e-5 * std::max(p.obstacle_area_m2, 1e-30))
+    EXPECT_LE((p.force - q.force).norm(), rel * scale) << what << " cyl " << k;
+    EXPECT_LE(std::abs(p.force_magnitude_sum - q.force_magnitude_sum), rel * scale) << what;
+    EXPECT_LE(std::abs(p.obstacle_area_m2 - q.obstacle_area_m2), rel * std::max(p.obstacle_area_m2, 1e-30))
         << what;
-    EXPECT_LE((p.application_point - q.application_point).norm(), 1e-5 * (1.0 + p.application_point.norm()))
+    EXPECT_LE((p.application_point - q.application_point).norm(), rel * (1.0 + p.application_point.norm()))
         << what;
-    EXPECT_LE((p.obstacle_centroid - q.obstacle_centroid).norm(), 1e-5 * (1.0 + p.obstacle_centroid.norm()))
+    EXPECT_LE((p.obstacle_centroid - q.obstacle_centroid).norm(), rel * (1.0 + p.obstacle_centroid.norm()))
         << what;
   }
+}
+
+void expect_same(const Classifier& ref, const ProximitySummary& a, const Classifier& simd,
+                 const ProximitySummary& b, const std::string& what) {
+  ASSERT_EQ(ref.pixels(), simd.pixels());
+  std::size_t label_diff = 0, cyl_diff = 0, depth_diff = 0;
+  for (std::size_t i = 0; i < ref.pixels(); ++i) {
+    label_diff += ref.labels()[i] != simd.labels()[i];
+    cyl_diff += ref.deciding_cylinder()[i] != simd.deciding_cylinder()[i];
+    depth_diff += ref.depth_m()[i] != simd.depth_m()[i];
+  }
+  EXPECT_EQ(label_diff, 0U) << what;
+  EXPECT_EQ(cyl_diff, 0U) << what;
+  EXPECT_EQ(depth_diff, 0U) << what;
+  expect_same_summary(a, b, what, 1e-5);
 }
 
 TEST(AllTargets, SimdEqualsScalarOnSeededRandomFrames) {
@@ -245,14 +264,7 @@ TEST(AllTargets, SimdEqualsScalarOnSeededRandomFrames) {
       const Camera cam(CameraConfig{}, 640, 480, decimate);
       Classifier ref(cam, 640, 480, decimate, fmt, DepthGate{0.5F, 4.0F}, 2);
       Classifier simd(cam, 640, 480, decimate, fmt, DepthGate{0.5F, 4.0F}, 2);
-      std::vector<std::uint16_t> frame(640 * 480);
-      std::uniform_int_distribution<int> raw(450, 1060);
-      std::uniform_int_distribution<int> mm(300, 4500);
-      std::uniform_int_distribution<int> hole(0, 19);
-      for (auto& v : frame) {
-        v = static_cast<std::uint16_t>(fmt == DepthFormat::kKinect11 ? raw(rng) : mm(rng));
-        if (hole(rng) == 0) v = fmt == DepthFormat::kKinect11 ? kKinectNoReading : 0;
-      }
+      const std::vector<std::uint16_t> frame = random_frame(rng, 640, 480, fmt);
       const auto arm = random_arm(rng);
       for (const Classification sem : {Classification::kUnion, Classification::kPaper}) {
         ClassifyParams p;
@@ -278,29 +290,6 @@ TEST(AllTargets, SimdEqualsScalarOnSeededRandomFrames) {
   EXPECT_EQ(obstacle_frames, 8);  // every frame exercised both cylinders' force sums
 }
 
-void expect_identical_summary(const ProximitySummary& a, const ProximitySummary& b, const std::string& what) {
-  EXPECT_EQ(a.num_cylinders, b.num_cylinders) << what;
-  EXPECT_EQ(a.valid_points, b.valid_points) << what;
-  EXPECT_EQ(a.ignored_points, b.ignored_points) << what;
-  EXPECT_EQ(a.manipulator_points, b.manipulator_points) << what;
-  EXPECT_EQ(a.obstacle_points, b.obstacle_points) << what;
-  EXPECT_EQ(a.invalid_points, b.invalid_points) << what;
-  for (int k = 0; k < a.num_cylinders; ++k) {
-    const auto& p = a.cylinders[static_cast<std::size_t>(k)];
-    const auto& q = b.cylinders[static_cast<std::size_t>(k)];
-    const std::string w = what + " cyl " + std::to_string(k);
-    EXPECT_EQ(p.manipulator_points, q.manipulator_points) << w;
-    EXPECT_EQ(p.obstacle_points, q.obstacle_points) << w;
-    EXPECT_EQ(p.obstacle_area_m2, q.obstacle_area_m2) << w;
-    EXPECT_EQ(p.min_distance_m, q.min_distance_m) << w;
-    EXPECT_EQ(p.min_point, q.min_point) << w;
-    EXPECT_EQ(p.force, q.force) << w;
-    EXPECT_EQ(p.force_magnitude_sum, q.force_magnitude_sum) << w;
-    EXPECT_EQ(p.application_point, q.application_point) << w;
-    EXPECT_EQ(p.obstacle_centroid, q.obstacle_centroid) << w;
-  }
-}
-
 TEST(AllTargets, SummaryOnlyGivesTheStoredSummaryAndStoresNoPixels) {
   // PixelOutputs::kSummaryOnly (the daemon's every frame) must give the kStore summary bit for
   // bit, with every implementation, size (640 and 320 wide, and 250 wide for the vector row
@@ -319,12 +308,7 @@ TEST(AllTargets, SummaryOnlyGivesTheStoredSummaryAndStoresNoPixels) {
   for (const Size sz : {Size{640, 480, false}, Size{640, 480, true}, Size{250, 37, false}}) {
     const Camera cam(CameraConfig{}, sz.w, sz.h, sz.decimate);
     for (const DepthFormat fmt : {DepthFormat::kKinect11, DepthFormat::kMillimetre}) {
-      std::vector<std::uint16_t> frame(static_cast<std::size_t>(sz.w * sz.h));
-      std::uniform_int_distribution<int> raw(450, 1060), mm(300, 4500), hole(0, 19);
-      for (auto& v : frame) {
-        v = static_cast<std::uint16_t>(fmt == DepthFormat::kKinect11 ? raw(rng) : mm(rng));
-        if (hole(rng) == 0) v = fmt == DepthFormat::kKinect11 ? kKinectNoReading : 0;
-      }
+      const std::vector<std::uint16_t> frame = random_frame(rng, sz.w, sz.h, fmt);
       const auto arm = random_arm(rng);
       for (const Classification sem : {Classification::kUnion, Classification::kPaper}) {
         ClassifyParams p;
@@ -347,7 +331,7 @@ TEST(AllTargets, SummaryOnlyGivesTheStoredSummaryAndStoresNoPixels) {
           const std::string what = t + " " + std::to_string(sz.w) + (sz.decimate ? " decimated" : "") +
                                    (fmt == DepthFormat::kKinect11 ? " kinect11" : " mm") +
                                    (sem == Classification::kPaper ? " paper" : " union");
-          expect_identical_summary(a, b, what);
+          expect_same_summary(a, b, what, 0.0);
           ++runs;
           with_obstacle += a.cylinders[0].obstacle_points > 0 && a.cylinders[1].obstacle_points > 0;
           EXPECT_TRUE(std::all_of(summary_only.labels().begin(), summary_only.labels().end(),
