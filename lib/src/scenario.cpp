@@ -13,8 +13,8 @@
 #include <system_error>
 
 #include "proxguard/error.hpp"
-#include "yaml_file.hpp"
 #include "proxguard/robot.hpp"
+#include "yaml_file.hpp"
 
 namespace proxguard {
 
