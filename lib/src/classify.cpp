@@ -54,7 +54,6 @@ Classifier::Classifier(const Camera& camera, int sensor_width, int sensor_height
   row_depth_.assign(static_cast<std::size_t>(width_), kInvalidDepth);
   row_bounds_.assign(static_cast<std::size_t>(height_) * kMaxCylinders, detail::RowBound{});
   force_pairs_.assign(ForceTable::kSamples, 0);
-  force_padded_.assign(ForceTable::kSamples + 1 + detail::kLutPad, 0.0F);
   lut_padded_.assign(KinectDepthLut::kSize + 2 * detail::kLutPad, kInvalidDepth);
   std::copy(lut_.metres.begin(), lut_.metres.end(), lut_padded_.begin() + detail::kLutPad);
   {
@@ -281,8 +280,6 @@ ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, co
       force_pairs_[i] = static_cast<std::int64_t>((static_cast<std::uint64_t>(hi) << 32) | lo);
     }
     a.force_pairs = force_pairs_.data();
-    std::copy(table.value.begin(), table.value.end(), force_padded_.begin());
-    a.force_padded = force_padded_.data();
   }
 
   detail::FrameAccum acc;

@@ -73,9 +73,6 @@ struct KernelArgs {
   const ForceTable* table = nullptr;
   /// Entry i = (value[i], value[i + 1]) of *table as two floats (low word first), i < kSamples.
   const std::int64_t* force_pairs = nullptr;
-  /// table->value followed by kLutPad zeros (kSamples + 1 + kLutPad floats): the SIMD pass's
-  /// window lookups of value[i], value[i + 1] read up to a vector past value[kSamples - 1].
-  const float* force_padded = nullptr;
   /// Per-row conservative bounds of each cylinder's sensing volume ([row * kMaxCylinders + k],
   /// see compute_row_bounds in classify.cpp); the SIMD pass labels vectors that lie outside
   /// every bound ignored/invalid without the cylinder arithmetic. Set for the SIMD pass only.

@@ -159,9 +159,6 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
   const auto i0 = hn::Set(di, 0), i1 = hn::Set(di, 1), i2 = hn::Set(di, 2), i3 = hn::Set(di, 3);
   const auto i255 = hn::Set(di, kNoCylinder);
   const auto lane = hn::Iota(di, 0);
-  const auto w_lanes = hn::Set(di, n);                        // force-table windows
-  const auto w_none = hn::Set(di, ForceTable::kSamples);      // min over no lane
-  const float* HWY_RESTRICT force_padded = a.force_padded;
   // Everything the inner loop reads is copied into locals first: the label stores go through
   // uint8_t*, which may alias anything, so values read through `a` would be reloaded (and
   // re-broadcast) after every store.
@@ -188,12 +185,12 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
     if (a.raw != nullptr) DecodeRow(a, r, depth);
     const auto vry = hn::Set(df, a.row_y[r]);
     // Per-row float accumulators, reduced into double at the end of the row.
-    hn::Vec<DF> s_area[K], s_f[K], s_dx[K], s_dy[K], s_px[K], s_py[K], s_pz[K], s_min[K], s_dmin[K];
+    hn::Vec<DF> s_area[K], s_f[K], s_dx[K], s_dy[K], s_px[K], s_py[K], s_pz[K], s_min[K];
     hn::Vec<DI> s_imin[K];
     bool row_any[K];
     for (int k = 0; k < K; ++k) {
       s_area[k] = s_f[k] = s_dx[k] = s_dy[k] = s_px[k] = s_py[k] = s_pz[k] = zero;
-      s_min[k] = s_dmin[k] = inf;
+      s_min[k] = inf;
       s_imin[k] = hn::Set(di, -1);
       row_any[k] = false;
     }
@@ -352,37 +349,21 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         xs = hn::IfThenElseZero(in_range, xs);
         const auto idx = hn::ConvertTo(di, xs);
         const auto t = hn::Sub(xs, hn::ConvertTo(df, idx));
-        hn::Vec<DF> v0, v1;  // value[idx], value[idx + 1]
-        // Window lookup (as DecodeRow's of the depth table): neighbouring obstacle pixels have
-        // nearly the same surface distance, so the in-range lanes' indices usually lie in
-        // [base, base + n), base their minimum; then one load of value[base..] and one of
-        // value[base + 1..] and two in-register permutations replace the gathers, with the
-        // same table entries (other lanes read entry base; fv zeroes them).
-        const auto in_range_i = hn::RebindMask(di, in_range);
-        const auto base = hn::MinOfLanes(di, hn::IfThenElse(in_range_i, idx, w_none));
-        const auto rel = hn::Sub(idx, base);
-        if (hn::AllTrue(di, hn::Or(hn::Not(in_range_i), hn::Lt(rel, w_lanes)))) {
-          const float* w = force_padded + hn::GetLane(base);  // base <= kSamples: padded
-          const auto lanes = hn::IndicesFromVec(df, hn::IfThenElseZero(in_range_i, rel));
-          v0 = hn::TableLookupLanes(hn::LoadU(df, w), lanes);
-          v1 = hn::TableLookupLanes(hn::LoadU(df, w + 1), lanes);
-        } else {
 #if HWY_TARGET == HWY_AVX2 || HWY_TARGET == HWY_AVX3
-          // value[i] and value[i + 1] with one 64-bit gather per half vector (half the elements
-          // of two 32-bit gathers): pairs[i] holds both floats, low word = value[i].
-          const hn::Repartition<std::int64_t, DF> d64;
-          const hn::Half<DI> dih;
-          const auto g_lo =
-              hn::BitCast(df, hn::GatherIndex(d64, pairs, hn::PromoteTo(d64, hn::LowerHalf(dih, idx))));
-          const auto g_hi =
-              hn::BitCast(df, hn::GatherIndex(d64, pairs, hn::PromoteTo(d64, hn::UpperHalf(dih, idx))));
-          v0 = hn::ConcatEven(df, g_hi, g_lo);
-          v1 = hn::ConcatOdd(df, g_hi, g_lo);
+        // value[i] and value[i + 1] with one 64-bit gather per half vector (half the elements
+        // of two 32-bit gathers): pairs[i] holds both floats, low word = value[i].
+        const hn::Repartition<std::int64_t, DF> d64;
+        const hn::Half<DI> dih;
+        const auto g_lo =
+            hn::BitCast(df, hn::GatherIndex(d64, pairs, hn::PromoteTo(d64, hn::LowerHalf(dih, idx))));
+        const auto g_hi =
+            hn::BitCast(df, hn::GatherIndex(d64, pairs, hn::PromoteTo(d64, hn::UpperHalf(dih, idx))));
+        const auto v0 = hn::ConcatEven(df, g_hi, g_lo);
+        const auto v1 = hn::ConcatOdd(df, g_hi, g_lo);
 #else
-          v0 = hn::GatherIndex(df, table0, idx);
-          v1 = hn::GatherIndex(df, table1, idx);
+        const auto v0 = hn::GatherIndex(df, table0, idx);
+        const auto v1 = hn::GatherIndex(df, table1, idx);
 #endif
-        }
         const auto fv = hn::IfThenElseZero(in_range, hn::Add(hn::Mul(v0, hn::Sub(one, t)), hn::Mul(v1, t)));
         const auto f = hn::Mul(area, fv);
         const auto g = hn::Div(f, radial);
@@ -395,7 +376,6 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         s_pz[k] = hn::Add(s_pz[k], hn::IfThenElseZero(obst_k, hn::Mul(f, pz[k])));
         const auto better = hn::And(obst_k, hn::Lt(s, s_min[k]));  // strict: first pixel of a lane wins ties
         s_min[k] = hn::IfThenElse(better, s, s_min[k]);
-        s_dmin[k] = hn::IfThenElse(better, d, s_dmin[k]);
         s_imin[k] = hn::IfThenElse(hn::RebindMask(di, better), index, s_imin[k]);
       }
     }
@@ -417,18 +397,17 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
       ca.fpy += sum(s_py[k]);
       ca.fpz += sum(s_pz[k]);
       HWY_ALIGN float mins[hn::MaxLanes(df)];
-      HWY_ALIGN float dmins[hn::MaxLanes(df)];
       HWY_ALIGN std::int32_t imins[hn::MaxLanes(df)];
       hn::Store(s_min[k], df, mins);
-      hn::Store(s_dmin[k], df, dmins);
       hn::Store(s_imin[k], di, imins);
-      // Rows arrive in order, lanes hold their first minimum: the smallest index wins ties.
+      // Rows arrive in order, lanes hold their first minimum: the smallest index wins ties. The
+      // lanes' minima lie in this row (the accumulators are per row), still in `depth`.
       for (int l = 0; l < n; ++l) {
         if (imins[l] < 0) continue;
         if (mins[l] < ca.min_s || (mins[l] == ca.min_s && imins[l] < ca.min_index)) {
           ca.min_s = mins[l];
           ca.min_index = imins[l];
-          ca.min_depth = dmins[l];
+          ca.min_depth = depth[static_cast<std::size_t>(imins[l]) - row_off];
         }
       }
     }

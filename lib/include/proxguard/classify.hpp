@@ -165,7 +165,6 @@ class Classifier {
   std::vector<float> lut_padded_;  ///< lut_ with kLutPad entries before and after (SIMD decode windows)
   int lut_finite_lo_ = 1, lut_finite_hi_ = 0;  ///< lut_ is finite exactly on [lo, hi] (else lo > hi)
   std::vector<std::int64_t> force_pairs_;      ///< (value[i], value[i + 1]) of the call's force table
-  std::vector<float> force_padded_;            ///< the call's force table, then kLutPad zeros
   std::vector<detail::RowBound> row_bounds_;   ///< height() x kMaxCylinders, rewritten per frame
   bool columns_increasing_ = false;            ///< column ray table strictly increasing
   bool rows_increasing_ = false;               ///< row ray table strictly increasing
