@@ -19,6 +19,8 @@
 // foreach_target must come first.
 #include <hwy/highway.h>
 
+#include <algorithm>
+
 #include "classify_kernel.hpp"
 
 HWY_BEFORE_NAMESPACE();
@@ -201,13 +203,16 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
     const RowBound* rb = a.bounds + static_cast<std::size_t>(r) * kMaxCylinders;
     hn::Vec<DF> b_lo[K], b_hi[K];
     int b_c0[K], b_c1[K];
-    bool row_any_bound = false;
+    int u_c0 = width, u_c1 = -1;  // the union of the column intervals (empty: u_c0 > u_c1)
     for (int k = 0; k < K; ++k) {
       b_lo[k] = hn::Set(df, rb[k].z_lo_m);
       b_hi[k] = hn::Set(df, rb[k].z_hi_m);
       b_c0[k] = rb[k].c0;
       b_c1[k] = rb[k].c1;
-      row_any_bound = row_any_bound || rb[k].c0 <= rb[k].c1;
+      if (rb[k].c0 <= rb[k].c1) {
+        u_c0 = std::min(u_c0, rb[k].c0);
+        u_c1 = std::max(u_c1, rb[k].c1);
+      }
     }
     int c = 0;
     for (; c + n <= width; c += n) {
@@ -222,11 +227,16 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         hn::StoreU(hn::DemoteTo(d8, i255), d8, deciding_out + row_off + static_cast<std::size_t>(c));
       };
       // Early-out: cylinder k can only claim a lane whose depth and column lie within its row
-      // bound (conservative), so a vector outside every bound is ignored/invalid.
+      // bound (conservative), so a vector outside every bound is ignored/invalid. Columns
+      // outside the union of the intervals need no per-cylinder test.
+      if (c + n <= u_c0 || c > u_c1) {
+        store_plain();
+        continue;
+      }
       bool need[K];
       bool need_any = false;
       for (int k = 0; k < K; ++k) {
-        need[k] = row_any_bound && c + n > b_c0[k] && c <= b_c1[k] &&
+        need[k] = c + n > b_c0[k] && c <= b_c1[k] &&
                   !hn::AllFalse(df, hn::And(hn::Ge(d, b_lo[k]), hn::Le(d, b_hi[k])));
         need_any = need_any || need[k];
       }
