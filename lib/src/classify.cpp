@@ -219,8 +219,8 @@ void compute_row_bounds(const Camera& camera, bool columns_increasing, bool rows
 
 ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, const Iso3& base_from_sensor,
                                std::span<const CylinderPose> cylinders, const ForceTable& table,
-                               const ClassifyParams& params, ProximitySummary& summary,
-                               ClassifyImpl impl, PixelOutputs outputs) noexcept {
+                               const ClassifyParams& params, ProximitySummary& summary, ClassifyImpl impl,
+                               PixelOutputs outputs) noexcept {
   if (static_cast<int>(cylinders.size()) != num_cylinders_) return ClassifyStatus::kBadCylinderCount;
   if (!finite_iso(base_from_sensor)) return ClassifyStatus::kBadPose;
   detail::KernelArgs a;

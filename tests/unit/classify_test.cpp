@@ -334,13 +334,13 @@ TEST(AllTargets, SummaryOnlyGivesTheStoredSummaryAndStoresNoPixels) {
           expect_same_summary(a, b, what, 0.0);
           ++runs;
           with_obstacle += a.cylinders[0].obstacle_points > 0 && a.cylinders[1].obstacle_points > 0;
-          EXPECT_TRUE(std::all_of(summary_only.labels().begin(), summary_only.labels().end(),
-                                  [](Label l) { return l == Label::kInvalid; }))
-              << what;
+          EXPECT_TRUE(std::all_of(summary_only.labels().begin(), summary_only.labels().end(), [](Label l) {
+            return l == Label::kInvalid;
+          })) << what;
           // The stored pass did write labels (the frame has valid pixels).
-          EXPECT_FALSE(std::all_of(stored.labels().begin(), stored.labels().end(),
-                                   [](Label l) { return l == Label::kInvalid; }))
-              << what;
+          EXPECT_FALSE(std::all_of(stored.labels().begin(), stored.labels().end(), [](Label l) {
+            return l == Label::kInvalid;
+          })) << what;
         }
       }
     }

@@ -72,7 +72,8 @@ TEST(LoaderFuzzRegression, RobotDescriptionIsADirectoryIsAConfigError) {
   const auto f = write(dir, "proxguard.yaml", "robot:\n  description: /\n");
   const Config config = load_config(f);
   EXPECT_EQ(config.robot.description, std::filesystem::path("/"));
-  expect_config_error([&] { (void)load_robot(config); }, "/: cannot read robot description (not a regular file)");
+  expect_config_error([&] { (void)load_robot(config); },
+                      "/: cannot read robot description (not a regular file)");
 }
 
 // The same for every YAML loader given a directory, and for a path the kernel rejects

@@ -398,7 +398,9 @@ TEST(LoadRobot, Errors) {
     (void)load_robot("/nonexistent/robot.yaml");
     FAIL();
   } catch (const ConfigError& ex) {
-    EXPECT_THAT(std::string(ex.what()), HasSubstr("/nonexistent/robot.yaml: cannot read robot description (No such file or directory)"));
+    EXPECT_THAT(
+        std::string(ex.what()),
+        HasSubstr("/nonexistent/robot.yaml: cannot read robot description (No such file or directory)"));
   }
 }
 

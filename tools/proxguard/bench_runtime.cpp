@@ -492,8 +492,8 @@ struct PipelineState {
       }
       out.t_capture_ns = t_capture[slot];
       // As the daemon: summary only (no snapshot is ever pending here).
-      (void)classifier.classify(pool[slot], sensor_, cylinders, table, params, out.summary, ClassifyImpl::kSimd,
-                                PixelOutputs::kSummaryOnly);
+      (void)classifier.classify(pool[slot], sensor_, cylinders, table, params, out.summary,
+                                ClassifyImpl::kSimd, PixelOutputs::kSummaryOnly);
       (void)free_ring.try_push(slot);  // never full: at most kPoolFrames indices exist
       while (!summary_ring.try_push(out)) std::this_thread::yield();
     }

@@ -140,7 +140,8 @@ class Classifier {
   [[nodiscard]] std::span<const std::uint8_t> deciding_cylinder() const noexcept { return deciding_; }
 
   /// Base-frame points of the last frame classified with PixelOutputs::kStore (x, y, z
-  /// interleaved, 3 * pixels() floats; NaN where invalid). Not on the hot path, but real-time safe (writes into the caller's buffer).
+  /// interleaved, 3 * pixels() floats; NaN where invalid). Not on the hot path, but real-time safe (writes
+  /// into the caller's buffer).
   void base_points(const Iso3& base_from_sensor, std::span<float> xyz) const noexcept;
 
  private:
@@ -161,7 +162,7 @@ class Classifier {
   std::vector<float> depth_;
   std::vector<Label> labels_;
   std::vector<std::uint8_t> deciding_;
-  std::vector<float> row_depth_;  ///< one decoded row (PixelOutputs::kSummaryOnly)
+  std::vector<float> row_depth_;   ///< one decoded row (PixelOutputs::kSummaryOnly)
   std::vector<float> lut_padded_;  ///< lut_ with kLutPad entries before and after (SIMD decode windows)
   int lut_finite_lo_ = 1, lut_finite_hi_ = 0;  ///< lut_ is finite exactly on [lo, hi] (else lo > hi)
   std::vector<std::int64_t> force_pairs_;      ///< (value[i], value[i + 1]) of the call's force table
