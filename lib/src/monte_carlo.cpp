@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <vector>
 
@@ -226,6 +227,35 @@ Avoidability assess_avoidability(const MonteCarloTrial& trial, const RobotModel&
   const double v = a.escape_speed_m_s, acc = a.escape_accel_m_s2, t = a.warning_s;
   if (v > 0.0 && acc > 0.0) a.reach_m = t <= v / acc ? 0.5 * acc * t * t : v * t - v * v / (2.0 * acc);
   a.escapable = a.reach_m >= a.required_m;
+  // Fixed geometry: capsules that no joint moves (both segment ends have J = 0 for every joint,
+  // at the initial pose: they lie on the axes of all joints up to their link, like SS-Arm I's
+  // base column and shoulder housing). An obstacle whose path reaches one of them (sampled every
+  // 10 ms from the start to the arrival; the dwell and the retreat repeat those positions) hits
+  // the arm whatever any controller does.
+  RobotModel fixed = robot;
+  fixed.num_capsules = 0;
+  for (int k = 0; k < robot.num_capsules; ++k) {
+    const auto& cs = robot.capsules[static_cast<std::size_t>(k)];
+    const Iso3& link_frame = frames.frames[static_cast<std::size_t>(cs.link)];
+    double moved = 0.0;
+    for (const Vec3& local : {cs.from_m, cs.to_m}) {
+      if (cs.link == 0) break;  // the base frame: nothing moves it
+      point_jacobian_translational(robot, frames, cs.link, link_frame * local, j);
+      moved = std::max(moved, j.norm());
+    }
+    if (!(moved > 1e-9)) fixed.capsules[static_cast<std::size_t>(fixed.num_capsules++)] = cs;
+  }
+  a.fixed_clearance_m = std::numeric_limits<double>::infinity();
+  if (fixed.num_capsules > 0) {
+    constexpr double kStep = 0.01;
+    const int steps = static_cast<int>(std::ceil(trial.arrive_s / kStep));
+    for (int s = 0; s <= steps; ++s) {
+      const double ts = std::min(s * kStep, trial.arrive_s);
+      a.fixed_clearance_m =
+          std::min(a.fixed_clearance_m, obstacle_clearance(trial.scenario, ts, fixed, frames));
+    }
+  }
+  a.clear_of_fixed = a.fixed_clearance_m >= 0.0;
   return a;
 }
 

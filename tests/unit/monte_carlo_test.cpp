@@ -12,6 +12,7 @@
 #include <random>
 
 #include "proxguard/config.hpp"
+#include "proxguard/render.hpp"
 #include "proxguard/simulation.hpp"
 #include "test_support.hpp"
 
@@ -156,6 +157,46 @@ TEST(MonteCarlo, ShoulderHousingIsNeverEscapable) {
     EXPECT_FALSE(a.escapable);
   }
   EXPECT_GT(seen, 5);
+}
+
+// Fixed geometry: SS-Arm I's base column (segment z in [0, 0.30] m on the axis of joint 1,
+// radius 0.07 m) and shoulder housing (sphere of radius 0.08 m at (0, 0, 0.30), on the axes of
+// joints 1-3) are the capsules no joint moves. A sphere (radius 0.05 m) moving along x at the
+// shoulder's height towards the shoulder: its clearance to the fixed geometry at the arrival
+// is |c - shoulder| - 0.08 - 0.05 (the base column is 0.01 m farther), and it is avoidable only
+// when that is >= 0. A sphere on the upper arm (link 3, moved by joints 1-2) 0.25 m from the
+// shoulder penetrates the arm but is 0.25 - 0.13 = 0.12 m clear of the fixed geometry.
+TEST(MonteCarlo, ObstacleReachingGeometryNoJointMovesIsNotAvoidable) {
+  Fixture f;
+  MonteCarloTrial t = make_monte_carlo_trial(f.base, f.robot, 1, 0);
+  const Vec3 shoulder(0.0, 0.0, 0.30);
+  auto aim = [&](const Vec3& end) {
+    ObstacleSpec o;
+    o.shape = ObstacleShape::kSphere;
+    o.radius_m = 0.05;
+    o.path = {Waypoint{0.0, end + Vec3(0.8, 0.0, 0.0)}, Waypoint{2.0, end}, Waypoint{3.0, end}};
+    t.scenario.obstacles = {o};
+    t.arrive_s = 2.0;
+    return assess_avoidability(t, f.robot, 0.0, 1e9);
+  };
+  const Avoidability far = aim(shoulder + Vec3(0.20, 0.0, 0.0));
+  EXPECT_NEAR(far.fixed_clearance_m, 0.07, 1e-9);
+  EXPECT_TRUE(far.clear_of_fixed);
+  const Avoidability touching = aim(shoulder + Vec3(0.10, 0.0, 0.0));
+  EXPECT_NEAR(touching.fixed_clearance_m, -0.03, 1e-9);
+  EXPECT_FALSE(touching.clear_of_fixed);
+  EXPECT_TRUE(touching.observable);
+  EXPECT_FALSE(touching.avoidable());
+  // On the upper arm (home: q1 = 0, q2 = 0.4, the arm along (sin 0.4, 0, cos 0.4)).
+  const Vec3 upper_arm = shoulder + 0.25 * Vec3(std::sin(0.4), 0.0, std::cos(0.4));
+  const Avoidability arm = aim(upper_arm);
+  EXPECT_NEAR(arm.fixed_clearance_m, 0.12, 1e-9);
+  EXPECT_TRUE(arm.clear_of_fixed);
+  LinkFrames frames;
+  forward_kinematics(f.robot, f.q0(), frames);
+  Scene scene;
+  add_obstacles(t.scenario, 2.0, scene);
+  EXPECT_LT(distance_to_robot(f.robot, frames, scene), -0.05);  // it does hit the (movable) arm
 }
 
 TEST(MonteCarlo, ObservableOnlyWhenCapModeComesBeforeContact) {

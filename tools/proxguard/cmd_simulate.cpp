@@ -12,7 +12,8 @@
 //    "cap_frames","frames"}  (vsj_alignment_deg_p50 is null when no cap frame had a V_obs').
 // Monte Carlo (monte_carlo.hpp: the randomised ranges): N trials drawn from seed S, each run for
 // the baselines none, repulsive and full on the identical trial; prints
-//   {"study":{"ranges","seed","trials","draws","rejected_unobservable","rejected_unescapable"},
+//   {"study":{"ranges","seed","trials","draws","rejected_unobservable","rejected_unescapable",
+//             "rejected_fixed_contact"},
 //    "trials":[{single-run keys + "trial","seed","baseline", randomised parameters, "redraw",
 //               "observable","escapable","warning_s","required_m","reach_m",
 //               "escape_speed_m_per_s"}, ...],
@@ -181,7 +182,7 @@ int run_monte_carlo(long n_trials, std::uint64_t seed, const std::string& config
   // without reject_unavoidable); `none` runs first, since the criterion needs it.
   std::vector<MonteCarloTrial> specs(static_cast<std::size_t>(n_trials));
   std::vector<Avoidability> avoid(static_cast<std::size_t>(n_trials));
-  std::vector<std::array<int, 2>> rejected(static_cast<std::size_t>(n_trials), {0, 0});
+  std::vector<std::array<int, 3>> rejected(static_cast<std::size_t>(n_trials), {0, 0, 0});
   std::vector<std::array<SimulationResult, 3>> results(static_cast<std::size_t>(n_trials));
   std::atomic<long> next{0};
   std::mutex error_mutex;
@@ -204,7 +205,7 @@ int run_monte_carlo(long n_trials, std::uint64_t seed, const std::string& config
           avoid[ui] =
               assess_avoidability(t, robot, results[ui][0].first_cap_s, results[ui][0].first_collision_s);
           if (ranges.reject_unavoidable && !avoid[ui].avoidable()) {
-            ++rejected[ui][avoid[ui].observable ? 1 : 0];
+            ++rejected[ui][!avoid[ui].observable ? 0 : !avoid[ui].escapable ? 1 : 2];
             continue;
           }
           for (int b = 1; b < 3; ++b) {
@@ -297,17 +298,19 @@ int run_monte_carlo(long n_trials, std::uint64_t seed, const std::string& config
     aggregate[baselines[b].name] = a;
   }
   nlohmann::json study;
-  int unobservable = 0, unescapable = 0;
+  int unobservable = 0, unescapable = 0, fixed_contact = 0;
   for (const auto& r : rejected) {
     unobservable += r[0];
     unescapable += r[1];
+    fixed_contact += r[2];
   }
   study["ranges"] = ranges.reject_unavoidable ? "default" : "wide";
   study["seed"] = seed;
   study["trials"] = n_trials;
-  study["draws"] = n_trials + unobservable + unescapable;
+  study["draws"] = n_trials + unobservable + unescapable + fixed_contact;
   study["rejected_unobservable"] = unobservable;
   study["rejected_unescapable"] = unescapable;
+  study["rejected_fixed_contact"] = fixed_contact;
   if (json) {
     nlohmann::json out;
     out["study"] = study;
@@ -315,8 +318,8 @@ int run_monte_carlo(long n_trials, std::uint64_t seed, const std::string& config
     out["aggregate"] = aggregate;
     std::printf("%s\n", out.dump().c_str());
   } else {
-    std::printf("%ld trials (%d draws; rejected: %d unobservable, %d unescapable)\n", n_trials,
-                study["draws"].get<int>(), unobservable, unescapable);
+    std::printf("%ld trials (%d draws; rejected: %d unobservable, %d unescapable, %d fixed contact)\n",
+                n_trials, study["draws"].get<int>(), unobservable, unescapable, fixed_contact);
     std::printf("%-10s %8s %10s %14s %12s %12s\n", "baseline", "trials", "coll.rate", "min clear. m",
                 "max tilt", "max return");
     for (const auto& nb : baselines) {

@@ -40,7 +40,7 @@
 //
 // Unavoidable trials (reject_unavoidable, on in kMonteCarloRanges, off in
 // kMonteCarloRangesWide): a draw is rejected and trial i redrawn (a = 1, 2, ... up to
-// max_redraws) when it fails one of two necessary conditions of avoidance, computed from the
+// max_redraws) when it fails one of three necessary conditions of avoidance, computed from the
 // `none` run of the draw (assess_avoidability()):
 //   observable  the controller enters cap mode before the first collision of the still arm.
 //               Until its first cap frame every baseline commands the initial pose, sees the
@@ -60,6 +60,11 @@
 //               pose), so from rest it covers at most a T^2/2 (T <= v/a) or v T - v^2/(2a).
 //               The shoulder housing of SS-Arm I (a sphere at the intersection of the axes of
 //               joints 1-3) has J = 0: no joint can move it, every such trial is rejected.
+//   clear of fixed geometry  the obstacle on its approach (start to arrival, every 10 ms) never
+//               touches a capsule that no joint moves (both segment ends with J = 0 at the
+//               initial pose: SS-Arm I's base column and shoulder housing). An obstacle aimed at
+//               the upper arm near the shoulder otherwise ends in the shoulder housing, which
+//               no controller can move out of its way. Counted as rejected_fixed_contact.
 // The study reports the rejected draws per reason; `--ranges wide` (kMonteCarloRangesWide)
 // keeps every first draw (the earlier, harder study) so nothing is hidden.
 //
@@ -146,7 +151,10 @@ struct Avoidability {
   double reach_m = 0.0;            ///< the bound on the target point's displacement in warning_s
   double escape_speed_m_s = 0.0;   ///< v_esc
   double escape_accel_m_s2 = 0.0;  ///< a_esc
-  [[nodiscard]] bool avoidable() const noexcept { return observable && escapable; }
+  /// Smallest clearance between the obstacle on its approach and the capsules no joint moves.
+  double fixed_clearance_m = 0.0;
+  bool clear_of_fixed = false;  ///< fixed_clearance_m >= 0
+  [[nodiscard]] bool avoidable() const noexcept { return observable && escapable && clear_of_fixed; }
 };
 
 /// `none_first_cap_s` / `none_first_collision_s`: SimulationResult of the trial's `none` run.
