@@ -483,8 +483,8 @@ ControllerStatus Controller::step(const ProximitySummary& summary, const JointVe
     }
   }
 
-  // Limits and projection. With the task constraint: (1) the desired step is limited as a whole
-  // (uniform blend, direction kept), (2) the limited pose is projected onto the manifold with
+  // Limits and projection. With the task constraint: (1) the desired step is limited per joint
+  // (each joint clamped into its own box), (2) the limited pose is projected onto the manifold with
   // the wrist joints, (3) each joint of the projected pose is clamped into its velocity box
   // (only the wrist moved in (2), and a residual tilt is corrected in the next cycles).
   std::uint32_t limit_flags = 0;

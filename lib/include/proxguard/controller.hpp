@@ -59,15 +59,20 @@
 // (1 + beta) a_lim = a_max / 2 (twice the escape acceleration) while the knot velocity still
 // converges to the mean velocity (its deviation decays by the factor beta per step; beta = 1
 // would be the exact constant-acceleration parabola, but its deviation never decays).
-// Pipeline of one step: (1) the desired step is limited as a whole: per joint a velocity box is
-// intersected from the three limits, and the desired joint velocity vector is blended from the
-// feasible fallback v_f = clamp(v_{k-1}) towards the desired one by the largest common factor s
-// in [0, 1] (direction kept; in cap mode the wrist joints coast here, since (2) sets them);
-// (2) the result is projected onto the constraint with the wrist joints; (3) each joint of the
-// projected pose is clamped into its box (only the wrist moved in (2); a residual tilt left by
-// the clamp is corrected in the next cycles and flagged kFlagConstraintDegraded). If (3) had to
-// clamp, (1)-(3) are retried with the blend factor 0.5, 0.25, 0.1, 0 (coasting) and, in normal
-// mode only, last with the arm joints braking (target = q_c).
+// Pipeline of one step: (1) the desired step is limited per joint: a velocity box is intersected
+// from the three limits and each joint's desired velocity is clamped into its own box (so a
+// joint the limits do not bind keeps its desired step while another runs at its acceleration
+// limit: the direction of the joint step is not kept); with a blend factor f < 1 (the retries
+// below) each joint gets only the fraction f of the way from the feasible fallback
+// v_f = clamp(v_{k-1}) to its clamped desired velocity. ControllerOutput::limit_scale reports
+// s = f * min over the limited joints of (clamped - v_{k-1}) / (desired - v_{k-1}), a diagnostic
+// of how far beyond the limits the desired step was (it does not scale the step). In cap mode
+// the wrist joints coast in (1), since (2) sets them. (2) The result is projected onto the
+// constraint with the wrist joints; (3) each joint of the projected pose is clamped into its box
+// (only the wrist moved in (2); a residual tilt left by the clamp is corrected in the next
+// cycles and flagged kFlagConstraintDegraded). If (3) had to clamp, (1)-(3) are retried with the
+// blend factor 0.5, 0.25, 0.1, 0 (coasting) and, in normal mode only, last with the arm joints
+// braking (target = q_c).
 //
 // Construction validates the model and config (throws ConfigError); step(), reset(),
 // set_params(), set_hold(), set_nominal() are real-time safe (no allocation, no exceptions).
@@ -139,7 +144,7 @@ struct ControllerOutput {
   int constraint_iterations = 0;
   double g = 0.0;                                 ///< eq. 7 of q_command
   double tilt_rad = 0.0;                          ///< tool-axis tilt of q_command
-  double limit_scale = 1.0;                       ///< s of the limit blend (1 = unlimited)
+  double limit_scale = 1.0;                       ///< s of the limiter (1 = unlimited; see above)
   std::array<double, kMaxCylinders> sigma_min{};  ///< smallest singular value per cylinder (cap mode)
 };
 
