@@ -278,7 +278,7 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         }
       }
       const auto kidx = [&](int k) { return k == 0 ? i0 : k == 1 ? i1 : k == 2 ? i2 : i3; };
-      hn::Vec<DI> label = i0, decider = i255;  // composed when stored or under `paper`
+      hn::Vec<DI> label = i0, decider = i255;  // composed under `paper` or when stored
       hn::Mask<DF> obst;
       if (paper) {
         // Table 2: Table 1 with each cylinder in turn.
@@ -305,6 +305,16 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         }
         obst = hn::AndNot(manip, near_any);
         n_manip += hn::CountTrue(df, manip);
+        // A manipulator lane's deciding cylinder is the lowest-index one containing it: count
+        // the lanes each cylinder claims first (no labels needed).
+        if (K > 1) {
+          auto claimed = inside[0];
+          n_cyl_manip[0] += hn::CountTrue(df, inside[0]);
+          for (int k = 1; k < K; ++k) {
+            n_cyl_manip[k] += hn::CountTrue(df, hn::AndNot(claimed, inside[k]));
+            claimed = hn::Or(claimed, inside[k]);
+          }
+        }
         if (store) {
           auto dec_m = i255;
           auto dec_o = i255;
@@ -317,15 +327,6 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
           decider = hn::IfThenElse(manip_i, dec_m, hn::IfThenElse(obst_i, dec_o, i255));
           label = hn::IfThenElse(hn::RebindMask(di, valid),
                                  hn::IfThenElse(manip_i, i1, hn::IfThenElseZero(obst_i, i2)), i3);
-        } else if (K > 1) {
-          // Summary only: no labels to compose. A manipulator lane's deciding cylinder is the
-          // lowest-index one containing it, so count the lanes each cylinder claims first.
-          auto claimed = inside[0];
-          n_cyl_manip[0] += hn::CountTrue(df, inside[0]);
-          for (int k = 1; k < K; ++k) {
-            n_cyl_manip[k] += hn::CountTrue(df, hn::AndNot(claimed, inside[k]));
-            claimed = hn::Or(claimed, inside[k]);
-          }
         }
       }
       n_invalid += static_cast<std::size_t>(n) - hn::CountTrue(df, valid);
@@ -335,7 +336,7 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
       }
       if (K == 1) {
         n_cyl_manip[0] = n_manip;
-      } else if (paper || store) {  // (union, summary only: counted above from the masks)
+      } else if (paper) {  // (union: counted above from the masks)
         const auto is_m = hn::Eq(label, i1);
         for (int k = 0; k < K; ++k)
           n_cyl_manip[k] += hn::CountTrue(di, hn::And(is_m, hn::Eq(decider, kidx(k))));
