@@ -29,7 +29,7 @@ set(PROXGUARD_FUZZ_FLAGS -fsanitize=fuzzer,${PROXGUARD_FUZZ_SANITIZE} -fno-sanit
 # The loaders' sources once more, with coverage instrumentation (fuzzer-no-link), for the
 # fuzzers that exercise loaders spread over several files (config + robot + scenario + depth I/O).
 set(PROXGUARD_FUZZ_CORE_SOURCES)
-foreach(src config robot scenario render camera depth depth_io)
+foreach(src config robot scenario yaml_file render camera depth depth_io)
   list(APPEND PROXGUARD_FUZZ_CORE_SOURCES ${PROJECT_SOURCE_DIR}/lib/src/${src}.cpp)
 endforeach()
 add_library(proxguard_fuzz_core STATIC ${PROXGUARD_FUZZ_CORE_SOURCES})
