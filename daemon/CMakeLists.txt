@@ -1,7 +1,7 @@
 # proxguard::runtime: the daemon's threads-and-sockets layer (PXI link, ...), everything in
 # daemon/ except main.cpp, so the daemon executable and the integration tests share it.
-file(GLOB PROXGUARD_RUNTIME_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-list(FILTER PROXGUARD_RUNTIME_SOURCES EXCLUDE REGEX "/main\\.cpp$")
+file(GLOB_RECURSE PROXGUARD_RUNTIME_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(FILTER PROXGUARD_RUNTIME_SOURCES EXCLUDE REGEX "/app/main\\.cpp$")
 add_library(proxguard_runtime STATIC ${PROXGUARD_RUNTIME_SOURCES})
 add_library(proxguard::runtime ALIAS proxguard_runtime)
 target_include_directories(proxguard_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -13,7 +13,7 @@ proxguard_setup_target(proxguard_runtime)
 target_compile_options(proxguard_runtime PRIVATE -Wno-null-dereference)
 
 # proxguardd: the daemon executable.
-add_executable(proxguardd ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
+add_executable(proxguardd ${CMAKE_CURRENT_SOURCE_DIR}/app/main.cpp)
 target_link_libraries(proxguardd PRIVATE proxguard::runtime)
 proxguard_setup_target(proxguardd)
 target_compile_options(proxguardd PRIVATE -Wno-null-dereference)

@@ -1,5 +1,5 @@
 # proxguard::core: the algorithms of the paper. No threads, no sockets, no global state.
-file(GLOB PROXGUARD_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+file(GLOB_RECURSE PROXGUARD_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(proxguard_core ${PROXGUARD_CORE_SOURCES})
 add_library(proxguard::core ALIAS proxguard_core)
 set_target_properties(proxguard_core PROPERTIES EXPORT_NAME core OUTPUT_NAME proxguard POSITION_INDEPENDENT_CODE ON)
@@ -17,4 +17,4 @@ target_compile_options(proxguard_core PRIVATE -ffp-contract=off)
 # run its load-time RDTSCP, which valgrind cannot execute.
 target_include_directories(proxguard_core SYSTEM PRIVATE ${LIBHWY_INCLUDE_DIRS})
 # Highway's foreach_target.h re-includes classify_simd.cpp by a path relative to the include path.
-target_include_directories(proxguard_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_include_directories(proxguard_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR}/src/perception)

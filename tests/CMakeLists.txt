@@ -18,7 +18,7 @@ foreach(t control_server_test notify_test recorder_test metrics_server_test)
   set(PROXGUARD_TEST_LIBS_${t} proxguard::runtime)
 endforeach()
 
-file(GLOB PROXGUARD_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*_test.cpp)
+file(GLOB PROXGUARD_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*/*_test.cpp)
 foreach(src ${PROXGUARD_UNIT_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
@@ -58,7 +58,7 @@ add_executable(fake_control_server support/fake_control_server.cpp)
 target_link_libraries(fake_control_server PRIVATE proxguard::runtime)
 proxguard_setup_target(fake_control_server)
 
-# Replays a recording through Debian's fakenect library (tests/unit/recording_test.cpp).
+# Replays a recording through Debian's fakenect library (tests/unit/perception/recording_test.cpp).
 add_executable(fakenect_probe support/fakenect_probe.cpp)
 target_link_libraries(fakenect_probe PRIVATE PkgConfig::LIBFREENECT)
 proxguard_setup_target(fakenect_probe)

@@ -1,7 +1,7 @@
 # Section 4.2 of the paper: SS-Arm I holds a glass upright (task constraint) while an obstacle
 # approaches the forearm from the side; without avoidance it would hit the arm. The arm avoids
 # it and prepares (turns V_soft towards it), and returns to its initial pose when it leaves.
-# Format: lib/include/proxguard/scenario.hpp.
+# Format: lib/include/proxguard/sim/scenario.hpp.
 description: paper demo (Section 4.2, Figure 11)
 robot: ../robots/ss-arm-1.yaml
 task_constraint: true

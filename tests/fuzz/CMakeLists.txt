@@ -1,8 +1,8 @@
 # libFuzzer targets (-DPROXGUARD_BUILD_FUZZERS=ON with clang).
 #   cmake -S . -B build/asan -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang \
 #         -DPROXGUARD_SANITIZE=address,undefined -DPROXGUARD_BUILD_FUZZERS=ON
-#   ninja -C build/asan config_load_fuzz && build/asan/tests/fuzz/config_load_fuzz tests/fuzz/config_load_fuzz
-# Seed corpora: tests/fuzz/<name>/ or tests/fuzz/corpus/<name>/ (read; new inputs go to <build>/tests/fuzz/corpus-<name>,
+#   ninja -C build/asan config_load_fuzz && build/asan/tests/fuzz/config_load_fuzz tests/fuzz/corpus/config_load_fuzz
+# Seed corpora: tests/fuzz/corpus/<name>/ (read; new inputs go to <build>/tests/fuzz/corpus-<name>,
 # crash artifacts to <build>/tests/fuzz/artifacts-<name>/). ctest labels: `fuzz` = a short smoke
 # run (part of the default suite in a fuzz build, e.g. the sanitizer build of tools/run-tests
 # --sanitizers), `fuzz-long` = 10 million executions (excluded by tools/run-tests; run with
@@ -29,7 +29,8 @@ set(PROXGUARD_FUZZ_FLAGS -fsanitize=fuzzer,${PROXGUARD_FUZZ_SANITIZE} -fno-sanit
 # The loaders' sources once more, with coverage instrumentation (fuzzer-no-link), for the
 # fuzzers that exercise loaders spread over several files (config + robot + scenario + depth I/O).
 set(PROXGUARD_FUZZ_CORE_SOURCES)
-foreach(src config robot scenario yaml_file render camera depth depth_io)
+foreach(src config/config model/robot sim/scenario config/yaml_file sim/render perception/camera perception/depth
+            perception/depth_io)
   list(APPEND PROXGUARD_FUZZ_CORE_SOURCES ${PROJECT_SOURCE_DIR}/lib/src/${src}.cpp)
 endforeach()
 add_library(proxguard_fuzz_core STATIC ${PROXGUARD_FUZZ_CORE_SOURCES})
@@ -44,18 +45,18 @@ proxguard_setup_target(proxguard_fuzz_core)
 # proxguard_fuzzer(NAME SMOKE_RUNS SOURCES...): the executable, its smoke and long ctest entries.
 function(proxguard_fuzzer name smoke_runs)
   add_executable(${name} ${ARGN})
-  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/lib/include)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/lib/include ${PROJECT_SOURCE_DIR}/tests)
   target_link_libraries(${name} PRIVATE nlohmann_json::nlohmann_json Eigen3::Eigen)
   target_compile_options(${name} PRIVATE ${PROXGUARD_FUZZ_FLAGS})
   target_link_options(${name} PRIVATE ${PROXGUARD_FUZZ_FLAGS})
   target_compile_definitions(${name} PRIVATE PROXGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   proxguard_setup_target(${name})
-  set(seeds ${CMAKE_CURRENT_SOURCE_DIR}/${name})
+  set(seeds ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
   set(work ${CMAKE_CURRENT_BINARY_DIR}/corpus-${name})
   set(artifacts ${CMAKE_CURRENT_BINARY_DIR}/artifacts-${name}/)
   file(MAKE_DIRECTORY ${work} ${artifacts})
   set(common -artifact_prefix=${artifacts} -timeout=30 -print_final_stats=1 ${work})
-  foreach(dir ${seeds} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})  # both seed layouts
+  foreach(dir ${seeds})
     if(IS_DIRECTORY ${dir})
       list(APPEND common ${dir})
     endif()
@@ -66,10 +67,10 @@ function(proxguard_fuzzer name smoke_runs)
   set_tests_properties(fuzz_long.${name} PROPERTIES LABELS fuzz-long TIMEOUT 36000)
 endfunction()
 
-proxguard_fuzzer(pxi_decoder_fuzz 50000 pxi_decoder_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/pxi_protocol.cpp)
-proxguard_fuzzer(control_request_fuzz 50000 control_request_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/control_protocol.cpp)
-proxguard_fuzzer(fakenect_index_fuzz 50000 fakenect_index_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/recording.cpp
-                 ${PROJECT_SOURCE_DIR}/lib/src/control_protocol.cpp)
+proxguard_fuzzer(pxi_decoder_fuzz 50000 pxi_decoder_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/protocol/pxi_protocol.cpp)
+proxguard_fuzzer(control_request_fuzz 50000 control_request_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/protocol/control_protocol.cpp)
+proxguard_fuzzer(fakenect_index_fuzz 50000 fakenect_index_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/perception/recording.cpp
+                 ${PROJECT_SOURCE_DIR}/lib/src/protocol/control_protocol.cpp)
 foreach(name config_load_fuzz robot_load_fuzz scenario_load_fuzz depth_file_fuzz)
   proxguard_fuzzer(${name} 20000 ${name}.cpp)
   target_link_libraries(${name} PRIVATE proxguard_fuzz_core)

@@ -4,10 +4,10 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "fuzz_files.hpp"
-#include "proxguard/config.hpp"
-#include "proxguard/error.hpp"
-#include "proxguard/robot.hpp"
+#include "proxguard/config/config.hpp"
+#include "proxguard/core/error.hpp"
+#include "proxguard/model/robot.hpp"
+#include "support/fuzz_files.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const proxguard::fuzz::InputFile input("proxguard.yaml");

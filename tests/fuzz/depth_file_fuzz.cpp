@@ -6,9 +6,9 @@
 #include <cstdint>
 #include <cstdlib>
 
-#include "fuzz_files.hpp"
-#include "proxguard/depth_io.hpp"
-#include "proxguard/error.hpp"
+#include "proxguard/core/error.hpp"
+#include "proxguard/perception/depth_io.hpp"
+#include "support/fuzz_files.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size < 1) return 0;

@@ -5,8 +5,8 @@
 #include <sstream>
 #include <string>
 
-#include "proxguard/error.hpp"
-#include "proxguard/recording.hpp"
+#include "proxguard/core/error.hpp"
+#include "proxguard/perception/recording.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   std::istringstream in(std::string(reinterpret_cast<const char*>(data), size));

@@ -13,7 +13,7 @@
 #include <cstring>
 #include <span>
 
-#include "proxguard/pxi_protocol.hpp"
+#include "proxguard/protocol/pxi_protocol.hpp"
 
 namespace {
 

@@ -6,9 +6,9 @@
 #include <cstdint>
 #include <cstdlib>
 
-#include "fuzz_files.hpp"
-#include "proxguard/error.hpp"
-#include "proxguard/scenario.hpp"
+#include "proxguard/core/error.hpp"
+#include "proxguard/sim/scenario.hpp"
+#include "support/fuzz_files.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const proxguard::fuzz::InputFile input("scn/scenario.yaml");

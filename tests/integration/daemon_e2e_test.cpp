@@ -19,10 +19,10 @@
 #include <iostream>
 #include <sstream>
 
-#include "cell.hpp"
-#include "proxguard/constraint.hpp"
-#include "proxguard/robot.hpp"
-#include "proxguard/scenario.hpp"
+#include "proxguard/control/constraint.hpp"
+#include "proxguard/model/robot.hpp"
+#include "proxguard/sim/scenario.hpp"
+#include "support/cell.hpp"
 
 namespace proxguard::test {
 namespace {

@@ -13,8 +13,8 @@
 #include <fstream>
 #include <set>
 
-#include "cell.hpp"
-#include "proxguard/recording.hpp"
+#include "proxguard/perception/recording.hpp"
+#include "support/cell.hpp"
 
 namespace proxguard::test {
 namespace {

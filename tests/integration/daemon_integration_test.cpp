@@ -7,9 +7,9 @@
 #include <fstream>
 #include <iterator>
 
-#include "cell.hpp"
-#include "proxguard/config.hpp"
-#include "proxguard/types.hpp"
+#include "proxguard/config/config.hpp"
+#include "proxguard/core/types.hpp"
+#include "support/cell.hpp"
 
 namespace proxguard::test {
 namespace {

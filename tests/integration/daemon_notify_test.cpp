@@ -12,7 +12,7 @@
 #include <atomic>
 #include <mutex>
 
-#include "cell.hpp"
+#include "support/cell.hpp"
 
 namespace proxguard::test {
 namespace {

@@ -12,7 +12,7 @@
 #include <fstream>
 #include <iostream>
 
-#include "cell.hpp"
+#include "support/cell.hpp"
 
 namespace proxguard::test {
 namespace {

@@ -5,8 +5,8 @@
 #include <array>
 #include <thread>
 
-#include "alloc_counter.hpp"
-#include "pxi_sim_process.hpp"
+#include "support/alloc_counter.hpp"
+#include "support/pxi_sim_process.hpp"
 
 namespace proxguard {
 namespace {

@@ -8,7 +8,7 @@
 #include <cstdio>
 #include <memory>
 
-#include "pxi_sim_process.hpp"
+#include "support/pxi_sim_process.hpp"
 
 namespace proxguard {
 namespace {

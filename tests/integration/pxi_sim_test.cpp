@@ -14,7 +14,7 @@
 #include <deque>
 #include <optional>
 
-#include "pxi_sim_process.hpp"
+#include "support/pxi_sim_process.hpp"
 
 namespace proxguard {
 namespace {

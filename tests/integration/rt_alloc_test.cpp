@@ -47,7 +47,7 @@
 
 #include <gtest/gtest.h>
 
-#include "../sanitizer_detect.hpp"
+#include "support/sanitizer_detect.hpp"
 
 #if PROXGUARD_TEST_MALLOC_INTERPOSED
 #define PROXGUARD_RT_ALLOC_HOOKS 0
@@ -232,11 +232,11 @@ void operator delete(void* p, std::align_val_t, const std::nothrow_t&) noexcept 
 void operator delete[](void* p, std::align_val_t, const std::nothrow_t&) noexcept { counted_delete(p); }
 #endif  // PROXGUARD_RT_ALLOC_HOOKS
 
-#include "pipeline.hpp"
-#include "proxguard/effective_config.hpp"
-#include "proxguard/robot.hpp"
-#include "sources.hpp"
-#include "test_support.hpp"
+#include "pipeline/pipeline.hpp"
+#include "proxguard/model/robot.hpp"
+#include "proxguard/sim/effective_config.hpp"
+#include "sources/sources.hpp"
+#include "support/test_support.hpp"
 
 extern char** environ;
 

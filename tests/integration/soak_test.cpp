@@ -37,9 +37,9 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "../sanitizer_detect.hpp"
-#include "ctl_client.hpp"
-#include "test_support.hpp"
+#include "support/ctl_client.hpp"
+#include "support/sanitizer_detect.hpp"
+#include "support/test_support.hpp"
 
 extern char** environ;
 

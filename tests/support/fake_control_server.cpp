@@ -1,5 +1,5 @@
 // A stand-in daemon for the proxguardctl contract tests (tests/cli/proxguardctl.sh): the real
-// control socket server (daemon/control_server.cpp) with scripted handlers. Usage:
+// control socket server (daemon/ops/control_server.cpp) with scripted handlers. Usage:
 //   fake_control_server SOCKET [GROUP]   (serves until SIGTERM/SIGINT; GROUP = control.group)
 // Behaviour: status reports a fixed snapshot whose frame counter counts requests; get/set work
 // on perception.kshp (>= 1.0) and perception.sensing_range_m (> 0.12, <= 4.0); other keys are
@@ -11,7 +11,7 @@
 #include <mutex>
 #include <string>
 
-#include "control_server.hpp"
+#include "ops/control_server.hpp"
 
 namespace ctl = proxguard::ctl;
 using nlohmann::json;

@@ -1,7 +1,7 @@
 // Plays a recording through libfreenect and prints what the depth callback receives, one line
 // per frame: "frame <device timestamp> <FNV-1a 64 of the 640x480x2 bytes> <sample 0> <sample
 // 640*480-1>". Run with LD_LIBRARY_PATH=/usr/lib/x86_64-linux-gnu/fakenect FAKENECT_PATH=DIR so
-// that Debian's fakenect library stands in for the real one (tests/unit/recording_test.cpp).
+// that Debian's fakenect library stands in for the real one (tests/unit/perception/recording_test.cpp).
 // Usage: fakenect_probe MAX_FRAMES
 #include <libfreenect.h>
 

@@ -12,14 +12,14 @@
 #include <vector>
 
 #include "bench.hpp"
-#include "proxguard/camera.hpp"
-#include "proxguard/classify.hpp"
-#include "proxguard/config.hpp"
-#include "proxguard/depth.hpp"
-#include "proxguard/force_law.hpp"
-#include "proxguard/render.hpp"
-#include "proxguard/robot.hpp"
-#include "proxguard/scenario.hpp"
+#include "proxguard/config/config.hpp"
+#include "proxguard/model/robot.hpp"
+#include "proxguard/perception/camera.hpp"
+#include "proxguard/perception/classify.hpp"
+#include "proxguard/perception/depth.hpp"
+#include "proxguard/perception/force_law.hpp"
+#include "proxguard/sim/render.hpp"
+#include "proxguard/sim/scenario.hpp"
 
 #ifndef PROXGUARD_SOURCE_CONFIG_DIR
 #define PROXGUARD_SOURCE_CONFIG_DIR "config"

@@ -3,7 +3,7 @@
 //   control-step  one Controller::step for SS-Arm I (7 joints, two cylinders) in cap mode with
 //                 both cylinders seeing an obstacle: repulsive term (eqs. 2-3), preparatory term
 //                 (eqs. 4-5), limits, task-constraint projection (eqs. 6-8). Extra key
-//                 "allocations_per_iter": heap allocations counted (tests/alloc_counter.hpp
+//                 "allocations_per_iter": heap allocations counted (tests/support/alloc_counter.hpp
 //                 interposes malloc in this executable) over one timed batch, divided by the
 //                 iterations.
 //   spsc          proxguard::SpscRing<Payload64> (capacity 1024): one iteration = 4096 items
@@ -40,16 +40,16 @@
 #include <thread>
 #include <vector>
 
-#include "../../tests/alloc_counter.hpp"
+#include "../../tests/support/alloc_counter.hpp"
 #include "bench.hpp"
-#include "proxguard/camera.hpp"
-#include "proxguard/classify.hpp"
-#include "proxguard/config.hpp"
-#include "proxguard/controller.hpp"
-#include "proxguard/error.hpp"
-#include "proxguard/force_law.hpp"
-#include "proxguard/robot.hpp"
-#include "proxguard/spsc_ring.hpp"
+#include "proxguard/config/config.hpp"
+#include "proxguard/control/controller.hpp"
+#include "proxguard/core/error.hpp"
+#include "proxguard/model/robot.hpp"
+#include "proxguard/perception/camera.hpp"
+#include "proxguard/perception/classify.hpp"
+#include "proxguard/perception/force_law.hpp"
+#include "proxguard/rt/spsc_ring.hpp"
 
 #ifndef PROXGUARD_SOURCE_CONFIG_DIR
 #define PROXGUARD_SOURCE_CONFIG_DIR "config"

@@ -7,8 +7,8 @@
 #include <string_view>
 #include <vector>
 
-#include "proxguard/config.hpp"
-#include "proxguard/error.hpp"
+#include "proxguard/config/config.hpp"
+#include "proxguard/core/error.hpp"
 
 namespace proxguard::tool {
 

@@ -15,8 +15,8 @@
 
 #include "bench.hpp"
 #include "commands.hpp"
-#include "proxguard/classify.hpp"
-#include "proxguard/error.hpp"
+#include "proxguard/core/error.hpp"
+#include "proxguard/perception/classify.hpp"
 
 namespace proxguard::tool {
 

@@ -12,13 +12,13 @@
 
 #include "cli.hpp"
 #include "commands.hpp"
-#include "proxguard/calibrate.hpp"
-#include "proxguard/camera.hpp"
-#include "proxguard/config.hpp"
-#include "proxguard/depth.hpp"
-#include "proxguard/depth_io.hpp"
-#include "proxguard/error.hpp"
-#include "proxguard/robot.hpp"
+#include "proxguard/config/config.hpp"
+#include "proxguard/core/error.hpp"
+#include "proxguard/model/robot.hpp"
+#include "proxguard/perception/calibrate.hpp"
+#include "proxguard/perception/camera.hpp"
+#include "proxguard/perception/depth.hpp"
+#include "proxguard/perception/depth_io.hpp"
 
 namespace proxguard::tool {
 

@@ -12,13 +12,13 @@
 
 #include "cli.hpp"
 #include "commands.hpp"
-#include "proxguard/camera.hpp"
-#include "proxguard/classify.hpp"
-#include "proxguard/config.hpp"
-#include "proxguard/depth_io.hpp"
-#include "proxguard/error.hpp"
-#include "proxguard/force_law.hpp"
-#include "proxguard/robot.hpp"
+#include "proxguard/config/config.hpp"
+#include "proxguard/core/error.hpp"
+#include "proxguard/model/robot.hpp"
+#include "proxguard/perception/camera.hpp"
+#include "proxguard/perception/classify.hpp"
+#include "proxguard/perception/depth_io.hpp"
+#include "proxguard/perception/force_law.hpp"
 
 namespace proxguard::tool {
 

@@ -6,8 +6,8 @@
 
 #include "cli.hpp"
 #include "commands.hpp"
-#include "proxguard/config.hpp"
-#include "proxguard/error.hpp"
+#include "proxguard/config/config.hpp"
+#include "proxguard/core/error.hpp"
 
 namespace proxguard::tool {
 

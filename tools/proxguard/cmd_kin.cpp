@@ -8,9 +8,9 @@
 
 #include "cli.hpp"
 #include "commands.hpp"
-#include "proxguard/config.hpp"
-#include "proxguard/error.hpp"
-#include "proxguard/robot.hpp"
+#include "proxguard/config/config.hpp"
+#include "proxguard/core/error.hpp"
+#include "proxguard/model/robot.hpp"
 
 namespace proxguard::tool {
 

@@ -5,7 +5,7 @@
 //                    depend on J; ranges: monte_carlo.hpp)
 // proxguard simulate --monte-carlo N --seed S --trial K [--baseline B] [--trace FILE] [...]
 //                    only trial K of that study, one baseline (diagnosis; one JSON record)
-// The closed-loop simulator (lib/include/proxguard/simulation.hpp): render -> classify ->
+// The closed-loop simulator (lib/include/proxguard/sim/simulation.hpp): render -> classify ->
 // control -> PXI trajectory generator, every frame period. Offline, single-threaded.
 // JSON contract (stable; outside checks use it):
 //   {"collisions","min_clearance_m","max_tilt_deg","return_error_deg","vsj_alignment_deg_p50",
@@ -40,12 +40,12 @@
 
 #include "cli.hpp"
 #include "commands.hpp"
-#include "proxguard/config.hpp"
-#include "proxguard/error.hpp"
-#include "proxguard/monte_carlo.hpp"
-#include "proxguard/robot.hpp"
-#include "proxguard/scenario.hpp"
-#include "proxguard/simulation.hpp"
+#include "proxguard/config/config.hpp"
+#include "proxguard/core/error.hpp"
+#include "proxguard/model/robot.hpp"
+#include "proxguard/sim/monte_carlo.hpp"
+#include "proxguard/sim/scenario.hpp"
+#include "proxguard/sim/simulation.hpp"
 
 namespace proxguard::tool {
 
@@ -62,7 +62,7 @@ int usage() {
       "       proxguard simulate --monte-carlo N --seed S [--config FILE] [--scenario BASE] [--fast]\n"
       "                          [--jobs J] [--ranges default|wide] --json\n"
       "       [--trial K [--baseline B] [--trace FILE.csv]]: run only trial K of the study, one baseline\n"
-      "  N randomised trials (ranges: lib/include/proxguard/monte_carlo.hpp, docs/evaluation.md), each\n"
+      "  N randomised trials (ranges: lib/include/proxguard/sim/monte_carlo.hpp, docs/evaluation.md), each\n"
       "  run for the baselines none, repulsive and full; defaults config/proxguard.yaml and\n"
       "  config/scenarios/paper-demo.yaml.\n");
   return 2;

@@ -19,9 +19,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "proxguard/config.hpp"
-#include "proxguard/control_protocol.hpp"
-#include "proxguard/error.hpp"
+#include "proxguard/config/config.hpp"
+#include "proxguard/core/error.hpp"
+#include "proxguard/protocol/control_protocol.hpp"
 
 namespace {
 

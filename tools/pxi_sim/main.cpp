@@ -30,12 +30,12 @@
 #include <string>
 #include <vector>
 
-#include "proxguard/config.hpp"
-#include "proxguard/effective_config.hpp"
-#include "proxguard/error.hpp"
-#include "proxguard/pxi_protocol.hpp"
-#include "proxguard/robot.hpp"
-#include "proxguard/trajectory.hpp"
+#include "proxguard/config/config.hpp"
+#include "proxguard/core/error.hpp"
+#include "proxguard/model/robot.hpp"
+#include "proxguard/protocol/pxi_protocol.hpp"
+#include "proxguard/sim/effective_config.hpp"
+#include "proxguard/sim/trajectory.hpp"
 
 namespace asio = boost::asio;
 using asio::ip::tcp;

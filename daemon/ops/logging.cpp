@@ -1,0 +1,52 @@
+#include "ops/logging.hpp"
+
+#include <spdlog/async.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/sinks/systemd_sink.h>
+
+#include <cstdlib>
+
+#include "proxguard/core/error.hpp"
+
+namespace proxguard::daemon {
+
+namespace {
+spdlog::level::level_enum parse_level(const std::string& level) {
+  const auto l = spdlog::level::from_str(level);
+  // from_str returns off for unknown names; accept "off" only when asked for.
+  if (l == spdlog::level::off && level != "off") {
+    throw Error("--log-level " + level + ": must be one of trace, debug, info, warn, error, critical, off");
+  }
+  return l;
+}
+}  // namespace
+
+bool running_under_systemd() {
+  return std::getenv("JOURNAL_STREAM") != nullptr || std::getenv("INVOCATION_ID") != nullptr;
+}
+
+void init_logging(const std::string& program, const std::string& level) {
+  const auto lvl = parse_level(level);
+  spdlog::init_thread_pool(8192, 1);
+  std::shared_ptr<spdlog::sinks::sink> sink;
+  if (running_under_systemd()) {
+    sink = std::make_shared<spdlog::sinks::systemd_sink_mt>(program);
+  } else {
+    sink = std::make_shared<spdlog::sinks::stderr_color_sink_mt>();
+  }
+  auto logger = std::make_shared<spdlog::async_logger>(program, sink, spdlog::thread_pool(),
+                                                       spdlog::async_overflow_policy::overrun_oldest);
+  if (!running_under_systemd()) logger->set_pattern("%Y-%m-%d %H:%M:%S.%e %^%l%$ %v");
+  logger->set_level(lvl);
+  logger->flush_on(spdlog::level::warn);
+  spdlog::set_default_logger(logger);
+}
+
+void set_log_level(const std::string& level) { spdlog::default_logger()->set_level(parse_level(level)); }
+
+void shutdown_logging() {
+  spdlog::default_logger()->flush();
+  spdlog::shutdown();
+}
+
+}  // namespace proxguard::daemon

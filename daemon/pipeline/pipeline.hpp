@@ -1,0 +1,223 @@
+// The real-time pipeline: the frame pool, the rings between the stages, and the capture,
+// classify, control, link and monitor threads (docs/architecture.md). Construction and start()
+// allocate everything; after start() the capture, classify, control and link paths allocate
+// nothing, take no locks and block only while waiting for their input.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "ops/recorder.hpp"
+#include "pipeline/doorbell.hpp"
+#include "pipeline/pxi_link.hpp"
+#include "pipeline/realtime.hpp"
+#include "proxguard/config/config.hpp"
+#include "proxguard/control/controller.hpp"
+#include "proxguard/control/tracking.hpp"
+#include "proxguard/model/robot.hpp"
+#include "proxguard/perception/classify.hpp"
+#include "proxguard/protocol/metrics.hpp"
+#include "proxguard/rt/deadline.hpp"
+#include "proxguard/rt/spsc_ring.hpp"
+#include "sources/frame_source.hpp"
+
+namespace proxguard::daemon {
+
+/// The parameters that may change while the daemon runs; they travel to the classify and
+/// control threads by value through SPSC rings and are applied between two frames.
+struct RuntimeParams {
+  std::uint64_t version = 0;
+  double kshp = 1.2;
+  double sensing_range_m = 0.45;
+  int min_obstacle_points = 8;
+  double min_obstacle_area_m2 = 0.0;
+  ControlConfig control;
+};
+
+/// What the classify thread hands to the control thread (by value).
+struct ClassifiedFrame {
+  std::uint32_t pool_index = 0;  ///< the raw frame (returned to the pool by the control thread)
+  ProximitySummary summary;
+  CycleRecord record;
+  std::uint32_t state_session = 0;
+  std::uint32_t state_sequence = 0;
+  bool have_state = false;
+  JointVec q_measured;
+};
+
+/// A latest classified frame copied out for `proxguardctl snapshot` (double-buffered by the
+/// classify thread on request; read by the control-socket thread).
+struct Snapshot {
+  int width = 0, height = 0;
+  std::vector<float> xyz;  ///< base frame, 3 per pixel, NaN when invalid
+  std::vector<Label> labels;
+  std::vector<std::uint8_t> cylinder;
+  std::uint64_t frame = 0;
+};
+
+/// Counters and the latest values, for the status client. Every field has one writer thread.
+struct PipelineStats {
+  std::atomic<std::uint64_t> received{0};   ///< capture
+  std::atomic<std::uint64_t> dropped{0};    ///< capture (no free frame) + classify (ring full)
+  std::atomic<std::uint64_t> processed{0};  ///< control
+  std::atomic<std::uint64_t> classify_errors{0};
+  std::atomic<std::uint64_t> source_errors{0};
+  std::atomic<std::uint64_t> source_reconnects{0};          ///< reopened (reconnect() succeeded)
+  std::atomic<std::uint64_t> source_reconnect_attempts{0};  ///< reconnect() calls
+  std::atomic<std::int64_t> source_backoff_ms{0};  ///< wait before the next attempt (0: none pending)
+  std::atomic<bool> source_connected{false};
+  std::atomic<bool> source_ended{false};
+  std::atomic<int> mode{0};  ///< ControllerMode, written by control
+  std::atomic<int> obstacle_points{0};
+  std::atomic<double> min_distance_m{0.0};
+  std::atomic<double> min_distance_seen_m{std::numeric_limits<double>::infinity()};  ///< over the run
+  std::atomic<std::uint64_t> holds{0};  ///< monitor: times the pipeline entered hold
+  std::atomic<double> kshp{0.0};        ///< as applied by classify
+  std::atomic<double> sensing_range_m{0.0};
+  std::atomic<std::uint64_t> params_version{0};
+  std::atomic<std::uint64_t> cap_entries{0};
+  std::atomic<std::uint64_t> constraint_failures{0};
+  std::atomic<std::uint64_t> tracking_faults{0};    ///< control: tracking supervisor faults
+  std::atomic<double> tracking_error_rad{0.0};      ///< control: last |commanded - measured|
+  std::atomic<double> max_tracking_error_rad{0.0};  ///< control: largest, over the run
+  std::atomic<double> control_period_s{0.0};        ///< control: step length of the last cycle
+  std::atomic<double> fps{0.0};                     ///< monitor
+  std::atomic<std::uint64_t> deadline_misses{0};
+  std::atomic<int> consecutive_misses{0};
+  std::atomic<int> hold_reason{static_cast<int>(HoldReason::kStarting)};
+  std::atomic<bool> running{false};  ///< first command sent
+  std::atomic<std::int64_t> p50_us{0}, p99_us{0}, p999_us{0}, max_us{0};
+  std::atomic<std::uint64_t> latency_count{0};
+};
+
+class Pipeline {
+ public:
+  /// Allocates the pool, the rings, the classifier and the controller. Throws Error.
+  Pipeline(const Config& config, const RobotModel& robot, std::unique_ptr<FrameSource> source);
+  ~Pipeline();
+  Pipeline(const Pipeline&) = delete;
+  Pipeline& operator=(const Pipeline&) = delete;
+
+  /// Start the threads; each applies its CPU and priority. Throws RtError when a step fails
+  /// under realtime.policy: enforce; under warn the messages are returned to be logged once.
+  std::vector<std::string> start();
+
+  /// Command hold, let the link send it, then stop and join every thread. Not real-time safe.
+  void stop();
+
+  /// Hand new run-time parameters to the classify and control threads (control-socket thread).
+  /// Returns false when the rings are full (try again). Real-time safe.
+  bool submit_params(const RuntimeParams& params) noexcept;
+
+  /// Operator hold / resume (control-socket thread).
+  void set_operator_hold(bool hold) noexcept { operator_hold_.store(hold, std::memory_order_release); }
+
+  /// Ask the classify thread for a snapshot of the next classified frame; waits up to timeout.
+  /// Not real-time safe (control-socket thread).
+  bool take_snapshot(Snapshot& out, int timeout_ms);
+
+  [[nodiscard]] const PipelineStats& stats() const noexcept { return stats_; }
+  [[nodiscard]] PxiLinkCounters link_counters() const { return link_->counters(); }
+  [[nodiscard]] bool link_connected() const noexcept { return link_->connected(); }
+  [[nodiscard]] const char* source_name() const noexcept { return source_->name(); }
+  [[nodiscard]] std::vector<ThreadReport> threads() const;
+  [[nodiscard]] int num_joints() const noexcept { return robot_.num_joints; }
+  /// Latest measured joint state and commanded target (for status). Not real-time safe.
+  void joints(std::vector<double>& measured, std::vector<double>& commanded) const;
+  /// The black box: the last n cycle records (monitor thread owns the ring; copied under the
+  /// monitor's snapshot lock). Not real-time safe.
+  std::vector<CycleRecord> history(std::size_t n) const;
+  /// Seconds since start().
+  [[nodiscard]] double uptime_s() const noexcept;
+
+  /// Start feeding frames to `recorder` (nullptr: stop). Returns once the control thread has
+  /// switched (bounded wait), so a stopped recorder may be destroyed afterwards. Control-socket
+  /// thread only; not real-time safe.
+  bool set_recorder(Recorder* recorder, int timeout_ms);
+
+  /// A copy of the Prometheus latency histogram (receipt -> written to the socket), taken by
+  /// the monitor thread on request; false when it did not answer within timeout_ms. Not
+  /// real-time safe (metrics server thread).
+  bool latency_histogram(metrics::LatencyHistogram& out, int timeout_ms) const;
+
+ private:
+  void capture_loop();
+  void classify_loop();
+  void control_loop();
+  void monitor_loop();
+  void thread_setup(const std::string& name, const ThreadConfig& tc);
+  void publish_monitor();
+
+  Config config_;
+  RobotModel robot_;
+  std::unique_ptr<FrameSource> source_;
+  std::unique_ptr<PxiLink> link_;
+
+  // Frame pool: raw 11-bit frames, 640x480, 64-byte aligned, allocated once.
+  std::vector<std::uint16_t*> pool_;
+  std::vector<CycleRecord> pool_records_;
+  SpscRing<std::uint32_t> free_ring_;   ///< control -> capture (return ring)
+  SpscRing<std::uint32_t> frame_ring_;  ///< capture -> classify
+  Doorbell frame_bell_;
+  SpscRing<ClassifiedFrame> classified_ring_;  ///< classify -> control
+  Doorbell classified_bell_;
+  SpscRing<CycleRecord> record_ring_;    ///< control -> monitor (completed cycle records)
+  SpscRing<std::int64_t> receipt_ring_;  ///< capture -> monitor (host receipt times)
+  SpscRing<RuntimeParams> params_to_classify_;
+  SpscRing<RuntimeParams> params_to_control_;
+
+  // Classify-thread state.
+  std::unique_ptr<Classifier> classifier_;
+  ForceTable force_table_;
+  ClassifyParams classify_params_;
+  LinkFrames frames_;
+  std::atomic<bool> snapshot_requested_{false};
+  std::atomic<bool> snapshot_ready_{false};
+  Snapshot snapshot_;  ///< written by classify while requested && !ready, then read by the socket thread
+
+  // Control-thread state.
+  std::unique_ptr<Controller> controller_;
+  LatestValue<std::array<double, kMaxJoints>> commanded_;
+
+  // Recording: the control thread copies frames into the recorder's slots (never waits).
+  std::atomic<Recorder*> recorder_request_{nullptr};  ///< written by the socket thread
+  std::atomic<Recorder*> recorder_in_use_{nullptr};   ///< written by the control thread
+
+  // Monitor.
+  DeadlineMonitor monitor_;
+  /// The black box copied out by the monitor thread on request (monitor thread writes while
+  /// history_requested_ && !history_ready_; the socket thread reads after history_ready_).
+  std::atomic<bool> history_requested_{false};
+  std::atomic<bool> history_ready_{false};
+  std::vector<CycleRecord> history_copy_;
+  metrics::LatencyHistogram prom_latency_;       ///< monitor thread
+  metrics::LatencyHistogram prom_latency_copy_;  ///< written by monitor on request
+  mutable std::atomic<bool> prom_requested_{false};
+  mutable std::atomic<bool> prom_ready_{false};
+  std::array<CycleRecord, 32> pending_{};  ///< monitor: records waiting for their write time
+  std::size_t pending_count_ = 0;
+  std::atomic<bool> operator_hold_{false};
+  std::atomic<bool> tracking_fault_{false};  ///< control -> monitor (hold reason tracking)
+  std::atomic<bool> hold_{true};             ///< monitor -> control: command hold
+
+  PipelineStats stats_;
+  std::atomic<bool> stop_{false};
+  std::atomic<bool> link_stop_{false};
+  std::int64_t start_ns_ = 0;
+  std::vector<std::thread> threads_;
+  std::thread link_thread_;
+  mutable std::mutex setup_mutex_;  ///< start-up only
+  std::vector<ThreadReport> reports_;
+  std::vector<std::string> setup_errors_;
+};
+
+/// CLOCK_MONOTONIC in nanoseconds (the same clock as PxiLink::now_ns()).
+std::int64_t monotonic_ns() noexcept;
+
+}  // namespace proxguard::daemon

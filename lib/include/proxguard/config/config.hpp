@@ -1,0 +1,202 @@
+// The typed configuration of proxguard, loaded from YAML (config/proxguard.yaml documents every
+// key). Every key has a type, unit, default, rule and a run-time-changeable flag in one table
+// (lib/src/config_schema.cpp); load_config() throws ConfigError naming file:line, key, value
+// and rule. Loading is not real-time safe.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "proxguard/core/types.hpp"
+
+namespace proxguard {
+
+enum class Classification { kUnion, kPaper };
+enum class SensorSource { kFreenect, kReplay, kSim };
+enum class CameraModelKind { kPaper, kPinhole };
+enum class DepthFormat { kKinect11, kMillimetre, kTum };
+enum class RealtimePolicy { kEnforce, kWarn };
+enum class TrajectoryMode { kHermite, kC2 };
+/// Joints the preparatory term (eq. 5) may move: the VSJ only (literal eq. 5) or every joint
+/// that moves the VSJ cylinder's frame (minimum-norm, default). See preparatory.hpp.
+enum class PreparatoryJoints { kCylinder, kVsj };
+
+struct Pose {
+  Vec3 xyz = Vec3::Zero();  ///< metres
+  Vec3 rpy = Vec3::Zero();  ///< fixed-axis roll, pitch, yaw, radians
+  [[nodiscard]] Iso3 isometry() const;
+};
+
+struct CameraConfig {
+  CameraModelKind model = CameraModelKind::kPaper;
+  double fov_h_deg = 57.0;                                ///< paper model: full horizontal field of view
+  double fov_v_deg = 43.0;                                ///< paper model: full vertical field of view
+  double fx = 585.0, fy = 585.0, cx = 319.5, cy = 239.5;  ///< pinhole, pixels at 640x480
+};
+
+struct PerceptionConfig {
+  double kshp = 1.2;              ///< sensing height parameter Kshp (>= 1), run-time
+  double sensing_range_m = 0.45;  ///< SR from the cylinder axis, metres, run-time
+  Classification classification = Classification::kUnion;
+  bool decimate = true;      ///< 640x480 -> 320x240, nearest of each 2x2 block
+  double min_depth_m = 0.5;  ///< valid range gating
+  double max_depth_m = 4.0;
+  int min_obstacle_points = 8;        ///< speckle rejection per cylinder
+  double min_obstacle_area_m2 = 0.0;  ///< speckle rejection per cylinder
+};
+
+struct SensorConfig {
+  SensorSource source = SensorSource::kSim;
+  Pose pose;  ///< sensor optical frame in the robot base frame
+  CameraConfig camera;
+  DepthFormat format = DepthFormat::kKinect11;
+  int width = 640, height = 480;
+  double fps = 30.0;
+  std::filesystem::path replay_path;  ///< resolved against the config folder
+  double replay_rate = 1.0;           ///< 1 = recorded timing, 0 = as fast as possible
+  bool replay_loop = false;
+  std::filesystem::path sim_scenario;  ///< resolved against the config folder
+  bool sim_loop = true;
+  double sim_rate = 1.0;     ///< 1 = real time at fps, 0 = as fast as possible
+  double sim_noise_m = 0.0;  ///< extra Gaussian depth noise of the sim source
+  int freenect_device = 0;
+};
+
+struct RobotConfig {
+  std::filesystem::path description;  ///< robot YAML, resolved against the config folder
+  std::vector<double> home;           ///< joint angles, radians (empty = the robot file's home)
+};
+
+struct ControlConfig {
+  double repulsive_gain_m_per_n = 1.0;  ///< dx_i = gain * f_i (eq. 3)
+  double max_displacement_m = 0.01;     ///< clamp of |dx_i| per cycle
+  /// f_i is scaled up as if the obstacle points covered at least this area (0 = eq. 3 as is):
+  /// the escape of a small or partly visible obstacle does not shrink with its area.
+  double repulsive_min_area_m2 = 0.01;
+  double dls_damping_max = 0.05;      ///< damped least squares: lambda at sigma = 0
+  double dls_sigma_threshold = 0.05;  ///< damping starts below this singular value
+  double preparatory_gain = 0.3;      ///< fraction of theta (eq. 4) applied per cycle
+  double preparatory_rate_max_rad_s = 0.5;
+  bool task_constraint = true;  ///< keep the tool z axis upright (eqs. 6-8)
+  double constraint_epsilon = 1e-6;
+  int constraint_max_iterations = 10;
+  double attraction_gain = 0.15;  ///< normal mode: fraction of the error per cycle
+  int cap_enter_frames = 2;       ///< hysteresis
+  int cap_leave_frames = 10;
+  /// An obstacle last seen closer than this to a cylinder's surface that then disappears (inside
+  /// the cylinder volume, where Section 2.3 labels it manipulator, or occluded) is assumed to be
+  /// still there: cap mode goes on with its last proximity summary for up to
+  /// obstacle_memory_frames frames (0 disables). See controller.hpp.
+  double obstacle_memory_distance_m = 0.10;
+  int obstacle_memory_frames = 30;
+  double position_margin_rad = 0.05;
+  TrajectoryMode trajectory = TrajectoryMode::kHermite;
+  PreparatoryJoints preparatory_joints = PreparatoryJoints::kCylinder;  ///< cylinder | vsj
+  double preparatory_min_sensitivity = 0.05;  ///< rad/rad: |d theta'/dq| below it, no preparatory step
+  /// Limit the commands so that the PXI's Hermite interpolation of them stays within the joint
+  /// limits: blended knot velocity v_k = u_k + beta (u_k - v_{k-1}) and |u_k - v_{k-1}| <=
+  /// a_max dt / (4 - 2 beta), |v_k| <= v_max (see controller.hpp, kKnotVelocityBlend).
+  bool interpolation_safe_limits = true;
+};
+
+struct LinkConfig {
+  std::string pxi_host = "127.0.0.1";
+  int pxi_port = 30330;
+  double connect_timeout_s = 1.0;
+  double reconnect_min_s = 0.1;
+  double reconnect_max_s = 2.0;
+  double heartbeat_period_s = 0.1;
+  double heartbeat_timeout_s = 0.3;
+  double pxi_rate_hz = 1000.0;       ///< PXI interpolation rate (simulator)
+  double pxi_state_rate_hz = 100.0;  ///< joint-state stream rate (simulator)
+};
+
+struct ThreadConfig {
+  int cpu = -1;      ///< -1 = no affinity
+  int priority = 0;  ///< SCHED_FIFO priority, 0 = SCHED_OTHER
+};
+
+struct RealtimeConfig {
+  RealtimePolicy policy = RealtimePolicy::kEnforce;
+  bool lock_memory = true;
+  ThreadConfig capture{0, 70}, classify{1, 70}, control{1, 75}, link{0, 85}, monitor{0, 80};
+  int frame_pool_size = 8;
+};
+
+struct MonitorConfig {
+  double budget_ms = 33.0;
+  int hold_after_consecutive_misses = 3;
+  double stall_frames = 2.0;             ///< stall after this many frame periods without a frame
+  int history = 256;                     ///< cycle records kept (black box)
+  double max_tracking_error_rad = 0.25;  ///< commanded - measured bound (tracking.hpp)
+};
+
+struct ControlSocketConfig {
+  std::filesystem::path socket = "/run/proxguard/control.sock";
+  std::string group = "proxguard";
+  int max_request_bytes = 4096;
+};
+
+struct LoggingConfig {
+  std::string level = "info";
+};
+
+struct MetricsConfig {
+  bool enabled = false;
+  int port = 9733;  ///< loopback only
+};
+
+struct Config {
+  std::filesystem::path source;  ///< file it was loaded from, empty for built-in defaults
+  PerceptionConfig perception;
+  SensorConfig sensor;
+  RobotConfig robot;
+  ControlConfig control;
+  LinkConfig link;
+  RealtimeConfig realtime;
+  MonitorConfig monitor;
+  ControlSocketConfig control_socket;
+  LoggingConfig logging;
+  MetricsConfig metrics;
+};
+
+/// One `--set dotted.key=VALUE` override; VALUE is parsed as YAML.
+struct Override {
+  std::string key;
+  std::string value;
+};
+
+/// Parse "key=value" (throws ConfigError naming the argument when there is no '=').
+Override parse_override(const std::string& arg);
+
+/// Load, apply overrides, validate. Throws ConfigError. Not real-time safe.
+Config load_config(const std::filesystem::path& file, const std::vector<Override>& overrides = {});
+
+/// Built-in defaults (no file) with overrides. Relative paths resolve against `base_dir`.
+Config default_config(const std::filesystem::path& base_dir, const std::vector<Override>& overrides = {});
+
+/// The effective configuration as YAML (every key, documented), for `proxguard config check`.
+std::string dump_config(const Config& config);
+
+/// True when the dotted key may change while the daemon runs (perception.kshp, ...).
+bool is_runtime_key(const std::string& dotted_key);
+
+/// One row of the schema, for documentation and `proxguard config schema`.
+struct SchemaEntry {
+  std::string key, type, unit, default_value, rule;
+  bool runtime = false;
+  std::string doc;
+  /// Numeric bounds of real and int keys (+-infinity when unbounded), for tools and tests.
+  double min = -std::numeric_limits<double>::infinity();
+  double max = std::numeric_limits<double>::infinity();
+  bool min_open = false, max_open = false;
+};
+
+/// The whole schema in declaration order. Not real-time safe.
+std::vector<SchemaEntry> config_schema();
+
+}  // namespace proxguard

@@ -1,0 +1,174 @@
+// Classification of depth pixels against the cylinder approximation of the arm (Section 2.3,
+// Tables 1 and 2) and, in the same pass, the per-cylinder proximity summary the controller
+// needs (eq. 1: area-weighted repulsive forces from a tabulated force law).
+//
+// Semantics (perception.classification):
+//  - kUnion (default): manipulator if inside any cylinder's volume (0 < z < Kshp l_k and
+//    radial < r_k, cylinder frame); else obstacle if inside some cylinder's sensing volume
+//    (0 < z < Kshp l_k and radial < SR, SR measured from the axis); else ignored. The deciding
+//    cylinder is the lowest-index one that satisfies the winning condition.
+//  - kPaper: Table 1 applied stage by stage as Table 2 does (cylinder 0, 1, ...): a point
+//    still 'ignored' or 'obstacle' that lies in cylinder k's height band is relabelled by
+//    cylinder k (manipulator / obstacle / ignored); outside the band it keeps its mark. So a
+//    point marked obstacle by cylinder k that lies in cylinder k+1's band beyond SR is reset
+//    to ignored (the paper's quirk). Table 2's first stage (h_base = 0) marks nothing.
+// Every obstacle pixel contributes to every cylinder whose sensing volume contains it, with
+// surface distance s = radial - r_k, force |f| = area * table(s), area = d^2 / (fx fy),
+// direction from the point towards the cylinder axis (pushing the cylinder away).
+// Speckle rejection: a cylinder with fewer than min_obstacle_points contributing points or
+// less than min_obstacle_area_m2 reports no obstacle (count 0, no force, distance +inf); the
+// per-pixel labels are left as they are.
+//
+// Dispatch: each Classifier picks the best compiled SIMD target at construction (no global
+// state); set_simd_target() selects another for tests and benchmarks.
+//
+// Numerics: both implementations evaluate the same float operations in the same order (the
+// library is compiled with -ffp-contract=off), so labels, deciding cylinders, the minimum
+// distance and its pixel are identical; the sums differ only by summation order (the SIMD
+// path sums in float per row, then in double; the scalar reference sums in double).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "proxguard/config/config.hpp"
+#include "proxguard/core/types.hpp"
+#include "proxguard/perception/camera.hpp"
+#include "proxguard/perception/depth.hpp"
+#include "proxguard/perception/force_law.hpp"
+#include "proxguard/perception/proximity.hpp"
+
+namespace proxguard {
+
+namespace detail {
+/// Conservative bound of one cylinder's sensing volume on one image row (the SIMD pass's
+/// early-out; see Classifier::run): a pixel of the row whose depth lies outside [z_lo_m, z_hi_m]
+/// or whose column lies outside [c0, c1] is in neither the cylinder nor its sensing volume.
+/// Empty when c0 > c1.
+struct RowBound {
+  float z_lo_m = 0.0F;
+  float z_hi_m = -1.0F;
+  std::int32_t c0 = 0;
+  std::int32_t c1 = -1;
+};
+}  // namespace detail
+
+/// One cylinder of the approximation, posed for this frame.
+struct CylinderPose {
+  Iso3 cylinder_from_sensor = Iso3::Identity();  ///< maps sensor-frame points into the cylinder frame
+  double radius_m = 0.1;
+  double length_m = 0.0;  ///< before Kshp
+};
+
+/// The per-frame parameters that may change at run time.
+struct ClassifyParams {
+  Classification semantics = Classification::kUnion;
+  double kshp = 1.2;              ///< Kshp >= 1
+  double sensing_range_m = 0.45;  ///< SR, from the cylinder axis
+  int min_obstacle_points = 8;
+  double min_obstacle_area_m2 = 0.0;
+  static ClassifyParams from(const PerceptionConfig& p) noexcept {
+    return {p.classification, p.kshp, p.sensing_range_m, p.min_obstacle_points, p.min_obstacle_area_m2};
+  }
+};
+
+enum class ClassifyImpl { kScalar, kSimd };
+
+/// What a classify() call writes besides the summary.
+///  - kStore: the per-pixel outputs (depth_m(), labels(), deciding_cylinder()) of this frame.
+///  - kSummaryOnly: the summary only; the per-pixel outputs are left unspecified (the SIMD
+///    pass decodes each row into a one-row buffer and stores no labels). The summary is the
+///    same, bit for bit, as with kStore. The daemon classifies every frame this way and asks
+///    for kStore only for a `proxguardctl snapshot`: the 6 bytes per pixel of outputs (1.8 MB
+///    at 640x480, more than L2) were most of the pass's memory traffic.
+enum class PixelOutputs { kStore, kSummaryOnly };
+
+/// Status of a classify() call (real-time code returns codes, never throws).
+enum class ClassifyStatus { kOk, kBadFrameSize, kBadCylinderCount, kBadPose };
+
+/// Name of the best SIMD target compiled in and supported by this CPU ("AVX3" = AVX-512,
+/// "AVX2", "SSE4", "SSSE3", "SCALAR"), as every Classifier chooses it at construction.
+/// Real-time safe (CPUID only).
+[[nodiscard]] const char* simd_target_name();
+
+/// All compiled targets this CPU supports, best first. Not real-time safe (allocates).
+[[nodiscard]] std::vector<std::string> simd_targets();
+
+/// Sized at construction (sensor resolution, camera, decimation, format, gate, cylinder count):
+/// every buffer is preallocated there (not real-time safe; throws ConfigError). classify() is
+/// real-time safe: no allocation, no exceptions, no locks.
+class Classifier {
+ public:
+  Classifier(const Camera& camera, int sensor_width, int sensor_height, bool decimate, DepthFormat format,
+             const DepthGate& gate, int num_cylinders);
+
+  /// Decode a 16-bit frame (sensor resolution, format given at construction), classify, fill
+  /// `summary`. `base_from_sensor` is sensor.pose; `cylinders` has num_cylinders() entries.
+  /// `outputs`: see PixelOutputs. Real-time safe.
+  ClassifyStatus classify(std::span<const std::uint16_t> frame, const Iso3& base_from_sensor,
+                          std::span<const CylinderPose> cylinders, const ForceTable& table,
+                          const ClassifyParams& params, ProximitySummary& summary,
+                          ClassifyImpl impl = ClassifyImpl::kSimd,
+                          PixelOutputs outputs = PixelOutputs::kStore) noexcept;
+
+  /// Same for a frame already in metres (NaN or 0 = missing; decoded by the scalar code into
+  /// depth_m(), which is therefore written with either PixelOutputs). Real-time safe.
+  ClassifyStatus classify_m(std::span<const float> frame_m, const Iso3& base_from_sensor,
+                            std::span<const CylinderPose> cylinders, const ForceTable& table,
+                            const ClassifyParams& params, ProximitySummary& summary,
+                            ClassifyImpl impl = ClassifyImpl::kSimd,
+                            PixelOutputs outputs = PixelOutputs::kStore) noexcept;
+
+  [[nodiscard]] int width() const noexcept { return width_; }  ///< after decimation
+  [[nodiscard]] int height() const noexcept { return height_; }
+  [[nodiscard]] std::size_t pixels() const noexcept { return depth_.size(); }
+  [[nodiscard]] int num_cylinders() const noexcept { return num_cylinders_; }
+  [[nodiscard]] const Camera& camera() const noexcept { return camera_; }
+  /// The SIMD target ClassifyImpl::kSimd runs (the CPU's best unless set_simd_target()).
+  [[nodiscard]] const char* simd_target() const noexcept;
+  /// Run the SIMD pass with the named target from simd_targets() (tests, bench); "" = the
+  /// CPU's best. Returns false (and changes nothing) for an unknown or unsupported name.
+  /// Not real-time safe.
+  bool set_simd_target(const std::string& name);
+  /// Results of the last classify() with PixelOutputs::kStore, row-major, width() x height()
+  /// (unspecified after a kSummaryOnly call).
+  [[nodiscard]] std::span<const float> depth_m() const noexcept { return depth_; }  ///< kInvalidDepth = none
+  [[nodiscard]] std::span<const Label> labels() const noexcept { return labels_; }
+  [[nodiscard]] std::span<const std::uint8_t> deciding_cylinder() const noexcept { return deciding_; }
+
+  /// Base-frame points of the last frame classified with PixelOutputs::kStore (x, y, z
+  /// interleaved, 3 * pixels() floats; NaN where invalid). Not on the hot path, but real-time safe (writes
+  /// into the caller's buffer).
+  void base_points(const Iso3& base_from_sensor, std::span<float> xyz) const noexcept;
+
+ private:
+  ClassifyStatus run(const std::uint16_t* raw, const float* metres, const Iso3& base_from_sensor,
+                     std::span<const CylinderPose> cylinders, const ForceTable& table,
+                     const ClassifyParams& params, ProximitySummary& summary, ClassifyImpl impl,
+                     PixelOutputs outputs) noexcept;
+
+  Camera camera_;  ///< copy (ray tables of the decoded image)
+  int sensor_width_, sensor_height_;
+  bool decimate_;
+  DepthFormat format_;
+  DepthGate gate_;
+  KinectDepthLut lut_;
+  int width_, height_;
+  int num_cylinders_;
+  int simd_target_;
+  std::vector<float> depth_;
+  std::vector<Label> labels_;
+  std::vector<std::uint8_t> deciding_;
+  std::vector<float> row_depth_;   ///< one decoded row (PixelOutputs::kSummaryOnly)
+  std::vector<float> lut_padded_;  ///< lut_ with kLutPad entries before and after (SIMD decode windows)
+  int lut_finite_lo_ = 1, lut_finite_hi_ = 0;  ///< lut_ is finite exactly on [lo, hi] (else lo > hi)
+  std::vector<std::int64_t> force_pairs_;      ///< (value[i], value[i + 1]) of the call's force table
+  std::vector<detail::RowBound> row_bounds_;   ///< height() x kMaxCylinders, rewritten per frame
+  bool columns_increasing_ = false;            ///< column ray table strictly increasing
+  bool rows_increasing_ = false;               ///< row ray table strictly increasing
+};
+
+}  // namespace proxguard

@@ -1,0 +1,64 @@
+// Depth files (offline tools, replay, tests) and the classification outputs (PNG, PLY).
+// Nothing here is real-time safe: every function allocates and may throw InputError, whose
+// message names the file and the rule that failed.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <span>
+#include <string_view>
+#include <vector>
+
+#include "proxguard/config/config.hpp"
+#include "proxguard/perception/proximity.hpp"
+
+namespace proxguard {
+
+/// How to read a depth file: kAuto = by content (PGM -> Kinect 11-bit raw, PNG -> millimetres).
+enum class DepthFileFormat { kAuto, kKinect11, kMillimetre, kTum };
+
+/// "auto", "kinect11", "mm", "tum"; throws InputError naming `what` (e.g. "--format").
+[[nodiscard]] DepthFileFormat parse_depth_file_format(std::string_view text,
+                                                      std::string_view what = "--format");
+
+/// A 16-bit depth image as stored in the file, with the interpretation of its samples.
+struct DepthImage {
+  int width = 0;
+  int height = 0;
+  DepthFormat format = DepthFormat::kKinect11;
+  std::vector<std::uint16_t> samples;  ///< row-major, host order
+};
+
+/// Read a fakenect/NYU raw PGM (header `P5 <w> <h> <maxval>` with maxval > 255, one whitespace,
+/// then exactly w*h LITTLE-endian 16-bit samples, as fakenect-record writes them; the header is
+/// parsed, unlike fakenect) or a 16-bit greyscale PNG (libpng; millimetres, or 1/5000 m with
+/// kTum). Throws InputError for unreadable, unknown, truncated or oversized files.
+[[nodiscard]] DepthImage read_depth_file(const std::filesystem::path& file,
+                                         DepthFileFormat format = DepthFileFormat::kAuto);
+
+/// Write an 8-bit RGB PNG (rgb: 3 * width * height bytes, row-major). Throws InputError.
+void write_png_rgb8(const std::filesystem::path& file, int width, int height,
+                    std::span<const std::uint8_t> rgb);
+
+/// Write a 16-bit greyscale PNG (host-order samples). Throws InputError. (Tests, recordings.)
+void write_png_gray16(const std::filesystem::path& file, int width, int height,
+                      std::span<const std::uint16_t> samples);
+
+/// Write the fakenect raw PGM layout (little-endian samples). Throws InputError.
+void write_raw_pgm(const std::filesystem::path& file, int width, int height,
+                   std::span<const std::uint16_t> samples);
+
+/// Write the classification PLY: binary_little_endian 1.0, one vertex per pixel in row-major
+/// order, properties `float x, float y, float z` (robot base frame, metres, NaN where invalid),
+/// `uchar label` (Label value: 0 ignored, 1 manipulator, 2 obstacle, 3 invalid), `uchar
+/// cylinder` (deciding cylinder, 255 = none). xyz holds 3 floats per pixel. Throws InputError.
+void write_classification_ply(const std::filesystem::path& file, int width, int height,
+                              std::span<const float> xyz, std::span<const Label> labels,
+                              std::span<const std::uint8_t> cylinders);
+
+/// Figure 7's colours: obstacle red, cylinder 0 green, cylinder 1 blue (further cylinders
+/// yellow, magenta), ignored grey, invalid black. rgb: 3 bytes per pixel.
+void colour_labels(std::span<const Label> labels, std::span<const std::uint8_t> cylinders,
+                   std::span<std::uint8_t> rgb);
+
+}  // namespace proxguard

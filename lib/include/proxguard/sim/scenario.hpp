@@ -1,0 +1,83 @@
+// Simulation scenarios (config/scenarios/*.yaml): the world the closed-loop simulator
+// (`proxguard simulate`, simulation.hpp) and the daemon's sim sensor source render. A scenario
+// names the robot, the sensor pose, the initial joints, whether the task constraint is on, and
+// moving obstacles (spheres, boxes, capsules) on piecewise-linear paths with times.
+//
+// Format (unknown keys are errors; every key but duration_s and obstacles is optional):
+//   robot: ../robots/ss-arm-1.yaml      # relative to the scenario file; default: the config's
+//   sensor_pose: {xyz: [x, y, z], rpy: [r, p, y]}   # default: the config's sensor.pose
+//   initial_joints: [q1, ..., qn]       # radians; default: the robot's home (robot.home)
+//   task_constraint: true               # default: the config's controller.task_constraint
+//   duration_s: 10.0                    # > 0
+//   overrides: {controller.repulsive_gain_m_per_n: 1.0}   # config keys applied like --set
+//   obstacles:
+//     - name: ball
+//       shape: sphere | box | capsule
+//       radius_m: 0.08                  # sphere, capsule
+//       half_extents_m: [hx, hy, hz]    # box
+//       rpy: [r, p, y]                  # box orientation (fixed-axis), default 0
+//       axis_m: [ax, ay, az]            # capsule: segment from p - axis/2 to p + axis/2
+//       path:                           # the reference point p over time, t strictly increasing
+//         - {t: 0.0, xyz: [0.4, 0.9, 0.55]}
+//         - {t: 3.0, xyz: [0.4, 0.2, 0.55]}
+// Before the first waypoint the obstacle is at the first, after the last at the last.
+//
+// load_scenario() throws ConfigError naming file:line, key and rule (not real-time safe);
+// obstacle_position() and add_obstacles() are real-time safe.
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "proxguard/config/config.hpp"
+#include "proxguard/core/types.hpp"
+#include "proxguard/sim/render.hpp"
+
+namespace proxguard {
+
+enum class ObstacleShape { kSphere, kBox, kCapsule };
+
+struct Waypoint {
+  double t_s = 0.0;
+  Vec3 xyz_m = Vec3::Zero();
+};
+
+struct ObstacleSpec {
+  std::string name;
+  ObstacleShape shape = ObstacleShape::kSphere;
+  double radius_m = 0.05;
+  Vec3 half_extents_m = Vec3::Constant(0.05);
+  Vec3 rpy_rad = Vec3::Zero();
+  Vec3 axis_m = Vec3::Zero();
+  std::vector<Waypoint> path;  ///< at least one, strictly increasing times
+};
+
+struct Scenario {
+  std::filesystem::path source;
+  std::filesystem::path robot;  ///< resolved; empty = the config's robot
+  std::optional<Pose> sensor_pose;
+  std::vector<double> initial_joints;  ///< empty = the robot's home
+  std::optional<bool> task_constraint;
+  double duration_s = 10.0;
+  std::vector<Override> overrides;  ///< config overrides (key=value, value as YAML)
+  std::vector<ObstacleSpec> obstacles;
+};
+
+/// Load and validate a scenario file. Throws ConfigError. Not real-time safe.
+Scenario load_scenario(const std::filesystem::path& file);
+
+/// Position of the obstacle's reference point at time t (piecewise linear). Real-time safe.
+Vec3 obstacle_position(const ObstacleSpec& obstacle, double t_s) noexcept;
+
+/// Add every obstacle at time t to the scene; false if the scene ran out of slots.
+/// Real-time safe (the Scene has fixed capacity).
+bool add_obstacles(const Scenario& scenario, double t_s, Scene& scene) noexcept;
+
+/// Smallest signed distance (m) between the robot's capsules at `frames` and the obstacles at
+/// time t (negative = penetration); +infinity without obstacles. Real-time safe.
+double obstacle_clearance(const Scenario& scenario, double t_s, const RobotModel& model,
+                          const LinkFrames& frames) noexcept;
+
+}  // namespace proxguard

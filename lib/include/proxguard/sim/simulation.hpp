@@ -1,0 +1,100 @@
+// Closed-loop simulator (issue 4, item 8; Section 4.2 of the paper): offline, single-threaded,
+// no sockets. Every frame period (1 / sensor.fps, 33 ms) it
+//   1. takes the plant state (the PXI trajectory generator, trajectory.hpp, sampled at the end
+//      of the previous segment) as the measured joints,
+//   2. renders a Kinect depth frame of the scene (the robot's true link capsules at the measured
+//      pose + the scenario's obstacles) with the DepthRenderer (render.hpp) at the sensor
+//      resolution,
+//   3. classifies it (Classifier, classify.hpp; perception.* of the config, 320x240 when
+//      perception.decimate) with the force law SigmoidForceLaw{1, SR, 6} over [0, SR],
+//   4. runs the Controller (controller.hpp) and hands the command to the generator, which is
+//      sampled at link.pxi_rate_hz (1 kHz) over the next period for the metrics.
+// Metrics (true geometry, every PXI sample): collisions = frames in which some sample has an
+// obstacle penetrating a link capsule; min_clearance_m = smallest obstacle-to-capsule distance;
+// max_tilt_deg = largest tilt of the tool (glass) z axis from upright; return_error_deg = largest
+// joint error from the initial pose at the end; vsj_alignment_deg_p50 = median |theta| (eq. 4,
+// the angle between V_obs' and the V_soft line, 0..90 deg) over the cap frames with a valid
+// V_obs'; cap_frames, frames.
+// Baselines: kNone = no avoidance (repulsive and preparatory gains 0: the arm keeps its pose),
+// kRepulsive = no preparatory term, kFull = both.
+//
+// Construction allocates everything (renderer, classifier, buffers; throws ConfigError/InputError);
+// run() is deterministic for a given seed (the renderer's noise, sensor.sim.noise_m).
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <vector>
+
+#include "proxguard/config/config.hpp"
+#include "proxguard/control/controller.hpp"
+#include "proxguard/model/robot.hpp"
+#include "proxguard/perception/classify.hpp"
+#include "proxguard/sim/render.hpp"
+#include "proxguard/sim/scenario.hpp"
+#include "proxguard/sim/trajectory.hpp"
+
+namespace proxguard {
+
+enum class Baseline { kNone, kRepulsive, kFull };
+
+struct SimulationResult {
+  int collisions = 0;
+  double min_clearance_m = 0.0;
+  double max_tilt_deg = 0.0;
+  double return_error_deg = 0.0;
+  double vsj_alignment_deg_p50 = 0.0;  ///< NaN when there was no cap frame with a valid V_obs'
+  int cap_frames = 0;
+  int frames = 0;
+  /// Time of the first frame in cap mode / of the first frame with a collision; +infinity when
+  /// there was none (the Monte Carlo avoidability criterion, monte_carlo.hpp, uses them).
+  double first_cap_s = std::numeric_limits<double>::infinity();
+  double first_collision_s = std::numeric_limits<double>::infinity();
+};
+
+/// Per-frame trace (for tests and plots).
+struct SimulationFrame {
+  double t_s = 0.0;
+  ControllerMode mode = ControllerMode::kNormal;
+  ControllerStatus status = ControllerStatus::kOk;
+  double clearance_m = 0.0;  ///< smallest over the frame's PXI samples
+  double tilt_deg = 0.0;     ///< largest over the frame's PXI samples
+  int obstacle_points = 0;
+  double theta_deg = 0.0;
+  bool theta_valid = false;
+  std::uint32_t flags = 0;   ///< ControllerOutput::flags
+  double limit_scale = 1.0;  ///< ControllerOutput::limit_scale
+  JointVec q;                ///< plant joints at the frame time
+};
+
+class Simulation {
+ public:
+  /// `config` is the effective configuration (scenario overrides already applied); `robot` its
+  /// robot (the scenario's when it names one). Not real-time safe.
+  /// `fast_render`: with perception.decimate and the paper camera model, render directly at the
+  /// decimated resolution (320x240) and classify without decimation: the same rays as the pixel
+  /// centres of the decimated image up to the 2x2 block choice, 4x fewer rays (tests use it).
+  Simulation(const Config& config, const RobotModel& robot, const Scenario& scenario, Baseline baseline,
+             std::uint64_t seed, bool fast_render = false);
+
+  /// Run the whole scenario. `trace` (optional) receives one entry per frame.
+  SimulationResult run(std::vector<SimulationFrame>* trace = nullptr);
+
+ private:
+  Config config_;
+  RobotModel robot_;
+  Scenario scenario_;
+  Baseline baseline_;
+  std::uint64_t seed_;
+  bool fast_render_;
+};
+
+/// Convenience for the tool and tests: load the config (with the scenario's overrides, then
+/// `extra_overrides`), the scenario and the robot, and run. Throws ConfigError / InputError.
+SimulationResult simulate_files(const std::filesystem::path& config_file,
+                                const std::filesystem::path& scenario_file, Baseline baseline,
+                                std::uint64_t seed, const std::vector<Override>& extra_overrides = {},
+                                std::vector<SimulationFrame>* trace = nullptr, bool fast_render = false);
+
+}  // namespace proxguard

@@ -1,0 +1,741 @@
+// Config loading and validation. The schema (every key: type, unit, rule, run-time flag,
+// documentation) is the table in make_schema() below; defaults are the initialisers in
+// config.hpp. Not real-time safe.
+#include "proxguard/config/config.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <filesystem>
+#include <functional>
+#include <ios>
+#include <map>
+#include <set>
+#include <sstream>
+#include <system_error>
+
+#include "proxguard/core/error.hpp"
+#include "yaml_file.hpp"
+
+namespace proxguard {
+
+Iso3 Pose::isometry() const {
+  Iso3 t = Iso3::Identity();
+  // Fixed-axis roll-pitch-yaw: rotate about base x by roll, then base y by pitch, then base z by yaw.
+  t.linear() = (Eigen::AngleAxisd(rpy.z(), Vec3::UnitZ()) * Eigen::AngleAxisd(rpy.y(), Vec3::UnitY()) *
+                Eigen::AngleAxisd(rpy.x(), Vec3::UnitX()))
+                   .toRotationMatrix();
+  t.translation() = xyz;
+  return t;
+}
+
+namespace {
+
+/// Where a value came from, for messages: "proxguard.yaml:14" or "--set perception.kshp=0.8".
+struct Origin {
+  std::string where;
+};
+
+struct Context {
+  std::filesystem::path base_dir;
+  std::string file_label;                         // file name as shown in messages
+  std::map<std::string, std::string> set_origin;  // dotted key -> "--set k=v"
+  std::vector<std::string> errors;
+
+  std::string where(const std::string& key, const YAML::Node& node) const {
+    if (auto it = set_origin.find(key); it != set_origin.end()) return it->second;
+    const auto mark = node.Mark();
+    if (mark.line >= 0) return file_label + ":" + std::to_string(mark.line + 1);
+    return file_label;
+  }
+  void fail(const std::string& key, const YAML::Node& node, const std::string& rule) {
+    std::string value;
+    if (node.IsScalar()) {
+      value = node.Scalar();
+    } else {
+      YAML::Emitter e;
+      e << YAML::Flow << node;
+      value = e.c_str();
+    }
+    errors.push_back(where(key, node) + ": " + key + " = " + value + ": " + rule);
+  }
+};
+
+struct Field {
+  std::string key;
+  std::string type;  // for docs: real, int, bool, string, path, enum(a|b), vec3, list
+  std::string unit;
+  std::string rule;  // human-readable rule
+  bool runtime = false;
+  std::string doc;
+  std::function<void(Config&, const YAML::Node&, Context&)> read;
+  std::function<std::string(const Config&)> show;
+  double min = -HUGE_VAL, max = HUGE_VAL;
+  bool min_open = false, max_open = false;
+};
+
+std::string fmt_double(double v) {
+  std::ostringstream os;
+  os.precision(10);
+  os << v;
+  return os.str();
+}
+
+/// Bounds in rules always show a decimal point ("must be >= 1.0") so they read as reals.
+std::string fmt_bound(double v) {
+  std::string s = fmt_double(v);
+  if (s.find_first_of(".e") == std::string::npos) s += ".0";
+  return s;
+}
+
+bool parse_double(const YAML::Node& n, double& out) {
+  if (!n.IsScalar()) return false;
+  const std::string& s = n.Scalar();
+  if (s.empty()) return false;
+  char* end = nullptr;
+  out = std::strtod(s.c_str(), &end);
+  if (end == nullptr || *end != '\0') {
+    // YAML spellings of infinity/NaN are parsed so they can be rejected by the finiteness rule.
+    if (s == ".inf" || s == ".Inf" || s == "+.inf") {
+      out = HUGE_VAL;
+      return true;
+    }
+    if (s == "-.inf" || s == "-.Inf") {
+      out = -HUGE_VAL;
+      return true;
+    }
+    if (s == ".nan" || s == ".NaN" || s == ".NAN") {
+      out = std::nan("");
+      return true;
+    }
+    return false;
+  }
+  return true;
+}
+
+using DoubleRef = std::function<double&(Config&)>;
+using IntRef = std::function<int&(Config&)>;
+
+/// A real number with a closed/open range rule.
+struct Range {
+  double lo = -HUGE_VAL, hi = HUGE_VAL;
+  bool lo_open = false, hi_open = false;
+  [[nodiscard]] std::string text() const {
+    std::string r;
+    if (std::isfinite(lo)) r += std::string(lo_open ? "> " : ">= ") + fmt_bound(lo);
+    if (std::isfinite(hi))
+      r += std::string(r.empty() ? "" : " and ") + (hi_open ? "< " : "<= ") + fmt_bound(hi);
+    return r.empty() ? "finite" : r;
+  }
+  [[nodiscard]] bool ok(double v) const {
+    if (!std::isfinite(v)) return false;
+    if (lo_open ? !(v > lo) : !(v >= lo)) return false;
+    if (hi_open ? !(v < hi) : !(v <= hi)) return false;
+    return true;
+  }
+};
+
+Range ge(double lo) { return {lo, HUGE_VAL, false, false}; }
+Range gt(double lo) { return {lo, HUGE_VAL, true, false}; }
+Range between(double lo, double hi) { return {lo, hi, false, false}; }
+
+Field real(std::string key, std::string unit, Range range, bool runtime, std::string doc, DoubleRef ref) {
+  Field f;
+  f.key = std::move(key);
+  f.type = "real";
+  f.unit = std::move(unit);
+  f.rule = "must be " + range.text();
+  f.runtime = runtime;
+  f.doc = std::move(doc);
+  f.read = [ref, range, key = f.key](Config& c, const YAML::Node& n, Context& ctx) {
+    double v = 0.0;
+    if (!parse_double(n, v)) return ctx.fail(key, n, "must be a number");
+    if (!range.ok(v)) return ctx.fail(key, n, "must be " + range.text());
+    ref(c) = v;
+  };
+  f.show = [ref](const Config& c) { return fmt_double(ref(const_cast<Config&>(c))); };
+  f.min = range.lo;
+  f.max = range.hi;
+  f.min_open = range.lo_open;
+  f.max_open = range.hi_open;
+  return f;
+}
+
+Field integer(std::string key, std::string unit, long lo, long hi, bool runtime, std::string doc,
+              IntRef ref) {
+  Field f;
+  f.key = std::move(key);
+  f.type = "int";
+  f.unit = std::move(unit);
+  f.rule = "must be an integer >= " + std::to_string(lo) + " and <= " + std::to_string(hi);
+  f.runtime = runtime;
+  f.doc = std::move(doc);
+  f.read = [ref, lo, hi, rule = f.rule, key = f.key](Config& c, const YAML::Node& n, Context& ctx) {
+    if (!n.IsScalar()) return ctx.fail(key, n, "must be an integer");
+    const std::string& s = n.Scalar();
+    char* end = nullptr;
+    const long v = std::strtol(s.c_str(), &end, 10);
+    if (s.empty() || end == nullptr || *end != '\0') return ctx.fail(key, n, "must be an integer");
+    if (v < lo || v > hi) return ctx.fail(key, n, rule);
+    ref(c) = static_cast<int>(v);
+  };
+  f.show = [ref](const Config& c) { return std::to_string(ref(const_cast<Config&>(c))); };
+  f.min = static_cast<double>(lo);
+  f.max = static_cast<double>(hi);
+  return f;
+}
+
+Field boolean(std::string key, bool runtime, std::string doc, std::function<bool&(Config&)> ref) {
+  Field f;
+  f.key = std::move(key);
+  f.type = "bool";
+  f.rule = "must be true or false";
+  f.runtime = runtime;
+  f.doc = std::move(doc);
+  f.read = [ref, key = f.key](Config& c, const YAML::Node& n, Context& ctx) {
+    const std::string s = n.IsScalar() ? n.Scalar() : "";
+    if (s == "true") {
+      ref(c) = true;
+    } else if (s == "false") {
+      ref(c) = false;
+    } else {
+      ctx.fail(key, n, "must be true or false");
+    }
+  };
+  f.show = [ref](const Config& c) {
+    return ref(const_cast<Config&>(c)) ? std::string("true") : std::string("false");
+  };
+  return f;
+}
+
+Field string(std::string key, bool nonempty, bool runtime, std::string doc,
+             std::function<std::string&(Config&)> ref) {
+  Field f;
+  f.key = std::move(key);
+  f.type = "string";
+  f.rule = nonempty ? "must be a non-empty string" : "must be a string";
+  f.runtime = runtime;
+  f.doc = std::move(doc);
+  f.read = [ref, nonempty, rule = f.rule, key = f.key](Config& c, const YAML::Node& n, Context& ctx) {
+    if (!n.IsScalar() || (nonempty && n.Scalar().empty())) return ctx.fail(key, n, rule);
+    ref(c) = n.Scalar();
+  };
+  f.show = [ref](const Config& c) { return "\"" + ref(const_cast<Config&>(c)) + "\""; };
+  return f;
+}
+
+Field path(std::string key, bool runtime, std::string doc,
+           std::function<std::filesystem::path&(Config&)> ref) {
+  Field f;
+  f.key = std::move(key);
+  f.type = "path";
+  f.rule = "must be a path (relative paths resolve against the config file's folder)";
+  f.runtime = runtime;
+  f.doc = std::move(doc);
+  f.read = [ref, key = f.key](Config& c, const YAML::Node& n, Context& ctx) {
+    if (!n.IsScalar()) return ctx.fail(key, n, "must be a path string");
+    std::filesystem::path p = n.Scalar();
+    if (!p.empty() && p.is_relative()) p = (ctx.base_dir / p).lexically_normal();
+    ref(c) = p;
+  };
+  f.show = [ref](const Config& c) { return "\"" + ref(const_cast<Config&>(c)).string() + "\""; };
+  return f;
+}
+
+template <class E>
+Field enumeration(std::string key, std::vector<std::pair<std::string, E>> names, bool runtime,
+                  std::string doc, std::function<E&(Config&)> ref) {
+  Field f;
+  f.key = std::move(key);
+  std::string choices;
+  for (const auto& [n, v] : names) choices += (choices.empty() ? "" : ", ") + n;
+  f.type = "enum";
+  f.rule = "must be one of: " + choices;
+  f.runtime = runtime;
+  f.doc = std::move(doc);
+  f.read = [ref, names, rule = f.rule, key = f.key](Config& c, const YAML::Node& n, Context& ctx) {
+    if (n.IsScalar()) {
+      for (const auto& [name, v] : names) {
+        if (n.Scalar() == name) {
+          ref(c) = v;
+          return;
+        }
+      }
+    }
+    ctx.fail(key, n, rule);
+  };
+  f.show = [ref, names](const Config& c) {
+    for (const auto& [name, v] : names) {
+      if (v == ref(const_cast<Config&>(c))) return name;
+    }
+    return std::string("?");
+  };
+  return f;
+}
+
+std::string show_list(const double* v, std::size_t n) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < n; ++i) s += (i ? ", " : "") + fmt_double(v[i]);
+  return s + "]";
+}
+
+bool read_list(const YAML::Node& n, std::vector<double>& out) {
+  if (!n.IsSequence()) return false;
+  out.clear();
+  for (const auto& e : n) {
+    double v = 0.0;
+    if (!parse_double(e, v)) return false;
+    out.push_back(v);
+  }
+  return true;
+}
+
+Field vec3(std::string key, std::string unit, double abs_max, bool runtime, std::string doc,
+           std::function<Vec3&(Config&)> ref) {
+  Field f;
+  f.key = std::move(key);
+  f.type = "vec3";
+  f.unit = std::move(unit);
+  f.rule = "must be a list of 3 finite numbers with |v| <= " + fmt_double(abs_max);
+  f.runtime = runtime;
+  f.doc = std::move(doc);
+  f.read = [ref, abs_max, rule = f.rule, key = f.key](Config& c, const YAML::Node& n, Context& ctx) {
+    std::vector<double> v;
+    if (!read_list(n, v) || v.size() != 3) return ctx.fail(key, n, rule);
+    for (double x : v) {
+      if (!std::isfinite(x) || std::abs(x) > abs_max) return ctx.fail(key, n, rule);
+    }
+    ref(c) = Vec3(v[0], v[1], v[2]);
+  };
+  f.show = [ref](const Config& c) {
+    const Vec3& v = ref(const_cast<Config&>(c));
+    return show_list(v.data(), 3);
+  };
+  return f;
+}
+
+Field joint_list(std::string key, std::string unit, bool runtime, std::string doc,
+                 std::function<std::vector<double>&(Config&)> ref) {
+  Field f;
+  f.key = std::move(key);
+  f.type = "list";
+  f.unit = std::move(unit);
+  f.rule = "must be a list of at most " + std::to_string(kMaxJoints) + " finite numbers";
+  f.runtime = runtime;
+  f.doc = std::move(doc);
+  f.read = [ref, rule = f.rule, key = f.key](Config& c, const YAML::Node& n, Context& ctx) {
+    std::vector<double> v;
+    if (!read_list(n, v) || v.size() > static_cast<std::size_t>(kMaxJoints)) return ctx.fail(key, n, rule);
+    for (double x : v) {
+      if (!std::isfinite(x)) return ctx.fail(key, n, rule);
+    }
+    ref(c) = v;
+  };
+  f.show = [ref](const Config& c) {
+    const auto& v = ref(const_cast<Config&>(c));
+    return show_list(v.data(), v.size());
+  };
+  return f;
+}
+
+#define PG_REF(expr) \
+  [](Config & c) -> auto& { return c.expr; }
+
+void add_thread(std::vector<Field>& s, const std::string& name, ThreadConfig RealtimeConfig::*member) {
+  s.push_back(integer("realtime." + name + ".cpu", "", -1, 1023, false,
+                      "CPU the " + name + " thread is pinned to (-1: no affinity)",
+                      [member](Config& c) -> int& { return (c.realtime.*member).cpu; }));
+  s.push_back(integer("realtime." + name + ".priority", "", 0, 99, false,
+                      "SCHED_FIFO priority of the " + name + " thread (0: SCHED_OTHER)",
+                      [member](Config& c) -> int& { return (c.realtime.*member).priority; }));
+}
+
+const std::vector<Field>& schema() {
+  static const std::vector<Field> s = [] {
+    std::vector<Field> v;
+    // --- perception (Section 2) ---
+    v.push_back(
+        real("perception.kshp", "", ge(1.0), true,
+             "sensing height parameter Kshp: each cylinder's band is 0 < z < Kshp * l_k (Section 2.3)",
+             PG_REF(perception.kshp)));
+    v.push_back(real("perception.sensing_range_m", "m", {0.0, 4.0, true, false}, true,
+                     "sensing range SR, measured from the cylinder axis; must exceed every cylinder radius",
+                     PG_REF(perception.sensing_range_m)));
+    v.push_back(enumeration<Classification>(
+        "perception.classification", {{"union", Classification::kUnion}, {"paper", Classification::kPaper}},
+        false, "union: any-cylinder semantics; paper: Table 1 stage by stage",
+        PG_REF(perception.classification)));
+    v.push_back(boolean("perception.decimate", false,
+                        "640x480 -> 320x240, nearest depth of each 2x2 block wins",
+                        PG_REF(perception.decimate)));
+    v.push_back(real("perception.min_depth_m", "m", gt(0.0), false, "valid range gating: nearest valid depth",
+                     PG_REF(perception.min_depth_m)));
+    v.push_back(real("perception.max_depth_m", "m", between(0.0, 10.0), false,
+                     "valid range gating: farthest valid depth", PG_REF(perception.max_depth_m)));
+    v.push_back(integer("perception.min_obstacle_points", "points", 0, 1000000, true,
+                        "speckle rejection: fewer obstacle points per cylinder count as none",
+                        PG_REF(perception.min_obstacle_points)));
+    v.push_back(real("perception.min_obstacle_area_m2", "m^2", ge(0.0), true,
+                     "speckle rejection: smaller obstacle area per cylinder counts as none",
+                     PG_REF(perception.min_obstacle_area_m2)));
+    // --- sensor ---
+    v.push_back(enumeration<SensorSource>("sensor.source",
+                                          {{"freenect", SensorSource::kFreenect},
+                                           {"replay", SensorSource::kReplay},
+                                           {"sim", SensorSource::kSim}},
+                                          false, "where depth frames come from", PG_REF(sensor.source)));
+    v.push_back(vec3("sensor.pose.xyz", "m", 100.0, false,
+                     "sensor optical frame origin in the robot base frame", PG_REF(sensor.pose.xyz)));
+    v.push_back(vec3("sensor.pose.rpy", "rad", 2.0 * M_PI, false,
+                     "sensor optical frame orientation in the base frame, fixed-axis roll-pitch-yaw (optical "
+                     "frame: x right, y down, z along the view)",
+                     PG_REF(sensor.pose.rpy)));
+    v.push_back(enumeration<CameraModelKind>(
+        "sensor.camera.model", {{"paper", CameraModelKind::kPaper}, {"pinhole", CameraModelKind::kPinhole}},
+        false, "paper: x = d u/w tan(phi_max) (Section 2.1); pinhole: fx fy cx cy",
+        PG_REF(sensor.camera.model)));
+    v.push_back(real("sensor.camera.fov_h_deg", "deg", {0.0, 180.0, true, true}, false,
+                     "paper model: full horizontal field of view (Kinect v1: 57)",
+                     PG_REF(sensor.camera.fov_h_deg)));
+    v.push_back(real("sensor.camera.fov_v_deg", "deg", {0.0, 180.0, true, true}, false,
+                     "paper model: full vertical field of view (Kinect v1: 43)",
+                     PG_REF(sensor.camera.fov_v_deg)));
+    v.push_back(real("sensor.camera.fx", "px", gt(0.0), false, "pinhole focal length x at 640x480",
+                     PG_REF(sensor.camera.fx)));
+    v.push_back(real("sensor.camera.fy", "px", gt(0.0), false, "pinhole focal length y at 640x480",
+                     PG_REF(sensor.camera.fy)));
+    v.push_back(real("sensor.camera.cx", "px", between(0.0, 640.0), false,
+                     "pinhole principal point x at 640x480", PG_REF(sensor.camera.cx)));
+    v.push_back(real("sensor.camera.cy", "px", between(0.0, 480.0), false,
+                     "pinhole principal point y at 640x480", PG_REF(sensor.camera.cy)));
+    v.push_back(enumeration<DepthFormat>(
+        "sensor.format",
+        {{"kinect11", DepthFormat::kKinect11}, {"mm", DepthFormat::kMillimetre}, {"tum", DepthFormat::kTum}},
+        false, "depth encoding of the source", PG_REF(sensor.format)));
+    v.push_back(real("sensor.fps", "Hz", between(1.0, 120.0), false,
+                     "nominal frame rate (stall detection, sim source)", PG_REF(sensor.fps)));
+    v.push_back(path("sensor.replay.path", false,
+                     "replay source: fakenect dump folder (INDEX.txt) or PNG folder",
+                     PG_REF(sensor.replay_path)));
+    v.push_back(real("sensor.replay.rate", "", ge(0.0), false,
+                     "replay speed factor: 1 recorded timing, 0 as fast as possible",
+                     PG_REF(sensor.replay_rate)));
+    v.push_back(boolean("sensor.replay.loop", false, "replay source: start over at the end",
+                        PG_REF(sensor.replay_loop)));
+    v.push_back(path("sensor.sim.scenario", false,
+                     "sim source: scenario YAML (default scenarios/paper-demo.yaml)",
+                     PG_REF(sensor.sim_scenario)));
+    v.push_back(boolean("sensor.sim.loop", false, "sim source: loop the scenario", PG_REF(sensor.sim_loop)));
+    v.push_back(real("sensor.sim.rate", "", ge(0.0), false,
+                     "sim source: pace frames at fps * rate in wall time; 0 = as fast as possible (soak)",
+                     PG_REF(sensor.sim_rate)));
+    v.push_back(real("sensor.sim.noise_m", "m", between(0.0, 0.1), false,
+                     "sim source: Gaussian depth noise sigma", PG_REF(sensor.sim_noise_m)));
+    v.push_back(integer("sensor.freenect.device", "", 0, 15, false, "freenect source: device index",
+                        PG_REF(sensor.freenect_device)));
+    // --- robot ---
+    v.push_back(path("robot.description", false, "robot YAML (DH chain, limits, cylinders)",
+                     PG_REF(robot.description)));
+    v.push_back(joint_list("robot.home", "rad", false, "home joint angles; empty: the robot file's home",
+                           PG_REF(robot.home)));
+    // --- controller (Sections 3, 4) ---
+    v.push_back(real("controller.repulsive_gain_m_per_n", "m/N", ge(0.0), true, "dx_i = gain * f_i (eq. 3)",
+                     PG_REF(control.repulsive_gain_m_per_n)));
+    v.push_back(real("controller.max_displacement_m", "m", gt(0.0), true, "clamp of |dx_i| per cycle",
+                     PG_REF(control.max_displacement_m)));
+    v.push_back(real("controller.repulsive_min_area_m2", "m^2", ge(0.0), true,
+                     "f_i (eq. 3) is scaled as if the obstacle points covered at least this area (0 = off)",
+                     PG_REF(control.repulsive_min_area_m2)));
+    v.push_back(real("controller.dls_damping_max", "", ge(0.0), false,
+                     "damped least squares: lambda at sigma_min = 0", PG_REF(control.dls_damping_max)));
+    v.push_back(real("controller.dls_sigma_threshold", "", gt(0.0), false,
+                     "damping starts below this singular value", PG_REF(control.dls_sigma_threshold)));
+    v.push_back(real("controller.preparatory_gain", "", between(0.0, 1.0), true,
+                     "fraction of theta (eq. 4) applied per cycle (eq. 5)",
+                     PG_REF(control.preparatory_gain)));
+    v.push_back(real("controller.preparatory_rate_max_rad_s", "rad/s", gt(0.0), true,
+                     "rate limit of the preparatory term", PG_REF(control.preparatory_rate_max_rad_s)));
+    v.push_back(boolean("controller.task_constraint", false, "keep the tool z axis upright (eqs. 6-8)",
+                        PG_REF(control.task_constraint)));
+    v.push_back(real("controller.constraint_epsilon", "", gt(0.0), false,
+                     "projection tolerance on the tilt error", PG_REF(control.constraint_epsilon)));
+    v.push_back(integer("controller.constraint_max_iterations", "", 1, 100, false,
+                        "Newton-Raphson iteration bound", PG_REF(control.constraint_max_iterations)));
+    v.push_back(real("controller.attraction_gain", "", between(0.0, 1.0), true,
+                     "normal mode: fraction of the error to the nominal pose per cycle",
+                     PG_REF(control.attraction_gain)));
+    v.push_back(integer("controller.cap_enter_frames", "frames", 1, 1000, true,
+                        "frames with obstacles before entering cap", PG_REF(control.cap_enter_frames)));
+    v.push_back(integer("controller.cap_leave_frames", "frames", 1, 10000, true,
+                        "frames without obstacles before leaving cap", PG_REF(control.cap_leave_frames)));
+    v.push_back(real("controller.obstacle_memory_distance_m", "m", ge(0.0), true,
+                     "an obstacle last seen closer than this to a cylinder surface is remembered when it "
+                     "disappears",
+                     PG_REF(control.obstacle_memory_distance_m)));
+    v.push_back(integer("controller.obstacle_memory_frames", "frames", 0, 10000, true,
+                        "frames cap mode goes on with the last summary after a close obstacle disappeared",
+                        PG_REF(control.obstacle_memory_frames)));
+    v.push_back(real("controller.position_margin_rad", "rad", ge(0.0), false,
+                     "margin inside the joint position limits", PG_REF(control.position_margin_rad)));
+    v.push_back(enumeration<PreparatoryJoints>(
+        "controller.preparatory_joints",
+        {{"cylinder", PreparatoryJoints::kCylinder}, {"vsj", PreparatoryJoints::kVsj}}, true,
+        "preparatory term (eq. 5): cylinder = the smallest step of the joints that move the cylinder "
+        "cancelling theta; "
+        "vsj = the paper's literal single-joint form",
+        PG_REF(control.preparatory_joints)));
+    v.push_back(real("controller.preparatory_min_sensitivity", "rad/rad", ge(0.0), true,
+                     "no preparatory step when |d theta' / dq| is below this",
+                     PG_REF(control.preparatory_min_sensitivity)));
+    v.push_back(boolean("controller.interpolation_safe_limits", false,
+                        "limit commands so the PXI's Hermite interpolation stays within the joint limits",
+                        PG_REF(control.interpolation_safe_limits)));
+    v.push_back(enumeration<TrajectoryMode>(
+        "controller.trajectory", {{"hermite", TrajectoryMode::kHermite}, {"c2", TrajectoryMode::kC2}}, false,
+        "PXI interpolation: hermite (stable) or c2 (the paper's, unstable)", PG_REF(control.trajectory)));
+    // --- link to the PXI ---
+    v.push_back(string("link.pxi.host", true, false, "PXI address (the PXI listens)", PG_REF(link.pxi_host)));
+    v.push_back(integer("link.pxi.port", "", 1, 65535, false, "PXI TCP port", PG_REF(link.pxi_port)));
+    v.push_back(real("link.connect_timeout_s", "s", gt(0.0), false, "TCP connect timeout",
+                     PG_REF(link.connect_timeout_s)));
+    v.push_back(real("link.reconnect_min_s", "s", gt(0.0), false, "first reconnection back-off",
+                     PG_REF(link.reconnect_min_s)));
+    v.push_back(real("link.reconnect_max_s", "s", gt(0.0), false, "largest reconnection back-off",
+                     PG_REF(link.reconnect_max_s)));
+    v.push_back(real("link.heartbeat_period_s", "s", gt(0.0), false, "heartbeat period",
+                     PG_REF(link.heartbeat_period_s)));
+    v.push_back(real("link.heartbeat_timeout_s", "s", gt(0.0), false, "peer silent this long = link down",
+                     PG_REF(link.heartbeat_timeout_s)));
+    v.push_back(real("link.pxi_rate_hz", "Hz", between(10.0, 20000.0), false,
+                     "PXI interpolation rate (simulator)", PG_REF(link.pxi_rate_hz)));
+    v.push_back(real("link.pxi_state_rate_hz", "Hz", between(1.0, 2000.0), false,
+                     "joint-state stream rate (simulator)", PG_REF(link.pxi_state_rate_hz)));
+    // --- real-time ---
+    v.push_back(enumeration<RealtimePolicy>(
+        "realtime.policy", {{"enforce", RealtimePolicy::kEnforce}, {"warn", RealtimePolicy::kWarn}}, false,
+        "enforce: any real-time set-up failure is fatal; warn: log once and go on", PG_REF(realtime.policy)));
+    v.push_back(boolean("realtime.lock_memory", false, "mlockall(MCL_CURRENT | MCL_FUTURE) at start",
+                        PG_REF(realtime.lock_memory)));
+    add_thread(v, "capture", &RealtimeConfig::capture);
+    add_thread(v, "classify", &RealtimeConfig::classify);
+    add_thread(v, "control", &RealtimeConfig::control);
+    add_thread(v, "link", &RealtimeConfig::link);
+    add_thread(v, "monitor", &RealtimeConfig::monitor);
+    v.push_back(integer("realtime.frame_pool_size", "frames", 2, 64, false,
+                        "preallocated depth frames in the pool", PG_REF(realtime.frame_pool_size)));
+    // --- deadline monitor ---
+    v.push_back(real("monitor.budget_ms", "ms", between(1.0, 1000.0), false,
+                     "deadline from host receipt to command written to the socket",
+                     PG_REF(monitor.budget_ms)));
+    v.push_back(integer("monitor.hold_after_consecutive_misses", "frames", 1, 1000, false,
+                        "K: consecutive deadline misses that command hold",
+                        PG_REF(monitor.hold_after_consecutive_misses)));
+    v.push_back(real("monitor.stall_frames", "frame periods", gt(0.0), false,
+                     "no frame for this long = sensor stall (hold)", PG_REF(monitor.stall_frames)));
+    v.push_back(integer("monitor.history", "cycles", 8, 100000, false,
+                        "cycle records kept in the black-box ring", PG_REF(monitor.history)));
+    v.push_back(real("monitor.max_tracking_error_rad", "rad", between(0.01, 3.14159), false,
+                     "largest difference commanded - measured (absolute, any joint) for two control "
+                     "cycles in a row before hold (reason tracking)",
+                     PG_REF(monitor.max_tracking_error_rad)));
+    // --- control socket ---
+    v.push_back(path("control.socket", false, "Unix socket of the status/control protocol",
+                     PG_REF(control_socket.socket)));
+    v.push_back(string("control.group", false, false,
+                       "group allowed to send changing requests (root always is)",
+                       PG_REF(control_socket.group)));
+    v.push_back(integer("control.max_request_bytes", "bytes", 64, 1048576, false,
+                        "larger requests are refused", PG_REF(control_socket.max_request_bytes)));
+    // --- logging, metrics ---
+    v.push_back(enumeration<std::string>("logging.level",
+                                         {{"trace", "trace"},
+                                          {"debug", "debug"},
+                                          {"info", "info"},
+                                          {"warn", "warn"},
+                                          {"error", "error"},
+                                          {"critical", "critical"},
+                                          {"off", "off"}},
+                                         true, "log level (overridden by --log-level)",
+                                         PG_REF(logging.level)));
+    v.push_back(
+        boolean("metrics.enabled", false, "serve Prometheus metrics on 127.0.0.1", PG_REF(metrics.enabled)));
+    v.push_back(
+        integer("metrics.port", "", 1, 65535, false, "metrics port (loopback only)", PG_REF(metrics.port)));
+    return v;
+  }();
+  return s;
+}
+
+#undef PG_REF
+
+const Field* find_field(const std::string& key) {
+  for (const auto& f : schema()) {
+    if (f.key == key) return &f;
+  }
+  return nullptr;
+}
+
+bool is_section(const std::string& prefix) {
+  for (const auto& f : schema()) {
+    if (f.key.size() > prefix.size() && f.key.compare(0, prefix.size(), prefix) == 0 &&
+        f.key[prefix.size()] == '.') {
+      return true;
+    }
+  }
+  return false;
+}
+
+/// Walk the tree: every leaf must be a schema key, every map a section.
+void walk(Config& cfg, const YAML::Node& node, const std::string& prefix, Context& ctx) {
+  for (const auto& kv : node) {
+    const std::string name = kv.first.Scalar();
+    const std::string key = prefix.empty() ? name : prefix + "." + name;
+    const YAML::Node& value = kv.second;
+    if (const Field* f = find_field(key)) {
+      f->read(cfg, value, ctx);
+    } else if (is_section(key)) {
+      if (!value.IsMap()) {
+        ctx.errors.push_back(ctx.where(key, value) + ": " + key + ": must be a map of keys");
+      } else {
+        walk(cfg, value, key, ctx);
+      }
+    } else {
+      ctx.errors.push_back(ctx.where(key, kv.first) + ": " + key + ": unknown key");
+    }
+  }
+}
+
+void set_dotted(YAML::Node root, const std::string& key, const YAML::Node& value) {
+  std::vector<std::string> parts;
+  std::stringstream ss(key);
+  for (std::string p; std::getline(ss, p, '.');) parts.push_back(p);
+  std::vector<YAML::Node> chain{root};
+  for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+    YAML::Node next = chain.back()[parts[i]];
+    if (!next.IsMap()) {
+      next = YAML::Node(YAML::NodeType::Map);
+      chain.back()[parts[i]] = next;
+      next = chain.back()[parts[i]];
+    }
+    chain.push_back(next);
+  }
+  chain.back()[parts.back()] = value;
+}
+
+void cross_checks(const Config& c, Context& ctx) {
+  const auto where = [&](const std::string&) { return ctx.file_label; };
+  if (!(c.perception.min_depth_m < c.perception.max_depth_m)) {
+    ctx.errors.push_back(where("perception") +
+                         ": perception.min_depth_m = " + fmt_double(c.perception.min_depth_m) +
+                         ": must be < perception.max_depth_m (" + fmt_double(c.perception.max_depth_m) + ")");
+  }
+  if (c.perception.sensing_range_m > c.perception.max_depth_m) {
+    ctx.errors.push_back(
+        where("perception") + ": perception.sensing_range_m = " + fmt_double(c.perception.sensing_range_m) +
+        ": must be <= perception.max_depth_m (" + fmt_double(c.perception.max_depth_m) + ")");
+  }
+  if (c.link.reconnect_min_s > c.link.reconnect_max_s) {
+    ctx.errors.push_back(where("link") + ": link.reconnect_min_s = " + fmt_double(c.link.reconnect_min_s) +
+                         ": must be <= link.reconnect_max_s (" + fmt_double(c.link.reconnect_max_s) + ")");
+  }
+  if (c.link.heartbeat_timeout_s <= c.link.heartbeat_period_s) {
+    ctx.errors.push_back(
+        where("link") + ": link.heartbeat_timeout_s = " + fmt_double(c.link.heartbeat_timeout_s) +
+        ": must be > link.heartbeat_period_s (" + fmt_double(c.link.heartbeat_period_s) + ")");
+  }
+  if (c.sensor.source == SensorSource::kReplay && c.sensor.replay_path.empty()) {
+    ctx.errors.push_back(where("sensor") +
+                         ": sensor.replay.path = \"\": must be set when sensor.source is replay");
+  }
+}
+
+Config load_tree(YAML::Node root, const std::filesystem::path& file, const std::filesystem::path& base_dir,
+                 const std::vector<Override>& overrides) {
+  Context ctx;
+  ctx.base_dir = base_dir;
+  ctx.file_label = file.empty() ? std::string("<defaults>") : file.filename().string();
+  for (const auto& o : overrides) {
+    YAML::Node value;
+    try {
+      value = YAML::Load(o.value);
+    } catch (const YAML::Exception& e) {
+      throw ConfigError("--set " + o.key + "=" + o.value + ": value is not valid YAML: " + e.msg);
+    }
+    if (!find_field(o.key)) {
+      throw ConfigError("--set " + o.key + "=" + o.value + ": " + o.key + ": unknown key");
+    }
+    set_dotted(root, o.key, value);
+    ctx.set_origin[o.key] = "--set " + o.key + "=" + o.value;
+  }
+  Config cfg;
+  cfg.source = file;
+  // Defaults that depend on where the config lives.
+  cfg.robot.description = (base_dir / "robots/ss-arm-1.yaml").lexically_normal();
+  cfg.sensor.sim_scenario = (base_dir / "scenarios/paper-demo.yaml").lexically_normal();
+  if (!root.IsNull()) {
+    if (!root.IsMap()) throw ConfigError(ctx.file_label + ":1: the top level must be a map of sections");
+    walk(cfg, root, "", ctx);
+  }
+  if (ctx.errors.empty()) cross_checks(cfg, ctx);
+  if (!ctx.errors.empty()) {
+    std::string all;
+    for (const auto& e : ctx.errors) all += (all.empty() ? "" : "\n") + e;
+    throw ConfigError(all);
+  }
+  return cfg;
+}
+
+}  // namespace
+
+Override parse_override(const std::string& arg) {
+  const auto eq = arg.find('=');
+  if (eq == std::string::npos || eq == 0) {
+    throw ConfigError("--set " + arg + ": expected KEY=VALUE (VALUE is parsed as YAML)");
+  }
+  return {arg.substr(0, eq), arg.substr(eq + 1)};
+}
+
+Config load_config(const std::filesystem::path& file, const std::vector<Override>& overrides) {
+  YAML::Node root = detail::load_yaml_file(file, "config file", file.filename().string());
+  const auto base = std::filesystem::absolute(file).parent_path();
+  return load_tree(root, file, base, overrides);
+}
+
+Config default_config(const std::filesystem::path& base_dir, const std::vector<Override>& overrides) {
+  return load_tree(YAML::Node(YAML::NodeType::Map), {}, std::filesystem::absolute(base_dir), overrides);
+}
+
+std::string dump_config(const Config& config) {
+  std::ostringstream os;
+  os << "# effective proxguard configuration";
+  if (!config.source.empty()) os << " (from " << config.source.string() << ")";
+  os << "\n# key: value  # unit; rule; [runtime] = may change while the daemon runs\n";
+  std::string section;
+  for (const auto& f : schema()) {
+    const std::string top = f.key.substr(0, f.key.find('.'));
+    if (top != section) {
+      section = top;
+      os << "\n";
+    }
+    os << f.key << ": " << f.show(config) << "  # " << (f.unit.empty() ? "" : f.unit + "; ") << f.rule
+       << (f.runtime ? " [runtime]" : "") << "\n";
+  }
+  return os.str();
+}
+
+bool is_runtime_key(const std::string& dotted_key) {
+  const Field* f = find_field(dotted_key);
+  return f != nullptr && f->runtime;
+}
+
+std::vector<SchemaEntry> config_schema() {
+  std::vector<SchemaEntry> out;
+  // Relative defaults ("robots/ss-arm-1.yaml"): they resolve against the config file's folder.
+  const Config defaults = load_tree(YAML::Node(YAML::NodeType::Map), {}, {}, {});
+  for (const auto& f : schema())
+    out.push_back({f.key, f.type, f.unit, f.show(defaults), f.rule, f.runtime, f.doc, f.min, f.max,
+                   f.min_open, f.max_open});
+  return out;
+}
+
+}  // namespace proxguard

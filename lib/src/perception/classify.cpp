@@ -1,0 +1,355 @@
+// Classifier: buffers, the scalar reference pass, and the summary (Section 2.3, eq. 1).
+#include "proxguard/perception/classify.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <string>
+
+#include "classify_kernel.hpp"
+#include "proxguard/core/error.hpp"
+
+namespace proxguard {
+
+Classifier::Classifier(const Camera& camera, int sensor_width, int sensor_height, bool decimate,
+                       DepthFormat format, const DepthGate& gate, int num_cylinders)
+    : camera_(camera),
+      sensor_width_(sensor_width),
+      sensor_height_(sensor_height),
+      decimate_(decimate),
+      format_(format),
+      gate_(gate),
+      lut_(gate),
+      width_(0),
+      height_(0),
+      num_cylinders_(num_cylinders),
+      simd_target_(detail::best_simd_target()) {
+  if (num_cylinders < 1 || num_cylinders > kMaxCylinders) {
+    throw ConfigError("robot cylinders: " + std::to_string(num_cylinders) + " cylinders: must be 1.." +
+                      std::to_string(kMaxCylinders));
+  }
+  if (!(gate.min_m > 0.0F) || !(gate.max_m > gate.min_m)) {
+    throw ConfigError("perception.min_depth_m/max_depth_m = " + std::to_string(gate.min_m) + "/" +
+                      std::to_string(gate.max_m) + ": need 0 < min < max");
+  }
+  if (sensor_width <= 0 || sensor_height <= 0 ||
+      (decimate && (sensor_width % 2 != 0 || sensor_height % 2 != 0))) {
+    throw ConfigError("sensor.width/height = " + std::to_string(sensor_width) + "x" +
+                      std::to_string(sensor_height) +
+                      ": must be positive (and even with perception.decimate)");
+  }
+  const ImageSize out = decoded_size(sensor_width, sensor_height, decimate);
+  if (out.width != camera.width() || out.height != camera.height()) {
+    throw ConfigError("camera is " + std::to_string(camera.width()) + "x" + std::to_string(camera.height()) +
+                      " but the decoded image is " + std::to_string(out.width) + "x" +
+                      std::to_string(out.height));
+  }
+  width_ = out.width;
+  height_ = out.height;
+  depth_.assign(out.pixels(), kInvalidDepth);
+  labels_.assign(out.pixels(), Label::kInvalid);
+  deciding_.assign(out.pixels(), kNoCylinder);
+  row_depth_.assign(static_cast<std::size_t>(width_), kInvalidDepth);
+  row_bounds_.assign(static_cast<std::size_t>(height_) * kMaxCylinders, detail::RowBound{});
+  force_pairs_.assign(ForceTable::kSamples, 0);
+  lut_padded_.assign(KinectDepthLut::kSize + 2 * detail::kLutPad, kInvalidDepth);
+  std::copy(lut_.metres.begin(), lut_.metres.end(), lut_padded_.begin() + detail::kLutPad);
+  {
+    // The tan fit is increasing and gated, so the finite entries form one range; check it.
+    int lo = 0;
+    while (lo < KinectDepthLut::kSize && !(lut_.metres[static_cast<std::size_t>(lo)] < kInvalidDepth)) ++lo;
+    int hi = KinectDepthLut::kSize - 1;
+    while (hi >= lo && !(lut_.metres[static_cast<std::size_t>(hi)] < kInvalidDepth)) --hi;
+    bool contiguous = true;
+    for (int v = lo; v <= hi; ++v)
+      contiguous = contiguous && lut_.metres[static_cast<std::size_t>(v)] < kInvalidDepth;
+    if (contiguous && lo <= hi) {
+      lut_finite_lo_ = lo;
+      lut_finite_hi_ = hi;
+    }
+  }
+  const float* cx = camera_.column_ray_x();
+  columns_increasing_ = true;
+  for (int c = 1; c < width_; ++c) columns_increasing_ = columns_increasing_ && cx[c] > cx[c - 1];
+  const float* ry = camera_.row_ray_y();
+  rows_increasing_ = true;
+  for (int r = 1; r < height_; ++r) rows_increasing_ = rows_increasing_ && ry[r] > ry[r - 1];
+}
+
+ClassifyStatus Classifier::classify(std::span<const std::uint16_t> frame, const Iso3& base_from_sensor,
+                                    std::span<const CylinderPose> cylinders, const ForceTable& table,
+                                    const ClassifyParams& params, ProximitySummary& summary,
+                                    ClassifyImpl impl, PixelOutputs outputs) noexcept {
+  if (frame.size() != static_cast<std::size_t>(sensor_width_) * static_cast<std::size_t>(sensor_height_)) {
+    return ClassifyStatus::kBadFrameSize;
+  }
+  return run(frame.data(), nullptr, base_from_sensor, cylinders, table, params, summary, impl, outputs);
+}
+
+ClassifyStatus Classifier::classify_m(std::span<const float> frame_m, const Iso3& base_from_sensor,
+                                      std::span<const CylinderPose> cylinders, const ForceTable& table,
+                                      const ClassifyParams& params, ProximitySummary& summary,
+                                      ClassifyImpl impl, PixelOutputs outputs) noexcept {
+  if (frame_m.size() != static_cast<std::size_t>(sensor_width_) * static_cast<std::size_t>(sensor_height_)) {
+    return ClassifyStatus::kBadFrameSize;
+  }
+  return run(nullptr, frame_m.data(), base_from_sensor, cylinders, table, params, summary, impl, outputs);
+}
+
+namespace {
+
+bool finite_iso(const Iso3& t) { return t.matrix().allFinite(); }
+
+/// The SIMD pass's early-out bounds (detail::RowBound), for every row and cylinder.
+///
+/// Cylinder k's volume and sensing volume together are {0 < z < Kshp l_k, radial < max(SR, r_k)}
+/// in its body frame (Section 2.3, Table 1 lines 5-9). That set lies in the box
+/// [-R, R]^2 x [0, Kshp l_k], R = max(SR, r_k); we inflate the box by `eps` on every side (far
+/// more than the float rounding of the pass's transform, ~1e-6 of the coordinates). Every pixel
+/// of image row r lies on the plane {y = ray_y[r] z} (the pass computes
+/// p = d (ray_x[c], ray_y[r], 1)). For a block of rows r0..r1 with increasing ray_y, the pixels
+/// lie in the wedge between the planes of r0 and r1; box and wedge intersect in a convex
+/// polytope whose vertices are the box corners inside the wedge and the crossings of the 12 box
+/// edges with the two planes (with the box in front of the sensor, z > 0; otherwise blocks of
+/// one row, a single plane, whose slice may extend behind the sensor). Its z range bounds the
+/// depth d and, when every vertex has z > 0, its x/z range bounds ray_x[c] (x/z is
+/// linear-fractional, so its extremes over the polytope are at vertices), hence the columns. A
+/// pixel outside either range is not in the inflated box, so the pass's float evaluation cannot
+/// put it inside cylinder k or its sensing volume. Real-time safe (no allocation).
+void compute_row_bounds(const Camera& camera, bool columns_increasing, bool rows_increasing, int width,
+                        int height, std::span<const CylinderPose> cylinders, const ClassifyParams& params,
+                        float gate_max_m, detail::RowBound* out) noexcept {
+  const float* col_x = camera.column_ray_x();
+  const float* row_y = camera.row_ray_y();
+  for (std::size_t k = 0; k < cylinders.size(); ++k) {
+    const CylinderPose& c = cylinders[k];
+    const Iso3 sensor_from_cyl = c.cylinder_from_sensor.inverse();
+    const double h = std::max(0.0, params.kshp * c.length_m);
+    const double reach = std::max(params.sensing_range_m, c.radius_m);
+    const double scale = sensor_from_cyl.translation().norm() + static_cast<double>(gate_max_m) + h + reach;
+    const double eps = 1e-3 + 1e-4 * scale;
+    const double rr = reach + eps;
+    std::array<Vec3, 8> p;
+    for (int i = 0; i < 8; ++i) {
+      const Vec3 q((i & 1) != 0 ? rr : -rr, (i & 2) != 0 ? rr : -rr, (i & 4) != 0 ? h + eps : -eps);
+      p[static_cast<std::size_t>(i)] = sensor_from_cyl * q;
+    }
+    // With every corner in front of the sensor, planes with ray_y outside the corners' y/z range
+    // leave all corners on one side and miss the box; blocks of 8 rows are then safe.
+    const bool in_front = std::all_of(p.begin(), p.end(), [](const Vec3& v) { return v.z() > 1e-6; });
+    double ry_lo = -std::numeric_limits<double>::infinity(), ry_hi = -ry_lo;
+    std::array<double, 8> slope{};  // corner y/z
+    if (in_front) {
+      ry_lo = -ry_lo;
+      ry_hi = -ry_hi;
+      for (std::size_t i = 0; i < 8; ++i) {
+        slope[i] = p[i].y() / p[i].z();
+        ry_lo = std::min(ry_lo, slope[i]);
+        ry_hi = std::max(ry_hi, slope[i]);
+      }
+    }
+    const int block = in_front && rows_increasing ? 8 : 1;
+    for (int r0 = 0; r0 < height; r0 += block) {
+      const int r1 = std::min(height - 1, r0 + block - 1);
+      const double ry_a = static_cast<double>(row_y[r0]);
+      const double ry_b = static_cast<double>(row_y[r1]);
+      detail::RowBound b;  // empty
+      double z0 = std::numeric_limits<double>::infinity(), z1 = -z0, t0 = z0, t1 = -z0;
+      bool any = false, behind = false;
+      const auto add = [&](const Vec3& v) {
+        any = true;
+        z0 = std::min(z0, v.z());
+        z1 = std::max(z1, v.z());
+        if (v.z() > 1e-6) {
+          t0 = std::min(t0, v.x() / v.z());
+          t1 = std::max(t1, v.x() / v.z());
+        } else {
+          behind = true;
+        }
+      };
+      const auto slice = [&](double ry) {
+        std::array<double, 8> s;
+        for (std::size_t i = 0; i < 8; ++i) s[i] = p[i].y() - ry * p[i].z();
+        for (std::size_t i = 0; i < 8; ++i) {
+          if (s[i] == 0.0) add(p[i]);
+          for (std::size_t bit = 1; bit < 8; bit <<= 1) {  // the 3 edges from corner i to a higher corner
+            const std::size_t j = i | bit;
+            if (j == i) continue;
+            if ((s[i] < 0.0 && s[j] > 0.0) || (s[i] > 0.0 && s[j] < 0.0)) {
+              add(p[i] + (s[i] / (s[i] - s[j])) * (p[j] - p[i]));
+            }
+          }
+        }
+      };
+      if (!(ry_b < ry_lo || ry_a > ry_hi)) {
+        slice(ry_a);
+        if (r1 != r0) {
+          slice(ry_b);
+          for (std::size_t i = 0; i < 8; ++i) {
+            if (slope[i] >= ry_a && slope[i] <= ry_b) add(p[i]);  // corners inside the wedge
+          }
+        }
+      }
+      if (any) {
+        // The float rounding of the bounds (< 1e-6 of them) is far inside eps.
+        b.z_lo_m = static_cast<float>(z0 - eps);
+        b.z_hi_m = static_cast<float>(z1 + eps);
+        b.c0 = 0;
+        b.c1 = width - 1;
+        if (!behind && columns_increasing) {
+          const double lo = t0 - 1e-6 * (1.0 + std::abs(t0));
+          const double hi = t1 + 1e-6 * (1.0 + std::abs(t1));
+          // First column with ray_x >= lo, last with ray_x <= hi, one column of margin each.
+          const float* first = std::lower_bound(col_x, col_x + width, lo,
+                                                [](float v, double x) { return static_cast<double>(v) < x; });
+          const float* last = std::upper_bound(col_x, col_x + width, hi,
+                                               [](double x, float v) { return x < static_cast<double>(v); });
+          b.c0 = std::max(0, static_cast<int>(first - col_x) - 1);
+          b.c1 = std::min(width - 1, static_cast<int>(last - col_x));
+        }
+      }
+      for (int r = r0; r <= r1; ++r) out[static_cast<std::size_t>(r) * kMaxCylinders + k] = b;
+    }
+  }
+}
+
+}  // namespace
+
+ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, const Iso3& base_from_sensor,
+                               std::span<const CylinderPose> cylinders, const ForceTable& table,
+                               const ClassifyParams& params, ProximitySummary& summary, ClassifyImpl impl,
+                               PixelOutputs outputs) noexcept {
+  if (static_cast<int>(cylinders.size()) != num_cylinders_) return ClassifyStatus::kBadCylinderCount;
+  if (!finite_iso(base_from_sensor)) return ClassifyStatus::kBadPose;
+  detail::KernelArgs a;
+  a.raw = raw;
+  a.in_width = sensor_width_;
+  a.in_height = sensor_height_;
+  a.decimate = decimate_;
+  a.kinect11 = format_ == DepthFormat::kKinect11;
+  a.lut = lut_.metres.data();
+  a.lut_padded = lut_padded_.data();
+  a.lut_lo = lut_finite_lo_;
+  a.lut_hi = lut_finite_hi_;
+  a.scale = depth_scale_m(format_);
+  a.gate_min = gate_.min_m;
+  a.gate_max = gate_.max_m;
+  a.width = width_;
+  a.height = height_;
+  a.col_x = camera_.column_ray_x();
+  a.row_y = camera_.row_ray_y();
+  a.inv_ff = camera_.inv_focal_product();
+  a.num_cyl = num_cylinders_;
+  a.paper = params.semantics == Classification::kPaper;
+  a.table = &table;
+  a.depth = depth_.data();
+  a.labels = reinterpret_cast<std::uint8_t*>(labels_.data());
+  a.deciding = deciding_.data();
+  a.store_pixels = outputs == PixelOutputs::kStore;
+  a.row_depth = row_depth_.data();
+  const double sr = params.sensing_range_m;
+  for (int k = 0; k < num_cylinders_; ++k) {
+    const CylinderPose& c = cylinders[static_cast<std::size_t>(k)];
+    if (!finite_iso(c.cylinder_from_sensor) || !std::isfinite(c.radius_m) || !std::isfinite(c.length_m)) {
+      return ClassifyStatus::kBadPose;
+    }
+    auto& ck = a.cyl[static_cast<std::size_t>(k)];
+    const Eigen::Matrix<double, 3, 4> m = c.cylinder_from_sensor.matrix().topRows<3>();
+    for (int r = 0; r < 3; ++r) {
+      for (int col = 0; col < 4; ++col)
+        ck.m[static_cast<std::size_t>(r * 4 + col)] = static_cast<float>(m(r, col));
+    }
+    ck.height_m = static_cast<float>(params.kshp * c.length_m);  // Table 2 lines 6-7
+    ck.radius_m = static_cast<float>(c.radius_m);
+    ck.radius2 = static_cast<float>(c.radius_m * c.radius_m);
+    ck.range2 = static_cast<float>(sr * sr);
+  }
+
+  // Per-row bounds of the sensing volumes (the SIMD pass's early-out; the scalar reference
+  // evaluates every pixel, so the tests check that the bounds are conservative).
+  if (impl == ClassifyImpl::kSimd) {
+    compute_row_bounds(camera_, columns_increasing_, rows_increasing_, width_, height_, cylinders, params,
+                       gate_.max_m, row_bounds_.data());
+    a.bounds = row_bounds_.data();
+    for (std::size_t i = 0; i < force_pairs_.size(); ++i) {
+      std::uint32_t lo = 0, hi = 0;
+      std::memcpy(&lo, &table.value[i], sizeof(lo));
+      std::memcpy(&hi, &table.value[i + 1], sizeof(hi));
+      force_pairs_[i] = static_cast<std::int64_t>((static_cast<std::uint64_t>(hi) << 32) | lo);
+    }
+    a.force_pairs = force_pairs_.data();
+  }
+
+  detail::FrameAccum acc;
+  if (raw == nullptr) decode_depth_m(metres, sensor_width_, sensor_height_, gate_, decimate_, depth_.data());
+  if (impl == ClassifyImpl::kSimd) {
+    detail::classify_simd(a, acc, simd_target_);
+  } else {
+    detail::classify_scalar_rows(a, acc);
+  }
+
+  // Summary in the base frame.
+  summary = ProximitySummary{};
+  summary.num_cylinders = num_cylinders_;
+  summary.ignored_points = static_cast<std::int32_t>(acc.counts[0]);
+  summary.manipulator_points = static_cast<std::int32_t>(acc.counts[1]);
+  summary.obstacle_points = static_cast<std::int32_t>(acc.counts[2]);
+  summary.invalid_points = static_cast<std::int32_t>(acc.counts[3]);
+  summary.valid_points = summary.ignored_points + summary.manipulator_points + summary.obstacle_points;
+  for (int k = 0; k < num_cylinders_; ++k) {
+    const auto ku = static_cast<std::size_t>(k);
+    const detail::CylinderAccum& c = acc.cyl[ku];
+    CylinderProximity& p = summary.cylinders[ku];
+    p.manipulator_points = static_cast<std::int32_t>(c.manipulator);
+    const bool speckle =
+        c.obstacle == 0 || c.obstacle < params.min_obstacle_points || c.area < params.min_obstacle_area_m2;
+    if (speckle) continue;  // reports no obstacle
+    const Iso3 base_from_cyl = base_from_sensor * cylinders[ku].cylinder_from_sensor.inverse();
+    p.obstacle_points = static_cast<std::int32_t>(c.obstacle);
+    p.obstacle_area_m2 = c.area;
+    p.min_distance_m = static_cast<double>(c.min_s);
+    const auto mi = static_cast<std::size_t>(c.min_index);
+    const Vec3f ps = camera_.unproject(static_cast<int>(mi / static_cast<std::size_t>(width_)),
+                                       static_cast<int>(mi % static_cast<std::size_t>(width_)), c.min_depth);
+    p.min_point = base_from_sensor * ps.cast<double>();
+    // Direction from the obstacle point towards the axis: -(px, py, 0) / radial.
+    p.force = base_from_cyl.linear() * Vec3(-c.fdx, -c.fdy, 0.0);
+    p.force_magnitude_sum = c.fsum;
+    if (c.fsum > 0.0) {
+      p.application_point = base_from_cyl * Vec3(0.0, 0.0, c.fpz / c.fsum);
+      p.obstacle_centroid = base_from_cyl * Vec3(c.fpx / c.fsum, c.fpy / c.fsum, c.fpz / c.fsum);
+    }
+  }
+  return ClassifyStatus::kOk;
+}
+
+const char* Classifier::simd_target() const noexcept { return detail::simd_target_name(simd_target_); }
+
+bool Classifier::set_simd_target(const std::string& name) {
+  const int t = name.empty() ? detail::best_simd_target() : detail::find_simd_target(name);
+  if (t < 0) return false;
+  simd_target_ = t;
+  return true;
+}
+
+void Classifier::base_points(const Iso3& base_from_sensor, std::span<float> xyz) const noexcept {
+  const std::size_t n = depth_.size();
+  if (xyz.size() < 3 * n) return;
+  const float* rx = camera_.ray_x();
+  const float* ry = camera_.ray_y();
+  for (std::size_t i = 0; i < n; ++i) {
+    const float d = depth_[i];
+    if (!(d < kInvalidDepth)) {
+      xyz[3 * i] = xyz[3 * i + 1] = xyz[3 * i + 2] = std::numeric_limits<float>::quiet_NaN();
+      continue;
+    }
+    const Vec3 p = base_from_sensor * Vec3f(d * rx[i], d * ry[i], d).cast<double>();
+    xyz[3 * i] = static_cast<float>(p.x());
+    xyz[3 * i + 1] = static_cast<float>(p.y());
+    xyz[3 * i + 2] = static_cast<float>(p.z());
+  }
+}
+
+}  // namespace proxguard

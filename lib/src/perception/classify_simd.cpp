@@ -1,0 +1,555 @@
+// SIMD classification pass (Section 2.3, Tables 1-2, eq. 1) with Highway: this file is
+// compiled once per x86 target (foreach_target.h: SSSE3, SSE4, AVX2, AVX3 and the scalar
+// baseline) and the Classifier picks the best one the CPU supports at construction. The
+// dispatch is our own (CPUID via __builtin_cpu_supports, which also checks that the OS saves
+// the AVX/AVX-512 state) rather than HWY_DYNAMIC_DISPATCH: that needs libhwy.so, whose load-time
+// initialiser executes RDTSCP, which valgrind 3.19 cannot decode (SIGILL). The ops used here are
+// header-only, so nothing links libhwy. Under valgrind (no AVX-512 in its CPUID) AVX2 runs.
+// Structure of arrays, branch-free lanes, no allocation. Row by row: decode the raw row(s)
+// into the depth row (LUT table windows, gather fallback; nearest-of-2x2 decimation; with
+// PixelOutputs::kSummaryOnly into a one-row buffer, and no label stores), then
+// classify that row while it is in L1; vectors outside every cylinder's per-row bound
+// (compute_row_bounds, classify.cpp) skip the cylinder arithmetic. Per pixel: p = d * (ray_x[c], ray_y[r],
+// 1); per cylinder one affine transform, radial^2 compares, the height band; obstacle lanes only (a vector
+// with none skips the work) pay for sqrt, the table gather and the accumulation. Every float operation
+// matches classify_pixel() (classify_kernel.hpp) in order, so labels and minima are bit-identical.
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "classify_simd.cpp"
+#include <hwy/foreach_target.h>  // IWYU pragma: keep
+// foreach_target must come first.
+#include <hwy/highway.h>
+
+#include <algorithm>
+
+#include "classify_kernel.hpp"
+
+HWY_BEFORE_NAMESPACE();
+namespace proxguard::detail {
+namespace HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+using DF = hn::ScalableTag<float>;
+using DI = hn::RebindToSigned<DF>;
+using DU = hn::RebindToUnsigned<DF>;
+
+#if HWY_TARGET == HWY_SCALAR
+// Baseline x86-64 without SSSE3: Highway's HWY_SCALAR lacks the u16 repartitions used below;
+// the scalar reference is the same computation.
+void ClassifyRows(const KernelArgs& a, FrameAccum& acc) noexcept { classify_scalar_rows(a, acc); }
+#else
+void DecodeRow(const KernelArgs& a, int r, float* HWY_RESTRICT out) {
+  const DF df;
+  const DI di;
+  const DU du;
+  const hn::Repartition<std::uint16_t, DF> d16full;  // 2N lanes of u16
+  const hn::Rebind<std::uint16_t, DF> d16half;       // N lanes of u16
+  const int n = static_cast<int>(hn::Lanes(df));
+  const auto in_w = static_cast<std::size_t>(a.in_width);
+  const auto inf = hn::Set(df, kInvalidDepth);
+  const auto vmin = hn::Set(df, a.gate_min);
+  const auto vmax = hn::Set(df, a.gate_max);
+  const auto vscale = hn::Set(df, a.scale);
+  const auto max_index = hn::Set(du, static_cast<std::uint32_t>(KinectDepthLut::kSize - 1));
+  const auto lo_mask = hn::Set(du, 0xFFFFU);
+  auto decode = [&](hn::Vec<DU> v) {
+    if (a.kinect11) return hn::GatherIndex(df, a.lut, hn::BitCast(di, hn::Min(v, max_index)));
+    const auto d = hn::Mul(hn::ConvertTo(df, hn::BitCast(di, v)), vscale);
+    return hn::IfThenElse(hn::And(hn::Ge(d, vmin), hn::Le(d, vmax)), d, inf);
+  };
+  // Window lookup of the Kinect table (instead of a gather): neighbouring pixels have nearly the
+  // same raw value, so the table entries a vector needs usually lie in the n entries
+  // lut[base - n/2 .. base + n/2) around its first sample; one load and one in-register
+  // permutation fetch them. Lanes outside the table's finite range [lut_lo, lut_hi] decode to
+  // kInvalidDepth without the table (the table holds exactly that there). The result equals
+  // lut[min(v, kSize - 1)] lane for lane; `fits` says whether every lane in range hit the window.
+  const bool windows = a.kinect11 && a.lut_lo <= a.lut_hi;
+  // (Highway 1.0.3 has only < and > for integer lanes.)
+  const auto w_lo = hn::Set(di, a.lut_lo - 1);
+  const auto w_hi = hn::Set(di, a.lut_hi + 1);
+  const auto w_n = hn::Set(di, n);
+  const auto w_mask = hn::Set(di, n - 1);
+  const auto w_minus1 = hn::Set(di, -1);
+  struct Window {
+    hn::Vec<DI> idx;
+    hn::Mask<DI> in_range;
+  };
+  const auto window_index = [&](hn::Vec<DU> v, hn::Vec<DI> vbase, bool& fits) {
+    const auto vi = hn::BitCast(di, hn::Min(v, max_index));
+    const auto in_range = hn::And(hn::Gt(vi, w_lo), hn::Lt(vi, w_hi));
+    const auto idx = hn::Sub(vi, vbase);
+    const auto hit = hn::And(hn::Gt(idx, w_minus1), hn::Lt(idx, w_n));
+    fits = fits && hn::AllTrue(di, hn::Or(hn::Not(in_range), hit));
+    return Window{hn::And(idx, w_mask), in_range};
+  };
+  const auto window_lookup = [&](hn::Vec<DF> table, const Window& w) {
+    const auto got = hn::TableLookupLanes(table, hn::IndicesFromVec(df, w.idx));
+    return hn::IfThenElse(hn::RebindMask(df, w.in_range), got, inf);
+  };
+  // Window start for a first sample `first` (clamped like the gather), as an index into the
+  // padded table: [kLutPad + first - n/2, + n) lies inside it since kLutPad >= n/2.
+  const auto window_start = [&](std::uint16_t first) {
+    const int f = first < KinectDepthLut::kSize ? first : KinectDepthLut::kSize - 1;
+    return f - n / 2;
+  };
+  int c = 0;
+  if (a.decimate) {
+    const std::uint16_t* p0 = a.raw + static_cast<std::size_t>(2 * r) * in_w;
+    const std::uint16_t* p1 = p0 + in_w;
+    for (; c + n <= a.width; c += n) {
+      // 2N samples as N u32 lanes: low half = even column, high half = odd column.
+      const auto v0 = hn::BitCast(du, hn::LoadU(d16full, p0 + 2 * c));
+      const auto v1 = hn::BitCast(du, hn::LoadU(d16full, p1 + 2 * c));
+      const auto e0 = hn::And(v0, lo_mask), o0 = hn::ShiftRight<16>(v0);
+      const auto e1 = hn::And(v1, lo_mask), o1 = hn::ShiftRight<16>(v1);
+      if (windows) {
+        const int start = window_start(p0[2 * c]);
+        const auto vbase = hn::Set(di, start);
+        bool fits = true;
+        const Window we0 = window_index(e0, vbase, fits), wo0 = window_index(o0, vbase, fits);
+        const Window we1 = window_index(e1, vbase, fits), wo1 = window_index(o1, vbase, fits);
+        if (fits) {
+          const auto table = hn::LoadU(df, a.lut_padded + kLutPad + start);
+          const auto a0 = window_lookup(table, we0), b0 = window_lookup(table, wo0);
+          const auto a1 = window_lookup(table, we1), b1 = window_lookup(table, wo1);
+          hn::StoreU(hn::Min(hn::Min(a0, b0), hn::Min(a1, b1)), df, out + c);  // nearest wins
+          continue;
+        }
+      }
+      const auto a0 = decode(e0);
+      const auto b0 = decode(o0);
+      const auto a1 = decode(e1);
+      const auto b1 = decode(o1);
+      hn::StoreU(hn::Min(hn::Min(a0, b0), hn::Min(a1, b1)), df, out + c);  // nearest wins
+    }
+  } else {
+    const std::uint16_t* p = a.raw + static_cast<std::size_t>(r) * in_w;
+    for (; c + n <= a.width; c += n) {
+      const auto v = hn::PromoteTo(du, hn::LoadU(d16half, p + c));
+      if (windows) {
+        const int start = window_start(p[c]);
+        bool fits = true;
+        const Window w = window_index(v, hn::Set(di, start), fits);
+        if (fits) {
+          hn::StoreU(window_lookup(hn::LoadU(df, a.lut_padded + kLutPad + start), w), df, out + c);
+          continue;
+        }
+      }
+      hn::StoreU(decode(v), df, out + c);
+    }
+  }
+  for (; c < a.width; ++c) out[c] = decode_pixel(a, r, c);
+}
+
+template <int K>
+void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
+  const DF df;
+  const DI di;
+  const hn::Rebind<std::uint8_t, DI> d8;
+  const int n = static_cast<int>(hn::Lanes(df));
+  const auto zero = hn::Zero(df);
+  const auto one = hn::Set(df, 1.0F);
+  const auto inf = hn::Set(df, kInvalidDepth);
+  const auto inv_ff = hn::Set(df, a.inv_ff);
+  const auto inv_step = hn::Set(df, a.table->inv_step);
+  const auto last_sample = hn::Set(df, static_cast<float>(ForceTable::kSamples - 1));
+#if HWY_TARGET == HWY_AVX2 || HWY_TARGET == HWY_AVX3
+  const std::int64_t* HWY_RESTRICT pairs = a.force_pairs;
+#else
+  const float* table0 = a.table->value.data();
+  const float* table1 = table0 + 1;
+#endif
+  const auto i0 = hn::Set(di, 0), i1 = hn::Set(di, 1), i2 = hn::Set(di, 2), i3 = hn::Set(di, 3);
+  const auto i255 = hn::Set(di, kNoCylinder);
+  const auto lane = hn::Iota(di, 0);
+  // Everything the inner loop reads is copied into locals first: the label stores go through
+  // uint8_t*, which may alias anything, so values read through `a` would be reloaded (and
+  // re-broadcast) after every store.
+  const int width = a.width;
+  const float* HWY_RESTRICT col_x = a.col_x;
+  std::uint8_t* HWY_RESTRICT labels_out = a.labels;
+  std::uint8_t* HWY_RESTRICT deciding_out = a.deciding;
+  const bool paper = a.paper;
+  const bool store = a.store_pixels;  // PixelOutputs::kStore
+  hn::Vec<DF> cm[K][12], c_height[K], c_radius2[K], c_range2[K], c_radius[K];
+  for (int k = 0; k < K; ++k) {
+    const CylinderKernel& ck = a.cyl[static_cast<std::size_t>(k)];
+    for (int j = 0; j < 12; ++j) cm[k][j] = hn::Set(df, ck.m[static_cast<std::size_t>(j)]);
+    c_height[k] = hn::Set(df, ck.height_m);
+    c_radius2[k] = hn::Set(df, ck.radius2);
+    c_range2[k] = hn::Set(df, ck.range2);
+    c_radius[k] = hn::Set(df, ck.radius_m);
+  }
+
+  for (int r = 0; r < a.height; ++r) {
+    const std::size_t row_off = static_cast<std::size_t>(r) * static_cast<std::size_t>(a.width);
+    // kSummaryOnly decodes into the one-row buffer, which stays in L1.
+    float* HWY_RESTRICT depth = (a.raw != nullptr && !store) ? a.row_depth : a.depth + row_off;
+    if (a.raw != nullptr) DecodeRow(a, r, depth);
+    const auto vry = hn::Set(df, a.row_y[r]);
+    // Per-row float accumulators, reduced into double at the end of the row.
+    hn::Vec<DF> s_area[K], s_f[K], s_dx[K], s_dy[K], s_px[K], s_py[K], s_pz[K], s_min[K];
+    hn::Vec<DI> s_imin[K];
+    bool row_any[K];
+    for (int k = 0; k < K; ++k) {
+      s_area[k] = s_f[k] = s_dx[k] = s_dy[k] = s_px[k] = s_py[k] = s_pz[k] = zero;
+      s_min[k] = inf;
+      s_imin[k] = hn::Set(di, -1);
+      row_any[k] = false;
+    }
+    std::size_t n_manip = 0, n_obst = 0, n_invalid = 0;
+    std::size_t n_cyl_manip[K] = {};
+    std::size_t n_cyl_obst[K] = {};
+    // This row's bounds of the sensing volumes (compute_row_bounds, classify.cpp).
+    const RowBound* rb = a.bounds + static_cast<std::size_t>(r) * kMaxCylinders;
+    hn::Vec<DF> b_lo[K], b_hi[K];
+    int b_c0[K], b_c1[K];
+    int u_c0 = width, u_c1 = -1;  // the union of the column intervals (empty: u_c0 > u_c1)
+    for (int k = 0; k < K; ++k) {
+      b_lo[k] = hn::Set(df, rb[k].z_lo_m);
+      b_hi[k] = hn::Set(df, rb[k].z_hi_m);
+      b_c0[k] = rb[k].c0;
+      b_c1[k] = rb[k].c1;
+      if (rb[k].c0 <= rb[k].c1) {
+        u_c0 = std::min(u_c0, rb[k].c0);
+        u_c1 = std::max(u_c1, rb[k].c1);
+      }
+    }
+    int c = 0;
+    for (; c + n <= width; c += n) {
+      const auto d = hn::LoadU(df, depth + c);
+      const auto valid = hn::Lt(d, inf);
+      // Every lane ignored or invalid: no label composition, no counts beyond invalid.
+      const auto store_plain = [&]() {
+        n_invalid += static_cast<std::size_t>(n) - hn::CountTrue(df, valid);
+        if (!store) return;
+        const auto label = hn::IfThenElse(hn::RebindMask(di, valid), i0, i3);
+        hn::StoreU(hn::DemoteTo(d8, label), d8, labels_out + row_off + static_cast<std::size_t>(c));
+        hn::StoreU(hn::DemoteTo(d8, i255), d8, deciding_out + row_off + static_cast<std::size_t>(c));
+      };
+      // Early-out: cylinder k can only claim a lane whose depth and column lie within its row
+      // bound (conservative), so a vector outside every bound is ignored/invalid. Columns
+      // outside the union of the intervals need no per-cylinder test.
+      if (c + n <= u_c0 || c > u_c1) {
+        store_plain();
+        continue;
+      }
+      bool need[K];
+      bool need_any = false;
+      for (int k = 0; k < K; ++k) {
+        need[k] = c + n > b_c0[k] && c <= b_c1[k] &&
+                  !hn::AllFalse(df, hn::And(hn::Ge(d, b_lo[k]), hn::Le(d, b_hi[k])));
+        need_any = need_any || need[k];
+      }
+      if (!need_any) {
+        store_plain();
+        continue;
+      }
+      const auto x = hn::Mul(d, hn::LoadU(df, col_x + c));
+      const auto y = hn::Mul(d, vry);
+      const auto z = d;
+      hn::Vec<DF> px[K], py[K], pz[K], r2[K];
+      hn::Mask<DF> band[K], inside[K], near[K];
+      for (int k = 0; k < K; ++k) {
+        if (!paper && !need[k]) {
+          // Union semantics use only `inside` and `near` of cylinder k, both false in every
+          // lane outside its bound. (Table 2's relabelling also uses the band: not skipped.)
+          px[k] = py[k] = pz[k] = r2[k] = zero;
+          band[k] = inside[k] = near[k] = hn::FirstN(df, 0);
+          continue;
+        }
+        const hn::Vec<DF>* m = cm[k];
+        // Section 2.3: into the body frame of cylinder k (same operation order as the scalar).
+        px[k] = hn::Add(hn::Add(hn::Add(hn::Mul(m[0], x), hn::Mul(m[1], y)), hn::Mul(m[2], z)), m[3]);
+        py[k] = hn::Add(hn::Add(hn::Add(hn::Mul(m[4], x), hn::Mul(m[5], y)), hn::Mul(m[6], z)), m[7]);
+        pz[k] = hn::Add(hn::Add(hn::Add(hn::Mul(m[8], x), hn::Mul(m[9], y)), hn::Mul(m[10], z)), m[11]);
+        r2[k] = hn::Add(hn::Mul(px[k], px[k]), hn::Mul(py[k], py[k]));
+        band[k] = hn::And(valid, hn::And(hn::Gt(pz[k], zero), hn::Lt(pz[k], c_height[k])));  // Table 1 l.5
+        inside[k] = hn::And(band[k], hn::Lt(r2[k], c_radius2[k]));                           // l.7
+        near[k] = hn::AndNot(inside[k], hn::And(band[k], hn::Lt(r2[k], c_range2[k])));       // l.9
+      }
+      {
+        // No lane inside a cylinder or its sensing volume: ignored/invalid under both semantics
+        // (a 'paper' relabelling by a band without SR also yields ignored, cylinder 255).
+        auto any = hn::Or(inside[0], near[0]);
+        for (int k = 1; k < K; ++k) any = hn::Or(any, hn::Or(inside[k], near[k]));
+        if (hn::AllFalse(df, any)) {
+          store_plain();
+          continue;
+        }
+      }
+      const auto kidx = [&](int k) { return k == 0 ? i0 : k == 1 ? i1 : k == 2 ? i2 : i3; };
+      hn::Vec<DI> label = i0, decider = i255;  // composed under `paper` or when stored
+      hn::Mask<DF> obst;
+      if (paper) {
+        // Table 2: Table 1 with each cylinder in turn.
+        label = hn::IfThenElse(hn::RebindMask(di, valid), i0, i3);
+        decider = i255;
+        for (int k = 0; k < K; ++k) {
+          const auto in_k = hn::RebindMask(di, inside[k]);
+          const auto near_k = hn::RebindMask(di, near[k]);
+          const auto touch =
+              hn::And(hn::RebindMask(di, band[k]), hn::Or(hn::Eq(label, i0), hn::Eq(label, i2)));  // l.3, l.5
+          const auto new_label = hn::IfThenElse(in_k, i1, hn::IfThenElseZero(near_k, i2));
+          const auto new_decider = hn::IfThenElse(hn::Or(in_k, near_k), kidx(k), i255);
+          label = hn::IfThenElse(touch, new_label, label);
+          decider = hn::IfThenElse(touch, new_decider, decider);
+        }
+        obst = hn::RebindMask(df, hn::Eq(label, i2));
+        n_manip += hn::CountTrue(di, hn::Eq(label, i1));
+      } else {
+        auto manip = inside[0];
+        auto near_any = near[0];
+        for (int k = 1; k < K; ++k) {
+          manip = hn::Or(manip, inside[k]);
+          near_any = hn::Or(near_any, near[k]);
+        }
+        obst = hn::AndNot(manip, near_any);
+        n_manip += hn::CountTrue(df, manip);
+        // A manipulator lane's deciding cylinder is the lowest-index one containing it: count
+        // the lanes each cylinder claims first (no labels needed).
+        if (K > 1) {
+          auto claimed = inside[0];
+          n_cyl_manip[0] += hn::CountTrue(df, inside[0]);
+          for (int k = 1; k < K; ++k) {
+            n_cyl_manip[k] += hn::CountTrue(df, hn::AndNot(claimed, inside[k]));
+            claimed = hn::Or(claimed, inside[k]);
+          }
+        }
+        if (store) {
+          auto dec_m = i255;
+          auto dec_o = i255;
+          for (int k = K - 1; k >= 0; --k) {
+            dec_m = hn::IfThenElse(hn::RebindMask(di, inside[k]), kidx(k), dec_m);
+            dec_o = hn::IfThenElse(hn::RebindMask(di, near[k]), kidx(k), dec_o);
+          }
+          const auto manip_i = hn::RebindMask(di, manip);
+          const auto obst_i = hn::RebindMask(di, obst);
+          decider = hn::IfThenElse(manip_i, dec_m, hn::IfThenElse(obst_i, dec_o, i255));
+          label = hn::IfThenElse(hn::RebindMask(di, valid),
+                                 hn::IfThenElse(manip_i, i1, hn::IfThenElseZero(obst_i, i2)), i3);
+        }
+      }
+      n_invalid += static_cast<std::size_t>(n) - hn::CountTrue(df, valid);
+      if (store) {
+        hn::StoreU(hn::DemoteTo(d8, label), d8, labels_out + row_off + static_cast<std::size_t>(c));
+        hn::StoreU(hn::DemoteTo(d8, decider), d8, deciding_out + row_off + static_cast<std::size_t>(c));
+      }
+      if (K == 1) {
+        n_cyl_manip[0] = n_manip;
+      } else if (paper) {  // (union: counted above from the masks)
+        const auto is_m = hn::Eq(label, i1);
+        for (int k = 0; k < K; ++k)
+          n_cyl_manip[k] += hn::CountTrue(di, hn::And(is_m, hn::Eq(decider, kidx(k))));
+      }
+      if (hn::AllFalse(df, obst)) continue;
+      n_obst += hn::CountTrue(df, obst);
+      const auto area = hn::Mul(hn::Mul(d, d), inv_ff);
+      const auto index = hn::Add(lane, hn::Set(di, static_cast<std::int32_t>(row_off) + c));
+      for (int k = 0; k < K; ++k) {
+        const auto obst_k =
+            hn::And(obst, near[k]);  // not `cm`: that shadowed the cm[K][12] array (clang -Wshadow)
+        if (hn::AllFalse(df, obst_k)) continue;
+        row_any[k] = true;
+        n_cyl_obst[k] += hn::CountTrue(df, obst_k);
+        const auto radial = hn::Sqrt(r2[k]);
+        const auto s = hn::Sub(radial, c_radius[k]);
+        // ForceTable::lookup, lane-wise (eq. 1 tabulated): clamp below, 0 past the range.
+        auto xs = hn::Mul(s, inv_step);
+        xs = hn::IfThenElse(hn::Lt(xs, zero), zero, xs);
+        const auto in_range = hn::And(obst_k, hn::Lt(xs, last_sample));
+        xs = hn::IfThenElseZero(in_range, xs);
+        const auto idx = hn::ConvertTo(di, xs);
+        const auto t = hn::Sub(xs, hn::ConvertTo(df, idx));
+#if HWY_TARGET == HWY_AVX2 || HWY_TARGET == HWY_AVX3
+        // value[i] and value[i + 1] with one 64-bit gather per half vector (half the elements
+        // of two 32-bit gathers): pairs[i] holds both floats, low word = value[i].
+        const hn::Repartition<std::int64_t, DF> d64;
+        const hn::Half<DI> dih;
+        const auto g_lo =
+            hn::BitCast(df, hn::GatherIndex(d64, pairs, hn::PromoteTo(d64, hn::LowerHalf(dih, idx))));
+        const auto g_hi =
+            hn::BitCast(df, hn::GatherIndex(d64, pairs, hn::PromoteTo(d64, hn::UpperHalf(dih, idx))));
+        const auto v0 = hn::ConcatEven(df, g_hi, g_lo);
+        const auto v1 = hn::ConcatOdd(df, g_hi, g_lo);
+#else
+        const auto v0 = hn::GatherIndex(df, table0, idx);
+        const auto v1 = hn::GatherIndex(df, table1, idx);
+#endif
+        const auto fv = hn::IfThenElseZero(in_range, hn::Add(hn::Mul(v0, hn::Sub(one, t)), hn::Mul(v1, t)));
+        const auto f = hn::Mul(area, fv);
+        const auto g = hn::Div(f, radial);
+        s_area[k] = hn::Add(s_area[k], hn::IfThenElseZero(obst_k, area));
+        s_f[k] = hn::Add(s_f[k], hn::IfThenElseZero(obst_k, f));
+        s_dx[k] = hn::Add(s_dx[k], hn::IfThenElseZero(obst_k, hn::Mul(g, px[k])));
+        s_dy[k] = hn::Add(s_dy[k], hn::IfThenElseZero(obst_k, hn::Mul(g, py[k])));
+        s_px[k] = hn::Add(s_px[k], hn::IfThenElseZero(obst_k, hn::Mul(f, px[k])));
+        s_py[k] = hn::Add(s_py[k], hn::IfThenElseZero(obst_k, hn::Mul(f, py[k])));
+        s_pz[k] = hn::Add(s_pz[k], hn::IfThenElseZero(obst_k, hn::Mul(f, pz[k])));
+        const auto better = hn::And(obst_k, hn::Lt(s, s_min[k]));  // strict: first pixel of a lane wins ties
+        s_min[k] = hn::IfThenElse(better, s, s_min[k]);
+        s_imin[k] = hn::IfThenElse(hn::RebindMask(di, better), index, s_imin[k]);
+      }
+    }
+    acc.counts[1] += static_cast<std::int64_t>(n_manip);
+    acc.counts[2] += static_cast<std::int64_t>(n_obst);
+    acc.counts[3] += static_cast<std::int64_t>(n_invalid);
+    acc.counts[0] += static_cast<std::int64_t>(static_cast<std::size_t>(c) - n_manip - n_obst - n_invalid);
+    for (int k = 0; k < K; ++k) {
+      CylinderAccum& ca = acc.cyl[static_cast<std::size_t>(k)];
+      ca.manipulator += static_cast<std::int64_t>(n_cyl_manip[k]);
+      if (!row_any[k]) continue;
+      ca.obstacle += static_cast<std::int64_t>(n_cyl_obst[k]);
+      const auto sum = [&](hn::Vec<DF> v) { return static_cast<double>(hn::GetLane(hn::SumOfLanes(df, v))); };
+      ca.area += sum(s_area[k]);
+      ca.fsum += sum(s_f[k]);
+      ca.fdx += sum(s_dx[k]);
+      ca.fdy += sum(s_dy[k]);
+      ca.fpx += sum(s_px[k]);
+      ca.fpy += sum(s_py[k]);
+      ca.fpz += sum(s_pz[k]);
+      HWY_ALIGN float mins[hn::MaxLanes(df)];
+      HWY_ALIGN std::int32_t imins[hn::MaxLanes(df)];
+      hn::Store(s_min[k], df, mins);
+      hn::Store(s_imin[k], di, imins);
+      // Rows arrive in order, lanes hold their first minimum: the smallest index wins ties. The
+      // lanes' minima lie in this row (the accumulators are per row), still in `depth`.
+      for (int l = 0; l < n; ++l) {
+        if (imins[l] < 0) continue;
+        if (mins[l] < ca.min_s || (mins[l] == ca.min_s && imins[l] < ca.min_index)) {
+          ca.min_s = mins[l];
+          ca.min_index = imins[l];
+          ca.min_depth = depth[static_cast<std::size_t>(imins[l]) - row_off];
+        }
+      }
+    }
+    // Row tail (width not a multiple of the vector): the scalar kernel.
+    for (; c < a.width; ++c) {
+      classify_pixel(a, acc, row_off + static_cast<std::size_t>(c), depth[c], a.col_x[c], a.row_y[r]);
+    }
+  }
+}
+
+void ClassifyRows(const KernelArgs& a, FrameAccum& acc) noexcept {
+  switch (a.num_cyl) {
+    case 1:
+      ClassifyRowsK<1>(a, acc);
+      break;
+    case 2:
+      ClassifyRowsK<2>(a, acc);
+      break;
+    case 3:
+      ClassifyRowsK<3>(a, acc);
+      break;
+    default:
+      ClassifyRowsK<4>(a, acc);
+      break;
+  }
+}
+
+#endif  // HWY_TARGET == HWY_SCALAR
+
+}  // namespace HWY_NAMESPACE
+}  // namespace proxguard::detail
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+#include <string>
+#include <vector>
+
+#include "proxguard/perception/classify.hpp"
+
+namespace proxguard {
+namespace detail {
+
+namespace {
+
+struct SimdTargetEntry {
+  const char* name;
+  bool (*supported)();
+  void (*run)(const KernelArgs&, FrameAccum&);
+};
+
+// Requirements as Highway 1.0.3 defines its x86 targets (hwy/targets.cc feature groups).
+bool has_ssse3() {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("ssse3") != 0;
+}
+bool has_sse4() {
+  return has_ssse3() && __builtin_cpu_supports("sse4.1") && __builtin_cpu_supports("sse4.2") &&
+         __builtin_cpu_supports("pclmul") && __builtin_cpu_supports("aes");
+}
+// clang before 16 cannot query f16c, lzcnt and movbe with __builtin_cpu_supports (a compile error
+// in the clang sanitizer builds); there, assume them with AVX2 + BMI2 + FMA, which every such x86
+// CPU (Intel Haswell, AMD Zen and later) has.
+bool has_f16c_lzcnt_movbe() {
+#if defined(__clang__) && __clang_major__ < 16
+  return true;
+#else
+  return __builtin_cpu_supports("f16c") && __builtin_cpu_supports("lzcnt") && __builtin_cpu_supports("movbe");
+#endif
+}
+bool has_avx2() {
+  return has_sse4() && __builtin_cpu_supports("avx") && __builtin_cpu_supports("avx2") &&
+         __builtin_cpu_supports("bmi") && __builtin_cpu_supports("bmi2") && __builtin_cpu_supports("fma") &&
+         has_f16c_lzcnt_movbe();
+}
+bool has_avx3() {
+  return has_avx2() && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
+         __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512bw");
+}
+bool always() { return true; }
+
+/// Best first. Only targets foreach_target.h compiled (HWY_TARGETS) are listed.
+constexpr SimdTargetEntry kTargets[] = {
+#if HWY_TARGETS & HWY_AVX3
+    {"AVX3", has_avx3, N_AVX3::ClassifyRows},
+#endif
+#if HWY_TARGETS & HWY_AVX2
+    {"AVX2", has_avx2, N_AVX2::ClassifyRows},
+#endif
+#if HWY_TARGETS & HWY_SSE4
+    {"SSE4", has_sse4, N_SSE4::ClassifyRows},
+#endif
+#if HWY_TARGETS & HWY_SSSE3
+    {"SSSE3", has_ssse3, N_SSSE3::ClassifyRows},
+#endif
+    {"SCALAR", always, classify_scalar_rows},
+};
+constexpr int kNumTargets = static_cast<int>(sizeof(kTargets) / sizeof(kTargets[0]));
+
+}  // namespace
+
+int best_simd_target() noexcept {
+  for (int i = 0; i < kNumTargets; ++i) {
+    if (kTargets[i].supported()) return i;
+  }
+  return kNumTargets - 1;
+}
+
+int find_simd_target(const std::string& name) noexcept {
+  for (int i = 0; i < kNumTargets; ++i) {
+    if (name == kTargets[i].name && kTargets[i].supported()) return i;
+  }
+  return -1;
+}
+
+const char* simd_target_name(int target) noexcept { return kTargets[target].name; }
+
+void classify_simd(const KernelArgs& a, FrameAccum& acc, int target) noexcept {
+  kTargets[target].run(a, acc);
+}
+
+}  // namespace detail
+
+const char* simd_target_name() { return detail::simd_target_name(detail::best_simd_target()); }
+
+std::vector<std::string> simd_targets() {
+  std::vector<std::string> names;
+  for (const auto& t : detail::kTargets) {
+    if (t.supported()) names.emplace_back(t.name);
+  }
+  return names;
+}
+
+}  // namespace proxguard
+#endif  // HWY_ONCE

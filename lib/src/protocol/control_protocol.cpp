@@ -1,0 +1,325 @@
+// Control-socket protocol: request parsing and the status contract (docs/control-protocol.md).
+#include "proxguard/protocol/control_protocol.hpp"
+
+#include <array>
+#include <exception>
+#include <initializer_list>
+
+#include "proxguard/core/error.hpp"
+
+namespace proxguard::ctl {
+namespace {
+
+using nlohmann::json;
+
+ParseResult fail(std::string message) {
+  ParseResult r;
+  r.error = std::move(message);
+  return r;
+}
+
+// Every member of `object` must be one of `allowed`; returns the first stranger or "".
+std::string unknown_member(const json& object, std::initializer_list<std::string_view> allowed) {
+  for (const auto& [name, value] : object.items()) {
+    bool known = false;
+    for (auto a : allowed) known = known || name == a;
+    if (!known) return name;
+  }
+  return {};
+}
+
+// A required (or optional, when `required` is false) non-empty string member.
+bool string_member(const json& object, const char* cmd, const char* name, bool required, std::string& out,
+                   std::string& error) {
+  const auto it = object.find(name);
+  if (it == object.end()) {
+    if (required) error = std::string(cmd) + ": missing \"" + name + "\"";
+    return !required;
+  }
+  if (!it->is_string()) {
+    error = std::string(cmd) + ": \"" + name + "\" must be a string";
+    return false;
+  }
+  out = it->get<std::string>();
+  if (out.empty()) {
+    error = std::string(cmd) + ": \"" + name + "\" must not be empty";
+    return false;
+  }
+  return true;
+}
+
+ParseResult parse_object(const json& j) {
+  if (!j.is_object()) return fail("request must be a JSON object");
+  const auto cmd_it = j.find("cmd");
+  if (cmd_it == j.end()) return fail("missing \"cmd\"");
+  if (!cmd_it->is_string()) return fail("\"cmd\" must be a string");
+  const std::string cmd = cmd_it->get<std::string>();
+
+  Request r;
+  std::string error;
+  auto strangers = [&](std::initializer_list<std::string_view> allowed) -> std::string {
+    const std::string u = unknown_member(j, allowed);
+    return u.empty() ? std::string{} : cmd + ": unknown field \"" + u + "\"";
+  };
+
+  if (cmd == "status" || cmd == "reload" || cmd == "hold" || cmd == "resume") {
+    if (auto e = strangers({"cmd"}); !e.empty()) return fail(e);
+    r.cmd = cmd == "status"   ? Command::kStatus
+            : cmd == "reload" ? Command::kReload
+            : cmd == "hold"   ? Command::kHold
+                              : Command::kResume;
+  } else if (cmd == "get") {
+    if (auto e = strangers({"cmd", "key"}); !e.empty()) return fail(e);
+    if (!string_member(j, "get", "key", true, r.key, error)) return fail(error);
+    r.cmd = Command::kGet;
+  } else if (cmd == "set") {
+    if (auto e = strangers({"cmd", "key", "value", "persist"}); !e.empty()) return fail(e);
+    if (!string_member(j, "set", "key", true, r.key, error)) return fail(error);
+    const auto v = j.find("value");
+    if (v == j.end()) return fail("set: missing \"value\"");
+    if (!(v->is_number() || v->is_boolean() || v->is_string())) {
+      return fail("set: \"value\" must be a number, a boolean or a string");
+    }
+    r.value = *v;
+    if (const auto p = j.find("persist"); p != j.end()) {
+      if (!p->is_boolean()) return fail("set: \"persist\" must be true or false");
+      r.persist = p->get<bool>();
+    }
+    r.cmd = Command::kSet;
+  } else if (cmd == "record") {
+    std::string action;
+    if (!string_member(j, "record", "action", true, action, error)) return fail(error);
+    if (action == "start") {
+      if (auto e = strangers({"cmd", "action", "dir"}); !e.empty()) return fail(e);
+      if (!string_member(j, "record start", "dir", true, r.dir, error)) return fail(error);
+      r.cmd = Command::kRecordStart;
+    } else if (action == "stop") {
+      if (auto e = strangers({"cmd", "action"}); !e.empty()) return fail(e);
+      r.cmd = Command::kRecordStop;
+    } else {
+      return fail("record: \"action\" must be \"start\" or \"stop\", not \"" + action + "\"");
+    }
+  } else if (cmd == "snapshot") {
+    if (auto e = strangers({"cmd", "png", "ply"}); !e.empty()) return fail(e);
+    if (!string_member(j, "snapshot", "png", false, r.png, error)) return fail(error);
+    if (!string_member(j, "snapshot", "ply", false, r.ply, error)) return fail(error);
+    if (r.png.empty() && r.ply.empty()) return fail("snapshot: needs \"png\" or \"ply\" (or both)");
+    r.cmd = Command::kSnapshot;
+  } else {
+    return fail("unknown command \"" + cmd + "\"");
+  }
+  ParseResult ok;
+  ok.request = std::move(r);
+  return ok;
+}
+
+}  // namespace
+
+ParseResult parse_request(std::string_view line, std::size_t max_bytes) noexcept {
+  try {
+    if (!line.empty() && line.back() == '\n') line.remove_suffix(1);
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    if (line.size() > max_bytes) {
+      return fail("request of " + std::to_string(line.size()) + " bytes exceeds the limit of " +
+                  std::to_string(max_bytes) + " bytes");
+    }
+    json j = json::parse(line, nullptr, /*allow_exceptions=*/false);
+    if (j.is_discarded()) return fail("malformed JSON");
+    return parse_object(j);
+  } catch (const std::exception& e) {
+    try {
+      return fail(std::string("bad request: ") + e.what());
+    } catch (...) {
+      return ParseResult{};
+    }
+  } catch (...) {
+    return ParseResult{};
+  }
+}
+
+std::string_view command_name(Command cmd) noexcept {
+  switch (cmd) {
+    case Command::kStatus:
+      return "status";
+    case Command::kGet:
+      return "get";
+    case Command::kSet:
+      return "set";
+    case Command::kReload:
+      return "reload";
+    case Command::kHold:
+      return "hold";
+    case Command::kResume:
+      return "resume";
+    case Command::kRecordStart:
+    case Command::kRecordStop:
+      return "record";
+    case Command::kSnapshot:
+      return "snapshot";
+  }
+  return "?";
+}
+
+bool is_changing(Command cmd) noexcept { return !(cmd == Command::kStatus || cmd == Command::kGet); }
+
+std::string canonical_key(std::string_view key) {
+  if (key == "kshp") return "perception.kshp";
+  if (key == "sensing_range" || key == "sensing_range_m") return "perception.sensing_range_m";
+  return std::string(key);
+}
+
+nlohmann::json ok_reply(const nlohmann::json& extra) {
+  json r = json::object();
+  r["ok"] = true;
+  if (extra.is_object()) {
+    for (const auto& [k, v] : extra.items()) {
+      if (k != "ok") r[k] = v;
+    }
+  }
+  return r;
+}
+
+nlohmann::json error_reply(std::string_view message) {
+  return json{{"ok", false}, {"error", std::string(message)}};
+}
+
+std::string to_line(const nlohmann::json& message) {
+  return message.dump(-1, ' ', false, json::error_handler_t::replace) + "\n";
+}
+
+std::string_view mode_name(Mode mode) noexcept {
+  switch (mode) {
+    case Mode::kStarting:
+      return "starting";
+    case Mode::kNormal:
+      return "normal";
+    case Mode::kCap:
+      return "cap";
+    case Mode::kHold:
+      return "hold";
+  }
+  return "?";
+}
+
+std::optional<Mode> parse_mode(std::string_view name) noexcept {
+  for (Mode m : {Mode::kStarting, Mode::kNormal, Mode::kCap, Mode::kHold}) {
+    if (mode_name(m) == name) return m;
+  }
+  return std::nullopt;
+}
+
+nlohmann::json to_json(const StatusSnapshot& s) {
+  json threads = json::array();
+  for (const auto& t : s.threads) {
+    threads.push_back({{"name", t.name}, {"cpu", t.cpu}, {"policy", t.policy}, {"priority", t.priority}});
+  }
+  return json{
+      {"mode", std::string(mode_name(s.mode))},
+      {"uptime_s", s.uptime_s},
+      {"frames",
+       {{"received", s.frames.received}, {"processed", s.frames.processed}, {"dropped", s.frames.dropped}}},
+      {"deadline",
+       {{"budget_ms", s.deadline.budget_ms},
+        {"misses", s.deadline.misses},
+        {"consecutive_misses", s.deadline.consecutive_misses}}},
+      {"latency_us",
+       {{"p50", s.latency_us.p50},
+        {"p99", s.latency_us.p99},
+        {"p999", s.latency_us.p999},
+        {"max", s.latency_us.max}}},
+      {"sensor", {{"source", s.sensor.source}, {"connected", s.sensor.connected}, {"fps", s.sensor.fps}}},
+      {"link",
+       {{"connected", s.link.connected},
+        {"peer", s.link.peer},
+        {"reconnects", s.link.reconnects},
+        {"errors", s.link.errors}}},
+      {"params", {{"kshp", s.params.kshp}, {"sensing_range_m", s.params.sensing_range_m}}},
+      {"obstacle_points", s.obstacle_points},
+      {"min_distance_m", s.min_distance_m ? json(*s.min_distance_m) : json(nullptr)},
+      {"joints", {{"measured", s.joints.measured}, {"commanded", s.joints.commanded}}},
+      {"threads", threads},
+  };
+}
+
+namespace {
+
+const json& member(const json& j, const std::string& path, const char* name) {
+  if (!j.is_object()) throw InputError("status: " + path + " must be an object");
+  const auto it = j.find(name);
+  if (it == j.end()) throw InputError("status: missing \"" + (path.empty() ? "" : path + ".") + name + "\"");
+  return *it;
+}
+
+template <typename T>
+T typed(const json& j, const std::string& path, const char* name) {
+  const json& v = member(j, path, name);
+  const std::string where = (path.empty() ? "" : path + ".") + name;
+  if constexpr (std::is_same_v<T, bool>) {
+    if (!v.is_boolean()) throw InputError("status: \"" + where + "\" must be a boolean");
+  } else if constexpr (std::is_same_v<T, std::string>) {
+    if (!v.is_string()) throw InputError("status: \"" + where + "\" must be a string");
+  } else if constexpr (std::is_integral_v<T>) {
+    if (!v.is_number_integer()) throw InputError("status: \"" + where + "\" must be an integer");
+  } else {
+    if (!v.is_number()) throw InputError("status: \"" + where + "\" must be a number");
+  }
+  return v.get<T>();
+}
+
+std::vector<double> numbers(const json& j, const std::string& path, const char* name) {
+  const json& v = member(j, path, name);
+  if (!v.is_array()) throw InputError("status: \"" + path + "." + name + "\" must be an array");
+  std::vector<double> out;
+  for (const auto& x : v) {
+    if (!x.is_number()) throw InputError("status: \"" + path + "." + name + "\" must hold numbers");
+    out.push_back(x.get<double>());
+  }
+  return out;
+}
+
+}  // namespace
+
+StatusSnapshot status_from_json(const nlohmann::json& j) {
+  StatusSnapshot s;
+  const auto mode = parse_mode(typed<std::string>(j, "", "mode"));
+  if (!mode) throw InputError("status: unknown mode \"" + j.at("mode").get<std::string>() + "\"");
+  s.mode = *mode;
+  s.uptime_s = typed<double>(j, "", "uptime_s");
+  const json& f = member(j, "", "frames");
+  s.frames = {typed<std::uint64_t>(f, "frames", "received"), typed<std::uint64_t>(f, "frames", "processed"),
+              typed<std::uint64_t>(f, "frames", "dropped")};
+  const json& d = member(j, "", "deadline");
+  s.deadline = {typed<double>(d, "deadline", "budget_ms"), typed<std::uint64_t>(d, "deadline", "misses"),
+                typed<std::uint64_t>(d, "deadline", "consecutive_misses")};
+  const json& l = member(j, "", "latency_us");
+  s.latency_us = {typed<double>(l, "latency_us", "p50"), typed<double>(l, "latency_us", "p99"),
+                  typed<double>(l, "latency_us", "p999"), typed<double>(l, "latency_us", "max")};
+  const json& se = member(j, "", "sensor");
+  s.sensor = {typed<std::string>(se, "sensor", "source"), typed<bool>(se, "sensor", "connected"),
+              typed<double>(se, "sensor", "fps")};
+  const json& li = member(j, "", "link");
+  s.link = {typed<bool>(li, "link", "connected"), typed<std::string>(li, "link", "peer"),
+            typed<std::uint64_t>(li, "link", "reconnects"), typed<std::uint64_t>(li, "link", "errors")};
+  const json& p = member(j, "", "params");
+  s.params = {typed<double>(p, "params", "kshp"), typed<double>(p, "params", "sensing_range_m")};
+  s.obstacle_points = typed<std::uint64_t>(j, "", "obstacle_points");
+  const json& md = member(j, "", "min_distance_m");
+  if (md.is_number()) {
+    s.min_distance_m = md.get<double>();
+  } else if (!md.is_null()) {
+    throw InputError("status: \"min_distance_m\" must be a number or null");
+  }
+  const json& jo = member(j, "", "joints");
+  s.joints.measured = numbers(jo, "joints", "measured");
+  s.joints.commanded = numbers(jo, "joints", "commanded");
+  const json& th = member(j, "", "threads");
+  if (!th.is_array()) throw InputError("status: \"threads\" must be an array");
+  for (const auto& t : th) {
+    s.threads.push_back({typed<std::string>(t, "threads[]", "name"), typed<int>(t, "threads[]", "cpu"),
+                         typed<std::string>(t, "threads[]", "policy"),
+                         typed<int>(t, "threads[]", "priority")});
+  }
+  return s;
+}
+
+}  // namespace proxguard::ctl

@@ -1,0 +1,192 @@
+// Closed-loop simulator. See simulation.hpp.
+#include "proxguard/sim/simulation.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <string>
+
+#include "proxguard/control/constraint.hpp"
+#include "proxguard/core/error.hpp"
+#include "proxguard/perception/camera.hpp"
+#include "proxguard/perception/depth.hpp"
+#include "proxguard/perception/force_law.hpp"
+
+namespace proxguard {
+
+namespace {
+constexpr double kRadToDeg = 180.0 / std::numbers::pi;
+}
+
+Simulation::Simulation(const Config& config, const RobotModel& robot, const Scenario& scenario,
+                       Baseline baseline, std::uint64_t seed, bool fast_render)
+    : config_(config),
+      robot_(robot),
+      scenario_(scenario),
+      baseline_(baseline),
+      seed_(seed),
+      fast_render_(fast_render) {
+  if (!scenario_.initial_joints.empty() &&
+      static_cast<int>(scenario_.initial_joints.size()) != robot_.num_joints) {
+    throw ConfigError(scenario_.source.string() + ": initial_joints: has " +
+                      std::to_string(scenario_.initial_joints.size()) + " entries, robot " + robot_.name +
+                      " has " + std::to_string(robot_.num_joints) + " joints");
+  }
+  for (std::size_t i = 0; i < scenario_.initial_joints.size(); ++i) {
+    const auto& l = robot_.limits[i];
+    const double q = scenario_.initial_joints[i];
+    if (q < l.position_min_rad || q > l.position_max_rad) {
+      throw ConfigError(scenario_.source.string() + ": initial_joints[" + std::to_string(i) +
+                        "]: must be within the joint limits");
+    }
+  }
+  if (!(config_.sensor.fps > 0.0)) throw ConfigError("sensor.fps: must be > 0");
+}
+
+SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
+  const int n = robot_.num_joints;
+  const double dt = 1.0 / config_.sensor.fps;
+  const int frames = static_cast<int>(std::ceil(scenario_.duration_s / dt - 1e-9));
+  const int substeps = std::max(1, static_cast<int>(std::lround(config_.link.pxi_rate_hz * dt)));
+
+  ControlConfig cc = config_.control;
+  if (scenario_.task_constraint) cc.task_constraint = *scenario_.task_constraint;
+  if (baseline_ == Baseline::kNone) {
+    cc.repulsive_gain_m_per_n = 0.0;
+    cc.preparatory_gain = 0.0;
+  } else if (baseline_ == Baseline::kRepulsive) {
+    cc.preparatory_gain = 0.0;
+  }
+  Controller controller(robot_, cc);
+  CubicTrajectory pxi(n, robot_.limits, cc.trajectory);
+
+  JointVec q0 = robot_.home;
+  for (std::size_t i = 0; i < scenario_.initial_joints.size(); ++i)
+    q0[static_cast<Eigen::Index>(i)] = scenario_.initial_joints[i];
+  controller.reset(q0);
+  q0 = controller.last_command();  // clamped into the margins
+  pxi.reset(q0, JointVec::Zero(n));
+
+  const bool half = fast_render_ && config_.perception.decimate &&
+                    config_.sensor.camera.model == CameraModelKind::kPaper && config_.sensor.width % 2 == 0 &&
+                    config_.sensor.height % 2 == 0;
+  const int w = half ? config_.sensor.width / 2 : config_.sensor.width;
+  const int h = half ? config_.sensor.height / 2 : config_.sensor.height;
+  const bool decimate = half ? false : config_.perception.decimate;
+  RenderOptions ro;
+  ro.noise_sigma_m = config_.sensor.sim_noise_m;
+  ro.seed = seed_;
+  DepthRenderer renderer(config_.sensor.camera, w, h, ro);
+  const Camera camera(config_.sensor.camera, w, h, decimate);
+  Classifier classifier(camera, w, h, decimate, DepthFormat::kKinect11, DepthGate::from(config_.perception),
+                        robot_.num_cylinders);
+  ForceTable table;
+  const double sr = config_.perception.sensing_range_m;
+  table.build(SigmoidForceLaw{1.0, sr, 6.0}, sr);
+  const ClassifyParams params = ClassifyParams::from(config_.perception);
+  const Iso3 base_from_sensor =
+      scenario_.sensor_pose ? scenario_.sensor_pose->isometry() : config_.sensor.pose.isometry();
+
+  std::vector<std::uint16_t> raw(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
+  std::vector<CylinderPose> cylinders(static_cast<std::size_t>(robot_.num_cylinders));
+  std::vector<double> alignment_deg;
+  Scene scene;
+  LinkFrames frames_meas, frames_sample;
+  ProximitySummary summary;
+  ControllerOutput out;
+  SimulationResult result;
+  result.min_clearance_m = std::numeric_limits<double>::infinity();
+  JointVec q_meas, v_meas, a_meas;
+  double t_segment = 0.0;  // time since the generator's current segment started
+
+  for (int k = 0; k < frames; ++k) {
+    const double t = k * dt;
+    pxi.sample(t_segment, q_meas, v_meas, a_meas);
+    forward_kinematics(robot_, q_meas, frames_meas);
+    if (k == 0) {
+      result.min_clearance_m =
+          std::min(result.min_clearance_m, obstacle_clearance(scenario_, t, robot_, frames_meas));
+      result.max_tilt_deg = tilt_angle_rad(Vec3::UnitZ(), frames_meas.tool.linear().col(2)) * kRadToDeg;
+    }
+    scene.clear();
+    add_robot(scene, robot_, frames_meas);
+    add_obstacles(scenario_, t, scene);
+    renderer.render(scene, base_from_sensor, raw.data());
+    for (int c = 0; c < robot_.num_cylinders; ++c) {
+      const auto& spec = robot_.cylinders[static_cast<std::size_t>(c)];
+      cylinders[static_cast<std::size_t>(c)] = CylinderPose{
+          cylinder_frame(robot_, frames_meas, c).inverse() * base_from_sensor, spec.radius_m, spec.length_m};
+    }
+    const auto cs = classifier.classify(raw, base_from_sensor, cylinders, table, params, summary,
+                                        ClassifyImpl::kSimd, PixelOutputs::kSummaryOnly);
+    if (cs != ClassifyStatus::kOk)
+      throw InputError("simulate: classification failed at t = " + std::to_string(t));
+    controller.step(summary, q_meas, dt, out);
+    pxi.set_target(out.q_command, out.v_command, dt, t_segment);
+    t_segment = dt;
+
+    SimulationFrame fr;
+    fr.t_s = t;
+    fr.mode = out.mode;
+    fr.status = out.status;
+    fr.obstacle_points = summary.obstacle_points;
+    fr.theta_deg = out.theta_rad * kRadToDeg;
+    fr.theta_valid = out.mode == ControllerMode::kCap && out.preparatory_valid;
+    fr.q = q_meas;
+    fr.flags = out.flags;
+    fr.limit_scale = out.limit_scale;
+    fr.clearance_m = std::numeric_limits<double>::infinity();
+    if (out.mode == ControllerMode::kCap) {
+      if (result.cap_frames == 0) result.first_cap_s = t;
+      ++result.cap_frames;
+      if (out.preparatory_valid) alignment_deg.push_back(std::abs(out.theta_rad) * kRadToDeg);
+    }
+    // Metrics over the next period at the PXI rate (true geometry).
+    bool collided = false;
+    for (int s = 1; s <= substeps; ++s) {
+      const double ts = dt * s / substeps;
+      pxi.sample(ts, q_meas, v_meas, a_meas);
+      forward_kinematics(robot_, q_meas, frames_sample);
+      const double d = obstacle_clearance(scenario_, t + ts, robot_, frames_sample);
+      const double tilt = tilt_angle_rad(Vec3::UnitZ(), frames_sample.tool.linear().col(2)) * kRadToDeg;
+      fr.clearance_m = std::min(fr.clearance_m, d);
+      fr.tilt_deg = std::max(fr.tilt_deg, tilt);
+      collided |= d < 0.0;
+    }
+    result.min_clearance_m = std::min(result.min_clearance_m, fr.clearance_m);
+    result.max_tilt_deg = std::max(result.max_tilt_deg, fr.tilt_deg);
+    if (collided && result.collisions == 0) result.first_collision_s = t;
+    result.collisions += collided ? 1 : 0;
+    if (trace != nullptr) trace->push_back(fr);
+  }
+  pxi.sample(t_segment, q_meas, v_meas, a_meas);
+  result.return_error_deg = (q_meas - q0).cwiseAbs().maxCoeff() * kRadToDeg;
+  result.frames = frames;
+  if (alignment_deg.empty()) {
+    result.vsj_alignment_deg_p50 = std::numeric_limits<double>::quiet_NaN();
+  } else {
+    const auto mid = alignment_deg.begin() + static_cast<std::ptrdiff_t>(alignment_deg.size() / 2);
+    std::nth_element(alignment_deg.begin(), mid, alignment_deg.end());
+    double median = *mid;
+    if (alignment_deg.size() % 2 == 0)
+      median = 0.5 * (median + *std::max_element(alignment_deg.begin(), mid));
+    result.vsj_alignment_deg_p50 = median;
+  }
+  return result;
+}
+
+SimulationResult simulate_files(const std::filesystem::path& config_file,
+                                const std::filesystem::path& scenario_file, Baseline baseline,
+                                std::uint64_t seed, const std::vector<Override>& extra_overrides,
+                                std::vector<SimulationFrame>* trace, bool fast_render) {
+  const Scenario scenario = load_scenario(scenario_file);
+  std::vector<Override> overrides = scenario.overrides;
+  overrides.insert(overrides.end(), extra_overrides.begin(), extra_overrides.end());
+  const Config config = load_config(config_file, overrides);
+  RobotModel robot = scenario.robot.empty() ? load_robot(config) : load_robot(scenario.robot);
+  Simulation sim(config, robot, scenario, baseline, seed, fast_render);
+  return sim.run(trace);
+}
+
+}  // namespace proxguard

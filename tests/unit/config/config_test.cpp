@@ -1,0 +1,209 @@
+// Config schema: every rule rejects a bad value with file:line, key, value and rule; unknown keys
+// and wrong types are rejected; overrides and relative paths work.
+#include "proxguard/config/config.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "proxguard/core/error.hpp"
+#include "support/test_support.hpp"
+
+namespace proxguard {
+namespace {
+
+using test::TempDir;
+
+std::filesystem::path write(const TempDir& dir, const std::string& name, const std::string& text) {
+  const auto p = dir.path() / name;
+  std::ofstream(p) << text;
+  return p;
+}
+
+/// YAML text that sets the dotted key to value (nested maps), with the value on line N.
+std::string nested(const std::string& key, const std::string& value) {
+  std::string out, indent;
+  std::size_t start = 0;
+  for (;;) {
+    const auto dot = key.find('.', start);
+    const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (dot == std::string::npos) {
+      out += indent + part + ": " + value + "\n";
+      break;
+    }
+    out += indent + part + ":\n";
+    indent += "  ";
+    start = dot + 1;
+  }
+  return out;
+}
+
+/// A number as YAML text: integers for int keys.
+std::string number(const SchemaEntry& e, double v) {
+  if (e.type == "int") return std::to_string(static_cast<long>(v));
+  std::ostringstream os;
+  os.precision(12);
+  os << v;
+  return os.str();
+}
+
+std::string error_of(const std::filesystem::path& file, const std::vector<Override>& o = {}) {
+  try {
+    (void)load_config(file, o);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Config, DefaultFileIsValid) {
+  const Config c = load_config(test::source_dir() / "config/proxguard.yaml");
+  EXPECT_DOUBLE_EQ(c.perception.kshp, 1.2);
+  EXPECT_EQ(c.sensor.source, SensorSource::kSim);
+  EXPECT_TRUE(c.robot.description.is_absolute());
+  EXPECT_EQ(c.robot.description.filename(), "ss-arm-1.yaml");
+}
+
+TEST(Config, KshpBelowOneNamesFileLineKeyValueRule) {
+  TempDir dir;
+  const auto f = write(dir, "proxguard.yaml", "# comment\nperception:\n  kshp: 0.8\n");
+  EXPECT_EQ(error_of(f), "proxguard.yaml:3: perception.kshp = 0.8: must be >= 1.0");
+}
+
+TEST(Config, UnknownKeyIsRejectedWithLine) {
+  TempDir dir;
+  const auto f = write(dir, "c.yaml", "perception:\n  kshp: 1.5\n  khsp: 1.5\n");
+  EXPECT_EQ(error_of(f), "c.yaml:3: perception.khsp: unknown key");
+  const auto g = write(dir, "d.yaml", "percepton:\n  kshp: 1.5\n");
+  EXPECT_EQ(error_of(g), "d.yaml:1: percepton: unknown key");
+}
+
+TEST(Config, WrongTypesAreRejectedWithLine) {
+  TempDir dir;
+  EXPECT_EQ(error_of(write(dir, "a.yaml", "perception:\n  kshp: high\n")),
+            "a.yaml:2: perception.kshp = high: must be a number");
+  EXPECT_EQ(error_of(write(dir, "b.yaml", "perception:\n  decimate: 3\n")),
+            "b.yaml:2: perception.decimate = 3: must be true or false");
+  EXPECT_EQ(error_of(write(dir, "c.yaml", "link:\n  pxi:\n    port: 80.5\n")),
+            "c.yaml:3: link.pxi.port = 80.5: must be an integer");
+  EXPECT_EQ(error_of(write(dir, "d.yaml", "sensor:\n  pose:\n    xyz: [1, 2]\n")),
+            "d.yaml:3: sensor.pose.xyz = [1, 2]: must be a list of 3 finite numbers with |v| <= 100");
+  EXPECT_EQ(error_of(write(dir, "e.yaml", "perception: 3\n")), "e.yaml:1: perception: must be a map of keys");
+  EXPECT_NE(error_of(write(dir, "f.yaml", "perception:\n  kshp: [1\n")).find("f.yaml:"), std::string::npos);
+}
+
+TEST(Config, NonFiniteNumbersAreRejected) {
+  TempDir dir;
+  EXPECT_EQ(error_of(write(dir, "a.yaml", "perception:\n  kshp: .nan\n")),
+            "a.yaml:2: perception.kshp = .nan: must be >= 1.0");
+  EXPECT_EQ(error_of(write(dir, "b.yaml", "perception:\n  kshp: .inf\n")),
+            "b.yaml:2: perception.kshp = .inf: must be >= 1.0");
+  EXPECT_NE(error_of(write(dir, "c.yaml", "robot:\n  home: [0, .nan]\n")).find("robot.home"),
+            std::string::npos);
+}
+
+// Every key of the schema: a value of the wrong type and, for bounded numbers, a value just
+// outside each bound, rejected with the file, the line, the key and the rule.
+TEST(Config, EveryRuleRejectsABadValue) {
+  TempDir dir;
+  int checked = 0;
+  for (const auto& e : config_schema()) {
+    std::vector<std::string> bad;
+    if (e.type == "real" || e.type == "int") {
+      bad.push_back("[1]");
+      if (std::isfinite(e.min)) bad.push_back(number(e, e.min_open ? e.min : e.min - 1.0));
+      if (std::isfinite(e.max)) bad.push_back(number(e, e.max_open ? e.max : e.max + 1.0));
+      if (e.type == "int") bad.push_back("2.5");
+    } else if (e.type == "bool") {
+      bad.push_back("maybe");
+    } else if (e.type == "enum") {
+      bad.push_back("no-such-choice");
+    } else if (e.type == "vec3") {
+      bad.push_back("[0, 0]");
+      bad.push_back("[0, 0, .inf]");
+    } else if (e.type == "list") {
+      bad.push_back("[0, x]");
+      bad.push_back("[0, 0, 0, 0, 0, 0, 0, 0, 0]");
+    } else if (e.type == "path" || e.type == "string") {
+      bad.push_back("{a: 1}");
+    }
+    ASSERT_FALSE(bad.empty()) << e.key;
+    for (const auto& value : bad) {
+      const auto f = write(dir, "bad.yaml", nested(e.key, value));
+      const std::string msg = error_of(f);
+      const auto depth = static_cast<int>(std::count(e.key.begin(), e.key.end(), '.'));
+      const std::string prefix = "bad.yaml:" + std::to_string(depth + 1) + ": " + e.key + " = ";
+      EXPECT_EQ(msg.rfind(prefix, 0), 0U) << e.key << " = " << value << " gave: " << msg;
+      EXPECT_NE(msg.find(": must be"), std::string::npos) << msg;
+      ++checked;
+    }
+    // The rule text itself appears for out-of-range numbers.
+    if ((e.type == "real" || e.type == "int") && std::isfinite(e.min)) {
+      const auto f = write(dir, "bad.yaml", nested(e.key, number(e, e.min_open ? e.min : e.min - 1.0)));
+      EXPECT_NE(error_of(f).find(e.rule), std::string::npos) << e.key << ": " << error_of(f);
+    }
+  }
+  EXPECT_GT(checked, 100);
+}
+
+TEST(Config, CrossKeyRules) {
+  TempDir dir;
+  EXPECT_NE(error_of(write(dir, "a.yaml", "perception:\n  min_depth_m: 2.0\n  max_depth_m: 1.0\n"))
+                .find("perception.min_depth_m = 2: must be < perception.max_depth_m"),
+            std::string::npos);
+  EXPECT_NE(error_of(write(dir, "b.yaml", "link:\n  reconnect_min_s: 3.0\n")).find("link.reconnect_min_s"),
+            std::string::npos);
+  EXPECT_NE(error_of(write(dir, "c.yaml", "sensor:\n  source: replay\n")).find("sensor.replay.path"),
+            std::string::npos);
+}
+
+TEST(Config, OverridesAreYamlAndNamed) {
+  const auto file = test::source_dir() / "config/proxguard.yaml";
+  const Config c = load_config(
+      file, {parse_override("sensor.pose.xyz=[1.2,0,0.8]"), parse_override("perception.kshp=1.7")});
+  EXPECT_DOUBLE_EQ(c.sensor.pose.xyz.x(), 1.2);
+  EXPECT_DOUBLE_EQ(c.sensor.pose.xyz.z(), 0.8);
+  EXPECT_DOUBLE_EQ(c.perception.kshp, 1.7);
+  EXPECT_EQ(error_of(file, {parse_override("perception.kshp=0.5")}),
+            "--set perception.kshp=0.5: perception.kshp = 0.5: must be >= 1.0");
+  EXPECT_EQ(error_of(file, {parse_override("perception.nope=1")}),
+            "--set perception.nope=1: perception.nope: unknown key");
+  EXPECT_THROW(parse_override("novalue"), ConfigError);
+}
+
+TEST(Config, RelativePathsResolveAgainstTheConfigFolder) {
+  TempDir dir;
+  std::filesystem::create_directories(dir.path() / "etc");
+  const auto f = write(dir, "etc/p.yaml", "robot:\n  description: robots/x.yaml\n");
+  const Config c = load_config(f);
+  EXPECT_EQ(c.robot.description,
+            (std::filesystem::absolute(dir.path()) / "etc/robots/x.yaml").lexically_normal());
+  EXPECT_EQ(c.sensor.sim_scenario.filename(), "paper-demo.yaml");
+}
+
+TEST(Config, RuntimeKeys) {
+  EXPECT_TRUE(is_runtime_key("perception.kshp"));
+  EXPECT_TRUE(is_runtime_key("perception.sensing_range_m"));
+  EXPECT_FALSE(is_runtime_key("sensor.source"));
+  EXPECT_FALSE(is_runtime_key("no.such.key"));
+}
+
+TEST(Config, DumpShowsEveryKey) {
+  const Config c = default_config(test::source_dir() / "config");
+  const std::string text = dump_config(c);
+  for (const auto& e : config_schema()) EXPECT_NE(text.find(e.key + ": "), std::string::npos) << e.key;
+}
+
+TEST(Config, PoseIsFixedAxisRollPitchYaw) {
+  Pose p;
+  p.rpy = Vec3(0.0, 0.0, M_PI / 2);
+  EXPECT_TRUE(p.isometry().linear().col(0).isApprox(Vec3::UnitY(), 1e-12));
+  p.rpy = Vec3(M_PI / 2, 0.0, M_PI / 2);  // roll first (about base x), then yaw
+  // Rx(90) maps y to z; then Rz(90) leaves z: the y axis ends up along base z.
+  EXPECT_TRUE(p.isometry().linear().col(1).isApprox(Vec3::UnitZ(), 1e-12));
+}
+
+}  // namespace
+}  // namespace proxguard

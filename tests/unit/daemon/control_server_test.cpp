@@ -1,0 +1,253 @@
+// Control socket server in-process on a temporary socket with fake handlers: error replies for
+// garbage, oversize and unknown requests while it keeps serving, many concurrent clients,
+// socket file mode and group, stale sockets, and the SO_PEERCRED permission check with a
+// second uid (fork + setuid(nobody); needs root, skipped otherwise).
+#include "ops/control_server.hpp"
+
+#include <grp.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <fstream>
+#include <thread>
+#include <vector>
+
+#include "proxguard/core/error.hpp"
+#include "support/ctl_client.hpp"
+#include "support/test_support.hpp"
+
+using proxguard::daemon::ControlServer;
+using proxguard::daemon::ControlServerOptions;
+using proxguard::daemon::PeerCred;
+using proxguard::test::LineClient;
+using proxguard::test::TempDir;
+namespace ctl = proxguard::ctl;
+using nlohmann::json;
+
+namespace {
+
+// Fake daemon: status echoes a counter, get echoes the key, set accepts kshp >= 1, `get boom`
+// throws.
+struct FakeDaemon {
+  std::atomic<int> calls{0};
+  json handle(const ctl::Request& r, const PeerCred& peer) {
+    ++calls;
+    switch (r.cmd) {
+      case ctl::Command::kStatus:
+        return ctl::ok_reply({{"uid", peer.uid}});
+      case ctl::Command::kGet:
+        if (r.key == "boom") throw std::runtime_error("kaboom");
+        return ctl::ok_reply({{"key", r.key}});
+      case ctl::Command::kSet:
+        if (r.value.is_number() && r.value.get<double>() < 1.0) return ctl::error_reply("must be >= 1.0");
+        return ctl::ok_reply({{"key", r.key}, {"value", r.value}});
+      default:
+        return ctl::ok_reply({{"cmd", std::string(ctl::command_name(r.cmd))}});
+    }
+  }
+};
+
+struct Fixture {
+  TempDir dir;
+  FakeDaemon fake;
+  std::unique_ptr<ControlServer> server;
+  explicit Fixture(ControlServerOptions o = {}) {
+    o.socket_path = dir.path() / "control.sock";
+    if (o.group == "proxguard") o.group = "users";
+    server = std::make_unique<ControlServer>(
+        o, [this](const ctl::Request& r, const PeerCred& p) { return fake.handle(r, p); });
+    server->start();
+  }
+};
+
+json ask(LineClient& c, const std::string& line) {
+  EXPECT_TRUE(c.send(line + "\n"));
+  const auto reply = c.read_line();
+  EXPECT_TRUE(reply.has_value()) << "no reply to " << line;
+  return reply ? json::parse(*reply) : json();
+}
+
+}  // namespace
+
+TEST(ControlServer, AnswersAndKeepsServingAfterBadRequests) {
+  Fixture f;
+  LineClient c(f.server->path());
+  ASSERT_TRUE(c.connected());
+  EXPECT_EQ(ask(c, R"({"cmd":"status"})"), (json{{"ok", true}, {"uid", getuid()}}));
+  EXPECT_EQ(ask(c, "this is not json"), ctl::error_reply("malformed JSON"));
+  EXPECT_EQ(ask(c, R"({"cmd":"format_disk"})"), ctl::error_reply("unknown command \"format_disk\""));
+  EXPECT_EQ(ask(c, R"({"cmd":"get"})"), ctl::error_reply("get: missing \"key\""));
+  EXPECT_EQ(ask(c, R"({"cmd":"get","key":"boom"})"), ctl::error_reply("internal error: kaboom"));
+  EXPECT_EQ(ask(c, std::string("\0\x01\x02", 3)), ctl::error_reply("malformed JSON"));
+  EXPECT_EQ(ask(c, R"({"cmd":"get","key":"perception.kshp"})"),
+            (json{{"ok", true}, {"key", "perception.kshp"}}));
+  // Pipelined requests in one write come back in order.
+  ASSERT_TRUE(c.send("{\"cmd\":\"get\",\"key\":\"a\"}\n{\"cmd\":\"get\",\"key\":\"b\"}\n"));
+  EXPECT_EQ(json::parse(c.read_line().value())["key"], "a");
+  EXPECT_EQ(json::parse(c.read_line().value())["key"], "b");
+  EXPECT_EQ(f.fake.calls.load(), 5);  // only valid, allowed requests reach the handler
+}
+
+TEST(ControlServer, OversizeRequestsGetAnErrorAndTheConnectionCloses) {
+  ControlServerOptions o;
+  o.max_request_bytes = 100;
+  Fixture f(o);
+  {
+    LineClient c(f.server->path());
+    ASSERT_TRUE(c.send(std::string(5000, 'x')));  // no newline at all
+    EXPECT_EQ(json::parse(c.read_line().value()), ctl::error_reply("request exceeds the limit of 100 bytes"));
+    EXPECT_TRUE(c.closed_by_peer());
+  }
+  {
+    LineClient c(f.server->path());
+    const std::string big = R"({"cmd":"get","key":")" + std::string(200, 'k') + "\"}";
+    ASSERT_TRUE(c.send(big + "\n"));
+    EXPECT_EQ(json::parse(c.read_line().value()),
+              ctl::error_reply("request of " + std::to_string(big.size()) +
+                               " bytes exceeds the limit of 100 bytes"));
+    EXPECT_TRUE(c.closed_by_peer());
+  }
+  LineClient c(f.server->path());
+  EXPECT_EQ(ask(c, R"({"cmd":"hold"})"), (json{{"ok", true}, {"cmd", "hold"}}));
+}
+
+TEST(ControlServer, ServesManyConcurrentClients) {
+  Fixture f;
+  constexpr int kClients = 40, kRequests = 25;
+  std::atomic<int> good{0};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < kClients; ++t) {
+    threads.emplace_back([&, t] {
+      LineClient c(f.server->path());
+      if (!c.connected()) return;
+      for (int i = 0; i < kRequests; ++i) {
+        const std::string key = "k" + std::to_string(t) + "." + std::to_string(i);
+        const std::string line =
+            i % 5 == 4 ? std::string("{broken") : R"({"cmd":"get","key":")" + key + "\"}";
+        if (!c.send(line + "\n")) return;
+        const auto reply = c.read_line();
+        if (!reply) return;
+        const json j = json::parse(*reply);
+        if (i % 5 == 4 ? j == ctl::error_reply("malformed JSON") : j["key"] == key) ++good;
+      }
+    });
+  }
+  for (auto& th : threads) th.join();
+  EXPECT_EQ(good.load(), kClients * kRequests);
+  EXPECT_EQ(f.server->requests_served(), static_cast<std::uint64_t>(kClients * kRequests));
+}
+
+TEST(ControlServer, RefusesClientsOverTheLimitButKeepsTheOthers) {
+  ControlServerOptions o;
+  o.max_clients = 2;
+  Fixture f(o);
+  LineClient a(f.server->path()), b(f.server->path());
+  EXPECT_TRUE(ask(a, R"({"cmd":"status"})")["ok"].get<bool>());
+  EXPECT_TRUE(ask(b, R"({"cmd":"status"})")["ok"].get<bool>());
+  LineClient c(f.server->path());
+  EXPECT_EQ(json::parse(c.read_line().value()), ctl::error_reply("too many clients (limit 2)"));
+  EXPECT_TRUE(c.closed_by_peer());
+  EXPECT_TRUE(ask(a, R"({"cmd":"status"})")["ok"].get<bool>());
+}
+
+TEST(ControlServer, SocketFileHasMode0660AndTheGroup) {
+  Fixture f;
+  struct stat st {};
+  ASSERT_EQ(::stat(f.server->path().c_str(), &st), 0);
+  EXPECT_TRUE(S_ISSOCK(st.st_mode));
+  EXPECT_EQ(st.st_mode & 07777, 0660U);
+  ASSERT_TRUE(f.server->group_id().has_value());  // group "users" exists on Debian
+  EXPECT_EQ(st.st_gid, *f.server->group_id());
+  const auto path = f.server->path();
+  f.server.reset();
+  EXPECT_FALSE(std::filesystem::exists(path));  // unlinked on shutdown
+}
+
+TEST(ControlServer, ReplacesAStaleSocketRefusesALiveOneAndNonSockets) {
+  TempDir dir;
+  ControlServerOptions o;
+  o.socket_path = dir.path() / "control.sock";
+  o.group = "no-such-group-proxguard";
+  auto handler = [](const ctl::Request&, const PeerCred&) { return ctl::ok_reply(); };
+  {
+    ControlServer live(o, handler);
+    EXPECT_FALSE(live.group_id().has_value());
+    try {
+      ControlServer second(o, handler);
+      FAIL() << "second server on a live socket";
+    } catch (const proxguard::InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("another process is listening"), std::string::npos) << e.what();
+    }
+  }
+  // A socket file left behind by a dead process (bound, never listening) is replaced.
+  {
+    const int fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
+    sockaddr_un addr{};
+    addr.sun_family = AF_UNIX;
+    std::strncpy(addr.sun_path, o.socket_path.c_str(), sizeof(addr.sun_path) - 1);
+    ASSERT_EQ(::bind(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)), 0);
+    ::close(fd);
+  }
+  {
+    ControlServer replaced(o, handler);
+    replaced.start();
+    LineClient c(o.socket_path);
+    EXPECT_EQ(ask(c, R"({"cmd":"status"})"), ctl::ok_reply());
+  }
+  std::ofstream(o.socket_path) << "not a socket";
+  EXPECT_THROW(ControlServer(o, handler), proxguard::InputError);
+}
+
+namespace {
+
+// In a forked child: drop to uid nobody (primary group `gid`), send `line`, exit 0 when the
+// reply's "ok" is true, 1 when false, 2..5 on failures.
+int as_nobody(const std::filesystem::path& socket, gid_t gid, const char* line) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    if (::setgroups(0, nullptr) != 0 || ::setgid(gid) != 0 || ::setuid(65534) != 0) ::_exit(2);
+    LineClient c(socket);
+    if (!c.connected()) ::_exit(3);
+    if (!c.send(std::string(line) + "\n")) ::_exit(4);
+    const auto reply = c.read_line();
+    if (!reply) ::_exit(5);
+    const bool ok = reply->find("\"ok\":true") != std::string::npos;
+    const bool denied = reply->find("permission denied") != std::string::npos;
+    ::_exit(ok ? 0 : denied ? 1 : 6);
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+}  // namespace
+
+TEST(ControlServer, ChangingRequestsNeedRootOrTheGroup) {
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root to fork a child with uid 65534 (nobody)";
+  Fixture f;  // group "users" (gid 100); nobody is not a member
+  ASSERT_TRUE(f.server->group_id().has_value());
+  const gid_t users = *f.server->group_id();
+  // Open the socket file to everyone so that the unprivileged child can connect at all; the
+  // request-level check is what this test is about.
+  ASSERT_EQ(::chmod(f.server->path().c_str(), 0666), 0);
+  LineClient root(f.server->path());
+  EXPECT_TRUE(ask(root, R"({"cmd":"set","key":"perception.kshp","value":1.3})")["ok"].get<bool>());
+
+  EXPECT_EQ(as_nobody(f.server->path(), 65534, R"({"cmd":"status"})"), 0);
+  EXPECT_EQ(as_nobody(f.server->path(), 65534, R"({"cmd":"get","key":"perception.kshp"})"), 0);
+  for (const char* changing :
+       {R"({"cmd":"set","key":"perception.kshp","value":1.3})", R"({"cmd":"reload"})", R"({"cmd":"hold"})",
+        R"({"cmd":"resume"})", R"({"cmd":"record","action":"start","dir":"/tmp/x"})",
+        R"({"cmd":"record","action":"stop"})", R"({"cmd":"snapshot","png":"/tmp/x.png"})"}) {
+    EXPECT_EQ(as_nobody(f.server->path(), 65534, changing), 1) << changing;
+  }
+  // Same uid with the control group as its primary group: allowed.
+  EXPECT_EQ(as_nobody(f.server->path(), users, R"({"cmd":"hold"})"), 0);
+  EXPECT_TRUE(f.server->is_privileged(0, 65534, {}));
+  EXPECT_TRUE(f.server->is_privileged(65534, 65534, {users}));
+  EXPECT_FALSE(f.server->is_privileged(65534, 65534, {}));
+}

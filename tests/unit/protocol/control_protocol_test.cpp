@@ -1,0 +1,235 @@
+// Control protocol: every parse_request error path, the command classification and the exact
+// key set of the status JSON contract.
+#include "proxguard/protocol/control_protocol.hpp"
+
+#include <gtest/gtest.h>
+
+#include <random>
+#include <set>
+
+#include "proxguard/core/error.hpp"
+
+namespace ctl = proxguard::ctl;
+using nlohmann::json;
+
+namespace {
+
+std::string error_of(std::string_view line, std::size_t max = 4096) {
+  const auto r = ctl::parse_request(line, max);
+  EXPECT_FALSE(r.ok()) << line;
+  return r.error;
+}
+
+ctl::Request request_of(std::string_view line) {
+  const auto r = ctl::parse_request(line);
+  EXPECT_TRUE(r.ok()) << line << ": " << r.error;
+  return r.request.value_or(ctl::Request{});
+}
+
+}  // namespace
+
+TEST(ControlProtocol, ParsesEveryCommand) {
+  EXPECT_EQ(request_of(R"({"cmd":"status"})").cmd, ctl::Command::kStatus);
+  EXPECT_EQ(request_of("{\"cmd\":\"status\"}\n").cmd, ctl::Command::kStatus);
+  EXPECT_EQ(request_of("{\"cmd\":\"reload\"}\r\n").cmd, ctl::Command::kReload);
+  EXPECT_EQ(request_of(R"({"cmd":"hold"})").cmd, ctl::Command::kHold);
+  EXPECT_EQ(request_of(R"({"cmd":"resume"})").cmd, ctl::Command::kResume);
+  const auto g = request_of(R"({"cmd":"get","key":"perception.kshp"})");
+  EXPECT_EQ(g.cmd, ctl::Command::kGet);
+  EXPECT_EQ(g.key, "perception.kshp");
+  const auto s = request_of(R"({"cmd":"set","key":"perception.kshp","value":1.3,"persist":true})");
+  EXPECT_EQ(s.cmd, ctl::Command::kSet);
+  EXPECT_EQ(s.value, json(1.3));
+  EXPECT_TRUE(s.persist);
+  EXPECT_FALSE(request_of(R"({"cmd":"set","key":"logging.level","value":"debug"})").persist);
+  const auto rs = request_of(R"({"cmd":"record","action":"start","dir":"/tmp/rec"})");
+  EXPECT_EQ(rs.cmd, ctl::Command::kRecordStart);
+  EXPECT_EQ(rs.dir, "/tmp/rec");
+  EXPECT_EQ(request_of(R"({"cmd":"record","action":"stop"})").cmd, ctl::Command::kRecordStop);
+  const auto sn = request_of(R"({"cmd":"snapshot","png":"a.png","ply":"b.ply"})");
+  EXPECT_EQ(sn.cmd, ctl::Command::kSnapshot);
+  EXPECT_EQ(sn.png, "a.png");
+  EXPECT_EQ(sn.ply, "b.ply");
+  EXPECT_EQ(request_of(R"({"cmd":"snapshot","ply":"b.ply"})").png, "");
+}
+
+TEST(ControlProtocol, RejectsOversize) {
+  const std::string line = R"({"cmd":"status"})";  // 16 bytes
+  EXPECT_TRUE(ctl::parse_request(line, 16).ok());
+  EXPECT_EQ(error_of(line, 15), "request of 16 bytes exceeds the limit of 15 bytes");
+  EXPECT_EQ(error_of(std::string(5000, ' ')), "request of 5000 bytes exceeds the limit of 4096 bytes");
+}
+
+TEST(ControlProtocol, RejectsMalformedJson) {
+  EXPECT_EQ(error_of(""), "malformed JSON");
+  EXPECT_EQ(error_of("{"), "malformed JSON");
+  EXPECT_EQ(error_of(R"({"cmd":"status"} trailing)"), "malformed JSON");
+  EXPECT_EQ(error_of("\xff\xfe"), "malformed JSON");
+  EXPECT_EQ(error_of("[1,2]"), "request must be a JSON object");
+  EXPECT_EQ(error_of("42"), "request must be a JSON object");
+}
+
+TEST(ControlProtocol, RejectsBadCommandField) {
+  EXPECT_EQ(error_of("{}"), "missing \"cmd\"");
+  EXPECT_EQ(error_of(R"({"cmd":7})"), "\"cmd\" must be a string");
+  EXPECT_EQ(error_of(R"({"cmd":"reboot"})"), "unknown command \"reboot\"");
+  EXPECT_EQ(error_of(R"({"cmd":"status","x":1})"), "status: unknown field \"x\"");
+}
+
+TEST(ControlProtocol, RejectsBadFields) {
+  EXPECT_EQ(error_of(R"({"cmd":"get"})"), "get: missing \"key\"");
+  EXPECT_EQ(error_of(R"({"cmd":"get","key":3})"), "get: \"key\" must be a string");
+  EXPECT_EQ(error_of(R"({"cmd":"get","key":""})"), "get: \"key\" must not be empty");
+  EXPECT_EQ(error_of(R"({"cmd":"set","value":1})"), "set: missing \"key\"");
+  EXPECT_EQ(error_of(R"({"cmd":"set","key":"a"})"), "set: missing \"value\"");
+  EXPECT_EQ(error_of(R"({"cmd":"set","key":"a","value":[1]})"),
+            "set: \"value\" must be a number, a boolean or a string");
+  EXPECT_EQ(error_of(R"({"cmd":"set","key":"a","value":null})"),
+            "set: \"value\" must be a number, a boolean or a string");
+  EXPECT_EQ(error_of(R"({"cmd":"set","key":"a","value":1,"persist":"yes"})"),
+            "set: \"persist\" must be true or false");
+  EXPECT_EQ(error_of(R"({"cmd":"set","key":"a","value":1,"pesist":true})"), "set: unknown field \"pesist\"");
+  EXPECT_EQ(error_of(R"({"cmd":"record"})"), "record: missing \"action\"");
+  EXPECT_EQ(error_of(R"({"cmd":"record","action":"pause"})"),
+            "record: \"action\" must be \"start\" or \"stop\", not \"pause\"");
+  EXPECT_EQ(error_of(R"({"cmd":"record","action":"start"})"), "record start: missing \"dir\"");
+  EXPECT_EQ(error_of(R"({"cmd":"record","action":"start","dir":false})"),
+            "record start: \"dir\" must be a string");
+  EXPECT_EQ(error_of(R"({"cmd":"record","action":"stop","dir":"x"})"), "record: unknown field \"dir\"");
+  EXPECT_EQ(error_of(R"({"cmd":"snapshot"})"), "snapshot: needs \"png\" or \"ply\" (or both)");
+  EXPECT_EQ(error_of(R"({"cmd":"snapshot","png":1})"), "snapshot: \"png\" must be a string");
+  EXPECT_EQ(error_of(R"({"cmd":"snapshot","png":"a","pcd":"b"})"), "snapshot: unknown field \"pcd\"");
+}
+
+TEST(ControlProtocol, NeverThrowsOnRandomBytes) {
+  std::mt19937 rng(6);
+  const std::string seeds[] = {R"({"cmd":"set","key":"perception.kshp","value":1.3})",
+                               R"({"cmd":"record","action":"start","dir":"/x"})",
+                               R"({"cmd":"snapshot","png":"a"})"};
+  int accepted = 0;
+  for (int i = 0; i < 20000; ++i) {
+    std::string s = seeds[static_cast<std::size_t>(i) % 3];
+    const int edits = 1 + static_cast<int>(rng() % 4);
+    for (int e = 0; e < edits; ++e) {
+      const std::size_t pos = rng() % s.size();
+      switch (rng() % 3) {
+        case 0:
+          s[pos] = static_cast<char>(rng() % 256);
+          break;
+        case 1:
+          s.erase(pos, 1);
+          break;
+        default:
+          s.insert(pos, 1, static_cast<char>(rng() % 256));
+          break;
+      }
+      if (s.empty()) s = "x";
+    }
+    const auto r = ctl::parse_request(s, 64);
+    EXPECT_NE(r.ok(), !r.error.empty());
+    accepted += r.ok() ? 1 : 0;
+  }
+  EXPECT_LT(accepted, 20000);
+}
+
+TEST(ControlProtocol, ClassifiesChangingCommands) {
+  EXPECT_FALSE(ctl::is_changing(ctl::Command::kStatus));
+  EXPECT_FALSE(ctl::is_changing(ctl::Command::kGet));
+  for (auto c : {ctl::Command::kSet, ctl::Command::kReload, ctl::Command::kHold, ctl::Command::kResume,
+                 ctl::Command::kRecordStart, ctl::Command::kRecordStop, ctl::Command::kSnapshot}) {
+    EXPECT_TRUE(ctl::is_changing(c)) << ctl::command_name(c);
+  }
+}
+
+TEST(ControlProtocol, KeyAliasesAndReplies) {
+  EXPECT_EQ(ctl::canonical_key("kshp"), "perception.kshp");
+  EXPECT_EQ(ctl::canonical_key("sensing_range"), "perception.sensing_range_m");
+  EXPECT_EQ(ctl::canonical_key("controller.attraction_gain"), "controller.attraction_gain");
+  EXPECT_EQ(ctl::to_line(ctl::ok_reply()), "{\"ok\":true}\n");
+  EXPECT_EQ(ctl::to_line(ctl::ok_reply(json{{"value", 1.5}, {"ok", false}})),
+            "{\"ok\":true,\"value\":1.5}\n");
+  EXPECT_EQ(ctl::to_line(ctl::error_reply("no")), "{\"error\":\"no\",\"ok\":false}\n");
+  EXPECT_EQ(ctl::to_line(json("\xff")), "\"\xEF\xBF\xBD\"\n");  // invalid UTF-8 replaced, no throw
+}
+
+namespace {
+
+std::set<std::string> keys(const json& j) {
+  std::set<std::string> out;
+  for (const auto& [k, v] : j.items()) out.insert(k);
+  return out;
+}
+
+ctl::StatusSnapshot sample_status() {
+  ctl::StatusSnapshot s;
+  s.mode = ctl::Mode::kCap;
+  s.uptime_s = 12.5;
+  s.frames = {300, 298, 2};
+  s.deadline = {33.0, 4, 1};
+  s.latency_us = {4100.0, 9000.0, 12000.0, 15000.0};
+  s.sensor = {"replay", true, 29.9};
+  s.link = {true, "127.0.0.1:30330", 3, 1};
+  s.params = {1.3, 0.45};
+  s.obstacle_points = 812;
+  s.min_distance_m = 0.21;
+  s.joints.measured = {0.1, -0.2, 0.3};
+  s.joints.commanded = {0.11, -0.21, 0.31};
+  s.threads = {{"capture", 0, "fifo", 80}, {"control", 1, "fifo", 75}};
+  return s;
+}
+
+}  // namespace
+
+TEST(ControlProtocol, StatusJsonHasExactlyTheContractKeys) {
+  const json j = ctl::to_json(sample_status());
+  using S = std::set<std::string>;
+  EXPECT_EQ(keys(j), (S{"mode", "uptime_s", "frames", "deadline", "latency_us", "sensor", "link", "params",
+                        "obstacle_points", "min_distance_m", "joints", "threads"}));
+  EXPECT_EQ(keys(j["frames"]), (S{"received", "processed", "dropped"}));
+  EXPECT_EQ(keys(j["deadline"]), (S{"budget_ms", "misses", "consecutive_misses"}));
+  EXPECT_EQ(keys(j["latency_us"]), (S{"p50", "p99", "p999", "max"}));
+  EXPECT_EQ(keys(j["sensor"]), (S{"source", "connected", "fps"}));
+  EXPECT_EQ(keys(j["link"]), (S{"connected", "peer", "reconnects", "errors"}));
+  EXPECT_EQ(keys(j["params"]), (S{"kshp", "sensing_range_m"}));
+  EXPECT_EQ(keys(j["joints"]), (S{"measured", "commanded"}));
+  ASSERT_EQ(j["threads"].size(), 2U);
+  EXPECT_EQ(keys(j["threads"][0]), (S{"name", "cpu", "policy", "priority"}));
+  // Exact text of a small, fully-known snapshot (nlohmann sorts keys).
+  ctl::StatusSnapshot s;
+  s.sensor.source = "sim";
+  EXPECT_EQ(ctl::to_json(s).dump(),
+            R"({"deadline":{"budget_ms":0.0,"consecutive_misses":0,"misses":0},)"
+            R"("frames":{"dropped":0,"processed":0,"received":0},"joints":{"commanded":[],"measured":[]},)"
+            R"("latency_us":{"max":0.0,"p50":0.0,"p99":0.0,"p999":0.0},)"
+            R"("link":{"connected":false,"errors":0,"peer":"","reconnects":0},"min_distance_m":null,)"
+            R"("mode":"starting","obstacle_points":0,"params":{"kshp":0.0,"sensing_range_m":0.0},)"
+            R"("sensor":{"connected":false,"fps":0.0,"source":"sim"},"threads":[],"uptime_s":0.0})");
+}
+
+TEST(ControlProtocol, StatusRoundTripsAndReportsMissingKeys) {
+  const auto s = sample_status();
+  const json j = ctl::to_json(s);
+  const auto back = ctl::status_from_json(j);
+  EXPECT_EQ(ctl::to_json(back), j);
+  EXPECT_EQ(back.mode, ctl::Mode::kCap);
+  EXPECT_DOUBLE_EQ(*back.min_distance_m, 0.21);
+  EXPECT_EQ(back.threads[1].name, "control");
+
+  json missing = j;
+  missing["link"].erase("peer");
+  try {
+    (void)ctl::status_from_json(missing);
+    FAIL() << "no throw";
+  } catch (const proxguard::InputError& e) {
+    EXPECT_STREQ(e.what(), "status: missing \"link.peer\"");
+  }
+  json wrong = j;
+  wrong["frames"]["dropped"] = "two";
+  EXPECT_THROW((void)ctl::status_from_json(wrong), proxguard::InputError);
+  json mode = j;
+  mode["mode"] = "sleep";
+  EXPECT_THROW((void)ctl::status_from_json(mode), proxguard::InputError);
+  json none = j;
+  none["min_distance_m"] = nullptr;
+  EXPECT_FALSE(ctl::status_from_json(none).min_distance_m.has_value());
+}

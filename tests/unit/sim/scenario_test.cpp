@@ -1,0 +1,104 @@
+// Scenario loader: the shipped paper demo, hand-checked obstacle motion, and messages that name
+// file, line and key.
+#include "proxguard/sim/scenario.hpp"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "proxguard/core/error.hpp"
+#include "support/test_support.hpp"
+
+namespace proxguard {
+namespace {
+
+std::filesystem::path write(const test::TempDir& dir, const std::string& text) {
+  const auto p = dir.path() / "s.yaml";
+  std::ofstream(p) << text;
+  return p;
+}
+
+std::string error_of(const std::filesystem::path& p) {
+  try {
+    load_scenario(p);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Scenario, PaperDemoLoads) {
+  const auto s = load_scenario(test::source_dir() / "config/scenarios/paper-demo.yaml");
+  EXPECT_EQ(s.robot.filename(), "ss-arm-1.yaml");
+  EXPECT_TRUE(std::filesystem::exists(s.robot));
+  ASSERT_EQ(s.obstacles.size(), 1U);
+  EXPECT_EQ(s.obstacles[0].shape, ObstacleShape::kSphere);
+  EXPECT_EQ(s.initial_joints.size(), 7U);
+  ASSERT_TRUE(s.task_constraint.has_value());
+  EXPECT_TRUE(*s.task_constraint);
+  EXPECT_GT(s.duration_s, 5.0);
+  EXPECT_FALSE(s.overrides.empty());
+}
+
+TEST(Scenario, PiecewiseLinearPath) {
+  ObstacleSpec o;
+  o.path = {{1.0, Vec3(0, 0, 0)}, {3.0, Vec3(2, 0, 0)}, {4.0, Vec3(2, 1, 0)}};
+  EXPECT_EQ(obstacle_position(o, 0.0), Vec3(0, 0, 0));  // before the first waypoint
+  EXPECT_NEAR((obstacle_position(o, 2.0) - Vec3(1, 0, 0)).norm(), 0.0, 1e-15);
+  EXPECT_NEAR((obstacle_position(o, 3.5) - Vec3(2, 0.5, 0)).norm(), 0.0, 1e-15);
+  EXPECT_EQ(obstacle_position(o, 9.0), Vec3(2, 1, 0));  // after the last
+}
+
+TEST(Scenario, SceneAndClearance) {
+  Scenario s;
+  ObstacleSpec ball;
+  ball.shape = ObstacleShape::kSphere;
+  ball.radius_m = 0.1;
+  ball.path = {{0.0, Vec3(1, 0, 0)}};
+  ObstacleSpec stick;
+  stick.shape = ObstacleShape::kCapsule;
+  stick.radius_m = 0.05;
+  stick.axis_m = Vec3(0, 0, 0.4);
+  stick.path = {{0.0, Vec3(0, 2, 0)}};
+  ObstacleSpec box;
+  box.shape = ObstacleShape::kBox;
+  box.half_extents_m = Vec3(0.1, 0.1, 0.1);
+  box.path = {{0.0, Vec3(0, -3, 0)}};
+  s.obstacles = {ball, stick, box};
+  Scene scene;
+  ASSERT_TRUE(add_obstacles(s, 0.0, scene));
+  EXPECT_EQ(scene.num_spheres, 1);
+  EXPECT_EQ(scene.num_capsules, 1);
+  EXPECT_EQ(scene.num_boxes, 1);
+  EXPECT_NEAR((scene.capsules[0].a - Vec3(0, 2, -0.2)).norm(), 0.0, 1e-15);
+  // A robot with one capsule from (0,0,0) to (0,0,1), radius 0.05: the ball is 1 - 0.1 - 0.05 away.
+  RobotModel m;
+  m.num_joints = 1;
+  m.num_capsules = 1;
+  m.capsules[0] = CapsuleSpec{0, Vec3::Zero(), Vec3(0, 0, 1), 0.05};
+  LinkFrames f;
+  f.num_joints = 1;
+  EXPECT_NEAR(obstacle_clearance(s, 0.0, m, f), 0.85, 1e-9);
+}
+
+TEST(Scenario, ErrorsNameFileLineAndKey) {
+  test::TempDir dir;
+  auto e = error_of(write(
+      dir,
+      "duration_s: 5\nobstacles:\n  - shape: cone\n    radius_m: 0.1\n    path: [{t: 0, xyz: [0, 0, 0]}]\n"));
+  EXPECT_NE(e.find("s.yaml:3"), std::string::npos) << e;
+  EXPECT_NE(e.find("obstacles[0].shape"), std::string::npos) << e;
+  e = error_of(write(dir,
+                     "duration_s: 5\nobstacles:\n  - shape: sphere\n    radius_m: 0.1\n    path:\n      - "
+                     "{t: 1, xyz: [0, 0, 0]}\n      - {t: 1, xyz: [1, 0, 0]}\n"));
+  EXPECT_NE(e.find("times must increase"), std::string::npos) << e;
+  e = error_of(write(dir, "duration_s: -1\nobstacles: []\n"));
+  EXPECT_NE(e.find("duration_s"), std::string::npos) << e;
+  e = error_of(write(dir, "duration_s: 5\nobstacles: []\nspeed: 3\n"));
+  EXPECT_NE(e.find("unknown key"), std::string::npos) << e;
+  e = error_of(write(dir, "duration_s: 5\nobstacles:\n  - shape: box\n    path: [{t: 0, xyz: [0, 0, 0]}]\n"));
+  EXPECT_NE(e.find("half_extents_m"), std::string::npos) << e;
+}
+
+}  // namespace
+}  // namespace proxguard

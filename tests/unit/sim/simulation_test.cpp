@@ -1,0 +1,73 @@
+// Closed loop on the paper demo (Section 4.2): with avoidance no collision, the glass stays
+// upright (<= 1 deg) and the arm returns (<= 1 deg); without avoidance the obstacle hits the arm;
+// the preparatory term aligns V_soft with the obstacle better than the repulsive term alone.
+#include "proxguard/sim/simulation.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "proxguard/core/error.hpp"
+#include "support/test_support.hpp"
+
+namespace proxguard {
+namespace {
+
+SimulationResult run(Baseline b) {
+  return simulate_files(test::source_dir() / "config/proxguard.yaml",
+                        test::source_dir() / "config/scenarios/paper-demo.yaml", b, 1, {}, nullptr, true);
+}
+
+TEST(Simulation, PaperDemoFullAvoidsKeepsTheGlassUprightAndReturns) {
+  std::vector<SimulationFrame> trace;
+  const auto r = simulate_files(test::source_dir() / "config/proxguard.yaml",
+                                test::source_dir() / "config/scenarios/paper-demo.yaml", Baseline::kFull, 1,
+                                {}, &trace, true);
+  EXPECT_EQ(r.collisions, 0);
+  EXPECT_GT(r.min_clearance_m, 0.05);
+  EXPECT_LE(r.max_tilt_deg, 1.0);
+  EXPECT_LE(r.return_error_deg, 1.0);
+  EXPECT_GT(r.cap_frames, 30);
+  EXPECT_EQ(r.frames, 300);
+  ASSERT_EQ(trace.size(), 300U);
+  // It did enter cap mode while the ball approached and left it at the end.
+  EXPECT_EQ(trace.back().mode, ControllerMode::kNormal);
+  // first_cap_s is the time of the first cap frame of the trace; no collision: +infinity.
+  double first_cap = -1.0;
+  for (const auto& fr : trace) {
+    if (fr.mode == ControllerMode::kCap) {
+      first_cap = fr.t_s;
+      break;
+    }
+  }
+  EXPECT_EQ(r.first_cap_s, first_cap);
+  EXPECT_TRUE(std::isinf(r.first_collision_s));
+}
+
+TEST(Simulation, PaperDemoWithoutAvoidanceCollides) {
+  const auto r = run(Baseline::kNone);
+  EXPECT_GT(r.collisions, 10);
+  EXPECT_LT(r.min_clearance_m, 0.0);
+  // The ball is seen (cap mode, gains 0) before it reaches the still arm.
+  EXPECT_LT(r.first_cap_s, r.first_collision_s);
+  EXPECT_TRUE(std::isfinite(r.first_collision_s));
+}
+
+TEST(Simulation, PreparatoryTermAlignsBetterThanRepulsionAlone) {
+  const auto full = run(Baseline::kFull);
+  const auto repulsive = run(Baseline::kRepulsive);
+  EXPECT_EQ(repulsive.collisions, 0);
+  EXPECT_LT(full.vsj_alignment_deg_p50, 0.5 * repulsive.vsj_alignment_deg_p50)
+      << "full " << full.vsj_alignment_deg_p50 << " repulsive " << repulsive.vsj_alignment_deg_p50;
+}
+
+TEST(Simulation, InitialJointsMustMatchTheRobot) {
+  const Config c = load_config(test::source_dir() / "config/proxguard.yaml");
+  const RobotModel m = load_robot(c);
+  Scenario s = load_scenario(test::source_dir() / "config/scenarios/paper-demo.yaml");
+  s.initial_joints = {0.0, 0.1};
+  EXPECT_THROW(Simulation(c, m, s, Baseline::kFull, 1), ConfigError);
+}
+
+}  // namespace
+}  // namespace proxguard
