@@ -16,6 +16,7 @@ option(PROXGUARD_BUILD_TESTS "Build the tests" ${PROJECT_IS_TOP_LEVEL})
 option(PROXGUARD_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 
 include(cmake/ProxguardWarnings.cmake)
+include(cmake/ProxguardLayers.cmake)
 include(GNUInstallDirs)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

@@ -1,25 +1,55 @@
-# proxguard::runtime: the daemon's threads-and-sockets layer (PXI link, ...), everything in
-# daemon/ except main.cpp, so the daemon executable and the integration tests share it.
-file(GLOB_RECURSE PROXGUARD_RUNTIME_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-list(FILTER PROXGUARD_RUNTIME_SOURCES EXCLUDE REGEX "/app/main\\.cpp$")
-add_library(proxguard_runtime STATIC ${PROXGUARD_RUNTIME_SOURCES})
+# The daemon's threads-and-sockets runtime, in folders (lowest first):
+#   link      the PXI TCP link, real-time thread set-up helpers
+#   sources   frame sources: libfreenect, recording replay, simulation
+#   ops       operator path: control socket, metrics endpoint, sd_notify, logging, recorder
+#   pipeline  the pinned capture / classify / control threads and their rings
+#   app       the daemon's start-up, reload and shutdown; main()
+# Each folder is an OBJECT library proxguard_daemon_<folder> compiled against a staged include
+# folder that holds only its own and its lower folders' headers (cmake/ProxguardLayers.cmake), so
+# an include against that order does not compile. proxguard::runtime is the static library of
+# every folder but app/main.cpp: the daemon executable, fake_control_server and the integration
+# tests link it.
+set(PROXGUARD_DAEMON_LAYERS link sources ops pipeline app)
+set(PROXGUARD_DAEMON_DEPS_link)
+set(PROXGUARD_DAEMON_DEPS_sources link)
+set(PROXGUARD_DAEMON_DEPS_ops)
+set(PROXGUARD_DAEMON_DEPS_pipeline link sources ops)
+set(PROXGUARD_DAEMON_DEPS_app link sources ops pipeline)
+
+add_library(proxguard_runtime STATIC)
 add_library(proxguard::runtime ALIAS proxguard_runtime)
+foreach(layer ${PROXGUARD_DAEMON_LAYERS})
+  set(stage ${PROJECT_BINARY_DIR}/daemon/layers/${layer})
+  proxguard_stage_layer(${stage} ${CMAKE_CURRENT_SOURCE_DIR} ${layer} ${PROXGUARD_DAEMON_DEPS_${layer}})
+  file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/*.cpp)
+  list(FILTER srcs EXCLUDE REGEX "/app/main\\.cpp$")
+  add_library(proxguard_daemon_${layer} OBJECT ${srcs})
+  target_include_directories(proxguard_daemon_${layer} PRIVATE ${stage})
+  target_link_libraries(proxguard_daemon_${layer} PRIVATE proxguard::core Boost::headers Threads::Threads
+                        spdlog::spdlog PkgConfig::LIBFREENECT PkgConfig::LIBSYSTEMD)
+  proxguard_setup_target(proxguard_daemon_${layer})
+  # Boost.Asio 1.74's scheduler trips GCC 12's -Wnull-dereference after inlining (a false
+  # positive inside the library, not in our code).
+  target_compile_options(proxguard_daemon_${layer} PRIVATE -Wno-null-dereference)
+  if(PROXGUARD_SANITIZE STREQUAL "thread" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # Asio's handler recycling uses std::atomic_thread_fence, which GCC's -Wtsan reports as
+    # unsupported; the warning is about Asio internals (our own code uses no standalone fence).
+    target_compile_options(proxguard_daemon_${layer} PRIVATE -Wno-tsan)
+  endif()
+  target_sources(proxguard_runtime PRIVATE $<TARGET_OBJECTS:proxguard_daemon_${layer}>)
+endforeach()
+set_target_properties(proxguard_runtime PROPERTIES LINKER_LANGUAGE CXX)
 target_include_directories(proxguard_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(proxguard_runtime PUBLIC proxguard::core Boost::headers Threads::Threads spdlog::spdlog
                       PkgConfig::LIBFREENECT PkgConfig::LIBSYSTEMD)
 proxguard_setup_target(proxguard_runtime)
-# Boost.Asio 1.74's scheduler trips GCC 12's -Wnull-dereference after inlining (a false positive
-# inside the library, not in our code).
-target_compile_options(proxguard_runtime PRIVATE -Wno-null-dereference)
 
 # proxguardd: the daemon executable.
 add_executable(proxguardd ${CMAKE_CURRENT_SOURCE_DIR}/app/main.cpp)
 target_link_libraries(proxguardd PRIVATE proxguard::runtime)
 proxguard_setup_target(proxguardd)
 target_compile_options(proxguardd PRIVATE -Wno-null-dereference)
-install(TARGETS proxguardd RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 if(PROXGUARD_SANITIZE STREQUAL "thread" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-  # Asio's handler recycling uses std::atomic_thread_fence, which GCC's -Wtsan reports as
-  # unsupported; the warning is about Asio internals (our own code uses no standalone fence).
-  target_compile_options(proxguard_runtime PRIVATE -Wno-tsan)
+  target_compile_options(proxguardd PRIVATE -Wno-tsan)
 endif()
+install(TARGETS proxguardd RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -15,7 +15,7 @@
 
 #include "ops/recorder.hpp"
 #include "pipeline/doorbell.hpp"
-#include "pipeline/pxi_link.hpp"
+#include "link/pxi_link.hpp"
 #include "pipeline/realtime.hpp"
 #include "proxguard/config/config.hpp"
 #include "proxguard/control/controller.hpp"

@@ -9,7 +9,7 @@
 #include <cstdint>
 #include <memory>
 
-#include "pipeline/pxi_link.hpp"
+#include "link/pxi_link.hpp"
 #include "proxguard/model/robot.hpp"
 #include "proxguard/sim/render.hpp"
 #include "proxguard/sim/scenario.hpp"

@@ -14,7 +14,7 @@ dpkg -c "$deb" | awk '{print $6}' > "$tmp/files"
 
 want="./lib/systemd/system/proxguardd.service ./etc/proxguard/proxguard.yaml
 ./usr/lib/sysusers.d/proxguard.conf ./usr/lib/tmpfiles.d/proxguard.conf
-./usr/bin/proxguard ./usr/bin/proxguardctl ./usr/include/proxguard/control_protocol.hpp
+./usr/bin/proxguard ./usr/bin/proxguardctl ./usr/include/proxguard/protocol/control_protocol.hpp
 ./usr/lib/libproxguard.a ./usr/lib/cmake/proxguard/proxguardConfig.cmake
 ./usr/lib/cmake/proxguard/proxguardConfigVersion.cmake ./usr/lib/cmake/proxguard/proxguardTargets.cmake
 ./usr/share/doc/proxguard/control-protocol.md"
@@ -60,7 +60,7 @@ target_link_libraries(consumer PRIVATE proxguard::core)
 CMAKE
 cat > "$tmp/consumer/main.cpp" <<'CPP'
 #include <cstdio>
-#include "proxguard/recording.hpp"
+#include "proxguard/perception/recording.hpp"
 int main() { std::puts(proxguard::recording::depth_file_name(1.5, 2).c_str()); }
 CPP
 cmake -S "$tmp/consumer" -B "$tmp/consumer/build" -G Ninja -DCMAKE_PREFIX_PATH="$tmp/root/usr" > "$tmp/consumer.log" 2>&1 \

@@ -28,14 +28,15 @@ set(PROXGUARD_FUZZ_FLAGS -fsanitize=fuzzer,${PROXGUARD_FUZZ_SANITIZE} -fno-sanit
 
 # The loaders' sources once more, with coverage instrumentation (fuzzer-no-link), for the
 # fuzzers that exercise loaders spread over several files (config + robot + scenario + depth I/O).
-set(PROXGUARD_FUZZ_CORE_SOURCES)
-foreach(src config/config model/robot sim/scenario config/yaml_file sim/render perception/camera perception/depth
-            perception/depth_io)
+# Whole layers by glob (a new file there is picked up), plus the loaders of the upper layers.
+file(GLOB_RECURSE PROXGUARD_FUZZ_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/lib/src/core/*.cpp
+     ${PROJECT_SOURCE_DIR}/lib/src/config/*.cpp ${PROJECT_SOURCE_DIR}/lib/src/model/*.cpp)
+foreach(src sim/scenario sim/render perception/camera perception/depth perception/depth_io)
   list(APPEND PROXGUARD_FUZZ_CORE_SOURCES ${PROJECT_SOURCE_DIR}/lib/src/${src}.cpp)
 endforeach()
 add_library(proxguard_fuzz_core STATIC ${PROXGUARD_FUZZ_CORE_SOURCES})
 target_include_directories(proxguard_fuzz_core PUBLIC ${PROJECT_SOURCE_DIR}/lib/include)
-target_link_libraries(proxguard_fuzz_core PUBLIC Eigen3::Eigen yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json
+target_link_libraries(proxguard_fuzz_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json
                       PkgConfig::LIBPNG PkgConfig::LIBHWY)
 target_compile_features(proxguard_fuzz_core PUBLIC cxx_std_20)
 target_compile_options(proxguard_fuzz_core PRIVATE -ffp-contract=off -fsanitize=fuzzer-no-link,${PROXGUARD_FUZZ_SANITIZE}
@@ -68,9 +69,10 @@ function(proxguard_fuzzer name smoke_runs)
 endfunction()
 
 proxguard_fuzzer(pxi_decoder_fuzz 50000 pxi_decoder_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/protocol/pxi_protocol.cpp)
-proxguard_fuzzer(control_request_fuzz 50000 control_request_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/protocol/control_protocol.cpp)
+proxguard_fuzzer(control_request_fuzz 50000 control_request_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/protocol/control_protocol.cpp
+                 ${PROJECT_SOURCE_DIR}/lib/src/core/mode.cpp)
 proxguard_fuzzer(fakenect_index_fuzz 50000 fakenect_index_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/perception/recording.cpp
-                 ${PROJECT_SOURCE_DIR}/lib/src/protocol/control_protocol.cpp)
+                 ${PROJECT_SOURCE_DIR}/lib/src/core/mode.cpp)
 foreach(name config_load_fuzz robot_load_fuzz scenario_load_fuzz depth_file_fuzz)
   proxguard_fuzzer(${name} 20000 ${name}.cpp)
   target_link_libraries(${name} PRIVATE proxguard_fuzz_core)

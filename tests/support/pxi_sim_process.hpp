@@ -16,7 +16,7 @@
 #include <thread>
 #include <vector>
 
-#include "pipeline/pxi_link.hpp"
+#include "link/pxi_link.hpp"
 #include "proxguard/config/config.hpp"
 #include "test_support.hpp"
 

@@ -15,7 +15,7 @@
 #include <system_error>
 
 #include "proxguard/core/error.hpp"
-#include "yaml_file.hpp"
+#include "proxguard/config/yaml_file.hpp"
 
 namespace proxguard {
 

@@ -1,5 +1,5 @@
 // The guarded YAML file read of the loaders (yaml_file.hpp).
-#include "yaml_file.hpp"
+#include "proxguard/config/yaml_file.hpp"
 
 #include <ios>
 #include <system_error>

@@ -17,7 +17,7 @@
 #include <string_view>
 #include <system_error>
 
-#include "config/yaml_file.hpp"
+#include "proxguard/config/yaml_file.hpp"
 #include "proxguard/config/config.hpp"
 #include "proxguard/core/error.hpp"
 

@@ -12,7 +12,7 @@
 #include <sstream>
 #include <system_error>
 
-#include "config/yaml_file.hpp"
+#include "proxguard/config/yaml_file.hpp"
 #include "proxguard/core/error.hpp"
 #include "proxguard/model/robot.hpp"
 

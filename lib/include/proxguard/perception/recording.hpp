@@ -23,7 +23,7 @@
 #include <string>
 #include <vector>
 
-#include "proxguard/protocol/control_protocol.hpp"
+#include "proxguard/core/mode.hpp"
 
 namespace proxguard::recording {
 

@@ -16,6 +16,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "proxguard/core/mode.hpp"
+
 namespace proxguard::ctl {
 
 /// The request verbs. kRecordStart / kRecordStop are `{"cmd":"record","action":...}`.
@@ -66,13 +68,6 @@ nlohmann::json error_reply(std::string_view message);
 std::string to_line(const nlohmann::json& message);
 
 // ---- status -------------------------------------------------------------------------------
-
-/// Daemon mode as reported by status: starting (before the first frame), normal, cap
-/// (collision avoidance and preparation), hold (stopped by the monitor or `hold`).
-enum class Mode { kStarting, kNormal, kCap, kHold };
-std::string_view mode_name(Mode mode) noexcept;
-/// Inverse of mode_name; nullopt for an unknown name.
-std::optional<Mode> parse_mode(std::string_view name) noexcept;
 
 struct ThreadStatus {
   std::string name;

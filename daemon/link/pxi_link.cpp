@@ -1,5 +1,5 @@
 // PxiLink implementation: one Boost.Asio io_context driven by the link thread. See pxi_link.hpp.
-#include "pipeline/pxi_link.hpp"
+#include "link/pxi_link.hpp"
 
 #include <sys/eventfd.h>
 #include <unistd.h>
