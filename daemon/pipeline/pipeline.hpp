@@ -13,9 +13,9 @@
 #include <thread>
 #include <vector>
 
+#include "link/pxi_link.hpp"
 #include "ops/recorder.hpp"
 #include "pipeline/doorbell.hpp"
-#include "link/pxi_link.hpp"
 #include "pipeline/realtime.hpp"
 #include "proxguard/config/config.hpp"
 #include "proxguard/control/controller.hpp"

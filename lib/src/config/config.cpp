@@ -14,8 +14,8 @@
 #include <sstream>
 #include <system_error>
 
-#include "proxguard/core/error.hpp"
 #include "proxguard/config/yaml_file.hpp"
+#include "proxguard/core/error.hpp"
 
 namespace proxguard {
 

@@ -17,8 +17,8 @@
 #include <string_view>
 #include <system_error>
 
-#include "proxguard/config/yaml_file.hpp"
 #include "proxguard/config/config.hpp"
+#include "proxguard/config/yaml_file.hpp"
 #include "proxguard/core/error.hpp"
 
 namespace proxguard {
