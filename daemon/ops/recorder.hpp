@@ -18,9 +18,9 @@
 
 #include <boost/lockfree/spsc_queue.hpp>
 
+#include "proxguard/core/mode.hpp"
 #include "proxguard/core/types.hpp"
 #include "proxguard/perception/recording.hpp"
-#include "proxguard/protocol/control_protocol.hpp"
 
 namespace proxguard::daemon {
 

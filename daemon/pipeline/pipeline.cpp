@@ -8,7 +8,7 @@
 #include <cstring>
 
 #include "proxguard/core/error.hpp"
-#include "proxguard/protocol/control_protocol.hpp"
+#include "proxguard/core/mode.hpp"
 
 namespace proxguard::daemon {
 

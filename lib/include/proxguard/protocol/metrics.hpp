@@ -15,7 +15,7 @@
 #include <string_view>
 #include <vector>
 
-#include "proxguard/protocol/control_protocol.hpp"
+#include "proxguard/core/mode.hpp"
 
 namespace proxguard::metrics {
 
