@@ -21,7 +21,7 @@ TEST(PxiLinkAllocation, SteadyStateLinkThreadDoesNotAllocate) {
   test::LinkThread lt(test::link_config(sim.port()));
   PxiLink& link = lt.link();
   MeasuredJointState s0;
-  ASSERT_TRUE(test::wait_until([&] { return test::fresh_state(link, s0); }));
+  ASSERT_TRUE(test::wait_for([&] { return test::fresh_state(link, s0); }));
   std::array<double, kMaxJoints> target = s0.position_rad;
   target[0] += 0.3;
   test::drive(link, target, 600ms);  // warm-up: every handler type has run at least once

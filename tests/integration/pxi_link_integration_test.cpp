@@ -22,7 +22,7 @@ using test::latest;
 using test::link_config;
 using test::LinkThread;
 using test::SimProcess;
-using test::wait_until;
+using test::wait_for;
 
 TEST(PxiLinkIntegration, CommandsFlowAndTheArmMovesTowardsTheTarget) {
   test::TempDir dir;
@@ -31,7 +31,7 @@ TEST(PxiLinkIntegration, CommandsFlowAndTheArmMovesTowardsTheTarget) {
   LinkThread lt(link_config(sim.port()));
   PxiLink& link = lt.link();
   MeasuredJointState s0;
-  ASSERT_TRUE(wait_until([&] { return fresh_state(link, s0); })) << "no joint state from the simulator";
+  ASSERT_TRUE(wait_for([&] { return fresh_state(link, s0); })) << "no joint state from the simulator";
   EXPECT_EQ(s0.joint_count, kJoints);
   EXPECT_NE(s0.status & pxi_status::kHolding, 0) << "the simulator starts holding at home";
 
@@ -52,7 +52,7 @@ TEST(PxiLinkIntegration, CommandsFlowAndTheArmMovesTowardsTheTarget) {
   PxiLinkCommand old = command_from(s1, target);
   old.created_ns -= 1'000'000'000ULL;
   ASSERT_TRUE(link.submit(old));
-  ASSERT_TRUE(wait_until(
+  ASSERT_TRUE(wait_for(
       [&] { return link.counters().commands_dropped_too_old == before.commands_dropped_too_old + 1; }));
   EXPECT_EQ(link.counters().commands_sent, before.commands_sent);
 
@@ -95,7 +95,7 @@ TEST(PxiLinkIntegration, KillAndRestartReconnectsWithoutReplayingStaleCommands) 
   LinkThread lt(link_config(port));
   PxiLink& link = lt.link();
   MeasuredJointState s_old;
-  ASSERT_TRUE(wait_until([&] { return fresh_state(link, s_old); }));
+  ASSERT_TRUE(wait_for([&] { return fresh_state(link, s_old); }));
   std::array<double, kMaxJoints> target = s_old.position_rad;
   target[0] += 0.15;
   drive(link, target, 300ms);
@@ -103,20 +103,20 @@ TEST(PxiLinkIntegration, KillAndRestartReconnectsWithoutReplayingStaleCommands) 
   const std::uint32_t old_session = s_old.session_id;
 
   sim->kill_hard();
-  ASSERT_TRUE(wait_until([&] { return !link.connected(); })) << "the link must notice the dead simulator";
+  ASSERT_TRUE(wait_for([&] { return !link.connected(); })) << "the link must notice the dead simulator";
   EXPECT_GE(link.counters().disconnects, 1U);
   EXPECT_EQ(link.session_id(), 0U);
 
   // A command computed before the crash, submitted while down: dropped.
   const auto down = link.counters();
   ASSERT_TRUE(link.submit(command_from(s_old, target)));
-  ASSERT_TRUE(wait_until(
+  ASSERT_TRUE(wait_for(
       [&] { return link.counters().commands_dropped_disconnected > down.commands_dropped_disconnected; }));
 
   sim = std::make_unique<SimProcess>(dir, port);
   ASSERT_TRUE(sim->started());
   MeasuredJointState s_new;
-  ASSERT_TRUE(wait_until([&] { return fresh_state(link, s_new); })) << "no reconnection";
+  ASSERT_TRUE(wait_for([&] { return fresh_state(link, s_new); })) << "no reconnection";
   EXPECT_NE(s_new.session_id, old_session);
   EXPECT_GE(link.counters().reconnects, 1U);
   EXPECT_EQ(s_new.last_command_sequence, 0U) << "the new PXI session has applied nothing yet";
@@ -125,17 +125,17 @@ TEST(PxiLinkIntegration, KillAndRestartReconnectsWithoutReplayingStaleCommands) 
   const auto up = link.counters();
   PxiLinkCommand stale = command_from(s_old, target);
   ASSERT_TRUE(link.submit(stale));
-  ASSERT_TRUE(wait_until([&] {
+  ASSERT_TRUE(wait_for([&] {
     return link.counters().commands_dropped_stale_session == up.commands_dropped_stale_session + 1;
   }));
   EXPECT_EQ(link.counters().commands_sent, up.commands_sent);
 
   // The first command after the reconnect, built on a fresh state, is sent and accepted.
   ASSERT_TRUE(link.submit(command_from(s_new, target)));
-  ASSERT_TRUE(wait_until([&] { return link.counters().commands_sent == up.commands_sent + 1; }));
+  ASSERT_TRUE(wait_for([&] { return link.counters().commands_sent == up.commands_sent + 1; }));
   const std::uint32_t sent_seq = link.counters().last_command_sequence;
   MeasuredJointState s_after;
-  ASSERT_TRUE(wait_until([&] {
+  ASSERT_TRUE(wait_for([&] {
     return link.joint_state().read(s_after) && s_after.last_command_sequence == sent_seq;
   })) << "the simulator did not apply the first command of the new session";
   EXPECT_EQ(s_after.status & pxi_status::kCommandRejected, 0) << "the simulator saw a stale command";
@@ -149,7 +149,7 @@ TEST(PxiLinkIntegration, CorruptFramesAreCountedAndTheStreamResynchronises) {
   ASSERT_TRUE(sim.started());
   LinkThread lt(link_config(sim.port()));
   PxiLink& link = lt.link();
-  ASSERT_TRUE(wait_until([&] {
+  ASSERT_TRUE(wait_for([&] {
     MeasuredJointState s;
     return fresh_state(link, s) && link.counters().states_rx > 60;
   }));
@@ -165,7 +165,7 @@ TEST(PxiLinkIntegration, DroppedConnectionsAreReconnectedWithBackoff) {
   ASSERT_TRUE(sim.started());
   LinkThread lt(link_config(sim.port()));
   PxiLink& link = lt.link();
-  ASSERT_TRUE(wait_until([&] { return link.counters().reconnects >= 3; }, 10000ms));
+  ASSERT_TRUE(wait_for([&] { return link.counters().reconnects >= 3; }, 10000ms));
   const auto c = link.counters();
   EXPECT_GE(c.disconnects, 3U);
   EXPECT_GE(c.io_errors, 3U);
@@ -179,7 +179,7 @@ TEST(PxiLinkIntegration, WrongProtocolVersionNeverConnects) {
   ASSERT_TRUE(sim.started());
   LinkThread lt(link_config(sim.port()));
   PxiLink& link = lt.link();
-  ASSERT_TRUE(wait_until([&] {
+  ASSERT_TRUE(wait_for([&] {
     return link.counters().decode_errors[static_cast<std::size_t>(PxiDecodeStatus::kBadVersion)] >= 2;
   }));
   const auto c = link.counters();
@@ -196,7 +196,7 @@ TEST(PxiLinkIntegration, DelayedRepliesTakeTheLinkDown) {
   ASSERT_TRUE(sim.started());
   LinkThread lt(link_config(sim.port()));
   PxiLink& link = lt.link();
-  ASSERT_TRUE(wait_until([&] { return link.counters().rtt_timeouts >= 1; }));
+  ASSERT_TRUE(wait_for([&] { return link.counters().rtt_timeouts >= 1; }));
   const auto c = link.counters();
   EXPECT_GE(c.connects, 1U);
   EXPECT_GE(c.disconnects, 1U);
@@ -209,7 +209,7 @@ TEST(PxiLinkIntegration, SilentPeerTimesOutAndNanStatesAreRejected) {
   ASSERT_TRUE(sim.started());
   LinkThread lt(link_config(sim.port()));
   PxiLink& link = lt.link();
-  ASSERT_TRUE(wait_until([&] { return link.counters().heartbeat_timeouts >= 1; }));
+  ASSERT_TRUE(wait_for([&] { return link.counters().heartbeat_timeouts >= 1; }));
   const auto c = link.counters();
   EXPECT_GE(c.connects, 1U);
   EXPECT_GE(c.disconnects, 1U);

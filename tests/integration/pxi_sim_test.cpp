@@ -217,23 +217,13 @@ TEST(PxiSim, RejectsCommandsOfAnotherSessionOrAnUnsentState) {
   EXPECT_EQ(s->joint_state.status & pxi_status::kCommandRejected, 0);
 }
 
+// Runs proxguard-pxi-sim with `extra` to its exit; its exit code (-1 when it did not exit).
 int run_sim(const std::vector<std::string>& extra) {
   std::vector<std::string> args = {PROXGUARD_PXI_SIM_PATH};
   args.insert(args.end(), extra.begin(), extra.end());
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
-  posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
-  pid_t pid = -1;
-  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  if (rc != 0) return -1;
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  const test::TempDir dir;
+  test::Process sim(args, dir.path() / "pxi-sim.log");
+  return sim.wait(60000ms);
 }
 
 TEST(PxiSim, CommandLine) {

@@ -236,6 +236,7 @@ void operator delete[](void* p, std::align_val_t, const std::nothrow_t&) noexcep
 #include "proxguard/model/robot.hpp"
 #include "proxguard/sim/effective_config.hpp"
 #include "sources/sources.hpp"
+#include "support/pxi_sim_process.hpp"
 #include "support/test_support.hpp"
 
 extern char** environ;
@@ -244,53 +245,6 @@ namespace proxguard {
 namespace {
 
 using namespace std::chrono_literals;
-
-bool wait_until(const std::function<bool()>& pred, std::chrono::milliseconds timeout) {
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
-  while (std::chrono::steady_clock::now() < deadline) {
-    if (pred()) return true;
-    std::this_thread::sleep_for(5ms);
-  }
-  return pred();
-}
-
-// One proxguard-pxi-sim child process on an ephemeral port.
-class PxiSim {
- public:
-  explicit PxiSim(const test::TempDir& dir) {
-    const std::string port_file = (dir.path() / "pxi-port").string();
-    std::vector<std::string> args = {PROXGUARD_PXI_SIM_PATH,
-                                     "--config",
-                                     (test::source_dir() / "config/proxguard.yaml").string(),
-                                     "--listen-port",
-                                     "0",
-                                     "--port-file",
-                                     port_file};
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    if (posix_spawn(&pid_, argv[0], nullptr, nullptr, argv.data(), environ) != 0) pid_ = -1;
-    (void)wait_until(
-        [&] {
-          std::ifstream in(port_file);
-          return static_cast<bool>(in >> port_);
-        },
-        10s);
-  }
-  ~PxiSim() {
-    if (pid_ > 0) {
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, nullptr, 0);
-    }
-  }
-  PxiSim(const PxiSim&) = delete;
-  PxiSim& operator=(const PxiSim&) = delete;
-  [[nodiscard]] int port() const { return port_; }
-
- private:
-  pid_t pid_ = -1;
-  int port_ = 0;
-};
 
 std::string thread_name(int tid) {
   std::ifstream in("/proc/self/task/" + std::to_string(tid) + "/comm");
@@ -301,7 +255,7 @@ std::string thread_name(int tid) {
 
 TEST(RtAlloc, CaptureClassifyControlLinkAllocateNothingAfterWarmUp) {
   test::TempDir dir;
-  PxiSim pxi(dir);
+  test::SimProcess pxi(dir, 0);
   ASSERT_GT(pxi.port(), 0) << "proxguard-pxi-sim did not report its port";
   const Config cfg = load_effective_config(test::source_dir() / "config/proxguard.yaml",
                                            {{"realtime.policy", "warn"},
@@ -317,7 +271,8 @@ TEST(RtAlloc, CaptureClassifyControlLinkAllocateNothingAfterWarmUp) {
 
   // Warm-up: the link connected and 100 frames through to the controller.
   const auto& stats = pipeline.stats();
-  ASSERT_TRUE(wait_until([&] { return pipeline.link_connected() && stats.processed.load() >= 100; }, 120s))
+  ASSERT_TRUE(
+      test::wait_for([&] { return pipeline.link_connected() && stats.processed.load() >= 100; }, 120s))
       << "no warm-up: processed " << stats.processed.load() << ", link connected "
       << pipeline.link_connected();
   void* probe[4];
@@ -329,7 +284,7 @@ TEST(RtAlloc, CaptureClassifyControlLinkAllocateNothingAfterWarmUp) {
   void* (*volatile checked_malloc)(std::size_t) = std::malloc;
   std::free(checked_malloc(16));
   const int main_tid = static_cast<int>(syscall(SYS_gettid));
-  const bool enough = wait_until([&] { return stats.processed.load() >= armed_at + 1000; }, 600s);
+  const bool enough = test::wait_for([&] { return stats.processed.load() >= armed_at + 1000; }, 600s);
   alloc_hooks::g_armed.store(false);
   const std::uint64_t frames = stats.processed.load() - armed_at;
 

@@ -38,10 +38,9 @@
 #include <nlohmann/json.hpp>
 
 #include "support/ctl_client.hpp"
+#include "support/process.hpp"
 #include "support/sanitizer_detect.hpp"
 #include "support/test_support.hpp"
-
-extern char** environ;
 
 namespace proxguard {
 namespace {
@@ -50,58 +49,6 @@ using namespace std::chrono_literals;
 
 constexpr std::uint64_t kWarmupFrames = 3000;
 constexpr std::uint64_t kPoolBound = 64;  // frames that can be in flight (pool + rings), generous
-
-bool wait_until(const std::function<bool()>& pred, std::chrono::milliseconds timeout,
-                std::chrono::milliseconds poll = 20ms) {
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
-  while (std::chrono::steady_clock::now() < deadline) {
-    if (pred()) return true;
-    std::this_thread::sleep_for(poll);
-  }
-  return pred();
-}
-
-// A child process; stdout+stderr go to `log`.
-class Child {
- public:
-  Child(std::vector<std::string> args, const std::filesystem::path& log) {
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_adddup2(&fa, 1, 2);
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    if (posix_spawn(&pid_, argv[0], &fa, nullptr, argv.data(), environ) != 0) pid_ = -1;
-    posix_spawn_file_actions_destroy(&fa);
-  }
-  ~Child() {
-    if (pid_ > 0) {
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, nullptr, 0);
-    }
-  }
-  Child(const Child&) = delete;
-  Child& operator=(const Child&) = delete;
-  [[nodiscard]] pid_t pid() const { return pid_; }
-  /// SIGTERM, wait up to `timeout`; the exit status, or -1 (signalled / SIGKILLed after timeout).
-  int terminate(std::chrono::seconds timeout) {
-    ::kill(pid_, SIGTERM);
-    int status = 0;
-    const bool exited = wait_until([&] { return ::waitpid(pid_, &status, WNOHANG) == pid_; }, timeout);
-    if (!exited) {
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, &status, 0);
-      pid_ = -1;
-      return -1;
-    }
-    pid_ = -1;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  }
-
- private:
-  pid_t pid_ = -1;
-};
 
 long vm_rss_kb(pid_t pid) {
   std::ifstream in("/proc/" + std::to_string(pid) + "/status");
@@ -136,11 +83,11 @@ TEST(Soak, FramesThroughSimAndPxiSimMemoryStableCountersConsistent) {
   test::TempDir dir;
   const std::string config = (test::source_dir() / "config/proxguard.yaml").string();
   const auto port_file = dir.path() / "pxi-port";
-  Child pxi(
+  test::Process pxi(
       {PROXGUARD_PXI_SIM_PATH, "--config", config, "--listen-port", "0", "--port-file", port_file.string()},
       dir.path() / "pxi.log");
   int port = 0;
-  ASSERT_TRUE(wait_until(
+  ASSERT_TRUE(test::wait_for(
       [&] {
         std::ifstream in(port_file);
         return static_cast<bool>(in >> port);
@@ -149,11 +96,12 @@ TEST(Soak, FramesThroughSimAndPxiSimMemoryStableCountersConsistent) {
   const auto socket = dir.path() / "ctl.sock";
   const auto log = dir.path() / "proxguardd.log";
   const auto t0 = std::chrono::steady_clock::now();
-  Child daemon({PROXGUARD_DAEMON_PATH, "--config", config, "--set", "realtime.policy=warn", "--set",
-                "realtime.lock_memory=false", "--set", "sensor.source=sim", "--set", "sensor.sim.rate=0",
-                "--set", "control.socket=" + socket.string(), "--set", "link.pxi.host=127.0.0.1", "--set",
-                "link.pxi.port=" + std::to_string(port), "--log-level", "info"},
-               log);
+  test::Process daemon(
+      {PROXGUARD_DAEMON_PATH, "--config", config, "--set", "realtime.policy=warn", "--set",
+       "realtime.lock_memory=false", "--set", "sensor.source=sim", "--set", "sensor.sim.rate=0", "--set",
+       "control.socket=" + socket.string(), "--set", "link.pxi.host=127.0.0.1", "--set",
+       "link.pxi.port=" + std::to_string(port), "--log-level", "info"},
+      log);
   ASSERT_GT(daemon.pid(), 0);
 
   nlohmann::json st;
@@ -161,7 +109,7 @@ TEST(Soak, FramesThroughSimAndPxiSimMemoryStableCountersConsistent) {
   std::uint64_t worst_in_flight = 0;
   bool consistent = true;
   auto poll_until = [&](std::uint64_t frames, std::chrono::seconds timeout) {
-    return wait_until(
+    return test::wait_for(
         [&] {
           const auto s = daemon_status(socket);
           if (!s) return false;

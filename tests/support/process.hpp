@@ -66,15 +66,20 @@ inline std::vector<std::string> sanitizer_daemon_sets() {
   return sets;
 }
 
-inline bool wait_for(const std::function<bool()>& pred, std::chrono::milliseconds timeout) {
+/// Polls `pred` every `poll` until it holds or `timeout` x kSanitizerSlowdown passes (an upper
+/// bound for a behaviour, not a timing assertion: only a failing test waits that long).
+inline bool wait_for(const std::function<bool()>& pred, std::chrono::milliseconds timeout = 5000ms,
+                     std::chrono::milliseconds poll = 5ms) {
   const auto deadline = std::chrono::steady_clock::now() + timeout * kSanitizerSlowdown;
   while (std::chrono::steady_clock::now() < deadline) {
     if (pred()) return true;
-    std::this_thread::sleep_for(20ms);
+    std::this_thread::sleep_for(poll);
   }
   return pred();
 }
 
+/// One child process: `args[0]` is the program's path; stdout and stderr go to `log`, stdin is
+/// /dev/null, the environment is this process's plus `env_extra`. SIGKILLed when destroyed.
 class Process {
  public:
   Process(std::vector<std::string> args, const std::filesystem::path& log,
@@ -128,6 +133,14 @@ class Process {
   void kill_hard() {
     signal(SIGKILL);
     wait(5000ms);
+  }
+  /// SIGTERM, then wait up to `timeout`: the exit code (128 + signal when a signal ended it), or
+  /// -1 when it did not exit in time (it is then SIGKILLed).
+  int terminate(std::chrono::milliseconds timeout) {
+    signal(SIGTERM);
+    const int rc = wait(timeout);
+    if (rc == -1) kill_hard();
+    return rc;
   }
   [[nodiscard]] std::string log() const {
     std::ifstream in(log_);

@@ -17,31 +17,43 @@
 #include <vector>
 
 #include "link/pxi_link.hpp"
+#include "process.hpp"
 #include "proxguard/config/config.hpp"
 #include "test_support.hpp"
-
-extern char** environ;
 
 namespace proxguard::test {
 
 using namespace std::chrono_literals;
 
-// Polls `pred` every 5 ms until it holds or `timeout` passes (a generous bound, not a timing
-// assertion: the test only fails when the condition never comes true).
-inline bool wait_until(const std::function<bool()>& pred, std::chrono::milliseconds timeout = 5000ms) {
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
-  while (std::chrono::steady_clock::now() < deadline) {
-    if (pred()) return true;
-    std::this_thread::sleep_for(5ms);
-  }
-  return pred();
-}
-
-// One proxguard-pxi-sim process.
+// One proxguard-pxi-sim process on `port` (0: an ephemeral port, read back from its port file),
+// with a 0.3 s heartbeat timeout; its output goes to <dir>/pxi-sim-<n>.log.
 class SimProcess {
  public:
-  SimProcess(const TempDir& dir, int port, const std::vector<std::string>& extra = {}) {
-    port_file_ = (dir.path() / ("port-" + std::to_string(++instances_))).string();
+  SimProcess(const TempDir& dir, int port, const std::vector<std::string>& extra = {})
+      : SimProcess(dir, next_instance(), port, extra) {}
+
+  [[nodiscard]] int port() const { return port_; }
+  [[nodiscard]] bool started() { return process_.alive() && port_ > 0; }
+  void kill_hard() { process_.kill_hard(); }
+  /// SIGTERM; the exit code (-1 when it did not exit within 10 s).
+  int terminate() { return process_.terminate(10000ms); }
+
+ private:
+  SimProcess(const TempDir& dir, int instance, int port, const std::vector<std::string>& extra)
+      : port_file_(dir.path() / ("port-" + std::to_string(instance))),
+        process_(arguments(port, port_file_, extra),
+                 dir.path() / ("pxi-sim-" + std::to_string(instance) + ".log")) {
+    wait_for([&] {
+      std::ifstream in(port_file_);
+      return static_cast<bool>(in >> port_);
+    });
+  }
+  static int next_instance() {
+    static int instances = 0;
+    return ++instances;
+  }
+  static std::vector<std::string> arguments(int port, const std::filesystem::path& port_file,
+                                            const std::vector<std::string>& extra) {
     std::vector<std::string> args = {PROXGUARD_PXI_SIM_PATH,
                                      "--config",
                                      (source_dir() / "config/proxguard.yaml").string(),
@@ -50,48 +62,14 @@ class SimProcess {
                                      "--listen-port",
                                      std::to_string(port),
                                      "--port-file",
-                                     port_file_};
+                                     port_file.string()};
     args.insert(args.end(), extra.begin(), extra.end());
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    if (posix_spawn(&pid_, argv[0], nullptr, nullptr, argv.data(), environ) != 0) pid_ = -1;
-    wait_until([&] {
-      std::ifstream in(port_file_);
-      return static_cast<bool>(in >> port_);
-    });
-  }
-  ~SimProcess() {
-    if (pid_ > 0) {
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, nullptr, 0);
-    }
-  }
-  SimProcess(const SimProcess&) = delete;
-  SimProcess& operator=(const SimProcess&) = delete;
-
-  [[nodiscard]] int port() const { return port_; }
-  [[nodiscard]] bool started() const { return pid_ > 0 && port_ > 0; }
-
-  void kill_hard() {
-    ::kill(pid_, SIGKILL);
-    ::waitpid(pid_, nullptr, 0);
-    pid_ = -1;
-  }
-  /// SIGTERM; returns the exit status (-1 when it did not exit normally).
-  int terminate() {
-    ::kill(pid_, SIGTERM);
-    int status = 0;
-    ::waitpid(pid_, &status, 0);
-    pid_ = -1;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return args;
   }
 
- private:
-  static inline int instances_ = 0;
-  pid_t pid_ = -1;
+  std::filesystem::path port_file_;
+  Process process_;
   int port_ = 0;
-  std::string port_file_;
 };
 
 inline LinkConfig link_config(int port) {
