@@ -111,8 +111,12 @@ std::string format_prometheus(const MetricsSnapshot& m) {
 }
 
 void write_textfile(const std::filesystem::path& file, std::string_view text) {
-  const std::filesystem::path tmp =
-      file.parent_path() / ("." + file.filename().string() + ".tmp." + std::to_string(::getpid()));
+  // Hidden temporary beside the target: ".<name>.tmp.<pid>". Appended to one string rather than
+  // `"." + std::string`, whose inlined insert() GCC 12 misreads as an overlapping copy
+  // (-Wrestrict at -O3).
+  std::string tmp_name = ".";
+  tmp_name.append(file.filename().string()).append(".tmp.").append(std::to_string(::getpid()));
+  const std::filesystem::path tmp = file.parent_path() / tmp_name;
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0)
     throw InputError(file.string() + ": cannot create " + tmp.string() + ": " + std::strerror(errno));
