@@ -55,17 +55,6 @@ void validate_with_robot(const Config& c, const RobotModel& robot) {
   }
 }
 
-RuntimeParams runtime_params(const Config& c, std::uint64_t version) {
-  RuntimeParams p;
-  p.version = version;
-  p.kshp = c.perception.kshp;
-  p.sensing_range_m = c.perception.sensing_range_m;
-  p.min_obstacle_points = c.perception.min_obstacle_points;
-  p.min_obstacle_area_m2 = c.perception.min_obstacle_area_m2;
-  p.control = c.control;
-  return p;
-}
-
 ctl::Mode status_mode(const PipelineStats& s) {
   if (!s.running.load()) return ctl::Mode::kStarting;
   if (s.hold_reason.load() != static_cast<int>(HoldReason::kNone)) return ctl::Mode::kHold;
@@ -371,7 +360,7 @@ class App {
       if (!is_runtime_key(key)) restart.push_back(key);
     }
     const std::uint64_t version = ++params_version_;
-    if (!pipeline_->submit_params(runtime_params(next, version)))
+    if (!pipeline_->submit_params(RuntimeParams::from(next, version)))
       return ctl::error_reply("pipeline busy: try again");
     if (next.logging.level != config_.logging.level && options_.log_level.empty())
       set_log_level(next.logging.level);

@@ -170,6 +170,17 @@ void Pipeline::stop() {
   if (link_thread_.joinable()) link_thread_.join();
 }
 
+RuntimeParams RuntimeParams::from(const Config& config, std::uint64_t version) noexcept {
+  RuntimeParams p;
+  p.version = version;
+  p.kshp = config.perception.kshp;
+  p.sensing_range_m = config.perception.sensing_range_m;
+  p.min_obstacle_points = config.perception.min_obstacle_points;
+  p.min_obstacle_area_m2 = config.perception.min_obstacle_area_m2;
+  p.control = config.control;
+  return p;
+}
+
 bool Pipeline::submit_params(const RuntimeParams& params) noexcept {
   if (!params_to_classify_.try_push(params)) return false;
   // The control ring has the same capacity and the same producer, so it has room too.

@@ -30,14 +30,18 @@
 namespace proxguard::daemon {
 
 /// The parameters that may change while the daemon runs; they travel to the classify and
-/// control threads by value through SPSC rings and are applied between two frames.
+/// control threads by value through SPSC rings and are applied between two frames. The
+/// defaults are those of a default-constructed Config (no numbers of their own).
 struct RuntimeParams {
   std::uint64_t version = 0;
-  double kshp = 1.2;
-  double sensing_range_m = 0.45;
-  int min_obstacle_points = 8;
-  double min_obstacle_area_m2 = 0.0;
-  ControlConfig control;
+  double kshp = PerceptionConfig{}.kshp;                        ///< perception.kshp
+  double sensing_range_m = PerceptionConfig{}.sensing_range_m;  ///< perception.sensing_range_m, metres
+  int min_obstacle_points = PerceptionConfig{}.min_obstacle_points;
+  double min_obstacle_area_m2 = PerceptionConfig{}.min_obstacle_area_m2;
+  ControlConfig control;  ///< controller.*
+
+  /// The run-time keys of `config`, tagged with `version`. Real-time safe (copies scalars).
+  static RuntimeParams from(const Config& config, std::uint64_t version = 0) noexcept;
 };
 
 /// What the classify thread hands to the control thread (by value).
