@@ -14,6 +14,10 @@ namespace {
 
 bool finite_vec(const JointVec& v) { return v.allFinite(); }
 
+/// The flags of the three joint limits (the position limit acts through the braking bound).
+constexpr std::uint32_t kJointLimitFlags =
+    kFlagPositionLimited | kFlagVelocityLimited | kFlagAccelerationLimited;
+
 }  // namespace
 
 const char* to_string(ControllerMode mode) noexcept {
@@ -248,6 +252,13 @@ Controller::Box Controller::velocity_box(int j, double dt_s) const noexcept {
   return b;
 }
 
+std::uint32_t Controller::Box::limit_flag(bool upper) const noexcept {
+  const double bound = upper ? hi : lo;
+  if (bound == (upper ? brake_hi : brake_lo)) return kFlagPositionLimited;
+  if (bound == (upper ? vel_hi : vel_lo)) return kFlagVelocityLimited;
+  return kFlagAccelerationLimited;
+}
+
 double Controller::limit(const JointVec& q_target, double dt_s, JointVec& q_out, std::uint32_t& flags,
                          double s_max) const noexcept {
   const double f = std::clamp(s_max, 0.0, 1.0);
@@ -259,15 +270,7 @@ double Controller::limit(const JointVec& q_target, double dt_s, JointVec& q_out,
     const double vd = (q_target[j] - q_prev_[j]) / dt_s;
     const double vc = std::clamp(vd, b.lo, b.hi);  // per joint: as close to the desired as allowed
     if (vc != vd) {
-      const bool upper = vd > b.hi;
-      const double bound = upper ? b.hi : b.lo;
-      if (bound == (upper ? b.brake_hi : b.brake_lo)) {
-        flags |= kFlagPositionLimited;
-      } else if (bound == (upper ? b.vel_hi : b.vel_lo)) {
-        flags |= kFlagVelocityLimited;
-      } else {
-        flags |= kFlagAccelerationLimited;
-      }
+      flags |= b.limit_flag(vd > b.hi);
       const double want = vd - v_prev_[j];
       if (want != 0.0) s = std::min(s, f * std::clamp((vc - v_prev_[j]) / want, 0.0, 1.0));
     }
@@ -288,15 +291,7 @@ std::uint32_t Controller::clamp_to_box(const JointVec& q, double dt_s, JointVec&
     const double v = (q[j] - q_prev_[j]) / dt_s;
     const double vc = std::clamp(v, b.lo, b.hi);
     if (std::abs(vc - v) > 1e-9 * (1.0 + std::abs(v))) {  // beyond rounding of q -> v
-      const bool upper = v > b.hi;
-      const double bound = upper ? b.hi : b.lo;
-      if (bound == (upper ? b.brake_hi : b.brake_lo)) {
-        flags |= kFlagPositionLimited;
-      } else if (bound == (upper ? b.vel_hi : b.vel_lo)) {
-        flags |= kFlagVelocityLimited;
-      } else {
-        flags |= kFlagAccelerationLimited;
-      }
+      flags |= b.limit_flag(v > b.hi);
     }
     q_out[j] = q_prev_[j] + vc * dt_s;
   }
@@ -536,14 +531,11 @@ ControllerStatus Controller::step(const ProximitySummary& summary, const JointVe
       }
       const std::uint32_t clamp_flags = clamp_to_box(q_reproj_, dt, q_limited_);
       limit_flags |= attempt_flags | clamp_flags;
-      if ((clamp_flags & (kFlagPositionLimited | kFlagVelocityLimited | kFlagAccelerationLimited)) == 0)
-        break;
+      if ((clamp_flags & kJointLimitFlags) == 0) break;
     }
   }
   out.flags |= limit_flags;
-  const bool limited =
-      out.limit_scale < 1.0 ||
-      (limit_flags & (kFlagPositionLimited | kFlagVelocityLimited | kFlagAccelerationLimited)) != 0;
+  const bool limited = out.limit_scale < 1.0 || (limit_flags & kJointLimitFlags) != 0;
   if (limited && status == ControllerStatus::kOk) status = ControllerStatus::kLimited;
 
   forward_kinematics(model_, q_limited_, frames_);

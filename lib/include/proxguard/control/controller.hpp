@@ -191,6 +191,9 @@ class Controller {
     double acc_lo = 0.0, acc_hi = 0.0;      ///< acceleration limit around the previous velocity
     double brake_lo = 0.0, brake_hi = 0.0;  ///< braking bounds of the position limits
     std::uint32_t flags = 0;
+    /// The flag of the limit that sets the bound a clamp hit: hi when `upper`, else lo
+    /// (kFlagPositionLimited for the braking bound, then velocity, else acceleration).
+    [[nodiscard]] std::uint32_t limit_flag(bool upper) const noexcept;
   };
   void compute_cap(const ProximitySummary& summary, double dt_s, ControllerOutput& out) noexcept;
   Box velocity_box(int j, double dt_s) const noexcept;
