@@ -392,16 +392,7 @@ void Controller::compute_cap(const ProximitySummary& summary, double dt_s, Contr
 
 ControllerStatus Controller::step(const ProximitySummary& summary, const JointVec& q_measured, double dt_s,
                                   ControllerOutput& out) noexcept {
-  out.flags = 0;
-  out.dq_repulsive.setZero(n_);
-  out.dq_preparatory.setZero(n_);
-  out.preparatory_valid = false;
-  out.theta_rad = 0.0;
-  out.v_obs_projected.setZero();
-  out.projection = ProjectionStatus::kConverged;
-  out.constraint_iterations = 0;
-  out.sigma_min.fill(0.0);
-  out.obstacle = false;
+  clear_output(out);
   const bool dt_ok = std::isfinite(dt_s) && dt_s > 0.0;
   const bool input_ok = dt_ok && q_measured.size() == n_ && finite_vec(q_measured) &&
                         summary.num_cylinders >= 0 && summary.num_cylinders <= kMaxCylinders;
@@ -413,71 +404,110 @@ ControllerStatus Controller::step(const ProximitySummary& summary, const JointVe
     q_target_ = q_prev_;  // brake towards the last command
   } else {
     last_measured_ = q_measured;
-    double nearest_m = std::numeric_limits<double>::infinity();
-    for (int c = 0; c < std::min(summary.num_cylinders, model_.num_cylinders); ++c) {
-      const auto& cp = summary.cylinders[static_cast<std::size_t>(c)];
-      if (cp.obstacle_points > 0) {
-        out.obstacle = true;
-        nearest_m = std::min(nearest_m, cp.min_distance_m);
-      }
-    }
-    // Obstacle memory: a close obstacle that disappears is assumed to be where it was last seen.
-    const ProximitySummary* cap_summary = &summary;
-    bool remembered = false;
-    if (out.obstacle) {
-      remembered_ = summary;
-      memory_left_ = nearest_m < config_.obstacle_memory_distance_m ? config_.obstacle_memory_frames : 0;
-    } else if (memory_left_ > 0 && mode_ == ControllerMode::kCap) {
-      --memory_left_;
-      cap_summary = &remembered_;
-      remembered = true;
-      out.flags |= kFlagObstacleRemembered;
-    } else {
-      memory_left_ = 0;
-    }
-    // Mode machine with hysteresis (a remembered frame counts as neither).
-    if (remembered) {
-      // unchanged counters: cap mode goes on
-    } else if (out.obstacle) {
-      ++obstacle_frames_;
-      clear_frames_ = 0;
-    } else {
-      ++clear_frames_;
-      obstacle_frames_ = 0;
-    }
-    if (hold_requested_) {
-      mode_ = ControllerMode::kHold;
-    } else if (mode_ == ControllerMode::kHold) {
-      mode_ = ControllerMode::kNormal;
-    }
-    if (mode_ == ControllerMode::kNormal && obstacle_frames_ >= config_.cap_enter_frames)
-      mode_ = ControllerMode::kCap;
-    if (mode_ == ControllerMode::kCap && clear_frames_ >= config_.cap_leave_frames)
-      mode_ = ControllerMode::kNormal;
-
-    switch (mode_) {
-      case ControllerMode::kHold:
-        q_target_ = hold_pose_;
-        break;
-      case ControllerMode::kNormal:
-        // Attraction, per joint no faster than the speed from which the joint can still stop
-        // at the commanded acceleration limit: sqrt(2 a |e|), so the return does not overshoot.
-        for (int j = 0; j < n_; ++j) {
-          const double e = nominal_[j] - q_prev_[j];
-          const double a = (config_.interpolation_safe_limits ? 0.25 : 1.0) *
-                           model_.limits[static_cast<std::size_t>(j)].acceleration_max_rad_s2;
-          const double step_max = 0.5 * std::sqrt(2.0 * a * std::abs(e)) * dt;
-          const double step = config_.attraction_gain * e;
-          q_target_[j] = q_prev_[j] + std::clamp(step, -step_max, step_max);
-        }
-        break;
-      case ControllerMode::kCap:
-        compute_cap(*cap_summary, dt, out);
-        q_target_ = q_prev_ + out.dq_repulsive + out.dq_preparatory;  // eq. 8
-        break;
-    }
+    const ProximitySummary& cap_summary = observe(summary, out);
+    update_mode();
+    compute_target(cap_summary, dt, out);
   }
 
+  const std::uint32_t limit_flags = limit_and_project(input_ok, dt, out, status);
+  out.flags |= limit_flags;
+  const bool limited = out.limit_scale < 1.0 || (limit_flags & kJointLimitFlags) != 0;
+  if (limited && status == ControllerStatus::kOk) status = ControllerStatus::kLimited;
+
+  commit_command(dt, out);
+  out.mode = mode_;
+  out.status = status;
+  return status;
+}
+
+void Controller::clear_output(ControllerOutput& out) const noexcept {
+  out.flags = 0;
+  out.dq_repulsive.setZero(n_);
+  out.dq_preparatory.setZero(n_);
+  out.preparatory_valid = false;
+  out.theta_rad = 0.0;
+  out.v_obs_projected.setZero();
+  out.projection = ProjectionStatus::kConverged;
+  out.constraint_iterations = 0;
+  out.sigma_min.fill(0.0);
+  out.obstacle = false;
+}
+
+const ProximitySummary& Controller::observe(const ProximitySummary& summary, ControllerOutput& out) noexcept {
+  double nearest_m = std::numeric_limits<double>::infinity();
+  for (int c = 0; c < std::min(summary.num_cylinders, model_.num_cylinders); ++c) {
+    const auto& cp = summary.cylinders[static_cast<std::size_t>(c)];
+    if (cp.obstacle_points > 0) {
+      out.obstacle = true;
+      nearest_m = std::min(nearest_m, cp.min_distance_m);
+    }
+  }
+  // Obstacle memory: a close obstacle that disappears is assumed to be where it was last seen.
+  const ProximitySummary* cap_summary = &summary;
+  bool remembered = false;
+  if (out.obstacle) {
+    remembered_ = summary;
+    memory_left_ = nearest_m < config_.obstacle_memory_distance_m ? config_.obstacle_memory_frames : 0;
+  } else if (memory_left_ > 0 && mode_ == ControllerMode::kCap) {
+    --memory_left_;
+    cap_summary = &remembered_;
+    remembered = true;
+    out.flags |= kFlagObstacleRemembered;
+  } else {
+    memory_left_ = 0;
+  }
+  // Hysteresis counters (a remembered frame counts as neither).
+  if (remembered) {
+    // unchanged counters: cap mode goes on
+  } else if (out.obstacle) {
+    ++obstacle_frames_;
+    clear_frames_ = 0;
+  } else {
+    ++clear_frames_;
+    obstacle_frames_ = 0;
+  }
+  return *cap_summary;
+}
+
+void Controller::update_mode() noexcept {
+  if (hold_requested_) {
+    mode_ = ControllerMode::kHold;
+  } else if (mode_ == ControllerMode::kHold) {
+    mode_ = ControllerMode::kNormal;
+  }
+  if (mode_ == ControllerMode::kNormal && obstacle_frames_ >= config_.cap_enter_frames)
+    mode_ = ControllerMode::kCap;
+  if (mode_ == ControllerMode::kCap && clear_frames_ >= config_.cap_leave_frames)
+    mode_ = ControllerMode::kNormal;
+}
+
+void Controller::compute_target(const ProximitySummary& cap_summary, double dt_s,
+                                ControllerOutput& out) noexcept {
+  switch (mode_) {
+    case ControllerMode::kHold:
+      q_target_ = hold_pose_;
+      break;
+    case ControllerMode::kNormal:
+      // Attraction, per joint no faster than the speed from which the joint can still stop
+      // at the commanded acceleration limit: sqrt(2 a |e|), so the return does not overshoot.
+      for (int j = 0; j < n_; ++j) {
+        const double e = nominal_[j] - q_prev_[j];
+        const double a = (config_.interpolation_safe_limits ? 0.25 : 1.0) *
+                         model_.limits[static_cast<std::size_t>(j)].acceleration_max_rad_s2;
+        const double step_max = 0.5 * std::sqrt(2.0 * a * std::abs(e)) * dt_s;
+        const double step = config_.attraction_gain * e;
+        q_target_[j] = q_prev_[j] + std::clamp(step, -step_max, step_max);
+      }
+      break;
+    case ControllerMode::kCap:
+      compute_cap(cap_summary, dt_s, out);
+      q_target_ = q_prev_ + out.dq_repulsive + out.dq_preparatory;  // eq. 8
+      break;
+  }
+}
+
+std::uint32_t Controller::limit_and_project(bool input_ok, double dt_s, ControllerOutput& out,
+                                            ControllerStatus& status) noexcept {
   // Limits and projection. With the task constraint: (1) the desired step is limited per joint
   // (each joint clamped into its own box), (2) the limited pose is projected onto the manifold with
   // the wrist joints, (3) each joint of the projected pose is clamped into its velocity box
@@ -488,56 +518,59 @@ ControllerStatus Controller::step(const ProximitySummary& summary, const JointVe
     // The projection sets the wrist joints: let them coast in (1) so they do not limit the arm.
     // (In normal mode they keep their attraction target, so the wrist returns home too.)
     for (int j = 0; j < n_; ++j) {
-      if (constraint_mask_[static_cast<std::size_t>(j)]) q_target_[j] = q_prev_[j] + v_prev_[j] * dt;
+      if (constraint_mask_[static_cast<std::size_t>(j)]) q_target_[j] = q_prev_[j] + v_prev_[j] * dt_s;
     }
   }
-  out.limit_scale = limit(q_target_, dt, q_limited_, limit_flags);
-  if (project) {
-    // If the wrist cannot follow within its limits (step 3 clamps it), slow the arm down:
-    // retry with the blend factor halved, down to coasting (s = 0); in normal mode, last, the
-    // arm joints brake (target = the previous command): coasting keeps the arm's velocity, and
-    // with it the tilt rate the wrist could not follow. (In cap mode the escape is not braked
-    // for the glass; the Monte Carlo study showed that letting the repulsive step through
-    // instead costs the glass several degrees of tilt in the paper demo, so cap mode keeps
-    // the ladder down to coasting.)
-    const ConstraintParams cp = constraint_params();
-    constexpr std::array<double, 6> kRetry = {1.0, 0.5, 0.25, 0.1, 0.0, -1.0};  // -1: brake
-    const std::size_t attempts = mode_ == ControllerMode::kCap ? kRetry.size() - 1 : kRetry.size();
-    for (std::size_t attempt = 0; attempt < attempts; ++attempt) {
-      std::uint32_t attempt_flags = 0;
-      if (attempt > 0 && kRetry[attempt] < 0.0) {
-        q_desired_ = q_target_;
-        for (int j = 0; j < n_; ++j) {
-          if (!constraint_mask_[static_cast<std::size_t>(j)]) q_desired_[j] = q_prev_[j];
-        }
-        out.limit_scale = limit(q_desired_, dt, q_limited_, attempt_flags);
-      } else if (attempt > 0) {
-        out.limit_scale = limit(q_target_, dt, q_limited_, attempt_flags, kRetry[attempt]);
-      }
-      q_reproj_ = q_limited_;
-      ProjectionResult r = project_to_constraint(model_, cp, constraint_mask_, q_reproj_, frames_);
-      if (r.status == ProjectionStatus::kSingular && constraint_mask_ != all_joints_) {
-        q_reproj_ = q_limited_;  // the wrist alone cannot level the tool: use every joint
-        r = project_to_constraint(model_, cp, all_joints_, q_reproj_, frames_);
-      }
-      out.projection = r.status;
-      out.constraint_iterations = r.iterations;
-      if (r.status != ProjectionStatus::kConverged) {
-        out.flags |= kFlagConstraintNotConverged;
-        status = ControllerStatus::kConstraintFallback;
-        // Keep the last feasible command: brake towards it within the limits.
-        out.limit_scale = limit(q_prev_, dt, q_limited_, limit_flags);
-        break;
-      }
-      const std::uint32_t clamp_flags = clamp_to_box(q_reproj_, dt, q_limited_);
-      limit_flags |= attempt_flags | clamp_flags;
-      if ((clamp_flags & kJointLimitFlags) == 0) break;
-    }
-  }
-  out.flags |= limit_flags;
-  const bool limited = out.limit_scale < 1.0 || (limit_flags & kJointLimitFlags) != 0;
-  if (limited && status == ControllerStatus::kOk) status = ControllerStatus::kLimited;
+  out.limit_scale = limit(q_target_, dt_s, q_limited_, limit_flags);
+  if (project) project_with_retries(dt_s, out, status, limit_flags);
+  return limit_flags;
+}
 
+void Controller::project_with_retries(double dt_s, ControllerOutput& out, ControllerStatus& status,
+                                      std::uint32_t& limit_flags) noexcept {
+  // If the wrist cannot follow within its limits (step 3 clamps it), slow the arm down:
+  // retry with the blend factor halved, down to coasting (s = 0); in normal mode, last, the
+  // arm joints brake (target = the previous command): coasting keeps the arm's velocity, and
+  // with it the tilt rate the wrist could not follow. (In cap mode the escape is not braked
+  // for the glass; the Monte Carlo study showed that letting the repulsive step through
+  // instead costs the glass several degrees of tilt in the paper demo, so cap mode keeps
+  // the ladder down to coasting.)
+  const ConstraintParams cp = constraint_params();
+  constexpr std::array<double, 6> kRetry = {1.0, 0.5, 0.25, 0.1, 0.0, -1.0};  // -1: brake
+  const std::size_t attempts = mode_ == ControllerMode::kCap ? kRetry.size() - 1 : kRetry.size();
+  for (std::size_t attempt = 0; attempt < attempts; ++attempt) {
+    std::uint32_t attempt_flags = 0;
+    if (attempt > 0 && kRetry[attempt] < 0.0) {
+      q_desired_ = q_target_;
+      for (int j = 0; j < n_; ++j) {
+        if (!constraint_mask_[static_cast<std::size_t>(j)]) q_desired_[j] = q_prev_[j];
+      }
+      out.limit_scale = limit(q_desired_, dt_s, q_limited_, attempt_flags);
+    } else if (attempt > 0) {
+      out.limit_scale = limit(q_target_, dt_s, q_limited_, attempt_flags, kRetry[attempt]);
+    }
+    q_reproj_ = q_limited_;
+    ProjectionResult r = project_to_constraint(model_, cp, constraint_mask_, q_reproj_, frames_);
+    if (r.status == ProjectionStatus::kSingular && constraint_mask_ != all_joints_) {
+      q_reproj_ = q_limited_;  // the wrist alone cannot level the tool: use every joint
+      r = project_to_constraint(model_, cp, all_joints_, q_reproj_, frames_);
+    }
+    out.projection = r.status;
+    out.constraint_iterations = r.iterations;
+    if (r.status != ProjectionStatus::kConverged) {
+      out.flags |= kFlagConstraintNotConverged;
+      status = ControllerStatus::kConstraintFallback;
+      // Keep the last feasible command: brake towards it within the limits.
+      out.limit_scale = limit(q_prev_, dt_s, q_limited_, limit_flags);
+      return;
+    }
+    const std::uint32_t clamp_flags = clamp_to_box(q_reproj_, dt_s, q_limited_);
+    limit_flags |= attempt_flags | clamp_flags;
+    if ((clamp_flags & kJointLimitFlags) == 0) return;
+  }
+}
+
+void Controller::commit_command(double dt_s, ControllerOutput& out) noexcept {
   forward_kinematics(model_, q_limited_, frames_);
   const Vec3 v_cur = frames_.tool.linear().col(2);
   out.g = constraint_g(Vec3::UnitZ(), v_cur);
@@ -546,21 +579,16 @@ ControllerStatus Controller::step(const ProximitySummary& summary, const JointVe
       std::sin(out.tilt_rad) > config_.constraint_epsilon * (1.0 + 1e-6)) {
     out.flags |= kFlagConstraintDegraded;
   }
-  {
-    // End (knot) velocity of the segment the PXI interpolates: v_k = u + beta (u - v_{k-1}).
-    const double beta = config_.interpolation_safe_limits ? kKnotVelocityBlend : 0.0;
-    out.v_command.resize(n_);
-    for (int j = 0; j < n_; ++j) {
-      const double u = (q_limited_[j] - q_prev_[j]) / dt;
-      out.v_command[j] = u + beta * (u - v_prev_[j]);
-    }
+  // End (knot) velocity of the segment the PXI interpolates: v_k = u + beta (u - v_{k-1}).
+  const double beta = config_.interpolation_safe_limits ? kKnotVelocityBlend : 0.0;
+  out.v_command.resize(n_);
+  for (int j = 0; j < n_; ++j) {
+    const double u = (q_limited_[j] - q_prev_[j]) / dt_s;
+    out.v_command[j] = u + beta * (u - v_prev_[j]);
   }
   v_prev_ = out.v_command;
   q_prev_ = q_limited_;
   out.q_command = q_limited_;
-  out.mode = mode_;
-  out.status = status;
-  return status;
 }
 
 }  // namespace proxguard

@@ -195,6 +195,22 @@ class Controller {
     /// (kFlagPositionLimited for the braking bound, then velocity, else acceleration).
     [[nodiscard]] std::uint32_t limit_flag(bool upper) const noexcept;
   };
+  /// Resets the per-step fields of `out` before a step fills them.
+  void clear_output(ControllerOutput& out) const noexcept;
+  /// Obstacle test, obstacle memory and hysteresis counters of a frame; returns the summary cap mode uses.
+  const ProximitySummary& observe(const ProximitySummary& summary, ControllerOutput& out) noexcept;
+  /// Mode machine: the hold request, then the cap enter/leave hysteresis.
+  void update_mode() noexcept;
+  /// q_target_ of the current mode: the hold pose, the attraction (normal) or eq. 8 (cap).
+  void compute_target(const ProximitySummary& cap_summary, double dt_s, ControllerOutput& out) noexcept;
+  /// Limits q_target_ into q_limited_ and, with the task constraint, projects it; returns the limit flags.
+  std::uint32_t limit_and_project(bool input_ok, double dt_s, ControllerOutput& out,
+                                  ControllerStatus& status) noexcept;
+  /// Projection of q_limited_ with the retry ladder (slower blend factors, then braking); ORs limit flags.
+  void project_with_retries(double dt_s, ControllerOutput& out, ControllerStatus& status,
+                            std::uint32_t& limit_flags) noexcept;
+  /// Tilt diagnostics and knot velocity of q_limited_, which becomes the previous command.
+  void commit_command(double dt_s, ControllerOutput& out) noexcept;
   void compute_cap(const ProximitySummary& summary, double dt_s, ControllerOutput& out) noexcept;
   Box velocity_box(int j, double dt_s) const noexcept;
   /// Limits the step from q_prev_ to `q_target`; returns the blend factor s and ORs flags.
