@@ -340,151 +340,187 @@ void Pipeline::classify_loop() {
 }
 
 // --- control: modes, repulsive + preparatory terms, projection, limits -------------------------
+/// The control thread's state across frames (its own; no other thread reads it).
+struct Pipeline::ControlState {
+  explicit ControlState(const TrackingParams& tp, const JointVec& home) noexcept
+      : last_command(home), tracking(tp) {}
+  bool was_holding = true;
+  std::uint32_t session = 0;  ///< PXI session the controller is synchronised with
+  std::array<double, kMaxJoints> commanded{};
+  JointVec last_command;  ///< what the PXI was last told to do
+  TrackingSupervisor tracking;
+  std::int64_t last_step_ns = 0;  ///< when the previous step ran (0: none yet)
+};
+
 void Pipeline::control_loop() {
   thread_setup("control", config_.realtime.control);
   const double dt = 1.0 / config_.sensor.fps;
   ClassifiedFrame in;
   ControllerOutput out;
-  bool was_holding = true;
-  std::uint32_t session = 0;  // PXI session the controller is synchronised with
-  std::array<double, kMaxJoints> commanded{};
-  JointVec last_command = robot_.home;  // what the PXI was last told to do
   TrackingParams tp;
   tp.max_error_rad = config_.monitor.max_tracking_error_rad;
-  TrackingSupervisor tracking(tp);
-  std::int64_t last_step_ns = 0;
+  ControlState st(tp, robot_.home);
   while (!stop_.load(std::memory_order_acquire)) {
     const std::uint32_t token = classified_bell_.token();
     if (!classified_ring_.try_pop(in)) {
-      // Idle: not using any recorder now, so acknowledge the requested one.
-      recorder_in_use_.store(recorder_request_.load(std::memory_order_acquire), std::memory_order_release);
-      // No frame: while the monitor holds (stall, link down), make sure the PXI holds too.
-      if (!classified_bell_.wait(token, static_cast<std::int64_t>(dt * 1e9)) &&
-          hold_.load(std::memory_order_acquire) && !was_holding) {
-        (void)link_->request_hold(PxiHoldReason::kFault);
-        was_holding = true;
-      }
+      control_idle(token, dt, st);
       continue;
     }
     RuntimeParams p;
     while (params_to_control_.try_pop(p)) (void)controller_->set_params(p.control);
-    // A new PXI session (first connection or a reconnect): resynchronise from the measured
-    // state; nothing computed for the old session is ever sent.
-    bool resynchronised = false;
-    if (in.have_state && in.state_session != session) {
-      (void)controller_->reset(in.q_measured);
-      tracking.reset();
-      session = in.state_session;
-      resynchronised = true;
-    }
-    // Tracking supervision (tracking.hpp): the measured pose must follow the last command; a
-    // fault holds at once (this cycle sends nothing) and tells the monitor (reason tracking).
-    // When the held arm is at rest the controller restarts from where the arm is.
-    if (in.have_state) {
-      const bool was_faulted = tracking.faulted();
-      const bool faulted = tracking.update(last_command, in.q_measured, !was_holding && !resynchronised);
-      if (faulted != was_faulted) {
-        if (faulted) {
-          stats_.tracking_faults.fetch_add(1, std::memory_order_relaxed);
-        } else {
-          (void)controller_->reset(in.q_measured);
-        }
-        tracking_fault_.store(faulted, std::memory_order_release);
-      }
-      stats_.tracking_error_rad.store(tracking.error_rad(), std::memory_order_relaxed);
-      stats_.max_tracking_error_rad.store(tracking.max_error_rad(), std::memory_order_relaxed);
-    }
-    const bool hold = hold_.load(std::memory_order_acquire) || !in.have_state || tracking.faulted();
+    const bool hold = control_supervise(in, st);
     controller_->set_hold(hold);
-    // Step length: the time since the previous step, at most the frame period. A frame that
-    // comes late does not get a longer step (the PXI's segment is one period long), and frames
-    // that come in a burst (a stage catching up after being starved) get short ones, so the
-    // commanded path never runs faster than the joint limits allow in wall-clock time; before,
-    // every frame of a burst advanced the command by a whole period and the arm fell behind.
-    const std::int64_t step_ns = monotonic_ns();
-    double step_s = dt;
-    if (last_step_ns != 0) {
-      step_s = std::clamp(static_cast<double>(step_ns - last_step_ns) * 1e-9, kMinStepFraction * dt, dt);
-    }
-    last_step_ns = step_ns;
-    stats_.control_period_s.store(step_s, std::memory_order_relaxed);
+    const double step_s = control_step_length(dt, st);
     const auto status = controller_->step(in.summary, in.q_measured, step_s, out);
     in.record.controlled_ns = monotonic_ns();
     in.record.mode = static_cast<std::uint8_t>(out.mode);
     in.record.status = static_cast<std::uint8_t>(status);
-    if (out.projection != ProjectionStatus::kConverged)
-      stats_.constraint_failures.fetch_add(1, std::memory_order_relaxed);
-    int obstacle_points = 0;
-    double min_d = std::numeric_limits<double>::infinity();
-    for (int c = 0; c < in.summary.num_cylinders; ++c) {
-      const auto& cp = in.summary.cylinders[static_cast<std::size_t>(c)];
-      obstacle_points += cp.obstacle_points;
-      if (cp.min_distance_m < min_d) min_d = cp.min_distance_m;
-    }
-    in.record.obstacle_points = obstacle_points;
-    in.record.min_distance_m = static_cast<float>(min_d);
-    stats_.obstacle_points.store(obstacle_points, std::memory_order_relaxed);
-    stats_.min_distance_m.store(min_d, std::memory_order_relaxed);
-    if (min_d < stats_.min_distance_seen_m.load(std::memory_order_relaxed)) {
-      stats_.min_distance_seen_m.store(min_d, std::memory_order_relaxed);
-    }
-    const int previous_mode = stats_.mode.exchange(static_cast<int>(out.mode), std::memory_order_relaxed);
-    if (out.mode == ControllerMode::kCap && previous_mode != static_cast<int>(ControllerMode::kCap)) {
-      stats_.cap_entries.fetch_add(1, std::memory_order_relaxed);
-    }
-    if (hold) {
-      if (!was_holding) (void)link_->request_hold(PxiHoldReason::kFault);
-      was_holding = true;
-      in.record.expect_send = false;
-    } else {
-      was_holding = false;
-      PxiLinkCommand cmd;
-      cmd.kind = PxiLinkRequest::kCommand;
-      cmd.mode = PxiMode::kTrack;
-      cmd.joint_count = robot_.num_joints;
-      cmd.session_id = in.state_session;
-      cmd.state_sequence = in.state_sequence;
-      cmd.segment_duration_s = dt;
-      cmd.created_ns = static_cast<std::uint64_t>(in.record.controlled_ns);
-      cmd.source_timestamp_ns = static_cast<std::uint64_t>(in.record.receipt_ns);
-      for (int i = 0; i < robot_.num_joints; ++i) {
-        cmd.position_rad[static_cast<std::size_t>(i)] = out.q_command(i);
-        cmd.velocity_rad_s[static_cast<std::size_t>(i)] = out.v_command(i);
-        commanded[static_cast<std::size_t>(i)] = out.q_command(i);
-      }
-      last_command = out.q_command;
-      commanded_.write(commanded);
-      // The link thread writes it at once (eventfd wake-up) and reports the write time through
-      // PxiLink::pop_sent(); the monitor completes the record with it.
-      in.record.expect_send = link_->submit(cmd);
-      stats_.running.store(true, std::memory_order_relaxed);
-    }
-    // Recording (proxguardctl record): copy into the recorder's slot, never wait.
-    Recorder* rec = recorder_request_.load(std::memory_order_acquire);
-    if (rec != nullptr) {
-      RecordedFrame meta;
-      meta.frame = in.record.frame;
-      meta.wall_time_s = static_cast<double>(in.record.receipt_ns) * 1e-9;
-      meta.device_timestamp = static_cast<std::uint32_t>(in.record.device_timestamp);
-      meta.mode = hold                               ? ctl::Mode::kHold
-                  : out.mode == ControllerMode::kCap ? ctl::Mode::kCap
-                                                     : ctl::Mode::kNormal;
-      for (int i = 0; i < robot_.num_joints; ++i)
-        meta.measured_rad[static_cast<std::size_t>(i)] = in.q_measured(i);
-      meta.commanded_rad = commanded;
-      meta.perception_us = static_cast<double>(in.record.classified_ns - in.record.receipt_ns) * 1e-3;
-      meta.control_us = static_cast<double>(in.record.controlled_ns - in.record.classified_ns) * 1e-3;
-      meta.latency_us = static_cast<double>(in.record.controlled_ns - in.record.receipt_ns) * 1e-3;
-      meta.obstacle_points = static_cast<std::uint64_t>(obstacle_points);
-      (void)rec->submit(std::span<const std::uint16_t>(
-                            pool_[in.pool_index], static_cast<std::size_t>(kSensorWidth * kSensorHeight)),
-                        meta);
-    }
-    recorder_in_use_.store(rec, std::memory_order_release);
+    const int obstacle_points = publish_control_stats(in, out);
+    control_send(in, out, hold, dt, st);
+    control_record(in, out, hold, obstacle_points, st.commanded);
     (void)free_ring_.try_push(in.pool_index);  // cannot fail: one slot per pool frame
     stats_.processed.fetch_add(1, std::memory_order_relaxed);
     (void)record_ring_.try_push(in.record);
   }
+}
+
+void Pipeline::control_idle(std::uint32_t token, double dt, ControlState& st) noexcept {
+  // Idle: not using any recorder now, so acknowledge the requested one.
+  recorder_in_use_.store(recorder_request_.load(std::memory_order_acquire), std::memory_order_release);
+  // No frame: while the monitor holds (stall, link down), make sure the PXI holds too.
+  if (!classified_bell_.wait(token, static_cast<std::int64_t>(dt * 1e9)) &&
+      hold_.load(std::memory_order_acquire) && !st.was_holding) {
+    (void)link_->request_hold(PxiHoldReason::kFault);
+    st.was_holding = true;
+  }
+}
+
+bool Pipeline::control_supervise(const ClassifiedFrame& in, ControlState& st) noexcept {
+  // A new PXI session (first connection or a reconnect): resynchronise from the measured
+  // state; nothing computed for the old session is ever sent.
+  bool resynchronised = false;
+  if (in.have_state && in.state_session != st.session) {
+    (void)controller_->reset(in.q_measured);
+    st.tracking.reset();
+    st.session = in.state_session;
+    resynchronised = true;
+  }
+  // Tracking supervision (tracking.hpp): the measured pose must follow the last command; a
+  // fault holds at once (this cycle sends nothing) and tells the monitor (reason tracking).
+  // When the held arm is at rest the controller restarts from where the arm is.
+  if (in.have_state) {
+    const bool was_faulted = st.tracking.faulted();
+    const bool faulted =
+        st.tracking.update(st.last_command, in.q_measured, !st.was_holding && !resynchronised);
+    if (faulted != was_faulted) {
+      if (faulted) {
+        stats_.tracking_faults.fetch_add(1, std::memory_order_relaxed);
+      } else {
+        (void)controller_->reset(in.q_measured);
+      }
+      tracking_fault_.store(faulted, std::memory_order_release);
+    }
+    stats_.tracking_error_rad.store(st.tracking.error_rad(), std::memory_order_relaxed);
+    stats_.max_tracking_error_rad.store(st.tracking.max_error_rad(), std::memory_order_relaxed);
+  }
+  return hold_.load(std::memory_order_acquire) || !in.have_state || st.tracking.faulted();
+}
+
+double Pipeline::control_step_length(double dt, ControlState& st) noexcept {
+  // Step length: the time since the previous step, at most the frame period. A frame that
+  // comes late does not get a longer step (the PXI's segment is one period long), and frames
+  // that come in a burst (a stage catching up after being starved) get short ones, so the
+  // commanded path never runs faster than the joint limits allow in wall-clock time; before,
+  // every frame of a burst advanced the command by a whole period and the arm fell behind.
+  const std::int64_t step_ns = monotonic_ns();
+  double step_s = dt;
+  if (st.last_step_ns != 0) {
+    step_s = std::clamp(static_cast<double>(step_ns - st.last_step_ns) * 1e-9, kMinStepFraction * dt, dt);
+  }
+  st.last_step_ns = step_ns;
+  stats_.control_period_s.store(step_s, std::memory_order_relaxed);
+  return step_s;
+}
+
+int Pipeline::publish_control_stats(ClassifiedFrame& in, const ControllerOutput& out) noexcept {
+  if (out.projection != ProjectionStatus::kConverged)
+    stats_.constraint_failures.fetch_add(1, std::memory_order_relaxed);
+  int obstacle_points = 0;
+  double min_d = std::numeric_limits<double>::infinity();
+  for (int c = 0; c < in.summary.num_cylinders; ++c) {
+    const auto& cp = in.summary.cylinders[static_cast<std::size_t>(c)];
+    obstacle_points += cp.obstacle_points;
+    if (cp.min_distance_m < min_d) min_d = cp.min_distance_m;
+  }
+  in.record.obstacle_points = obstacle_points;
+  in.record.min_distance_m = static_cast<float>(min_d);
+  stats_.obstacle_points.store(obstacle_points, std::memory_order_relaxed);
+  stats_.min_distance_m.store(min_d, std::memory_order_relaxed);
+  if (min_d < stats_.min_distance_seen_m.load(std::memory_order_relaxed)) {
+    stats_.min_distance_seen_m.store(min_d, std::memory_order_relaxed);
+  }
+  const int previous_mode = stats_.mode.exchange(static_cast<int>(out.mode), std::memory_order_relaxed);
+  if (out.mode == ControllerMode::kCap && previous_mode != static_cast<int>(ControllerMode::kCap)) {
+    stats_.cap_entries.fetch_add(1, std::memory_order_relaxed);
+  }
+  return obstacle_points;
+}
+
+void Pipeline::control_send(ClassifiedFrame& in, const ControllerOutput& out, bool hold, double dt,
+                            ControlState& st) noexcept {
+  if (hold) {
+    if (!st.was_holding) (void)link_->request_hold(PxiHoldReason::kFault);
+    st.was_holding = true;
+    in.record.expect_send = false;
+    return;
+  }
+  st.was_holding = false;
+  PxiLinkCommand cmd;
+  cmd.kind = PxiLinkRequest::kCommand;
+  cmd.mode = PxiMode::kTrack;
+  cmd.joint_count = robot_.num_joints;
+  cmd.session_id = in.state_session;
+  cmd.state_sequence = in.state_sequence;
+  cmd.segment_duration_s = dt;
+  cmd.created_ns = static_cast<std::uint64_t>(in.record.controlled_ns);
+  cmd.source_timestamp_ns = static_cast<std::uint64_t>(in.record.receipt_ns);
+  for (int i = 0; i < robot_.num_joints; ++i) {
+    cmd.position_rad[static_cast<std::size_t>(i)] = out.q_command(i);
+    cmd.velocity_rad_s[static_cast<std::size_t>(i)] = out.v_command(i);
+    st.commanded[static_cast<std::size_t>(i)] = out.q_command(i);
+  }
+  st.last_command = out.q_command;
+  commanded_.write(st.commanded);
+  // The link thread writes it at once (eventfd wake-up) and reports the write time through
+  // PxiLink::pop_sent(); the monitor completes the record with it.
+  in.record.expect_send = link_->submit(cmd);
+  stats_.running.store(true, std::memory_order_relaxed);
+}
+
+void Pipeline::control_record(const ClassifiedFrame& in, const ControllerOutput& out, bool hold,
+                              int obstacle_points, const std::array<double, kMaxJoints>& commanded) noexcept {
+  // Recording (proxguardctl record): copy into the recorder's slot, never wait.
+  Recorder* rec = recorder_request_.load(std::memory_order_acquire);
+  if (rec != nullptr) {
+    RecordedFrame meta;
+    meta.frame = in.record.frame;
+    meta.wall_time_s = static_cast<double>(in.record.receipt_ns) * 1e-9;
+    meta.device_timestamp = static_cast<std::uint32_t>(in.record.device_timestamp);
+    meta.mode = hold                               ? ctl::Mode::kHold
+                : out.mode == ControllerMode::kCap ? ctl::Mode::kCap
+                                                   : ctl::Mode::kNormal;
+    for (int i = 0; i < robot_.num_joints; ++i)
+      meta.measured_rad[static_cast<std::size_t>(i)] = in.q_measured(i);
+    meta.commanded_rad = commanded;
+    meta.perception_us = static_cast<double>(in.record.classified_ns - in.record.receipt_ns) * 1e-3;
+    meta.control_us = static_cast<double>(in.record.controlled_ns - in.record.classified_ns) * 1e-3;
+    meta.latency_us = static_cast<double>(in.record.controlled_ns - in.record.receipt_ns) * 1e-3;
+    meta.obstacle_points = static_cast<std::uint64_t>(obstacle_points);
+    (void)rec->submit(std::span<const std::uint16_t>(pool_[in.pool_index],
+                                                     static_cast<std::size_t>(kSensorWidth * kSensorHeight)),
+                      meta);
+  }
+  recorder_in_use_.store(rec, std::memory_order_release);
 }
 
 bool Pipeline::set_recorder(Recorder* recorder, int timeout_ms) {

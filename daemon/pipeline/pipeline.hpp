@@ -154,6 +154,21 @@ class Pipeline {
   void capture_loop();
   void classify_loop();
   void control_loop();
+  struct ControlState;
+  /// Control thread without a frame: acknowledge the recorder request, wait, pass a monitor hold on.
+  void control_idle(std::uint32_t token, double dt, ControlState& st) noexcept;
+  /// Control thread: PXI session resynchronisation and tracking supervision; returns whether to hold.
+  bool control_supervise(const ClassifiedFrame& in, ControlState& st) noexcept;
+  /// Control thread: this step's length (time since the previous step, within [0.1, 1] frame periods).
+  double control_step_length(double dt, ControlState& st) noexcept;
+  /// Control thread: the frame's obstacle figures into its record and the stats; returns its obstacle points.
+  int publish_control_stats(ClassifiedFrame& in, const ControllerOutput& out) noexcept;
+  /// Control thread: hand the command to the link (or request hold) and note whether it is sent.
+  void control_send(ClassifiedFrame& in, const ControllerOutput& out, bool hold, double dt,
+                    ControlState& st) noexcept;
+  /// Control thread: copy the frame into the requested recorder's slot (never waits).
+  void control_record(const ClassifiedFrame& in, const ControllerOutput& out, bool hold, int obstacle_points,
+                      const std::array<double, kMaxJoints>& commanded) noexcept;
   void monitor_loop();
   void thread_setup(const std::string& name, const ThreadConfig& tc);
   void publish_monitor();
