@@ -140,6 +140,41 @@ void DecodeRow(const KernelArgs& a, int r, float* HWY_RESTRICT out) {
   for (; c < a.width; ++c) out[c] = decode_pixel(a, r, c);
 }
 
+/// End of a row, one cylinder: adds the row's float sums of its obstacle lanes (reduced into
+/// double), its obstacle count and its per-lane minima (`depth` is the row's depth, `row_off`
+/// its first pixel index) to the frame accumulator.
+HWY_INLINE void AddRowSums(CylinderAccum& ca, std::size_t obstacles, hn::Vec<DF> area, hn::Vec<DF> f,
+                           hn::Vec<DF> dx, hn::Vec<DF> dy, hn::Vec<DF> px, hn::Vec<DF> py, hn::Vec<DF> pz,
+                           hn::Vec<DF> min_s, hn::Vec<DI> min_index, const float* HWY_RESTRICT depth,
+                           std::size_t row_off) {
+  const DF df;
+  const DI di;
+  const int n = static_cast<int>(hn::Lanes(df));
+  ca.obstacle += static_cast<std::int64_t>(obstacles);
+  const auto sum = [&](hn::Vec<DF> v) { return static_cast<double>(hn::GetLane(hn::SumOfLanes(df, v))); };
+  ca.area += sum(area);
+  ca.fsum += sum(f);
+  ca.fdx += sum(dx);
+  ca.fdy += sum(dy);
+  ca.fpx += sum(px);
+  ca.fpy += sum(py);
+  ca.fpz += sum(pz);
+  HWY_ALIGN float mins[hn::MaxLanes(df)];
+  HWY_ALIGN std::int32_t imins[hn::MaxLanes(df)];
+  hn::Store(min_s, df, mins);
+  hn::Store(min_index, di, imins);
+  // Rows arrive in order, lanes hold their first minimum: the smallest index wins ties. The
+  // lanes' minima lie in this row (the accumulators are per row), still in `depth`.
+  for (int l = 0; l < n; ++l) {
+    if (imins[l] < 0) continue;
+    if (mins[l] < ca.min_s || (mins[l] == ca.min_s && imins[l] < ca.min_index)) {
+      ca.min_s = mins[l];
+      ca.min_index = imins[l];
+      ca.min_depth = depth[static_cast<std::size_t>(imins[l]) - row_off];
+    }
+  }
+}
+
 template <int K>
 void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
   const DF df;
@@ -398,29 +433,8 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
       CylinderAccum& ca = acc.cyl[static_cast<std::size_t>(k)];
       ca.manipulator += static_cast<std::int64_t>(n_cyl_manip[k]);
       if (!row_any[k]) continue;
-      ca.obstacle += static_cast<std::int64_t>(n_cyl_obst[k]);
-      const auto sum = [&](hn::Vec<DF> v) { return static_cast<double>(hn::GetLane(hn::SumOfLanes(df, v))); };
-      ca.area += sum(s_area[k]);
-      ca.fsum += sum(s_f[k]);
-      ca.fdx += sum(s_dx[k]);
-      ca.fdy += sum(s_dy[k]);
-      ca.fpx += sum(s_px[k]);
-      ca.fpy += sum(s_py[k]);
-      ca.fpz += sum(s_pz[k]);
-      HWY_ALIGN float mins[hn::MaxLanes(df)];
-      HWY_ALIGN std::int32_t imins[hn::MaxLanes(df)];
-      hn::Store(s_min[k], df, mins);
-      hn::Store(s_imin[k], di, imins);
-      // Rows arrive in order, lanes hold their first minimum: the smallest index wins ties. The
-      // lanes' minima lie in this row (the accumulators are per row), still in `depth`.
-      for (int l = 0; l < n; ++l) {
-        if (imins[l] < 0) continue;
-        if (mins[l] < ca.min_s || (mins[l] == ca.min_s && imins[l] < ca.min_index)) {
-          ca.min_s = mins[l];
-          ca.min_index = imins[l];
-          ca.min_depth = depth[static_cast<std::size_t>(imins[l]) - row_off];
-        }
-      }
+      AddRowSums(ca, n_cyl_obst[k], s_area[k], s_f[k], s_dx[k], s_dy[k], s_px[k], s_py[k], s_pz[k], s_min[k],
+                 s_imin[k], depth, row_off);
     }
     // Row tail (width not a multiple of the vector): the scalar kernel.
     for (; c < a.width; ++c) {
