@@ -30,14 +30,18 @@
 namespace proxguard::daemon {
 
 /// The parameters that may change while the daemon runs; they travel to the classify and
-/// control threads by value through SPSC rings and are applied between two frames.
+/// control threads by value through SPSC rings and are applied between two frames. The
+/// defaults are those of a default-constructed Config (no numbers of their own).
 struct RuntimeParams {
   std::uint64_t version = 0;
-  double kshp = 1.2;
-  double sensing_range_m = 0.45;
-  int min_obstacle_points = 8;
-  double min_obstacle_area_m2 = 0.0;
-  ControlConfig control;
+  double kshp = PerceptionConfig{}.kshp;                        ///< perception.kshp
+  double sensing_range_m = PerceptionConfig{}.sensing_range_m;  ///< perception.sensing_range_m, metres
+  int min_obstacle_points = PerceptionConfig{}.min_obstacle_points;
+  double min_obstacle_area_m2 = PerceptionConfig{}.min_obstacle_area_m2;
+  ControlConfig control;  ///< controller.*
+
+  /// The run-time keys of `config`, tagged with `version`. Real-time safe (copies scalars).
+  static RuntimeParams from(const Config& config, std::uint64_t version = 0) noexcept;
 };
 
 /// What the classify thread hands to the control thread (by value).
@@ -150,6 +154,21 @@ class Pipeline {
   void capture_loop();
   void classify_loop();
   void control_loop();
+  struct ControlState;
+  /// Control thread without a frame: acknowledge the recorder request, wait, pass a monitor hold on.
+  void control_idle(std::uint32_t token, double dt, ControlState& st) noexcept;
+  /// Control thread: PXI session resynchronisation and tracking supervision; returns whether to hold.
+  bool control_supervise(const ClassifiedFrame& in, ControlState& st) noexcept;
+  /// Control thread: this step's length (time since the previous step, within [0.1, 1] frame periods).
+  double control_step_length(double dt, ControlState& st) noexcept;
+  /// Control thread: the frame's obstacle figures into its record and the stats; returns its obstacle points.
+  int publish_control_stats(ClassifiedFrame& in, const ControllerOutput& out) noexcept;
+  /// Control thread: hand the command to the link (or request hold) and note whether it is sent.
+  void control_send(ClassifiedFrame& in, const ControllerOutput& out, bool hold, double dt,
+                    ControlState& st) noexcept;
+  /// Control thread: copy the frame into the requested recorder's slot (never waits).
+  void control_record(const ClassifiedFrame& in, const ControllerOutput& out, bool hold, int obstacle_points,
+                      const std::array<double, kMaxJoints>& commanded) noexcept;
   void monitor_loop();
   void thread_setup(const std::string& name, const ThreadConfig& tc);
   void publish_monitor();
