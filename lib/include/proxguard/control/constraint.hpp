@@ -1,31 +1,12 @@
-// Task constraint (Section 4.2, eqs. 6-8, Table 3): hold the glass upright, i.e. keep the tool z
-// axis V_cur equal to the target axis V_tar (default +z of the base frame).
-//
-// The paper defines the scalar error  g(q) = 1 - V_tar . V_cur  (eq. 7), e = g(q) (eq. 6), and
-// projects q = q_c + dq_r + dq_p (eq. 8) onto g = 0 by Newton-Raphson (Table 3). Two defects:
-//  1. Table 3's loop condition is inverted: "while (|e| < eps) do q <- q - J^+ e" iterates only
-//     when already converged and returns an off-manifold q unchanged. It must iterate WHILE
-//     |e| > eps (bounded by a maximum iteration count).
-//  2. The scalar g has zero gradient at its solution: g = 1 - cos(tilt) ~ tilt^2 / 2 and
-//     |grad g| ~ sin(tilt), so the Newton step g / |grad g| ~ tilt / 2 only halves the tilt per
-//     iteration (linear convergence, ~17 iterations from 0.1 rad to 1e-6 rad) and the
-//     pseudo-inverse of a vanishing gradient is ill-conditioned near the manifold.
-// We keep g for reporting (constraint_g) and project with a FULL-RANK error instead: the two
-// tilt components of V_cur in a frame whose z axis is V_tar,
-//   e = [x_t . V_cur, y_t . V_cur]   (x_t, y_t orthonormal, perpendicular to V_tar),
-// whose Jacobian (rotational Jacobian of the tool, dV_cur/dq_k = w_k x V_cur)
-//   J_e = [ (V_cur x x_t)^T W ; (V_cur x y_t)^T W ]   (W = [w_1 .. w_n], x_t . (w x V) = w . (V x x_t)),
-// has rank 2 at the solution. Gauss-Newton with the minimum-norm (slightly damped) pseudo-inverse
-//   q <- q - J_e^T (J_e J_e^T + mu^2 I)^-1 e
-// converges quadratically: 2-4 iterations from a few degrees. |e| = sin(tilt) for V_cur . V_tar > 0;
-// e = 0 also holds upside down, so convergence also requires V_cur . V_tar > 0. While the tool
-// is tilted by 90 deg or more, an iteration instead rotates V_cur towards V_tar about
-// V_cur x V_tar by the whole tilt (rows: a basis of the plane perpendicular to V_cur), so any
-// start but exactly upside down (kNotConverged) comes back above the horizon and then
-// converges as above. (Earlier versions returned kNotConverged beyond 90 deg.)
-//
-// All projection functions are real-time safe: they call forward_kinematics and joint_axis
-// (robot.hpp) on caller-provided scratch frames; no allocation, no exceptions.
+// Task constraint (Section 4.2, eqs. 6-8, Table 3): project joint angles onto the manifold
+// where the tool z axis V_cur equals the target axis V_tar (the glass held upright). The
+// projection is full-rank Gauss-Newton on the two tilt components of V_cur (Table 3 with its
+// loop condition corrected); the paper's scalar g of eq. 7 is kept for reporting and for the
+// comparison function project_to_constraint_scalar().
+// Real-time safety: every function is real-time safe (no allocation, no exceptions); the
+// projections call forward_kinematics and joint_axis (robot.hpp) on caller-provided scratch
+// frames. Nothing is retained between calls.
+// Derivation: docs/control.md, "Eqs. 6-8 and Table 3: task constraint projection".
 #pragma once
 
 #include <array>
@@ -72,7 +53,7 @@ ProjectionResult project_to_constraint(const RobotModel& model, const Constraint
                                        LinkFrames& frames) noexcept;
 
 /// The paper's scalar version for comparison (eq. 7 with Newton-Raphson, loop condition fixed):
-/// q <- q - grad g^T g / |grad g|^2 while g > epsilon. Converges linearly (see above).
+/// q <- q - grad g^T g / |grad g|^2 while g > epsilon. Converges linearly (docs/control.md).
 /// Real-time safe.
 ProjectionResult project_to_constraint_scalar(const RobotModel& model, const ConstraintParams& params,
                                               const std::array<bool, kMaxJoints>& free, JointVec& q,

@@ -1,81 +1,15 @@
-// The reactive controller (Section 3, Section 4.2): one step per depth frame (~33 ms) from the
-// proximity summary to a joint command for the PXI.
-//
-// Modes (Section 3.1):
-//  * normal — follow the nominal motion: q = q_c + attraction_gain * (q_nominal - q_c), where
-//    q_nominal is the initial pose (reset()) unless set_nominal() gave another one; the arm
-//    therefore returns to its initial pose when the obstacle has left.
-//  * cap (collision avoidance & preparation) — dq = dq_r + dq_p and q = q_c + dq (eq. 8), with
-//    dq_r the sum over cylinders of the repulsive term (eqs. 2-3, repulsive.hpp) and dq_p the
-//    preparatory term (eqs. 4-5, preparatory.hpp), passed through the clearance gate
-//    (clearance_gate(), our addition): dq_p never moves a cylinder's force application point,
-//    or its axis point nearest to the nearest obstacle point, towards that obstacle.
-//  * hold — stay at the measured pose latched when hold was requested (set_hold(true)); the
-//    runtime commands it on faults. No projection.
-// Hysteresis: normal -> cap after cap_enter_frames consecutive frames with an obstacle (any
-// cylinder with obstacle_points > 0, i.e. after the classifier's speckle rejection); cap ->
-// normal after cap_leave_frames consecutive frames without one.
-// Obstacle memory (our addition): Section 2.3 labels every point inside a cylinder's radius
-// "manipulator", so an obstacle that gets inside the cylinder volume (the forearm cylinder's
-// radius is 0.25 m, five times the forearm's), or that the arm occludes, disappears from the
-// summary although it is still next to the arm; leaving cap mode then returns the arm into it.
-// When the last frame with an obstacle had one closer than controller.obstacle_memory_distance_m
-// to a cylinder surface, the frames without one that follow (up to
-// controller.obstacle_memory_frames) run cap mode on that last summary, as if the obstacle stayed
-// where it was last seen (flag kFlagObstacleRemembered), and count towards neither hysteresis
-// counter; cap_leave_frames starts counting after them. The arm therefore goes on moving away
-// (the remembered force, clamped to max_displacement_m per cycle, so at most
-// obstacle_memory_frames * max_displacement_m) instead of returning into the obstacle. A new
-// frame with an obstacle replaces the remembered summary. (Tried and not kept: pushing only
-// until the cylinder is obstacle_memory_distance_m from the remembered point and holding there:
-// the invisible obstacle kept coming and hit the held arm; docs/evaluation.md.)
-//
-// q_c (eq. 8) is the previous COMMAND (the trajectory the PXI is following), not the measured
-// pose: feeding measurement noise back into the command would make it jitter.
-//
-// Task constraint (controller.task_constraint): in normal and cap mode the (limited) target is
-// projected onto the manifold (constraint.hpp, full-rank Gauss-Newton, Table 3 corrected) with
-// the joints after the last cylinder's link (the wrist; all joints if fewer than two, or if the
-// wrist alone is singular), so the projection does not undo the repulsive and preparatory motion
-// of the arm. If the projection does not converge, the target becomes the last feasible command
-// q_c (the command brakes to it) and the status is kConstraintFallback.
-//
-// Limits (never violated by the command; tests/unit/control/controller_test.cpp checks it over seeded
-// random inputs): with u_k = (q_k - q_{k-1}) / dt the mean velocity of a step and v_k the end
-// (knot) velocity sent to the PXI with q_k (ControllerOutput::v_command), per joint
-//   |u_k - v_{k-1}| <= a_lim dt, |v_k| <= v_lim, and q_k inside [min + margin, max - margin]
-// whenever the previous command was (position limits use a braking bound: after the step the
-// joint can still stop before the limit, which is recursively feasible).
-// Without controller.interpolation_safe_limits: v_k = u_k, a_lim = a_max, v_lim = v_max (the
-// PXI's own limiter may then have to deviate from the commands).
-// With controller.interpolation_safe_limits (default) the knot velocity is blended,
-// v_k = u_k + beta (u_k - v_{k-1}), beta = kKnotVelocityBlend, so that the cubic Hermite segment
-// the PXI builds from (q_{k-1}, v_{k-1}) to (q_k, v_k) stays within the limits: with
-// d = u_k - v_{k-1} its acceleration is linear in t from (4 - 2 beta) d / dt to (4 beta - 2) d / dt,
-// so |a| <= a_max for a_lim = a_max / (4 - 2 beta); for beta >= 1/2 both ends have the sign of d,
-// the velocity is monotone between v_{k-1} and v_k and |v| <= v_lim = v_max over the segment.
-// beta = 0 (the knot velocity = the mean velocity) needs a_lim = a_max / 4, and the joint's
-// velocity then changes by at most a_max / 4 per second; beta = 1/2 changes it by up to
-// (1 + beta) a_lim = a_max / 2 (twice the escape acceleration) while the knot velocity still
-// converges to the mean velocity (its deviation decays by the factor beta per step; beta = 1
-// would be the exact constant-acceleration parabola, but its deviation never decays).
-// Pipeline of one step: (1) the desired step is limited per joint: a velocity box is intersected
-// from the three limits and each joint's desired velocity is clamped into its own box (so a
-// joint the limits do not bind keeps its desired step while another runs at its acceleration
-// limit: the direction of the joint step is not kept); with a blend factor f < 1 (the retries
-// below) each joint gets only the fraction f of the way from the feasible fallback
-// v_f = clamp(v_{k-1}) to its clamped desired velocity. ControllerOutput::limit_scale reports
-// s = f * min over the limited joints of (clamped - v_{k-1}) / (desired - v_{k-1}), a diagnostic
-// of how far beyond the limits the desired step was (it does not scale the step). In cap mode
-// the wrist joints coast in (1), since (2) sets them. (2) The result is projected onto the
-// constraint with the wrist joints; (3) each joint of the projected pose is clamped into its box
-// (only the wrist moved in (2); a residual tilt left by the clamp is corrected in the next
-// cycles and flagged kFlagConstraintDegraded). If (3) had to clamp, (1)-(3) are retried with the
-// blend factor 0.5, 0.25, 0.1, 0 (coasting) and, in normal mode only, last with the arm joints
-// braking (target = q_c).
-//
-// Construction validates the model and config (throws ConfigError); step(), reset(),
-// set_params(), set_hold(), set_nominal() are real-time safe (no allocation, no exceptions).
+// The reactive controller (Section 3.1 modes, eq. 8, Section 4.2): one step per depth frame
+// (~33 ms) from the proximity summary (eq. 1) to a joint target and knot velocity for the PXI.
+// Modes normal / cap / hold with hysteresis; in cap mode dq = dq_r (eqs. 2-3, repulsive.hpp) +
+// dq_p (eqs. 4-5, preparatory.hpp, through the clearance gate) and q = q_c + dq, q_c being the
+// previous command. Then the joint position, velocity and acceleration limits (never violated by
+// the command) and, with controller.task_constraint, the projection onto the task constraint
+// (eqs. 6-8, constraint.hpp) with the wrist joints.
+// Real-time safety: construction validates and throws ConfigError (not real-time safe); step(),
+// reset(), set_params(), set_hold(), set_nominal() are real-time safe (no allocation, no
+// exceptions). Ownership: the controller keeps its own copies of the model and the config.
+// Derivations: docs/control.md, "Section 3.1: modes and hysteresis", "Obstacle memory",
+// "Joint limits and the Hermite knot-velocity blend", "Limiter retry ladder".
 #pragma once
 
 #include <array>
@@ -91,7 +25,8 @@
 
 namespace proxguard {
 
-/// Knot-velocity blend beta of the interpolation-safe limits (see above; in [1/2, 1)).
+/// Knot-velocity blend beta of the interpolation-safe limits, in [1/2, 1) (docs/control.md,
+/// "Joint limits and the Hermite knot-velocity blend").
 inline constexpr double kKnotVelocityBlend = 0.5;
 
 enum class ControllerMode : std::uint8_t { kNormal = 0, kCap = 1, kHold = 2 };
@@ -134,7 +69,7 @@ struct ControllerOutput {
   std::uint32_t flags = 0;
   bool obstacle = false;    ///< this frame had an obstacle (before hysteresis)
   JointVec q_command;       ///< joint target for this cycle, rad
-  JointVec v_command;       ///< end (knot) velocity of the segment to q_command, rad/s (see above)
+  JointVec v_command;       ///< end (knot) velocity of the segment to q_command, rad/s
   JointVec dq_repulsive;    ///< dq_r (eq. 3, summed over cylinders), rad
   JointVec dq_preparatory;  ///< dq_p (eq. 5), rad
   double theta_rad = 0.0;   ///< eq. 4 (valid when preparatory_valid)
@@ -144,7 +79,7 @@ struct ControllerOutput {
   int constraint_iterations = 0;
   double g = 0.0;                                 ///< eq. 7 of q_command
   double tilt_rad = 0.0;                          ///< tool-axis tilt of q_command
-  double limit_scale = 1.0;                       ///< s of the limiter (1 = unlimited; see above)
+  double limit_scale = 1.0;                       ///< s of the limiter (1 = unlimited; a diagnostic)
   std::array<double, kMaxCylinders> sigma_min{};  ///< smallest singular value per cylinder (cap mode)
 };
 
@@ -169,10 +104,12 @@ class Controller {
   /// when a value is out of range (same rules as the config schema). Real-time safe.
   bool set_params(const ControlConfig& config) noexcept;
   /// Enter (true) or leave (false) hold mode; entering latches the last measured pose.
+  /// Real-time safe.
   void set_hold(bool hold) noexcept;
   /// Nominal pose of normal mode (size must match; returns false otherwise). Real-time safe.
   bool set_nominal(const JointVec& q) noexcept;
 
+  /// Accessors. Real-time safe.
   [[nodiscard]] ControllerMode mode() const noexcept { return mode_; }
   [[nodiscard]] const ControlConfig& params() const noexcept { return config_; }
   [[nodiscard]] const RobotModel& model() const noexcept { return model_; }
@@ -195,7 +132,7 @@ class Controller {
   void compute_cap(const ProximitySummary& summary, double dt_s, ControllerOutput& out) noexcept;
   Box velocity_box(int j, double dt_s) const noexcept;
   /// Limits the step from q_prev_ to `q_target`; returns the blend factor s and ORs flags.
-  /// `s_max` caps the blend factor (used to slow the arm when the wrist cannot follow).
+  /// `s_max` caps the blend factor (it slows the arm when the wrist cannot follow).
   double limit(const JointVec& q_target, double dt_s, JointVec& q_out, std::uint32_t& flags,
                double s_max = 1.0) const noexcept;
   /// Per-joint clamp of the step from q_prev_ to `q` into the velocity boxes; returns flags.

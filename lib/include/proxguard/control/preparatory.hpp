@@ -1,31 +1,11 @@
-// Preparatory term of the reactive controller (Section 3.1, eqs. 4-5): turn the arm so that a
-// collision would hit it along the direction a variable-stiffness joint (VSJ) can absorb.
-//
-// Geometry (Figure 10): V_obs = the vector from the cylinder (the centre of its axis segment,
-// origin + length/2 along z) to the obstacle (the proximity-weighted obstacle centroid of the
-// ProximitySummary); V_obs' = its projection onto the x-y plane of the cylinder frame; V_soft =
-// the soft direction (RobotModel::vsj_soft_axis, in the cylinder frame, perpendicular to the VSJ
-// axis). Because the projection removes the axial component, any reference point on the axis
-// (the centre, the force application point, the axis start) gives the same V_obs'.
-//   theta' = atan2((V_soft x V_obs') . z, V_soft . V_obs')   signed angle about the cylinder z axis
-//   theta  = theta' folded into [-90, 90) deg                                            (eq. 4)
-// (+V_soft and -V_soft are equally soft, hence the fold.)
-//
-// Eq. 5 puts theta on one joint: dq_p = (0, theta, 0, 0, 0, 0, 0) for SS-Arm I's joint 2. That
-// works only if turning that joint turns the cylinder about its own axis by the same angle, which
-// depends on the kinematic structure (the paper says so). We therefore compute the sensitivity of
-// theta' to each joint, g_k = d theta' / d q_k, exactly from the point Jacobian of the reference
-// point (rotation and translation of the cylinder frame):
-//   v = R^T (p_obs - c),  dv/dq_k = -(R^T w_k) x v - R^T Jv_k(c),
-//   d theta'/dq_k = (v_x dv_y - v_y dv_x) / (v_x^2 + v_y^2),
-// and take the minimum-norm joint step that makes theta' move by -theta:
-//   dq_p = -gain * theta * g / |g|^2            over the allowed joints,
-// then the rate limit |dq_p|_inf <= preparatory_rate_max_rad_s * dt (uniform scaling). With
-// PreparatoryJoints::kVsj the only allowed joint is the VSJ (the literal eq. 5, which reduces to
-// dq_vsj = gain * theta when that joint turns the cylinder about its axis, g = -1); with kCylinder
-// (default) all joints that move the cylinder frame are allowed.
-//
-// All functions are real-time safe (no allocation, no exceptions).
+// Preparatory term (Section 3.1, eqs. 4-5, Figure 10): turn the arm so that a collision would
+// hit it along the direction a variable-stiffness joint (VSJ) can absorb. theta (eq. 4) is the
+// folded angle from V_soft to V_obs'; eq. 5 is generalised to the minimum-norm joint step
+// that turns V_obs' by -theta, from the exact sensitivity d theta'/dq. Also the clearance gate
+// (our addition), which keeps dq_p from moving the arm towards an obstacle.
+// Real-time safety: every function is real-time safe (no allocation, no exceptions). Pure
+// functions: outputs go to caller-provided arguments, nothing is retained.
+// Derivation: docs/control.md, "Eqs. 4-5: preparatory term" and "Clearance gate".
 #pragma once
 
 #include <array>
@@ -66,7 +46,7 @@ struct PreparatoryParams {
   double min_sensitivity = 0.05;  ///< |g| below this (rad/rad): the joints cannot turn V_obs'; no step
 };
 
-/// Eq. 5 generalised (see the file comment): dq = -gain * theta * g / |g|^2 on the joints with
+/// Eq. 5 generalised (docs/control.md): dq = -gain * theta * g / |g|^2 on the joints with
 /// mask[k], rate-limited. Returns false (dq = 0) when the angle is invalid or |g| is below
 /// min_sensitivity. dq is resized to gradient.size(). Real-time safe.
 bool preparatory_step(const PreparatoryAngle& angle, const JointVec& gradient,
@@ -83,16 +63,11 @@ enum class GateResult : std::uint8_t {
 /// Upper bound on the constraints of clearance_gate() (two per cylinder).
 inline constexpr int kMaxGateConstraints = 2 * kMaxCylinders;
 
-/// Clearance gate of the preparatory step (our addition; the paper's eq. 8 adds dq_p
-/// unconditionally). Each constraint k is a joint-space normal a_k = J_k^T n_k, with n_k the
-/// unit direction in which a point of a cylinder moves AWAY from its obstacle and J_k that
-/// point's translational Jacobian: a_k . dq >= 0 means dq does not move the point towards the
-/// obstacle (to first order). The preparatory step only turns the VSJ; it must never trade
-/// clearance for alignment, so dq is replaced by a point of the cone {a_k . dq >= 0 for all k}:
-/// cyclic projections onto the violated half-spaces (8 sweeps; exact for one constraint, and
-/// for several it returns a feasible point close to the projection), and dq = 0 if a constraint
-/// is still violated by more than 1e-9 |a_k| |dq| after them (dq = 0 always satisfies the cone).
-/// Normals with |a_k| = 0 (the point cannot move) are skipped. Real-time safe.
+/// Clearance gate of the preparatory step (our addition). normals[0..count) are joint-space
+/// normals a_k = J_k^T n_k (n_k: unit direction in which a point of a cylinder moves away from
+/// its obstacle); dq is replaced by a point of the cone {a_k . dq >= 0 for all k} (8 sweeps of
+/// cyclic projections), or by 0 when none is found. Normals with |a_k| = 0 are skipped.
+/// Real-time safe. Derivation: docs/control.md, "Clearance gate".
 GateResult clearance_gate(const std::array<JointVec, kMaxGateConstraints>& normals, int count,
                           JointVec& dq) noexcept;
 

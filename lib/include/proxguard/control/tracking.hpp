@@ -1,12 +1,10 @@
-// Tracking supervision: the arm must follow the commands. The controller integrates its own
-// commanded pose (Section 3: q_{k+1} = q_k + dq); if the PXI's joints stop following it (a
-// starved or stuck trajectory generator, a drive that does not move, commands arriving in
-// bursts faster than the joints can go), the command runs away from the arm and the next
-// escape starts from a pose the arm is not in. The supervisor compares the last command with
-// the measured joint state every control cycle, faults after `fault_frames` cycles in a row
-// beyond `max_error_rad` (the daemon then holds with reason `tracking`), and clears the fault
-// once the arm has come to rest under the hold (the daemon then restarts the controller from
-// the measured pose). Pure: no clock, no threads.
+// Tracking supervision: the arm must follow the commands the controller integrates (Section 3,
+// q_{k+1} = q_k + dq). Compares the last command with the measured joint state every control
+// cycle, faults after fault_frames cycles in a row beyond max_error_rad (the daemon then holds
+// with reason `tracking`) and clears once the held arm has come to rest.
+// Real-time safety: every member is real-time safe (no allocation). Pure: no clock, no threads;
+// the supervisor owns only its counters and a copy of the last measured pose.
+// Rationale: docs/control.md, "Tracking supervision".
 #pragma once
 
 #include <cstdint>
