@@ -1,10 +1,12 @@
-// Synthetic depth renderer (issue 3, item 7): ray casting of capsules, cylinders, spheres,
-// oriented boxes and planes from the sensor pose, emitting Kinect v1 11-bit raw disparity, so a
-// rendered frame goes through the same decoding as a real one. Also the signed distances
-// between the robot's capsules and scene primitives (collisions and clearance in the simulator).
-//
-// Construction allocates the per-pixel buffers; render() and the distance functions are real-time
-// safe (no allocation, no exceptions).
+// Synthetic depth renderer: ray casting of capsules, cylinders, spheres, oriented boxes and
+// planes from the sensor pose (the camera models of Section 2.1), emitting Kinect v1 11-bit raw
+// disparity, so a rendered frame goes through the same decoding as a real one. Also the signed
+// distances between the robot's capsules and scene primitives (collisions and clearance in
+// the simulator).
+// Real-time safety: construction allocates the per-pixel buffers; render() and the distance
+// functions are real-time safe (no allocation, no exceptions). A Scene has fixed capacity and
+// holds primitives by value.
+// Details: docs/robots-render-calibration.md, "Synthetic depth".
 #pragma once
 
 #include <array>

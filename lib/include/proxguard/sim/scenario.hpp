@@ -2,28 +2,10 @@
 // (`proxguard simulate`, simulation.hpp) and the daemon's sim sensor source render. A scenario
 // names the robot, the sensor pose, the initial joints, whether the task constraint is on, and
 // moving obstacles (spheres, boxes, capsules) on piecewise-linear paths with times.
-//
-// Format (unknown keys are errors; every key but duration_s and obstacles is optional):
-//   robot: ../robots/ss-arm-1.yaml      # relative to the scenario file; default: the config's
-//   sensor_pose: {xyz: [x, y, z], rpy: [r, p, y]}   # default: the config's sensor.pose
-//   initial_joints: [q1, ..., qn]       # radians; default: the robot's home (robot.home)
-//   task_constraint: true               # default: the config's controller.task_constraint
-//   duration_s: 10.0                    # > 0
-//   overrides: {controller.repulsive_gain_m_per_n: 1.0}   # config keys applied like --set
-//   obstacles:
-//     - name: ball
-//       shape: sphere | box | capsule
-//       radius_m: 0.08                  # sphere, capsule
-//       half_extents_m: [hx, hy, hz]    # box
-//       rpy: [r, p, y]                  # box orientation (fixed-axis), default 0
-//       axis_m: [ax, ay, az]            # capsule: segment from p - axis/2 to p + axis/2
-//       path:                           # the reference point p over time, t strictly increasing
-//         - {t: 0.0, xyz: [0.4, 0.9, 0.55]}
-//         - {t: 3.0, xyz: [0.4, 0.2, 0.55]}
-// Before the first waypoint the obstacle is at the first, after the last at the last.
-//
-// load_scenario() throws ConfigError naming file:line, key and rule (not real-time safe);
-// obstacle_position() and add_obstacles() are real-time safe.
+// Real-time safety: load_scenario() is not real-time safe (throws ConfigError naming
+// file:line, key and rule); obstacle_position() and add_obstacles() are real-time safe.
+// A Scenario is a plain value (it owns its vectors).
+// File format: docs/robots-render-calibration.md, "Scenario files".
 #pragma once
 
 #include <filesystem>

@@ -1,25 +1,13 @@
-// Closed-loop simulator (issue 4, item 8; Section 4.2 of the paper): offline, single-threaded,
-// no sockets. Every frame period (1 / sensor.fps, 33 ms) it
-//   1. takes the plant state (the PXI trajectory generator, trajectory.hpp, sampled at the end
-//      of the previous segment) as the measured joints,
-//   2. renders a Kinect depth frame of the scene (the robot's true link capsules at the measured
-//      pose + the scenario's obstacles) with the DepthRenderer (render.hpp) at the sensor
-//      resolution,
-//   3. classifies it (Classifier, classify.hpp; perception.* of the config, 320x240 when
-//      perception.decimate) with the force law SigmoidForceLaw{1, SR, 6} over [0, SR],
-//   4. runs the Controller (controller.hpp) and hands the command to the generator, which is
-//      sampled at link.pxi_rate_hz (1 kHz) over the next period for the metrics.
-// Metrics (true geometry, every PXI sample): collisions = frames in which some sample has an
-// obstacle penetrating a link capsule; min_clearance_m = smallest obstacle-to-capsule distance;
-// max_tilt_deg = largest tilt of the tool (glass) z axis from upright; return_error_deg = largest
-// joint error from the initial pose at the end; vsj_alignment_deg_p50 = median |theta| (eq. 4,
-// the angle between V_obs' and the V_soft line, 0..90 deg) over the cap frames with a valid
-// V_obs'; cap_frames, frames.
-// Baselines: kNone = no avoidance (repulsive and preparatory gains 0: the arm keeps its pose),
-// kRepulsive = no preparatory term, kFull = both.
-//
-// Construction allocates everything (renderer, classifier, buffers; throws ConfigError/InputError);
-// run() is deterministic for a given seed (the renderer's noise, sensor.sim.noise_m).
+// Closed-loop simulator (Section 4.2 of the paper): offline, single-threaded, no sockets. Every
+// frame period it samples the plant (the PXI trajectory generator, trajectory.hpp) as the
+// measured joints, renders a depth frame of the scene (render.hpp), classifies it
+// (classify.hpp), runs the Controller (controller.hpp) and hands the command to the generator,
+// which is sampled at link.pxi_rate_hz for the metrics (collisions, clearance, tilt, return
+// error, VSJ alignment). Baselines: none, repulsive, full.
+// Real-time safety: none needed; construction allocates everything (renderer, classifier,
+// buffers; throws ConfigError / InputError). run() is deterministic for a given seed.
+// The Simulation owns its renderer, classifier, controller and generator.
+// Steps and metrics: docs/control.md, "Section 4.2: the closed-loop simulator".
 #pragma once
 
 #include <cstdint>
@@ -78,7 +66,8 @@ class Simulation {
   Simulation(const Config& config, const RobotModel& robot, const Scenario& scenario, Baseline baseline,
              std::uint64_t seed, bool fast_render = false);
 
-  /// Run the whole scenario. `trace` (optional) receives one entry per frame.
+  /// Run the whole scenario. `trace` (optional) receives one entry per frame. Not real-time
+  /// safe (allocates the result and the trace).
   SimulationResult run(std::vector<SimulationFrame>* trace = nullptr);
 
  private:
@@ -92,6 +81,7 @@ class Simulation {
 
 /// Convenience for the tool and tests: load the config (with the scenario's overrides, then
 /// `extra_overrides`), the scenario and the robot, and run. Throws ConfigError / InputError.
+/// Not real-time safe.
 SimulationResult simulate_files(const std::filesystem::path& config_file,
                                 const std::filesystem::path& scenario_file, Baseline baseline,
                                 std::uint64_t seed, const std::vector<Override>& extra_overrides = {},

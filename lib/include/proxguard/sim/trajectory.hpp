@@ -1,49 +1,13 @@
-// Cubic joint trajectory generator: the PXI side of Section 4.1 of the paper.
-//
-// A joint target arrives every ~33 ms (one Kinect frame); between targets each joint follows one
-// cubic polynomial segment  q(t) = c0 + c1 t + c2 t^2 + c3 t^3,  t in [0, T].
-//
-// Two modes (config key controller.trajectory):
-//
-// * TrajectoryMode::kC2 — the paper's literal scheme ("4 boundary conditions: the position,
-//   velocity, acceleration, and the corresponding value in the dq"): start position, velocity and
-//   acceleration continuous, end position = target. It is UNSTABLE. With a held target the state
-//   (v, a T) at the segment boundary maps through [[-2, -1/2], [-6, -2]], whose dominant eigenvalue
-//   is -2 - sqrt(3) ~= -3.73: every segment multiplies the velocity by about -3.73 and within ten
-//   cycles the velocities explode. Kept only to reproduce that finding; no limits are enforced in
-//   this mode (enforcing them would hide the divergence).
-//
-// * TrajectoryMode::kHermite (default) — a cubic Hermite segment: start position and velocity
-//   continuous (C1 at every boundary), end position = target and end velocity = the target velocity
-//   the command carries (or, with the set_target() overload without velocities, the backward
-//   difference of successive targets). The segment is then made to respect the joint velocity and
-//   acceleration limits, per joint, by a reference governor:
-//     1. "tracker" segment: constant acceleration (c3 = 0) whose end velocity follows the braking
-//        curve v1 = v_target + sign(e) sqrt(2 (a_max/2) |e|) towards the target (e = remaining
-//        error at the end of the segment, in the frame of the target moving at v_target),
-//        clamped to 0.999 v_max and to |v1 - v0| <= 0.999 a_max T. It always
-//        satisfies the limits when the start velocity does (|v| is monotone between |v0| and |v1|,
-//        |a| = |v1 - v0| / T), so a feasible segment always exists.
-//     2. "desired" segment: the exact Hermite segment to (target, target velocity clamped to v_max).
-//     3. The feasible set of end states (q1, v1) is convex (v(t) and a(t) are linear in (q1, v1)
-//        for each t, and the limits are slabs), so the points on the line from tracker to desired
-//        that satisfy the limits form an interval [0, lambda*]. lambda* is found exactly for
-//        lambda = 1 (common case: the desired segment is feasible and used unchanged) or by
-//        bisection (24 steps) otherwise, and the segment to tracker + lambda* (desired - tracker)
-//        is used. Checks are exact: |a| at both ends (a is linear in t), |v| at both ends and at
-//        the interior extremum of the quadratic v(t).
-//   Consequence: |v(t)| <= v_max and |a(t)| <= a_max hold for every t of every segment, provided the
-//   state given to reset() is within the velocity limit (reset() clamps it). A far target is
-//   approached near time-optimally (bang-bang with a braking curve), a near one exactly. Targets
-//   are clamped to the joint position limits; the position limits themselves are otherwise the
-//   controller's job (the generator only tracks targets that are inside them).
-//
-// Past the end of a segment (t > T, a late target), sample() continues with a braking phase: the
-// end velocity is brought to zero at a_max and the joint then holds, so the motion stays C1 and
-// within limits even when a command is lost.
-//
-// Construction validates the limits (throws ConfigError); reset/set_target/sample are real-time
-// safe: no allocation, no exceptions, fixed-size storage.
+// Cubic joint trajectory generator: the PXI side of Section 4.1 of the paper. Between two
+// joint targets (one per ~33 ms frame) each joint follows one cubic segment. Two modes
+// (controller.trajectory): kHermite (default), C1 Hermite segments under a reference governor
+// so that |v(t)| <= v_max and |a(t)| <= a_max for every t; kC2, the paper's literal scheme,
+// which is unstable and kept only to reproduce that finding (no limits enforced). Past the end
+// of a segment (a late target) sample() brakes to rest at a_max.
+// Real-time safety: construction validates the limits (throws ConfigError, no allocation);
+// reset(), set_target() and sample() are real-time safe (no allocation, no exceptions,
+// fixed-size storage). The generator owns copies of the limits.
+// Derivation: docs/control.md, "Section 4.1: cubic trajectory generator (the PXI side)".
 #pragma once
 
 #include <array>
@@ -86,7 +50,7 @@ class CubicTrajectory {
   /// Real-time safe.
   TrajectoryStatus set_target(const JointVec& q_target, const JointVec& v_target, double duration_s,
                               double t_switch_s);
-  /// Same, switching exactly at the end of the current segment.
+  /// Same, switching exactly at the end of the current segment. Real-time safe.
   TrajectoryStatus set_target(const JointVec& q_target, const JointVec& v_target, double duration_s);
   /// Same without target velocities: the end velocity is the backward difference
   /// (q_target - previous q_target) / duration_s (Hermite mode; unused by c2). Real-time safe.
@@ -96,6 +60,7 @@ class CubicTrajectory {
   /// Outputs are resized to num_joints (no allocation: inline storage). Real-time safe.
   void sample(double t_since_segment_start_s, JointVec& q, JointVec& v, JointVec& a) const;
 
+  /// Accessors. Real-time safe.
   [[nodiscard]] int num_joints() const noexcept { return num_joints_; }
   [[nodiscard]] TrajectoryMode mode() const noexcept { return mode_; }
   [[nodiscard]] double duration_s() const noexcept { return duration_s_; }
