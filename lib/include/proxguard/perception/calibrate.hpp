@@ -1,9 +1,10 @@
-// Sensor alignment on a horizontal plane (issue 3, item 8; the paper aligns the RGB-D sensor on
-// the horizontal plane shown as Figure 7's magenta strip): a seeded RANSAC plane fit on a point
-// set with least-squares refinement, and the sensor roll, pitch and height that make the plane
+// Sensor alignment on a horizontal plane (the paper aligns the RGB-D sensor on the horizontal
+// plane shown as Figure 7's magenta strip): a seeded RANSAC plane fit on a point set with
+// least-squares refinement, and the sensor roll, pitch and height that make the plane
 // horizontal at z = 0 of the base frame.
-//
-// Set-up code: the functions allocate (scratch inside) and are not real-time safe.
+// Real-time safety: set-up code; the functions allocate (scratch inside) and are not real-time
+// safe. Results are returned by value.
+// Details: docs/robots-render-calibration.md, "Plane calibration".
 #pragma once
 
 #include <cstdint>

@@ -1,15 +1,10 @@
-// Camera model (Section 2.1 of the paper): pixel + depth -> point in the sensor optical frame
-// (x right, y down, z along the view, metres; depth d is the distance along the optical axis).
-// Two models, both separable (x/z depends only on the column, y/z only on the row):
-//  - kPaper (default), the paper's projection by similar triangles (Figure 2):
-//      x = d * u / w * tan(phi_max),  y = d * v / h * tan(psi_max)
-//    u, v measured from the image centre (pixel centres: u = c + 0.5 - W/2), w = W/2, h = H/2,
-//    phi_max = fov_h/2 (57/2 deg), psi_max = fov_v/2 (43/2 deg). Equivalent to a pinhole with
-//    fx = w / tan(phi_max), fy = h / tan(psi_max), cx = (W-1)/2, cy = (H-1)/2.
-//  - kPinhole: x = d * (c - cx) / fx, y = d * (r - cy) / fy, intrinsics given at the sensor
-//    resolution (640x480) and scaled when decimated (fx/2, fy/2, (cx - 0.5)/2).
-// The ray tables are computed once at construction (allocates; not real-time safe); every
-// accessor is real-time safe.
+// Camera model (Section 2.1 of the paper, Figure 2): pixel + depth -> point in the sensor
+// optical frame (x right, y down, z along the view, metres; depth d along the optical axis).
+// Two separable models: kPaper (default), x = d u / w tan(phi_max), y = d v / h tan(psi_max)
+// (similar triangles), and kPinhole with intrinsics at 640x480, scaled when decimated.
+// Real-time safety: the ray tables are computed once at construction (allocates; not
+// real-time safe); every accessor is real-time safe. A Camera owns its tables (copyable).
+// Conventions: docs/perception.md, "Camera (Section 2.1)".
 #pragma once
 
 #include <cstddef>

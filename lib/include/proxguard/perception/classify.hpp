@@ -1,31 +1,16 @@
 // Classification of depth pixels against the cylinder approximation of the arm (Section 2.3,
-// Tables 1 and 2) and, in the same pass, the per-cylinder proximity summary the controller
-// needs (eq. 1: area-weighted repulsive forces from a tabulated force law).
-//
-// Semantics (perception.classification):
-//  - kUnion (default): manipulator if inside any cylinder's volume (0 < z < Kshp l_k and
-//    radial < r_k, cylinder frame); else obstacle if inside some cylinder's sensing volume
-//    (0 < z < Kshp l_k and radial < SR, SR measured from the axis); else ignored. The deciding
-//    cylinder is the lowest-index one that satisfies the winning condition.
-//  - kPaper: Table 1 applied stage by stage as Table 2 does (cylinder 0, 1, ...): a point
-//    still 'ignored' or 'obstacle' that lies in cylinder k's height band is relabelled by
-//    cylinder k (manipulator / obstacle / ignored); outside the band it keeps its mark. So a
-//    point marked obstacle by cylinder k that lies in cylinder k+1's band beyond SR is reset
-//    to ignored (the paper's quirk). Table 2's first stage (h_base = 0) marks nothing.
-// Every obstacle pixel contributes to every cylinder whose sensing volume contains it, with
-// surface distance s = radial - r_k, force |f| = area * table(s), area = d^2 / (fx fy),
-// direction from the point towards the cylinder axis (pushing the cylinder away).
-// Speckle rejection: a cylinder with fewer than min_obstacle_points contributing points or
-// less than min_obstacle_area_m2 reports no obstacle (count 0, no force, distance +inf); the
-// per-pixel labels are left as they are.
-//
-// Dispatch: each Classifier picks the best compiled SIMD target at construction (no global
-// state); set_simd_target() selects another for tests and benchmarks.
-//
-// Numerics: both implementations evaluate the same float operations in the same order (the
-// library is compiled with -ffp-contract=off), so labels, deciding cylinders, the minimum
-// distance and its pixel are identical; the sums differ only by summation order (the SIMD
-// path sums in float per row, then in double; the scalar reference sums in double).
+// Tables 1 and 2; perception.classification kUnion or kPaper) and, in the same pass, the
+// per-cylinder proximity summary the controller needs (eq. 1: area-weighted repulsive forces
+// from a tabulated force law, with speckle rejection).
+// Two implementations, scalar and SIMD (each Classifier picks the best compiled target at
+// construction; no global state), give identical labels and minimum distances; the force sums
+// differ only by summation order.
+// Real-time safety: construction allocates every buffer (not real-time safe; throws
+// ConfigError); classify() is real-time safe. The Classifier owns its buffers and a copy of the
+// camera; the spans it returns point into those buffers (valid while the Classifier lives, their
+// contents replaced by the next classify() with PixelOutputs::kStore).
+// Semantics and numerics: docs/perception.md, "Classification (Section 2.3, Tables 1 and 2)",
+// "Proximity summary (eq. 1)" and "Scalar and SIMD paths".
 #pragma once
 
 #include <cstddef>
@@ -83,7 +68,7 @@ enum class ClassifyImpl { kScalar, kSimd };
 ///    pass decodes each row into a one-row buffer and stores no labels). The summary is the
 ///    same, bit for bit, as with kStore. The daemon classifies every frame this way and asks
 ///    for kStore only for a `proxguardctl snapshot`: the 6 bytes per pixel of outputs (1.8 MB
-///    at 640x480, more than L2) were most of the pass's memory traffic.
+///    at 640x480, more than L2) would be most of the pass's memory traffic.
 enum class PixelOutputs { kStore, kSummaryOnly };
 
 /// Status of a classify() call (real-time code returns codes, never throws).

@@ -1,18 +1,10 @@
-// Recordings in the format of libfreenect's fakenect-record, so that Debian's fakenect library
-// (LD_LIBRARY_PATH=/usr/lib/x86_64-linux-gnu/fakenect FAKENECT_PATH=DIR) and proxguard's replay
-// source both play them back, plus a per-frame CSV of what the controller did.
-//
-// Folder layout (what fakenect-record writes and fakenect reads):
-//   INDEX.txt                 one file name per line, in playback order
-//   d-<wall s>-<dev ts>.pgm   depth: "P5 640 480 65535\n" + 640*480 16-bit samples, little-endian
-//                             (the raw 11-bit FREENECT_DEPTH_11BIT buffer, not PGM's big-endian)
-//   r-....ppm, a-....dump     colour and accelerometer entries (proxguard writes neither;
-//                             fakenect treats both as optional)
-// fakenect parses names with "%c-%lf-%u-%*s": type, wall-clock seconds (it sleeps the recorded
-// gaps), device timestamp (passed to the depth callback).
-//
-// Nothing here is real-time safe: the daemon's recording writer thread calls the writers and the
-// replay source's set-up calls the readers.
+// Recordings in the format of libfreenect's fakenect-record (INDEX.txt, d-<wall s>-<dev ts>.pgm
+// with the raw 11-bit depth as little-endian 16-bit samples; r-/a- entries optional), so that
+// Debian's fakenect library and proxguard's replay source both play them back, plus a
+// per-frame CSV of what the controller did.
+// Real-time safety: nothing here is real-time safe; the daemon's recording writer thread calls
+// the writers and the replay source's set-up calls the readers.
+// Folder layout: docs/operations.md, "Recordings".
 #pragma once
 
 #include <cstdint>
