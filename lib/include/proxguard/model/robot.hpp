@@ -1,6 +1,9 @@
-// Serial-chain robot description (DH, standard or modified), forward kinematics and geometric
-// Jacobians. Loading is not real-time safe (throws ConfigError); kinematics functions are
-// real-time safe (no allocation, no exceptions) once the model is loaded.
+// Serial-chain robot description (DH, standard or modified), forward kinematics (x_i = F_i(q),
+// eq. 2) and geometric Jacobians, and the cylinder approximation of the arm (Section 2.2).
+// Real-time safety: loading is not real-time safe (throws ConfigError); the kinematics functions
+// are real-time safe (no allocation, no exceptions) once the model is loaded. A RobotModel is a
+// plain fixed-size value; the kinematics write into caller-provided LinkFrames / Jacobians.
+// Robot file format and cylinder sizing: docs/robots-render-calibration.md, "Robot descriptions".
 #pragma once
 
 #include <array>

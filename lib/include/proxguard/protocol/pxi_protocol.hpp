@@ -1,22 +1,12 @@
 // The binary protocol between proxguardd (TCP client) and the NI PXI trajectory generator (TCP
-// server), issue 5 item 5. docs/pxi-protocol.md is the normative description (byte offsets for a
-// LabVIEW implementation); this header is its C++ side.
-//
-// Every frame: a 24-byte header, a payload of fixed size per message type, a CRC-32 trailer.
-// All fields big-endian (LabVIEW "Flatten To String" default); doubles are IEEE-754 binary64.
-//
-//   offset size field
-//        0    4 magic         0x50 0x58 0x47 0x44 ("PXGD")
-//        4    2 version       kPxiProtocolVersion
-//        6    2 type          PxiMessageType
-//        8    2 length        total frame length in bytes (header + payload + CRC), fixed per type
-//       10    2 reserved      0
-//       12    4 sequence      per sender and per connection, 1 for the first frame, +1 per frame
-//       16    8 timestamp_ns  sender's monotonic clock when the frame was sent
-//       24    . payload
-//    len-4    4 crc32         CRC-32/IEEE (zlib crc32) of bytes [0, len-4)
-//
-// Encoding and decoding are real-time safe: no allocation, no exception, no system call.
+// server): the link of Section 4.1 of the paper, carrying joint targets every ~33 ms and joint
+// states back. docs/pxi-protocol.md is the normative description (byte offsets for a LabVIEW
+// implementation); this header is its C++ side.
+// Every frame: a 24-byte header (magic "PXGD", version, type, length, sequence, timestamp), a
+// payload of fixed size per message type, a CRC-32 trailer; all fields big-endian, doubles
+// IEEE-754 binary64.
+// Real-time safety: encoding and decoding are real-time safe (no allocation, no exception, no
+// system call); they read and write caller-provided buffers only.
 #pragma once
 
 #include <array>

@@ -1,19 +1,11 @@
-// LatestValue<T>: a single-writer, multi-reader "latest value" channel (issue 5, item 2), used for
-// the measured joint state (link thread writes, classify and control threads read).
-//
-// It is a sequence lock (seqlock):
-//  - ONE writer thread (two concurrent writers are a data race). write() is wait-free: a fixed
-//    number of stores, no loop, no lock; it never waits for readers.
-//  - ANY number of reader threads. A reader copies the value between two reads of the sequence
-//    counter and keeps the copy only when the counter was even (no write in progress) and did
-//    not change, so every snapshot it returns is one value exactly as written (never a mix of
-//    two writes). Readers are lock-free (retry only while a write overlaps them); try_read()
-//    makes a single attempt (wait-free), read() retries a bounded number of times.
-//  - The payload is stored as an array of std::atomic<uint64_t> words copied with acquire loads
-//    and release stores, so the protocol is free of data races in the C++ memory model (and
-//    clean under ThreadSanitizer) without standalone fences. On x86-64 these are plain moves.
-// T must be trivially copyable (it is copied word by word with memcpy). All members are
-// real-time safe: no allocation, no system call, no exception.
+// LatestValue<T>: a single-writer, multi-reader "latest value" channel (a seqlock), used for
+// the measured joint state (the link thread writes, the classify and control threads read).
+// ONE writer thread (two concurrent writers are a data race); any number of readers. Every
+// snapshot a reader returns is exactly one written value, never a mix of two writes.
+// Real-time safety: every member is real-time safe (no allocation, no system call, no
+// exception). write() and try_read() are wait-free; read() retries a bounded number of times.
+// T must be trivially copyable; the channel holds its own copy of the value.
+// Protocol and memory orders: docs/realtime-rings.md, "LatestValue<T>".
 #pragma once
 
 #include <array>

@@ -1,25 +1,13 @@
 // SpscRing: a bounded, wait-free ring buffer for exactly ONE producer thread and ONE consumer
-// thread (issue 5, item 2). Using it from two producers or two consumers at once is a data race.
-//
-// Design (after the well-known rigtorp/SPSCQueue layout, own code):
-//  - capacity is a power of two fixed at construction; the only allocation happens in the
-//    constructor (one aligned block of raw slots), never in try_push / try_pop;
-//  - head_ (next slot to write, owned by the producer) and tail_ (next slot to read, owned by the
-//    consumer) are free-running 64-bit counters, index = counter & mask_, full when
-//    head - tail == capacity, so every slot is usable (no "one empty slot" rule);
-//  - each side keeps a cached copy of the other side's counter on its own cache line and only
-//    reloads the shared atomic when the cached value says "full" (producer) or "empty"
-//    (consumer), so in steady state the two threads do not bounce a cache line per operation;
-//  - head_, tail_, the two caches and the slot array sit on separate cache lines (no false
-//    sharing).
-// try_push and try_pop are wait-free: a bounded number of steps, no loop, no lock, no syscall.
-// They are real-time safe (noexcept whenever T's copy/move and destructor are).
-//
-// Frame-pool pattern (how the daemon moves depth frames, see docs/realtime-rings.md): large
-// frames are never copied through a ring. They live in a pool preallocated at start-up; a
-// "free" SpscRing<uint32_t> returns indices of consumed frames to the producer and a "ready"
-// SpscRing<uint32_t> carries indices of filled frames to the consumer. The release/acquire pair
-// on the ring counters also publishes the frame's contents written before the push.
+// thread, the hand-over between the daemon's real-time threads. Using it from two producers or
+// two consumers at once is a data race.
+// Real-time safety: the constructor is the only allocation (one aligned block of raw slots;
+// not real-time safe); try_push, try_emplace and try_pop are wait-free and real-time safe (no
+// loop, no lock, no system call; noexcept whenever T's copy/move and destructor are).
+// Ownership: the ring owns the queued elements and destroys what is left in its destructor.
+// Large frames travel as pool indices (frame-pool pattern); the release/acquire pair on the
+// counters also publishes data written before the push.
+// Design (cached counters, cache-line layout) and the frame-pool pattern: docs/realtime-rings.md.
 #pragma once
 
 #include <atomic>
@@ -56,7 +44,7 @@ class SpscRing {
       slot_ptr(t)->~T();
     }
     // Unsized form: clang 14 declares sized deallocation only with -fsized-deallocation, so the
-    // sized call did not compile in the clang sanitizer builds (build/asan, build/tsan).
+    // sized call does not compile in the clang sanitizer builds (build/asan, build/tsan).
     ::operator delete (slots_, std::align_val_t{kSlotAlign});
   }
 
