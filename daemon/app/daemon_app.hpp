@@ -1,5 +1,6 @@
 // The daemon's non-real-time shell around the Pipeline: configuration (load, live changes,
 // reload, persist), the control socket's request handlers, sd_notify, and the signal loop.
+// Not real-time safe: it runs on the main and control-socket threads only.
 #pragma once
 
 #include <string>

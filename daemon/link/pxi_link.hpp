@@ -1,36 +1,14 @@
-// PxiLink: the daemon's TCP client to the NI PXI (issue 5, item 5), protocol docs/pxi-protocol.md.
-//
-// Threads: run() is the link thread (it blocks in a Boost.Asio io_context until stop()). ONE
-// producer thread (the control thread) hands commands in through submit()/request_hold(), which
-// push into a lock-free SpscRing and wake the link thread with a non-blocking eventfd write. Any
-// thread reads the measured joint state (a LatestValue seqlock, written by the link thread) and
-// the counters (atomics).
-//
-// Connection: connects only to link.pxi.host:link.pxi.port (an IP address; "localhost" means
-// 127.0.0.1; no name resolution), TCP_NODELAY, connect timeout link.connect_timeout_s, then a
-// hello handshake: the PXI's hello must arrive within link.connect_timeout_s, name the PXI role,
-// the same joint count and the protocol version (a frame of another version fails the
-// connection). Heartbeats every link.heartbeat_period_s; the PXI echoes them. No frame from the
-// PXI for link.heartbeat_timeout_s, or a heartbeat round trip longer than that (a PXI whose
-// replies are delayed), = link down. Every failure closes the socket and reconnects after an
-// exponential back-off from link.reconnect_min_s doubling up to link.reconnect_max_s (reset
-// by a completed handshake).
-//
-// Allocation: after the connection is up, the link thread makes no heap allocation (Asio
-// operations use fixed per-operation handler memory; tests/integration/pxi_link_alloc_test.cpp
-// counts it). Connecting, failures and logging may allocate.
-//
-// Stale commands are never replayed:
-//  - every command names the PXI session id and joint-state sequence it was computed from
-//    (copy them from the MeasuredJointState you used); the link drops a command whose session is
-//    not the current one (so nothing queued before a reconnect can act on the new connection),
-//    and drops a command older than Options::command_max_age_s (one control cycle) when it
-//    would be sent;
-//  - on disconnect every queued command is dropped; after the reconnect the controller must
-//    wait for a joint state of the new session (session_id() == state.session_id) and compute
-//    its next command from that measured state;
-//  - the PXI checks the same two numbers and rejects what does not match (docs/pxi-protocol.md).
-// Every drop is counted by reason.
+// PxiLink: the daemon's TCP client to the NI PXI (protocol docs/pxi-protocol.md): hello
+// handshake, heartbeats, commands out, joint states in, reconnection with exponential back-off.
+// Threads: run() is the link thread (a Boost.Asio io_context until stop()). ONE producer thread
+// (the control thread) calls submit()/request_hold() (lock-free SpscRing + eventfd wake-up); any
+// thread reads the measured joint state (a LatestValue seqlock) and the counters (atomics).
+// Real-time safety: once connected, the link thread makes no heap allocation
+// (tests/integration/pxi_link_alloc_test.cpp); connecting, failures and logging may allocate.
+// Stale commands are never replayed: a command names the session id and joint-state sequence
+// it was computed from, and the link drops commands of another session, older than
+// Options::command_max_age_s, or queued at a disconnect (every drop counted by reason).
+// Behaviour table and usage: docs/pxi-link.md.
 #pragma once
 
 #include <array>
