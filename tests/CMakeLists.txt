@@ -13,7 +13,7 @@ endif()
 # orocos KDL is a test-only dependency (independent FK/Jacobian reference for robot_test).
 find_package(orocos_kdl REQUIRED)
 set(PROXGUARD_TEST_LIBS_robot_test ${orocos_kdl_LIBRARIES})
-# Operations pieces of the daemon (issue 6), tested in-process against proxguard::runtime.
+# Operations pieces of the daemon, tested in-process against proxguard::runtime.
 foreach(t control_server_test notify_test recorder_test metrics_server_test)
   set(PROXGUARD_TEST_LIBS_${t} proxguard::runtime)
 endforeach()

@@ -3,7 +3,7 @@
 # control socket server with scripted handlers): every command's exit code and output, rejected
 # values (exit 1 with the rule on stderr), usage errors (2), an unreachable daemon (3), and a
 # peer outside the control group refused changing requests (as root, via setpriv to nobody).
-# The lead's tests against the real proxguardd live elsewhere.
+# Tests against the real proxguardd are in tests/integration/.
 set -euo pipefail
 bin=$3
 ctl=$bin/tools/proxguardctl

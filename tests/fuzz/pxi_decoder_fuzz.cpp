@@ -1,4 +1,4 @@
-// libFuzzer target for the PXI protocol decoders (issue 8, item 2). Invariants checked on every
+// libFuzzer target for the PXI protocol decoders. Invariants checked on every
 // input, besides "no crash, no sanitizer report":
 //  - decode_pxi_frame never claims more bytes than it was given, and a decoded frame re-encodes
 //    to a frame that decodes again to the same bytes (encode/decode idempotence);

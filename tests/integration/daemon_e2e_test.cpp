@@ -1,4 +1,4 @@
-// The paper's demonstration end to end (issue 7 item 1; Section 4.2, Figure 11): proxguardd with
+// The paper's demonstration end to end (Section 4.2, Figure 11): proxguardd with
 // `sensor.source: sim` on config/scenarios/paper-demo.yaml and proxguard-pxi-sim as separate
 // processes over loopback TCP. The daemon records every frame (`record start`): the CSV holds
 // the measured joints per frame and the sim frame index (device_timestamp), so the test

@@ -1,4 +1,4 @@
-// Fault injection with real processes (issue 8 item 1): proxguardd and proxguard-pxi-sim over
+// Fault injection with real processes: proxguardd and proxguard-pxi-sim over
 // loopback TCP, with faults injected by the simulator (--fault ...), by the sensor source (a
 // generated fakenect dump with a gap and an end), by a competing SCHED_FIFO load on the classify
 // CPU, and by bad reconfiguration requests. Each test states the safe behaviour it asserts.

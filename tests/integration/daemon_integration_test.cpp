@@ -1,5 +1,5 @@
-// proxguardd and proxguard-pxi-sim as separate processes over loopback TCP (issue 5's "done
-// when", issue 6's control-socket commands, issue 8's PXI and reconfiguration faults).
+// proxguardd and proxguard-pxi-sim as separate processes over loopback TCP: the closed loop,
+// the control-socket commands, and PXI and reconfiguration faults.
 #include <gtest/gtest.h>
 
 #include <cmath>

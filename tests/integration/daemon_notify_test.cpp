@@ -1,4 +1,4 @@
-// The systemd notify protocol spoken for real (issue 6 item 1): the test binds the NOTIFY_SOCKET
+// The systemd notify protocol spoken for real: the test binds the NOTIFY_SOCKET
 // datagram socket (a filesystem path, then an abstract name "@..."), runs proxguardd with
 // NOTIFY_SOCKET and WATCHDOG_USEC, and reads what arrives: READY=1 once the pipeline runs,
 // STATUS= lines, WATCHDOG=1 only while the pipeline is healthy, STOPPING=1 on SIGTERM.

@@ -1,9 +1,9 @@
 // Real recordings through the real daemon:
-//  - issue 7 item 2 / issue 5's "done when": the freenect source through Debian's fakenect on
+//  - the freenect source through Debian's fakenect on
 //    the real walk-in recording (../shared/data/kinect/openiss-walkin), with the arm placed
 //    virtually in the scene by tests/config/walkin.yaml: normal -> cap -> normal, every one of
 //    the 346 frames processed, no deadline miss;
-//  - issue 6: a recording made by the daemon (`record start DIR`) replays through fakenect.
+//  - a recording made by the daemon (`record start DIR`) replays through fakenect.
 // GCC 12 reports false "potential null pointer dereference" inside nlohmann::json::value().
 #pragma GCC diagnostic ignored "-Wnull-dereference"
 

@@ -1,4 +1,4 @@
-// The link thread allocates nothing in steady state (issue 8, item 4): with commands flowing at
+// The link thread allocates nothing in steady state: with commands flowing at
 // 30 Hz, joint states at 100 Hz and heartbeats at 20 Hz against the real simulator, the whole
 // test process (link thread and the test thread acting as the control thread) makes no heap
 // allocation over a 1.5 s window after warm-up.

@@ -1,4 +1,4 @@
-// Benchmark cases of the classification hot path (issue 3, Performance): decode + classify +
+// Benchmark cases of the classification hot path: decode + classify +
 // force sums of one Kinect 11-bit frame, two cylinders, on a synthetic cell rendered
 // analytically here (floor, back wall, a two-cylinder arm, a person-sized sphere and a box
 // next to it), about 20% obstacle pixels at 640x480 (see docs/performance.md).

@@ -1,5 +1,5 @@
-// Benchmark cases of the control step, the SPSC rings and an in-process pipeline (issue 7,
-// item 4). See docs/performance.md for the figures and how they were measured.
+// Benchmark cases of the control step, the SPSC rings and an in-process pipeline.
+// See docs/performance.md for the figures and how they were measured.
 //   control-step  one Controller::step for SS-Arm I (7 joints, two cylinders) in cap mode with
 //                 both cylinders seeing an obstacle: repulsive term (eqs. 2-3), preparatory term
 //                 (eqs. 4-5), limits, task-constraint projection (eqs. 6-8). Extra key

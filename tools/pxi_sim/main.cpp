@@ -1,5 +1,5 @@
-// proxguard-pxi-sim: the PXI side of the link (issue 5, item 6), for running the whole loop on
-// one machine and for the reliability tests (issue 8, item 1).
+// proxguard-pxi-sim: the PXI side of the link, for running the whole loop on
+// one machine and for the reliability tests.
 //
 // A single-threaded Boost.Asio TCP server on link.pxi.host:link.pxi.port. It starts at
 // robot.home, runs the cubic trajectory generator (Section 4.1, lib/trajectory.hpp) at

@@ -1,5 +1,5 @@
-// Robot description loader, forward kinematics and geometric Jacobians (issue 3, item 3) and
-// the cylinder approximation of Section 2.2 of the paper (item 4).
+// Robot description loader, forward kinematics and geometric Jacobians, and the cylinder
+// approximation of Section 2.2 of the paper.
 #include "proxguard/model/robot.hpp"
 
 #include <yaml-cpp/yaml.h>

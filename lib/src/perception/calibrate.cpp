@@ -1,4 +1,4 @@
-// RANSAC plane fit and sensor alignment (issue 3, item 8; Figure 7's horizontal plane).
+// RANSAC plane fit and sensor alignment (Figure 7's horizontal plane).
 #include "proxguard/perception/calibrate.hpp"
 
 #include <Eigen/Eigenvalues>

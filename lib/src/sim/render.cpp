@@ -1,4 +1,4 @@
-// Synthetic Kinect v1 depth renderer and signed-distance helpers (issue 3, item 7).
+// Synthetic Kinect v1 depth renderer and signed-distance helpers.
 //
 // Rendering is a z-buffer over primitives: each primitive's bounding sphere is projected to a
 // conservative pixel rectangle, and only the rays of that rectangle are intersected with it

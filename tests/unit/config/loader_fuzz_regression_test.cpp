@@ -63,7 +63,7 @@ TEST(LoaderFuzzRegression, RobotNonScalarKeyIsAConfigError) {
   expect_config_error([&] { (void)load_robot(f); }, "unknown key");
 }
 
-// config_load_fuzz crash-572efe8c... (third session, UBSan-only long run, after ~284,000
+// config_load_fuzz crash-572efe8c... (a UBSan-only long run, after ~284,000
 // executions): `robot: {description: /}` loads as a config; load_robot(config) then gave the
 // directory to YAML::LoadFile, whose first read threw std::ios_base::failure ("Is a directory")
 // past yaml-cpp: std::terminate in proxguardd / `proxguard config check`.
