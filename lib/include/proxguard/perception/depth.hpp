@@ -3,6 +3,9 @@
 // the whole perception path: float metres along the optical axis, +infinity = no valid reading
 // (missing, or outside [min_depth_m, max_depth_m]); +infinity makes "nearest of a block" a
 // plain minimum.
+// Real-time safety: decoding, gating and table lookups are real-time safe (no allocation, no
+// exceptions, caller-provided outputs); building a KinectDepthLut is set-up code.
+// Formats and decimation: docs/perception.md, "Decoding (Section 2.1, first step)".
 #pragma once
 
 #include <array>

@@ -1,6 +1,9 @@
 // Eq. 1 of the paper: the per-point repulsive force as a function of the surface distance.
 // The law is pluggable; the classification pass never calls it directly but reads a
 // ForceTable sampled from it, so any law costs the same in the hot loop.
+// Real-time safety: evaluating a law and ForceTable::lookup() are real-time safe; build() does
+// not allocate (fixed array) but is set-up code. A ForceTable is a plain value.
+// How the classification pass sums the forces: docs/perception.md, "Proximity summary (eq. 1)".
 #pragma once
 
 #include <array>

@@ -6,6 +6,8 @@
 // dropped}_total, proxguard_mode{mode=...} (one-hot gauge), proxguard_link_connected,
 // proxguard_link_reconnects_total, proxguard_link_errors_total, proxguard_uptime_seconds,
 // proxguard_obstacle_points, proxguard_kshp, proxguard_sensing_range_meters.
+// Real-time safety: only LatencyHistogram::observe() and its accessors are real-time safe;
+// construction and every formatting function allocate (the metrics thread calls them).
 #pragma once
 
 #include <cstddef>

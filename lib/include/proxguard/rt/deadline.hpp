@@ -2,6 +2,9 @@
 // timestamps, deadline misses and consecutive misses, frame gaps and sensor stalls, wake-up
 // lateness of periodic threads, a fixed black-box ring of the last N cycles, the latency
 // histogram, and the hold escalation with automatic resume. Pure: time comes in as arguments.
+// The budget is the paper's ~33 ms frame period (Section 4.1).
+// Real-time safety: construction allocates the black-box ring (not real-time safe); the
+// per-cycle calls and the accessors are real-time safe (see each function).
 #pragma once
 
 #include <cstdint>

@@ -1,5 +1,6 @@
 // Latency histogram with fixed log-linear buckets (no allocation after construction) and the
 // percentiles the status client and Prometheus show. Single writer; readers copy it.
+// Real-time safety: add() and the accessors are real-time safe; the buckets are a fixed array.
 #pragma once
 
 #include <array>
