@@ -1,4 +1,4 @@
-// fakenect-format recordings (see recording.hpp for the format).
+// fakenect-format recordings (format: recording.hpp and docs/operations.md, "Recordings").
 #include "proxguard/perception/recording.hpp"
 
 #include <cerrno>

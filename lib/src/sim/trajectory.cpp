@@ -159,7 +159,7 @@ TrajectoryStatus CubicTrajectory::set_target(const JointVec& q_target, const Joi
     const double delta_d = target - p0;
 
     if (mode_ == TrajectoryMode::kC2) {
-      // The paper's scheme: p, v, a continuous at the start, p(T) = target. Unstable (see header).
+      // The paper's scheme: p, v, a continuous at the start, p(T) = target. Unstable (docs/control.md).
       const double c3 = (delta_d - v0 * T - 0.5 * a0 * T * T) / (T * T * T);
       next[js] = {p0, v0, 0.5 * a0, c3};
       continue;
