@@ -46,7 +46,7 @@ proxguard_setup_target(proxguard_runtime)
 
 # proxguardd: the daemon executable.
 add_executable(proxguardd ${CMAKE_CURRENT_SOURCE_DIR}/app/main.cpp)
-target_link_libraries(proxguardd PRIVATE proxguard::runtime)
+target_link_libraries(proxguardd PRIVATE proxguard_cli proxguard::runtime)  # proxguard_cli: tools/common
 proxguard_setup_target(proxguardd)
 target_compile_options(proxguardd PRIVATE -Wno-null-dereference)
 if(PROXGUARD_SANITIZE STREQUAL "thread" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")

@@ -1,8 +1,11 @@
+# The command-line layer of every program (tools/common/cli.hpp), also linked by proxguardd.
+add_subdirectory(common)
+
 # `proxguard`: the offline multi-tool. Each subcommand lives in tools/proxguard/cmd_<name>.cpp
 # and is registered in tools/proxguard/main.cpp.
 file(GLOB PROXGUARD_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/proxguard/*.cpp)
 add_executable(proxguard ${PROXGUARD_TOOL_SOURCES})
-target_link_libraries(proxguard PRIVATE proxguard::core Boost::headers Threads::Threads)
+target_link_libraries(proxguard PRIVATE proxguard_cli proxguard::core Boost::headers Threads::Threads)
 # `proxguard bench` (bench_runtime.cpp) loads the source tree's SS-Arm I for the control cases
 # (override: $PROXGUARD_BENCH_ROBOT).
 target_compile_definitions(proxguard PRIVATE PROXGUARD_SOURCE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
@@ -11,7 +14,7 @@ install(TARGETS proxguard RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # `proxguard-pxi-sim`: the PXI side of the link (TCP server, cubic interpolation, fault injection).
 add_executable(proxguard-pxi-sim ${CMAKE_CURRENT_SOURCE_DIR}/pxi_sim/main.cpp)
-target_link_libraries(proxguard-pxi-sim PRIVATE proxguard::core Boost::headers Threads::Threads)
+target_link_libraries(proxguard-pxi-sim PRIVATE proxguard_cli proxguard::core Boost::headers Threads::Threads)
 proxguard_setup_target(proxguard-pxi-sim)
 # Boost.Asio 1.74's scheduler trips GCC 12's -Wnull-dereference after inlining (a false positive
 # inside the library, not in our code).
@@ -25,6 +28,6 @@ install(TARGETS proxguard-pxi-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # proxguardctl: client of the proxguardd control socket (docs/control-protocol.md).
 add_executable(proxguardctl proxguardctl/main.cpp)
-target_link_libraries(proxguardctl PRIVATE proxguard::core)
+target_link_libraries(proxguardctl PRIVATE proxguard_cli proxguard::core)
 proxguard_setup_target(proxguardctl)
 install(TARGETS proxguardctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

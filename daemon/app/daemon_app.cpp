@@ -125,8 +125,7 @@ void persist_key(const std::filesystem::path& file, const std::string& key, cons
 
 class App {
  public:
-  explicit App(const AppOptions& options) : options_(options) {
-    for (const auto& o : options.overrides) overrides_.push_back(parse_override(o));
+  explicit App(const AppOptions& options) : options_(options), overrides_(options.overrides) {
     config_ = load_effective_config(options.config_file, overrides_);
     init_logging("proxguardd", options.log_level.empty() ? config_.logging.level : options.log_level);
     robot_ = load_robot(config_);

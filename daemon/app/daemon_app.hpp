@@ -5,12 +5,14 @@
 #include <string>
 #include <vector>
 
+#include "proxguard/config/config.hpp"
+
 namespace proxguard::daemon {
 
 struct AppOptions {
   std::string config_file;
-  std::vector<std::string> overrides;  ///< "key=value"
-  std::string log_level;               ///< empty: logging.level
+  std::vector<Override> overrides;  ///< --set KEY=VALUE, in command-line order
+  std::string log_level;            ///< empty: logging.level
 };
 
 /// Run until SIGTERM/SIGINT; returns the exit code (0 after a clean stop). Throws Error for a

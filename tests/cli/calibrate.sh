@@ -64,7 +64,8 @@ set -e
 set +e
 "$tool" calibrate --depth "$tmp/floor.pgm" --threshold-m -1 > /dev/null 2> "$tmp/err"; rc=$?
 set -e
-[ "$rc" -eq 1 ] && grep -q -- '--threshold-m' "$tmp/err" || { cat "$tmp/err"; exit 1; }
+# a value its option rejects is a usage error (exit 2) naming the option and the rule
+[ "$rc" -eq 2 ] && grep -q -- '--threshold-m.*must be > 0' "$tmp/err" || { cat "$tmp/err"; exit 1; }
 set +e
 "$tool" calibrate > /dev/null 2>&1; rc=$?
 set -e

@@ -73,7 +73,9 @@ head -c 1000 "$frame" > "$tmp/trunc.pgm"
 expect_fail "trunc.pgm" "$tool" classify --config "$cfg" --depth "$tmp/trunc.pgm" --joints $q
 printf 'hello' > "$tmp/x.dat"
 expect_fail "unknown depth file" "$tool" classify --config "$cfg" --depth "$tmp/x.dat" --joints $q
-expect_fail "--format" "$tool" classify --config "$cfg" --depth "$frame" --joints $q --format jpeg
+rc=0; "$tool" classify --config "$cfg" --depth "$frame" --joints $q --format jpeg > /dev/null 2> "$tmp/err" || rc=$?
+# an unknown --format is a usage error (exit 2) naming the option and the known formats
+[ $rc -eq 2 ] && grep -q -- "--format jpeg: unknown depth format" "$tmp/err" || { echo "exit $rc"; cat "$tmp/err"; exit 1; }
 expect_fail "7 joints" "$tool" classify --config "$cfg" --depth "$frame" --joints 0,0,0
 expect_fail "--joints" "$tool" classify --config "$cfg" --depth "$frame" --joints 0,0,0,nan,0,0,0
 expect_fail "sensor.pose" "$tool" classify --config "$cfg" --depth "$frame" --joints $q --set 'sensor.pose.xyz=[.nan,0,0]'

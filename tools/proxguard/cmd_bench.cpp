@@ -9,11 +9,13 @@
 #include <chrono>
 #include <cstdio>
 #include <iostream>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "bench.hpp"
+#include "cli.hpp"
 #include "commands.hpp"
 #include "proxguard/core/error.hpp"
 #include "proxguard/perception/classify.hpp"
@@ -26,79 +28,47 @@ using Provider = std::vector<BenchCase> (*)(const std::string& simd_target);
 /// Add providers of other modules here (control-step, spsc, pipeline, ...).
 constexpr Provider kBenchProviders[] = {classify_bench_cases, runtime_bench_cases};
 
-int usage() {
-  std::fprintf(stderr,
-               "usage: proxguard bench [--case NAME] [--iterations N] [--repetitions R] [--list] "
-               "[--describe] [--target NAME] [--interleave] --json\n"
-               "  --case A,B,...: only these cases; --interleave: alternate their repetitions\n"
-               "  best of R (default 7) timed runs of N iterations (default 200) after a warm-up\n");
-  return 2;
-}
-
-long parse_positive(const std::string& arg, const std::string& text) {
-  char* end = nullptr;
-  const long v = std::strtol(text.c_str(), &end, 10);
-  if (text.empty() || *end != '\0' || v <= 0 || v > 100000000) {
-    throw InputError(arg + " " + text + ": must be an integer in 1..100000000");
-  }
-  return v;
-}
-
-}  // namespace
-
-int cmd_bench(int argc, char** argv) {
+struct BenchOptions {
   std::string only;
   long iterations = 200;
   long repetitions = 7;
   bool json = false;
   bool list = false;
+  bool describe = false;
   bool interleave = false;
   std::string target;  // SIMD target of the classify cases, "" = the CPU's best
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--case" && i + 1 < argc) {
-      only = argv[++i];
-    } else if (a == "--iterations" && i + 1 < argc) {
-      iterations = parse_positive(a, argv[++i]);
-    } else if (a == "--repetitions" && i + 1 < argc) {
-      repetitions = parse_positive(a, argv[++i]);
-    } else if (a == "--target" && i + 1 < argc) {
-      target = argv[++i];
-      const auto names = simd_targets();
-      if (std::find(names.begin(), names.end(), target) == names.end()) {
-        std::string known;
-        for (const auto& n : names) known += " " + n;
-        throw InputError("--target " + target + ": not compiled or not supported here (available:" + known +
-                         ")");
-      }
-    } else if (a == "--interleave") {
-      interleave = true;
-    } else if (a == "--json") {
-      json = true;
-    } else if (a == "--describe") {
-      for (const bool dec : {false, true}) {
-        const auto f = classify_bench_fractions(dec);
-        std::printf("classify cell %s: ignored %.3f manipulator %.3f obstacle %.3f invalid %.3f\n",
-                    dec ? "320x240" : "640x480", f[0], f[1], f[2], f[3]);
-      }
-      for (const double t : {2.0, 2.5, 3.0, 3.5, 4.0}) {
-        const auto f = classify_demo_fractions(t);
-        std::printf(
-            "paper-demo frame 640x480 t=%.1f s: ignored %.3f manipulator %.3f obstacle %.3f invalid %.3f\n",
-            t, f[0], f[1], f[2], f[3]);
-      }
-      return 0;
-    } else if (a == "--list") {
-      list = true;
-    } else {
-      return usage();
-    }
+};
+
+void print_describe() {
+  for (const bool dec : {false, true}) {
+    const auto f = classify_bench_fractions(dec);
+    std::printf("classify cell %s: ignored %.3f manipulator %.3f obstacle %.3f invalid %.3f\n",
+                dec ? "320x240" : "640x480", f[0], f[1], f[2], f[3]);
   }
+  for (const double t : {2.0, 2.5, 3.0, 3.5, 4.0}) {
+    const auto f = classify_demo_fractions(t);
+    std::printf(
+        "paper-demo frame 640x480 t=%.1f s: ignored %.3f manipulator %.3f obstacle %.3f invalid %.3f\n", t,
+        f[0], f[1], f[2], f[3]);
+  }
+}
+
+int run_bench(const BenchOptions& o) {
+  if (o.describe) {
+    print_describe();
+    return 0;
+  }
+  const std::string& only = o.only;
+  const long iterations = o.iterations;
+  const long repetitions = o.repetitions;
+  const bool json = o.json;
+  const bool interleave = o.interleave;
+  const std::string& target = o.target;
   std::vector<BenchCase> cases;
   for (const Provider p : kBenchProviders) {
     for (auto& c : p(target)) cases.push_back(std::move(c));
   }
-  if (list) {
+  if (o.list) {
     for (const auto& c : cases) std::cout << c.name << "\n";
     return 0;
   }
@@ -184,6 +154,41 @@ int cmd_bench(int argc, char** argv) {
   if (json) std::cout << out.dump() << "\n";
   if (!json) std::printf("SIMD target: %s\n", target.empty() ? simd_target_name() : target.c_str());
   return 0;
+}
+
+}  // namespace
+
+Command add_bench_command(CLI::App& parent) {
+  auto o = std::make_shared<BenchOptions>();
+  CLI::App* app = parent.add_subcommand("bench", "hot-path benchmarks (docs/performance.md)");
+  app->add_option("--case", o->only, "only these cases (comma-separated; --list names them)")
+      ->type_name("A,B,...");
+  app->add_option("--iterations", o->iterations, "iterations per timed run (default 200)")
+      ->type_name("N")
+      ->check(cli::integer(1, 100000000));
+  app->add_option("--repetitions", o->repetitions, "timed runs; the best is reported (default 7)")
+      ->type_name("R")
+      ->check(cli::integer(1, 100000000));
+  app->add_flag("--list", o->list, "print the case names");
+  app->add_flag("--describe", o->describe, "print the label fractions of the classify benchmark frames");
+  const CLI::Validator compiled(
+      [](std::string& name) -> std::string {
+        const auto names = simd_targets();
+        if (std::find(names.begin(), names.end(), name) != names.end()) return {};
+        std::string known;
+        for (const auto& n : names) known += " " + n;
+        return name + ": not compiled or not supported here (available:" + known + ")";
+      },
+      "NAME");
+  app->add_option("--target", o->target, "SIMD target of the classify cases (default: the CPU's best)")
+      ->check(compiled);
+  app->add_flag("--interleave", o->interleave,
+                "set up every selected case, then alternate their repetitions (ratios under the same load)");
+  cli::add_json(*app, o->json);
+  app->footer(
+      "Each case: setup, warm-up (iterations/10), then R timed runs of N iterations; the fastest is "
+      "reported.");
+  return {app, [o] { return run_bench(*o); }};
 }
 
 }  // namespace proxguard::tool

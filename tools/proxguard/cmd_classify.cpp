@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -19,18 +20,11 @@
 #include "proxguard/perception/classify.hpp"
 #include "proxguard/perception/depth_io.hpp"
 #include "proxguard/perception/force_law.hpp"
+#include "tool_support.hpp"
 
 namespace proxguard::tool {
 
 namespace {
-
-int usage() {
-  std::fprintf(stderr,
-               "usage: proxguard classify --config FILE --depth FILE --joints q1,...,qn\n"
-               "         [--format auto|kinect11|mm|tum] [--impl scalar|simd] [--out-png FILE]\n"
-               "         [--out-ply FILE] [--json] [--set KEY=VALUE ...]\n");
-  return 2;
-}
 
 const char* status_text(ClassifyStatus s) {
   switch (s) {
@@ -46,49 +40,22 @@ const char* status_text(ClassifyStatus s) {
   return "unknown status";
 }
 
-}  // namespace
-
-int cmd_classify(int argc, char** argv) {
+struct ClassifyOptions {
   std::string config_file, depth_file, joints_text, png_file, ply_file;
   DepthFileFormat format = DepthFileFormat::kAuto;
   ClassifyImpl impl = ClassifyImpl::kSimd;
   bool json = false;
   std::vector<Override> overrides;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    const bool has_value = i + 1 < argc;
-    if (a == "--config" && has_value) {
-      config_file = argv[++i];
-    } else if (a == "--depth" && has_value) {
-      depth_file = argv[++i];
-    } else if (a == "--joints" && has_value) {
-      joints_text = argv[++i];
-    } else if (a == "--format" && has_value) {
-      format = parse_depth_file_format(argv[++i], "--format");
-    } else if (a == "--impl" && has_value) {
-      const std::string v = argv[++i];
-      if (v == "scalar") {
-        impl = ClassifyImpl::kScalar;
-      } else if (v == "simd") {
-        impl = ClassifyImpl::kSimd;
-      } else {
-        throw InputError("--impl " + v + ": must be scalar or simd");
-      }
-    } else if (a == "--out-png" && has_value) {
-      png_file = argv[++i];
-    } else if (a == "--out-ply" && has_value) {
-      ply_file = argv[++i];
-    } else if (a == "--json") {
-      json = true;
-    } else if (a == "--set" && has_value) {
-      overrides.push_back(parse_override(argv[++i]));
-    } else {
-      return usage();
-    }
-  }
-  if (config_file.empty() || depth_file.empty() || joints_text.empty()) return usage();
+};
 
-  const Config cfg = load_config(config_file, overrides);
+int run_classify(const ClassifyOptions& o) {
+  const std::string& config_file = o.config_file;
+  const std::string& depth_file = o.depth_file;
+  const std::string& joints_text = o.joints_text;
+  const std::string& png_file = o.png_file;
+  const std::string& ply_file = o.ply_file;
+  const ClassifyImpl impl = o.impl;
+  const Config cfg = load_config(config_file, o.overrides);
   const RobotModel robot = load_robot(cfg.robot.description);
   const std::vector<double> q_list = parse_number_list("--joints", joints_text);
   if (static_cast<int>(q_list.size()) != robot.num_joints) {
@@ -102,7 +69,7 @@ int cmd_classify(int argc, char** argv) {
     throw InputError(config_file + ": sensor.pose: not finite");
   }
 
-  const DepthImage img = read_depth_file(depth_file, format);
+  const DepthImage img = read_depth_file(depth_file, o.format);
   if (img.width != cfg.sensor.width || img.height != cfg.sensor.height) {
     throw InputError(depth_file + ": image is " + std::to_string(img.width) + "x" +
                      std::to_string(img.height) + " but sensor.width x sensor.height is " +
@@ -150,7 +117,7 @@ int cmd_classify(int argc, char** argv) {
                              classifier.deciding_cylinder());
   }
 
-  if (json) {
+  if (o.json) {
     nlohmann::json out;
     out["width"] = classifier.width();
     out["height"] = classifier.height();
@@ -187,6 +154,31 @@ int cmd_classify(int argc, char** argv) {
     }
   }
   return 0;
+}
+
+}  // namespace
+
+Command add_classify_command(CLI::App& parent) {
+  auto o = std::make_shared<ClassifyOptions>();
+  CLI::App* app =
+      parent.add_subcommand("classify", "label one depth frame (Figure 7 colours, proximity summary)");
+  cli::add_config(*app, o->config_file)->required();
+  app->add_option("--depth", o->depth_file, "depth frame (PGM or PNG)")->type_name("FILE")->required();
+  app->add_option("--joints", o->joints_text, "joint angles in rad, comma-separated")
+      ->type_name("q1,...,qn")
+      ->required();
+  add_depth_format(*app, o->format);
+  app->add_option_function<std::string>(
+         "--impl",
+         [o](const std::string& v) { o->impl = v == "scalar" ? ClassifyImpl::kScalar : ClassifyImpl::kSimd; },
+         "classification kernel (default simd)")
+      ->check(cli::one_of({"scalar", "simd"}));
+  app->add_option("--out-png", o->png_file, "write the labels as a PNG (Figure 7 colours)")
+      ->type_name("FILE");
+  app->add_option("--out-ply", o->ply_file, "write the labelled points as a PLY")->type_name("FILE");
+  cli::add_json(*app, o->json);
+  cli::add_set(*app, o->overrides);
+  return {app, [o] { return run_classify(*o); }};
 }
 
 }  // namespace proxguard::tool

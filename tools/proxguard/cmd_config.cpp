@@ -1,6 +1,6 @@
 // proxguard config check FILE [--set KEY=VALUE ...] | proxguard config schema [--markdown]
-#include <cstdio>
 #include <iostream>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -12,13 +12,6 @@
 namespace proxguard::tool {
 
 namespace {
-
-int usage() {
-  std::fprintf(stderr,
-               "usage: proxguard config check FILE [--set KEY=VALUE ...]\n"
-               "       proxguard config schema [--markdown]\n");
-  return 2;
-}
 
 int print_schema(bool markdown) {
   const auto rows = config_schema();
@@ -40,36 +33,33 @@ int print_schema(bool markdown) {
 
 }  // namespace
 
-int cmd_config(int argc, char** argv) {
-  if (argc < 2) return usage();
-  const std::string verb = argv[1];
-  if (verb == "schema") return print_schema(argc > 2 && std::string(argv[2]) == "--markdown");
-  if (verb != "check") return usage();
-  std::string file;
-  std::vector<Override> overrides;
-  for (int i = 2; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--set" && i + 1 < argc) {
-      overrides.push_back(parse_override(argv[++i]));
-    } else if (a.rfind("--set=", 0) == 0) {
-      overrides.push_back(parse_override(a.substr(6)));
-    } else if (!a.empty() && a[0] == '-') {
-      return usage();
-    } else if (file.empty()) {
-      file = a;
-    } else {
-      return usage();
-    }
-  }
-  if (file.empty()) return usage();
-  try {
-    const Config cfg = load_config(file, overrides);
-    std::cout << dump_config(cfg);
-    return 0;
-  } catch (const ConfigError& e) {
-    std::cerr << e.what() << "\n";
-    return 1;
-  }
+Command add_config_command(CLI::App& parent) {
+  struct Options {
+    std::string file;
+    std::vector<Override> overrides;
+    bool markdown = false;
+  };
+  auto o = std::make_shared<Options>();
+  CLI::App* app =
+      parent.add_subcommand("config", "validate a config, print the effective config or the schema");
+  app->require_subcommand(1);
+  CLI::App* check = app->add_subcommand("check", "validate FILE, print the effective config (every key)");
+  check->add_option("FILE", o->file, "configuration file (YAML)")->required();
+  cli::add_set(*check, o->overrides);
+  CLI::App* schema =
+      app->add_subcommand("schema", "print the schema (key, type, unit, default, rule, run time)");
+  schema->add_flag("--markdown", o->markdown, "as a Markdown table (docs/configuration.md)");
+  return {app, [o, schema]() -> int {
+            if (schema->parsed()) return print_schema(o->markdown);
+            try {
+              const Config cfg = load_config(o->file, o->overrides);
+              std::cout << dump_config(cfg);
+              return 0;
+            } catch (const ConfigError& e) {
+              std::cerr << e.what() << "\n";
+              return 1;
+            }
+          }};
 }
 
 }  // namespace proxguard::tool

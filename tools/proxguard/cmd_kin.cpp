@@ -2,6 +2,7 @@
 // Forward kinematics, the flange Jacobian and (with --config) the cylinder frames of Section 2.2.
 #include <cstdio>
 #include <iostream>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -11,20 +12,11 @@
 #include "proxguard/config/config.hpp"
 #include "proxguard/core/error.hpp"
 #include "proxguard/model/robot.hpp"
+#include "tool_support.hpp"
 
 namespace proxguard::tool {
 
 namespace {
-
-int usage() {
-  std::fprintf(stderr,
-               "usage: proxguard kin (--robot FILE | --config FILE) --joints q1,...,qn [--json] [--set "
-               "KEY=VALUE ...]\n"
-               "  frames: one row-major 4x4 per joint (frame of the link it moves, base frame); flange;\n"
-               "  jacobian: 6 x n at the flange origin (rows vx vy vz wx wy wz); with --config also the\n"
-               "  cylinders {name, frame, radius_m, length_m} (length before Kshp).\n");
-  return 2;
-}
 
 nlohmann::json matrix_json(const Iso3& t) {
   nlohmann::json rows = nlohmann::json::array();
@@ -43,55 +35,25 @@ void print_matrix(const char* title, const Iso3& t) {
                 t.matrix()(r, 3));
 }
 
-}  // namespace
-
-int cmd_kin(int argc, char** argv) {
+struct KinOptions {
   std::string robot_file, config_file, joints_text;
   bool json = false;
-  bool have_joints = false;
   std::vector<Override> overrides;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    const bool has_value = i + 1 < argc;
-    if (a == "--robot" && has_value) {
-      robot_file = argv[++i];
-    } else if (a == "--config" && has_value) {
-      config_file = argv[++i];
-    } else if (a == "--joints" && has_value) {
-      joints_text = argv[++i];
-      have_joints = true;
-    } else if (a.rfind("--joints=", 0) == 0) {
-      joints_text = a.substr(9);
-      have_joints = true;
-    } else if (a == "--set" && has_value) {
-      overrides.push_back(parse_override(argv[++i]));
-    } else if (a == "--json") {
-      json = true;
-    } else if (a == "--help" || a == "-h") {
-      usage();
-      return 0;
-    } else {
-      std::fprintf(stderr, "proxguard kin: unexpected argument '%s'\n", a.c_str());
-      return usage();
-    }
-  }
+};
+
+int run_kin(const KinOptions& o) {
+  const std::string& robot_file = o.robot_file;
+  const std::string& config_file = o.config_file;
+  const std::string& joints_text = o.joints_text;
   if (robot_file.empty() == config_file.empty()) {
-    std::fprintf(stderr, "proxguard kin: give exactly one of --robot FILE and --config FILE\n");
-    return usage();
+    throw cli::UsageError("give exactly one of --robot FILE and --config FILE");
   }
-  if (!have_joints) {
-    std::fprintf(stderr, "proxguard kin: --joints q1,...,qn is required\n");
-    return usage();
-  }
-  if (!overrides.empty() && config_file.empty()) {
-    std::fprintf(stderr, "proxguard kin: --set needs --config\n");
-    return usage();
-  }
+  if (!o.overrides.empty() && config_file.empty()) throw cli::UsageError("--set needs --config");
 
   RobotModel model;
   try {
     model = config_file.empty() ? load_robot(std::filesystem::path(robot_file))
-                                : load_robot(load_config(config_file, overrides));
+                                : load_robot(load_config(config_file, o.overrides));
   } catch (const ConfigError& e) {
     std::fprintf(stderr, "proxguard kin: %s\n", e.what());
     return 1;
@@ -116,7 +78,7 @@ int cmd_kin(int argc, char** argv) {
   Jacobian6 jac;
   flange_jacobian(model, frames, jac);
 
-  if (json) {
+  if (o.json) {
     nlohmann::json out;
     out["robot"] = model.name;
     out["frames"] = nlohmann::json::array();
@@ -167,6 +129,25 @@ int cmd_kin(int argc, char** argv) {
     }
   }
   return 0;
+}
+
+}  // namespace
+
+Command add_kin_command(CLI::App& parent) {
+  auto o = std::make_shared<KinOptions>();
+  CLI::App* app = parent.add_subcommand("kin", "forward kinematics, flange Jacobian, cylinder frames");
+  app->add_option("--robot", o->robot_file, "robot description (YAML); or --config")->type_name("FILE");
+  cli::add_config(*app, o->config_file, "configuration whose robot to use (also gives the cylinders)");
+  app->add_option("--joints", o->joints_text, "joint angles in rad, comma-separated (one per joint)")
+      ->type_name("q1,...,qn")
+      ->required();
+  cli::add_json(*app, o->json);
+  cli::add_set(*app, o->overrides);
+  app->footer(
+      "frames: one row-major 4x4 per joint (frame of the link it moves, base frame); flange;\n"
+      "jacobian: 6 x n at the flange origin (rows vx vy vz wx wy wz); with --config also the\n"
+      "cylinders {name, frame, radius_m, length_m} (length before Kshp).");
+  return {app, [o] { return run_kin(*o); }};
 }
 
 }  // namespace proxguard::tool

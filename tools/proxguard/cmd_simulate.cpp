@@ -32,6 +32,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
+#include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -46,27 +48,11 @@
 #include "proxguard/sim/monte_carlo.hpp"
 #include "proxguard/sim/scenario.hpp"
 #include "proxguard/sim/simulation.hpp"
+#include "tool_support.hpp"
 
 namespace proxguard::tool {
 
 namespace {
-
-int usage() {
-  std::fprintf(
-      stderr,
-      "usage: proxguard simulate --config FILE --scenario FILE [--baseline none|repulsive|full]\n"
-      "                          [--seed N] [--set KEY=VALUE ...] [--json] [--trace FILE.csv] [--fast]\n"
-      "  baseline none: no avoidance; repulsive: no preparatory term; full (default): both.\n"
-      "  --trace writes one CSV row per frame (t, mode, clearance, tilt, theta, flags, joints).\n"
-      "  --fast renders at the decimated resolution (paper camera model only).\n"
-      "       proxguard simulate --monte-carlo N --seed S [--config FILE] [--scenario BASE] [--fast]\n"
-      "                          [--jobs J] [--ranges default|wide] --json\n"
-      "       [--trial K [--baseline B] [--trace FILE.csv]]: run only trial K of the study, one baseline\n"
-      "  N randomised trials (ranges: lib/include/proxguard/sim/monte_carlo.hpp, docs/evaluation.md), each\n"
-      "  run for the baselines none, repulsive and full; defaults config/proxguard.yaml and\n"
-      "  config/scenarios/paper-demo.yaml.\n");
-  return 2;
-}
 
 nlohmann::json result_json(const SimulationResult& r) {
   nlohmann::json j;
@@ -333,9 +319,7 @@ int run_monte_carlo(long n_trials, std::uint64_t seed, const std::string& config
   return 0;
 }
 
-}  // namespace
-
-int cmd_simulate(int argc, char** argv) {
+struct SimulateOptions {
   std::string config_file, scenario_file, trace_file;
   Baseline baseline = Baseline::kFull;
   std::uint64_t seed = 1;
@@ -346,120 +330,46 @@ int cmd_simulate(int argc, char** argv) {
   long only_trial = -1;
   MonteCarloRanges ranges = kMonteCarloRanges;
   int jobs = 1;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    const bool has_value = i + 1 < argc;
-    if (a == "--config" && has_value) {
-      config_file = argv[++i];
-    } else if (a == "--scenario" && has_value) {
-      scenario_file = argv[++i];
-    } else if (a == "--baseline" && has_value) {
-      const std::string b = argv[++i];
-      if (b == "none") {
-        baseline = Baseline::kNone;
-      } else if (b == "repulsive") {
-        baseline = Baseline::kRepulsive;
-      } else if (b == "full") {
-        baseline = Baseline::kFull;
-      } else {
-        std::fprintf(stderr, "proxguard simulate: --baseline %s: must be none, repulsive or full\n",
-                     b.c_str());
-        return usage();
-      }
-    } else if (a == "--seed" && has_value) {
-      const std::string s = argv[++i];
-      char* end = nullptr;
-      const unsigned long long v = std::strtoull(s.c_str(), &end, 10);
-      if (s.empty() || end == nullptr || *end != '\0') {
-        std::fprintf(stderr, "proxguard simulate: --seed %s: must be a non-negative integer\n", s.c_str());
-        return usage();
-      }
-      seed = v;
-    } else if (a == "--set" && has_value) {
-      overrides.push_back(parse_override(argv[++i]));
-    } else if (a == "--trace" && has_value) {
-      trace_file = argv[++i];
-    } else if (a == "--monte-carlo" && has_value) {
-      const std::string s = argv[++i];
-      char* end = nullptr;
-      monte_carlo = std::strtol(s.c_str(), &end, 10);
-      if (s.empty() || end == nullptr || *end != '\0' || monte_carlo <= 0 || monte_carlo > 1000000) {
-        std::fprintf(stderr, "proxguard simulate: --monte-carlo %s: must be an integer in 1..1000000\n",
-                     s.c_str());
-        return usage();
-      }
-    } else if (a == "--trial" && has_value) {
-      const std::string s = argv[++i];
-      char* end = nullptr;
-      only_trial = std::strtol(s.c_str(), &end, 10);
-      if (s.empty() || end == nullptr || *end != '\0' || only_trial < 0) {
-        std::fprintf(stderr, "proxguard simulate: --trial %s: must be a non-negative integer\n", s.c_str());
-        return usage();
-      }
-    } else if (a == "--ranges" && has_value) {
-      const std::string s = argv[++i];
-      if (s == "default") {
-        ranges = kMonteCarloRanges;
-      } else if (s == "wide") {
-        ranges = kMonteCarloRangesWide;
-      } else {
-        std::fprintf(stderr, "proxguard simulate: --ranges %s: must be default or wide\n", s.c_str());
-        return usage();
-      }
-    } else if (a == "--jobs" && has_value) {
-      const std::string s = argv[++i];
-      char* end = nullptr;
-      jobs = static_cast<int>(std::strtol(s.c_str(), &end, 10));
-      if (s.empty() || end == nullptr || *end != '\0' || jobs < 1 || jobs > 64) {
-        std::fprintf(stderr, "proxguard simulate: --jobs %s: must be an integer in 1..64\n", s.c_str());
-        return usage();
-      }
-    } else if (a == "--fast") {
-      fast = true;
-    } else if (a == "--json") {
-      json = true;
-    } else if (a == "--help" || a == "-h") {
-      usage();
-      return 0;
-    } else {
-      std::fprintf(stderr, "proxguard simulate: unexpected argument '%s'\n", a.c_str());
-      return usage();
-    }
-  }
+};
+
+int run_simulate(const SimulateOptions& o) {
+  const std::string& config_file = o.config_file;
+  const std::string& scenario_file = o.scenario_file;
+  const std::string& trace_file = o.trace_file;
+  const long monte_carlo = o.monte_carlo;
+  const long only_trial = o.only_trial;
   if (monte_carlo > 0) {
     if (!trace_file.empty() && only_trial < 0) {
-      std::fprintf(stderr, "proxguard simulate: --trace is for single runs (--monte-carlo with --trial K)\n");
-      return usage();
+      throw cli::UsageError("--trace is for single runs (--monte-carlo with --trial K)");
     }
     if (only_trial >= monte_carlo) {
-      std::fprintf(stderr, "proxguard simulate: --trial %ld: must be below --monte-carlo %ld\n", only_trial,
-                   monte_carlo);
-      return usage();
+      throw cli::UsageError("--trial " + std::to_string(only_trial) + ": must be below --monte-carlo " +
+                            std::to_string(monte_carlo));
     }
     try {
-      return run_monte_carlo(monte_carlo, seed, config_file.empty() ? "config/proxguard.yaml" : config_file,
+      return run_monte_carlo(monte_carlo, o.seed, config_file.empty() ? "config/proxguard.yaml" : config_file,
                              scenario_file.empty() ? "config/scenarios/paper-demo.yaml" : scenario_file,
-                             overrides, fast, json, jobs, ranges, only_trial, baseline, trace_file);
+                             o.overrides, o.fast, o.json, o.jobs, o.ranges, only_trial, o.baseline,
+                             trace_file);
     } catch (const Error& e) {
       std::fprintf(stderr, "proxguard simulate: %s\n", e.what());
       return 1;
     }
   }
   if (config_file.empty() || scenario_file.empty()) {
-    std::fprintf(stderr, "proxguard simulate: --config FILE and --scenario FILE are required\n");
-    return usage();
+    throw cli::UsageError("--config FILE and --scenario FILE are required (without --monte-carlo)");
   }
   std::vector<SimulationFrame> trace;
   SimulationResult r;
   try {
-    r = simulate_files(config_file, scenario_file, baseline, seed, overrides,
-                       trace_file.empty() ? nullptr : &trace, fast);
+    r = simulate_files(config_file, scenario_file, o.baseline, o.seed, o.overrides,
+                       trace_file.empty() ? nullptr : &trace, o.fast);
   } catch (const Error& e) {
     std::fprintf(stderr, "proxguard simulate: %s\n", e.what());
     return 1;
   }
   if (!trace_file.empty() && write_trace(trace_file, trace) != 0) return 1;
-  if (json) {
+  if (o.json) {
     std::printf("%s\n", result_json(r).dump().c_str());
   } else {
     std::printf("collisions            %d frames\n", r.collisions);
@@ -470,6 +380,52 @@ int cmd_simulate(int argc, char** argv) {
     std::printf("cap frames            %d of %d\n", r.cap_frames, r.frames);
   }
   return 0;
+}
+
+}  // namespace
+
+Command add_simulate_command(CLI::App& parent) {
+  auto o = std::make_shared<SimulateOptions>();
+  CLI::App* app =
+      parent.add_subcommand("simulate", "the closed-loop simulator; --monte-carlo N: the randomised study");
+  cli::add_config(*app, o->config_file, "configuration (with --monte-carlo default config/proxguard.yaml)");
+  app->add_option("--scenario", o->scenario_file,
+                  "scenario (with --monte-carlo the base scenario, default config/scenarios/paper-demo.yaml)")
+      ->type_name("FILE");
+  app->add_option_function<std::string>(
+         "--baseline",
+         [o](const std::string& b) {
+           o->baseline = b == "none"        ? Baseline::kNone
+                         : b == "repulsive" ? Baseline::kRepulsive
+                                            : Baseline::kFull;
+         },
+         "none: no avoidance; repulsive: no preparatory term; full (default): both")
+      ->check(cli::one_of({"none", "repulsive", "full"}));
+  app->add_option("--seed", o->seed, "random seed (sensor noise; the study's trials)")
+      ->check(cli::integer(0, std::numeric_limits<long long>::max(), "a non-negative integer"));
+  cli::add_set(*app, o->overrides);
+  cli::add_json(*app, o->json);
+  app->add_option("--trace", o->trace_file,
+                  "write one CSV row per frame (t, mode, clearance, tilt, theta, flags, joints)")
+      ->type_name("FILE.csv");
+  app->add_flag("--fast", o->fast, "render at the decimated resolution (paper camera model only)");
+  app->add_option("--monte-carlo", o->monte_carlo,
+                  "run N randomised trials, each for the baselines none, repulsive and full")
+      ->type_name("N")
+      ->check(cli::integer(1, 1000000));
+  app->add_option("--trial", o->only_trial, "with --monte-carlo: run only trial K of the study, one baseline")
+      ->type_name("K")
+      ->check(cli::integer(0, std::numeric_limits<long>::max(), "a non-negative integer"));
+  app->add_option_function<std::string>(
+         "--ranges",
+         [o](const std::string& r) { o->ranges = r == "wide" ? kMonteCarloRangesWide : kMonteCarloRanges; },
+         "the study's parameter ranges (lib/include/proxguard/sim/monte_carlo.hpp)")
+      ->check(cli::one_of({"default", "wide"}));
+  app->add_option("--jobs", o->jobs, "worker threads of the study (the output does not depend on J)")
+      ->type_name("J")
+      ->check(cli::integer(1, 64));
+  app->footer("Monte Carlo ranges: lib/include/proxguard/sim/monte_carlo.hpp, docs/evaluation.md.");
+  return {app, [o] { return run_simulate(*o); }};
 }
 
 }  // namespace proxguard::tool

@@ -1,14 +1,27 @@
-// Subcommands of the `proxguard` multi-tool. Each returns the process exit code
-// (0 ok, 1 rejected input or failed check, 2 usage error). argv[0] is the subcommand name.
+// Subcommands of the `proxguard` multi-tool. Each add_* declares its subcommand's options on
+// `parent` (tools/common/cli.hpp) and returns what runs it once the command line is parsed. A
+// run returns the process exit code (0 ok, 1 rejected input or failed check) and throws
+// cli::UsageError for a rule between options (exit 2). Not real-time code.
 #pragma once
+
+#include <functional>
+
+namespace CLI {
+class App;
+}
 
 namespace proxguard::tool {
 
-int cmd_config(int argc, char** argv);
-int cmd_classify(int argc, char** argv);
-int cmd_bench(int argc, char** argv);
-int cmd_kin(int argc, char** argv);
-int cmd_calibrate(int argc, char** argv);
-int cmd_simulate(int argc, char** argv);
+struct Command {
+  CLI::App* app = nullptr;  ///< the subcommand (owned by the parent App)
+  std::function<int()> run;
+};
+
+Command add_config_command(CLI::App& parent);
+Command add_classify_command(CLI::App& parent);
+Command add_bench_command(CLI::App& parent);
+Command add_kin_command(CLI::App& parent);
+Command add_calibrate_command(CLI::App& parent);
+Command add_simulate_command(CLI::App& parent);
 
 }  // namespace proxguard::tool

@@ -11,14 +11,16 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <functional>
+#include <limits>
 #include <optional>
 #include <string>
-#include <string_view>
 #include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "cli.hpp"
 #include "proxguard/config/config.hpp"
 #include "proxguard/core/error.hpp"
 #include "proxguard/protocol/control_protocol.hpp"
@@ -26,25 +28,14 @@
 namespace {
 
 namespace ctl = proxguard::ctl;
+namespace cli = proxguard::cli;
 using nlohmann::json;
 
 constexpr int kOk = 0, kRejected = 1, kUsage = 2, kUnreachable = 3;
 
-constexpr const char* kUsageText =
-    "usage: proxguardctl [--socket PATH] [--timeout S] COMMAND [ARGS]\n"
-    "\n"
-    "commands:\n"
-    "  status [--json]                 mode, frames, latency, link, parameters\n"
-    "  watch [--count N] [--interval S] refreshing status view (like top)\n"
-    "  get KEY                         a configuration value (dotted key, or kshp / sensing_range)\n"
-    "  set KEY VALUE [--persist]       change a run-time key: set kshp 1.3, set sensing_range 0.5 (m)\n"
-    "  reload                          re-read and validate the YAML file (like SIGHUP)\n"
-    "  hold | resume                   stop the arm where it is / continue\n"
-    "  record start DIR | record stop  fakenect-format depth recording plus per-frame CSV\n"
-    "  snapshot [--png FILE] [--ply FILE]  the latest classified frame (Figure 7 colours)\n"
-    "\n"
+constexpr const char* kFooter =
     "--socket defaults to /run/proxguard/control.sock (control.socket).\n"
-    "exit codes: 0 ok, 1 rejected by the daemon, 2 usage, 3 daemon unreachable\n";
+    "exit codes: 0 ok, 1 rejected by the daemon, 2 usage, 3 daemon unreachable";
 
 struct Usage {
   std::string message;
@@ -131,7 +122,10 @@ std::string fixed3(double v) {
 
 std::string joints_text(const std::vector<double>& q) {
   std::string s = "[";
-  for (std::size_t i = 0; i < q.size(); ++i) s += (i ? " " : "") + fixed3(q[i]);
+  for (std::size_t i = 0; i < q.size(); ++i) {
+    if (i > 0) s += ' ';
+    s += fixed3(q[i]);
+  }
   return s + "]";
 }
 
@@ -177,213 +171,212 @@ ctl::StatusSnapshot parse_status(const json& reply) {
 }
 
 double parse_number(const std::string& what, const std::string& text) {
-  char* end = nullptr;
-  const double v = std::strtod(text.c_str(), &end);
-  if (text.empty() || end == nullptr || *end != '\0' || !std::isfinite(v)) {
-    throw Usage{what + ": '" + text + "' is not a finite number"};
-  }
-  return v;
+  const auto v = cli::to_finite(text);
+  if (!v) throw Usage{what + ": '" + text + "' is not a finite number"};
+  return *v;
 }
 
+/// The command line: the global options and the selected command's arguments.
 struct Args {
   std::string socket = proxguard::ControlSocketConfig{}.socket.string();
   double timeout_s = 5.0;
-  std::vector<std::string> rest;
+  bool json = false;        // status --json
+  long count = -1;          // watch --count (-1: until interrupted)
+  double interval_s = 1.0;  // watch --interval
+  std::string key, value;   // get KEY, set KEY VALUE
+  bool persist = false;     // set --persist
+  std::string dir;          // record start DIR
+  std::string png, ply;     // snapshot --png / --ply
 };
 
-int run(const Args& a) {
-  const auto& r = a.rest;
-  if (r.empty()) throw Usage{"no command"};
-  const std::string& cmd = r[0];
-  auto expect_args = [&](std::size_t n) {
-    if (r.size() != n) throw Usage{cmd + ": wrong number of arguments"};
-  };
+int cmd_status(const Args& a) {
+  Connection c(a.socket, a.timeout_s);
+  const auto reply = checked(c.request({{"cmd", "status"}}));
+  if (!reply) return kRejected;
+  const auto s = parse_status(*reply);
+  if (a.json) {
+    std::printf("%s\n", ctl::to_json(s).dump(2).c_str());
+  } else {
+    print_status(s, stdout);
+  }
+  return kOk;
+}
 
-  if (cmd == "status") {
-    bool as_json = false;
-    for (std::size_t i = 1; i < r.size(); ++i) {
-      if (r[i] == "--json") {
-        as_json = true;
-      } else {
-        throw Usage{"status: unknown option " + r[i]};
-      }
-    }
-    Connection c(a.socket, a.timeout_s);
+int cmd_watch(const Args& a) {
+  const bool tty = ::isatty(STDOUT_FILENO) != 0;
+  Connection c(a.socket, a.timeout_s);
+  for (long n = 0; a.count < 0 || n < a.count; ++n) {
+    if (n > 0) std::this_thread::sleep_for(std::chrono::duration<double>(a.interval_s));
     const auto reply = checked(c.request({{"cmd", "status"}}));
     if (!reply) return kRejected;
     const auto s = parse_status(*reply);
-    if (as_json) {
-      std::printf("%s\n", ctl::to_json(s).dump(2).c_str());
-    } else {
-      print_status(s, stdout);
-    }
-    return kOk;
+    if (tty) std::fputs("\033[H\033[2J", stdout);
+    std::printf("proxguardd on %s  (every %.1f s)\n", a.socket.c_str(), a.interval_s);
+    print_status(s, stdout);
+    if (!tty) std::puts("");
+    std::fflush(stdout);
   }
-  if (cmd == "watch") {
-    long count = -1;
-    double interval_s = 1.0;
-    for (std::size_t i = 1; i < r.size(); ++i) {
-      if ((r[i] == "--count" || r[i] == "--interval") && i + 1 < r.size()) {
-        const double v = parse_number(r[i], r[i + 1]);
-        if (r[i] == "--count") {
-          if (v < 1 || v != std::floor(v)) throw Usage{"--count must be a positive integer"};
-          count = static_cast<long>(v);
-        } else {
-          if (v <= 0) throw Usage{"--interval must be > 0 seconds"};
-          interval_s = v;
-        }
-        ++i;
-      } else {
-        throw Usage{"watch: unknown option " + r[i]};
-      }
-    }
-    const bool tty = ::isatty(STDOUT_FILENO) != 0;
-    Connection c(a.socket, a.timeout_s);
-    for (long n = 0; count < 0 || n < count; ++n) {
-      if (n > 0) std::this_thread::sleep_for(std::chrono::duration<double>(interval_s));
-      const auto reply = checked(c.request({{"cmd", "status"}}));
-      if (!reply) return kRejected;
-      const auto s = parse_status(*reply);
-      if (tty) std::fputs("\033[H\033[2J", stdout);
-      std::printf("proxguardd on %s  (every %.1f s)\n", a.socket.c_str(), interval_s);
-      print_status(s, stdout);
-      if (!tty) std::puts("");
-      std::fflush(stdout);
-    }
-    return kOk;
+  return kOk;
+}
+
+int cmd_get(const Args& a) {
+  const std::string key = ctl::canonical_key(a.key);
+  Connection c(a.socket, a.timeout_s);
+  const auto reply = checked(c.request({{"cmd", "get"}, {"key", key}}));
+  if (!reply) return kRejected;
+  std::printf("%s\n", value_text(reply->value("value", json())).c_str());
+  return kOk;
+}
+
+int cmd_set(const Args& a) {
+  const std::string key = ctl::canonical_key(a.key);
+  json value;
+  if (key == "perception.kshp" || key == "perception.sensing_range_m") {
+    value = parse_number(a.key, a.value);
+  } else {
+    value = json::parse(a.value, nullptr, false);
+    if (value.is_discarded() || !(value.is_number() || value.is_boolean() || value.is_string()))
+      value = a.value;
   }
-  if (cmd == "get") {
-    expect_args(2);
-    const std::string key = ctl::canonical_key(r[1]);
-    Connection c(a.socket, a.timeout_s);
-    const auto reply = checked(c.request({{"cmd", "get"}, {"key", key}}));
-    if (!reply) return kRejected;
-    std::printf("%s\n", value_text(reply->value("value", json())).c_str());
-    return kOk;
+  Connection c(a.socket, a.timeout_s);
+  const auto reply =
+      checked(c.request({{"cmd", "set"}, {"key", key}, {"value", value}, {"persist", a.persist}}));
+  if (!reply) return kRejected;
+  std::printf("%s = %s%s\n", key.c_str(), value_text(reply->value("value", value)).c_str(),
+              reply->value("persisted", false) ? " (persisted)" : "");
+  return kOk;
+}
+
+/// reload, hold, resume: a request without arguments.
+int cmd_simple(const Args& a, const std::string& cmd) {
+  Connection c(a.socket, a.timeout_s);
+  const auto reply = checked(c.request({{"cmd", cmd}}));
+  if (!reply) return kRejected;
+  if (cmd == "reload") {
+    std::printf("reloaded");
+    for (const char* list : {"changed", "restart_needed"}) {
+      const auto it = reply->find(list);
+      if (it == reply->end() || !it->is_array() || it->empty()) continue;
+      std::printf("; %s:", list);
+      for (const auto& k : *it) std::printf(" %s", value_text(k).c_str());
+    }
+    std::printf("\n");
+  } else {
+    std::printf("mode: %s\n",
+                value_text(reply->value("mode", json(cmd == "hold" ? "hold" : "resumed"))).c_str());
   }
-  if (cmd == "set") {
-    bool persist = false;
-    std::vector<std::string> pos;
-    for (std::size_t i = 1; i < r.size(); ++i) {
-      if (r[i] == "--persist") {
-        persist = true;
-      } else {
-        pos.push_back(r[i]);
-      }
-    }
-    if (pos.size() != 2) throw Usage{"set: needs KEY VALUE"};
-    const std::string key = ctl::canonical_key(pos[0]);
-    json value;
-    if (key == "perception.kshp" || key == "perception.sensing_range_m") {
-      value = parse_number(pos[0], pos[1]);
-    } else {
-      value = json::parse(pos[1], nullptr, false);
-      if (value.is_discarded() || !(value.is_number() || value.is_boolean() || value.is_string()))
-        value = pos[1];
-    }
-    Connection c(a.socket, a.timeout_s);
-    const auto reply =
-        checked(c.request({{"cmd", "set"}, {"key", key}, {"value", value}, {"persist", persist}}));
-    if (!reply) return kRejected;
-    std::printf("%s = %s%s\n", key.c_str(), value_text(reply->value("value", value)).c_str(),
-                reply->value("persisted", false) ? " (persisted)" : "");
-    return kOk;
+  return kOk;
+}
+
+int cmd_record_start(const Args& a) {
+  const std::string dir = std::filesystem::absolute(a.dir).lexically_normal().string();
+  Connection c(a.socket, a.timeout_s);
+  const auto reply = checked(c.request({{"cmd", "record"}, {"action", "start"}, {"dir", dir}}));
+  if (!reply) return kRejected;
+  std::printf("recording to %s\n", dir.c_str());
+  return kOk;
+}
+
+int cmd_record_stop(const Args& a) {
+  Connection c(a.socket, a.timeout_s);
+  const auto reply = checked(c.request({{"cmd", "record"}, {"action", "stop"}}));
+  if (!reply) return kRejected;
+  std::printf("recording stopped: %s frames, %s dropped\n",
+              value_text(reply->value("frames", json(0))).c_str(),
+              value_text(reply->value("dropped", json(0))).c_str());
+  return kOk;
+}
+
+int cmd_snapshot(const Args& a) {
+  json req{{"cmd", "snapshot"}};
+  if (!a.png.empty()) req["png"] = std::filesystem::absolute(a.png).lexically_normal().string();
+  if (!a.ply.empty()) req["ply"] = std::filesystem::absolute(a.ply).lexically_normal().string();
+  if (!req.contains("png") && !req.contains("ply")) throw Usage{"needs --png FILE and/or --ply FILE"};
+  Connection c(a.socket, a.timeout_s);
+  const auto reply = checked(c.request(req));
+  if (!reply) return kRejected;
+  for (const char* k : {"png", "ply"}) {
+    if (req.contains(k)) std::printf("wrote %s\n", req[k].get<std::string>().c_str());
   }
-  if (cmd == "reload" || cmd == "hold" || cmd == "resume") {
-    expect_args(1);
-    Connection c(a.socket, a.timeout_s);
-    const auto reply = checked(c.request({{"cmd", cmd}}));
-    if (!reply) return kRejected;
-    if (cmd == "reload") {
-      std::printf("reloaded");
-      for (const char* list : {"changed", "restart_needed"}) {
-        const auto it = reply->find(list);
-        if (it == reply->end() || !it->is_array() || it->empty()) continue;
-        std::printf("; %s:", list);
-        for (const auto& k : *it) std::printf(" %s", value_text(k).c_str());
-      }
-      std::printf("\n");
-    } else {
-      std::printf("mode: %s\n",
-                  value_text(reply->value("mode", json(cmd == "hold" ? "hold" : "resumed"))).c_str());
-    }
-    return kOk;
+  return kOk;
+}
+
+/// A command: its subcommand and what runs it.
+struct Command {
+  CLI::App* app;
+  std::function<int(const Args&)> run;
+};
+
+/// Declares the global options and every command on `app`, storing into `a`.
+std::vector<Command> declare(CLI::App& app, Args& a) {
+  app.add_option("--socket", a.socket, "control socket of the daemon")->type_name("PATH");
+  app.add_option("--timeout", a.timeout_s, "seconds to wait for each reply (default 5)")
+      ->type_name("S")
+      ->check(cli::number("> 0 seconds", [](double v) { return v > 0.0; }));
+  app.require_subcommand(1);
+  app.footer(kFooter);
+  std::vector<Command> commands;
+  CLI::App* status = app.add_subcommand("status", "mode, frames, latency, link, parameters");
+  cli::add_json(*status, a.json);
+  commands.push_back({status, cmd_status});
+  CLI::App* watch = app.add_subcommand("watch", "refreshing status view (like top)");
+  watch->add_option("--count", a.count, "views to print (default: until interrupted)")
+      ->type_name("N")
+      ->check(cli::integer(1, std::numeric_limits<long>::max(), "a positive integer"));
+  watch->add_option("--interval", a.interval_s, "seconds between views (default 1)")
+      ->type_name("S")
+      ->check(cli::number("> 0 seconds", [](double v) { return v > 0.0; }));
+  commands.push_back({watch, cmd_watch});
+  CLI::App* get = app.add_subcommand("get", "a configuration value (dotted key, or kshp / sensing_range)");
+  get->add_option("KEY", a.key, "configuration key")->required();
+  commands.push_back({get, cmd_get});
+  CLI::App* set = app.add_subcommand("set", "change a run-time key: set kshp 1.3, set sensing_range 0.5 (m)");
+  set->add_option("KEY", a.key, "run-time key (kshp, sensing_range or a dotted key)")->required();
+  set->add_option("VALUE", a.value, "new value")->required();
+  set->add_flag("--persist", a.persist, "also write the value into the YAML file");
+  commands.push_back({set, cmd_set});
+  for (const char* name : {"reload", "hold", "resume"}) {
+    const std::string cmd = name;
+    const char* help = cmd == "reload" ? "re-read and validate the YAML file (like SIGHUP)"
+                       : cmd == "hold" ? "stop the arm where it is"
+                                       : "continue after hold";
+    commands.push_back({app.add_subcommand(cmd, help), [cmd](const Args& x) { return cmd_simple(x, cmd); }});
   }
-  if (cmd == "record") {
-    if (r.size() == 3 && r[1] == "start") {
-      const std::string dir = std::filesystem::absolute(r[2]).lexically_normal().string();
-      Connection c(a.socket, a.timeout_s);
-      const auto reply = checked(c.request({{"cmd", "record"}, {"action", "start"}, {"dir", dir}}));
-      if (!reply) return kRejected;
-      std::printf("recording to %s\n", dir.c_str());
-      return kOk;
-    }
-    if (r.size() == 2 && r[1] == "stop") {
-      Connection c(a.socket, a.timeout_s);
-      const auto reply = checked(c.request({{"cmd", "record"}, {"action", "stop"}}));
-      if (!reply) return kRejected;
-      std::printf("recording stopped: %s frames, %s dropped\n",
-                  value_text(reply->value("frames", json(0))).c_str(),
-                  value_text(reply->value("dropped", json(0))).c_str());
-      return kOk;
-    }
-    throw Usage{"record: use 'record start DIR' or 'record stop'"};
-  }
-  if (cmd == "snapshot") {
-    json req{{"cmd", "snapshot"}};
-    for (std::size_t i = 1; i < r.size(); ++i) {
-      if ((r[i] == "--png" || r[i] == "--ply") && i + 1 < r.size()) {
-        req[r[i].substr(2)] = std::filesystem::absolute(r[i + 1]).lexically_normal().string();
-        ++i;
-      } else {
-        throw Usage{"snapshot: unknown option " + r[i]};
-      }
-    }
-    if (!req.contains("png") && !req.contains("ply"))
-      throw Usage{"snapshot: needs --png FILE and/or --ply FILE"};
-    Connection c(a.socket, a.timeout_s);
-    const auto reply = checked(c.request(req));
-    if (!reply) return kRejected;
-    for (const char* k : {"png", "ply"}) {
-      if (req.contains(k)) std::printf("wrote %s\n", req[k].get<std::string>().c_str());
-    }
-    return kOk;
-  }
-  throw Usage{"unknown command '" + cmd + "'"};
+  CLI::App* record = app.add_subcommand("record", "fakenect-format depth recording plus per-frame CSV");
+  record->require_subcommand(1);
+  CLI::App* start = record->add_subcommand("start", "start recording into DIR");
+  start->add_option("DIR", a.dir, "recording folder")->required();
+  commands.push_back({start, cmd_record_start});
+  commands.push_back({record->add_subcommand("stop", "stop recording"), cmd_record_stop});
+  CLI::App* snapshot = app.add_subcommand("snapshot", "the latest classified frame (Figure 7 colours)");
+  snapshot->add_option("--png", a.png, "write the labels as a PNG")->type_name("FILE");
+  snapshot->add_option("--ply", a.ply, "write the labelled points as a PLY")->type_name("FILE");
+  commands.push_back({snapshot, cmd_snapshot});
+  return commands;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
+  CLI::App app{"proxguardctl: status and control client of proxguardd (docs/control-protocol.md)",
+               "proxguardctl"};
+  cli::init_app(app);
   Args a;
-  try {
-    for (int i = 1; i < argc; ++i) {
-      const std::string_view arg = argv[i];
-      if (arg == "--help" || arg == "-h") {
-        std::fputs(kUsageText, stdout);
-        return kOk;
-      }
-      if (a.rest.empty() && (arg == "--socket" || arg == "--timeout")) {
-        if (i + 1 >= argc) throw Usage{std::string(arg) + " needs a value"};
-        if (arg == "--socket") {
-          a.socket = argv[++i];
-        } else {
-          a.timeout_s = parse_number("--timeout", argv[++i]);
-          if (a.timeout_s <= 0) throw Usage{"--timeout must be > 0 seconds"};
-        }
-        continue;
-      }
-      a.rest.emplace_back(arg);
+  const std::vector<Command> commands = declare(app, a);
+  if (const auto code = cli::parse(app, argc, argv)) return *code;
+  for (const auto& c : commands) {
+    if (!c.app->parsed()) continue;
+    try {
+      return c.run(a);
+    } catch (const Usage& u) {
+      return cli::usage_error(*c.app, u.message);
+    } catch (const Unreachable& u) {
+      std::fprintf(stderr, "proxguardctl: %s\n", u.message.c_str());
+      return kUnreachable;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "proxguardctl: %s\n", e.what());
+      return kUnreachable;
     }
-    return run(a);
-  } catch (const Usage& u) {
-    std::fprintf(stderr, "proxguardctl: %s\n\n%s", u.message.c_str(), kUsageText);
-    return kUsage;
-  } catch (const Unreachable& u) {
-    std::fprintf(stderr, "proxguardctl: %s\n", u.message.c_str());
-    return kUnreachable;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "proxguardctl: %s\n", e.what());
-    return kUnreachable;
   }
+  return cli::usage_error(app, "no command");
 }

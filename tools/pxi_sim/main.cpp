@@ -30,6 +30,7 @@
 #include <string>
 #include <vector>
 
+#include "cli.hpp"
 #include "proxguard/config/config.hpp"
 #include "proxguard/core/error.hpp"
 #include "proxguard/model/robot.hpp"
@@ -45,33 +46,27 @@ namespace {
 
 constexpr std::uint32_t kSimSoftwareVersion = (0U << 16) | (1U << 8) | 0U;  // 0.1.0
 
-const char* const kUsage =
-    "usage: proxguard-pxi-sim --config FILE [--set KEY=VALUE ...] [options]\n"
+const char* const kDescription =
+    "proxguard-pxi-sim: simulates the NI PXI trajectory generator: TCP server on\n"
+    "link.pxi.host:link.pxi.port, cubic interpolation at link.pxi_rate_hz, joint state at\n"
+    "link.pxi_state_rate_hz, hold on heartbeat loss (link.heartbeat_timeout_s).\n"
+    "Protocol: docs/pxi-protocol.md.";
+
+const char* const kFaultHelp =
+    "--fault SPEC is one of:\n"
+    "  drop-after=N      close each connection after sending N frames\n"
+    "  silent-after=N    stop sending after N frames per connection, keep the socket open\n"
+    "  delay-ms=N        send every frame N milliseconds late\n"
+    "  corrupt-every=N   flip one bit of every N-th frame sent\n"
+    "  truncate-every=N  send only the first half of every N-th frame\n"
+    "  version=N         put protocol version N in every frame header\n"
+    "  nan-every=N       put NaN in joint 0 of every N-th joint state\n"
+    "  freeze-after=N    a stuck drive: after N accepted commands, ignore every command\n"
+    "                    (joint state and heartbeats go on; the arm stays where it is)\n"
+    "  freeze-for-ms=N   end the freeze N milliseconds after it began (0: never, default)\n"
+    "  seed=N            random seed of the corruption positions (default 1)\n"
     "\n"
-    "Simulates the NI PXI trajectory generator: TCP server on link.pxi.host:link.pxi.port,\n"
-    "cubic interpolation at link.pxi_rate_hz, joint state at link.pxi_state_rate_hz, hold on\n"
-    "heartbeat loss (link.heartbeat_timeout_s). Protocol: docs/pxi-protocol.md.\n"
-    "\n"
-    "options:\n"
-    "  --config FILE        proxguard YAML config (robot.*, link.*, controller.trajectory)\n"
-    "  --set KEY=VALUE      override a config key (repeatable)\n"
-    "  --listen-port N      listen on port N instead of link.pxi.port (0 = ephemeral)\n"
-    "  --port-file PATH     write the bound port number to PATH once listening\n"
-    "  --fault SPEC         inject a fault (repeatable); SPEC is one of:\n"
-    "       drop-after=N      close each connection after sending N frames\n"
-    "       silent-after=N    stop sending after N frames per connection, keep the socket open\n"
-    "       delay-ms=N        send every frame N milliseconds late\n"
-    "       corrupt-every=N   flip one bit of every N-th frame sent\n"
-    "       truncate-every=N  send only the first half of every N-th frame\n"
-    "       version=N         put protocol version N in every frame header\n"
-    "       nan-every=N       put NaN in joint 0 of every N-th joint state\n"
-    "       freeze-after=N    a stuck drive: after N accepted commands, ignore every command\n"
-    "                         (joint state and heartbeats go on; the arm stays where it is)\n"
-    "       freeze-for-ms=N   end the freeze N milliseconds after it began (0: never, default)\n"
-    "       seed=N            random seed of the corruption positions (default 1)\n"
-    "  --help               this text\n"
-    "\n"
-    "SIGTERM / SIGINT: clean exit with status 0.\n";
+    "SIGTERM / SIGINT: clean exit with status 0.";
 
 struct Faults {
   std::uint64_t drop_after = 0;
@@ -515,33 +510,37 @@ int run(int argc, char** argv) {
   Faults faults;
   std::optional<int> listen_port;
   std::string port_file;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&](const char* opt) -> std::string {
-      if (i + 1 >= argc) throw InputError(std::string(opt) + ": missing value");
-      return argv[++i];
-    };
-    if (a == "--help" || a == "-h") {
-      std::fputs(kUsage, stdout);
-      return 0;
-    } else if (a == "--config") {
-      config_file = value("--config");
-    } else if (a == "--set") {
-      overrides.push_back(parse_override(value("--set")));
-    } else if (a == "--fault") {
-      parse_fault(value("--fault"), faults);
-    } else if (a == "--listen-port") {
-      const std::string v = value("--listen-port");
-      const std::uint64_t p = parse_count("--listen-port", v);
-      if (p > 65535) throw InputError("--listen-port " + v + ": must be 0..65535");
-      listen_port = static_cast<int>(p);
-    } else if (a == "--port-file") {
-      port_file = value("--port-file");
-    } else {
-      throw InputError("unknown argument '" + a + "' (see --help)");
-    }
-  }
-  if (config_file.empty()) throw InputError("--config FILE is required (see --help)");
+  CLI::App app{kDescription, "proxguard-pxi-sim"};
+  cli::init_app(app);
+  cli::add_config(app, config_file, "proxguard YAML config (robot.*, link.*, controller.trajectory)")
+      ->required();
+  cli::add_set(app, overrides);
+  app.add_option("--listen-port", listen_port, "listen on port N instead of link.pxi.port (0 = ephemeral)")
+      ->type_name("N")
+      ->check(cli::integer(0, 65535));
+  app.add_option("--port-file", port_file, "write the bound port number to PATH once listening")
+      ->type_name("PATH");
+  const CLI::Validator fault_spec(
+      [](std::string& spec) -> std::string {
+        Faults scratch;
+        try {
+          parse_fault(spec, scratch);
+        } catch (const InputError& e) {
+          return e.what();
+        }
+        return {};
+      },
+      "SPEC");
+  app.add_option_function<std::vector<std::string>>(
+         "--fault",
+         [&faults](const std::vector<std::string>& specs) {
+           for (const auto& spec : specs) parse_fault(spec, faults);
+         },
+         "inject a fault (repeatable; SPEC below)")
+      ->check(fault_spec)
+      ->allow_extra_args(false);
+  app.footer(kFaultHelp);
+  if (const auto code = cli::parse(app, argc, argv)) return *code;
 
   const Config cfg = load_effective_config(config_file, overrides);
   const RobotModel robot = load_robot(cfg);  // robot.home (when set) already replaces the file's home
