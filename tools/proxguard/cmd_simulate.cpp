@@ -10,7 +10,8 @@
 // JSON contract (stable; outside checks use it):
 //   {"collisions","min_clearance_m","max_tilt_deg","return_error_deg","vsj_alignment_deg_p50",
 //    "cap_frames","frames"}  (vsj_alignment_deg_p50 is null when no cap frame had a V_obs').
-// Monte Carlo (monte_carlo.hpp: the randomised ranges): N trials drawn from seed S, each run for
+// Monte Carlo (the study: lib/include/proxguard/sim/monte_carlo_study.hpp; the randomised
+// ranges: monte_carlo.hpp; this file only prints it): N trials drawn from seed S, each run for
 // the baselines none, repulsive and full on the identical trial; prints
 //   {"study":{"ranges","seed","trials","draws","rejected_unobservable","rejected_unescapable",
 //             "rejected_fixed_contact"},
@@ -32,9 +33,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <memory>
-#include <mutex>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
@@ -46,6 +47,7 @@
 #include "proxguard/core/error.hpp"
 #include "proxguard/model/robot.hpp"
 #include "proxguard/sim/monte_carlo.hpp"
+#include "proxguard/sim/monte_carlo_study.hpp"
 #include "proxguard/sim/scenario.hpp"
 #include "proxguard/sim/simulation.hpp"
 #include "tool_support.hpp"
@@ -72,20 +74,6 @@ nlohmann::json result_json(const SimulationResult& r) {
 
 nlohmann::json vec_json(const Vec3& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
 
-/// Nearest-rank percentile of a sorted, non-empty vector.
-double percentile(const std::vector<double>& sorted, double p) {
-  const auto n = sorted.size();
-  auto rank = static_cast<std::size_t>(std::ceil(p / 100.0 * static_cast<double>(n)));
-  rank = std::clamp<std::size_t>(rank, 1, n);
-  return sorted[rank - 1];
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const auto n = v.size();
-  return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
 int write_trace(const std::string& trace_file, const std::vector<SimulationFrame>& trace) {
   std::ofstream out(trace_file);
   if (!out) {
@@ -107,215 +95,130 @@ int write_trace(const std::string& trace_file, const std::vector<SimulationFrame
   return 0;
 }
 
-int run_monte_carlo(long n_trials, std::uint64_t seed, const std::string& config_file,
-                    const std::string& scenario_file, const std::vector<Override>& extra, bool fast,
-                    bool json, int jobs, const MonteCarloRanges& ranges_in, long only_trial,
-                    Baseline only_baseline, const std::string& trace_file) {
-  const Scenario base = load_scenario(scenario_file);
-  std::vector<Override> overrides = base.overrides;
-  overrides.insert(overrides.end(), extra.begin(), extra.end());
-  const Config config = load_config(config_file, overrides);
-  const RobotModel robot = base.robot.empty() ? load_robot(config) : load_robot(base.robot);
-  MonteCarloRanges ranges = ranges_in;
-  ranges.sensing_range_m = config.perception.sensing_range_m;
-  ranges.kshp = config.perception.kshp;
-  struct Named {
-    Baseline baseline;
-    const char* name;
+nlohmann::json nan_null(double v) { return std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v); }
+
+/// J worker threads taking trial indices from a counter (J = 1: the calling thread only).
+ParallelFor thread_pool(int jobs) {
+  return [jobs](long n, const std::function<void(long)>& body) {
+    std::atomic<long> next{0};
+    auto worker = [&] {
+      for (long i = next++; i < n; i = next++) body(i);
+    };
+    std::vector<std::thread> threads;
+    for (int k = 1; k < jobs; ++k) threads.emplace_back(worker);
+    worker();
+    for (auto& th : threads) th.join();
   };
-  const Named baselines[] = {
-      {Baseline::kNone, "none"}, {Baseline::kRepulsive, "repulsive"}, {Baseline::kFull, "full"}};
-  struct Acc {
-    std::vector<SimulationResult> results;
-  };
-  Acc acc[3];
-  // Trials are independent: `jobs` worker threads take trial indices from a counter and store
-  // results by index, so the output does not depend on the number of jobs.
-  if (only_trial >= 0) {
-    // One trial, one baseline (diagnosis: --trial K [--baseline B] [--trace FILE]).
-    MonteCarloTrial t;
-    Config trial_config = config;
-    Avoidability av;
-    for (int a = 0; a <= ranges.max_redraws; ++a) {  // the same draw the study keeps
-      t = make_monte_carlo_trial(base, robot, seed, static_cast<int>(only_trial), ranges, a);
-      trial_config.sensor.sim_noise_m = t.noise_m;
-      if (!ranges.reject_unavoidable) break;
-      const SimulationResult rn =
-          Simulation(trial_config, robot, t.scenario, Baseline::kNone, t.seed, fast).run();
-      av = assess_avoidability(t, robot, rn.first_cap_s, rn.first_collision_s);
-      if (av.avoidable()) break;
-    }
-    Simulation sim(trial_config, robot, t.scenario, only_baseline, t.seed, fast);
-    std::vector<SimulationFrame> trace;
-    const SimulationResult r = sim.run(trace_file.empty() ? nullptr : &trace);
-    if (!trace_file.empty() && write_trace(trace_file, trace) != 0) return 1;
-    nlohmann::json rec = result_json(r);
-    rec["trial"] = t.trial;
-    rec["target_link"] = t.target_link;
-    rec["shape"] = to_string(t.shape);
-    rec["size_m"] = t.size_m;
-    rec["target_m"] = vec_json(t.target_m);
-    rec["start_m"] = vec_json(t.start_m);
-    rec["speed_m_per_s"] = t.speed_m_per_s;
-    rec["wait_s"] = t.wait_s;
-    rec["dwell_s"] = t.dwell_s;
-    rec["duration_s"] = t.scenario.duration_s;
-    rec["redraw"] = t.redraw;
-    std::printf("%s\n", rec.dump().c_str());
-    return 0;
+}
+
+nlohmann::json trial_json(const MonteCarloTrialOutcome& o, std::size_t b) {
+  const MonteCarloTrial& t = o.trial;
+  nlohmann::json rec = result_json(o.results[b]);
+  rec["trial"] = t.trial;
+  rec["seed"] = t.seed;
+  rec["baseline"] = baseline_name(kStudyBaselines[b]);
+  rec["shape"] = to_string(t.shape);
+  rec["size_m"] = t.size_m;
+  rec["target_link"] = t.target_link;
+  rec["target_capsule"] = t.target_capsule;
+  rec["target_m"] = vec_json(t.target_m);
+  rec["start_m"] = vec_json(t.start_m);
+  rec["approach_azimuth_deg"] = t.approach_azimuth_deg;
+  rec["approach_elevation_deg"] = t.approach_elevation_deg;
+  rec["start_distance_m"] = t.start_distance_m;
+  rec["speed_m_per_s"] = t.speed_m_per_s;
+  rec["wait_s"] = t.wait_s;
+  rec["dwell_s"] = t.dwell_s;
+  rec["noise_m"] = t.noise_m;
+  rec["duration_s"] = t.scenario.duration_s;
+  rec["redraw"] = t.redraw;
+  const Avoidability& av = o.avoidability;
+  rec["observable"] = av.observable;
+  rec["escapable"] = av.escapable;
+  rec["warning_s"] = av.warning_s;
+  rec["required_m"] = av.required_m;
+  rec["reach_m"] = av.reach_m;
+  rec["escape_speed_m_per_s"] = av.escape_speed_m_s;
+  return rec;
+}
+
+nlohmann::json aggregate_json(const MonteCarloAggregate& g) {
+  nlohmann::json a;
+  a["collisions"] = g.collisions;
+  a["min_clearance_m"] = nan_null(g.min_clearance_m);
+  a["max_tilt_deg"] = g.max_tilt_deg;
+  a["return_error_deg"] = g.return_error_deg;
+  a["vsj_alignment_deg_p50"] = nan_null(g.vsj_alignment_deg_p50);
+  a["cap_frames"] = g.cap_frames;
+  a["frames"] = g.frames;
+  a["trials"] = g.trials;
+  a["collision_trials"] = g.collision_trials;
+  a["collision_rate"] = g.collision_rate;
+  if (g.trials > 0) {
+    a["min_clearance_m_p5"] = g.min_clearance_m_p5;
+    a["min_clearance_m_p50"] = g.min_clearance_m_p50;
+    a["min_clearance_m_p95"] = g.min_clearance_m_p95;
   }
-  // Trial i: draws a = 0, 1, ... until one passes assess_avoidability() (or the first draw,
-  // without reject_unavoidable); `none` runs first, since the criterion needs it.
-  std::vector<MonteCarloTrial> specs(static_cast<std::size_t>(n_trials));
-  std::vector<Avoidability> avoid(static_cast<std::size_t>(n_trials));
-  std::vector<std::array<int, 3>> rejected(static_cast<std::size_t>(n_trials), {0, 0, 0});
-  std::vector<std::array<SimulationResult, 3>> results(static_cast<std::size_t>(n_trials));
-  std::atomic<long> next{0};
-  std::mutex error_mutex;
-  std::string error;
-  auto worker = [&]() {
-    for (long i = next++; i < n_trials; i = next++) {
-      const auto ui = static_cast<std::size_t>(i);
-      try {
-        for (int a = 0;; ++a) {
-          if (a > ranges.max_redraws) {
-            throw ConfigError("Monte Carlo: trial " + std::to_string(i) + ": no avoidable draw in " +
-                              std::to_string(ranges.max_redraws + 1) + " draws");
-          }
-          specs[ui] = make_monte_carlo_trial(base, robot, seed, static_cast<int>(i), ranges, a);
-          const MonteCarloTrial& t = specs[ui];
-          Config trial_config = config;
-          trial_config.sensor.sim_noise_m = t.noise_m;
-          Simulation none(trial_config, robot, t.scenario, Baseline::kNone, t.seed, fast);
-          results[ui][0] = none.run();
-          avoid[ui] =
-              assess_avoidability(t, robot, results[ui][0].first_cap_s, results[ui][0].first_collision_s);
-          if (ranges.reject_unavoidable && !avoid[ui].avoidable()) {
-            ++rejected[ui][!avoid[ui].observable ? 0 : !avoid[ui].escapable ? 1 : 2];
-            continue;
-          }
-          for (int b = 1; b < 3; ++b) {
-            Simulation sim(trial_config, robot, t.scenario, baselines[b].baseline, t.seed, fast);
-            results[ui][static_cast<std::size_t>(b)] = sim.run();
-          }
-          break;
-        }
-      } catch (const Error& e) {
-        const std::lock_guard<std::mutex> lock(error_mutex);
-        if (error.empty()) error = "trial " + std::to_string(i) + ": " + e.what();
-      }
-    }
-  };
-  std::vector<std::thread> threads;
-  for (int k = 1; k < jobs; ++k) threads.emplace_back(worker);
-  worker();
-  for (auto& th : threads) th.join();
-  if (!error.empty()) throw InputError(error);
-  nlohmann::json trials = nlohmann::json::array();
-  for (long i = 0; i < n_trials; ++i) {
-    const MonteCarloTrial& t = specs[static_cast<std::size_t>(i)];
-    for (int b = 0; b < 3; ++b) {
-      const SimulationResult& r = results[static_cast<std::size_t>(i)][static_cast<std::size_t>(b)];
-      acc[b].results.push_back(r);
-      nlohmann::json rec = result_json(r);
-      rec["trial"] = t.trial;
-      rec["seed"] = t.seed;
-      rec["baseline"] = baselines[b].name;
-      rec["shape"] = to_string(t.shape);
-      rec["size_m"] = t.size_m;
-      rec["target_link"] = t.target_link;
-      rec["target_capsule"] = t.target_capsule;
-      rec["target_m"] = vec_json(t.target_m);
-      rec["start_m"] = vec_json(t.start_m);
-      rec["approach_azimuth_deg"] = t.approach_azimuth_deg;
-      rec["approach_elevation_deg"] = t.approach_elevation_deg;
-      rec["start_distance_m"] = t.start_distance_m;
-      rec["speed_m_per_s"] = t.speed_m_per_s;
-      rec["wait_s"] = t.wait_s;
-      rec["dwell_s"] = t.dwell_s;
-      rec["noise_m"] = t.noise_m;
-      rec["duration_s"] = t.scenario.duration_s;
-      rec["redraw"] = t.redraw;
-      const Avoidability& av = avoid[static_cast<std::size_t>(i)];
-      rec["observable"] = av.observable;
-      rec["escapable"] = av.escapable;
-      rec["warning_s"] = av.warning_s;
-      rec["required_m"] = av.required_m;
-      rec["reach_m"] = av.reach_m;
-      rec["escape_speed_m_per_s"] = av.escape_speed_m_s;
-      trials.push_back(rec);
-    }
-  }
-  nlohmann::json aggregate;
-  for (int b = 0; b < 3; ++b) {
-    const auto& rs = acc[b].results;
-    int collisions = 0, collision_trials = 0, cap_frames = 0, frames = 0;
-    double max_tilt = 0.0, max_return = 0.0;
-    std::vector<double> clearance, alignment;
-    for (const auto& r : rs) {
-      collisions += r.collisions;
-      collision_trials += r.collisions > 0 ? 1 : 0;
-      cap_frames += r.cap_frames;
-      frames += r.frames;
-      max_tilt = std::max(max_tilt, r.max_tilt_deg);
-      max_return = std::max(max_return, r.return_error_deg);
-      clearance.push_back(r.min_clearance_m);
-      if (!std::isnan(r.vsj_alignment_deg_p50)) alignment.push_back(r.vsj_alignment_deg_p50);
-    }
-    std::sort(clearance.begin(), clearance.end());
-    nlohmann::json a;
-    a["collisions"] = collisions;
-    a["min_clearance_m"] = clearance.empty() ? nlohmann::json(nullptr) : nlohmann::json(clearance.front());
-    a["max_tilt_deg"] = max_tilt;
-    a["return_error_deg"] = max_return;
-    a["vsj_alignment_deg_p50"] =
-        alignment.empty() ? nlohmann::json(nullptr) : nlohmann::json(median(alignment));
-    a["cap_frames"] = cap_frames;
-    a["frames"] = frames;
-    a["trials"] = rs.size();
-    a["collision_trials"] = collision_trials;
-    a["collision_rate"] =
-        rs.empty() ? 0.0 : static_cast<double>(collision_trials) / static_cast<double>(rs.size());
-    if (!clearance.empty()) {
-      a["min_clearance_m_p5"] = percentile(clearance, 5);
-      a["min_clearance_m_p50"] = percentile(clearance, 50);
-      a["min_clearance_m_p95"] = percentile(clearance, 95);
-    }
-    aggregate[baselines[b].name] = a;
-  }
-  nlohmann::json study;
-  int unobservable = 0, unescapable = 0, fixed_contact = 0;
-  for (const auto& r : rejected) {
-    unobservable += r[0];
-    unescapable += r[1];
-    fixed_contact += r[2];
-  }
-  study["ranges"] = ranges.reject_unavoidable ? "default" : "wide";
-  study["seed"] = seed;
-  study["trials"] = n_trials;
-  study["draws"] = n_trials + unobservable + unescapable + fixed_contact;
-  study["rejected_unobservable"] = unobservable;
-  study["rejected_unescapable"] = unescapable;
-  study["rejected_fixed_contact"] = fixed_contact;
+  return a;
+}
+
+void print_study(const MonteCarloStudyResult& r, bool json) {
   if (json) {
+    nlohmann::json trials = nlohmann::json::array();
+    for (const auto& o : r.outcomes) {
+      for (std::size_t b = 0; b < kStudyBaselines.size(); ++b) trials.push_back(trial_json(o, b));
+    }
+    nlohmann::json aggregate;
+    for (std::size_t b = 0; b < kStudyBaselines.size(); ++b)
+      aggregate[baseline_name(kStudyBaselines[b])] = aggregate_json(r.aggregate[b]);
+    nlohmann::json study;
+    study["ranges"] = r.reject_unavoidable ? "default" : "wide";
+    study["seed"] = r.seed;
+    study["trials"] = r.trials;
+    study["draws"] = r.draws;
+    study["rejected_unobservable"] = r.rejected_unobservable;
+    study["rejected_unescapable"] = r.rejected_unescapable;
+    study["rejected_fixed_contact"] = r.rejected_fixed_contact;
     nlohmann::json out;
     out["study"] = study;
     out["trials"] = trials;
     out["aggregate"] = aggregate;
     std::printf("%s\n", out.dump().c_str());
-  } else {
-    std::printf("%ld trials (%d draws; rejected: %d unobservable, %d unescapable, %d fixed contact)\n",
-                n_trials, study["draws"].get<int>(), unobservable, unescapable, fixed_contact);
-    std::printf("%-10s %8s %10s %14s %12s %12s\n", "baseline", "trials", "coll.rate", "min clear. m",
-                "max tilt", "max return");
-    for (const auto& nb : baselines) {
-      const auto& a = aggregate[nb.name];
-      std::printf("%-10s %8d %10.3f %14.4f %12.3f %12.3f\n", nb.name, a["trials"].get<int>(),
-                  a["collision_rate"].get<double>(),
-                  a["min_clearance_m"].is_null() ? 0.0 : a["min_clearance_m"].get<double>(),
-                  a["max_tilt_deg"].get<double>(), a["return_error_deg"].get<double>());
-    }
+    return;
   }
+  std::printf("%ld trials (%ld draws; rejected: %d unobservable, %d unescapable, %d fixed contact)\n",
+              r.trials, r.draws, r.rejected_unobservable, r.rejected_unescapable, r.rejected_fixed_contact);
+  std::printf("%-10s %8s %10s %14s %12s %12s\n", "baseline", "trials", "coll.rate", "min clear. m",
+              "max tilt", "max return");
+  for (std::size_t b = 0; b < kStudyBaselines.size(); ++b) {
+    const MonteCarloAggregate& a = r.aggregate[b];
+    std::printf("%-10s %8ld %10.3f %14.4f %12.3f %12.3f\n", baseline_name(kStudyBaselines[b]), a.trials,
+                a.collision_rate, std::isnan(a.min_clearance_m) ? 0.0 : a.min_clearance_m, a.max_tilt_deg,
+                a.return_error_deg);
+  }
+}
+
+/// --monte-carlo N --trial K: one trial of the study, one baseline, one JSON record.
+int print_single_trial(const MonteCarloStudyOptions& study, long trial, Baseline baseline,
+                       const std::string& trace_file) {
+  std::vector<SimulationFrame> trace;
+  const MonteCarloSingleRun run =
+      run_monte_carlo_single_trial(study, trial, baseline, trace_file.empty() ? nullptr : &trace);
+  if (!trace_file.empty() && write_trace(trace_file, trace) != 0) return 1;
+  const MonteCarloTrial& t = run.trial;
+  nlohmann::json rec = result_json(run.result);
+  rec["trial"] = t.trial;
+  rec["target_link"] = t.target_link;
+  rec["shape"] = to_string(t.shape);
+  rec["size_m"] = t.size_m;
+  rec["target_m"] = vec_json(t.target_m);
+  rec["start_m"] = vec_json(t.start_m);
+  rec["speed_m_per_s"] = t.speed_m_per_s;
+  rec["wait_s"] = t.wait_s;
+  rec["dwell_s"] = t.dwell_s;
+  rec["duration_s"] = t.scenario.duration_s;
+  rec["redraw"] = t.redraw;
+  std::printf("%s\n", rec.dump().c_str());
   return 0;
 }
 
@@ -346,11 +249,19 @@ int run_simulate(const SimulateOptions& o) {
       throw cli::UsageError("--trial " + std::to_string(only_trial) + ": must be below --monte-carlo " +
                             std::to_string(monte_carlo));
     }
+    MonteCarloStudyOptions study;
+    study.trials = monte_carlo;
+    study.seed = o.seed;
+    if (!config_file.empty()) study.config_file = config_file;
+    if (!scenario_file.empty()) study.scenario_file = scenario_file;
+    study.overrides = o.overrides;
+    study.fast = o.fast;
+    study.ranges = o.ranges;
+    study.parallel_for = thread_pool(o.jobs);
     try {
-      return run_monte_carlo(monte_carlo, o.seed, config_file.empty() ? "config/proxguard.yaml" : config_file,
-                             scenario_file.empty() ? "config/scenarios/paper-demo.yaml" : scenario_file,
-                             o.overrides, o.fast, o.json, o.jobs, o.ranges, only_trial, o.baseline,
-                             trace_file);
+      if (only_trial >= 0) return print_single_trial(study, only_trial, o.baseline, trace_file);
+      print_study(run_monte_carlo_study(study), o.json);
+      return 0;
     } catch (const Error& e) {
       std::fprintf(stderr, "proxguard simulate: %s\n", e.what());
       return 1;

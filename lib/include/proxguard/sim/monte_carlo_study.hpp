@@ -1,0 +1,103 @@
+// The Monte Carlo study of the collision avoidance (docs/evaluation.md): N trials drawn from one
+// seed (monte_carlo.hpp: the ranges and the avoidability redraws), each run for the baselines
+// none, repulsive and full on the identical trial, and the per-baseline aggregate. `proxguard
+// simulate --monte-carlo N` prints the result.
+//
+// Trials are independent, and each trial's result depends only on (seed, trial index): the
+// study stores results by index, so the result does not depend on the order in which trials run.
+// This library starts no threads: the caller passes a ParallelFor (proxguard simulate --jobs J
+// passes a pool of J threads); without one, the trials run one after the other on the calling
+// thread. Nothing here is real-time safe.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "proxguard/config/config.hpp"
+#include "proxguard/sim/monte_carlo.hpp"
+#include "proxguard/sim/simulation.hpp"
+
+namespace proxguard {
+
+/// Runs body(i) once for every i in [0, n), in any order and on any threads, and returns when all
+/// have finished. body is safe to call concurrently for different i and does not throw.
+using ParallelFor = std::function<void(long n, const std::function<void(long i)>& body)>;
+
+/// The three baselines of every trial, in the order of MonteCarloTrialOutcome::results.
+inline constexpr std::array<Baseline, 3> kStudyBaselines = {Baseline::kNone, Baseline::kRepulsive,
+                                                            Baseline::kFull};
+
+/// "none", "repulsive", "full".
+const char* baseline_name(Baseline baseline);
+
+struct MonteCarloStudyOptions {
+  long trials = 1;         ///< N, >= 1
+  std::uint64_t seed = 1;  ///< trial i uses seed + i (monte_carlo.hpp)
+  std::filesystem::path config_file = "config/proxguard.yaml";
+  std::filesystem::path scenario_file = "config/scenarios/paper-demo.yaml";  ///< the base scenario
+  std::vector<Override> overrides;  ///< applied after the scenario's own overrides
+  bool fast = false;                ///< render at the decimated resolution (Simulation)
+  /// The ranges; sensing_range_m and kshp are replaced by the configuration's.
+  MonteCarloRanges ranges = kMonteCarloRanges;
+  ParallelFor parallel_for;  ///< empty: the trials run sequentially on the calling thread
+};
+
+/// One kept trial: its draw, the avoidability of that draw, and the runs of kStudyBaselines.
+struct MonteCarloTrialOutcome {
+  MonteCarloTrial trial;
+  Avoidability avoidability;
+  std::array<SimulationResult, 3> results;
+  int rejected_unobservable = 0;   ///< draws of this trial redrawn: not observable
+  int rejected_unescapable = 0;    ///< observable but not escapable
+  int rejected_fixed_contact = 0;  ///< escapable but touching a capsule no joint moves
+};
+
+/// Aggregate of one baseline over the kept trials. NaN where there is nothing to aggregate.
+struct MonteCarloAggregate {
+  int collisions = 0;        ///< total collision frames
+  int collision_trials = 0;  ///< trials with >= 1 collision frame
+  double collision_rate = 0.0;
+  int cap_frames = 0;
+  int frames = 0;
+  long trials = 0;
+  double min_clearance_m = 0.0;        ///< worst (smallest); NaN without trials
+  double max_tilt_deg = 0.0;           ///< worst (largest)
+  double return_error_deg = 0.0;       ///< largest
+  double vsj_alignment_deg_p50 = 0.0;  ///< median of the trials' medians; NaN when none had one
+  /// Nearest-rank percentiles of the trials' minimum clearance; NaN without trials.
+  double min_clearance_m_p5 = 0.0, min_clearance_m_p50 = 0.0, min_clearance_m_p95 = 0.0;
+};
+
+struct MonteCarloStudyResult {
+  std::uint64_t seed = 0;
+  bool reject_unavoidable = true;  ///< the ranges' (true: default ranges, false: wide)
+  long trials = 0;
+  long draws = 0;  ///< trials + every rejected draw
+  int rejected_unobservable = 0, rejected_unescapable = 0, rejected_fixed_contact = 0;
+  std::vector<MonteCarloTrialOutcome> outcomes;  ///< by trial index
+  std::array<MonteCarloAggregate, 3> aggregate;  ///< by kStudyBaselines
+};
+
+/// Runs the study. Throws ConfigError for a bad config or scenario, and InputError naming the
+/// lowest failing trial when a trial fails (e.g. no avoidable draw in max_redraws + 1).
+/// Not real-time safe.
+MonteCarloStudyResult run_monte_carlo_study(const MonteCarloStudyOptions& options);
+
+/// One trial of a study, one baseline (diagnosis): the draw the study keeps for trial `trial`.
+struct MonteCarloSingleRun {
+  MonteCarloTrial trial;
+  SimulationResult result;
+};
+
+/// Runs trial `trial` of the study `options` describes (options.trials and parallel_for are
+/// ignored) for `baseline`; `trace` (optional) receives the frames. Throws like
+/// run_monte_carlo_study. Not real-time safe.
+MonteCarloSingleRun run_monte_carlo_single_trial(const MonteCarloStudyOptions& options, long trial,
+                                                 Baseline baseline,
+                                                 std::vector<SimulationFrame>* trace = nullptr);
+
+}  // namespace proxguard

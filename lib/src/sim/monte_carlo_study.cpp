@@ -1,0 +1,185 @@
+#include "proxguard/sim/monte_carlo_study.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <string>
+
+#include "proxguard/core/error.hpp"
+#include "proxguard/model/robot.hpp"
+#include "proxguard/sim/scenario.hpp"
+
+namespace proxguard {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+/// What every trial shares: the base scenario, the effective config and its robot, the ranges.
+struct StudySetup {
+  Scenario base;
+  Config config;
+  RobotModel robot;
+  MonteCarloRanges ranges;
+};
+
+StudySetup load_setup(const MonteCarloStudyOptions& o) {
+  StudySetup s;
+  s.base = load_scenario(o.scenario_file);
+  std::vector<Override> overrides = s.base.overrides;
+  overrides.insert(overrides.end(), o.overrides.begin(), o.overrides.end());
+  s.config = load_config(o.config_file, overrides);
+  s.robot = s.base.robot.empty() ? load_robot(s.config) : load_robot(s.base.robot);
+  s.ranges = o.ranges;
+  s.ranges.sensing_range_m = s.config.perception.sensing_range_m;
+  s.ranges.kshp = s.config.perception.kshp;
+  return s;
+}
+
+/// Trial i: draws a = 0, 1, ... until one passes assess_avoidability() (or the first draw,
+/// without reject_unavoidable); `none` runs first, since the criterion needs it.
+MonteCarloTrialOutcome run_trial(const StudySetup& s, std::uint64_t seed, long i, bool fast) {
+  MonteCarloTrialOutcome out;
+  for (int a = 0;; ++a) {
+    if (a > s.ranges.max_redraws) {
+      throw ConfigError("Monte Carlo: trial " + std::to_string(i) + ": no avoidable draw in " +
+                        std::to_string(s.ranges.max_redraws + 1) + " draws");
+    }
+    out.trial = make_monte_carlo_trial(s.base, s.robot, seed, static_cast<int>(i), s.ranges, a);
+    const MonteCarloTrial& t = out.trial;
+    Config trial_config = s.config;
+    trial_config.sensor.sim_noise_m = t.noise_m;
+    out.results[0] = Simulation(trial_config, s.robot, t.scenario, Baseline::kNone, t.seed, fast).run();
+    out.avoidability =
+        assess_avoidability(t, s.robot, out.results[0].first_cap_s, out.results[0].first_collision_s);
+    const Avoidability& av = out.avoidability;
+    if (s.ranges.reject_unavoidable && !av.avoidable()) {
+      ++(!av.observable  ? out.rejected_unobservable
+         : !av.escapable ? out.rejected_unescapable
+                         : out.rejected_fixed_contact);
+      continue;
+    }
+    for (std::size_t b = 1; b < kStudyBaselines.size(); ++b) {
+      out.results[b] = Simulation(trial_config, s.robot, t.scenario, kStudyBaselines[b], t.seed, fast).run();
+    }
+    return out;
+  }
+}
+
+/// Nearest-rank percentile of a sorted, non-empty vector.
+double percentile(const std::vector<double>& sorted, double p) {
+  const auto n = sorted.size();
+  auto rank = static_cast<std::size_t>(std::ceil(p / 100.0 * static_cast<double>(n)));
+  rank = std::clamp<std::size_t>(rank, 1, n);
+  return sorted[rank - 1];
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const auto n = v.size();
+  return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+MonteCarloAggregate aggregate(const std::vector<MonteCarloTrialOutcome>& outcomes, std::size_t b) {
+  MonteCarloAggregate a;
+  std::vector<double> clearance, alignment;
+  for (const auto& o : outcomes) {
+    const SimulationResult& r = o.results[b];
+    a.collisions += r.collisions;
+    a.collision_trials += r.collisions > 0 ? 1 : 0;
+    a.cap_frames += r.cap_frames;
+    a.frames += r.frames;
+    a.max_tilt_deg = std::max(a.max_tilt_deg, r.max_tilt_deg);
+    a.return_error_deg = std::max(a.return_error_deg, r.return_error_deg);
+    clearance.push_back(r.min_clearance_m);
+    if (!std::isnan(r.vsj_alignment_deg_p50)) alignment.push_back(r.vsj_alignment_deg_p50);
+  }
+  a.trials = static_cast<long>(outcomes.size());
+  a.collision_rate =
+      outcomes.empty() ? 0.0 : static_cast<double>(a.collision_trials) / static_cast<double>(a.trials);
+  std::sort(clearance.begin(), clearance.end());
+  a.min_clearance_m = clearance.empty() ? kNaN : clearance.front();
+  a.vsj_alignment_deg_p50 = alignment.empty() ? kNaN : median(alignment);
+  a.min_clearance_m_p5 = clearance.empty() ? kNaN : percentile(clearance, 5);
+  a.min_clearance_m_p50 = clearance.empty() ? kNaN : percentile(clearance, 50);
+  a.min_clearance_m_p95 = clearance.empty() ? kNaN : percentile(clearance, 95);
+  return a;
+}
+
+}  // namespace
+
+const char* baseline_name(Baseline baseline) {
+  switch (baseline) {
+    case Baseline::kNone:
+      return "none";
+    case Baseline::kRepulsive:
+      return "repulsive";
+    case Baseline::kFull:
+      return "full";
+  }
+  return "unknown";
+}
+
+MonteCarloStudyResult run_monte_carlo_study(const MonteCarloStudyOptions& options) {
+  if (options.trials < 1)
+    throw InputError("Monte Carlo: trials " + std::to_string(options.trials) + ": must be >= 1");
+  const StudySetup setup = load_setup(options);
+  const auto n = static_cast<std::size_t>(options.trials);
+  MonteCarloStudyResult result;
+  result.seed = options.seed;
+  result.reject_unavoidable = setup.ranges.reject_unavoidable;
+  result.trials = options.trials;
+  result.outcomes.resize(n);
+  // Each body writes only its own slot; the first error by trial index is reported, so the
+  // outcome does not depend on the order either.
+  std::vector<std::optional<std::string>> errors(n);
+  const std::function<void(long)> body = [&](long i) {
+    const auto ui = static_cast<std::size_t>(i);
+    try {
+      result.outcomes[ui] = run_trial(setup, options.seed, i, options.fast);
+    } catch (const std::exception& e) {
+      errors[ui] = "trial " + std::to_string(i) + ": " + e.what();
+    }
+  };
+  if (options.parallel_for) {
+    options.parallel_for(options.trials, body);
+  } else {
+    for (long i = 0; i < options.trials; ++i) body(i);
+  }
+  for (const auto& e : errors) {
+    if (e) throw InputError(*e);
+  }
+  for (const auto& o : result.outcomes) {
+    result.rejected_unobservable += o.rejected_unobservable;
+    result.rejected_unescapable += o.rejected_unescapable;
+    result.rejected_fixed_contact += o.rejected_fixed_contact;
+  }
+  result.draws = result.trials + result.rejected_unobservable + result.rejected_unescapable +
+                 result.rejected_fixed_contact;
+  for (std::size_t b = 0; b < kStudyBaselines.size(); ++b)
+    result.aggregate[b] = aggregate(result.outcomes, b);
+  return result;
+}
+
+MonteCarloSingleRun run_monte_carlo_single_trial(const MonteCarloStudyOptions& options, long trial,
+                                                 Baseline baseline, std::vector<SimulationFrame>* trace) {
+  if (trial < 0) throw InputError("Monte Carlo: trial " + std::to_string(trial) + ": must be >= 0");
+  const StudySetup s = load_setup(options);
+  MonteCarloSingleRun out;
+  Config trial_config = s.config;
+  for (int a = 0; a <= s.ranges.max_redraws; ++a) {  // the same draw the study keeps
+    out.trial = make_monte_carlo_trial(s.base, s.robot, options.seed, static_cast<int>(trial), s.ranges, a);
+    trial_config.sensor.sim_noise_m = out.trial.noise_m;
+    if (!s.ranges.reject_unavoidable) break;
+    const SimulationResult rn =
+        Simulation(trial_config, s.robot, out.trial.scenario, Baseline::kNone, out.trial.seed, options.fast)
+            .run();
+    if (assess_avoidability(out.trial, s.robot, rn.first_cap_s, rn.first_collision_s).avoidable()) break;
+  }
+  out.result = Simulation(trial_config, s.robot, out.trial.scenario, baseline, out.trial.seed, options.fast)
+                   .run(trace);
+  return out;
+}
+
+}  // namespace proxguard
