@@ -23,7 +23,7 @@ install(TARGETS proxguard_core EXPORT proxguardTargets
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/lib/include/proxguard DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
-        PATTERN yaml_file.hpp EXCLUDE)
+        PATTERN yaml_reader.hpp EXCLUDE)
 set(PROXGUARD_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/proxguard)
 install(EXPORT proxguardTargets NAMESPACE proxguard:: DESTINATION ${PROXGUARD_CMAKE_DIR})
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/proxguardConfig.cmake.in

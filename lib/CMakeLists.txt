@@ -52,9 +52,8 @@ foreach(layer ${PROXGUARD_LAYERS})
 endforeach()
 
 # Third-party libraries, each private to the layers that use it.
-foreach(layer config model sim)
-  target_link_libraries(proxguard_layer_${layer} PRIVATE yaml-cpp)
-endforeach()
+# yaml-cpp: only the config layer's reader (yaml_reader.hpp) uses it.
+target_link_libraries(proxguard_layer_config PRIVATE yaml-cpp)
 target_link_libraries(proxguard_layer_protocol PRIVATE nlohmann_json::nlohmann_json)
 target_link_libraries(proxguard_layer_perception PRIVATE PkgConfig::LIBPNG)
 # Highway is used header-only (classify_simd.cpp dispatches itself): linking libhwy.so would

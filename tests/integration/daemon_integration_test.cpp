@@ -127,7 +127,8 @@ TEST(Daemon, LiveReconfigurationIsValidatedAndAppliedBetweenFrames) {
 
   auto r = cell.request({{"cmd", "set"}, {"key", "kshp"}, {"value", 0.8}});
   EXPECT_FALSE(r.value("ok", true));
-  EXPECT_NE(r.value("error", "").find("perception.kshp = 0.8: must be >= 1.0"), std::string::npos)
+  EXPECT_NE(r.value("error", "").find("--set perception.kshp=0.8: perception.kshp: must be >= 1.0 (got 0.8)"),
+            std::string::npos)
       << r.dump();
   EXPECT_DOUBLE_EQ(cell.status()["params"]["kshp"].get<double>(), 1.2);
 

@@ -3,18 +3,15 @@
 // config.hpp. Not real-time safe.
 #include "proxguard/config/config.hpp"
 
-#include <yaml-cpp/yaml.h>
-
 #include <cmath>
 #include <filesystem>
 #include <functional>
-#include <ios>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
-#include <system_error>
 
-#include "proxguard/config/yaml_file.hpp"
+#include "proxguard/config/yaml_reader.hpp"
 #include "proxguard/core/error.hpp"
 
 namespace proxguard {
@@ -31,34 +28,12 @@ Iso3 Pose::isometry() const {
 
 namespace {
 
-/// Where a value came from, for messages: "proxguard.yaml:14" or "--set perception.kshp=0.8".
-struct Origin {
-  std::string where;
-};
-
 struct Context {
   std::filesystem::path base_dir;
-  std::string file_label;                         // file name as shown in messages
-  std::map<std::string, std::string> set_origin;  // dotted key -> "--set k=v"
+  std::string file_label;                    // the config file as shown in messages
+  std::set<std::string> overridden;          // keys a --set gives: the file's value is not read
+  std::map<std::string, yaml::Node> source;  // key -> the node its value was read from
   std::vector<std::string> errors;
-
-  std::string where(const std::string& key, const YAML::Node& node) const {
-    if (auto it = set_origin.find(key); it != set_origin.end()) return it->second;
-    const auto mark = node.Mark();
-    if (mark.line >= 0) return file_label + ":" + std::to_string(mark.line + 1);
-    return file_label;
-  }
-  void fail(const std::string& key, const YAML::Node& node, const std::string& rule) {
-    std::string value;
-    if (node.IsScalar()) {
-      value = node.Scalar();
-    } else {
-      YAML::Emitter e;
-      e << YAML::Flow << node;
-      value = e.c_str();
-    }
-    errors.push_back(where(key, node) + ": " + key + " = " + value + ": " + rule);
-  }
 };
 
 struct Field {
@@ -68,7 +43,7 @@ struct Field {
   std::string rule;  // human-readable rule
   bool runtime = false;
   std::string doc;
-  std::function<void(Config&, const YAML::Node&, Context&)> read;
+  std::function<void(Config&, const yaml::Node&, Context&)> read;
   std::function<std::string(const Config&)> show;
   double min = -HUGE_VAL, max = HUGE_VAL;
   bool min_open = false, max_open = false;
@@ -81,63 +56,15 @@ std::string fmt_double(double v) {
   return os.str();
 }
 
-/// Bounds in rules always show a decimal point ("must be >= 1.0") so they read as reals.
-std::string fmt_bound(double v) {
-  std::string s = fmt_double(v);
-  if (s.find_first_of(".e") == std::string::npos) s += ".0";
-  return s;
-}
-
-bool parse_double(const YAML::Node& n, double& out) {
-  if (!n.IsScalar()) return false;
-  const std::string& s = n.Scalar();
-  if (s.empty()) return false;
-  char* end = nullptr;
-  out = std::strtod(s.c_str(), &end);
-  if (end == nullptr || *end != '\0') {
-    // YAML spellings of infinity/NaN are parsed so they can be rejected by the finiteness rule.
-    if (s == ".inf" || s == ".Inf" || s == "+.inf") {
-      out = HUGE_VAL;
-      return true;
-    }
-    if (s == "-.inf" || s == "-.Inf") {
-      out = -HUGE_VAL;
-      return true;
-    }
-    if (s == ".nan" || s == ".NaN" || s == ".NAN") {
-      out = std::nan("");
-      return true;
-    }
-    return false;
-  }
-  return true;
-}
-
 using DoubleRef = std::function<double&(Config&)>;
 using IntRef = std::function<int&(Config&)>;
 
 /// A real number with a closed/open range rule.
-struct Range {
-  double lo = -HUGE_VAL, hi = HUGE_VAL;
-  bool lo_open = false, hi_open = false;
-  [[nodiscard]] std::string text() const {
-    std::string r;
-    if (std::isfinite(lo)) r += std::string(lo_open ? "> " : ">= ") + fmt_bound(lo);
-    if (std::isfinite(hi))
-      r += std::string(r.empty() ? "" : " and ") + (hi_open ? "< " : "<= ") + fmt_bound(hi);
-    return r.empty() ? "finite" : r;
-  }
-  [[nodiscard]] bool ok(double v) const {
-    if (!std::isfinite(v)) return false;
-    if (lo_open ? !(v > lo) : !(v >= lo)) return false;
-    if (hi_open ? !(v < hi) : !(v <= hi)) return false;
-    return true;
-  }
-};
+using Range = yaml::Bounds;
 
-Range ge(double lo) { return {lo, HUGE_VAL, false, false}; }
-Range gt(double lo) { return {lo, HUGE_VAL, true, false}; }
-Range between(double lo, double hi) { return {lo, hi, false, false}; }
+Range ge(double lo) { return yaml::at_least(lo); }
+Range gt(double lo) { return yaml::greater_than(lo); }
+Range between(double lo, double hi) { return yaml::between(lo, hi); }
 
 Field real(std::string key, std::string unit, Range range, bool runtime, std::string doc, DoubleRef ref) {
   Field f;
@@ -147,12 +74,7 @@ Field real(std::string key, std::string unit, Range range, bool runtime, std::st
   f.rule = "must be " + range.text();
   f.runtime = runtime;
   f.doc = std::move(doc);
-  f.read = [ref, range, key = f.key](Config& c, const YAML::Node& n, Context& ctx) {
-    double v = 0.0;
-    if (!parse_double(n, v)) return ctx.fail(key, n, "must be a number");
-    if (!range.ok(v)) return ctx.fail(key, n, "must be " + range.text());
-    ref(c) = v;
-  };
+  f.read = [ref, range](Config& c, const yaml::Node& n, Context&) { ref(c) = n.number(range); };
   f.show = [ref](const Config& c) { return fmt_double(ref(const_cast<Config&>(c))); };
   f.min = range.lo;
   f.max = range.hi;
@@ -170,15 +92,7 @@ Field integer(std::string key, std::string unit, long lo, long hi, bool runtime,
   f.rule = "must be an integer >= " + std::to_string(lo) + " and <= " + std::to_string(hi);
   f.runtime = runtime;
   f.doc = std::move(doc);
-  f.read = [ref, lo, hi, rule = f.rule, key = f.key](Config& c, const YAML::Node& n, Context& ctx) {
-    if (!n.IsScalar()) return ctx.fail(key, n, "must be an integer");
-    const std::string& s = n.Scalar();
-    char* end = nullptr;
-    const long v = std::strtol(s.c_str(), &end, 10);
-    if (s.empty() || end == nullptr || *end != '\0') return ctx.fail(key, n, "must be an integer");
-    if (v < lo || v > hi) return ctx.fail(key, n, rule);
-    ref(c) = static_cast<int>(v);
-  };
+  f.read = [ref, lo, hi](Config& c, const yaml::Node& n, Context&) { ref(c) = n.integer(lo, hi); };
   f.show = [ref](const Config& c) { return std::to_string(ref(const_cast<Config&>(c))); };
   f.min = static_cast<double>(lo);
   f.max = static_cast<double>(hi);
@@ -192,16 +106,7 @@ Field boolean(std::string key, bool runtime, std::string doc, std::function<bool
   f.rule = "must be true or false";
   f.runtime = runtime;
   f.doc = std::move(doc);
-  f.read = [ref, key = f.key](Config& c, const YAML::Node& n, Context& ctx) {
-    const std::string s = n.IsScalar() ? n.Scalar() : "";
-    if (s == "true") {
-      ref(c) = true;
-    } else if (s == "false") {
-      ref(c) = false;
-    } else {
-      ctx.fail(key, n, "must be true or false");
-    }
-  };
+  f.read = [ref](Config& c, const yaml::Node& n, Context&) { ref(c) = n.boolean(); };
   f.show = [ref](const Config& c) {
     return ref(const_cast<Config&>(c)) ? std::string("true") : std::string("false");
   };
@@ -216,9 +121,8 @@ Field string(std::string key, bool nonempty, bool runtime, std::string doc,
   f.rule = nonempty ? "must be a non-empty string" : "must be a string";
   f.runtime = runtime;
   f.doc = std::move(doc);
-  f.read = [ref, nonempty, rule = f.rule, key = f.key](Config& c, const YAML::Node& n, Context& ctx) {
-    if (!n.IsScalar() || (nonempty && n.Scalar().empty())) return ctx.fail(key, n, rule);
-    ref(c) = n.Scalar();
+  f.read = [ref, nonempty](Config& c, const yaml::Node& n, Context&) {
+    ref(c) = nonempty ? n.nonempty_text() : n.text();
   };
   f.show = [ref](const Config& c) { return "\"" + ref(const_cast<Config&>(c)) + "\""; };
   return f;
@@ -232,9 +136,8 @@ Field path(std::string key, bool runtime, std::string doc,
   f.rule = "must be a path (relative paths resolve against the config file's folder)";
   f.runtime = runtime;
   f.doc = std::move(doc);
-  f.read = [ref, key = f.key](Config& c, const YAML::Node& n, Context& ctx) {
-    if (!n.IsScalar()) return ctx.fail(key, n, "must be a path string");
-    std::filesystem::path p = n.Scalar();
+  f.read = [ref](Config& c, const yaml::Node& n, Context& ctx) {
+    std::filesystem::path p = n.text();
     if (!p.empty() && p.is_relative()) p = (ctx.base_dir / p).lexically_normal();
     ref(c) = p;
   };
@@ -253,16 +156,10 @@ Field enumeration(std::string key, std::vector<std::pair<std::string, E>> names,
   f.rule = "must be one of: " + choices;
   f.runtime = runtime;
   f.doc = std::move(doc);
-  f.read = [ref, names, rule = f.rule, key = f.key](Config& c, const YAML::Node& n, Context& ctx) {
-    if (n.IsScalar()) {
-      for (const auto& [name, v] : names) {
-        if (n.Scalar() == name) {
-          ref(c) = v;
-          return;
-        }
-      }
-    }
-    ctx.fail(key, n, rule);
+  std::vector<std::string> spellings;
+  for (const auto& [n, v] : names) spellings.push_back(n);
+  f.read = [ref, names, spellings](Config& c, const yaml::Node& n, Context&) {
+    ref(c) = names[n.choice(spellings)].second;
   };
   f.show = [ref, names](const Config& c) {
     for (const auto& [name, v] : names) {
@@ -279,17 +176,6 @@ std::string show_list(const double* v, std::size_t n) {
   return s + "]";
 }
 
-bool read_list(const YAML::Node& n, std::vector<double>& out) {
-  if (!n.IsSequence()) return false;
-  out.clear();
-  for (const auto& e : n) {
-    double v = 0.0;
-    if (!parse_double(e, v)) return false;
-    out.push_back(v);
-  }
-  return true;
-}
-
 Field vec3(std::string key, std::string unit, double abs_max, bool runtime, std::string doc,
            std::function<Vec3&(Config&)> ref) {
   Field f;
@@ -299,13 +185,12 @@ Field vec3(std::string key, std::string unit, double abs_max, bool runtime, std:
   f.rule = "must be a list of 3 finite numbers with |v| <= " + fmt_double(abs_max);
   f.runtime = runtime;
   f.doc = std::move(doc);
-  f.read = [ref, abs_max, rule = f.rule, key = f.key](Config& c, const YAML::Node& n, Context& ctx) {
-    std::vector<double> v;
-    if (!read_list(n, v) || v.size() != 3) return ctx.fail(key, n, rule);
-    for (double x : v) {
-      if (!std::isfinite(x) || std::abs(x) > abs_max) return ctx.fail(key, n, rule);
-    }
-    ref(c) = Vec3(v[0], v[1], v[2]);
+  f.read = [ref, abs_max](Config& c, const yaml::Node& n, Context&) {
+    const auto items = n.items(3, 3, "numbers");
+    Vec3 v;
+    for (Eigen::Index i = 0; i < 3; ++i)
+      v(i) = items[static_cast<std::size_t>(i)].number(yaml::between(-abs_max, abs_max));
+    ref(c) = v;
   };
   f.show = [ref](const Config& c) {
     const Vec3& v = ref(const_cast<Config&>(c));
@@ -323,13 +208,8 @@ Field joint_list(std::string key, std::string unit, bool runtime, std::string do
   f.rule = "must be a list of at most " + std::to_string(kMaxJoints) + " finite numbers";
   f.runtime = runtime;
   f.doc = std::move(doc);
-  f.read = [ref, rule = f.rule, key = f.key](Config& c, const YAML::Node& n, Context& ctx) {
-    std::vector<double> v;
-    if (!read_list(n, v) || v.size() > static_cast<std::size_t>(kMaxJoints)) return ctx.fail(key, n, rule);
-    for (double x : v) {
-      if (!std::isfinite(x)) return ctx.fail(key, n, rule);
-    }
-    ref(c) = v;
+  f.read = [ref](Config& c, const yaml::Node& n, Context&) {
+    ref(c) = n.numbers(0, static_cast<std::size_t>(kMaxJoints));
   };
   f.show = [ref](const Config& c) {
     const auto& v = ref(const_cast<Config&>(c));
@@ -585,97 +465,92 @@ bool is_section(const std::string& prefix) {
   return false;
 }
 
-/// Walk the tree: every leaf must be a schema key, every map a section.
-void walk(Config& cfg, const YAML::Node& node, const std::string& prefix, Context& ctx) {
-  for (const auto& kv : node) {
-    const std::string name = kv.first.Scalar();
-    const std::string key = prefix.empty() ? name : prefix + "." + name;
-    const YAML::Node& value = kv.second;
+/// Read one value; a failure is collected, not thrown, so one run reports every bad key.
+void read_field(const Field& f, Config& cfg, const yaml::Node& value, Context& ctx) {
+  try {
+    f.read(cfg, value, ctx);
+    ctx.source.insert_or_assign(f.key, value);
+  } catch (const ConfigError& e) {
+    ctx.errors.emplace_back(e.what());
+  }
+}
+
+/// Walk a map: every leaf must be a schema key, every map a section.
+void walk(Config& cfg, const yaml::Node& node, Context& ctx) {
+  std::vector<std::pair<std::string, yaml::Node>> members;
+  try {
+    members = node.entries();
+  } catch (const ConfigError& e) {
+    ctx.errors.emplace_back(e.what());
+    return;
+  }
+  for (const auto& [name, value] : members) {
+    const std::string& key = value.key();
     if (const Field* f = find_field(key)) {
-      f->read(cfg, value, ctx);
+      if (ctx.overridden.count(key) == 0) read_field(*f, cfg, value, ctx);
     } else if (is_section(key)) {
-      if (!value.IsMap()) {
-        ctx.errors.push_back(ctx.where(key, value) + ": " + key + ": must be a map of keys");
-      } else {
-        walk(cfg, value, key, ctx);
-      }
+      walk(cfg, value, ctx);
     } else {
-      ctx.errors.push_back(ctx.where(key, kv.first) + ": " + key + ": unknown key");
+      ctx.errors.push_back(value.key_message("unknown key"));
     }
   }
 }
 
-void set_dotted(YAML::Node root, const std::string& key, const YAML::Node& value) {
-  std::vector<std::string> parts;
-  std::stringstream ss(key);
-  for (std::string p; std::getline(ss, p, '.');) parts.push_back(p);
-  std::vector<YAML::Node> chain{root};
-  for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
-    YAML::Node next = chain.back()[parts[i]];
-    if (!next.IsMap()) {
-      next = YAML::Node(YAML::NodeType::Map);
-      chain.back()[parts[i]] = next;
-      next = chain.back()[parts[i]];
-    }
-    chain.push_back(next);
+/// A rule over several keys, reported at the node `key` was read from (or the file's name when
+/// it is a default).
+void cross_fail(Context& ctx, const std::string& key, const std::string& shown, const std::string& rule) {
+  if (auto it = ctx.source.find(key); it != ctx.source.end()) {
+    ctx.errors.push_back(it->second.message(rule));
+  } else {
+    ctx.errors.push_back(yaml::message(ctx.file_label, key, rule, shown));
   }
-  chain.back()[parts.back()] = value;
 }
 
 void cross_checks(const Config& c, Context& ctx) {
-  const auto where = [&](const std::string&) { return ctx.file_label; };
   if (!(c.perception.min_depth_m < c.perception.max_depth_m)) {
-    ctx.errors.push_back(where("perception") +
-                         ": perception.min_depth_m = " + fmt_double(c.perception.min_depth_m) +
-                         ": must be < perception.max_depth_m (" + fmt_double(c.perception.max_depth_m) + ")");
+    cross_fail(ctx, "perception.min_depth_m", fmt_double(c.perception.min_depth_m),
+               "must be < perception.max_depth_m (" + fmt_double(c.perception.max_depth_m) + ")");
   }
   if (c.perception.sensing_range_m > c.perception.max_depth_m) {
-    ctx.errors.push_back(
-        where("perception") + ": perception.sensing_range_m = " + fmt_double(c.perception.sensing_range_m) +
-        ": must be <= perception.max_depth_m (" + fmt_double(c.perception.max_depth_m) + ")");
+    cross_fail(ctx, "perception.sensing_range_m", fmt_double(c.perception.sensing_range_m),
+               "must be <= perception.max_depth_m (" + fmt_double(c.perception.max_depth_m) + ")");
   }
   if (c.link.reconnect_min_s > c.link.reconnect_max_s) {
-    ctx.errors.push_back(where("link") + ": link.reconnect_min_s = " + fmt_double(c.link.reconnect_min_s) +
-                         ": must be <= link.reconnect_max_s (" + fmt_double(c.link.reconnect_max_s) + ")");
+    cross_fail(ctx, "link.reconnect_min_s", fmt_double(c.link.reconnect_min_s),
+               "must be <= link.reconnect_max_s (" + fmt_double(c.link.reconnect_max_s) + ")");
   }
   if (c.link.heartbeat_timeout_s <= c.link.heartbeat_period_s) {
-    ctx.errors.push_back(
-        where("link") + ": link.heartbeat_timeout_s = " + fmt_double(c.link.heartbeat_timeout_s) +
-        ": must be > link.heartbeat_period_s (" + fmt_double(c.link.heartbeat_period_s) + ")");
+    cross_fail(ctx, "link.heartbeat_timeout_s", fmt_double(c.link.heartbeat_timeout_s),
+               "must be > link.heartbeat_period_s (" + fmt_double(c.link.heartbeat_period_s) + ")");
   }
   if (c.sensor.source == SensorSource::kReplay && c.sensor.replay_path.empty()) {
-    ctx.errors.push_back(where("sensor") +
-                         ": sensor.replay.path = \"\": must be set when sensor.source is replay");
+    cross_fail(ctx, "sensor.replay.path", "\"\"", "must be set when sensor.source is replay");
   }
 }
 
-Config load_tree(YAML::Node root, const std::filesystem::path& file, const std::filesystem::path& base_dir,
-                 const std::vector<Override>& overrides) {
+Config load_tree(const std::optional<yaml::Node>& root, const std::filesystem::path& file,
+                 const std::filesystem::path& base_dir, const std::vector<Override>& overrides) {
   Context ctx;
   ctx.base_dir = base_dir;
-  ctx.file_label = file.empty() ? std::string("<defaults>") : file.filename().string();
+  ctx.file_label = file.empty() ? std::string("<defaults>") : file.string();
+  std::vector<std::pair<const Field*, yaml::Node>> set_values;
   for (const auto& o : overrides) {
-    YAML::Node value;
-    try {
-      value = YAML::Load(o.value);
-    } catch (const YAML::Exception& e) {
-      throw ConfigError("--set " + o.key + "=" + o.value + ": value is not valid YAML: " + e.msg);
-    }
-    if (!find_field(o.key)) {
-      throw ConfigError("--set " + o.key + "=" + o.value + ": " + o.key + ": unknown key");
-    }
-    set_dotted(root, o.key, value);
-    ctx.set_origin[o.key] = "--set " + o.key + "=" + o.value;
+    const std::string label = "--set " + o.key + "=" + o.value;
+    const Field* f = find_field(o.key);
+    if (f == nullptr) throw ConfigError(yaml::message(label, o.key, "unknown key"));
+    yaml::Node value = yaml::parse(o.value, label, o.key, false);
+    // A later --set of the same key wins.
+    std::erase_if(set_values, [&](const auto& v) { return v.first == f; });
+    set_values.emplace_back(f, std::move(value));
+    ctx.overridden.insert(o.key);
   }
   Config cfg;
   cfg.source = file;
   // Defaults that depend on where the config lives.
   cfg.robot.description = (base_dir / "robots/ss-arm-1.yaml").lexically_normal();
   cfg.sensor.sim_scenario = (base_dir / "scenarios/paper-demo.yaml").lexically_normal();
-  if (!root.IsNull()) {
-    if (!root.IsMap()) throw ConfigError(ctx.file_label + ":1: the top level must be a map of sections");
-    walk(cfg, root, "", ctx);
-  }
+  if (root && !root->is_null()) walk(cfg, *root, ctx);
+  for (const auto& [f, value] : set_values) read_field(*f, cfg, value, ctx);
   if (ctx.errors.empty()) cross_checks(cfg, ctx);
   if (!ctx.errors.empty()) {
     std::string all;
@@ -696,13 +571,13 @@ Override parse_override(const std::string& arg) {
 }
 
 Config load_config(const std::filesystem::path& file, const std::vector<Override>& overrides) {
-  YAML::Node root = detail::load_yaml_file(file, "config file", file.filename().string());
+  const yaml::Node root = yaml::load_file(file, "config file");
   const auto base = std::filesystem::absolute(file).parent_path();
   return load_tree(root, file, base, overrides);
 }
 
 Config default_config(const std::filesystem::path& base_dir, const std::vector<Override>& overrides) {
-  return load_tree(YAML::Node(YAML::NodeType::Map), {}, std::filesystem::absolute(base_dir), overrides);
+  return load_tree(std::nullopt, {}, std::filesystem::absolute(base_dir), overrides);
 }
 
 std::string dump_config(const Config& config) {
@@ -731,7 +606,7 @@ bool is_runtime_key(const std::string& dotted_key) {
 std::vector<SchemaEntry> config_schema() {
   std::vector<SchemaEntry> out;
   // Relative defaults ("robots/ss-arm-1.yaml"): they resolve against the config file's folder.
-  const Config defaults = load_tree(YAML::Node(YAML::NodeType::Map), {}, {}, {});
+  const Config defaults = load_tree(std::nullopt, {}, {}, {});
   for (const auto& f : schema())
     out.push_back({f.key, f.type, f.unit, f.show(defaults), f.rule, f.runtime, f.doc, f.min, f.max,
                    f.min_open, f.max_open});

@@ -1,18 +1,12 @@
 // Scenario loader and obstacle motion. See scenario.hpp for the format.
 #include "proxguard/sim/scenario.hpp"
 
-#include <yaml-cpp/yaml.h>
-
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <ios>
 #include <limits>
-#include <set>
-#include <sstream>
-#include <system_error>
 
-#include "proxguard/config/yaml_file.hpp"
+#include "proxguard/config/yaml_reader.hpp"
 #include "proxguard/core/error.hpp"
 #include "proxguard/model/robot.hpp"
 
@@ -20,165 +14,67 @@ namespace proxguard {
 
 namespace {
 
-class Reader {
- public:
-  explicit Reader(std::filesystem::path file) : file_(std::move(file)) {}
+Pose read_pose(const yaml::Node& n) {
+  n.allow_only({"xyz", "rpy"});
+  Pose p;
+  if (const auto xyz = n.find("xyz")) p.xyz = xyz->vec3();
+  if (const auto rpy = n.find("rpy")) p.rpy = rpy->vec3();
+  return p;
+}
 
-  [[noreturn]] void fail(const YAML::Node& node, const std::string& key, const std::string& rule) const {
-    std::ostringstream os;
-    os << file_.string();
-    if (node.IsDefined() && node.Mark().line >= 0) os << ':' << (node.Mark().line + 1);
-    os << ": " << key << ": " << rule;
-    throw ConfigError(os.str());
+ObstacleSpec read_obstacle(const yaml::Node& o, std::size_t index) {
+  o.allow_only({"name", "shape", "radius_m", "half_extents_m", "rpy", "axis_m", "path"});
+  ObstacleSpec spec;
+  const auto name = o.find("name");
+  spec.name = name ? name->text() : "obstacle" + std::to_string(index);
+  static const std::vector<std::string> kShapes{"sphere", "box", "capsule"};
+  static constexpr ObstacleShape kShapeOf[] = {ObstacleShape::kSphere, ObstacleShape::kBox,
+                                               ObstacleShape::kCapsule};
+  const std::size_t shape = o.at("shape").choice(kShapes);
+  spec.shape = kShapeOf[shape];
+  if (spec.shape != ObstacleShape::kBox) spec.radius_m = o.at("radius_m").number(yaml::greater_than(0.0));
+  if (spec.shape == ObstacleShape::kBox) {
+    const yaml::Node h = o.at("half_extents_m");
+    spec.half_extents_m = h.vec3();
+    if (!(spec.half_extents_m.minCoeff() > 0.0)) h.fail("must all be > 0");
+    if (const auto rpy = o.find("rpy")) spec.rpy_rad = rpy->vec3();
   }
-
-  /// A scalar as a string (fuzzing found `robot:` given a list escaping as YAML::BadConversion).
-  std::string text(const YAML::Node& n, const std::string& key) const {
-    if (!n.IsScalar()) fail(n, key, "must be a string");
-    try {
-      return n.as<std::string>();
-    } catch (const YAML::Exception&) {
-      fail(n, key, "must be a string");
-    }
+  if (spec.shape == ObstacleShape::kCapsule) spec.axis_m = o.at("axis_m").vec3();
+  for (const yaml::Node& w : o.at("path").items(1, std::numeric_limits<std::size_t>::max(), "waypoints")) {
+    w.allow_only({"t", "xyz"});
+    const yaml::Node t = w.at("t");
+    const Waypoint wp{t.number(), w.at("xyz").vec3()};
+    if (!spec.path.empty() && !(wp.t_s > spec.path.back().t_s)) t.fail("times must increase");
+    spec.path.push_back(wp);
   }
-
-  void check_keys(const YAML::Node& map, const std::string& prefix,
-                  const std::set<std::string>& allowed) const {
-    if (!map.IsMap()) fail(map, prefix.empty() ? "(top level)" : prefix, "must be a mapping");
-    for (const auto& kv : map) {
-      const auto k = text(kv.first, prefix.empty() ? "(key)" : prefix + ".(key)");
-      if (allowed.count(k) == 0) {
-        std::string list;
-        for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
-        fail(kv.first, prefix.empty() ? k : prefix + "." + k, "unknown key (allowed: " + list + ")");
-      }
-    }
-  }
-
-  double real(const YAML::Node& n, const std::string& key) const {
-    double v = 0.0;
-    try {
-      v = n.as<double>();
-    } catch (const YAML::Exception&) {
-      fail(n, key, "must be a number");
-    }
-    if (!std::isfinite(v)) fail(n, key, "must be finite");
-    return v;
-  }
-
-  Vec3 vec3(const YAML::Node& n, const std::string& key) const {
-    if (!n.IsSequence() || n.size() != 3) fail(n, key, "must be a list of 3 numbers");
-    return {real(n[0], key + "[0]"), real(n[1], key + "[1]"), real(n[2], key + "[2]")};
-  }
-
-  Pose pose(const YAML::Node& n, const std::string& key) const {
-    check_keys(n, key, {"xyz", "rpy"});
-    Pose p;
-    if (n["xyz"]) p.xyz = vec3(n["xyz"], key + ".xyz");
-    if (n["rpy"]) p.rpy = vec3(n["rpy"], key + ".rpy");
-    return p;
-  }
-
- private:
-  std::filesystem::path file_;
-};
+  return spec;
+}
 
 }  // namespace
 
 Scenario load_scenario(const std::filesystem::path& file) {
-  YAML::Node root = detail::load_yaml_file(file, "scenario file", file.string());
-  const Reader rd(file);
-  rd.check_keys(root, "",
-                {"robot", "sensor_pose", "initial_joints", "task_constraint", "duration_s", "overrides",
-                 "obstacles", "description"});
+  const yaml::Node root = yaml::load_file(file, "scenario file");
+  root.allow_only({"robot", "sensor_pose", "initial_joints", "task_constraint", "duration_s", "overrides",
+                   "obstacles", "description"});
   Scenario s;
   s.source = file;
   const auto dir = file.parent_path();
-  if (root["robot"]) {
-    const auto p = std::filesystem::path(rd.text(root["robot"], "robot"));
+  if (const auto robot = root.find("robot")) {
+    const auto p = std::filesystem::path(robot->nonempty_text());
     s.robot = p.is_absolute() ? p : dir / p;
   }
-  if (root["sensor_pose"]) s.sensor_pose = rd.pose(root["sensor_pose"], "sensor_pose");
-  if (const auto q = root["initial_joints"]) {
-    if (!q.IsSequence()) rd.fail(q, "initial_joints", "must be a list of joint angles (radians)");
-    for (std::size_t i = 0; i < q.size(); ++i) {
-      s.initial_joints.push_back(rd.real(q[i], "initial_joints[" + std::to_string(i) + "]"));
-    }
+  if (const auto pose = root.find("sensor_pose")) s.sensor_pose = read_pose(*pose);
+  if (const auto q = root.find("initial_joints"))
+    s.initial_joints = q->numbers(0, static_cast<std::size_t>(kMaxJoints));
+  if (const auto tc = root.find("task_constraint")) s.task_constraint = tc->boolean();
+  s.duration_s = root.at("duration_s").number(yaml::Bounds{0.0, 3600.0, true, false});
+  if (const auto ov = root.find("overrides")) {
+    for (const auto& [key, value] : ov->entries()) s.overrides.push_back({key, value.flow()});
   }
-  if (const auto tc = root["task_constraint"]) {
-    try {
-      s.task_constraint = tc.as<bool>();
-    } catch (const YAML::Exception&) {
-      rd.fail(tc, "task_constraint", "must be true or false");
-    }
-  }
-  const auto dur = root["duration_s"];
-  if (!dur) rd.fail(root, "duration_s", "required key is missing");
-  s.duration_s = rd.real(dur, "duration_s");
-  if (!(s.duration_s > 0.0) || s.duration_s > 3600.0) rd.fail(dur, "duration_s", "must be in (0, 3600] s");
-  if (const auto ov = root["overrides"]) {
-    if (!ov.IsMap()) rd.fail(ov, "overrides", "must map dotted config keys to values");
-    for (const auto& kv : ov) {
-      YAML::Emitter e;
-      e << YAML::Flow << kv.second;
-      s.overrides.push_back({rd.text(kv.first, "overrides.(key)"), e.c_str()});
-    }
-  }
-  const auto obs = root["obstacles"];
-  if (!obs || !obs.IsSequence()) rd.fail(root, "obstacles", "required: a list of obstacles");
-  if (obs.size() > static_cast<std::size_t>(std::min({kMaxSceneSpheres, kMaxSceneBoxes, 16}))) {
-    rd.fail(obs, "obstacles", "at most 16 obstacles");
-  }
-  for (std::size_t i = 0; i < obs.size(); ++i) {
-    const auto o = obs[i];
-    const std::string key = "obstacles[" + std::to_string(i) + "]";
-    rd.check_keys(o, key, {"name", "shape", "radius_m", "half_extents_m", "rpy", "axis_m", "path"});
-    ObstacleSpec spec;
-    spec.name = o["name"] ? rd.text(o["name"], key + ".name") : "obstacle" + std::to_string(i);
-    const auto shape = o["shape"];
-    if (!shape) rd.fail(o, key + ".shape", "required: sphere | box | capsule");
-    const auto sh = rd.text(shape, key + ".shape");
-    if (sh == "sphere") {
-      spec.shape = ObstacleShape::kSphere;
-    } else if (sh == "box") {
-      spec.shape = ObstacleShape::kBox;
-    } else if (sh == "capsule") {
-      spec.shape = ObstacleShape::kCapsule;
-    } else {
-      rd.fail(shape, key + ".shape", "must be sphere, box or capsule");
-    }
-    if (spec.shape != ObstacleShape::kBox) {
-      const auto r = o["radius_m"];
-      if (!r) rd.fail(o, key + ".radius_m", "required for a " + sh);
-      spec.radius_m = rd.real(r, key + ".radius_m");
-      if (!(spec.radius_m > 0.0)) rd.fail(r, key + ".radius_m", "must be > 0");
-    }
-    if (spec.shape == ObstacleShape::kBox) {
-      const auto h = o["half_extents_m"];
-      if (!h) rd.fail(o, key + ".half_extents_m", "required for a box");
-      spec.half_extents_m = rd.vec3(h, key + ".half_extents_m");
-      if (!(spec.half_extents_m.minCoeff() > 0.0)) rd.fail(h, key + ".half_extents_m", "must all be > 0");
-      if (o["rpy"]) spec.rpy_rad = rd.vec3(o["rpy"], key + ".rpy");
-    }
-    if (spec.shape == ObstacleShape::kCapsule) {
-      const auto a = o["axis_m"];
-      if (!a) rd.fail(o, key + ".axis_m", "required for a capsule");
-      spec.axis_m = rd.vec3(a, key + ".axis_m");
-    }
-    const auto path = o["path"];
-    if (!path || !path.IsSequence() || path.size() == 0)
-      rd.fail(o, key + ".path", "required: a list of {t, xyz}");
-    for (std::size_t w = 0; w < path.size(); ++w) {
-      const std::string wk = key + ".path[" + std::to_string(w) + "]";
-      rd.check_keys(path[w], wk, {"t", "xyz"});
-      if (!path[w]["t"] || !path[w]["xyz"]) rd.fail(path[w], wk, "needs t and xyz");
-      Waypoint wp{rd.real(path[w]["t"], wk + ".t"), rd.vec3(path[w]["xyz"], wk + ".xyz")};
-      if (!spec.path.empty() && !(wp.t_s > spec.path.back().t_s))
-        rd.fail(path[w]["t"], wk + ".t", "times must increase");
-      spec.path.push_back(wp);
-    }
-    s.obstacles.push_back(std::move(spec));
-  }
+  const auto obstacles =
+      root.at("obstacles")
+          .items(0, static_cast<std::size_t>(std::min({kMaxSceneSpheres, kMaxSceneBoxes, 16})), "obstacles");
+  for (std::size_t i = 0; i < obstacles.size(); ++i) s.obstacles.push_back(read_obstacle(obstacles[i], i));
   return s;
 }
 

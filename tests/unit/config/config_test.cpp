@@ -1,4 +1,4 @@
-// Config schema: every rule rejects a bad value with file:line, key, value and rule; unknown keys
+// Config schema: every rule rejects a bad value with file:line:col, key, rule and value; unknown keys
 // and wrong types are rejected; overrides and relative paths work.
 #include "proxguard/config/config.hpp"
 
@@ -69,43 +69,52 @@ TEST(Config, DefaultFileIsValid) {
 TEST(Config, KshpBelowOneNamesFileLineKeyValueRule) {
   TempDir dir;
   const auto f = write(dir, "proxguard.yaml", "# comment\nperception:\n  kshp: 0.8\n");
-  EXPECT_EQ(error_of(f), "proxguard.yaml:3: perception.kshp = 0.8: must be >= 1.0");
+  EXPECT_EQ(error_of(f), f.string() + ":3:9: perception.kshp: must be >= 1.0 (got 0.8)");
 }
 
 TEST(Config, UnknownKeyIsRejectedWithLine) {
   TempDir dir;
   const auto f = write(dir, "c.yaml", "perception:\n  kshp: 1.5\n  khsp: 1.5\n");
-  EXPECT_EQ(error_of(f), "c.yaml:3: perception.khsp: unknown key");
+  EXPECT_EQ(error_of(f), f.string() + ":3:3: perception.khsp: unknown key");
   const auto g = write(dir, "d.yaml", "percepton:\n  kshp: 1.5\n");
-  EXPECT_EQ(error_of(g), "d.yaml:1: percepton: unknown key");
+  EXPECT_EQ(error_of(g), g.string() + ":1:1: percepton: unknown key");
 }
 
 TEST(Config, WrongTypesAreRejectedWithLine) {
   TempDir dir;
+  const auto at = [&](const std::string& name) { return (dir.path() / name).string(); };
   EXPECT_EQ(error_of(write(dir, "a.yaml", "perception:\n  kshp: high\n")),
-            "a.yaml:2: perception.kshp = high: must be a number");
+            at("a.yaml") + ":2:9: perception.kshp: must be a number (got high)");
   EXPECT_EQ(error_of(write(dir, "b.yaml", "perception:\n  decimate: 3\n")),
-            "b.yaml:2: perception.decimate = 3: must be true or false");
+            at("b.yaml") + ":2:13: perception.decimate: must be true or false (got 3)");
   EXPECT_EQ(error_of(write(dir, "c.yaml", "link:\n  pxi:\n    port: 80.5\n")),
-            "c.yaml:3: link.pxi.port = 80.5: must be an integer");
+            at("c.yaml") + ":3:11: link.pxi.port: must be an integer (got 80.5)");
   EXPECT_EQ(error_of(write(dir, "d.yaml", "sensor:\n  pose:\n    xyz: [1, 2]\n")),
-            "d.yaml:3: sensor.pose.xyz = [1, 2]: must be a list of 3 finite numbers with |v| <= 100");
-  EXPECT_EQ(error_of(write(dir, "e.yaml", "perception: 3\n")), "e.yaml:1: perception: must be a map of keys");
-  EXPECT_NE(error_of(write(dir, "f.yaml", "perception:\n  kshp: [1\n")).find("f.yaml:"), std::string::npos);
+            at("d.yaml") + ":3:10: sensor.pose.xyz: must be a list of 3 numbers (got a list of 2)");
+  EXPECT_EQ(error_of(write(dir, "d2.yaml", "sensor:\n  pose:\n    xyz: [1, 2, 300]\n")),
+            at("d2.yaml") + ":3:17: sensor.pose.xyz[2]: must be >= -100.0 and <= 100.0 (got 300)");
+  EXPECT_EQ(error_of(write(dir, "e.yaml", "perception: 3\n")),
+            at("e.yaml") + ":1:13: perception: must be a map (got 3)");
+  EXPECT_EQ(error_of(write(dir, "g.yaml", "- 1\n- 2\n")),
+            at("g.yaml") + ":1:1: (top level): must be a map (got a list of 2)");
+  EXPECT_EQ(error_of(write(dir, "f.yaml", "perception:\n  kshp: [1\n"))
+                .rfind(at("f.yaml") + ":3:1: YAML syntax error: ", 0),
+            0U);
 }
 
 TEST(Config, NonFiniteNumbersAreRejected) {
   TempDir dir;
   EXPECT_EQ(error_of(write(dir, "a.yaml", "perception:\n  kshp: .nan\n")),
-            "a.yaml:2: perception.kshp = .nan: must be >= 1.0");
+            (dir.path() / "a.yaml").string() + ":2:9: perception.kshp: must be finite (got .nan)");
   EXPECT_EQ(error_of(write(dir, "b.yaml", "perception:\n  kshp: .inf\n")),
-            "b.yaml:2: perception.kshp = .inf: must be >= 1.0");
-  EXPECT_NE(error_of(write(dir, "c.yaml", "robot:\n  home: [0, .nan]\n")).find("robot.home"),
-            std::string::npos);
+            (dir.path() / "b.yaml").string() + ":2:9: perception.kshp: must be finite (got .inf)");
+  EXPECT_EQ(error_of(write(dir, "c.yaml", "robot:\n  home: [0, .nan]\n")),
+            (dir.path() / "c.yaml").string() + ":2:13: robot.home[1]: must be finite (got .nan)");
 }
 
 // Every key of the schema: a value of the wrong type and, for bounded numbers, a value just
-// outside each bound, rejected with the file, the line, the key and the rule.
+// outside each bound, rejected with the file, the line, the column (scalars), the key, the rule
+// and the value.
 TEST(Config, EveryRuleRejectsABadValue) {
   TempDir dir;
   int checked = 0;
@@ -133,10 +142,21 @@ TEST(Config, EveryRuleRejectsABadValue) {
     for (const auto& value : bad) {
       const auto f = write(dir, "bad.yaml", nested(e.key, value));
       const std::string msg = error_of(f);
-      const auto depth = static_cast<int>(std::count(e.key.begin(), e.key.end(), '.'));
-      const std::string prefix = "bad.yaml:" + std::to_string(depth + 1) + ": " + e.key + " = ";
-      EXPECT_EQ(msg.rfind(prefix, 0), 0U) << e.key << " = " << value << " gave: " << msg;
+      const auto depth = static_cast<std::size_t>(std::count(e.key.begin(), e.key.end(), '.'));
+      const std::string leaf = e.key.substr(e.key.rfind('.') + 1);
+      // The value follows "<indent><leaf>: " on line depth + 1.
+      const std::string col = std::to_string(2 * depth + leaf.size() + 3);
+      const std::string prefix = f.string() + ":" + std::to_string(depth + 1) + ":";
+      if (value.front() == '[') {
+        // A list: the message is at the list or at the offending item (key[i]).
+        EXPECT_EQ(msg.rfind(prefix, 0), 0U) << e.key << " = " << value << " gave: " << msg;
+        EXPECT_NE(msg.find(": " + e.key), std::string::npos) << msg;
+      } else {
+        EXPECT_EQ(msg.rfind(prefix + col + ": " + e.key + ": must be ", 0), 0U)
+            << e.key << " = " << value << " gave: " << msg;
+      }
       EXPECT_NE(msg.find(": must be"), std::string::npos) << msg;
+      EXPECT_NE(msg.find(" (got "), std::string::npos) << msg;
       ++checked;
     }
     // The rule text itself appears for out-of-range numbers.
@@ -150,13 +170,16 @@ TEST(Config, EveryRuleRejectsABadValue) {
 
 TEST(Config, CrossKeyRules) {
   TempDir dir;
-  EXPECT_NE(error_of(write(dir, "a.yaml", "perception:\n  min_depth_m: 2.0\n  max_depth_m: 1.0\n"))
-                .find("perception.min_depth_m = 2: must be < perception.max_depth_m"),
+  // At the node the value was read from; a default is reported at the file.
+  const auto a = write(dir, "a.yaml", "perception:\n  min_depth_m: 2.0\n  max_depth_m: 1.0\n");
+  EXPECT_EQ(error_of(a),
+            a.string() + ":2:16: perception.min_depth_m: must be < perception.max_depth_m (1) (got 2.0)");
+  EXPECT_NE(error_of(write(dir, "b.yaml", "link:\n  reconnect_min_s: 3.0\n"))
+                .find(":2:20: link.reconnect_min_s: must be <= link.reconnect_max_s ("),
             std::string::npos);
-  EXPECT_NE(error_of(write(dir, "b.yaml", "link:\n  reconnect_min_s: 3.0\n")).find("link.reconnect_min_s"),
-            std::string::npos);
-  EXPECT_NE(error_of(write(dir, "c.yaml", "sensor:\n  source: replay\n")).find("sensor.replay.path"),
-            std::string::npos);
+  const auto c = write(dir, "c.yaml", "sensor:\n  source: replay\n");
+  EXPECT_EQ(error_of(c),
+            c.string() + ": sensor.replay.path: must be set when sensor.source is replay (got \"\")");
 }
 
 TEST(Config, OverridesAreYamlAndNamed) {
@@ -167,9 +190,18 @@ TEST(Config, OverridesAreYamlAndNamed) {
   EXPECT_DOUBLE_EQ(c.sensor.pose.xyz.z(), 0.8);
   EXPECT_DOUBLE_EQ(c.perception.kshp, 1.7);
   EXPECT_EQ(error_of(file, {parse_override("perception.kshp=0.5")}),
-            "--set perception.kshp=0.5: perception.kshp = 0.5: must be >= 1.0");
+            "--set perception.kshp=0.5: perception.kshp: must be >= 1.0 (got 0.5)");
   EXPECT_EQ(error_of(file, {parse_override("perception.nope=1")}),
             "--set perception.nope=1: perception.nope: unknown key");
+  // A --set replaces the file's value before it is checked; every bad key is reported.
+  TempDir dir;
+  const auto bad = write(dir, "bad.yaml", "perception:\n  kshp: 0.5\n  decimate: 2\n");
+  EXPECT_DOUBLE_EQ(
+      load_config(bad, {parse_override("perception.kshp=1.5"), parse_override("perception.decimate=true")})
+          .perception.kshp,
+      1.5);
+  EXPECT_EQ(error_of(bad), bad.string() + ":2:9: perception.kshp: must be >= 1.0 (got 0.5)\n" + bad.string() +
+                               ":3:13: perception.decimate: must be true or false (got 2)");
   EXPECT_THROW(parse_override("novalue"), ConfigError);
 }
 

@@ -37,7 +37,8 @@ void expect_config_error(F&& load, const std::string& needle) {
 TEST(LoaderFuzzRegression, ScenarioRobotAsListIsAConfigError) {
   test::TempDir dir;
   const auto f = write(dir, "s.yaml", "description: x\nrobot: \n      - {t: 0.0, xyz: [0.3, 0.3, 0.3]}\n");
-  expect_config_error([&] { (void)load_scenario(f); }, "s.yaml:3: robot: must be a string");
+  expect_config_error([&] { (void)load_scenario(f); },
+                      "s.yaml:3:7: robot: must be a non-empty string (got a list of 1)");
 }
 
 TEST(LoaderFuzzRegression, ScenarioNonScalarNamesShapesKeysAreConfigErrors) {
@@ -45,25 +46,31 @@ TEST(LoaderFuzzRegression, ScenarioNonScalarNamesShapesKeysAreConfigErrors) {
   const std::string path = "    path:\n      - {t: 0.0, xyz: [0.3, 0.3, 0.3]}\n";
   const auto shape = write(dir, "shape.yaml",
                            "duration_s: 1.0\nobstacles:\n  - shape: [sphere]\n    radius_m: 0.1\n" + path);
-  expect_config_error([&] { (void)load_scenario(shape); }, "obstacles[0].shape: must be a string");
+  expect_config_error(
+      [&] { (void)load_scenario(shape); },
+      "shape.yaml:3:12: obstacles[0].shape: must be one of: sphere, box, capsule (got a list of 1)");
   const auto name =
       write(dir, "name.yaml",
             "duration_s: 1.0\nobstacles:\n  - name: {a: 1}\n    shape: sphere\n    radius_m: 0.1\n" + path);
-  expect_config_error([&] { (void)load_scenario(name); }, "obstacles[0].name: must be a string");
+  expect_config_error([&] { (void)load_scenario(name); },
+                      "name.yaml:3:11: obstacles[0].name: must be a string (got a map)");
   const auto key = write(dir, "key.yaml", "? [a, b]\n: 1\nduration_s: 1.0\n");
-  expect_config_error([&] { (void)load_scenario(key); }, "(key): must be a string");
+  expect_config_error([&] { (void)load_scenario(key); },
+                      "key.yaml:1:3: (top level): keys must be strings (got a list of 2)");
   const auto ov = write(dir, "ov.yaml", "duration_s: 1.0\noverrides:\n  ? [a]\n  : 1\n");
-  expect_config_error([&] { (void)load_scenario(ov); }, "overrides.(key): must be a string");
+  expect_config_error([&] { (void)load_scenario(ov); },
+                      "ov.yaml:3:5: overrides: keys must be strings (got a list of 1)");
 }
 
 // The same pattern in the robot loader: a non-scalar mapping key.
 TEST(LoaderFuzzRegression, RobotNonScalarKeyIsAConfigError) {
   test::TempDir dir;
   const auto f = write(dir, "r.yaml", "? [a, b]\n: 1\n");
-  expect_config_error([&] { (void)load_robot(f); }, "unknown key");
+  expect_config_error([&] { (void)load_robot(f); },
+                      "r.yaml:1:3: (top level): keys must be strings (got a list of 2)");
 }
 
-// config_load_fuzz crash-572efe8c... (third session, UBSan-only long run, after ~284,000
+// config_load_fuzz crash-572efe8c... (UBSan-only long run, after ~284,000
 // executions): `robot: {description: /}` loads as a config; load_robot(config) then gave the
 // directory to YAML::LoadFile, whose first read threw std::ios_base::failure ("Is a directory")
 // past yaml-cpp: std::terminate in proxguardd / `proxguard config check`.

@@ -16,6 +16,7 @@
 #include <random>
 #include <string>
 
+#include "proxguard/config/config.hpp"
 #include "proxguard/core/error.hpp"
 #include "proxguard/model/robot.hpp"
 #include "support/test_support.hpp"
@@ -319,7 +320,7 @@ TEST(Rpy, RoundTrip) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Loader errors: message names file:line and the key.
+// Loader errors: "<file>:<line>:<col>: <key>: <rule> (got <value>)", columns counted by hand.
 
 std::string load_error(const std::string& yaml) {
   test::TempDir dir;
@@ -328,7 +329,10 @@ std::string load_error(const std::string& yaml) {
   try {
     (void)load_robot(p);
   } catch (const ConfigError& e) {
-    return e.what();
+    // The file as "bad.yaml" instead of its temporary folder's path.
+    std::string m = e.what();
+    if (m.rfind(p.string(), 0) == 0) m = "bad.yaml" + m.substr(p.string().size());
+    return m;
   }
   return "(no error)";
 }
@@ -359,48 +363,78 @@ TEST(LoadRobot, Errors) {
   using ::testing::HasSubstr;
   std::string e = load_error(good_robot(
       "{position_min_rad: 1, position_max_rad: -1, velocity_max_rad_s: 1, acceleration_max_rad_s2: 1}"));
-  EXPECT_THAT(e, HasSubstr("bad.yaml:7: joints[1].limits.position_max_rad = -1: must be > position_min_rad"));
+  EXPECT_EQ(e, "bad.yaml:7:53: joints[1].limits.position_max_rad: must be > position_min_rad (1) (got -1)");
   e = load_error(good_robot(
       "{position_min_rad: -1, position_max_rad: 1, velocity_max_rad_s: 0, acceleration_max_rad_s2: 1}"));
-  EXPECT_THAT(e, HasSubstr("bad.yaml:7: joints[1].limits.velocity_max_rad_s = 0: must be > 0"));
+  EXPECT_EQ(e, "bad.yaml:7:77: joints[1].limits.velocity_max_rad_s: must be > 0 (got 0)");
   e = load_error(good_robot(
       "{position_min_rad: -1, position_max_rad: 1, velocity_max_rad_s: 1, acceleration_max_rad_s2: .nan}"));
-  EXPECT_THAT(e, HasSubstr("bad.yaml:7: joints[1].limits.acceleration_max_rad_s2 = .nan: must be"));
+  EXPECT_EQ(e, "bad.yaml:7:105: joints[1].limits.acceleration_max_rad_s2: must be finite (got .nan)");
   e =
       load_error(good_robot("{position_min_rad: -1, position_max_rad: 1, velocity_max_rad_s: 1, "
                             "acceleration_max_rad_s2: 1, colour: red}"));
-  EXPECT_THAT(e, HasSubstr("bad.yaml:7: joints[1].limits.colour: unknown key"));
+  EXPECT_EQ(
+      e,
+      "bad.yaml:7:108: joints[1].limits.colour: unknown key (allowed: position_min_rad, position_max_rad, "
+      "velocity_max_rad_s, acceleration_max_rad_s2)");
   e = load_error(good_robot(
       "{position_min_rad: -1, position_max_rad: 0.2, velocity_max_rad_s: 1, acceleration_max_rad_s2: 1}"));
-  EXPECT_THAT(e, HasSubstr("bad.yaml:8: home[1] = 0.5: must lie within the position limits of joint 2"));
+  EXPECT_EQ(e, "bad.yaml:8:11: home[1]: must lie within the position limits of joint 2 [-1, 0.2] (got 0.5)");
   e = load_error(good_robot() + "surprise: 1\n");
-  EXPECT_THAT(e, HasSubstr("bad.yaml:11: surprise: unknown key"));
+  EXPECT_EQ(
+      e,
+      "bad.yaml:11:1: surprise: unknown key (allowed: name, convention, base, joints, home, flange, tool, "
+      "capsules, cylinders, preparatory)");
   e = load_error(good_robot() + "capsules:\n  - {link: 9, from: [0,0,0], to: [1,0,0], radius_m: 0.1}\n");
-  EXPECT_THAT(e, HasSubstr("bad.yaml:12: capsules[0].link = 9: must be 0 (base) .. 2"));
+  EXPECT_EQ(e, "bad.yaml:12:12: capsules[0].link: must be 0 (base) .. 2 (got 9)");
   e = load_error(good_robot() + "capsules:\n  - {link: 1, from: [0,0,0], to: [1,0,0], radius_m: -0.1}\n");
-  EXPECT_THAT(e, HasSubstr("bad.yaml:12: capsules[0].radius_m = -0.1: must be > 0"));
+  EXPECT_EQ(e, "bad.yaml:12:53: capsules[0].radius_m: must be > 0 (got -0.1)");
   e = load_error(good_robot() + "preparatory: {vsj_joint: 2, vsj_cylinder: nope, soft_axis: [1, 0, 0]}\n");
-  EXPECT_THAT(e, HasSubstr("bad.yaml:11: preparatory.vsj_cylinder = nope: must name one of the cylinders"));
+  EXPECT_EQ(e, "bad.yaml:11:43: preparatory.vsj_cylinder: must name one of the cylinders (got nope)");
   // Soft axis along the VSJ axis (z for this planar arm) is rejected.
   e = load_error(good_robot() + "preparatory: {vsj_joint: 1, vsj_cylinder: c, soft_axis: [0, 0, 1]}\n");
-  EXPECT_THAT(e, HasSubstr("preparatory.soft_axis: must be perpendicular"));
+  EXPECT_EQ(
+      e,
+      "bad.yaml:11:57: preparatory.soft_axis: must be perpendicular to the axis of the VSJ joint (|cos| <= "
+      "0.01 at home) (got a list of 3)");
   e = load_error("name: x\nconvention: sideways\n");
-  EXPECT_THAT(e, HasSubstr("bad.yaml:2: convention = sideways: must be 'standard' or 'modified'"));
+  EXPECT_EQ(e, "bad.yaml:2:13: convention: must be one of: standard, modified (got sideways)");
   e = load_error("name: x\nconvention: standard\njoints: []\n");
-  EXPECT_THAT(e, HasSubstr("bad.yaml:3: joints: must list 1..8 joints"));
+  EXPECT_EQ(e, "bad.yaml:3:9: joints: must be a list of 1..8 joints (got a list of 0)");
   e = load_error("name: x\nconvention: standard\njoints: [\n");
-  EXPECT_THAT(e, HasSubstr("YAML syntax error"));
-  EXPECT_THAT(load_error(good_robot() + "tool: {xyz: [0, 0], rpy: [0, 0, 0]}\n"),
-              HasSubstr("bad.yaml:11: tool.xyz: must be a list of 3 numbers"));
-  const std::string missing = load_error("name: x\nconvention: standard\n");
-  EXPECT_THAT(missing, HasSubstr("joints: required key is missing"));
+  EXPECT_EQ(e, "bad.yaml:4:1: YAML syntax error: end of sequence flow not found");
+  EXPECT_EQ(load_error(good_robot() + "tool: {xyz: [0, 0], rpy: [0, 0, 0]}\n"),
+            "bad.yaml:11:13: tool.xyz: must be a list of 3 numbers (got a list of 2)");
+  EXPECT_EQ(load_error("name: x\nconvention: standard\n"), "bad.yaml:1:1: joints: required key is missing");
   try {
     (void)load_robot("/nonexistent/robot.yaml");
     FAIL();
   } catch (const ConfigError& ex) {
-    EXPECT_THAT(
-        std::string(ex.what()),
-        HasSubstr("/nonexistent/robot.yaml: cannot read robot description (No such file or directory)"));
+    EXPECT_EQ(std::string(ex.what()),
+              "/nonexistent/robot.yaml: cannot read robot description (No such file or directory)");
+  }
+}
+
+TEST(LoadRobot, ConfigHomeMustMatchTheRobot) {
+  const auto dir = test::source_dir() / "config";
+  EXPECT_EQ(load_robot(default_config(dir, {parse_override("robot.home=[0, 0, 0, 0, 0, 0, 0]")})).home,
+            JointVec::Zero(7));
+  try {
+    (void)load_robot(default_config(dir, {parse_override("robot.home=[0, 0]")}));
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "<defaults>: robot.home: must be a list of 7 joint angles (robot ss-arm-1) (got a list of 2)");
+  }
+  try {
+    (void)load_robot(default_config(dir, {parse_override("robot.home=[0, 0, 0, 0, 0, 0, 9]")}));
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind(
+                  "<defaults>: robot.home[6]: must be finite and within the limits of joint 7 [", 0),
+              0U)
+        << e.what();
+    EXPECT_NE(std::string(e.what()).find("] (got 9)"), std::string::npos) << e.what();
   }
 }
 

@@ -83,21 +83,38 @@ TEST(Scenario, SceneAndClearance) {
 
 TEST(Scenario, ErrorsNameFileLineAndKey) {
   test::TempDir dir;
-  auto e = error_of(write(
-      dir,
-      "duration_s: 5\nobstacles:\n  - shape: cone\n    radius_m: 0.1\n    path: [{t: 0, xyz: [0, 0, 0]}]\n"));
-  EXPECT_NE(e.find("s.yaml:3"), std::string::npos) << e;
-  EXPECT_NE(e.find("obstacles[0].shape"), std::string::npos) << e;
-  e = error_of(write(dir,
+  const std::string f = (dir.path() / "s.yaml").string();
+  EXPECT_EQ(error_of(write(dir,
+                           "duration_s: 5\nobstacles:\n  - shape: cone\n    radius_m: 0.1\n    path: [{t: 0, "
+                           "xyz: [0, 0, 0]}]\n")),
+            f + ":3:12: obstacles[0].shape: must be one of: sphere, box, capsule (got cone)");
+  EXPECT_EQ(
+      error_of(write(dir,
                      "duration_s: 5\nobstacles:\n  - shape: sphere\n    radius_m: 0.1\n    path:\n      - "
-                     "{t: 1, xyz: [0, 0, 0]}\n      - {t: 1, xyz: [1, 0, 0]}\n"));
-  EXPECT_NE(e.find("times must increase"), std::string::npos) << e;
-  e = error_of(write(dir, "duration_s: -1\nobstacles: []\n"));
-  EXPECT_NE(e.find("duration_s"), std::string::npos) << e;
-  e = error_of(write(dir, "duration_s: 5\nobstacles: []\nspeed: 3\n"));
-  EXPECT_NE(e.find("unknown key"), std::string::npos) << e;
-  e = error_of(write(dir, "duration_s: 5\nobstacles:\n  - shape: box\n    path: [{t: 0, xyz: [0, 0, 0]}]\n"));
-  EXPECT_NE(e.find("half_extents_m"), std::string::npos) << e;
+                     "{t: 1, xyz: [0, 0, 0]}\n      - {t: 1, xyz: [1, 0, 0]}\n")),
+      f + ":7:13: obstacles[0].path[1].t: times must increase (got 1)");
+  EXPECT_EQ(error_of(write(dir, "duration_s: -1\nobstacles: []\n")),
+            f + ":1:13: duration_s: must be > 0.0 and <= 3600.0 (got -1)");
+  EXPECT_EQ(error_of(write(dir, "duration_s: 5\nobstacles: []\nspeed: 3\n")),
+            f + ":3:1: speed: unknown key (allowed: robot, sensor_pose, initial_joints, task_constraint, "
+                "duration_s, overrides, obstacles, description)");
+  EXPECT_EQ(
+      error_of(write(dir, "duration_s: 5\nobstacles:\n  - shape: box\n    path: [{t: 0, xyz: [0, 0, 0]}]\n")),
+      f + ":3:5: obstacles[0].half_extents_m: required key is missing");
+  EXPECT_EQ(error_of(write(dir, "duration_s: 5\ntask_constraint: maybe\nobstacles: []\n")),
+            f + ":2:18: task_constraint: must be true or false (got maybe)");
+  EXPECT_EQ(error_of(write(dir, "obstacles: []\n")), f + ":1:1: duration_s: required key is missing");
+}
+
+TEST(Scenario, OverridesKeepTheirYamlText) {
+  test::TempDir dir;
+  const auto s = load_scenario(write(
+      dir,
+      "duration_s: 5\nobstacles: []\noverrides:\n  perception.kshp: 1.5\n  sensor.pose.xyz: [1, 0, 0.5]\n"));
+  ASSERT_EQ(s.overrides.size(), 2U);
+  EXPECT_EQ(s.overrides[0].key, "perception.kshp");
+  EXPECT_EQ(s.overrides[0].value, "1.5");
+  EXPECT_EQ(s.overrides[1].value, "[1, 0, 0.5]");
 }
 
 }  // namespace

@@ -173,7 +173,9 @@ struct Override {
 /// Parse "key=value" (throws ConfigError naming the argument when there is no '=').
 Override parse_override(const std::string& arg);
 
-/// Load, apply overrides, validate. Throws ConfigError. Not real-time safe.
+/// Load, apply overrides, validate. Throws ConfigError: one line per bad key,
+/// `<file>:<line>:<col>: <key>: <rule> (got <value>)` (`--set <key>=<value>` in place of the
+/// position for an override). Not real-time safe.
 Config load_config(const std::filesystem::path& file, const std::vector<Override>& overrides = {});
 
 /// Built-in defaults (no file) with overrides. Relative paths resolve against `base_dir`.

@@ -15,7 +15,7 @@ class Error : public std::runtime_error {
 };
 
 /// Bad configuration: a YAML file, a --set override or a robot/scenario description.
-/// what() reads like `proxguard.yaml:14: perception.kshp = 0.8: must be >= 1.0`.
+/// what() reads like `proxguard.yaml:14:9: perception.kshp: must be >= 1.0 (got 0.8)`.
 class ConfigError : public Error {
  public:
   using Error::Error;

@@ -104,7 +104,7 @@ namespace proxguard {
 /// key). Unknown keys, missing keys, non-finite numbers, joint count outside 1..kMaxJoints,
 /// min >= max limits, non-positive velocity/acceleration limits or radii, a home pose outside
 /// the limits and link/joint indices out of range throw ConfigError reading
-/// `file:line: key = value: rule`. Angles may be written as numbers or as `pi`, `-pi/2`,
+/// `<file>:<line>:<col>: <key>: <rule> (got <value>)`. Angles may be written as numbers or as `pi`, `-pi/2`,
 /// `3*pi/4`. Cylinder lengths not given in the file are computed at the home pose
 /// (Section 2.2: sum of the covered link lengths, see link_length()). Not real-time safe.
 RobotModel load_robot(const std::filesystem::path& file);

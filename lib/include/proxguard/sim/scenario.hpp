@@ -65,7 +65,8 @@ struct Scenario {
   std::vector<ObstacleSpec> obstacles;
 };
 
-/// Load and validate a scenario file. Throws ConfigError. Not real-time safe.
+/// Load and validate a scenario file. Throws ConfigError
+/// `<file>:<line>:<col>: <key>: <rule> (got <value>)`. Not real-time safe.
 Scenario load_scenario(const std::filesystem::path& file);
 
 /// Position of the obstacle's reference point at time t (piecewise linear). Real-time safe.
