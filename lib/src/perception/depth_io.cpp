@@ -43,6 +43,10 @@ DepthFormat sample_format(DepthFileFormat f, DepthFormat automatic) {
   return automatic;
 }
 
+bool is_binary_pgm(const std::vector<unsigned char>& bytes) {
+  return bytes.size() >= 3 && bytes[0] == 'P' && bytes[1] == '5' && std::isspace(bytes[2]) != 0;
+}
+
 DepthImage read_pgm(const std::filesystem::path& file, const std::vector<unsigned char>& bytes,
                     DepthFileFormat f) {
   std::size_t pos = 2;  // after "P5"
@@ -230,10 +234,15 @@ DepthImage read_depth_file(const std::filesystem::path& file, DepthFileFormat fo
   static constexpr std::array<unsigned char, 8> kPngMagic{0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
   if (bytes.size() >= 8 && std::memcmp(bytes.data(), kPngMagic.data(), 8) == 0)
     return read_png(file, bytes, format);
-  if (bytes.size() >= 3 && bytes[0] == 'P' && bytes[1] == '5' && std::isspace(bytes[2]) != 0) {
-    return read_pgm(file, bytes, format);
-  }
+  if (is_binary_pgm(bytes)) return read_pgm(file, bytes, format);
   throw InputError(q(file) + ": unknown depth file: neither a binary PGM (P5) nor a PNG");
+}
+
+DepthImage read_raw_pgm(const std::filesystem::path& file) {
+  const std::vector<unsigned char> bytes = read_all(file);
+  if (!is_binary_pgm(bytes))
+    throw InputError(q(file) + ": not a binary PGM (expected `P5 <width> <height> <maxval>`)");
+  return read_pgm(file, bytes, DepthFileFormat::kKinect11);
 }
 
 void write_png_rgb8(const std::filesystem::path& file, int width, int height,

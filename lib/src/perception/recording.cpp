@@ -9,9 +9,11 @@
 #include <cstdlib>
 #include <cstring>
 #include <sstream>
+#include <utility>
 
 #include "proxguard/core/error.hpp"
 #include "proxguard/core/types.hpp"
+#include "proxguard/perception/depth_io.hpp"
 
 namespace proxguard::recording {
 
@@ -84,31 +86,9 @@ std::vector<IndexEntry> parse_index_file(const std::filesystem::path& dir) {
 }
 
 std::pair<int, int> read_depth_pgm(const std::filesystem::path& file, std::vector<std::uint16_t>& out) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file.string() + ": cannot open");
-  std::string header;
-  std::getline(in, header);  // fakenect: the whole header on one line
-  std::istringstream h(header);
-  std::string magic;
-  int w = 0, hgt = 0, maxval = 0;
-  h >> magic >> w >> hgt >> maxval;
-  std::string rest;
-  if (!h || (h >> rest) || magic != "P5" || w <= 0 || hgt <= 0 || w > 8192 || hgt > 8192 || maxval != 65535) {
-    throw InputError(file.string() + ": header '" + header +
-                     "': expected 'P5 <width> <height> 65535' on one line");
-  }
-  const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(hgt);
-  std::vector<unsigned char> bytes(n * 2);
-  in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
-  if (static_cast<std::size_t>(in.gcount()) != bytes.size()) {
-    throw InputError(file.string() + ": " + std::to_string(in.gcount()) + " sample bytes, expected " +
-                     std::to_string(bytes.size()) + " for " + std::to_string(w) + "x" + std::to_string(hgt));
-  }
-  out.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    out[i] = static_cast<std::uint16_t>(bytes[2 * i] | (bytes[2 * i + 1] << 8));
-  }
-  return {w, hgt};
+  DepthImage img = read_raw_pgm(file);
+  out = std::move(img.samples);
+  return {img.width, img.height};
 }
 
 FakenectWriter::FakenectWriter(const std::filesystem::path& dir) : dir_(dir) {

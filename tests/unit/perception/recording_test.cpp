@@ -130,16 +130,30 @@ TEST(Recording, PgmReaderRejectsBadFiles) {
   TempDir dir;
   std::vector<std::uint16_t> out;
   std::ofstream(dir.path() / "a.pgm", std::ios::binary) << "P2 2 2 65535\n";
-  EXPECT_THROW(rec::read_depth_pgm(dir.path() / "a.pgm", out), proxguard::InputError);
+  try {
+    rec::read_depth_pgm(dir.path() / "a.pgm", out);
+    FAIL();
+  } catch (const proxguard::InputError& e) {
+    EXPECT_EQ(std::string(e.what()), (dir.path() / "a.pgm").string() +
+                                         ": not a binary PGM (expected `P5 <width> <height> <maxval>`)");
+  }
   std::ofstream(dir.path() / "b.pgm", std::ios::binary) << "P5 2 2 255\n1234";
-  EXPECT_THROW(rec::read_depth_pgm(dir.path() / "b.pgm", out), proxguard::InputError);
+  try {
+    rec::read_depth_pgm(dir.path() / "b.pgm", out);
+    FAIL();
+  } catch (const proxguard::InputError& e) {
+    EXPECT_EQ(std::string(e.what()), (dir.path() / "b.pgm").string() +
+                                         ": PGM maxval 255: need 16-bit samples (256..65535), as "
+                                         "fakenect-record writes (P5 640 480 65535)");
+  }
   std::ofstream(dir.path() / "c.pgm", std::ios::binary) << "P5 2 2 65535\n123";
   try {
     rec::read_depth_pgm(dir.path() / "c.pgm", out);
     FAIL();
   } catch (const proxguard::InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("c.pgm: 3 sample bytes, expected 8 for 2x2"), std::string::npos)
-        << e.what();
+    EXPECT_EQ(std::string(e.what()),
+              (dir.path() / "c.pgm").string() +
+                  ": PGM 2x2 needs 8 bytes of 16-bit samples after the header, file has 3 (truncated)");
   }
   EXPECT_THROW(rec::read_depth_pgm(dir.path() / "none.pgm", out), proxguard::InputError);
 }

@@ -36,6 +36,13 @@ struct DepthImage {
 [[nodiscard]] DepthImage read_depth_file(const std::filesystem::path& file,
                                          DepthFileFormat format = DepthFileFormat::kAuto);
 
+/// Read a fakenect raw PGM only (the PGM rules of read_depth_file; samples as kKinect11). The
+/// one PGM parser: recording::read_depth_pgm calls it. Throws InputError "<file>: <rule>" for
+/// an unreadable file, a file that is not a binary PGM (P5), a bad header, a size outside
+/// 1..16384, a maxval outside 256..65535, or a sample count that does not match the header.
+/// Not real-time safe (file I/O, allocates).
+[[nodiscard]] DepthImage read_raw_pgm(const std::filesystem::path& file);
+
 /// Write an 8-bit RGB PNG (rgb: 3 * width * height bytes, row-major). Throws InputError.
 void write_png_rgb8(const std::filesystem::path& file, int width, int height,
                     std::span<const std::uint8_t> rgb);

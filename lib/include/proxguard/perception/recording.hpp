@@ -50,7 +50,8 @@ std::vector<IndexEntry> parse_index(std::istream& in, const std::string& name = 
 std::vector<IndexEntry> parse_index_file(const std::filesystem::path& dir);
 
 /// Read a fakenect depth PGM ("P5 W H 65535\n", little-endian 16-bit samples) into `out`
-/// (resized to W*H); returns {W, H}. Throws InputError naming the file and the problem.
+/// (resized to W*H); returns {W, H}. read_raw_pgm (depth_io.hpp) parses it: throws InputError
+/// "<file>: <rule>". Not real-time safe (file I/O, allocates).
 std::pair<int, int> read_depth_pgm(const std::filesystem::path& file, std::vector<std::uint16_t>& out);
 
 /// Writes a fakenect-format folder: frames as d-*.pgm, each appended to INDEX.txt and flushed,
