@@ -43,7 +43,7 @@ assert set(s["threads"][0]) == {"name", "cpu", "policy", "priority"}
 PY
 
 expect 1 set kshp 0.8
-grep -qx 'proxguardctl: rejected: perception.kshp = 0.8: must be >= 1.0' "$tmp/err" || fail "set kshp 0.8 reason"
+grep -qxF 'proxguardctl: rejected: --set perception.kshp=0.8: perception.kshp: must be >= 1.0 (got 0.8)' "$tmp/err" || fail "set kshp 0.8 reason"
 expect 0 set kshp 1.3
 grep -qx 'perception.kshp = 1.3' "$tmp/out" || fail "set kshp 1.3 output"
 expect 0 status --json

@@ -67,7 +67,8 @@ int main(int argc, char** argv) {
             if (!r.value.is_number()) return ctl::error_reply(r.key + ": must be a number");
             const double v = r.value.get<double>();
             if (r.key == "perception.kshp" && v < 1.0) {
-              return ctl::error_reply("perception.kshp = " + r.value.dump() + ": must be >= 1.0");
+              return ctl::error_reply("--set perception.kshp=" + r.value.dump() +
+                                      ": perception.kshp: must be >= 1.0 (got " + r.value.dump() + ")");
             }
             if (r.key == "perception.sensing_range_m" && (v <= 0.12 || v > 4.0)) {
               return ctl::error_reply("perception.sensing_range_m = " + r.value.dump() +
