@@ -49,3 +49,17 @@ assert d["aggregate"]["none"]["collision_rate"] > 0
 PY
 if "$tool" simulate --monte-carlo 0 --seed 1 --json 2> /dev/null; then echo "N = 0 accepted"; exit 1; fi
 echo ok
+
+# --trial K reproduces trial K of the study for one baseline: the same record as in the study.
+"$tool" simulate --monte-carlo 1 --seed 5 --trial 0 --baseline full --config "$src/config/proxguard.yaml" \
+  --scenario "$src/config/scenarios/paper-demo.yaml" --fast --json > "$tmp/t.json"
+python3 - "$tmp/a.json" "$tmp/t.json" <<'PY'
+import json, sys
+study = json.load(open(sys.argv[1]))
+single = json.load(open(sys.argv[2]))
+want = [r for r in study["trials"] if r["trial"] == 0 and r["baseline"] == "full"]
+assert len(want) == 1, want
+for k, v in single.items():
+    assert k in want[0], ("--trial record has a key the study's lacks", k)
+    assert want[0][k] == v, (k, want[0][k], v)
+PY

@@ -422,20 +422,7 @@ TEST(DaemonFaults, OverloadOnTheClassifyCpuHoldsAndRecovers) {
 TEST(DaemonFaults, BadReconfigurationDuringCapChangesNothing) {
   TempDir dir;
   const auto config = dir.path() / "proxguard.yaml";
-  {
-    std::ifstream in(source_dir() / "config/proxguard.yaml");
-    std::stringstream s;
-    s << in.rdbuf();
-    std::string text = s.str();
-    for (const std::string from : {"description: robots/", "scenario: scenarios/"}) {
-      const auto pos = text.find(from);
-      ASSERT_NE(pos, std::string::npos) << from;
-      const std::string key = from.substr(0, from.find(' ') + 1);
-      const std::string folder = from.substr(from.find(' ') + 1);
-      text.replace(pos, from.size(), key + (source_dir() / "config" / folder).string());
-    }
-    std::ofstream(config) << text;
-  }
+  copy_source_config(config);
   CellOptions o = cell_with({"sensor.sim.loop=true"});
   o.config = config;
   Cell cell(o);

@@ -103,22 +103,7 @@ TEST(Daemon, PxiRestartHoldsReconnectsResumesWithoutStaleCommands) {
 TEST(Daemon, LiveReconfigurationIsValidatedAndAppliedBetweenFrames) {
   TempDir dir;
   const auto config = dir.path() / "proxguard.yaml";
-  {
-    std::ifstream in(source_dir() / "config/proxguard.yaml");
-    std::stringstream s;
-    s << in.rdbuf();
-    std::string text = s.str();
-    // The copy must find robots/ and scenarios/ of the checkout.
-    const auto pos = text.find("robot:\n  description: robots/ss-arm-1.yaml");
-    ASSERT_NE(pos, std::string::npos);
-    text.replace(pos, std::string("robot:\n  description: robots/ss-arm-1.yaml").size(),
-                 "robot:\n  description: " + (source_dir() / "config/robots/ss-arm-1.yaml").string());
-    const auto spos = text.find("scenario: scenarios/paper-demo.yaml");
-    ASSERT_NE(spos, std::string::npos);
-    text.replace(spos, std::string("scenario: scenarios/paper-demo.yaml").size(),
-                 "scenario: " + (source_dir() / "config/scenarios/paper-demo.yaml").string());
-    std::ofstream(config) << text;
-  }
+  copy_source_config(config);
   CellOptions o = sim_cell({"sensor.sim.loop=true"});
   o.config = config;
   Cell cell(o);

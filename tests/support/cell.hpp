@@ -4,7 +4,12 @@
 #pragma once
 
 #include <atomic>
+#include <filesystem>
+#include <fstream>
 #include <mutex>
+#include <sstream>
+#include <stdexcept>
+#include <string>
 
 #include "process.hpp"
 #include "test_support.hpp"
@@ -21,6 +26,24 @@ inline bool contains_in_order(const std::vector<std::string>& seq, const std::ve
 }
 
 /// "a -> b -> c", for failure messages.
+/// Copies config/proxguard.yaml to `to` with its relative robots/ and scenarios/ references made
+/// absolute (into the checkout's config/), so a daemon reading the copy finds them. Throws
+/// std::runtime_error when the source config no longer has such a reference.
+inline void copy_source_config(const std::filesystem::path& to) {
+  std::ifstream in(source_dir() / "config/proxguard.yaml");
+  std::stringstream s;
+  s << in.rdbuf();
+  std::string text = s.str();
+  for (const std::string from : {"description: robots/", "scenario: scenarios/"}) {
+    const auto pos = text.find(from);
+    if (pos == std::string::npos) throw std::runtime_error("config/proxguard.yaml has no '" + from + "'");
+    const std::string key = from.substr(0, from.find(' ') + 1);
+    const std::string folder = from.substr(from.find(' ') + 1);
+    text.replace(pos, from.size(), key + (source_dir() / "config" / folder).string());
+  }
+  std::ofstream(to) << text;
+}
+
 inline std::string join(const std::vector<std::string>& v) {
   std::string s;
   for (const auto& x : v) s += (s.empty() ? "" : " -> ") + x;

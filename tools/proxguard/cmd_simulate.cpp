@@ -111,12 +111,12 @@ ParallelFor thread_pool(int jobs) {
   };
 }
 
-nlohmann::json trial_json(const MonteCarloTrialOutcome& o, std::size_t b) {
-  const MonteCarloTrial& t = o.trial;
-  nlohmann::json rec = result_json(o.results[b]);
+/// One trial's draw and one baseline's result as a JSON record. Not real-time safe.
+nlohmann::json trial_record(const MonteCarloTrial& t, const SimulationResult& result, Baseline baseline) {
+  nlohmann::json rec = result_json(result);
   rec["trial"] = t.trial;
   rec["seed"] = t.seed;
-  rec["baseline"] = baseline_name(kStudyBaselines[b]);
+  rec["baseline"] = baseline_name(baseline);
   rec["shape"] = to_string(t.shape);
   rec["size_m"] = t.size_m;
   rec["target_link"] = t.target_link;
@@ -132,6 +132,11 @@ nlohmann::json trial_json(const MonteCarloTrialOutcome& o, std::size_t b) {
   rec["noise_m"] = t.noise_m;
   rec["duration_s"] = t.scenario.duration_s;
   rec["redraw"] = t.redraw;
+  return rec;
+}
+
+nlohmann::json trial_json(const MonteCarloTrialOutcome& o, std::size_t b) {
+  nlohmann::json rec = trial_record(o.trial, o.results[b], kStudyBaselines[b]);
   const Avoidability& av = o.avoidability;
   rec["observable"] = av.observable;
   rec["escapable"] = av.escapable;
@@ -205,19 +210,7 @@ int print_single_trial(const MonteCarloStudyOptions& study, long trial, Baseline
   const MonteCarloSingleRun run =
       run_monte_carlo_single_trial(study, trial, baseline, trace_file.empty() ? nullptr : &trace);
   if (!trace_file.empty() && write_trace(trace_file, trace) != 0) return 1;
-  const MonteCarloTrial& t = run.trial;
-  nlohmann::json rec = result_json(run.result);
-  rec["trial"] = t.trial;
-  rec["target_link"] = t.target_link;
-  rec["shape"] = to_string(t.shape);
-  rec["size_m"] = t.size_m;
-  rec["target_m"] = vec_json(t.target_m);
-  rec["start_m"] = vec_json(t.start_m);
-  rec["speed_m_per_s"] = t.speed_m_per_s;
-  rec["wait_s"] = t.wait_s;
-  rec["dwell_s"] = t.dwell_s;
-  rec["duration_s"] = t.scenario.duration_s;
-  rec["redraw"] = t.redraw;
+  const nlohmann::json rec = trial_record(run.trial, run.result, baseline);
   std::printf("%s\n", rec.dump().c_str());
   return 0;
 }

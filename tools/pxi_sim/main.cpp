@@ -2,7 +2,7 @@
 // one machine and for the reliability tests.
 //
 // A single-threaded Boost.Asio TCP server on link.pxi.host:link.pxi.port. It starts at
-// robot.home, runs the cubic trajectory generator (Section 4.1, lib/trajectory.hpp) at
+// robot.home, runs the cubic trajectory generator (Section 4.1, proxguard/sim/trajectory.hpp) at
 // link.pxi_rate_hz, clamps to the joint limits, streams joint state at link.pxi_state_rate_hz,
 // answers a hello with its own (carrying a new session id), rejects stale commands (wrong
 // session or a state sequence it never sent) and holds position on its own when heartbeats stop
