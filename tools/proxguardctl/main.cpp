@@ -31,7 +31,8 @@ namespace ctl = proxguard::ctl;
 namespace cli = proxguard::cli;
 using nlohmann::json;
 
-constexpr int kOk = 0, kRejected = 1, kUsage = 2, kUnreachable = 3;
+// Exit codes: 0 ok, 1 rejected by the daemon, cli::kUsageExit (2) misuse, 3 daemon unreachable.
+constexpr int kOk = 0, kRejected = 1, kUnreachable = 3;
 
 constexpr const char* kFooter =
     "--socket defaults to /run/proxguard/control.sock (control.socket).\n"
