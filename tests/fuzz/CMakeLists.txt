@@ -71,8 +71,9 @@ endfunction()
 proxguard_fuzzer(pxi_decoder_fuzz 50000 pxi_decoder_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/protocol/pxi_protocol.cpp)
 proxguard_fuzzer(control_request_fuzz 50000 control_request_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/protocol/control_protocol.cpp
                  ${PROJECT_SOURCE_DIR}/lib/src/core/mode.cpp)
-proxguard_fuzzer(fakenect_index_fuzz 50000 fakenect_index_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/perception/recording.cpp
-                 ${PROJECT_SOURCE_DIR}/lib/src/core/mode.cpp)
+# recording.cpp reads depth PGMs through depth_io (in proxguard_fuzz_core, with core/mode.cpp).
+proxguard_fuzzer(fakenect_index_fuzz 50000 fakenect_index_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/perception/recording.cpp)
+target_link_libraries(fakenect_index_fuzz PRIVATE proxguard_fuzz_core)
 foreach(name config_load_fuzz robot_load_fuzz scenario_load_fuzz depth_file_fuzz)
   proxguard_fuzzer(${name} 20000 ${name}.cpp)
   target_link_libraries(${name} PRIVATE proxguard_fuzz_core)
