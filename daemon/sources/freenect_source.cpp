@@ -85,7 +85,7 @@ void FreenectSource::open() {
     close();
     throw Error("freenect: cannot select FREENECT_DEPTH_11BIT at 640x480");
   }
-  // After a reconnect keep the buffer of the previous session: it is a pool frame the capture
+  // After a reconnect keep the buffer of the previous connection: it is a pool frame the capture
   // thread handed over, and dropping it would shrink the pool by one at every reconnect.
   if (current_ == nullptr) current_ = scratch_;
   freenect_set_depth_buffer(dev_, current_);
