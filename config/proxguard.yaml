@@ -122,3 +122,6 @@ logging:
 metrics:
   enabled: false            # Prometheus text format on 127.0.0.1:port
   port: 9733
+  required: false           # true: a port already in use fails the start (false: warn, no metrics)
+  max_connections: 16       # open at once; more wait in the kernel's listen queue
+  idle_timeout_s: 5.0       # request not sent / answer not read within this -> closed

@@ -39,6 +39,28 @@ foreach(layer ${PROXGUARD_DAEMON_LAYERS})
   target_sources(proxguard_runtime PRIVATE $<TARGET_OBJECTS:proxguard_daemon_${layer}>)
 endforeach()
 set_target_properties(proxguard_runtime PROPERTIES LINKER_LANGUAGE CXX)
+
+# proxguard_build_info{version,commit}: the commit the build tree was configured from (only
+# ops/build_info.cpp sees it, so a new commit recompiles one file). -DPROXGUARD_COMMIT= overrides.
+if(NOT DEFINED PROXGUARD_COMMIT)
+  find_package(Git QUIET)
+  set(PROXGUARD_COMMIT unknown)
+  if(GIT_FOUND)
+    execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --short=12 HEAD WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                    OUTPUT_VARIABLE commit OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE rc)
+    if(rc EQUAL 0 AND commit)
+      execute_process(COMMAND ${GIT_EXECUTABLE} status --porcelain --untracked-files=no
+                      WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} OUTPUT_VARIABLE dirty ERROR_QUIET)
+      set(PROXGUARD_COMMIT ${commit})
+      if(dirty)
+        string(APPEND PROXGUARD_COMMIT -dirty)
+      endif()
+    endif()
+  endif()
+endif()
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/ops/build_info.cpp TARGET_DIRECTORY proxguard_daemon_ops
+                            PROPERTIES COMPILE_DEFINITIONS
+                            "PROXGUARD_VERSION=\"${PROJECT_VERSION}\";PROXGUARD_COMMIT=\"${PROXGUARD_COMMIT}\"")
 target_include_directories(proxguard_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(proxguard_runtime PUBLIC proxguard::core Boost::headers Threads::Threads spdlog::spdlog
                       PkgConfig::LIBFREENECT PkgConfig::LIBSYSTEMD)

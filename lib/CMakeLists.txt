@@ -1,7 +1,7 @@
 # The algorithms of the paper, in layers (lowest first). No threads, no sockets, no global state.
 #
 #   core        types, errors, the daemon mode
-#   rt          SPSC ring, latest-value channel, histogram, deadline accounting
+#   rt          SPSC ring, latest-value channel, histogram, deadline accounting, repeat limiter
 #   config      configuration schema and loading, the YAML reader
 #   model       robot description, kinematics, cylinders
 #   perception  camera, depth decoding and files, classification, calibration, recordings

@@ -9,7 +9,9 @@
 #include <fstream>
 #include <mutex>
 #include <sstream>
+#include <system_error>
 
+#include "ops/build_info.hpp"
 #include "ops/control_server.hpp"
 #include "ops/logging.hpp"
 #include "ops/metrics_server.hpp"
@@ -21,6 +23,7 @@
 #include "proxguard/model/robot.hpp"
 #include "proxguard/perception/depth_io.hpp"
 #include "proxguard/protocol/control_protocol.hpp"
+#include "proxguard/rt/repeat_limiter.hpp"
 #include "proxguard/sim/effective_config.hpp"
 #include "sources/sources.hpp"
 
@@ -124,7 +127,7 @@ class App {
   int run() {
     spdlog::info("proxguardd starting: config {}, robot {} ({} joints, {} cylinders), source {}",
                  config_.source.string(), robot_.name, robot_.num_joints, robot_.num_cylinders,
-                 static_cast<int>(config_.sensor.source));
+                 source_name(config_.sensor.source));
     if (config_.realtime.lock_memory) {
       const RtResult r = lock_memory();
       if (!r.ok) {
@@ -133,6 +136,9 @@ class App {
         spdlog::warn("{} (realtime.policy: warn, continuing)", r.message);
       }
     }
+    // The metrics port is bound before the pipeline starts (a required port that is taken fails
+    // the start before the link comes up); it serves once the pipeline exists.
+    if (config_.metrics.enabled) bind_metrics();
     pipeline_ = std::make_unique<Pipeline>(config_, robot_, make_source(config_, robot_));
     for (const auto& w : pipeline_->start()) spdlog::warn("{} (realtime.policy: warn, continuing)", w);
     ControlServerOptions so;
@@ -143,10 +149,7 @@ class App {
         so, [this](const ctl::Request& r, const PeerCred& p) { return handle(r, p); });
     server_->start();
     spdlog::info("control socket {}", so.socket_path.string());
-    if (config_.metrics.enabled) {
-      // Loopback only (MetricsServer binds 127.0.0.1): by default the daemon listens on no TCP port.
-      metrics_ = std::make_unique<MetricsServer>(static_cast<std::uint16_t>(config_.metrics.port),
-                                                 [this] { return metrics_text(); });
+    if (metrics_) {
       metrics_->start();
       spdlog::info("metrics on http://127.0.0.1:{}/metrics", config_.metrics.port);
     }
@@ -154,6 +157,25 @@ class App {
   }
 
  private:
+  /// Loopback only (MetricsServer binds 127.0.0.1): by default the daemon listens on no TCP port.
+  /// A port that cannot be bound (another process listens there) is a warning and no metrics,
+  /// unless metrics.required: the robot's safety does not depend on the metrics.
+  void bind_metrics() {
+    MetricsServerOptions mo;
+    mo.port = static_cast<std::uint16_t>(config_.metrics.port);
+    mo.max_connections = config_.metrics.max_connections;
+    mo.idle_timeout =
+        std::chrono::milliseconds(static_cast<std::int64_t>(config_.metrics.idle_timeout_s * 1e3));
+    try {
+      metrics_ = std::make_unique<MetricsServer>(mo, [this] { return metrics_text(); });
+    } catch (const std::system_error& e) {
+      if (config_.metrics.required) {
+        throw Error(std::string(e.what()) + ": cannot serve metrics (metrics.required: true)");
+      }
+      spdlog::warn("{}: cannot serve metrics; running without them (metrics.required: false)", e.what());
+    }
+  }
+
   int loop() {
     sigset_t set;
     sigemptyset(&set);
@@ -213,15 +235,12 @@ class App {
     if (recording_) (void)stop_recording();
     pipeline_->stop();
     const auto& s = pipeline_->stats();
-    const double closest = s.min_distance_seen_m.load();
     spdlog::info(
         "summary: {} frames received, {} processed, {} dropped; modes entered: cap {} times, hold {} times; "
-        "latency receipt->sent p50 {} us, p99 {} us, p99.9 {} us, max {} us; {} deadline misses; "
-        "closest obstacle {}",
+        "latency receipt->sent p50 {} us, p99 {} us, p99.9 {} us, max {} us; {} deadline misses; {}",
         s.received.load(), s.processed.load(), s.dropped.load(), s.cap_entries.load(), s.holds.load(),
         s.p50_us.load(), s.p99_us.load(), s.p999_us.load(), s.max_us.load(), s.deadline_misses.load(),
-        std::isfinite(closest) ? fmt::format("{:.3f} m from the cylinder surfaces", closest)
-                               : std::string("none seen"));
+        format_closest_obstacle(s.min_distance_seen_m.load(), s.sensing_range_m.load()));
     shutdown_logging();
     return 0;
   }
@@ -231,25 +250,26 @@ class App {
     const auto& s = pipeline_->stats();
     const int reason = s.hold_reason.load();
     if (reason != last_reason_) {
+      // A flapping cause (a link that keeps dropping) gives one line per interval, with a count.
+      const std::int64_t now = monotonic_ns();
       if (reason == static_cast<int>(HoldReason::kNone)) {
-        spdlog::info("resumed: pipeline healthy");
+        const auto d = resume_log_.occurred(now);
+        if (d.log) spdlog::info("resumed: pipeline healthy{}", repeat_suffix(d));
       } else {
-        spdlog::warn("hold: {}", hold_reason_name(static_cast<HoldReason>(reason)));
-        if (reason == static_cast<int>(HoldReason::kDeadlineMisses) ||
-            reason == static_cast<int>(HoldReason::kSensorStall)) {
-          for (const auto& r : pipeline_->history(16)) {
-            spdlog::warn("  frame {} receipt {} classified +{} us controlled +{} us sent +{} us mode {}",
-                         r.frame, r.receipt_ns, (r.classified_ns - r.receipt_ns) / 1000,
-                         (r.controlled_ns - r.receipt_ns) / 1000,
-                         r.sent_ns ? (r.sent_ns - r.receipt_ns) / 1000 : -1, r.mode);
-          }
+        const auto d = hold_log_.occurred(now);
+        if (d.log)
+          spdlog::warn("hold: {}{}", hold_reason_name(static_cast<HoldReason>(reason)), repeat_suffix(d));
+        if (d.log && (reason == static_cast<int>(HoldReason::kDeadlineMisses) ||
+                      reason == static_cast<int>(HoldReason::kSensorStall))) {
+          for (const auto& r : pipeline_->history(16)) spdlog::warn("  {}", format_cycle_record(r));
         }
       }
       last_reason_ = reason;
     }
     const int mode = s.mode.load();
     if (mode != last_mode_) {
-      spdlog::info("mode {}", to_string(static_cast<ControllerMode>(mode)));
+      const auto d = mode_log_.occurred(monotonic_ns());
+      if (d.log) spdlog::info("mode {}{}", to_string(static_cast<ControllerMode>(mode)), repeat_suffix(d));
       last_mode_ = mode;
     }
   }
@@ -263,6 +283,9 @@ class App {
     m.frames_processed = s.processed.load();
     m.frames_dropped = s.dropped.load();
     m.mode = status_mode(s);
+    m.hold_reason = static_cast<HoldReason>(s.hold_reason.load());
+    m.holds = s.holds.load();
+    m.cap_entries = s.cap_entries.load();
     const auto lc = pipeline_->link_counters();
     m.link_connected = lc.connected;
     m.link_reconnects = lc.reconnects;
@@ -271,8 +294,16 @@ class App {
     m.link_errors = lc.io_errors + lc.handshake_failures + lc.heartbeat_timeouts + decode_errors;
     m.uptime_s = pipeline_->uptime_s();
     m.obstacle_points = static_cast<std::uint64_t>(s.obstacle_points.load());
+    m.min_obstacle_distance_m = s.min_distance_m.load();
+    for (int c = 0; c < robot_.num_cylinders; ++c) {
+      const auto cu = static_cast<std::size_t>(c);
+      m.cylinders.push_back({robot_.cylinders[cu].name, s.cylinder_min_distance_m[cu].load()});
+    }
     m.kshp = s.kshp.load();
     m.sensing_range_m = s.sensing_range_m.load();
+    m.version = build_version();
+    m.commit = build_commit();
+    m.process_start_time_s = process_start_time_s();
     return metrics::format_prometheus(m);
   }
 
@@ -548,6 +579,9 @@ class App {
   std::uint64_t params_version_ = 0;
   int last_reason_ = -1;
   int last_mode_ = -1;
+  RepeatLimiter hold_log_{5'000'000'000};    ///< "hold: <reason>" lines
+  RepeatLimiter resume_log_{5'000'000'000};  ///< "resumed" lines
+  RepeatLimiter mode_log_{5'000'000'000};    ///< "mode <name>" lines
 };
 
 }  // namespace

@@ -27,6 +27,7 @@
 #include <spdlog/spdlog.h>
 
 #include "proxguard/core/error.hpp"
+#include "proxguard/rt/repeat_limiter.hpp"
 
 namespace proxguard {
 
@@ -38,6 +39,20 @@ namespace {
 
 constexpr std::uint32_t kControllerSoftwareVersion = (0U << 16) | (1U << 8) | 0U;  // 0.1.0
 constexpr std::size_t kTxBytes = 16 * 1024;
+/// A failing or flapping link logs each kind of line at most once per this interval after the
+/// first, with the number of repeats ("repeated 57 times in 6.0 s").
+constexpr std::int64_t kRepeatLogIntervalNs = 5'000'000'000;
+
+/// "controller" / "PXI" for a hello's role field, else the number.
+std::string role_text(PxiRole role) {
+  switch (role) {
+    case PxiRole::kController:
+      return "controller";
+    case PxiRole::kPxi:
+      return "PXI";
+  }
+  return "unknown (" + std::to_string(static_cast<int>(role)) + ")";
+}
 
 std::chrono::nanoseconds seconds_to_ns(double s) {
   return std::chrono::nanoseconds(static_cast<std::int64_t>(s * 1e9));
@@ -211,9 +226,9 @@ struct PxiLink::Impl {
     if (hello.role != PxiRole::kPxi || hello.joint_count != joints || hello.session_id == 0) {
       bump(link.counters_.handshake_failures);
       fail("handshake",
-           "PXI hello with role " + std::to_string(static_cast<int>(hello.role)) + ", " +
-               std::to_string(hello.joint_count) + " joints, session " + std::to_string(hello.session_id) +
-               " (expected role 2, " + std::to_string(joints) + " joints, session != 0)",
+           "PXI hello with role " + role_text(hello.role) + ", " + std::to_string(hello.joint_count) +
+               " joints, session " + std::to_string(hello.session_id) + " (expected role PXI, " +
+               std::to_string(joints) + " joints, session != 0)",
            false);
       return;
     }
@@ -230,8 +245,19 @@ struct PxiLink::Impl {
     // release: a reader that sees the new session / connected also sees the counters above.
     link.session_id_.store(session, std::memory_order_release);
     link.connected_.store(true, std::memory_order_release);
-    spdlog::info("pxi link: connected to {} (session {}, PXI software {:#x})", peer_text, session,
-                 hello.software_version);
+    // A flapping link (connected, lost, connected...) logs one line per interval, not per cycle.
+    const std::int64_t now = static_cast<std::int64_t>(PxiLink::now_ns());
+    const RepeatLimiter::Decision failed = fail_log.take_pending();
+    fail_log.reset();
+    if (failed.log) {
+      spdlog::warn("pxi link: {} {}{} before the link came up", peer_text, last_failure,
+                   repeat_suffix(failed));
+    }
+    const RepeatLimiter::Decision d = connect_log.occurred(now);
+    if (d.log) {
+      spdlog::info("pxi link: connected to {} (session {}, PXI software {:#x}){}", peer_text, session,
+                   hello.software_version, repeat_suffix(d));
+    }
     schedule_heartbeat(generation);
   }
 
@@ -240,11 +266,19 @@ struct PxiLink::Impl {
     if (phase == Phase::kStopped) return;
     if (io_error) bump(link.counters_.io_errors);
     const bool was_connected = phase == Phase::kConnected;
+    const std::int64_t now = static_cast<std::int64_t>(PxiLink::now_ns());
     if (was_connected) {
       bump(link.counters_.disconnects);
-      spdlog::warn("pxi link: {} {}: {}; reconnecting", peer_text, what, why);
+      const RepeatLimiter::Decision d = lost_log.occurred(now);
+      if (d.log) spdlog::warn("pxi link: {} {}: {}; reconnecting{}", peer_text, what, why, repeat_suffix(d));
     } else {
-      spdlog::debug("pxi link: {} {}: {}", peer_text, what, why);
+      // Failed attempts while down: the first is a warning, repeats are summarised.
+      last_failure = std::string(what) + ": " + why;
+      const RepeatLimiter::Decision d = fail_log.occurred(now);
+      if (d.log) {
+        spdlog::warn("pxi link: {} {}: {}; retrying with back-off up to {} s{}", peer_text, what, why,
+                     cfg.reconnect_max_s, repeat_suffix(d));
+      }
     }
     // release: pairs with connected()/session_id() readers.
     link.connected_.store(false, std::memory_order_release);
@@ -546,6 +580,10 @@ struct PxiLink::Impl {
   std::uint64_t wake_value = 0;
   tcp::endpoint peer;
   std::string peer_text;
+  RepeatLimiter connect_log{kRepeatLogIntervalNs};  ///< "connected" lines
+  RepeatLimiter lost_log{kRepeatLogIntervalNs};     ///< "connection lost" lines
+  RepeatLimiter fail_log{kRepeatLogIntervalNs};     ///< failed attempts while down
+  std::string last_failure;                         ///< the latest failed attempt, for the summary
   Phase phase = Phase::kIdle;
   std::uint64_t generation = 0;  ///< bumps on every (re)connection: stale handlers ignore themselves
   std::chrono::nanoseconds backoff{};

@@ -4,8 +4,10 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/sinks/systemd_sink.h>
 
+#include <cmath>
 #include <cstdlib>
 
+#include "proxguard/control/controller.hpp"
 #include "proxguard/core/error.hpp"
 
 namespace proxguard::daemon {
@@ -47,6 +49,41 @@ void set_log_level(const std::string& level) { spdlog::default_logger()->set_lev
 void shutdown_logging() {
   spdlog::default_logger()->flush();
   spdlog::shutdown();
+}
+
+const char* source_name(SensorSource source) noexcept {
+  switch (source) {
+    case SensorSource::kFreenect:
+      return "freenect";
+    case SensorSource::kReplay:
+      return "replay";
+    case SensorSource::kSim:
+      return "sim";
+  }
+  return "unknown";
+}
+
+namespace {
+std::string stage(const char* what, std::int64_t at_ns, std::int64_t receipt_ns) {
+  if (at_ns == 0) return std::string("not ") + what;
+  return fmt::format("{} +{} us", what, (at_ns - receipt_ns) / 1000);
+}
+}  // namespace
+
+std::string format_cycle_record(const CycleRecord& r) {
+  const std::string sent = r.sent_ns != 0  ? stage("sent", r.sent_ns, r.receipt_ns)
+                           : r.expect_send ? std::string("not sent (never written to the socket)")
+                                           : std::string("not sent (held)");
+  const char* mode = r.mode < kNumControllerModes ? kControllerModeNames[r.mode] : "unknown";
+  return fmt::format("frame {}: {}, {}, {} after receipt, mode {}", r.frame,
+                     stage("classified", r.classified_ns, r.receipt_ns),
+                     stage("controlled", r.controlled_ns, r.receipt_ns), sent, mode);
+}
+
+std::string format_closest_obstacle(double closest_m, double sensing_range_m) {
+  if (std::isfinite(closest_m))
+    return fmt::format("closest obstacle {:.3f} m from the cylinder surfaces", closest_m);
+  return fmt::format("no obstacle within the sensing range ({:.2f} m)", sensing_range_m);
 }
 
 }  // namespace proxguard::daemon

@@ -9,6 +9,9 @@
 
 #include <string>
 
+#include "proxguard/config/config.hpp"
+#include "proxguard/rt/deadline.hpp"
+
 namespace proxguard::daemon {
 
 /// Install the default logger. `level` is a spdlog level name. Not real-time safe.
@@ -23,5 +26,21 @@ bool running_under_systemd();
 
 /// Flush and stop the async logger (at exit).
 void shutdown_logging();
+
+// Message texts (for a person reading the journal: names, not enum numbers). Not real-time
+// safe (they return strings); the main thread formats them.
+
+/// "freenect", "replay", "sim".
+const char* source_name(SensorSource source) noexcept;
+
+/// One black-box record: "frame 812: classified +310 us, controlled +322 us, sent +401 us after
+/// receipt, mode normal"; a stage the frame never reached reads "not classified", "not
+/// controlled", and a command that was not written "not sent (held)" (the controller held on
+/// purpose) or "not sent (never written to the socket)". `mode` is the ControllerMode name.
+std::string format_cycle_record(const CycleRecord& r);
+
+/// The shutdown summary's obstacle part: "closest obstacle 0.123 m from the cylinder surfaces"
+/// when one was seen (`closest_m` finite), else "no obstacle within the sensing range (0.45 m)".
+std::string format_closest_obstacle(double closest_m, double sensing_range_m);
 
 }  // namespace proxguard::daemon

@@ -89,6 +89,7 @@ Pipeline::Pipeline(const Config& config, const RobotModel& robot, std::unique_pt
   std::array<double, kMaxJoints> home{};
   for (int i = 0; i < robot.num_joints; ++i) home[static_cast<std::size_t>(i)] = robot.home(i);
   commanded_.write(home);
+  for (auto& d : stats_.cylinder_min_distance_m) d.store(std::numeric_limits<double>::infinity());
   stats_.kshp.store(config.perception.kshp);
   stats_.sensing_range_m.store(config.perception.sensing_range_m);
   snapshot_.width = classifier_->width();
@@ -451,6 +452,8 @@ int Pipeline::publish_control_stats(ClassifiedFrame& in, const ControllerOutput&
     const auto& cp = in.summary.cylinders[static_cast<std::size_t>(c)];
     obstacle_points += cp.obstacle_points;
     if (cp.min_distance_m < min_d) min_d = cp.min_distance_m;
+    stats_.cylinder_min_distance_m[static_cast<std::size_t>(c)].store(cp.min_distance_m,
+                                                                      std::memory_order_relaxed);
   }
   in.record.obstacle_points = obstacle_points;
   in.record.min_distance_m = static_cast<float>(min_d);
@@ -621,6 +624,7 @@ void Pipeline::monitor_loop() {
 void Pipeline::publish_monitor() {
   stats_.deadline_misses.store(monitor_.misses(), std::memory_order_relaxed);
   stats_.consecutive_misses.store(monitor_.consecutive_misses(), std::memory_order_relaxed);
+  stats_.holds.store(monitor_.holds(), std::memory_order_relaxed);
   const auto& h = monitor_.latency();
   stats_.p50_us.store(h.percentile(0.5), std::memory_order_relaxed);
   stats_.p99_us.store(h.percentile(0.99), std::memory_order_relaxed);

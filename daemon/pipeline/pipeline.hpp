@@ -4,6 +4,7 @@
 // nothing, take no locks and block only while waiting for their input.
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <limits>
@@ -81,7 +82,9 @@ struct PipelineStats {
   std::atomic<int> obstacle_points{0};
   std::atomic<double> min_distance_m{0.0};
   std::atomic<double> min_distance_seen_m{std::numeric_limits<double>::infinity()};  ///< over the run
-  std::atomic<std::uint64_t> holds{0};  ///< monitor: times the pipeline entered hold
+  /// control: per cylinder, latest frame (+infinity: no obstacle); entries past the robot's unused
+  std::array<std::atomic<double>, kMaxCylinders> cylinder_min_distance_m{};
+  std::atomic<std::uint64_t> holds{0};  ///< monitor: times the pipeline entered hold after running
   std::atomic<double> kshp{0.0};        ///< as applied by classify
   std::atomic<double> sensing_range_m{0.0};
   std::atomic<std::uint64_t> params_version{0};

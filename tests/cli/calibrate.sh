@@ -42,6 +42,44 @@ assert ratio > 0.95, t
 PY
 [ -s "$tmp/floor.png" ]
 
+# The same floor in a fifth of the columns only, the rest random depths (no plane): about 20% of
+# the valid points are inliers. Refused (exit 1, nothing on stdout, the fraction and the rule on
+# stderr) unless --force, which prints the pose with the warning.
+python3 - "$tmp/floor.pgm" "$tmp/partial.pgm" <<'PY'
+import random, struct, sys
+W, H = 640, 480
+data = open(sys.argv[1], "rb").read()
+header = b"P5 640 480 65535\n"
+samples = list(struct.unpack("<%dH" % (W * H), data[len(header):]))
+rng = random.Random(5)
+for r in range(H):
+    for c in range(W):
+        i = r * W + c
+        if c >= W // 5 or samples[i] == 2047:
+            samples[i] = rng.randint(450, 900)  # 0.6 .. 2.5 m, no structure
+open(sys.argv[2], "wb").write(header + struct.pack("<%dH" % (W * H), *samples))
+PY
+set +e
+"$tool" calibrate --depth "$tmp/partial.pgm" > "$tmp/out" 2> "$tmp/err"; rc=$?
+set -e
+[ "$rc" -eq 1 ] || { echo "partial floor: exit $rc, expected 1"; cat "$tmp/out" "$tmp/err"; exit 1; }
+[ ! -s "$tmp/out" ] || { echo "partial floor: refused but printed a pose"; cat "$tmp/out"; exit 1; }
+grep -q 'partial.pgm: the plane holds [0-9]*\.[0-9]% of the .* below --min-inlier-ratio 0.50.*refusing.*--force' \
+  "$tmp/err" || { cat "$tmp/err"; exit 1; }
+"$tool" calibrate --depth "$tmp/partial.pgm" --force > "$tmp/out" 2> "$tmp/err"
+grep -q 'printing it anyway (--force)' "$tmp/err" || { cat "$tmp/err"; exit 1; }
+python3 - "$tmp/out" <<'PY'
+import math, re, sys
+t = open(sys.argv[1]).read()
+ratio = float(re.search(r"inlier_ratio: ([0-9.]+)", t).group(1))
+assert 0.05 < ratio < 0.35, t
+rpy = [float(v) for v in re.search(r"rpy: \[([^\]]*)\]", t).group(1).split(",")]
+assert abs(rpy[0] - (-math.pi / 2 - 0.35)) < 0.02, t  # still the floor
+PY
+# --min-inlier-ratio 0.05 accepts it without --force
+"$tool" calibrate --depth "$tmp/partial.pgm" --min-inlier-ratio 0.05 > "$tmp/out" 2> "$tmp/err"
+[ ! -s "$tmp/err" ] || { cat "$tmp/err"; exit 1; }
+
 tum="${PROXGUARD_DATA:-$src/../shared/data}/frames/tum-office/TUM_depth.png"
 if [ -f "$tum" ]; then
   "$tool" calibrate --depth "$tum" --format tum --set sensor.camera.model=pinhole --set sensor.camera.fx=525 \

@@ -1,8 +1,11 @@
 // proxguard calibrate --depth FILE [--config FILE] [--format auto|kinect11|mm|tum] [--out-png FILE]
 //   [--set KEY=VALUE ...] [--threshold-m T] [--iterations N] [--seed S] [--plane-height-m H]
-//   [--max-angle-deg A] [--any-plane]
+//   [--max-angle-deg A] [--any-plane] [--min-inlier-ratio R] [--force]
 // Fits the floor or table plane (RANSAC) and prints the sensor's roll, pitch and height above it
 // as a YAML snippet for sensor.pose (the paper aligns the sensor on Figure 7's magenta plane).
+// A plane that holds less than --min-inlier-ratio (default 0.5) of the valid points is refused
+// (exit 1, nothing on stdout) unless --force: a pose from a plane that is a small part of the
+// view is easily a wrong plane or a tilted fit.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -33,6 +36,8 @@ struct CalibrateOptions {
   PlaneFitOptions fit;
   double plane_height_m = 0.0;
   bool any_plane = false;
+  double min_inlier_ratio = 0.5;
+  bool force = false;
 };
 
 /// The depth frame decoded at full resolution, every pixel unprojected (NaN where invalid), so
@@ -138,6 +143,18 @@ int run_calibrate(const CalibrateOptions& o) {
                  options.expected_normal ? " (within --max-angle-deg of the configured horizontal)" : "");
     return 1;
   }
+  if (fit.inlier_ratio < o.min_inlier_ratio) {
+    std::fprintf(
+        stderr,
+        "proxguard calibrate: %s: the plane holds %.1f%% of the %d valid points (%d inliers), below "
+        "--min-inlier-ratio %.2f: the pose would rest on a small part of the view (a wrong plane or a "
+        "tilted fit); %s\n",
+        o.depth_file.c_str(), 100.0 * fit.inlier_ratio, fit.points, fit.inliers, o.min_inlier_ratio,
+        o.force ? "printing it anyway (--force)"
+                : "refusing. Let the floor or table fill more of the view, check --threshold-m, or pass "
+                  "--force");
+    if (!o.force) return 1;
+  }
   print_calibration(o, cfg, fit);
   if (!o.out_png.empty()) {
     try {
@@ -177,11 +194,17 @@ Command add_calibrate_command(CLI::App& parent) {
                   "largest angle between the plane and the configured horizontal, deg (default 30)")
       ->check(cli::number("in (0, 90]", [](double v) { return v > 0.0 && v <= 90.0; }));
   app->add_flag("--any-plane", o->any_plane, "fit the dominant plane whatever its orientation");
+  app->add_option("--min-inlier-ratio", o->min_inlier_ratio,
+                  "smallest fraction of the valid points on the plane for a pose to be printed (default 0.5)")
+      ->check(cli::number("in [0, 1]", [](double v) { return v >= 0.0 && v <= 1.0; }));
+  app->add_flag("--force", o->force, "print the pose even below --min-inlier-ratio (with a warning)");
   app->footer(
       "Fits the dominant plane (with --config: the plane within --max-angle-deg, default 30, of\n"
       "horizontal as predicted by sensor.pose, unless --any-plane) and prints sensor.pose with\n"
       "the sensor's roll, pitch and height above it (plus --plane-height-m); yaw, x and y are\n"
-      "not observable from a plane and are kept from --config (else 0).");
+      "not observable from a plane and are kept from --config (else 0). The fit's inlier fraction\n"
+      "is printed (inlier_ratio); below --min-inlier-ratio (default 0.5) the command refuses\n"
+      "(exit 1, the reason on stderr) unless --force.");
   return {app, [o] { return run_calibrate(*o); }};
 }
 

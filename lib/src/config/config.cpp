@@ -441,6 +441,17 @@ const std::vector<Field>& schema() {
         boolean("metrics.enabled", false, "serve Prometheus metrics on 127.0.0.1", PG_REF(metrics.enabled)));
     v.push_back(
         integer("metrics.port", "", 1, 65535, false, "metrics port (loopback only)", PG_REF(metrics.port)));
+    v.push_back(boolean("metrics.required", false,
+                        "true: a metrics port that cannot be bound fails the start; false: warn, run without "
+                        "metrics",
+                        PG_REF(metrics.required)));
+    v.push_back(integer("metrics.max_connections", "connections", 1, 1024, false,
+                        "metrics connections open at once (more wait in the listen queue)",
+                        PG_REF(metrics.max_connections)));
+    v.push_back(real("metrics.idle_timeout_s", "s", between(0.1, 60.0), false,
+                     "a metrics connection that has not sent its request or read the answer within this "
+                     "is closed",
+                     PG_REF(metrics.idle_timeout_s)));
     return v;
   }();
   return s;

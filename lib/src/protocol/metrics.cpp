@@ -1,12 +1,8 @@
 // Prometheus text exposition of proxguardd's metrics.
 #include "proxguard/protocol/metrics.hpp"
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <array>
-#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -16,7 +12,7 @@
 namespace proxguard::metrics {
 
 LatencyHistogram::LatencyHistogram()
-    : LatencyHistogram({0.001, 0.002, 0.005, 0.010, 0.015, 0.020, 0.025, 0.033, 0.050, 0.100}) {}
+    : LatencyHistogram({0.0001, 0.0002, 0.0005, 0.001, 0.002, 0.005, 0.010, 0.020, 0.033, 0.050, 0.100}) {}
 
 LatencyHistogram::LatencyHistogram(std::vector<double> upper_bounds_s) : bounds_(std::move(upper_bounds_s)) {
   for (std::size_t i = 0; i < bounds_.size(); ++i) {
@@ -35,6 +31,33 @@ void LatencyHistogram::observe(double seconds) noexcept {
   ++counts_[static_cast<std::size_t>(it - bounds_.begin())];
   ++count_;
   sum_s_ += v;
+}
+
+std::vector<HoldReason> all_hold_reasons() {
+  std::vector<HoldReason> out;
+  for (int i = 0; i <= 255; ++i) {
+    const auto r = static_cast<HoldReason>(i);
+    if (std::strcmp(hold_reason_name(r), "unknown") == 0) break;
+    out.push_back(r);
+  }
+  return out;
+}
+
+std::string escape_label_value(std::string_view v) {
+  std::string out;
+  out.reserve(v.size());
+  for (const char c : v) {
+    if (c == '\\') {
+      out += "\\\\";
+    } else if (c == '"') {
+      out += "\\\"";
+    } else if (c == '\n') {
+      out += "\\n";
+    } else {
+      out += c;
+    }
+  }
+  return out;
 }
 
 std::string format_value(double v) {
@@ -72,7 +95,7 @@ void gauge(std::string& out, std::string_view name, std::string_view help, doubl
 
 std::string format_prometheus(const MetricsSnapshot& m) {
   std::string out;
-  out.reserve(2048);
+  out.reserve(4096);
   const auto& h = m.latency;
   header(out, "proxguard_latency_seconds", "histogram",
          "Host receipt of a depth frame to the joint command written to the PXI socket.");
@@ -98,6 +121,15 @@ std::string format_prometheus(const MetricsSnapshot& m) {
     sample(out, "proxguard_mode", "mode=\"" + std::string(ctl::mode_name(mode)) + "\"",
            m.mode == mode ? "1" : "0");
   }
+  header(out, "proxguard_hold_reason", "gauge",
+         "Why the controller is held (1 for the current reason; none = running).");
+  for (const HoldReason r : all_hold_reasons()) {
+    sample(out, "proxguard_hold_reason", "reason=\"" + std::string(hold_reason_name(r)) + "\"",
+           m.hold_reason == r ? "1" : "0");
+  }
+  counter(out, "proxguard_holds_total", "Times the pipeline entered hold after running.", m.holds);
+  counter(out, "proxguard_cap_entries_total", "Times the controller entered cap mode (collision avoidance).",
+          m.cap_entries);
   gauge(out, "proxguard_link_connected", "1 while the TCP link to the PXI is up.",
         m.link_connected ? 1.0 : 0.0);
   counter(out, "proxguard_link_reconnects_total", "Reconnections of the PXI link.", m.link_reconnects);
@@ -105,46 +137,30 @@ std::string format_prometheus(const MetricsSnapshot& m) {
   gauge(out, "proxguard_uptime_seconds", "Seconds since the daemon started.", m.uptime_s);
   gauge(out, "proxguard_obstacle_points", "Obstacle points in the latest frame.",
         static_cast<double>(m.obstacle_points));
+  gauge(out, "proxguard_obstacle_distance_meters",
+        "Smallest obstacle distance to a cylinder surface in the latest frame, metres (+Inf: none within "
+        "the sensing range).",
+        m.min_obstacle_distance_m);
+  if (!m.cylinders.empty()) {
+    header(out, "proxguard_cylinder_obstacle_distance_meters", "gauge",
+           "Smallest obstacle distance to this cylinder's surface in the latest frame, metres (+Inf: none).");
+    for (std::size_t i = 0; i < m.cylinders.size(); ++i) {
+      sample(
+          out, "proxguard_cylinder_obstacle_distance_meters",
+          "cylinder=\"" + std::to_string(i) + "\",name=\"" + escape_label_value(m.cylinders[i].name) + "\"",
+          format_value(m.cylinders[i].min_distance_m));
+    }
+  }
   gauge(out, "proxguard_kshp", "Sensing height parameter Kshp in effect.", m.kshp);
   gauge(out, "proxguard_sensing_range_meters", "Sensing range SR in effect, metres.", m.sensing_range_m);
+  header(out, "proxguard_build_info", "gauge",
+         "Version and source commit of the running proxguardd (always 1).");
+  sample(out, "proxguard_build_info",
+         "version=\"" + escape_label_value(m.version) + "\",commit=\"" + escape_label_value(m.commit) + "\"",
+         "1");
+  gauge(out, "process_start_time_seconds", "Start time of the process since unix epoch in seconds.",
+        m.process_start_time_s);
   return out;
-}
-
-void write_textfile(const std::filesystem::path& file, std::string_view text) {
-  // Hidden temporary beside the target: ".<name>.tmp.<pid>". Appended to one string rather than
-  // `"." + std::string`, whose inlined insert() GCC 12 misreads as an overlapping copy
-  // (-Wrestrict at -O3).
-  std::string tmp_name = ".";
-  tmp_name.append(file.filename().string()).append(".tmp.").append(std::to_string(::getpid()));
-  const std::filesystem::path tmp = file.parent_path() / tmp_name;
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0)
-    throw InputError(file.string() + ": cannot create " + tmp.string() + ": " + std::strerror(errno));
-  std::size_t off = 0;
-  while (off < text.size()) {
-    const ssize_t n = ::write(fd, text.data() + off, text.size() - off);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      const std::string why = std::strerror(errno);
-      ::close(fd);
-      ::unlink(tmp.c_str());
-      throw InputError(file.string() + ": write failed: " + why);
-    }
-    off += static_cast<std::size_t>(n);
-  }
-  const bool synced = ::fsync(fd) == 0;
-  const int sync_errno = errno;
-  const bool closed = ::close(fd) == 0;
-  if (!synced || !closed) {
-    const std::string why = std::strerror(synced ? errno : sync_errno);
-    ::unlink(tmp.c_str());
-    throw InputError(file.string() + ": flush failed: " + why);
-  }
-  if (::rename(tmp.c_str(), file.c_str()) != 0) {
-    const std::string why = std::strerror(errno);
-    ::unlink(tmp.c_str());
-    throw InputError(file.string() + ": rename failed: " + why);
-  }
 }
 
 }  // namespace proxguard::metrics

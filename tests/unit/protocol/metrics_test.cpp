@@ -1,10 +1,13 @@
 // Prometheus exposition: exact lines of a hand-filled snapshot, cumulative buckets, value
-// formatting, bucket validation and the atomic textfile writer.
+// formatting, bucket validation, label escaping, every hold reason, and `promtool check metrics`
+// on the text (skipped when Debian's prometheus package is not installed).
 #include "proxguard/protocol/metrics.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -24,7 +27,7 @@ TEST(Metrics, HistogramCountsLessOrEqualBuckets) {
   EXPECT_THROW(pm::LatencyHistogram({0.02, 0.01}), proxguard::ConfigError);
   EXPECT_THROW(pm::LatencyHistogram({0.0}), proxguard::ConfigError);
   EXPECT_THROW(pm::LatencyHistogram({std::numeric_limits<double>::infinity()}), proxguard::ConfigError);
-  EXPECT_EQ(pm::LatencyHistogram().upper_bounds_s().size(), 10U);
+  EXPECT_EQ(pm::LatencyHistogram().upper_bounds_s().size(), 11U);
 }
 
 TEST(Metrics, FormatsValuesLikePrometheus) {
@@ -53,6 +56,14 @@ TEST(Metrics, ExpositionLinesAreExact) {
   m.obstacle_points = 812;
   m.kshp = 1.2;
   m.sensing_range_m = 0.45;
+  m.hold_reason = proxguard::HoldReason::kLinkDown;
+  m.holds = 2;
+  m.cap_entries = 5;
+  m.min_obstacle_distance_m = 0.125;
+  m.cylinders = {{"upper arm", 0.125}, {"fore\"arm", std::numeric_limits<double>::infinity()}};
+  m.version = "0.1.0";
+  m.commit = "abc123-dirty";
+  m.process_start_time_s = 1766180000.5;
   const std::string text = pm::format_prometheus(m);
   const std::string expected =
       "# HELP proxguard_latency_seconds Host receipt of a depth frame to the joint command written to the "
@@ -82,6 +93,21 @@ TEST(Metrics, ExpositionLinesAreExact) {
       "proxguard_mode{mode=\"normal\"} 0\n"
       "proxguard_mode{mode=\"cap\"} 1\n"
       "proxguard_mode{mode=\"hold\"} 0\n"
+      "# HELP proxguard_hold_reason Why the controller is held (1 for the current reason; none = running).\n"
+      "# TYPE proxguard_hold_reason gauge\n"
+      "proxguard_hold_reason{reason=\"none\"} 0\n"
+      "proxguard_hold_reason{reason=\"starting\"} 0\n"
+      "proxguard_hold_reason{reason=\"sensor-stall\"} 0\n"
+      "proxguard_hold_reason{reason=\"deadline-misses\"} 0\n"
+      "proxguard_hold_reason{reason=\"link-down\"} 1\n"
+      "proxguard_hold_reason{reason=\"operator\"} 0\n"
+      "proxguard_hold_reason{reason=\"tracking\"} 0\n"
+      "# HELP proxguard_holds_total Times the pipeline entered hold after running.\n"
+      "# TYPE proxguard_holds_total counter\n"
+      "proxguard_holds_total 2\n"
+      "# HELP proxguard_cap_entries_total Times the controller entered cap mode (collision avoidance).\n"
+      "# TYPE proxguard_cap_entries_total counter\n"
+      "proxguard_cap_entries_total 5\n"
       "# HELP proxguard_link_connected 1 while the TCP link to the PXI is up.\n"
       "# TYPE proxguard_link_connected gauge\n"
       "proxguard_link_connected 1\n"
@@ -97,12 +123,29 @@ TEST(Metrics, ExpositionLinesAreExact) {
       "# HELP proxguard_obstacle_points Obstacle points in the latest frame.\n"
       "# TYPE proxguard_obstacle_points gauge\n"
       "proxguard_obstacle_points 812\n"
+      "# HELP proxguard_obstacle_distance_meters Smallest obstacle distance to a cylinder surface in the "
+      "latest "
+      "frame, metres (+Inf: none within the sensing range).\n"
+      "# TYPE proxguard_obstacle_distance_meters gauge\n"
+      "proxguard_obstacle_distance_meters 0.125\n"
+      "# HELP proxguard_cylinder_obstacle_distance_meters Smallest obstacle distance to this cylinder's "
+      "surface "
+      "in the latest frame, metres (+Inf: none).\n"
+      "# TYPE proxguard_cylinder_obstacle_distance_meters gauge\n"
+      "proxguard_cylinder_obstacle_distance_meters{cylinder=\"0\",name=\"upper arm\"} 0.125\n"
+      "proxguard_cylinder_obstacle_distance_meters{cylinder=\"1\",name=\"fore\\\"arm\"} +Inf\n"
       "# HELP proxguard_kshp Sensing height parameter Kshp in effect.\n"
       "# TYPE proxguard_kshp gauge\n"
       "proxguard_kshp 1.2\n"
       "# HELP proxguard_sensing_range_meters Sensing range SR in effect, metres.\n"
       "# TYPE proxguard_sensing_range_meters gauge\n"
-      "proxguard_sensing_range_meters 0.45\n";
+      "proxguard_sensing_range_meters 0.45\n"
+      "# HELP proxguard_build_info Version and source commit of the running proxguardd (always 1).\n"
+      "# TYPE proxguard_build_info gauge\n"
+      "proxguard_build_info{version=\"0.1.0\",commit=\"abc123-dirty\"} 1\n"
+      "# HELP process_start_time_seconds Start time of the process since unix epoch in seconds.\n"
+      "# TYPE process_start_time_seconds gauge\n"
+      "process_start_time_seconds 1766180000.5\n";
   EXPECT_EQ(text, expected);
 }
 
@@ -121,30 +164,82 @@ TEST(Metrics, EveryDefaultBucketIsCumulativeAndEndsWithInf) {
     EXPECT_GE(v, previous) << line;
     previous = v;
   }
-  EXPECT_EQ(les, (std::vector<std::string>{"0.001", "0.002", "0.005", "0.01", "0.015", "0.02", "0.025",
-                                           "0.033", "0.05", "0.1", "+Inf"}));
+  EXPECT_EQ(les, (std::vector<std::string>{"0.0001", "0.0002", "0.0005", "0.001", "0.002", "0.005", "0.01",
+                                           "0.02", "0.033", "0.05", "0.1", "+Inf"}));
   EXPECT_EQ(previous, 200U);
   // 0..33 ms inclusive: 34 samples at or below the 33 ms budget bucket (0.001 * 33 rounds to <= 0.033).
   EXPECT_NE(pm::format_prometheus(m).find("proxguard_latency_seconds_bucket{le=\"0.033\"} 34\n"),
             std::string::npos);
 }
 
-TEST(Metrics, TextfileIsReplacedAtomically) {
+// The pipeline's latencies are a few hundred microseconds: the default buckets must resolve
+// them (every sample in one bucket tells an operator nothing).
+TEST(Metrics, SubMillisecondLatenciesSpreadOverBuckets) {
+  pm::LatencyHistogram h;
+  for (double v : {0.00008, 0.00015, 0.0003, 0.0004, 0.0007, 0.0015}) h.observe(v);
+  // le: 0.1 ms | 0.2 ms | 0.5 ms (two samples) | 1 ms | 2 ms | others empty
+  const std::vector<std::uint64_t> expected = {1, 1, 2, 1, 1, 0, 0, 0, 0, 0, 0, 0};
+  EXPECT_EQ(h.bucket_counts(), expected);
+}
+
+// Every name of the HoldReason enum appears once; the current one is 1, the others 0.
+TEST(Metrics, HoldReasonGaugeCoversEveryReason) {
+  const auto reasons = pm::all_hold_reasons();
+  ASSERT_EQ(reasons.size(), 7U);  // kNone .. kTracking (deadline.hpp)
+  EXPECT_EQ(reasons.front(), proxguard::HoldReason::kNone);
+  EXPECT_EQ(reasons.back(), proxguard::HoldReason::kTracking);
+  for (const auto current : reasons) {
+    pm::MetricsSnapshot m;
+    m.hold_reason = current;
+    const std::string text = pm::format_prometheus(m);
+    for (const auto r : reasons) {
+      const std::string line = "proxguard_hold_reason{reason=\"" +
+                               std::string(proxguard::hold_reason_name(r)) + "\"} " +
+                               (r == current ? "1" : "0") + "\n";
+      EXPECT_NE(text.find(line), std::string::npos) << line;
+    }
+  }
+}
+
+TEST(Metrics, LabelValuesAreEscaped) {
+  EXPECT_EQ(pm::escape_label_value("plain"), "plain");
+  EXPECT_EQ(pm::escape_label_value("a\"b\\c\nd"), "a\\\"b\\\\c\\nd");
+}
+
+namespace {
+/// Path of promtool on PATH, or empty.
+std::string find_promtool() {
+  const char* path = std::getenv("PATH");
+  std::stringstream dirs(path != nullptr ? path : "/usr/bin");
+  for (std::string d; std::getline(dirs, d, ':');) {
+    const auto p = std::filesystem::path(d) / "promtool";
+    if (std::filesystem::exists(p)) return p.string();
+  }
+  return {};
+}
+}  // namespace
+
+// `promtool check metrics` (Prometheus' own linter) accepts the exposition of a filled snapshot.
+TEST(Metrics, PromtoolAcceptsTheExposition) {
+  const std::string promtool = find_promtool();
+  if (promtool.empty())
+    GTEST_SKIP() << "promtool not installed (Debian package prometheus, tools/install-deps)";
+  pm::MetricsSnapshot m;
+  for (int i = 0; i < 50; ++i) m.latency.observe(0.0001 * i);
+  m.cylinders = {{"link 1", 0.2}, {"link 2", std::numeric_limits<double>::infinity()}};
+  m.min_obstacle_distance_m = 0.2;
+  m.version = "0.1.0";
+  m.commit = "0123456789ab";
+  m.process_start_time_s = 1766180000.0;
   proxguard::test::TempDir dir;
-  const auto file = dir.path() / "proxguard.prom";
-  pm::write_textfile(file, "a 1\n");
-  pm::write_textfile(file, "b 2\n");
-  std::ifstream in(file);
+  const auto file = dir.path() / "metrics.txt";
+  const auto out = dir.path() / "promtool.out";
+  std::ofstream(file) << pm::format_prometheus(m);
+  const std::string cmd = promtool + " check metrics < " + file.string() + " > " + out.string() + " 2>&1";
+  const int rc = std::system(cmd.c_str());
+  std::ifstream in(out);
   std::stringstream ss;
   ss << in.rdbuf();
-  EXPECT_EQ(ss.str(), "b 2\n");
-  int entries = 0;
-  for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(dir.path())) ++entries;
-  EXPECT_EQ(entries, 1);  // no temporary left behind
-  try {
-    pm::write_textfile(dir.path() / "missing" / "x.prom", "x");
-    FAIL() << "no throw";
-  } catch (const proxguard::InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("x.prom: cannot create"), std::string::npos) << e.what();
-  }
+  EXPECT_EQ(rc, 0) << ss.str();
+  EXPECT_EQ(ss.str(), "") << "promtool reported lint problems";
 }

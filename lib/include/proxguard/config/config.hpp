@@ -147,7 +147,10 @@ struct LoggingConfig {
 
 struct MetricsConfig {
   bool enabled = false;
-  int port = 9733;  ///< loopback only
+  int port = 9733;              ///< loopback only
+  bool required = false;        ///< true: a port that cannot be bound fails the start
+  int max_connections = 16;     ///< open at once; more wait in the listen queue
+  double idle_timeout_s = 5.0;  ///< a connection silent this long is closed
 };
 
 struct Config {

@@ -1,31 +1,37 @@
 // Prometheus metrics of proxguardd in the text exposition format (version 0.0.4), for the
-// optional loopback HTTP endpoint or a node_exporter textfile (write_textfile).
+// optional loopback HTTP endpoint (daemon/ops/metrics_server.hpp).
 //
-// Names: proxguard_latency_seconds (histogram: host receipt of a depth frame -> command written
-// to the PXI socket), proxguard_deadline_misses_total, proxguard_frames_{received,processed,
-// dropped}_total, proxguard_mode{mode=...} (one-hot gauge), proxguard_link_connected,
-// proxguard_link_reconnects_total, proxguard_link_errors_total, proxguard_uptime_seconds,
-// proxguard_obstacle_points, proxguard_kshp, proxguard_sensing_range_meters.
+// Names (docs/operations.md, "Metrics"): proxguard_latency_seconds (histogram: host receipt
+// of a depth frame -> command written to the PXI socket, buckets 100 us .. 100 ms),
+// proxguard_deadline_misses_total, proxguard_frames_{received,processed,dropped}_total,
+// proxguard_mode{mode=...} (one-hot gauge), proxguard_hold_reason{reason=...} (one-hot gauge over
+// every HoldReason name), proxguard_holds_total, proxguard_cap_entries_total,
+// proxguard_link_connected, proxguard_link_reconnects_total, proxguard_link_errors_total,
+// proxguard_uptime_seconds, proxguard_obstacle_points, proxguard_obstacle_distance_meters,
+// proxguard_cylinder_obstacle_distance_meters{cylinder,name}, proxguard_kshp,
+// proxguard_sensing_range_meters, proxguard_build_info{version,commit}, process_start_time_seconds.
 // Real-time safety: only LatencyHistogram::observe() and its accessors are real-time safe;
 // construction and every formatting function allocate (the metrics thread calls them).
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
-#include <filesystem>
+#include <limits>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "proxguard/core/mode.hpp"
+#include "proxguard/rt/deadline.hpp"
 
 namespace proxguard::metrics {
 
 /// Fixed-bucket latency histogram. Construction allocates (set-up); observe() does not.
 class LatencyHistogram {
  public:
-  /// Default buckets, seconds: 1, 2, 5, 10, 15, 20, 25, 33, 50, 100 ms (+Inf implied); 33 ms is
-  /// the frame budget (monitor.budget_ms).
+  /// Default buckets, seconds: 0.1, 0.2, 0.5, 1, 2, 5, 10, 20, 33, 50, 100 ms (+Inf implied):
+  /// 1-2-5 steps over the range the pipeline runs in (p50 is a few hundred microseconds) plus
+  /// the 33 ms frame budget (monitor.budget_ms) as a bound of its own.
   LatencyHistogram();
   /// `upper_bounds_s`: strictly increasing, finite, > 0 (+Inf is implied). Throws ConfigError.
   explicit LatencyHistogram(std::vector<double> upper_bounds_s);
@@ -47,28 +53,45 @@ class LatencyHistogram {
   double sum_s_ = 0.0;
 };
 
+/// Nearest obstacle point of one cylinder in the latest frame.
+struct CylinderDistance {
+  std::string name;  ///< the robot file's cylinder name (label `name`; label `cylinder` is the index)
+  double min_distance_m = std::numeric_limits<double>::infinity();  ///< +Inf: none in range
+};
+
 /// Everything exported; the daemon fills a copy from its monitor (counters are totals since start).
 struct MetricsSnapshot {
   LatencyHistogram latency;
   std::uint64_t deadline_misses = 0;
   std::uint64_t frames_received = 0, frames_processed = 0, frames_dropped = 0;
   ctl::Mode mode = ctl::Mode::kStarting;
+  HoldReason hold_reason = HoldReason::kStarting;
+  std::uint64_t holds = 0;        ///< times the pipeline entered hold after running
+  std::uint64_t cap_entries = 0;  ///< times the controller entered cap mode
   bool link_connected = false;
   std::uint64_t link_reconnects = 0, link_errors = 0;
   double uptime_s = 0.0;
   std::uint64_t obstacle_points = 0;
+  /// Smallest obstacle distance to any cylinder surface in the latest frame; +Inf: none in range.
+  double min_obstacle_distance_m = std::numeric_limits<double>::infinity();
+  std::vector<CylinderDistance> cylinders;  ///< per cylinder, robot order
   double kshp = 0.0, sensing_range_m = 0.0;
+  std::string version = "unknown", commit = "unknown";  ///< proxguard_build_info labels
+  double process_start_time_s = 0.0;                    ///< Unix time the process started, seconds
 };
+
+/// Every HoldReason from kNone upward, as far as hold_reason_name() knows a name: a reason
+/// added to the enum (with its name) appears in the metrics without a change here. Not
+/// real-time safe (returns a vector).
+std::vector<HoldReason> all_hold_reasons();
+
+/// A label value with Prometheus' escapes: backslash, double quote and line feed.
+std::string escape_label_value(std::string_view v);
 
 /// The exposition text (HELP/TYPE lines, one sample per line, '\n' at the end). Not real-time safe.
 std::string format_prometheus(const MetricsSnapshot& m);
 
 /// A sample value as Prometheus writes it: shortest round-trip decimal, "+Inf", "-Inf", "NaN".
 std::string format_value(double v);
-
-/// Write `text` to `file` atomically for node_exporter's textfile collector: a temporary file
-/// in the same folder (`.<name>.tmp.<pid>`), fsync, rename. Throws InputError naming the file.
-/// Not real-time safe.
-void write_textfile(const std::filesystem::path& file, std::string_view text);
 
 }  // namespace proxguard::metrics
