@@ -15,7 +15,7 @@ find_package(orocos_kdl REQUIRED)
 set(PROXGUARD_TEST_LIBS_robot_test ${orocos_kdl_LIBRARIES})
 # Operations pieces of the daemon, tested in-process against proxguard::runtime.
 foreach(t control_server_test notify_test recorder_test metrics_server_test runtime_params_test
-          log_format_test)
+          log_format_test realtime_notes_test)
   set(PROXGUARD_TEST_LIBS_${t} proxguard::runtime)
 endforeach()
 

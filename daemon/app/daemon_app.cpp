@@ -141,6 +141,7 @@ class App {
     if (config_.metrics.enabled) bind_metrics();
     pipeline_ = std::make_unique<Pipeline>(config_, robot_, make_source(config_, robot_));
     for (const auto& w : pipeline_->start()) spdlog::warn("{} (realtime.policy: warn, continuing)", w);
+    for (const auto& n : kernel_realtime_notes(config_.realtime)) spdlog::info("real-time: {}", n);
     ControlServerOptions so;
     so.socket_path = config_.control_socket.socket;
     so.group = config_.control_socket.group;

@@ -6,8 +6,13 @@
 #include <sys/mman.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <fstream>
+#include <iterator>
+#include <set>
+#include <sstream>
 
 namespace proxguard::daemon {
 
@@ -78,6 +83,91 @@ ThreadReport describe_current_thread(const std::string& name) {
     r.priority = param.sched_priority;
   }
   return r;
+}
+
+namespace {
+
+/// First line of a file, trailing blanks removed; nullopt-like empty flag when unreadable.
+bool read_line(const std::filesystem::path& file, std::string& out) {
+  std::ifstream in(file);
+  if (!in) return false;
+  std::getline(in, out);
+  while (!out.empty() && (out.back() == ' ' || out.back() == '\n')) out.pop_back();
+  return true;
+}
+
+/// A kernel CPU list ("0-2,5") as a set; malformed parts are skipped.
+std::set<int> parse_cpu_list(const std::string& list) {
+  std::set<int> cpus;
+  std::stringstream ss(list);
+  for (std::string part; std::getline(ss, part, ',');) {
+    if (part.empty()) continue;
+    const auto dash = part.find('-');
+    try {
+      const int lo = std::stoi(part.substr(0, dash));
+      const int hi = dash == std::string::npos ? lo : std::stoi(part.substr(dash + 1));
+      for (int c = lo; c <= hi && c - lo < 4096; ++c) cpus.insert(c);
+    } catch (const std::exception&) {
+    }
+  }
+  return cpus;
+}
+
+std::string join_cpus(const std::set<int>& cpus) {
+  std::string s;
+  for (int c : cpus) s += (s.empty() ? "" : ",") + std::to_string(c);
+  return s;
+}
+
+}  // namespace
+
+std::vector<std::string> kernel_realtime_notes(const RealtimeConfig& rt, const std::filesystem::path& root) {
+  std::vector<std::string> notes;
+  const std::filesystem::path sys = root / "sys", proc = root / "proc";
+  std::string line;
+  if (!read_line(sys / "kernel/realtime", line) || line != "1") {
+    notes.push_back("the kernel is not PREEMPT_RT (/sys/kernel/realtime " +
+                    std::string(line.empty() ? "absent" : "= " + line) +
+                    "): wake-ups can be late by milliseconds under load");
+  }
+  std::set<int> pinned;
+  for (const ThreadConfig* t : {&rt.capture, &rt.classify, &rt.control, &rt.link, &rt.monitor}) {
+    if (t->cpu >= 0) pinned.insert(t->cpu);
+  }
+  if (!pinned.empty()) {
+    for (const char* what : {"isolated", "nohz_full"}) {
+      std::string list;
+      (void)read_line(sys / "devices/system/cpu" / what, list);
+      const std::set<int> have = parse_cpu_list(list);
+      std::set<int> missing;
+      std::set_difference(pinned.begin(), pinned.end(), have.begin(), have.end(),
+                          std::inserter(missing, missing.begin()));
+      if (!missing.empty()) {
+        notes.push_back("pinned CPU(s) " + join_cpus(missing) + " not in " +
+                        (std::string(what) == "isolated" ? "isolcpus=" : "nohz_full=") + " (/sys/devices/system/cpu/" +
+                        what + ": " + (list.empty() ? "none" : list) + ")");
+      }
+    }
+    for (int c : pinned) {
+      std::string governor;
+      if (read_line(sys / ("devices/system/cpu/cpu" + std::to_string(c)) / "cpufreq/scaling_governor", governor) &&
+          governor != "performance") {
+        notes.push_back("CPU " + std::to_string(c) + " frequency governor is " + governor + ", not performance");
+      }
+    }
+  }
+  std::string runtime, period;
+  if (read_line(proc / "sys/kernel/sched_rt_runtime_us", runtime) &&
+      read_line(proc / "sys/kernel/sched_rt_period_us", period)) {
+    if (runtime == "-1") {
+      notes.push_back(
+          "RT throttling is off (sched_rt_runtime_us = -1): a runaway real-time thread can stall the machine");
+    } else if (runtime != "950000" || period != "1000000") {
+      notes.push_back("RT throttling: real-time threads may run " + runtime + " of every " + period +
+                      " us (kernel default 950000 of 1000000)");
+    }
+  }
+  return notes;
 }
 
 }  // namespace proxguard::daemon

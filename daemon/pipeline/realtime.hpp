@@ -3,6 +3,7 @@
 // None of these functions is real-time safe: call them at start-up only.
 #pragma once
 
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -37,6 +38,16 @@ struct ThreadReport {
 
 /// The current thread's affinity (first CPU of its mask when it is a single CPU, else -1) and policy.
 ThreadReport describe_current_thread(const std::string& name);
+
+/// What the kernel gives the pinned threads, as notes for the start-up log (one line each; empty
+/// when it is as docs/operations.md "Real-time tuning" recommends): the kernel is not PREEMPT_RT
+/// (/sys/kernel/realtime), pinned CPUs (realtime.*.cpu) are not in isolcpus= or nohz_full=
+/// (/sys/devices/system/cpu/isolated, nohz_full), a pinned CPU's frequency governor is not
+/// "performance" (cpufreq; skipped when absent, e.g. in a VM), RT throttling is off or not the
+/// default 950000 of 1000000 us (/proc/sys/kernel/sched_rt_*). `root` replaces "/" (tests).
+/// Reads files; not real-time safe.
+std::vector<std::string> kernel_realtime_notes(const RealtimeConfig& rt,
+                                               const std::filesystem::path& root = "/");
 
 /// Apply the policy: with kEnforce a failed step throws ConfigError-like RtError (exit non-zero);
 /// with kWarn it returns the message so the caller logs it once.

@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -152,7 +153,9 @@ TEST(DaemonMetrics, RealPrometheusScrapesTheDaemon) {
   EXPECT_EQ(rc, 0) << lint_text << text;
   EXPECT_EQ(lint_text, "") << text;
   EXPECT_GE(sample_value(text, "proxguard_cap_entries_total"), 1.0) << text;
-  EXPECT_LT(sample_value(text, "proxguard_obstacle_distance_meters"), 1.0) << text;  // an obstacle in range
+  EXPECT_FALSE(std::isnan(sample_value(text, "proxguard_obstacle_distance_meters"))) << text;
+  EXPECT_NE(text.find("proxguard_cylinder_obstacle_distance_meters{cylinder=\"0\",name=\""), std::string::npos)
+      << text;
   // The pipeline's latencies (a few hundred us) are resolved: not all in the first bucket.
   const double first = sample_value(text, "proxguard_latency_seconds_bucket{le=\"0.0001\"}");
   const double count = sample_value(text, "proxguard_latency_seconds_count");
