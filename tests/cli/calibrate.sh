@@ -42,8 +42,8 @@ assert ratio > 0.95, t
 PY
 [ -s "$tmp/floor.png" ]
 
-# The same floor in a fifth of the columns only, the rest random depths (no plane): about 20% of
-# the valid points are inliers. Refused (exit 1, nothing on stdout, the fraction and the rule on
+# The same floor in the left 30% of the columns only, the rest random depths (no plane): about
+# 20% of the valid points are inliers. Refused (exit 1, nothing on stdout, the fraction and the rule on
 # stderr) unless --force, which prints the pose with the warning.
 python3 - "$tmp/floor.pgm" "$tmp/partial.pgm" <<'PY'
 import random, struct, sys
@@ -55,8 +55,8 @@ rng = random.Random(5)
 for r in range(H):
     for c in range(W):
         i = r * W + c
-        if c >= W // 5 or samples[i] == 2047:
-            samples[i] = rng.randint(450, 900)  # 0.6 .. 2.5 m, no structure
+        if c >= W * 3 // 10 or samples[i] == 2047:
+            samples[i] = rng.randint(700, 1000)  # 1.0 .. 2.7 m, no structure
 open(sys.argv[2], "wb").write(header + struct.pack("<%dH" % (W * H), *samples))
 PY
 set +e
@@ -72,18 +72,25 @@ python3 - "$tmp/out" <<'PY'
 import math, re, sys
 t = open(sys.argv[1]).read()
 ratio = float(re.search(r"inlier_ratio: ([0-9.]+)", t).group(1))
-assert 0.05 < ratio < 0.35, t
+assert 0.1 < ratio < 0.3, t
 rpy = [float(v) for v in re.search(r"rpy: \[([^\]]*)\]", t).group(1).split(",")]
 assert abs(rpy[0] - (-math.pi / 2 - 0.35)) < 0.02, t  # still the floor
 PY
-# --min-inlier-ratio 0.05 accepts it without --force
-"$tool" calibrate --depth "$tmp/partial.pgm" --min-inlier-ratio 0.05 > "$tmp/out" 2> "$tmp/err"
+# --min-inlier-ratio 0.1 accepts it without --force
+"$tool" calibrate --depth "$tmp/partial.pgm" --min-inlier-ratio 0.1 > "$tmp/out" 2> "$tmp/err"
 [ ! -s "$tmp/err" ] || { cat "$tmp/err"; exit 1; }
 
 tum="${PROXGUARD_DATA:-$src/../shared/data}/frames/tum-office/TUM_depth.png"
 if [ -f "$tum" ]; then
-  "$tool" calibrate --depth "$tum" --format tum --set sensor.camera.model=pinhole --set sensor.camera.fx=525 \
-    --set sensor.camera.fy=525 --set perception.max_depth_m=8 > "$tmp/tum"
+  # An office view: the floor is about 23% of the valid points, below the default 0.5, so the
+  # default refuses it and an explicit --min-inlier-ratio 0.2 accepts it.
+  tum_args=(calibrate --depth "$tum" --format tum --set sensor.camera.model=pinhole --set sensor.camera.fx=525
+    --set sensor.camera.fy=525 --set perception.max_depth_m=8)
+  set +e
+  "$tool" "${tum_args[@]}" > /dev/null 2> "$tmp/err"; rc=$?
+  set -e
+  [ "$rc" -eq 1 ] && grep -q 'below --min-inlier-ratio 0.50' "$tmp/err" || { cat "$tmp/err"; exit 1; }
+  "$tool" "${tum_args[@]}" --min-inlier-ratio 0.2 > "$tmp/tum"
   python3 - "$tmp/tum" <<'PY'
 import re, sys
 t = open(sys.argv[1]).read()
