@@ -80,9 +80,11 @@ std::string format_cycle_record(const CycleRecord& r) {
                      stage("controlled", r.controlled_ns, r.receipt_ns), sent, mode);
 }
 
-std::string format_closest_obstacle(double closest_m, double sensing_range_m) {
-  if (std::isfinite(closest_m))
-    return fmt::format("closest obstacle {:.3f} m from the cylinder surfaces", closest_m);
+std::string format_closest_obstacle(double closest_m, bool while_held, double sensing_range_m) {
+  if (std::isfinite(closest_m)) {
+    return fmt::format("closest obstacle {:.3f} m from the cylinder surfaces{}", closest_m,
+                       while_held ? " (while held: the arm was not being moved away)" : "");
+  }
   return fmt::format("no obstacle within the sensing range ({:.2f} m)", sensing_range_m);
 }
 

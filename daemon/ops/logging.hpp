@@ -40,7 +40,10 @@ const char* source_name(SensorSource source) noexcept;
 std::string format_cycle_record(const CycleRecord& r);
 
 /// The shutdown summary's obstacle part: "closest obstacle 0.123 m from the cylinder surfaces"
-/// when one was seen (`closest_m` finite), else "no obstacle within the sensing range (0.45 m)".
-std::string format_closest_obstacle(double closest_m, double sensing_range_m);
+/// when one was seen (`closest_m` finite), with " (while held: the arm was not being moved away)"
+/// when the controller held in that frame (the link down, starting, an operator hold: an
+/// obstacle may then come as close as it likes without cap mode), else "no obstacle within the
+/// sensing range (0.45 m)".
+std::string format_closest_obstacle(double closest_m, bool while_held, double sensing_range_m);
 
 }  // namespace proxguard::daemon

@@ -461,6 +461,7 @@ int Pipeline::publish_control_stats(ClassifiedFrame& in, const ControllerOutput&
   stats_.min_distance_m.store(min_d, std::memory_order_relaxed);
   if (min_d < stats_.min_distance_seen_m.load(std::memory_order_relaxed)) {
     stats_.min_distance_seen_m.store(min_d, std::memory_order_relaxed);
+    stats_.min_distance_seen_held.store(out.mode == ControllerMode::kHold, std::memory_order_relaxed);
   }
   const int previous_mode = stats_.mode.exchange(static_cast<int>(out.mode), std::memory_order_relaxed);
   if (out.mode == ControllerMode::kCap && previous_mode != static_cast<int>(ControllerMode::kCap)) {

@@ -82,6 +82,7 @@ struct PipelineStats {
   std::atomic<int> obstacle_points{0};
   std::atomic<double> min_distance_m{0.0};
   std::atomic<double> min_distance_seen_m{std::numeric_limits<double>::infinity()};  ///< over the run
+  std::atomic<bool> min_distance_seen_held{false};  ///< control: the controller held in that frame
   /// control: per cylinder, latest frame (+infinity: no obstacle); entries past the robot's unused
   std::array<std::atomic<double>, kMaxCylinders> cylinder_min_distance_m{};
   std::atomic<std::uint64_t> holds{0};  ///< monitor: times the pipeline entered hold after running
