@@ -241,7 +241,8 @@ class App {
         "latency receipt->sent p50 {} us, p99 {} us, p99.9 {} us, max {} us; {} deadline misses; {}",
         s.received.load(), s.processed.load(), s.dropped.load(), s.cap_entries.load(), s.holds.load(),
         s.p50_us.load(), s.p99_us.load(), s.p999_us.load(), s.max_us.load(), s.deadline_misses.load(),
-        format_closest_obstacle(s.min_distance_seen_m.load(), s.min_distance_seen_held.load(), s.sensing_range_m.load()));
+        format_closest_obstacle(s.min_distance_seen_m.load(), s.min_distance_seen_held.load(),
+                                s.sensing_range_m.load()));
     shutdown_logging();
     return 0;
   }

@@ -144,15 +144,17 @@ std::vector<std::string> kernel_realtime_notes(const RealtimeConfig& rt, const s
                           std::inserter(missing, missing.begin()));
       if (!missing.empty()) {
         notes.push_back("pinned CPU(s) " + join_cpus(missing) + " not in " +
-                        (std::string(what) == "isolated" ? "isolcpus=" : "nohz_full=") + " (/sys/devices/system/cpu/" +
-                        what + ": " + (list.empty() ? "none" : list) + ")");
+                        (std::string(what) == "isolated" ? "isolcpus=" : "nohz_full=") +
+                        " (/sys/devices/system/cpu/" + what + ": " + (list.empty() ? "none" : list) + ")");
       }
     }
     for (int c : pinned) {
       std::string governor;
-      if (read_line(sys / ("devices/system/cpu/cpu" + std::to_string(c)) / "cpufreq/scaling_governor", governor) &&
+      if (read_line(sys / ("devices/system/cpu/cpu" + std::to_string(c)) / "cpufreq/scaling_governor",
+                    governor) &&
           governor != "performance") {
-        notes.push_back("CPU " + std::to_string(c) + " frequency governor is " + governor + ", not performance");
+        notes.push_back("CPU " + std::to_string(c) + " frequency governor is " + governor +
+                        ", not performance");
       }
     }
   }
@@ -161,7 +163,8 @@ std::vector<std::string> kernel_realtime_notes(const RealtimeConfig& rt, const s
       read_line(proc / "sys/kernel/sched_rt_period_us", period)) {
     if (runtime == "-1") {
       notes.push_back(
-          "RT throttling is off (sched_rt_runtime_us = -1): a runaway real-time thread can stall the machine");
+          "RT throttling is off (sched_rt_runtime_us = -1): a runaway real-time thread can stall the "
+          "machine");
     } else if (runtime != "950000" || period != "1000000") {
       notes.push_back("RT throttling: real-time threads may run " + runtime + " of every " + period +
                       " us (kernel default 950000 of 1000000)");

@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 
 #include "support/cell.hpp"
@@ -154,7 +155,8 @@ TEST(DaemonMetrics, RealPrometheusScrapesTheDaemon) {
   EXPECT_EQ(lint_text, "") << text;
   EXPECT_GE(sample_value(text, "proxguard_cap_entries_total"), 1.0) << text;
   EXPECT_FALSE(std::isnan(sample_value(text, "proxguard_obstacle_distance_meters"))) << text;
-  EXPECT_NE(text.find("proxguard_cylinder_obstacle_distance_meters{cylinder=\"0\",name=\""), std::string::npos)
+  EXPECT_NE(text.find("proxguard_cylinder_obstacle_distance_meters{cylinder=\"0\",name=\""),
+            std::string::npos)
       << text;
   // The pipeline's latencies (a few hundred us) are resolved: not all in the first bucket.
   const double first = sample_value(text, "proxguard_latency_seconds_bucket{le=\"0.0001\"}");

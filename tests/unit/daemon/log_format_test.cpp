@@ -53,9 +53,11 @@ TEST(LogFormat, SourceNames) {
 }
 
 TEST(LogFormat, ClosestObstacleIsTruthful) {
-  EXPECT_EQ(format_closest_obstacle(0.0834, false, 0.45), "closest obstacle 0.083 m from the cylinder surfaces");
-  EXPECT_EQ(format_closest_obstacle(0.0002, true, 0.45),
-            "closest obstacle 0.000 m from the cylinder surfaces (while held: the arm was not being moved away)");
+  EXPECT_EQ(format_closest_obstacle(0.0834, false, 0.45),
+            "closest obstacle 0.083 m from the cylinder surfaces");
+  EXPECT_EQ(
+      format_closest_obstacle(0.0002, true, 0.45),
+      "closest obstacle 0.000 m from the cylinder surfaces (while held: the arm was not being moved away)");
   EXPECT_EQ(format_closest_obstacle(std::numeric_limits<double>::infinity(), true, 0.45),
             "no obstacle within the sensing range (0.45 m)");
 }

@@ -22,7 +22,8 @@ void tuned(const std::filesystem::path& root) {
   put(root / "sys/kernel/realtime", "1\n");
   put(root / "sys/devices/system/cpu/isolated", "0-1\n");
   put(root / "sys/devices/system/cpu/nohz_full", "0-1\n");
-  for (const char* c : {"cpu0", "cpu1"}) put(root / "sys/devices/system/cpu" / c / "cpufreq/scaling_governor", "performance\n");
+  for (const char* c : {"cpu0", "cpu1"})
+    put(root / "sys/devices/system/cpu" / c / "cpufreq/scaling_governor", "performance\n");
   put(root / "proc/sys/kernel/sched_rt_runtime_us", "950000\n");
   put(root / "proc/sys/kernel/sched_rt_period_us", "1000000\n");
 }
@@ -43,7 +44,8 @@ TEST(RealtimeNotes, EachMissingSettingIsNamed) {
   put(dir.path() / "proc/sys/kernel/sched_rt_runtime_us", "-1\n");
   const auto notes = kernel_realtime_notes(RealtimeConfig{}, dir.path());
   const std::vector<std::string> expected = {
-      "the kernel is not PREEMPT_RT (/sys/kernel/realtime absent): wake-ups can be late by milliseconds under "
+      "the kernel is not PREEMPT_RT (/sys/kernel/realtime absent): wake-ups can be late by milliseconds "
+      "under "
       "load",
       "pinned CPU(s) 0 not in isolcpus= (/sys/devices/system/cpu/isolated: 1)",
       "pinned CPU(s) 0,1 not in nohz_full= (/sys/devices/system/cpu/nohz_full: none)",
@@ -59,10 +61,11 @@ TEST(RealtimeNotes, UnpinnedThreadsNeedNoIsolationAndOddThrottlingIsReported) {
   put(dir.path() / "proc/sys/kernel/sched_rt_runtime_us", "500000\n");
   RealtimeConfig rt;
   for (ThreadConfig* t : {&rt.capture, &rt.classify, &rt.control, &rt.link, &rt.monitor}) t->cpu = -1;
-  EXPECT_EQ(kernel_realtime_notes(rt, dir.path()),
-            std::vector<std::string>{
-                "RT throttling: real-time threads may run 500000 of every 1000000 us (kernel default 950000 of "
-                "1000000)"});
+  EXPECT_EQ(
+      kernel_realtime_notes(rt, dir.path()),
+      std::vector<std::string>{
+          "RT throttling: real-time threads may run 500000 of every 1000000 us (kernel default 950000 of "
+          "1000000)"});
 }
 
 }  // namespace

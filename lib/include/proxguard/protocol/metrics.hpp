@@ -74,7 +74,7 @@ struct MetricsSnapshot {
   std::uint64_t obstacle_points = 0;
   /// Smallest obstacle distance to any cylinder surface in the latest frame; +Inf: none in range.
   double min_obstacle_distance_m = std::numeric_limits<double>::infinity();
-  std::vector<CylinderDistance> cylinders;  ///< per cylinder, robot order
+  std::vector<CylinderDistance> cylinders{};  ///< per cylinder, robot order
   double kshp = 0.0, sensing_range_m = 0.0;
   std::string version = "unknown", commit = "unknown";  ///< proxguard_build_info labels
   double process_start_time_s = 0.0;                    ///< Unix time the process started, seconds
