@@ -16,7 +16,6 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
-#include <iterator>
 #include <sstream>
 
 #include "support/cell.hpp"
@@ -150,7 +149,9 @@ TEST(DaemonMetrics, RealPrometheusScrapesTheDaemon) {
   const int rc =
       std::system(("promtool check metrics < " + file.string() + " > " + lint.string() + " 2>&1").c_str());
   std::ifstream lin(lint);
-  const std::string lint_text((std::istreambuf_iterator<char>(lin)), std::istreambuf_iterator<char>());
+  std::stringstream lint_buf;
+  lint_buf << lin.rdbuf();
+  const std::string lint_text = lint_buf.str();
   EXPECT_EQ(rc, 0) << lint_text << text;
   EXPECT_EQ(lint_text, "") << text;
   EXPECT_GE(sample_value(text, "proxguard_cap_entries_total"), 1.0) << text;

@@ -64,7 +64,8 @@ std::string format_value(double v) {
   if (std::isnan(v)) return "NaN";
   if (std::isinf(v)) return v > 0 ? "+Inf" : "-Inf";
   std::array<char, 32> buf{};
-  const auto r = std::to_chars(buf.data(), buf.data() + buf.size(), v);
+  // General: fixed unless the exponent is below -4 or beyond the digits ("0.0001", not "1e-04").
+  const auto r = std::to_chars(buf.data(), buf.data() + buf.size(), v, std::chars_format::general);
   return std::string(buf.data(), r.ptr);
 }
 

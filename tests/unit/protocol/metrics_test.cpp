@@ -34,6 +34,9 @@ TEST(Metrics, FormatsValuesLikePrometheus) {
   EXPECT_EQ(pm::format_value(0.005), "0.005");
   EXPECT_EQ(pm::format_value(33.0), "33");
   EXPECT_EQ(pm::format_value(1.2), "1.2");
+  EXPECT_EQ(pm::format_value(0.0001), "0.0001");
+  EXPECT_EQ(pm::format_value(1766180000.5), "1766180000.5");
+  EXPECT_EQ(pm::format_value(1e-7), "1e-07");
   EXPECT_EQ(pm::format_value(std::numeric_limits<double>::infinity()), "+Inf");
   EXPECT_EQ(pm::format_value(-std::numeric_limits<double>::infinity()), "-Inf");
   EXPECT_EQ(pm::format_value(std::nan("")), "NaN");
