@@ -5,6 +5,7 @@
 #include <array>
 #include <charconv>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 
 #include "proxguard/core/error.hpp"
@@ -64,8 +65,16 @@ std::string format_value(double v) {
   if (std::isnan(v)) return "NaN";
   if (std::isinf(v)) return v > 0 ? "+Inf" : "-Inf";
   std::array<char, 32> buf{};
-  // General: fixed unless the exponent is below -4 or beyond the digits ("0.0001", not "1e-04").
-  const auto r = std::to_chars(buf.data(), buf.data() + buf.size(), v, std::chars_format::general);
+  // Shortest round-trip digits; a value whose shortest form is scientific but whose exponent is
+  // in [-4, 21) is written in fixed notation, as Prometheus' own clients do ("0.0001", not
+  // "1e-04"; "1766180000.5", not "1.7661800005e+09").
+  auto r = std::to_chars(buf.data(), buf.data() + buf.size(), v);
+  const std::string_view shortest(buf.data(), static_cast<std::size_t>(r.ptr - buf.data()));
+  if (const auto e = shortest.find('e'); e != std::string_view::npos) {
+    const int exponent = std::atoi(std::string(shortest.substr(e + 1)).c_str());
+    if (exponent >= -4 && exponent < 21)
+      r = std::to_chars(buf.data(), buf.data() + buf.size(), v, std::chars_format::fixed);
+  }
   return std::string(buf.data(), r.ptr);
 }
 
