@@ -115,6 +115,8 @@ control:
   socket: /run/proxguard/control.sock
   group: proxguard          # may send changing requests (root always may)
   max_request_bytes: 4096
+  max_clients: 64           # one more closes the client idle the longest
+  idle_timeout_s: 5.0       # a client without a complete request for this long is closed
 
 logging:
   level: info               # trace | debug | info | warn | error | critical | off [runtime]

@@ -7,7 +7,7 @@
 # Each folder is an OBJECT library proxguard_daemon_<folder> compiled against a staged include
 # folder that holds only its own and its lower folders' headers (cmake/ProxguardLayers.cmake), so
 # an include against that order does not compile. proxguard::runtime is the static library of
-# every folder but app/main.cpp: the daemon executable, fake_control_server and the integration
+# every folder but app/main.cpp: the daemon executable and the integration
 # tests link it.
 set(PROXGUARD_DAEMON_LAYERS link sources ops pipeline app)
 set(PROXGUARD_DAEMON_DEPS_link)

@@ -14,7 +14,7 @@ endif()
 find_package(orocos_kdl REQUIRED)
 set(PROXGUARD_TEST_LIBS_robot_test ${orocos_kdl_LIBRARIES})
 # Operations pieces of the daemon, tested in-process against proxguard::runtime.
-foreach(t control_server_test notify_test recorder_test metrics_server_test runtime_params_test)
+foreach(t control_server_test notify_test recorder_test metrics_server_test runtime_params_test safe_file_test)
   set(PROXGUARD_TEST_LIBS_${t} proxguard::runtime)
 endforeach()
 
@@ -52,11 +52,6 @@ foreach(script ${PROXGUARD_CLI_TESTS})
   add_test(NAME cli.${name} COMMAND bash ${script} $<TARGET_FILE:proxguard> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
   set_tests_properties(cli.${name} PROPERTIES LABELS cli ENVIRONMENT "PROXGUARD_DATA=${PROXGUARD_DATA_DEFAULT}")
 endforeach()
-
-# Stand-in daemon for the proxguardctl contract test (tests/cli/proxguardctl.sh).
-add_executable(fake_control_server support/fake_control_server.cpp)
-target_link_libraries(fake_control_server PRIVATE proxguard::runtime)
-proxguard_setup_target(fake_control_server)
 
 # Replays a recording through Debian's fakenect library (tests/unit/perception/recording_test.cpp).
 add_executable(fakenect_probe support/fakenect_probe.cpp)

@@ -5,16 +5,21 @@
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
+#include <chrono>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <mutex>
+#include <set>
 #include <sstream>
+#include <thread>
 
 #include "ops/control_server.hpp"
 #include "ops/logging.hpp"
 #include "ops/metrics_server.hpp"
 #include "ops/notify.hpp"
 #include "ops/recorder.hpp"
+#include "ops/safe_file.hpp"
 #include "pipeline/pipeline.hpp"
 #include "proxguard/config/config.hpp"
 #include "proxguard/core/error.hpp"
@@ -60,6 +65,31 @@ ctl::Mode status_mode(const PipelineStats& s) {
   if (s.hold_reason.load() != static_cast<int>(HoldReason::kNone)) return ctl::Mode::kHold;
   return s.mode.load() == static_cast<int>(ControllerMode::kCap) ? ctl::Mode::kCap : ctl::Mode::kNormal;
 }
+
+/// Every key of the effective configuration with its value as dump_config shows it.
+std::map<std::string, std::string> config_values(const Config& c) {
+  std::map<std::string, std::string> values;
+  std::stringstream ss(dump_config(c));
+  for (std::string line; std::getline(ss, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    const auto colon = line.find(": ");
+    if (colon == std::string::npos) continue;
+    std::string v = line.substr(colon + 2);
+    values[line.substr(0, colon)] = v.substr(0, v.find("  #"));
+  }
+  return values;
+}
+
+/// A dump_config value as JSON: a number, boolean or list when it parses as one, else a string.
+nlohmann::json value_json(const std::string& v) {
+  nlohmann::json j =
+      YAML::Load(v).IsScalar() ? nlohmann::json::parse(v, nullptr, false) : nlohmann::json(v);
+  if (j.is_discarded()) j = v;
+  return j;
+}
+
+/// Who asked, for the audit lines: "uid=1000 pid=4242".
+std::string peer_text(const PeerCred& p) { return fmt::format("uid={} pid={}", p.uid, p.pid); }
 
 /// Replace the value of `key` in the YAML file in place (comments kept) or add it, then
 /// rename a temporary file over the original (atomic on one file system).
@@ -139,6 +169,8 @@ class App {
     so.socket_path = config_.control_socket.socket;
     so.group = config_.control_socket.group;
     so.max_request_bytes = static_cast<std::size_t>(config_.control_socket.max_request_bytes);
+    so.max_clients = config_.control_socket.max_clients;
+    so.idle_timeout_s = config_.control_socket.idle_timeout_s;
     server_ = std::make_unique<ControlServer>(
         so, [this](const ctl::Request& r, const PeerCred& p) { return handle(r, p); });
     server_->start();
@@ -168,7 +200,8 @@ class App {
     std::int64_t last_watchdog = 0;
     for (;;) {
       timespec timeout{0, 50'000'000};
-      const int sig = sigtimedwait(&set, nullptr, &timeout);
+      siginfo_t info{};
+      const int sig = sigtimedwait(&set, &info, &timeout);
       if (sig == SIGTERM || sig == SIGINT) {
         spdlog::info("{}: commanding hold and stopping", sig == SIGTERM ? "SIGTERM" : "SIGINT");
         notifier.stopping();
@@ -176,12 +209,13 @@ class App {
       }
       if (sig == SIGHUP) {
         notifier.reloading();
-        nlohmann::json reply;
         {
           const std::lock_guard<std::mutex> lock(app_mutex_);  // vs the control socket's thread
-          reply = reload();
+          PeerCred sender;
+          sender.pid = info.si_pid;
+          sender.uid = info.si_uid;
+          (void)reload(sender, "SIGHUP");
         }
-        spdlog::info("SIGHUP: {}", reply.dump());
         notifier.ready();
       }
       const auto& s = pipeline_->stats();
@@ -208,10 +242,25 @@ class App {
         log_transitions();
       }
     }
-    server_->stop();
-    if (metrics_) metrics_->stop();
-    if (recording_) (void)stop_recording();
+    // The safe state comes first: the pipeline commands hold, waits until the PXI link has
+    // written it and closes the link. Only then do the control socket, the metrics endpoint and
+    // the recorder stop, so a busy or stuck client can never delay the hold.
     pipeline_->stop();
+    spdlog::info("shutdown: hold commanded to the PXI ({} holds sent); stopping the control socket",
+                 pipeline_->link_counters().holds_sent);
+    {
+      const std::lock_guard<std::mutex> lock(app_mutex_);  // waits for a request in progress
+      stopping_ = true;
+    }
+    server_->stop();
+    spdlog::info("control socket closed");
+    if (metrics_) metrics_->stop();
+    if (recording_) {
+      // The control thread is joined: nothing feeds the recorder any more.
+      const auto st = recording_->stop();
+      spdlog::info("recording stopped: {} frames written, {} dropped", st.written, st.dropped);
+      recording_.reset();
+    }
     const auto& s = pipeline_->stats();
     const double closest = s.min_distance_seen_m.load();
     spdlog::info(
@@ -280,6 +329,7 @@ class App {
     const auto& s = pipeline_->stats();
     ctl::StatusSnapshot st;
     st.mode = status_mode(s);
+    st.hold_reason = hold_reason_name(static_cast<HoldReason>(s.hold_reason.load()));
     st.uptime_s = pipeline_->uptime_s();
     st.frames.received = s.received.load();
     st.frames.processed = s.processed.load();
@@ -314,53 +364,52 @@ class App {
                                                      : "other",
                             t.priority});
     }
-    nlohmann::json j = ctl::to_json(st);
-    j["hold_reason"] = hold_reason_name(static_cast<HoldReason>(s.hold_reason.load()));
-    j["params_version"] = s.params_version.load();
-    j["link_detail"] = {{"commands_sent", lc.commands_sent},
-                        {"dropped_ring_full", lc.commands_dropped_ring_full},
-                        {"dropped_disconnected", lc.commands_dropped_disconnected},
-                        {"dropped_stale_session", lc.commands_dropped_stale_session},
-                        {"dropped_too_old", lc.commands_dropped_too_old},
-                        {"holds_sent", lc.holds_sent},
-                        {"heartbeat_timeouts", lc.heartbeat_timeouts},
-                        {"decode_errors", decode_errors}};
-    j["source_detail"] = {{"errors", s.source_errors.load()},
-                          {"reconnects", s.source_reconnects.load()},
-                          {"reconnect_attempts", s.source_reconnect_attempts.load()},
-                          {"backoff_ms", s.source_backoff_ms.load()},
-                          {"ended", s.source_ended.load()}};
-    j["cap_entries"] = s.cap_entries.load();
-    j["constraint_failures"] = s.constraint_failures.load();
-    j["tracking"] = {{"error_rad", s.tracking_error_rad.load()},
-                     {"max_error_rad", s.max_tracking_error_rad.load()},
-                     {"faults", s.tracking_faults.load()},
-                     {"control_period_ms", s.control_period_s.load() * 1e3}};
-    nlohmann::json rec;
-    rec["active"] = recording_ != nullptr;
+    st.params_version = s.params_version.load();
+    st.link_detail = {lc.commands_sent,
+                      lc.commands_dropped_ring_full,
+                      lc.commands_dropped_disconnected,
+                      lc.commands_dropped_stale_session,
+                      lc.commands_dropped_too_old,
+                      lc.holds_sent,
+                      lc.heartbeat_timeouts,
+                      decode_errors};
+    st.source_detail = {s.source_errors.load(), s.source_reconnects.load(), s.source_reconnect_attempts.load(),
+                        s.source_backoff_ms.load(), s.source_ended.load()};
+    st.cap_entries = s.cap_entries.load();
+    st.constraint_failures = s.constraint_failures.load();
+    st.tracking = {s.tracking_error_rad.load(), s.max_tracking_error_rad.load(), s.tracking_faults.load(),
+                   s.control_period_s.load() * 1e3};
+    st.recording.active = recording_ != nullptr;
     if (recording_) {
-      rec["dir"] = recording_->dir().string();
-      rec["written"] = recording_->written();
-      rec["dropped"] = recording_->dropped();
+      st.recording.dir = recording_->dir().string();
+      st.recording.written = recording_->written();
+      st.recording.dropped = recording_->dropped();
     }
-    j["recording"] = rec;
-    return j;
+    for (const auto& o : overrides_) {
+      st.overrides.push_back({o.key, o.value, set_keys_.count(o.key) != 0 ? "set" : "command-line"});
+    }
+    return ctl::to_json(st);
   }
 
-  /// Apply a validated config: run-time keys go to the pipeline; others are reported.
-  nlohmann::json apply(const Config& next) {
-    std::vector<std::string> restart;
-    const std::string before = dump_config(config_);
-    const std::string after = dump_config(next);
-    std::stringstream a(before), b(after);
-    for (std::string la, lb; std::getline(a, la) && std::getline(b, lb);) {
-      if (la == lb || la.empty() || la[0] == '#') continue;
-      const std::string key = la.substr(0, la.find(':'));
-      if (!is_runtime_key(key)) restart.push_back(key);
+  /// One key's value before and after a change, for the audit log.
+  struct Change {
+    std::string key, before, after;
+  };
+
+  /// Apply a validated config: run-time keys go to the pipeline (`reply.changed`); changed keys
+  /// that need a restart are reported (`reply.restart_required`) and not applied. Returns an
+  /// error message, empty on success.
+  std::string apply(const Config& next, ctl::ReloadReply& reply, std::vector<Change>& changes) {
+    const auto before = config_values(config_);
+    const auto after = config_values(next);
+    for (const auto& [key, value] : after) {
+      const auto it = before.find(key);
+      if (it == before.end() || it->second == value) continue;
+      (is_runtime_key(key) ? reply.changed : reply.restart_required).push_back(key);
+      if (is_runtime_key(key)) changes.push_back({key, it->second, value});
     }
     const std::uint64_t version = ++params_version_;
-    if (!pipeline_->submit_params(RuntimeParams::from(next, version)))
-      return ctl::error_reply("pipeline busy: try again");
+    if (!pipeline_->submit_params(RuntimeParams::from(next, version))) return "pipeline busy: try again";
     if (next.logging.level != config_.logging.level && options_.log_level.empty())
       set_log_level(next.logging.level);
     // Keep the non-run-time part as it runs; only run-time keys changed.
@@ -372,46 +421,70 @@ class App {
     applied.control = next.control;
     applied.logging = next.logging;
     config_ = applied;
-    nlohmann::json extra;
-    extra["params_version"] = version;
-    extra["restart_required"] = restart;
-    return ctl::ok_reply(extra);
+    reply.params_version = version;
+    return {};
   }
 
-  nlohmann::json reload() {
+  /// Re-read the file (proxguardctl reload, SIGHUP from `via`). Accepted changes are audited;
+  /// a rejected reload logs its reason at warning level and changes nothing.
+  nlohmann::json reload(const PeerCred& peer, const std::string& via) {
+    const std::string who = peer_text(peer) + " (" + via + ")";
+    std::string error;
+    ctl::ReloadReply reply;
+    std::vector<Change> changes;
     try {
       Config next = load_effective_config(options_.config_file, overrides_);
       validate_with_robot(next, robot_);
-      return apply(next);
+      error = apply(next, reply, changes);
     } catch (const ConfigError& e) {
-      return ctl::error_reply(std::string("reload rejected, nothing changed: ") + e.what());
+      error = e.what();
     }
+    if (!error.empty()) {
+      spdlog::warn("reload rejected ({}), nothing changed: {}", who, error);
+      return ctl::error_reply("reload rejected, nothing changed: " + error);
+    }
+    for (const auto& c : changes) {
+      spdlog::warn("audit: {} reload: {}: {} -> {}", who, c.key, c.before, c.after);
+    }
+    if (changes.empty()) spdlog::warn("audit: {} reload: no run-time key changed", who);
+    for (const auto& k : reply.restart_required) {
+      spdlog::warn("reload ({}): {} changed in the file but needs a restart: not applied", who, k);
+    }
+    return ctl::to_json(reply);
   }
 
-  nlohmann::json set(const ctl::Request& r) {
+  nlohmann::json set(const ctl::Request& r, const PeerCred& peer) {
     const std::string key = ctl::canonical_key(r.key);
     if (find_schema(key) == nullptr) return ctl::error_reply(key + ": unknown key");
     if (!is_runtime_key(key)) return ctl::error_reply(key + ": needs a restart (not a run-time key)");
     const std::string value = r.value.is_string() ? r.value.get<std::string>() : r.value.dump();
     std::vector<Override> o = overrides_;
-    for (auto& existing : o) {
-      if (existing.key == key) existing.value = value;
-    }
+    std::erase_if(o, [&](const Override& x) { return x.key == key; });  // the new value replaces it
     o.push_back({key, value});
     try {
       Config next = load_effective_config(options_.config_file, o);
       validate_with_robot(next, robot_);
-      auto reply = apply(next);
-      if (!reply.value("ok", false)) return reply;
+      ctl::ReloadReply applied;
+      std::vector<Change> changes;
+      const std::string old_value = config_values(config_)[key];
+      if (const std::string error = apply(next, applied, changes); !error.empty()) return ctl::error_reply(error);
       overrides_ = o;  // later reloads keep the value
+      set_keys_.insert(key);
+      ctl::SetReply reply;
+      reply.key = key;
+      reply.params_version = applied.params_version;
+      const std::string new_value = config_values(config_)[key];
+      reply.value = value_json(new_value);
       if (r.persist) {
         persist_key(options_.config_file, key, value);
         // Persisted: the file has it now, the override is no longer needed.
         std::erase_if(overrides_, [&](const Override& x) { return x.key == key; });
-        reply["persisted"] = options_.config_file;
+        reply.persisted = true;
+        reply.overrides_file = options_.config_file;
       }
-      reply["key"] = key;
-      return reply;
+      spdlog::warn("audit: {} set {}: {} -> {}{}", peer_text(peer), key, old_value, new_value,
+                   r.persist ? " (persisted to " + options_.config_file + ")" : std::string());
+      return ctl::to_json(reply);
     } catch (const ConfigError& e) {
       return ctl::error_reply(e.what());
     } catch (const std::exception& e) {
@@ -430,108 +503,137 @@ class App {
   nlohmann::json get(const ctl::Request& r) {
     const std::string key = ctl::canonical_key(r.key);
     if (find_schema(key) == nullptr) return ctl::error_reply(key + ": unknown key");
-    std::stringstream ss(dump_config(config_));
-    for (std::string line; std::getline(ss, line);) {
-      if (line.rfind(key + ": ", 0) == 0) {
-        std::string v = line.substr(key.size() + 2);
-        v = v.substr(0, v.find("  #"));
-        nlohmann::json extra;
-        extra["key"] = key;
-        extra["value"] =
-            YAML::Load(v).IsScalar() ? nlohmann::json::parse(v, nullptr, false) : nlohmann::json(v);
-        if (extra["value"].is_discarded()) extra["value"] = v;
-        extra["runtime"] = is_runtime_key(key);
-        return ctl::ok_reply(extra);
-      }
-    }
-    return ctl::error_reply(key + ": unknown key");
+    const auto values = config_values(config_);
+    const auto it = values.find(key);
+    if (it == values.end()) return ctl::error_reply(key + ": unknown key");
+    return ctl::to_json(ctl::GetReply{key, value_json(it->second), is_runtime_key(key)});
   }
 
-  nlohmann::json snapshot(const ctl::Request& r) {
-    Snapshot snap;
-    if (!pipeline_->take_snapshot(snap, 1000)) return ctl::error_reply("no classified frame within 1 s");
+  /// hold / resume: hand the request to the monitor and report the mode once it has taken it
+  /// (bounded wait, the monitor ticks every 10 ms); another reason may still hold the arm.
+  nlohmann::json operator_hold(bool hold, const PeerCred& peer) {
+    const auto& s = pipeline_->stats();
+    const bool was = operator_hold_;
+    const std::string mode_before(ctl::mode_name(status_mode(s)));
+    pipeline_->set_operator_hold(hold);
+    operator_hold_ = hold;
+    const int op = static_cast<int>(HoldReason::kOperator);
+    for (int i = 0; i < 50; ++i) {
+      const int reason = s.hold_reason.load();
+      if (hold ? reason != static_cast<int>(HoldReason::kNone) : reason != op) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    ctl::ModeReply reply{status_mode(s), hold_reason_name(static_cast<HoldReason>(s.hold_reason.load()))};
+    spdlog::warn("audit: {} {}: operator_hold {} -> {} (mode {} -> {}, hold reason {})", peer_text(peer),
+                 hold ? "hold" : "resume", was, hold, mode_before, ctl::mode_name(reply.mode), reply.hold_reason);
+    return ctl::to_json(reply);
+  }
+
+  nlohmann::json snapshot(const ctl::Request& r, const PeerCred& peer) {
+    ctl::SnapshotReply reply;
     try {
-      if (!r.png.empty()) {
+      // The targets first: new regular files only, opened without blocking (a FIFO, a symbolic
+      // link or an existing file is refused here, before any waiting).
+      std::unique_ptr<NewFile> png, ply;
+      if (!r.png.empty()) png = std::make_unique<NewFile>(r.png, "snapshot --png");
+      if (!r.ply.empty()) ply = std::make_unique<NewFile>(r.ply, "snapshot --ply");
+      Snapshot snap;
+      if (!pipeline_->take_snapshot(snap, 1000)) return ctl::error_reply("no classified frame within 1 s");
+      if (png) {
         std::vector<std::uint8_t> rgb(static_cast<std::size_t>(snap.width) *
                                       static_cast<std::size_t>(snap.height) * 3);
         colour_labels(snap.labels, snap.cylinder, rgb);
-        write_png_rgb8(r.png, snap.width, snap.height, rgb);
+        write_png_rgb8(png->write_path(), snap.width, snap.height, rgb);
       }
-      if (!r.ply.empty())
-        write_classification_ply(r.ply, snap.width, snap.height, snap.xyz, snap.labels, snap.cylinder);
+      if (ply) {
+        write_classification_ply(ply->write_path(), snap.width, snap.height, snap.xyz, snap.labels,
+                                 snap.cylinder);
+      }
+      if (png) png->commit();
+      if (ply) ply->commit();
+      reply.frame = snap.frame;
+      reply.width = snap.width;
+      reply.height = snap.height;
+      reply.png = r.png;
+      reply.ply = r.ply;
     } catch (const std::exception& e) {
       return ctl::error_reply(e.what());
     }
-    nlohmann::json extra;
-    extra["frame"] = snap.frame;
-    if (!r.png.empty()) extra["png"] = r.png;
-    if (!r.ply.empty()) extra["ply"] = r.ply;
-    extra["width"] = snap.width;
-    extra["height"] = snap.height;
-    return ctl::ok_reply(extra);
+    spdlog::warn("audit: {} snapshot: frame {} written to{}{}", peer_text(peer), reply.frame,
+                 reply.png.empty() ? "" : " " + reply.png, reply.ply.empty() ? "" : " " + reply.ply);
+    return ctl::to_json(reply);
   }
 
-  nlohmann::json start_recording(const std::string& dir) {
+  nlohmann::json start_recording(const std::string& dir, const PeerCred& peer) {
     if (recording_) return ctl::error_reply("already recording to " + recording_->dir().string());
     try {
-      RecorderOptions o;
-      o.joints = robot_.num_joints;
-      recording_ = std::make_unique<Recorder>(dir, o);
-      recording_->start();
+      create_new_directory(dir, "record start");  // a new folder only: nothing is overwritten
+      try {
+        RecorderOptions o;
+        o.joints = robot_.num_joints;
+        recording_ = std::make_unique<Recorder>(dir, o);
+        recording_->start();
+      } catch (...) {
+        recording_.reset();
+        std::error_code ec;
+        std::filesystem::remove_all(dir, ec);  // the folder created just now
+        throw;
+      }
     } catch (const std::exception& e) {
-      recording_.reset();
       return ctl::error_reply(std::string("record start: ") + e.what());
     }
     if (!pipeline_->set_recorder(recording_.get(), 1000))
       spdlog::warn("recorder switch not acknowledged yet");
-    spdlog::info("recording to {}", dir);
-    return ctl::ok_reply(nlohmann::json{{"dir", dir}});
+    spdlog::warn("audit: {} record start: recording off -> {}", peer_text(peer), dir);
+    return ctl::to_json(ctl::RecordStartReply{dir});
   }
 
-  nlohmann::json stop_recording() {
+  nlohmann::json stop_recording(const PeerCred& peer) {
     if (!recording_) return ctl::error_reply("not recording");
     if (!pipeline_->set_recorder(nullptr, 1000)) {
       return ctl::error_reply("the control thread did not release the recorder; try again");
     }
     const auto st = recording_->stop();
-    nlohmann::json extra{{"dir", recording_->dir().string()},
-                         {"frames", st.written},
-                         {"written", st.written},
-                         {"dropped", st.dropped}};
-    if (!st.error.empty()) extra["error"] = st.error;
-    spdlog::info("recording stopped: {} frames written, {} dropped", st.written, st.dropped);
+    ctl::RecordStopReply reply{recording_->dir().string(), st.written, st.dropped, st.error};
+    spdlog::warn("audit: {} record stop: {} -> recording off ({} frames written, {} dropped{})", peer_text(peer),
+                 reply.dir, st.written, st.dropped, st.error.empty() ? "" : ", error: " + st.error);
     recording_.reset();
-    return ctl::ok_reply(extra);
+    return ctl::to_json(reply);
   }
 
-  nlohmann::json handle(const ctl::Request& r, const PeerCred&) {
+  nlohmann::json handle(const ctl::Request& r, const PeerCred& peer) {
     // The control socket's thread and the main thread (SIGHUP reload) both read and write
     // config_, overrides_, params_version_ and recording_, and both feed the pipeline's
     // parameter ring (one producer at a time): one request at a time (found by ThreadSanitizer).
     const std::lock_guard<std::mutex> lock(app_mutex_);
+    if (stopping_) return ctl::error_reply("proxguardd is stopping");
+    nlohmann::json reply = dispatch(r, peer);
+    if (ctl::is_changing(r.cmd) && !reply.value("ok", false) && r.cmd != ctl::Command::kReload) {
+      spdlog::warn("rejected: {} {}: {}", peer_text(peer), ctl::command_name(r.cmd), reply.value("error", ""));
+    }
+    return reply;
+  }
+
+  nlohmann::json dispatch(const ctl::Request& r, const PeerCred& peer) {
     switch (r.cmd) {
       case ctl::Command::kStatus:
         return ctl::ok_reply(nlohmann::json{{"status", status_json()}});
       case ctl::Command::kGet:
         return get(r);
       case ctl::Command::kSet:
-        return set(r);
+        return set(r, peer);
       case ctl::Command::kReload:
-        return reload();
+        return reload(peer, "proxguardctl reload");
       case ctl::Command::kHold:
-        pipeline_->set_operator_hold(true);
-        spdlog::info("operator hold");
-        return ctl::ok_reply();
+        return operator_hold(true, peer);
       case ctl::Command::kResume:
-        pipeline_->set_operator_hold(false);
-        spdlog::info("operator resume");
-        return ctl::ok_reply();
+        return operator_hold(false, peer);
       case ctl::Command::kRecordStart:
-        return start_recording(r.dir);
+        return start_recording(r.dir, peer);
       case ctl::Command::kRecordStop:
-        return stop_recording();
+        return stop_recording(peer);
       case ctl::Command::kSnapshot:
-        return snapshot(r);
+        return snapshot(r, peer);
     }
     return ctl::error_reply("unknown command");
   }
@@ -546,6 +648,9 @@ class App {
   std::unique_ptr<ControlServer> server_;
   std::unique_ptr<MetricsServer> metrics_;
   std::uint64_t params_version_ = 0;
+  std::set<std::string> set_keys_;  ///< overrides that came from proxguardctl set (status origin)
+  bool operator_hold_ = false;
+  bool stopping_ = false;  ///< shutting down: requests are refused (under app_mutex_)
   int last_reason_ = -1;
   int last_mode_ = -1;
 };

@@ -8,6 +8,7 @@
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -53,14 +54,22 @@ void close_fd(int& fd) {
   fd = -1;
 }
 
+std::int64_t now_ns() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
 }  // namespace
 
 struct ControlServer::Client {
   int fd = -1;
   PeerCred peer;
   std::string in, out;
-  bool closing = false;  ///< close once `out` is flushed; read nothing more
+  bool closing = false;        ///< close once `out` is flushed; read nothing more
+  std::int64_t active_ns = 0;  ///< connected, or the last complete request line (monotonic)
 };
+
 
 ControlServer::ControlServer(ControlServerOptions options, ControlHandler handler)
     : options_(std::move(options)), handler_(std::move(handler)) {
@@ -158,10 +167,20 @@ void ControlServer::accept_clients(std::vector<Client>& clients) {
     }
     peer_groups.resize(glen / sizeof(gid_t));
     c.peer = {cred.pid, cred.uid, cred.gid, is_privileged(cred.uid, cred.gid, peer_groups)};
-    if (static_cast<int>(clients.size()) >= options_.max_clients) {
-      c.out = ctl::to_line(
-          ctl::error_reply("too many clients (limit " + std::to_string(options_.max_clients) + ")"));
-      c.closing = true;
+    c.active_ns = now_ns();
+    // A full table: close the client that has been idle longest (every client is idle between
+    // its requests: a request is answered within the poll round that completed it), so idle
+    // connections cannot lock anyone out.
+    const auto live = std::count_if(clients.begin(), clients.end(), [](const Client& x) { return x.fd >= 0; });
+    if (live >= options_.max_clients) {
+      Client* oldest = nullptr;
+      for (auto& x : clients) {
+        if (x.fd >= 0 && (oldest == nullptr || x.active_ns < oldest->active_ns)) oldest = &x;
+      }
+      if (oldest != nullptr) {
+        close_fd(oldest->fd);
+        idle_closed_.fetch_add(1, std::memory_order_relaxed);
+      }
     }
     clients.push_back(std::move(c));
   }
@@ -211,6 +230,7 @@ bool ControlServer::serve_input(Client& c) {
           answer(std::string_view(c.in).substr(start, nl - start), c.peer, close_after);
       c.out += ctl::to_line(reply);
       served_.fetch_add(1, std::memory_order_relaxed);
+      c.active_ns = now_ns();
       c.closing = close_after;
     }
     c.in.erase(0, start);
@@ -243,13 +263,24 @@ void ControlServer::run() {
       if (!c.out.empty()) events |= POLLOUT;
       fds.push_back({c.fd, events, 0});
     }
-    if (::poll(fds.data(), fds.size(), -1) < 0) {
+    // Wake up when the next client's idle time runs out.
+    const std::int64_t idle_ns = static_cast<std::int64_t>(options_.idle_timeout_s * 1e9);
+    int timeout_ms = -1;
+    const std::int64_t start = now_ns();
+    for (const auto& c : clients) {
+      if (c.fd < 0) continue;
+      const std::int64_t left_ms = std::max<std::int64_t>(0, (c.active_ns + idle_ns - start) / 1'000'000 + 1);
+      if (timeout_ms < 0 || left_ms < timeout_ms) timeout_ms = static_cast<int>(std::min<std::int64_t>(left_ms, 60'000));
+    }
+    if (::poll(fds.data(), fds.size(), timeout_ms) < 0) {
       if (errno == EINTR) continue;
       break;
     }
     if (fds[0].revents != 0) break;
+    const std::int64_t now = now_ns();
     for (std::size_t i = 0; i < clients.size(); ++i) {
       Client& c = clients[i];
+      if (c.fd < 0) continue;
       const short re = fds[i + 2].revents;
       bool keep = true;
       if ((re & POLLIN) != 0) keep = serve_input(c);
@@ -265,10 +296,17 @@ void ControlServer::run() {
         c.out.erase(0, static_cast<std::size_t>(n));
       }
       if (keep && c.closing && c.out.empty()) keep = false;
+      if (keep && now - c.active_ns >= idle_ns) {
+        keep = false;  // no complete request for idle_timeout_s (or a reply it does not read)
+        idle_closed_.fetch_add(1, std::memory_order_relaxed);
+      }
       if (!keep) close_fd(c.fd);
     }
     std::erase_if(clients, [](const Client& c) { return c.fd < 0; });
-    if ((fds[1].revents & POLLIN) != 0) accept_clients(clients);
+    if ((fds[1].revents & POLLIN) != 0) {
+      accept_clients(clients);
+      std::erase_if(clients, [](const Client& c) { return c.fd < 0; });  // evicted to make room
+    }
   }
   for (auto& c : clients) close_fd(c.fd);
 }

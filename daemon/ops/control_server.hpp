@@ -1,7 +1,10 @@
 // The control socket of proxguardd (docs/control-protocol.md): a Unix stream socket served by
 // one non-real-time thread with poll(). Many clients at once, one JSON line per request, a
-// per-request size limit, and SO_PEERCRED permission checks for changing requests. The daemon
-// supplies the handler; it must only talk to the real-time threads through rings and atomics.
+// per-request size limit, and SO_PEERCRED permission checks for changing requests. Nobody can
+// lock the operator out: a client that sends no complete request for idle_timeout_s is closed,
+// and when the client table is full the client idle the longest is closed to make room, so a
+// new connection is always served. The daemon supplies the handler; it must only talk to the
+// real-time threads through rings and atomics, and must not block (the server has one thread).
 //
 // Nothing in this file is real-time safe (it allocates and does blocking-free socket I/O on its
 // own thread); it never runs on a real-time thread.
@@ -37,7 +40,8 @@ struct ControlServerOptions {
   std::filesystem::path socket_path = "/run/proxguard/control.sock";  ///< control.socket
   std::string group = "proxguard";          ///< control.group; an absent group means root only
   std::size_t max_request_bytes = 4096;     ///< control.max_request_bytes
-  int max_clients = 64;                     ///< further connections are accepted, told so, closed
+  int max_clients = 64;                     ///< control.max_clients; a further one evicts the most idle
+  double idle_timeout_s = 5.0;              ///< control.idle_timeout_s: no complete request -> closed
   std::size_t max_reply_backlog = 1 << 20;  ///< unsent reply bytes per client before it is dropped
 };
 
@@ -65,6 +69,8 @@ class ControlServer {
   [[nodiscard]] std::optional<gid_t> group_id() const { return group_gid_; }
   /// Requests answered so far (valid or not), for tests and metrics.
   [[nodiscard]] std::uint64_t requests_served() const { return served_.load(std::memory_order_relaxed); }
+  /// Clients closed for being idle (timeout or evicted to make room), for tests and logs.
+  [[nodiscard]] std::uint64_t idle_closed() const { return idle_closed_.load(std::memory_order_relaxed); }
 
   /// True when `uid` is 0, `gid` is the control group, or the group is among the user's groups
   /// (getgrouplist) or the peer's supplementary groups (`peer_groups`).
@@ -84,6 +90,7 @@ class ControlServer {
   int wake_fd_ = -1;  ///< eventfd that stop() signals
   std::thread thread_;
   std::atomic<std::uint64_t> served_{0};
+  std::atomic<std::uint64_t> idle_closed_{0};
 };
 
 }  // namespace proxguard::daemon

@@ -82,7 +82,10 @@ class Cell {
     port_ = read_port(port_file);
   }
 
+  /// Start proxguardd (again, after the previous one exited: the poller restarts with it).
   void start_daemon() {
+    stop_poller();
+    stop_.store(false);
     std::vector<std::string> args = {PROXGUARDD_PATH,
                                      "--config",
                                      options_.config.string(),

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <functional>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <string>
 #include <thread>
@@ -130,9 +131,15 @@ std::string joints_text(const std::vector<double>& q) {
   return s + "]";
 }
 
+/// "hold (operator)" when held, else the mode's name.
+std::string mode_text(ctl::Mode mode, const std::string& hold_reason) {
+  std::string m(ctl::mode_name(mode));
+  if (mode == ctl::Mode::kHold) m += " (" + hold_reason + ")";
+  return m;
+}
+
 void print_status(const ctl::StatusSnapshot& s, std::FILE* out) {
-  std::fprintf(out, "mode:        %s   uptime %.1f s\n", std::string(ctl::mode_name(s.mode)).c_str(),
-               s.uptime_s);
+  std::fprintf(out, "mode:        %s   uptime %.1f s\n", mode_text(s.mode, s.hold_reason).c_str(), s.uptime_s);
   std::fprintf(out, "sensor:      %s, %s, %.1f fps\n", s.sensor.source.c_str(),
                s.sensor.connected ? "connected" : "DISCONNECTED", s.sensor.fps);
   std::fprintf(out, "frames:      %llu received, %llu processed, %llu dropped\n",
@@ -151,8 +158,22 @@ void print_status(const ctl::StatusSnapshot& s, std::FILE* out) {
                s.link.connected ? "connected" : "DOWN", s.link.peer.c_str(),
                static_cast<unsigned long long>(s.link.reconnects),
                static_cast<unsigned long long>(s.link.errors));
-  std::fprintf(out, "params:      kshp %.3f, sensing range %.3f m\n", s.params.kshp,
-               s.params.sensing_range_m);
+  std::fprintf(out, "params:      kshp %.3f, sensing range %.3f m (version %llu)\n", s.params.kshp,
+               s.params.sensing_range_m, static_cast<unsigned long long>(s.params_version));
+  std::fprintf(out, "tracking:    error %.4f rad (max %.4f rad), %llu faults\n", s.tracking.error_rad,
+               s.tracking.max_error_rad, static_cast<unsigned long long>(s.tracking.faults));
+  if (s.recording.active) {
+    std::fprintf(out, "recording:   %s, %llu frames written, %llu dropped\n", s.recording.dir.c_str(),
+                 static_cast<unsigned long long>(s.recording.written),
+                 static_cast<unsigned long long>(s.recording.dropped));
+  } else {
+    std::fprintf(out, "recording:   off\n");
+  }
+  if (s.overrides.empty()) std::fprintf(out, "overrides:   none\n");
+  for (const auto& o : s.overrides) {
+    std::fprintf(out, "override:    %s = %s (%s)\n", o.key.c_str(), o.value.c_str(),
+                 o.origin == "set" ? "proxguardctl set" : "--set on the command line");
+  }
   std::fprintf(out, "joints:      measured %s\n             commanded %s\n",
                joints_text(s.joints.measured).c_str(), joints_text(s.joints.commanded).c_str());
   for (const auto& t : s.threads) {
@@ -169,6 +190,25 @@ ctl::StatusSnapshot parse_status(const json& reply) {
   } catch (const proxguard::InputError& e) {
     throw Unreachable{std::string("invalid status reply: ") + e.what()};
   }
+}
+
+/// A reply of the protocol's type T (control_protocol.hpp); a reply of another shape is a
+/// daemon that does not speak this protocol (exit 3).
+template <typename T>
+T parse_reply(const json& reply) {
+  T out;
+  try {
+    ctl::from_reply(reply, out);
+  } catch (const proxguard::InputError& e) {
+    throw Unreachable{std::string("invalid reply: ") + e.what()};
+  }
+  return out;
+}
+
+std::string joined(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : " ") + x;
+  return s;
 }
 
 double parse_number(const std::string& what, const std::string& text) {
@@ -205,17 +245,45 @@ int cmd_status(const Args& a) {
 
 int cmd_watch(const Args& a) {
   const bool tty = ::isatty(STDOUT_FILENO) != 0;
-  Connection c(a.socket, a.timeout_s);
-  for (long n = 0; a.count < 0 || n < a.count; ++n) {
-    if (n > 0) std::this_thread::sleep_for(std::chrono::duration<double>(a.interval_s));
-    const auto reply = checked(c.request({{"cmd", "status"}}));
-    if (!reply) return kRejected;
+  std::unique_ptr<Connection> c;
+  bool waiting = false;
+  const auto started = std::chrono::steady_clock::now();
+  for (long n = 0; a.count < 0 || n < a.count;) {
+    std::optional<json> reply;
+    std::string why;
+    // A daemon that restarts, or closes an idle connection: connect again (at once, once).
+    for (int attempt = 0; attempt < 2 && !reply; ++attempt) {
+      const bool fresh = c == nullptr;
+      try {
+        if (!c) c = std::make_unique<Connection>(a.socket, a.timeout_s);
+        reply = c->request({{"cmd", "status"}});
+      } catch (const Unreachable& u) {
+        c.reset();
+        why = u.message;
+        if (fresh) break;  // a new connection failed: the daemon is not there
+      }
+    }
+    if (!reply) {
+      if (tty) std::fputs("\033[H\033[2J", stdout);
+      if (tty || !waiting) {
+        const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+        std::printf("waiting for proxguardd on %s (%s), %.0f s since start\n", a.socket.c_str(), why.c_str(), t);
+        std::fflush(stdout);
+      }
+      waiting = true;
+      std::this_thread::sleep_for(std::chrono::duration<double>(a.interval_s));
+      continue;
+    }
+    if (!checked(*reply)) return kRejected;
     const auto s = parse_status(*reply);
     if (tty) std::fputs("\033[H\033[2J", stdout);
+    if (waiting) std::printf("proxguardd is back on %s\n", a.socket.c_str());
+    waiting = false;
     std::printf("proxguardd on %s  (every %.1f s)\n", a.socket.c_str(), a.interval_s);
     print_status(s, stdout);
     if (!tty) std::puts("");
     std::fflush(stdout);
+    if (++n < a.count || a.count < 0) std::this_thread::sleep_for(std::chrono::duration<double>(a.interval_s));
   }
   return kOk;
 }
@@ -225,7 +293,7 @@ int cmd_get(const Args& a) {
   Connection c(a.socket, a.timeout_s);
   const auto reply = checked(c.request({{"cmd", "get"}, {"key", key}}));
   if (!reply) return kRejected;
-  std::printf("%s\n", value_text(reply->value("value", json())).c_str());
+  std::printf("%s\n", value_text(parse_reply<ctl::GetReply>(*reply).value).c_str());
   return kOk;
 }
 
@@ -243,8 +311,9 @@ int cmd_set(const Args& a) {
   const auto reply =
       checked(c.request({{"cmd", "set"}, {"key", key}, {"value", value}, {"persist", a.persist}}));
   if (!reply) return kRejected;
-  std::printf("%s = %s%s\n", key.c_str(), value_text(reply->value("value", value)).c_str(),
-              reply->value("persisted", false) ? " (persisted)" : "");
+  const auto r = parse_reply<ctl::SetReply>(*reply);
+  std::printf("%s = %s%s\n", r.key.c_str(), value_text(r.value).c_str(),
+              r.persisted ? (" (persisted to " + r.overrides_file + ")").c_str() : "");
   return kOk;
 }
 
@@ -254,17 +323,15 @@ int cmd_simple(const Args& a, const std::string& cmd) {
   const auto reply = checked(c.request({{"cmd", cmd}}));
   if (!reply) return kRejected;
   if (cmd == "reload") {
-    std::printf("reloaded");
-    for (const char* list : {"changed", "restart_needed"}) {
-      const auto it = reply->find(list);
-      if (it == reply->end() || !it->is_array() || it->empty()) continue;
-      std::printf("; %s:", list);
-      for (const auto& k : *it) std::printf(" %s", value_text(k).c_str());
-    }
+    const auto r = parse_reply<ctl::ReloadReply>(*reply);
+    std::printf("reloaded (parameters version %llu)", static_cast<unsigned long long>(r.params_version));
+    if (!r.changed.empty()) std::printf("; changed: %s", joined(r.changed).c_str());
+    if (!r.restart_required.empty())
+      std::printf("; restart required (not applied): %s", joined(r.restart_required).c_str());
     std::printf("\n");
   } else {
-    std::printf("mode: %s\n",
-                value_text(reply->value("mode", json(cmd == "hold" ? "hold" : "resumed"))).c_str());
+    const auto r = parse_reply<ctl::ModeReply>(*reply);
+    std::printf("mode: %s\n", mode_text(r.mode, r.hold_reason).c_str());
   }
   return kOk;
 }
@@ -274,7 +341,7 @@ int cmd_record_start(const Args& a) {
   Connection c(a.socket, a.timeout_s);
   const auto reply = checked(c.request({{"cmd", "record"}, {"action", "start"}, {"dir", dir}}));
   if (!reply) return kRejected;
-  std::printf("recording to %s\n", dir.c_str());
+  std::printf("recording to %s\n", parse_reply<ctl::RecordStartReply>(*reply).dir.c_str());
   return kOk;
 }
 
@@ -282,9 +349,10 @@ int cmd_record_stop(const Args& a) {
   Connection c(a.socket, a.timeout_s);
   const auto reply = checked(c.request({{"cmd", "record"}, {"action", "stop"}}));
   if (!reply) return kRejected;
-  std::printf("recording stopped: %s frames, %s dropped\n",
-              value_text(reply->value("frames", json(0))).c_str(),
-              value_text(reply->value("dropped", json(0))).c_str());
+  const auto r = parse_reply<ctl::RecordStopReply>(*reply);
+  std::printf("recording stopped: %llu frames, %llu dropped\n", static_cast<unsigned long long>(r.frames),
+              static_cast<unsigned long long>(r.dropped));
+  if (!r.error.empty()) std::fprintf(stderr, "proxguardctl: the recording stopped early: %s\n", r.error.c_str());
   return kOk;
 }
 
@@ -296,8 +364,9 @@ int cmd_snapshot(const Args& a) {
   Connection c(a.socket, a.timeout_s);
   const auto reply = checked(c.request(req));
   if (!reply) return kRejected;
-  for (const char* k : {"png", "ply"}) {
-    if (req.contains(k)) std::printf("wrote %s\n", req[k].get<std::string>().c_str());
+  const auto r = parse_reply<ctl::SnapshotReply>(*reply);
+  for (const std::string& f : {r.png, r.ply}) {
+    if (!f.empty()) std::printf("wrote %s\n", f.c_str());
   }
   return kOk;
 }
@@ -320,7 +389,8 @@ std::vector<Command> declare(CLI::App& app, Args& a) {
   CLI::App* status = app.add_subcommand("status", "mode, frames, latency, link, parameters");
   cli::add_json(*status, a.json);
   commands.push_back({status, cmd_status});
-  CLI::App* watch = app.add_subcommand("watch", "refreshing status view (like top)");
+  CLI::App* watch =
+      app.add_subcommand("watch", "refreshing status view (like top); waits for the daemon when it is away");
   watch->add_option("--count", a.count, "views to print (default: until interrupted)")
       ->type_name("N")
       ->check(cli::integer(1, std::numeric_limits<long>::max(), "a positive integer"));
@@ -338,7 +408,7 @@ std::vector<Command> declare(CLI::App& app, Args& a) {
   commands.push_back({set, cmd_set});
   for (const char* name : {"reload", "hold", "resume"}) {
     const std::string cmd = name;
-    const char* help = cmd == "reload" ? "re-read and validate the YAML file (like SIGHUP)"
+    const char* help = cmd == "reload" ? "re-read and validate the YAML file (like SIGHUP); exit 1 when rejected"
                        : cmd == "hold" ? "stop the arm where it is"
                                        : "continue after hold";
     commands.push_back({app.add_subcommand(cmd, help), [cmd](const Args& x) { return cmd_simple(x, cmd); }});

@@ -426,6 +426,12 @@ const std::vector<Field>& schema() {
                        PG_REF(control_socket.group)));
     v.push_back(integer("control.max_request_bytes", "bytes", 64, 1048576, false,
                         "larger requests are refused", PG_REF(control_socket.max_request_bytes)));
+    v.push_back(integer("control.max_clients", "clients", 1, 1024, false,
+                        "connections served at once; one more closes the client idle the longest",
+                        PG_REF(control_socket.max_clients)));
+    v.push_back(real("control.idle_timeout_s", "s", between(0.1, 3600.0), false,
+                     "a client that sends no complete request for this long is closed",
+                     PG_REF(control_socket.idle_timeout_s)));
     // --- logging, metrics ---
     v.push_back(enumeration<std::string>("logging.level",
                                          {{"trace", "trace"},

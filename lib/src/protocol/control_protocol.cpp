@@ -1,6 +1,7 @@
 // Control-socket protocol: request parsing and the status contract (docs/control-protocol.md).
 #include "proxguard/protocol/control_protocol.hpp"
 
+#include <algorithm>
 #include <array>
 #include <exception>
 #include <initializer_list>
@@ -123,8 +124,27 @@ ParseResult parse_request(std::string_view line, std::size_t max_bytes) noexcept
       return fail("request of " + std::to_string(line.size()) + " bytes exceeds the limit of " +
                   std::to_string(max_bytes) + " bytes");
     }
-    json j = json::parse(line, nullptr, /*allow_exceptions=*/false);
+    // A key given twice would otherwise be resolved silently (the last one wins: a request
+    // {"cmd":"status","cmd":"hold"} would hold), so the parser callback records every key of
+    // every object and the request is refused when one repeats.
+    std::vector<std::vector<std::string>> keys;
+    std::string duplicate;
+    const json::parser_callback_t check = [&](int, json::parse_event_t event, json& parsed) {
+      if (event == json::parse_event_t::object_start) {
+        keys.emplace_back();
+      } else if (event == json::parse_event_t::object_end) {
+        if (!keys.empty()) keys.pop_back();
+      } else if (event == json::parse_event_t::key && !keys.empty() && parsed.is_string()) {
+        const std::string& k = parsed.get_ref<const std::string&>();
+        auto& seen = keys.back();
+        if (duplicate.empty() && std::find(seen.begin(), seen.end(), k) != seen.end()) duplicate = k;
+        seen.push_back(k);
+      }
+      return true;
+    };
+    json j = json::parse(line, check, /*allow_exceptions=*/false);
     if (j.is_discarded()) return fail("malformed JSON");
+    if (!duplicate.empty()) return fail("duplicate key \"" + duplicate + "\": every key may appear once");
     return parse_object(j);
   } catch (const std::exception& e) {
     try {
@@ -192,6 +212,8 @@ nlohmann::json to_json(const StatusSnapshot& s) {
   for (const auto& t : s.threads) {
     threads.push_back({{"name", t.name}, {"cpu", t.cpu}, {"policy", t.policy}, {"priority", t.priority}});
   }
+  json overrides = json::array();
+  for (const auto& o : s.overrides) overrides.push_back({{"key", o.key}, {"value", o.value}, {"origin", o.origin}});
   return json{
       {"mode", std::string(mode_name(s.mode))},
       {"uptime_s", s.uptime_s},
@@ -217,32 +239,76 @@ nlohmann::json to_json(const StatusSnapshot& s) {
       {"min_distance_m", s.min_distance_m ? json(*s.min_distance_m) : json(nullptr)},
       {"joints", {{"measured", s.joints.measured}, {"commanded", s.joints.commanded}}},
       {"threads", threads},
+      {"hold_reason", s.hold_reason},
+      {"params_version", s.params_version},
+      {"cap_entries", s.cap_entries},
+      {"constraint_failures", s.constraint_failures},
+      {"tracking",
+       {{"error_rad", s.tracking.error_rad},
+        {"max_error_rad", s.tracking.max_error_rad},
+        {"faults", s.tracking.faults},
+        {"control_period_ms", s.tracking.control_period_ms}}},
+      {"recording",
+       {{"active", s.recording.active},
+        {"dir", s.recording.dir},
+        {"written", s.recording.written},
+        {"dropped", s.recording.dropped}}},
+      {"overrides", overrides},
+      {"link_detail",
+       {{"commands_sent", s.link_detail.commands_sent},
+        {"dropped_ring_full", s.link_detail.dropped_ring_full},
+        {"dropped_disconnected", s.link_detail.dropped_disconnected},
+        {"dropped_stale_session", s.link_detail.dropped_stale_session},
+        {"dropped_too_old", s.link_detail.dropped_too_old},
+        {"holds_sent", s.link_detail.holds_sent},
+        {"heartbeat_timeouts", s.link_detail.heartbeat_timeouts},
+        {"decode_errors", s.link_detail.decode_errors}}},
+      {"source_detail",
+       {{"errors", s.source_detail.errors},
+        {"reconnects", s.source_detail.reconnects},
+        {"reconnect_attempts", s.source_detail.reconnect_attempts},
+        {"backoff_ms", s.source_detail.backoff_ms},
+        {"ended", s.source_detail.ended}}},
   };
 }
 
 namespace {
 
-const json& member(const json& j, const std::string& path, const char* name) {
-  if (!j.is_object()) throw InputError("status: " + path + " must be an object");
+// Typed access to reply members; `ctx` names the reply in messages ("status", "set reply").
+const json& member(const json& j, const char* ctx, const std::string& path, const char* name) {
+  if (!j.is_object()) throw InputError(std::string(ctx) + ": " + (path.empty() ? "the reply" : path) + " must be an object");
   const auto it = j.find(name);
-  if (it == j.end()) throw InputError("status: missing \"" + (path.empty() ? "" : path + ".") + name + "\"");
+  if (it == j.end())
+    throw InputError(std::string(ctx) + ": missing \"" + (path.empty() ? "" : path + ".") + name + "\"");
   return *it;
 }
 
 template <typename T>
-T typed(const json& j, const std::string& path, const char* name) {
-  const json& v = member(j, path, name);
-  const std::string where = (path.empty() ? "" : path + ".") + name;
+T typed(const json& j, const char* ctx, const std::string& path, const char* name) {
+  const json& v = member(j, ctx, path, name);
+  const std::string where = std::string(ctx) + ": \"" + (path.empty() ? "" : path + ".") + name + "\"";
   if constexpr (std::is_same_v<T, bool>) {
-    if (!v.is_boolean()) throw InputError("status: \"" + where + "\" must be a boolean");
+    if (!v.is_boolean()) throw InputError(where + " must be a boolean");
   } else if constexpr (std::is_same_v<T, std::string>) {
-    if (!v.is_string()) throw InputError("status: \"" + where + "\" must be a string");
+    if (!v.is_string()) throw InputError(where + " must be a string");
   } else if constexpr (std::is_integral_v<T>) {
-    if (!v.is_number_integer()) throw InputError("status: \"" + where + "\" must be an integer");
+    if (!v.is_number_integer()) throw InputError(where + " must be an integer");
+    if constexpr (std::is_unsigned_v<T>) {
+      if (!v.is_number_unsigned()) throw InputError(where + " must not be negative");
+    }
   } else {
-    if (!v.is_number()) throw InputError("status: \"" + where + "\" must be a number");
+    if (!v.is_number()) throw InputError(where + " must be a number");
   }
   return v.get<T>();
+}
+
+template <typename T>
+T typed(const json& j, const std::string& path, const char* name) {
+  return typed<T>(j, "status", path, name);
+}
+
+const json& member(const json& j, const std::string& path, const char* name) {
+  return member(j, "status", path, name);
 }
 
 std::vector<double> numbers(const json& j, const std::string& path, const char* name) {
@@ -254,6 +320,27 @@ std::vector<double> numbers(const json& j, const std::string& path, const char* 
     out.push_back(x.get<double>());
   }
   return out;
+}
+
+std::vector<std::string> strings(const json& j, const char* ctx, const char* name) {
+  const json& v = member(j, ctx, "", name);
+  if (!v.is_array()) throw InputError(std::string(ctx) + ": \"" + name + "\" must be an array");
+  std::vector<std::string> out;
+  for (const auto& x : v) {
+    if (!x.is_string()) throw InputError(std::string(ctx) + ": \"" + name + "\" must hold strings");
+    out.push_back(x.get<std::string>());
+  }
+  return out;
+}
+
+// An ok reply: {"ok":true} plus the members; ok_reply drops nothing here.
+void check_ok(const json& j, const char* ctx) {
+  if (!typed<bool>(j, ctx, "", "ok")) throw InputError(std::string(ctx) + ": \"ok\" is false");
+}
+
+std::string optional_string(const json& j, const char* ctx, const char* name) {
+  if (!j.contains(name)) return {};
+  return typed<std::string>(j, ctx, "", name);
 }
 
 }  // namespace
@@ -298,7 +385,131 @@ StatusSnapshot status_from_json(const nlohmann::json& j) {
                          typed<std::string>(t, "threads[]", "policy"),
                          typed<int>(t, "threads[]", "priority")});
   }
+  s.hold_reason = typed<std::string>(j, "", "hold_reason");
+  s.params_version = typed<std::uint64_t>(j, "", "params_version");
+  s.cap_entries = typed<std::uint64_t>(j, "", "cap_entries");
+  s.constraint_failures = typed<std::uint64_t>(j, "", "constraint_failures");
+  const json& tr = member(j, "", "tracking");
+  s.tracking = {typed<double>(tr, "tracking", "error_rad"), typed<double>(tr, "tracking", "max_error_rad"),
+                typed<std::uint64_t>(tr, "tracking", "faults"), typed<double>(tr, "tracking", "control_period_ms")};
+  const json& rec = member(j, "", "recording");
+  s.recording = {typed<bool>(rec, "recording", "active"), typed<std::string>(rec, "recording", "dir"),
+                 typed<std::uint64_t>(rec, "recording", "written"),
+                 typed<std::uint64_t>(rec, "recording", "dropped")};
+  const json& ov = member(j, "", "overrides");
+  if (!ov.is_array()) throw InputError("status: \"overrides\" must be an array");
+  for (const auto& o : ov) {
+    s.overrides.push_back({typed<std::string>(o, "overrides[]", "key"), typed<std::string>(o, "overrides[]", "value"),
+                           typed<std::string>(o, "overrides[]", "origin")});
+  }
+  const json& ld = member(j, "", "link_detail");
+  const std::string L = "link_detail";
+  s.link_detail = {typed<std::uint64_t>(ld, L, "commands_sent"),         typed<std::uint64_t>(ld, L, "dropped_ring_full"),
+                   typed<std::uint64_t>(ld, L, "dropped_disconnected"),  typed<std::uint64_t>(ld, L, "dropped_stale_session"),
+                   typed<std::uint64_t>(ld, L, "dropped_too_old"),       typed<std::uint64_t>(ld, L, "holds_sent"),
+                   typed<std::uint64_t>(ld, L, "heartbeat_timeouts"),    typed<std::uint64_t>(ld, L, "decode_errors")};
+  const json& sd = member(j, "", "source_detail");
+  const std::string D = "source_detail";
+  s.source_detail = {typed<std::uint64_t>(sd, D, "errors"), typed<std::uint64_t>(sd, D, "reconnects"),
+                     typed<std::uint64_t>(sd, D, "reconnect_attempts"), typed<std::int64_t>(sd, D, "backoff_ms"),
+                     typed<bool>(sd, D, "ended")};
   return s;
+}
+
+// ---- replies -------------------------------------------------------------------------------
+
+json to_json(const GetReply& r) { return ok_reply(json{{"key", r.key}, {"value", r.value}, {"runtime", r.runtime}}); }
+
+json to_json(const SetReply& r) {
+  json j = ok_reply(
+      json{{"key", r.key}, {"value", r.value}, {"params_version", r.params_version}, {"persisted", r.persisted}});
+  if (r.persisted) j["overrides_file"] = r.overrides_file;
+  return j;
+}
+
+json to_json(const ReloadReply& r) {
+  return ok_reply(
+      json{{"params_version", r.params_version}, {"changed", r.changed}, {"restart_required", r.restart_required}});
+}
+
+json to_json(const ModeReply& r) {
+  return ok_reply(json{{"mode", std::string(mode_name(r.mode))}, {"hold_reason", r.hold_reason}});
+}
+
+json to_json(const RecordStartReply& r) { return ok_reply(json{{"dir", r.dir}}); }
+
+json to_json(const RecordStopReply& r) {
+  json j = ok_reply(json{{"dir", r.dir}, {"frames", r.frames}, {"dropped", r.dropped}});
+  if (!r.error.empty()) j["error"] = r.error;
+  return j;
+}
+
+json to_json(const SnapshotReply& r) {
+  json j = ok_reply(json{{"frame", r.frame}, {"width", r.width}, {"height", r.height}});
+  if (!r.png.empty()) j["png"] = r.png;
+  if (!r.ply.empty()) j["ply"] = r.ply;
+  return j;
+}
+
+void from_reply(const json& j, GetReply& out) {
+  constexpr const char* c = "get reply";
+  check_ok(j, c);
+  out.key = typed<std::string>(j, c, "", "key");
+  out.value = member(j, c, "", "value");
+  out.runtime = typed<bool>(j, c, "", "runtime");
+}
+
+void from_reply(const json& j, SetReply& out) {
+  constexpr const char* c = "set reply";
+  check_ok(j, c);
+  out.key = typed<std::string>(j, c, "", "key");
+  out.value = member(j, c, "", "value");
+  out.params_version = typed<std::uint64_t>(j, c, "", "params_version");
+  out.persisted = typed<bool>(j, c, "", "persisted");
+  out.overrides_file = out.persisted ? typed<std::string>(j, c, "", "overrides_file") : std::string();
+}
+
+void from_reply(const json& j, ReloadReply& out) {
+  constexpr const char* c = "reload reply";
+  check_ok(j, c);
+  out.params_version = typed<std::uint64_t>(j, c, "", "params_version");
+  out.changed = strings(j, c, "changed");
+  out.restart_required = strings(j, c, "restart_required");
+}
+
+void from_reply(const json& j, ModeReply& out) {
+  constexpr const char* c = "hold/resume reply";
+  check_ok(j, c);
+  const std::string m = typed<std::string>(j, c, "", "mode");
+  const auto mode = parse_mode(m);
+  if (!mode) throw InputError(std::string(c) + ": unknown mode \"" + m + "\"");
+  out.mode = *mode;
+  out.hold_reason = typed<std::string>(j, c, "", "hold_reason");
+}
+
+void from_reply(const json& j, RecordStartReply& out) {
+  constexpr const char* c = "record start reply";
+  check_ok(j, c);
+  out.dir = typed<std::string>(j, c, "", "dir");
+}
+
+void from_reply(const json& j, RecordStopReply& out) {
+  constexpr const char* c = "record stop reply";
+  check_ok(j, c);
+  out.dir = typed<std::string>(j, c, "", "dir");
+  out.frames = typed<std::uint64_t>(j, c, "", "frames");
+  out.dropped = typed<std::uint64_t>(j, c, "", "dropped");
+  out.error = optional_string(j, c, "error");
+}
+
+void from_reply(const json& j, SnapshotReply& out) {
+  constexpr const char* c = "snapshot reply";
+  check_ok(j, c);
+  out.frame = typed<std::uint64_t>(j, c, "", "frame");
+  out.width = typed<int>(j, c, "", "width");
+  out.height = typed<int>(j, c, "", "height");
+  out.png = optional_string(j, c, "png");
+  out.ply = optional_string(j, c, "ply");
 }
 
 }  // namespace proxguard::ctl

@@ -1,23 +1,29 @@
 // Control socket server in-process on a temporary socket with fake handlers: error replies for
-// garbage, oversize and unknown requests while it keeps serving, many concurrent clients,
+// garbage, oversize and unknown requests while it keeps serving, many concurrent clients, idle
+// clients closed (timeout, full table) so that 1000 idle connections lock nobody out,
 // socket file mode and group, stale sockets, and the SO_PEERCRED permission check with a
 // second uid (fork + setuid(nobody); needs root, skipped otherwise).
 #include "ops/control_server.hpp"
 
 #include <grp.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
+#include <chrono>
+#include <memory>
 #include <fstream>
 #include <thread>
 #include <vector>
 
 #include "proxguard/core/error.hpp"
 #include "support/ctl_client.hpp"
+#include "support/process.hpp"
 #include "support/test_support.hpp"
 
 using proxguard::daemon::ControlServer;
@@ -141,17 +147,62 @@ TEST(ControlServer, ServesManyConcurrentClients) {
   EXPECT_EQ(f.server->requests_served(), static_cast<std::uint64_t>(kClients * kRequests));
 }
 
-TEST(ControlServer, RefusesClientsOverTheLimitButKeepsTheOthers) {
+TEST(ControlServer, AFullTableClosesTheClientIdleLongest) {
   ControlServerOptions o;
   o.max_clients = 2;
   Fixture f(o);
-  LineClient a(f.server->path()), b(f.server->path());
+  LineClient a(f.server->path());
   EXPECT_TRUE(ask(a, R"({"cmd":"status"})")["ok"].get<bool>());
+  LineClient b(f.server->path());
   EXPECT_TRUE(ask(b, R"({"cmd":"status"})")["ok"].get<bool>());
+  EXPECT_TRUE(ask(a, R"({"cmd":"status"})")["ok"].get<bool>());  // now b has been idle longest
   LineClient c(f.server->path());
-  EXPECT_EQ(json::parse(c.read_line().value()), ctl::error_reply("too many clients (limit 2)"));
-  EXPECT_TRUE(c.closed_by_peer());
+  EXPECT_TRUE(ask(c, R"({"cmd":"status"})")["ok"].get<bool>());  // served: b made room
+  EXPECT_TRUE(b.closed_by_peer());
   EXPECT_TRUE(ask(a, R"({"cmd":"status"})")["ok"].get<bool>());
+  EXPECT_EQ(f.server->idle_closed(), 1U);
+}
+
+TEST(ControlServer, ClientsWithoutACompleteRequestAreClosedAfterTheIdleTimeout) {
+  ControlServerOptions o;
+  o.idle_timeout_s = 0.3;
+  Fixture f(o);
+  LineClient silent(f.server->path());
+  LineClient dribbling(f.server->path());  // a request, one byte at a time, never finished
+  LineClient busy(f.server->path());
+  for (int i = 0; i < 12; ++i) {  // 1.2 s: four idle timeouts
+    EXPECT_TRUE(ask(busy, R"({"cmd":"status"})")["ok"].get<bool>()) << i;
+    (void)dribbling.send("{");
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_TRUE(silent.closed_by_peer(0));
+  EXPECT_TRUE(dribbling.closed_by_peer(0));
+  EXPECT_TRUE(ask(busy, R"({"cmd":"status"})")["ok"].get<bool>());  // a client that asks stays
+  EXPECT_EQ(f.server->idle_closed(), 2U);
+}
+
+TEST(ControlServer, AThousandIdleConnectionsDoNotLockOutANewClient) {
+  rlimit rl{};
+  ASSERT_EQ(::getrlimit(RLIMIT_NOFILE, &rl), 0);
+  if (rl.rlim_cur < 2048) {
+    rl.rlim_cur = std::min<rlim_t>(rl.rlim_max, 2048);
+    ASSERT_EQ(::setrlimit(RLIMIT_NOFILE, &rl), 0);
+  }
+  if (rl.rlim_cur < 1100) GTEST_SKIP() << "RLIMIT_NOFILE hard limit " << rl.rlim_max << " < 1100";
+  Fixture f;  // the defaults: 64 clients, 5 s idle timeout
+  std::vector<std::unique_ptr<LineClient>> idle;
+  for (int i = 0; i < 1000; ++i) {
+    idle.push_back(std::make_unique<LineClient>(f.server->path()));
+    ASSERT_TRUE(idle.back()->connected()) << i;
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  LineClient c(f.server->path());
+  ASSERT_TRUE(c.send(std::string(R"({"cmd":"status"})") + "\n"));
+  const auto reply = c.read_line(1000 * proxguard::test::kSanitizerSlowdown);
+  ASSERT_TRUE(reply.has_value()) << "no status answer within 1 s behind 1000 idle connections";
+  EXPECT_TRUE(json::parse(*reply)["ok"].get<bool>());
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(1) * proxguard::test::kSanitizerSlowdown);
+  EXPECT_GE(f.server->idle_closed(), 1000U - 64U);
 }
 
 TEST(ControlServer, SocketFileHasMode0660AndTheGroup) {

@@ -139,6 +139,8 @@ struct ControlSocketConfig {
   std::filesystem::path socket = "/run/proxguard/control.sock";
   std::string group = "proxguard";
   int max_request_bytes = 4096;
+  int max_clients = 64;         ///< a further client closes the one idle the longest
+  double idle_timeout_s = 5.0;  ///< a client without a complete request for this long is closed
 };
 
 struct LoggingConfig {

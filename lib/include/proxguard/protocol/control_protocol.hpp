@@ -45,8 +45,8 @@ struct ParseResult {
 inline constexpr std::size_t kDefaultMaxRequestBytes = 4096;
 
 /// Parse and validate one request line (the trailing '\n' may be present or not). Errors:
-/// over `max_bytes`, not JSON, not an object, missing/non-string "cmd", unknown command,
-/// missing or wrong-typed fields, unknown fields. Never throws (safe to fuzz). Not real-time safe.
+/// over `max_bytes`, not JSON, not an object, a key given twice in one object, missing or
+/// non-string "cmd", unknown command, missing or wrong-typed fields, unknown fields. Never throws (safe to fuzz). Not real-time safe.
 ParseResult parse_request(std::string_view line, std::size_t max_bytes = kDefaultMaxRequestBytes) noexcept;
 
 /// The wire name of a command ("status", "record", ...).
@@ -67,6 +67,64 @@ nlohmann::json ok_reply(const nlohmann::json& extra = nullptr);
 nlohmann::json error_reply(std::string_view message);
 /// One wire line: compact JSON (invalid UTF-8 replaced) followed by '\n'.
 std::string to_line(const nlohmann::json& message);
+
+// ---- replies: one type per request, serialised by the daemon and parsed by proxguardctl ----
+// to_json(X) gives the whole reply line's object ({"ok":true, ...}); from_reply(json, X&)
+// parses one and throws InputError naming the missing or wrong-typed key ("set reply: missing
+// \"key\""). Members beyond the documented ones are ignored. Not real-time safe.
+
+/// `get`: the effective value.
+struct GetReply {
+  std::string key;
+  nlohmann::json value;  ///< number, boolean, string or array, as the configuration holds it
+  bool runtime = false;  ///< may change while the daemon runs
+};
+/// `set`: the applied value; `overrides_file` names the file written when `persisted`.
+struct SetReply {
+  std::string key;
+  nlohmann::json value;
+  std::uint64_t params_version = 0;
+  bool persisted = false;
+  std::string overrides_file;  ///< only with persisted (absent from the JSON otherwise)
+};
+/// `reload` (and SIGHUP): run-time keys applied, keys whose change needs a restart (not applied).
+struct ReloadReply {
+  std::uint64_t params_version = 0;
+  std::vector<std::string> changed, restart_required;
+};
+/// `hold`, `resume`: the mode once the monitor has taken the request (another reason may hold).
+struct ModeReply {
+  Mode mode = Mode::kStarting;
+  std::string hold_reason;  ///< as in status
+};
+struct RecordStartReply {
+  std::string dir;
+};
+struct RecordStopReply {
+  std::string dir;
+  std::uint64_t frames = 0, dropped = 0;
+  std::string error;  ///< first write error, absent from the JSON when none
+};
+struct SnapshotReply {
+  std::uint64_t frame = 0;
+  int width = 0, height = 0;
+  std::string png, ply;  ///< files written (absent from the JSON when not requested)
+};
+
+nlohmann::json to_json(const GetReply& r);
+nlohmann::json to_json(const SetReply& r);
+nlohmann::json to_json(const ReloadReply& r);
+nlohmann::json to_json(const ModeReply& r);
+nlohmann::json to_json(const RecordStartReply& r);
+nlohmann::json to_json(const RecordStopReply& r);
+nlohmann::json to_json(const SnapshotReply& r);
+void from_reply(const nlohmann::json& j, GetReply& out);
+void from_reply(const nlohmann::json& j, SetReply& out);
+void from_reply(const nlohmann::json& j, ReloadReply& out);
+void from_reply(const nlohmann::json& j, ModeReply& out);
+void from_reply(const nlohmann::json& j, RecordStartReply& out);
+void from_reply(const nlohmann::json& j, RecordStopReply& out);
+void from_reply(const nlohmann::json& j, SnapshotReply& out);
 
 // ---- status (types: proxguard/protocol/status.hpp) ----------------------------------------
 

@@ -21,10 +21,21 @@ struct ThreadStatus {
   int priority = 0;
 };
 
+/// One configuration override in force (not yet in the configuration file).
+struct OverrideStatus {
+  std::string key;     ///< dotted configuration key
+  std::string value;   ///< the value as given (YAML text)
+  std::string origin;  ///< "command-line" (proxguardd --set) or "set" (proxguardctl set)
+};
+
 /// Everything `status` reports. The JSON form (to_json) is a stable contract: the keys are
-/// exactly those of docs/control-protocol.md, no more, no fewer.
+/// exactly those of docs/control-protocol.md, no more, no fewer. The daemon fills it, the
+/// client parses it back (status_from_json): both sides use the same serialiser.
 struct StatusSnapshot {
   Mode mode = Mode::kStarting;
+  /// Why the pipeline holds: hold_reason_name() of proxguard/rt/deadline.hpp ("none" while
+  /// running). A string, so that a new reason needs no change here or in the client.
+  std::string hold_reason = "starting";
   double uptime_s = 0.0;
   struct Frames {
     std::uint64_t received = 0, processed = 0, dropped = 0;
@@ -55,6 +66,32 @@ struct StatusSnapshot {
     std::vector<double> measured, commanded;  ///< radians
   } joints;
   std::vector<ThreadStatus> threads;
+
+  std::uint64_t params_version = 0;  ///< run-time parameter set applied last
+  std::uint64_t cap_entries = 0;
+  std::uint64_t constraint_failures = 0;
+  struct Tracking {  ///< tracking supervision (proxguard/control/tracking.hpp)
+    double error_rad = 0.0;      ///< last max-over-joints |commanded - measured|
+    double max_error_rad = 0.0;  ///< largest over the run
+    std::uint64_t faults = 0;    ///< holds because the arm did not follow
+    double control_period_ms = 0.0;
+  } tracking;
+  struct Recording {
+    bool active = false;
+    std::string dir;  ///< empty when not recording
+    std::uint64_t written = 0, dropped = 0;
+  } recording;
+  std::vector<OverrideStatus> overrides;  ///< in the order they were applied
+  struct LinkDetail {
+    std::uint64_t commands_sent = 0, dropped_ring_full = 0, dropped_disconnected = 0,
+                  dropped_stale_session = 0, dropped_too_old = 0, holds_sent = 0, heartbeat_timeouts = 0,
+                  decode_errors = 0;
+  } link_detail;
+  struct SourceDetail {
+    std::uint64_t errors = 0, reconnects = 0, reconnect_attempts = 0;
+    std::int64_t backoff_ms = 0;
+    bool ended = false;
+  } source_detail;
 };
 
 }  // namespace proxguard::ctl
