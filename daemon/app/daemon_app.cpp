@@ -82,8 +82,7 @@ std::map<std::string, std::string> config_values(const Config& c) {
 
 /// A dump_config value as JSON: a number, boolean or list when it parses as one, else a string.
 nlohmann::json value_json(const std::string& v) {
-  nlohmann::json j =
-      YAML::Load(v).IsScalar() ? nlohmann::json::parse(v, nullptr, false) : nlohmann::json(v);
+  nlohmann::json j = YAML::Load(v).IsScalar() ? nlohmann::json::parse(v, nullptr, false) : nlohmann::json(v);
   if (j.is_discarded()) j = v;
   return j;
 }
@@ -373,8 +372,9 @@ class App {
                       lc.holds_sent,
                       lc.heartbeat_timeouts,
                       decode_errors};
-    st.source_detail = {s.source_errors.load(), s.source_reconnects.load(), s.source_reconnect_attempts.load(),
-                        s.source_backoff_ms.load(), s.source_ended.load()};
+    st.source_detail = {s.source_errors.load(), s.source_reconnects.load(),
+                        s.source_reconnect_attempts.load(), s.source_backoff_ms.load(),
+                        s.source_ended.load()};
     st.cap_entries = s.cap_entries.load();
     st.constraint_failures = s.constraint_failures.load();
     st.tracking = {s.tracking_error_rad.load(), s.max_tracking_error_rad.load(), s.tracking_faults.load(),
@@ -467,7 +467,8 @@ class App {
       ctl::ReloadReply applied;
       std::vector<Change> changes;
       const std::string old_value = config_values(config_)[key];
-      if (const std::string error = apply(next, applied, changes); !error.empty()) return ctl::error_reply(error);
+      if (const std::string error = apply(next, applied, changes); !error.empty())
+        return ctl::error_reply(error);
       overrides_ = o;  // later reloads keep the value
       set_keys_.insert(key);
       ctl::SetReply reply;
@@ -525,7 +526,8 @@ class App {
     }
     ctl::ModeReply reply{status_mode(s), hold_reason_name(static_cast<HoldReason>(s.hold_reason.load()))};
     spdlog::warn("audit: {} {}: operator_hold {} -> {} (mode {} -> {}, hold reason {})", peer_text(peer),
-                 hold ? "hold" : "resume", was, hold, mode_before, ctl::mode_name(reply.mode), reply.hold_reason);
+                 hold ? "hold" : "resume", was, hold, mode_before, ctl::mode_name(reply.mode),
+                 reply.hold_reason);
     return ctl::to_json(reply);
   }
 
@@ -595,8 +597,9 @@ class App {
     }
     const auto st = recording_->stop();
     ctl::RecordStopReply reply{recording_->dir().string(), st.written, st.dropped, st.error};
-    spdlog::warn("audit: {} record stop: {} -> recording off ({} frames written, {} dropped{})", peer_text(peer),
-                 reply.dir, st.written, st.dropped, st.error.empty() ? "" : ", error: " + st.error);
+    spdlog::warn("audit: {} record stop: {} -> recording off ({} frames written, {} dropped{})",
+                 peer_text(peer), reply.dir, st.written, st.dropped,
+                 st.error.empty() ? "" : ", error: " + st.error);
     recording_.reset();
     return ctl::to_json(reply);
   }
@@ -609,7 +612,8 @@ class App {
     if (stopping_) return ctl::error_reply("proxguardd is stopping");
     nlohmann::json reply = dispatch(r, peer);
     if (ctl::is_changing(r.cmd) && !reply.value("ok", false) && r.cmd != ctl::Command::kReload) {
-      spdlog::warn("rejected: {} {}: {}", peer_text(peer), ctl::command_name(r.cmd), reply.value("error", ""));
+      spdlog::warn("rejected: {} {}: {}", peer_text(peer), ctl::command_name(r.cmd),
+                   reply.value("error", ""));
     }
     return reply;
   }

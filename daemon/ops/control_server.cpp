@@ -70,7 +70,6 @@ struct ControlServer::Client {
   std::int64_t active_ns = 0;  ///< connected, or the last complete request line (monotonic)
 };
 
-
 ControlServer::ControlServer(ControlServerOptions options, ControlHandler handler)
     : options_(std::move(options)), handler_(std::move(handler)) {
   group_gid_ = lookup_group(options_.group);
@@ -171,7 +170,8 @@ void ControlServer::accept_clients(std::vector<Client>& clients) {
     // A full table: close the client that has been idle longest (every client is idle between
     // its requests: a request is answered within the poll round that completed it), so idle
     // connections cannot lock anyone out.
-    const auto live = std::count_if(clients.begin(), clients.end(), [](const Client& x) { return x.fd >= 0; });
+    const auto live =
+        std::count_if(clients.begin(), clients.end(), [](const Client& x) { return x.fd >= 0; });
     if (live >= options_.max_clients) {
       Client* oldest = nullptr;
       for (auto& x : clients) {
@@ -270,7 +270,8 @@ void ControlServer::run() {
     for (const auto& c : clients) {
       if (c.fd < 0) continue;
       const std::int64_t left_ms = std::max<std::int64_t>(0, (c.active_ns + idle_ns - start) / 1'000'000 + 1);
-      if (timeout_ms < 0 || left_ms < timeout_ms) timeout_ms = static_cast<int>(std::min<std::int64_t>(left_ms, 60'000));
+      if (timeout_ms < 0 || left_ms < timeout_ms)
+        timeout_ms = static_cast<int>(std::min<std::int64_t>(left_ms, 60'000));
     }
     if (::poll(fds.data(), fds.size(), timeout_ms) < 0) {
       if (errno == EINTR) continue;

@@ -11,12 +11,16 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <memory>
 #include <regex>
+#include <set>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "support/cell.hpp"
@@ -71,6 +75,12 @@ Ctl ctl(const Cell& cell, const std::vector<std::string>& args) {
   return r;
 }
 
+CellOptions looping() {
+  CellOptions o;
+  o.daemon_sets = {"sensor.sim.loop=true"};
+  return o;
+}
+
 bool running(const json& s) { return s["mode"] == "normal" || s["mode"] == "cap"; }
 
 /// JSON type classes as the wire shows them (integers signed or not are one class).
@@ -85,7 +95,8 @@ std::string type_of(const json& j) {
 }
 
 /// Every difference of keys or JSON types between a documented example and a real reply.
-void compare_shape(const json& doc, const json& real, const std::string& path, std::vector<std::string>& diffs) {
+void compare_shape(const json& doc, const json& real, const std::string& path,
+                   std::vector<std::string>& diffs) {
   const std::string td = type_of(doc), tr = type_of(real);
   // min_distance_m is documented as a number that is null while no obstacle is in range.
   const bool nullable = path.ends_with(".min_distance_m") && (td == "null" || tr == "null");
@@ -102,10 +113,12 @@ void compare_shape(const json& doc, const json& real, const std::string& path, s
       }
     }
     for (const auto& [k, v] : real.items()) {
-      if (!doc.contains(k)) diffs.push_back(path + "." + k + ": in the real reply, not documented (" + v.dump() + ")");
+      if (!doc.contains(k))
+        diffs.push_back(path + "." + k + ": in the real reply, not documented (" + v.dump() + ")");
     }
   } else if (doc.is_array() && !doc.empty()) {
-    for (std::size_t i = 0; i < real.size(); ++i) compare_shape(doc[0], real[i], path + "[" + std::to_string(i) + "]", diffs);
+    for (std::size_t i = 0; i < real.size(); ++i)
+      compare_shape(doc[0], real[i], path + "[" + std::to_string(i) + "]", diffs);
   }
 }
 
@@ -165,7 +178,8 @@ TEST(ControlSocket, DocumentedExamplesMatchTheRealRepliesKeyByKey) {
       if (req.contains("cmd") && req["cmd"].is_string()) commands.insert(req["cmd"].get<std::string>());
       if (req.contains("dir") || req.contains("png") || req.contains("ply")) line = req.dump();
     }
-    if (req.value("cmd", "") == "record" && req.value("action", "") == "stop") std::this_thread::sleep_for(300ms);
+    if (req.value("cmd", "") == "record" && req.value("action", "") == "stop")
+      std::this_thread::sleep_for(300ms);
     const json real = ask(cell->socket(), line);
     ASSERT_TRUE(real.is_object()) << "no reply";
     EXPECT_EQ(real.value("ok", false), ex.reply.value("ok", false)) << real.dump();
@@ -179,11 +193,12 @@ TEST(ControlSocket, DocumentedExamplesMatchTheRealRepliesKeyByKey) {
 }
 
 TEST(ControlSocket, ARequestWithADuplicateKeyIsRejected) {
-  Cell cell(CellOptions{{"sensor.sim.loop=true"}});
+  Cell cell(looping());
   ASSERT_TRUE(cell.wait_status(running, 20s)) << cell.daemon().log();
   const json r = ask(cell.socket(), R"({"cmd":"status","cmd":"hold"})");
   EXPECT_EQ(r, json({{"ok", false}, {"error", "duplicate key \"cmd\": every key may appear once"}}));
-  EXPECT_EQ(ask(cell.socket(), R"({"cmd":"set","key":"perception.kshp","value":1.5,"value":1.7})")["ok"], false);
+  EXPECT_EQ(ask(cell.socket(), R"({"cmd":"set","key":"perception.kshp","value":1.5,"value":1.7})")["ok"],
+            false);
   std::this_thread::sleep_for(200ms);
   const json s = cell.status();
   EXPECT_NE(s["hold_reason"], "operator") << s.dump();
@@ -191,7 +206,7 @@ TEST(ControlSocket, ARequestWithADuplicateKeyIsRejected) {
 }
 
 TEST(ControlSocket, StatusAndWatchShowTheHoldReasonTrackingRecordingAndOverrides) {
-  Cell cell(CellOptions{{"sensor.sim.loop=true"}});
+  Cell cell(looping());
   ASSERT_TRUE(cell.wait_status(running, 20s)) << cell.daemon().log();
   auto r = ctl(cell, {"hold"});
   EXPECT_EQ(r.rc, 0) << r.out;
@@ -199,7 +214,8 @@ TEST(ControlSocket, StatusAndWatchShowTheHoldReasonTrackingRecordingAndOverrides
   r = ctl(cell, {"status"});
   EXPECT_EQ(r.rc, 0) << r.out;
   EXPECT_NE(r.out.find("mode:        hold (operator)   uptime"), std::string::npos) << r.out;
-  EXPECT_TRUE(std::regex_search(r.out, std::regex(R"(\ntracking: +error [0-9.]+ rad \(max [0-9.]+ rad\), [0-9]+ faults\n)")))
+  EXPECT_TRUE(std::regex_search(
+      r.out, std::regex(R"(\ntracking: +error [0-9.]+ rad \(max [0-9.]+ rad\), [0-9]+ faults\n)")))
       << r.out;
   EXPECT_NE(r.out.find("\nrecording:   off\n"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("\noverride:    link.pxi.port = " + std::to_string(cell.port()) +
@@ -225,7 +241,8 @@ TEST(ControlSocket, StatusAndWatchShowTheHoldReasonTrackingRecordingAndOverrides
   EXPECT_EQ(r.rc, 0) << r.out;
   EXPECT_NE(r.out.find("mode:        hold (operator)"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("\nrecording:   " + rec.string() + ", "), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("\noverride:    perception.kshp = 1.4 (proxguardctl set)\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\noverride:    perception.kshp = 1.4 (proxguardctl set)\n"), std::string::npos)
+      << r.out;
   EXPECT_EQ(ctl(cell, {"record", "stop"}).rc, 0);
   r = ctl(cell, {"resume"});
   EXPECT_EQ(r.rc, 0) << r.out;
@@ -234,7 +251,7 @@ TEST(ControlSocket, StatusAndWatchShowTheHoldReasonTrackingRecordingAndOverrides
 }
 
 TEST(ControlSocket, WatchWaitsWhileTheDaemonRestartsAndResumes) {
-  Cell cell(CellOptions{{"sensor.sim.loop=true"}});
+  Cell cell(looping());
   ASSERT_TRUE(cell.wait_status(running, 20s)) << cell.daemon().log();
   const auto out = cell.dir().path() / "watch.log";
   Process watch({PROXGUARDCTL_PATH, "--socket", cell.socket().string(), "watch", "--interval", "0.2"}, out);
@@ -246,11 +263,13 @@ TEST(ControlSocket, WatchWaitsWhileTheDaemonRestartsAndResumes) {
   };
   ASSERT_TRUE(wait_for([&] { return views() >= 2; }, 10s)) << read_text(out);
   EXPECT_EQ(cell.daemon().terminate(10s), 0);
-  ASSERT_TRUE(wait_for([&] { return read_text(out).find("waiting for proxguardd on ") != std::string::npos; }, 10s))
+  ASSERT_TRUE(
+      wait_for([&] { return read_text(out).find("waiting for proxguardd on ") != std::string::npos; }, 10s))
       << read_text(out);
   EXPECT_TRUE(watch.alive()) << read_text(out);
   cell.start_daemon();
-  ASSERT_TRUE(wait_for([&] { return read_text(out).find("proxguardd is back on ") != std::string::npos; }, 20s))
+  ASSERT_TRUE(
+      wait_for([&] { return read_text(out).find("proxguardd is back on ") != std::string::npos; }, 20s))
       << read_text(out);
   const std::string t = read_text(out);
   EXPECT_NE(t.find("\nmode:", t.find("proxguardd is back on ")), std::string::npos) << t;
@@ -297,10 +316,11 @@ TEST(ControlSocket, ARejectedReloadLogsItsReasonAndProxguardctlExitsNonZero) {
   std::ofstream(cell.config) << bad;
   auto r = ctl(*cell, {"reload"});
   EXPECT_EQ(r.rc, 1) << r.out;
-  EXPECT_NE(r.out.find("proxguardctl: rejected: reload rejected, nothing changed: "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("proxguardctl: rejected: reload rejected, nothing changed: "), std::string::npos)
+      << r.out;
   EXPECT_NE(r.out.find("perception.kshp: must be >= 1.0 (got 0.5)"), std::string::npos) << r.out;
-  const std::string ctl_line = "warning reload rejected (uid=" + std::to_string(::getuid()) + " pid=" +
-                               std::to_string(r.pid) + " (proxguardctl reload)), nothing changed: ";
+  const std::string ctl_line = "warning reload rejected (uid=" + std::to_string(::getuid()) +
+                               " pid=" + std::to_string(r.pid) + " (proxguardctl reload)), nothing changed: ";
   EXPECT_TRUE(wait_for([&] { return cell->daemon().log().find(ctl_line) != std::string::npos; }, 5s))
       << cell->daemon().log();
   cell->daemon().signal(SIGHUP);
@@ -331,7 +351,7 @@ TEST(ControlSocket, AThousandIdleConnectionsDoNotLockOutStatus) {
     ASSERT_EQ(::setrlimit(RLIMIT_NOFILE, &rl), 0);
   }
   if (rl.rlim_cur < 1100) GTEST_SKIP() << "RLIMIT_NOFILE hard limit " << rl.rlim_max << " < 1100";
-  Cell cell(CellOptions{{"sensor.sim.loop=true"}});
+  Cell cell(looping());
   ASSERT_TRUE(cell.wait_status(running, 20s)) << cell.daemon().log();
   cell.stop_poller();
   std::vector<std::unique_ptr<LineClient>> idle;
@@ -342,7 +362,8 @@ TEST(ControlSocket, AThousandIdleConnectionsDoNotLockOutStatus) {
   for (int round = 0; round < 3; ++round) {
     const auto t0 = std::chrono::steady_clock::now();
     const json r = ask(cell.socket(), R"({"cmd":"status"})", 1000 * kSanitizerSlowdown);
-    ASSERT_TRUE(r.is_object()) << "round " << round << ": no status answer within 1 s behind 1000 idle clients";
+    ASSERT_TRUE(r.is_object()) << "round " << round
+                               << ": no status answer within 1 s behind 1000 idle clients";
     EXPECT_EQ(r["ok"], true);
     EXPECT_LT(std::chrono::steady_clock::now() - t0, 1s * kSanitizerSlowdown);
   }
@@ -369,8 +390,8 @@ TEST(ControlSocket, SnapshotTargetsThatAreFifosSymlinksOrExistingFilesAreRefused
     if (fd >= 0) ::close(fd);
   }
   ASSERT_TRUE(reply.has_value()) << "no reply to a snapshot into a FIFO";
-  EXPECT_EQ(json::parse(*reply)["error"], "snapshot --png " + fifo.string() +
-                                              ": exists: refusing to replace it (give a new file name)");
+  EXPECT_EQ(json::parse(*reply)["error"],
+            "snapshot --png " + fifo.string() + ": exists: refusing to replace it (give a new file name)");
 
   // A symbolic link to the configuration: refused, the configuration unchanged.
   const std::string config_before = read_text(cell.config);

@@ -139,7 +139,8 @@ std::string mode_text(ctl::Mode mode, const std::string& hold_reason) {
 }
 
 void print_status(const ctl::StatusSnapshot& s, std::FILE* out) {
-  std::fprintf(out, "mode:        %s   uptime %.1f s\n", mode_text(s.mode, s.hold_reason).c_str(), s.uptime_s);
+  std::fprintf(out, "mode:        %s   uptime %.1f s\n", mode_text(s.mode, s.hold_reason).c_str(),
+               s.uptime_s);
   std::fprintf(out, "sensor:      %s, %s, %.1f fps\n", s.sensor.source.c_str(),
                s.sensor.connected ? "connected" : "DISCONNECTED", s.sensor.fps);
   std::fprintf(out, "frames:      %llu received, %llu processed, %llu dropped\n",
@@ -267,7 +268,8 @@ int cmd_watch(const Args& a) {
       if (tty) std::fputs("\033[H\033[2J", stdout);
       if (tty || !waiting) {
         const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-        std::printf("waiting for proxguardd on %s (%s), %.0f s since start\n", a.socket.c_str(), why.c_str(), t);
+        std::printf("waiting for proxguardd on %s (%s), %.0f s since start\n", a.socket.c_str(), why.c_str(),
+                    t);
         std::fflush(stdout);
       }
       waiting = true;
@@ -283,7 +285,8 @@ int cmd_watch(const Args& a) {
     print_status(s, stdout);
     if (!tty) std::puts("");
     std::fflush(stdout);
-    if (++n < a.count || a.count < 0) std::this_thread::sleep_for(std::chrono::duration<double>(a.interval_s));
+    if (++n < a.count || a.count < 0)
+      std::this_thread::sleep_for(std::chrono::duration<double>(a.interval_s));
   }
   return kOk;
 }
@@ -352,7 +355,8 @@ int cmd_record_stop(const Args& a) {
   const auto r = parse_reply<ctl::RecordStopReply>(*reply);
   std::printf("recording stopped: %llu frames, %llu dropped\n", static_cast<unsigned long long>(r.frames),
               static_cast<unsigned long long>(r.dropped));
-  if (!r.error.empty()) std::fprintf(stderr, "proxguardctl: the recording stopped early: %s\n", r.error.c_str());
+  if (!r.error.empty())
+    std::fprintf(stderr, "proxguardctl: the recording stopped early: %s\n", r.error.c_str());
   return kOk;
 }
 
@@ -408,7 +412,8 @@ std::vector<Command> declare(CLI::App& app, Args& a) {
   commands.push_back({set, cmd_set});
   for (const char* name : {"reload", "hold", "resume"}) {
     const std::string cmd = name;
-    const char* help = cmd == "reload" ? "re-read and validate the YAML file (like SIGHUP); exit 1 when rejected"
+    const char* help = cmd == "reload"
+                           ? "re-read and validate the YAML file (like SIGHUP); exit 1 when rejected"
                        : cmd == "hold" ? "stop the arm where it is"
                                        : "continue after hold";
     commands.push_back({app.add_subcommand(cmd, help), [cmd](const Args& x) { return cmd_simple(x, cmd); }});

@@ -213,7 +213,8 @@ nlohmann::json to_json(const StatusSnapshot& s) {
     threads.push_back({{"name", t.name}, {"cpu", t.cpu}, {"policy", t.policy}, {"priority", t.priority}});
   }
   json overrides = json::array();
-  for (const auto& o : s.overrides) overrides.push_back({{"key", o.key}, {"value", o.value}, {"origin", o.origin}});
+  for (const auto& o : s.overrides)
+    overrides.push_back({{"key", o.key}, {"value", o.value}, {"origin", o.origin}});
   return json{
       {"mode", std::string(mode_name(s.mode))},
       {"uptime_s", s.uptime_s},
@@ -276,7 +277,8 @@ namespace {
 
 // Typed access to reply members; `ctx` names the reply in messages ("status", "set reply").
 const json& member(const json& j, const char* ctx, const std::string& path, const char* name) {
-  if (!j.is_object()) throw InputError(std::string(ctx) + ": " + (path.empty() ? "the reply" : path) + " must be an object");
+  if (!j.is_object())
+    throw InputError(std::string(ctx) + ": " + (path.empty() ? "the reply" : path) + " must be an object");
   const auto it = j.find(name);
   if (it == j.end())
     throw InputError(std::string(ctx) + ": missing \"" + (path.empty() ? "" : path + ".") + name + "\"");
@@ -294,7 +296,8 @@ T typed(const json& j, const char* ctx, const std::string& path, const char* nam
   } else if constexpr (std::is_integral_v<T>) {
     if (!v.is_number_integer()) throw InputError(where + " must be an integer");
     if constexpr (std::is_unsigned_v<T>) {
-      if (!v.is_number_unsigned()) throw InputError(where + " must not be negative");
+      if (!v.is_number_unsigned() && v.get<std::int64_t>() < 0)
+        throw InputError(where + " must not be negative");
     }
   } else {
     if (!v.is_number()) throw InputError(where + " must be a number");
@@ -391,7 +394,8 @@ StatusSnapshot status_from_json(const nlohmann::json& j) {
   s.constraint_failures = typed<std::uint64_t>(j, "", "constraint_failures");
   const json& tr = member(j, "", "tracking");
   s.tracking = {typed<double>(tr, "tracking", "error_rad"), typed<double>(tr, "tracking", "max_error_rad"),
-                typed<std::uint64_t>(tr, "tracking", "faults"), typed<double>(tr, "tracking", "control_period_ms")};
+                typed<std::uint64_t>(tr, "tracking", "faults"),
+                typed<double>(tr, "tracking", "control_period_ms")};
   const json& rec = member(j, "", "recording");
   s.recording = {typed<bool>(rec, "recording", "active"), typed<std::string>(rec, "recording", "dir"),
                  typed<std::uint64_t>(rec, "recording", "written"),
@@ -399,37 +403,45 @@ StatusSnapshot status_from_json(const nlohmann::json& j) {
   const json& ov = member(j, "", "overrides");
   if (!ov.is_array()) throw InputError("status: \"overrides\" must be an array");
   for (const auto& o : ov) {
-    s.overrides.push_back({typed<std::string>(o, "overrides[]", "key"), typed<std::string>(o, "overrides[]", "value"),
+    s.overrides.push_back({typed<std::string>(o, "overrides[]", "key"),
+                           typed<std::string>(o, "overrides[]", "value"),
                            typed<std::string>(o, "overrides[]", "origin")});
   }
   const json& ld = member(j, "", "link_detail");
   const std::string L = "link_detail";
-  s.link_detail = {typed<std::uint64_t>(ld, L, "commands_sent"),         typed<std::uint64_t>(ld, L, "dropped_ring_full"),
-                   typed<std::uint64_t>(ld, L, "dropped_disconnected"),  typed<std::uint64_t>(ld, L, "dropped_stale_session"),
-                   typed<std::uint64_t>(ld, L, "dropped_too_old"),       typed<std::uint64_t>(ld, L, "holds_sent"),
-                   typed<std::uint64_t>(ld, L, "heartbeat_timeouts"),    typed<std::uint64_t>(ld, L, "decode_errors")};
+  s.link_detail = {typed<std::uint64_t>(ld, L, "commands_sent"),
+                   typed<std::uint64_t>(ld, L, "dropped_ring_full"),
+                   typed<std::uint64_t>(ld, L, "dropped_disconnected"),
+                   typed<std::uint64_t>(ld, L, "dropped_stale_session"),
+                   typed<std::uint64_t>(ld, L, "dropped_too_old"),
+                   typed<std::uint64_t>(ld, L, "holds_sent"),
+                   typed<std::uint64_t>(ld, L, "heartbeat_timeouts"),
+                   typed<std::uint64_t>(ld, L, "decode_errors")};
   const json& sd = member(j, "", "source_detail");
   const std::string D = "source_detail";
   s.source_detail = {typed<std::uint64_t>(sd, D, "errors"), typed<std::uint64_t>(sd, D, "reconnects"),
-                     typed<std::uint64_t>(sd, D, "reconnect_attempts"), typed<std::int64_t>(sd, D, "backoff_ms"),
-                     typed<bool>(sd, D, "ended")};
+                     typed<std::uint64_t>(sd, D, "reconnect_attempts"),
+                     typed<std::int64_t>(sd, D, "backoff_ms"), typed<bool>(sd, D, "ended")};
   return s;
 }
 
 // ---- replies -------------------------------------------------------------------------------
 
-json to_json(const GetReply& r) { return ok_reply(json{{"key", r.key}, {"value", r.value}, {"runtime", r.runtime}}); }
+json to_json(const GetReply& r) {
+  return ok_reply(json{{"key", r.key}, {"value", r.value}, {"runtime", r.runtime}});
+}
 
 json to_json(const SetReply& r) {
-  json j = ok_reply(
-      json{{"key", r.key}, {"value", r.value}, {"params_version", r.params_version}, {"persisted", r.persisted}});
+  json j = ok_reply(json{
+      {"key", r.key}, {"value", r.value}, {"params_version", r.params_version}, {"persisted", r.persisted}});
   if (r.persisted) j["overrides_file"] = r.overrides_file;
   return j;
 }
 
 json to_json(const ReloadReply& r) {
-  return ok_reply(
-      json{{"params_version", r.params_version}, {"changed", r.changed}, {"restart_required", r.restart_required}});
+  return ok_reply(json{{"params_version", r.params_version},
+                       {"changed", r.changed},
+                       {"restart_required", r.restart_required}});
 }
 
 json to_json(const ModeReply& r) {

@@ -16,8 +16,8 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <memory>
 #include <fstream>
+#include <memory>
 #include <thread>
 #include <vector>
 
@@ -201,7 +201,8 @@ TEST(ControlServer, AThousandIdleConnectionsDoNotLockOutANewClient) {
   const auto reply = c.read_line(1000 * proxguard::test::kSanitizerSlowdown);
   ASSERT_TRUE(reply.has_value()) << "no status answer within 1 s behind 1000 idle connections";
   EXPECT_TRUE(json::parse(*reply)["ok"].get<bool>());
-  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(1) * proxguard::test::kSanitizerSlowdown);
+  EXPECT_LT(std::chrono::steady_clock::now() - t0,
+            std::chrono::seconds(1) * proxguard::test::kSanitizerSlowdown);
   EXPECT_GE(f.server->idle_closed(), 1000U - 64U);
 }
 

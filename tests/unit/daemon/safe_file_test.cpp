@@ -30,6 +30,12 @@ std::string read(const fs::path& p) {
   return s.str();
 }
 
+mode_t umask_now() {
+  const mode_t m = ::umask(0);
+  ::umask(m);
+  return m;
+}
+
 std::string refusal(const fs::path& p) {
   try {
     NewFile f(p, "snapshot --png");
@@ -52,7 +58,7 @@ TEST(SafeFile, WritesANewFileThroughItsDescriptorAndKeepsItOnCommit) {
   EXPECT_EQ(read(p), "PNG");
   struct stat st {};
   ASSERT_EQ(::stat(p.c_str(), &st), 0);
-  EXPECT_EQ(st.st_mode & 0777, 0644 & ~[] { const mode_t m = ::umask(0); ::umask(m); return m; }());
+  EXPECT_EQ(st.st_mode & 0777U, 0644U & ~static_cast<unsigned>(umask_now()));
 }
 
 TEST(SafeFile, ADiscardedFileIsRemoved) {

@@ -101,6 +101,17 @@ TEST(ControlProtocol, RejectsBadFields) {
   EXPECT_EQ(error_of(R"({"cmd":"snapshot","png":"a","pcd":"b"})"), "snapshot: unknown field \"pcd\"");
 }
 
+TEST(ControlProtocol, RejectsDuplicateKeys) {
+  // The last value would win silently: this one would hold the arm.
+  EXPECT_EQ(error_of(R"({"cmd":"status","cmd":"hold"})"), "duplicate key \"cmd\": every key may appear once");
+  EXPECT_EQ(error_of(R"({"cmd":"set","key":"perception.kshp","value":1.3,"value":9})"),
+            "duplicate key \"value\": every key may appear once");
+  EXPECT_EQ(error_of(R"({"cmd":"set","key":"a","value":1,"x":{"k":1,"k":2}})"),
+            "duplicate key \"k\": every key may appear once");
+  // The same key in different objects is fine (here: then refused as an unknown field).
+  EXPECT_EQ(error_of(R"({"cmd":"status","x":{"cmd":1}})"), "status: unknown field \"x\"");
+}
+
 TEST(ControlProtocol, NeverThrowsOnRandomBytes) {
   std::mt19937 rng(6);
   const std::string seeds[] = {R"({"cmd":"set","key":"perception.kshp","value":1.3})",
@@ -175,6 +186,13 @@ ctl::StatusSnapshot sample_status() {
   s.joints.measured = {0.1, -0.2, 0.3};
   s.joints.commanded = {0.11, -0.21, 0.31};
   s.threads = {{"capture", 0, "fifo", 80}, {"control", 1, "fifo", 75}};
+  s.hold_reason = "none";
+  s.params_version = 3;
+  s.tracking = {0.01, 0.05, 1, 33.3};
+  s.recording = {true, "/var/lib/proxguard/rec", 120, 2};
+  s.overrides = {{"perception.kshp", "1.3", "set"}};
+  s.link_detail.holds_sent = 2;
+  s.source_detail.backoff_ms = 400;
   return s;
 }
 
@@ -183,8 +201,35 @@ ctl::StatusSnapshot sample_status() {
 TEST(ControlProtocol, StatusJsonHasExactlyTheContractKeys) {
   const json j = ctl::to_json(sample_status());
   using S = std::set<std::string>;
-  EXPECT_EQ(keys(j), (S{"mode", "uptime_s", "frames", "deadline", "latency_us", "sensor", "link", "params",
-                        "obstacle_points", "min_distance_m", "joints", "threads"}));
+  EXPECT_EQ(keys(j), (S{"mode",
+                        "uptime_s",
+                        "frames",
+                        "deadline",
+                        "latency_us",
+                        "sensor",
+                        "link",
+                        "params",
+                        "obstacle_points",
+                        "min_distance_m",
+                        "joints",
+                        "threads",
+                        "hold_reason",
+                        "params_version",
+                        "cap_entries",
+                        "constraint_failures",
+                        "tracking",
+                        "recording",
+                        "overrides",
+                        "link_detail",
+                        "source_detail"}));
+  EXPECT_EQ(keys(j["tracking"]), (S{"error_rad", "max_error_rad", "faults", "control_period_ms"}));
+  EXPECT_EQ(keys(j["recording"]), (S{"active", "dir", "written", "dropped"}));
+  EXPECT_EQ(keys(j["overrides"][0]), (S{"key", "value", "origin"}));
+  EXPECT_EQ(keys(j["link_detail"]),
+            (S{"commands_sent", "dropped_ring_full", "dropped_disconnected", "dropped_stale_session",
+               "dropped_too_old", "holds_sent", "heartbeat_timeouts", "decode_errors"}));
+  EXPECT_EQ(keys(j["source_detail"]),
+            (S{"errors", "reconnects", "reconnect_attempts", "backoff_ms", "ended"}));
   EXPECT_EQ(keys(j["frames"]), (S{"received", "processed", "dropped"}));
   EXPECT_EQ(keys(j["deadline"]), (S{"budget_ms", "misses", "consecutive_misses"}));
   EXPECT_EQ(keys(j["latency_us"]), (S{"p50", "p99", "p999", "max"}));
@@ -197,13 +242,23 @@ TEST(ControlProtocol, StatusJsonHasExactlyTheContractKeys) {
   // Exact text of a small, fully-known snapshot (nlohmann sorts keys).
   ctl::StatusSnapshot s;
   s.sensor.source = "sim";
-  EXPECT_EQ(ctl::to_json(s).dump(),
-            R"({"deadline":{"budget_ms":0.0,"consecutive_misses":0,"misses":0},)"
-            R"("frames":{"dropped":0,"processed":0,"received":0},"joints":{"commanded":[],"measured":[]},)"
-            R"("latency_us":{"max":0.0,"p50":0.0,"p99":0.0,"p999":0.0},)"
-            R"("link":{"connected":false,"errors":0,"peer":"","reconnects":0},"min_distance_m":null,)"
-            R"("mode":"starting","obstacle_points":0,"params":{"kshp":0.0,"sensing_range_m":0.0},)"
-            R"("sensor":{"connected":false,"fps":0.0,"source":"sim"},"threads":[],"uptime_s":0.0})");
+  EXPECT_EQ(
+      ctl::to_json(s).dump(),
+      R"({"cap_entries":0,"constraint_failures":0,)"
+      R"("deadline":{"budget_ms":0.0,"consecutive_misses":0,"misses":0},)"
+      R"("frames":{"dropped":0,"processed":0,"received":0},"hold_reason":"starting",)"
+      R"("joints":{"commanded":[],"measured":[]},)"
+      R"("latency_us":{"max":0.0,"p50":0.0,"p99":0.0,"p999":0.0},)"
+      R"("link":{"connected":false,"errors":0,"peer":"","reconnects":0},)"
+      R"("link_detail":{"commands_sent":0,"decode_errors":0,"dropped_disconnected":0,"dropped_ring_full":0,)"
+      R"("dropped_stale_session":0,"dropped_too_old":0,"heartbeat_timeouts":0,"holds_sent":0},)"
+      R"("min_distance_m":null,)"
+      R"("mode":"starting","obstacle_points":0,"overrides":[],"params":{"kshp":0.0,"sensing_range_m":0.0},)"
+      R"("params_version":0,"recording":{"active":false,"dir":"","dropped":0,"written":0},)"
+      R"("sensor":{"connected":false,"fps":0.0,"source":"sim"},)"
+      R"("source_detail":{"backoff_ms":0,"ended":false,"errors":0,"reconnect_attempts":0,"reconnects":0},)"
+      R"("threads":[],"tracking":{"control_period_ms":0.0,"error_rad":0.0,"faults":0,"max_error_rad":0.0},)"
+      R"("uptime_s":0.0})");
 }
 
 TEST(ControlProtocol, StatusRoundTripsAndReportsMissingKeys) {
@@ -232,4 +287,56 @@ TEST(ControlProtocol, StatusRoundTripsAndReportsMissingKeys) {
   json none = j;
   none["min_distance_m"] = nullptr;
   EXPECT_FALSE(ctl::status_from_json(none).min_distance_m.has_value());
+}
+
+TEST(ControlProtocol, RepliesRoundTripAndNameWhatIsMissing) {
+  ctl::SetReply set{"perception.kshp", json(1.3), 4, true, "/etc/proxguard/overrides.yaml"};
+  json j = ctl::to_json(set);
+  EXPECT_EQ(j, json::parse(R"({"ok":true,"key":"perception.kshp","value":1.3,"params_version":4,)"
+                           R"("persisted":true,"overrides_file":"/etc/proxguard/overrides.yaml"})"));
+  ctl::SetReply back;
+  ctl::from_reply(j, back);
+  EXPECT_EQ(back.overrides_file, "/etc/proxguard/overrides.yaml");
+  EXPECT_TRUE(back.persisted);
+  set.persisted = false;
+  EXPECT_FALSE(ctl::to_json(set).contains("overrides_file"));
+  // The old daemon's answer (a path where a boolean belongs) is named, not a type_error.
+  j["persisted"] = "/etc/proxguard/proxguard.yaml";
+  try {
+    ctl::from_reply(j, back);
+    FAIL() << "no throw";
+  } catch (const proxguard::InputError& e) {
+    EXPECT_STREQ(e.what(), "set reply: \"persisted\" must be a boolean");
+  }
+
+  const ctl::ReloadReply reload{7, {"perception.kshp"}, {"sensor.fps"}};
+  ctl::ReloadReply rb;
+  ctl::from_reply(ctl::to_json(reload), rb);
+  EXPECT_EQ(rb.params_version, 7U);
+  EXPECT_EQ(rb.changed, std::vector<std::string>{"perception.kshp"});
+  EXPECT_EQ(rb.restart_required, std::vector<std::string>{"sensor.fps"});
+  json old_names = json::parse(R"({"ok":true,"params_version":7,"changed":[],"restart_needed":[]})");
+  try {
+    ctl::from_reply(old_names, rb);
+    FAIL() << "no throw";
+  } catch (const proxguard::InputError& e) {
+    EXPECT_STREQ(e.what(), "reload reply: missing \"restart_required\"");
+  }
+
+  ctl::ModeReply mode;
+  ctl::from_reply(ctl::to_json(ctl::ModeReply{ctl::Mode::kHold, "operator"}), mode);
+  EXPECT_EQ(mode.mode, ctl::Mode::kHold);
+  EXPECT_EQ(mode.hold_reason, "operator");
+  ctl::RecordStopReply stop;
+  ctl::from_reply(ctl::to_json(ctl::RecordStopReply{"/r", 10, 1, ""}), stop);
+  EXPECT_EQ(stop.frames, 10U);
+  EXPECT_TRUE(stop.error.empty());
+  ctl::SnapshotReply snap;
+  ctl::from_reply(ctl::to_json(ctl::SnapshotReply{5, 320, 240, "/a.png", ""}), snap);
+  EXPECT_EQ(snap.png, "/a.png");
+  EXPECT_EQ(snap.ply, "");
+  ctl::GetReply get;
+  ctl::from_reply(ctl::to_json(ctl::GetReply{"perception.kshp", json(1.2), true}), get);
+  EXPECT_EQ(get.value, json(1.2));
+  EXPECT_THROW(ctl::from_reply(ctl::error_reply("no"), get), proxguard::InputError);
 }

@@ -46,7 +46,8 @@ inline constexpr std::size_t kDefaultMaxRequestBytes = 4096;
 
 /// Parse and validate one request line (the trailing '\n' may be present or not). Errors:
 /// over `max_bytes`, not JSON, not an object, a key given twice in one object, missing or
-/// non-string "cmd", unknown command, missing or wrong-typed fields, unknown fields. Never throws (safe to fuzz). Not real-time safe.
+/// non-string "cmd", unknown command, missing or wrong-typed fields, unknown fields. Never throws (safe to
+/// fuzz). Not real-time safe.
 ParseResult parse_request(std::string_view line, std::size_t max_bytes = kDefaultMaxRequestBytes) noexcept;
 
 /// The wire name of a command ("status", "record", ...).

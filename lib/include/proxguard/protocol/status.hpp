@@ -70,7 +70,7 @@ struct StatusSnapshot {
   std::uint64_t params_version = 0;  ///< run-time parameter set applied last
   std::uint64_t cap_entries = 0;
   std::uint64_t constraint_failures = 0;
-  struct Tracking {  ///< tracking supervision (proxguard/control/tracking.hpp)
+  struct Tracking {              ///< tracking supervision (proxguard/control/tracking.hpp)
     double error_rad = 0.0;      ///< last max-over-joints |commanded - measured|
     double max_error_rad = 0.0;  ///< largest over the run
     std::uint64_t faults = 0;    ///< holds because the arm did not follow
