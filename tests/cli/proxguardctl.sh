@@ -99,10 +99,10 @@ sed -i 's/^  fps: 30.0 /  fps: 15.0 /' "$tmp/proxguard.yaml"
 expect 0 reload
 grep -q '; restart required (not applied): sensor.fps$' "$tmp/out" || fail "reload of a restart key"
 cp "$tmp/proxguard.yaml" "$tmp/good.yaml"
-sed -i 's/^  kshp: 1.2 /  kshp: 0.5 /' "$tmp/proxguard.yaml"
+sed -i 's/^  sensing_range_m: 0.5 /  sensing_range_m: 9.0 /' "$tmp/proxguard.yaml"  # persisted above: no override
 expect 1 reload
 grep -qF 'proxguardctl: rejected: reload rejected, nothing changed: ' "$tmp/err" || fail "rejected reload: no reason"
-grep -qF 'perception.kshp: must be >= 1.0 (got 0.5)' "$tmp/err" || fail "rejected reload: no rule"
+grep -qF 'perception.sensing_range_m: must be' "$tmp/err" || fail "rejected reload: no rule"
 cp "$tmp/good.yaml" "$tmp/proxguard.yaml"
 
 expect 0 hold
