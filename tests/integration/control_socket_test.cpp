@@ -175,7 +175,7 @@ TEST(ControlSocket, DocumentedExamplesMatchTheRealRepliesKeyByKey) {
       for (const char* k : {"dir", "png", "ply"}) {
         if (req.contains(k)) req[k] = (cell.dir.path() / (std::to_string(++n) + "-" + k)).string();
       }
-      if (req.contains("cmd") && req["cmd"].is_string()) commands.insert(req["cmd"].get<std::string>());
+      commands.insert(req.value("cmd", std::string()));
       if (req.contains("dir") || req.contains("png") || req.contains("ply")) line = req.dump();
     }
     if (req.value("cmd", "") == "record" && req.value("action", "") == "stop")
@@ -418,7 +418,7 @@ TEST(ControlSocket, SnapshotTargetsThatAreFifosSymlinksOrExistingFilesAreRefused
   // A new file: written.
   r = ctl(*cell, {"snapshot", "--png", (cell.dir.path() / "fresh.png").string()});
   EXPECT_EQ(r.rc, 0) << r.out;
-  EXPECT_GT(fs::file_size(cell.dir.path() / "fresh.png"), 1000U);
+  EXPECT_EQ(read_text(cell.dir.path() / "fresh.png").substr(0, 8), "\x89PNG\r\n\x1a\n");
   // Recording folders: only new ones.
   const fs::path dirlink = cell.dir.path() / "reclink";
   fs::create_directory(cell.dir.path() / "somewhere");
