@@ -1,51 +1,54 @@
-#!/ usr / bin / env bash
-#proxguardctl contract against the real proxguardd(sim source) connected to the real
-#proxguard - pxi - sim : every command's exit code and output, rejected values and a rejected reload
-#(exit 1 with the rule on stderr), usage errors(2), an unreachable daemon(3), and a peer
-#outside the control group refused changing requests(as root, via setpriv to nobody).
-#More(documented examples against real replies, audit, watch across a restart, idle clients,
-#snapshot targets, shutdown order) : tests / integration / control_socket_test.cpp.
-set - euo pipefail src = $2 bin = $3 ctl =
-    $bin / tools / proxguardctl tmp = $(mktemp - d) sock =
-        $tmp / control.sock sim_pid = daemon_pid =
-            cleanup(){[-n "$daemon_pid"] && kill "$daemon_pid" 2 > / dev / null[-n "$sim_pid"] &&
-                      kill "$sim_pid" 2 > / dev / null wait 2 > / dev / null rm - rf "$tmp"} trap cleanup EXIT
-            fail() {
-  echo "FAIL: $*"[-f "$tmp/err"] && cat "$tmp/err" echo "--- daemon log";
-  tail - n 30 "$tmp/daemon.log" 2 > / dev / null || true exit 1
+#!/usr/bin/env bash
+# proxguardctl contract against the real proxguardd (sim source) connected to the real
+# proxguard-pxi-sim: every command's exit code and output, rejected values and a rejected reload
+# (exit 1 with the rule on stderr), usage errors (2), an unreachable daemon (3), and a peer
+# outside the control group refused changing requests (as root, via setpriv to nobody).
+# More (documented examples against real replies, audit, watch across a restart, idle clients,
+# snapshot targets, shutdown order): tests/integration/control_socket_test.cpp.
+set -euo pipefail
+src=$2
+bin=$3
+ctl=$bin/tools/proxguardctl
+tmp=$(mktemp -d)
+sock=$tmp/control.sock
+sim_pid= daemon_pid=
+cleanup() {
+  [ -n "$daemon_pid" ] && kill "$daemon_pid" 2>/dev/null
+  [ -n "$sim_pid" ] && kill "$sim_pid" 2>/dev/null
+  wait 2>/dev/null
+  rm -rf "$tmp"
+}
+trap cleanup EXIT
+fail() {
+  echo "FAIL: $*"
+  [ -f "$tmp/err" ] && cat "$tmp/err"
+  echo "--- daemon log"; tail -n 30 "$tmp/daemon.log" 2>/dev/null || true
+  exit 1
 }
 
-#The checkout's config with absolute robot and scenario paths, so that a copy can be edited.
+# The checkout's config with absolute robot and scenario paths, so that a copy can be edited.
 sed -e "s#description: robots/#description: $src/config/robots/#" \
     -e "s#scenario: scenarios/#scenario: $src/config/scenarios/#" "$src/config/proxguard.yaml" > "$tmp/proxguard.yaml"
 "$bin/tools/proxguard-pxi-sim" --config "$tmp/proxguard.yaml" --listen-port 0 --port-file "$tmp/port" \
   > "$tmp/sim.log" 2>&1 &
 sim_pid=$!
-for _ in $(seq 200);
-do [-s "$tmp/port"] && break;
-sleep 0.05; done
+for _ in $(seq 200); do [ -s "$tmp/port" ] && break; sleep 0.05; done
 [ -s "$tmp/port" ] || fail "proxguard-pxi-sim did not start"
 "$bin/daemon/proxguardd" --config "$tmp/proxguard.yaml" --set realtime.policy=warn --set "control.socket=$sock" \
   --set "link.pxi.port=$(cat "$tmp/port")" --set sensor.sim.loop=true > "$tmp/daemon.log" 2>&1 &
 daemon_pid=$!
-for _ in $(seq 400);
-do
-  "$ctl" --socket "$sock" status > "$tmp/out" 2 > / dev / null && !grep - q '^mode: *starting' "$tmp/out" &&
-          break sleep 0.05 done grep - q '^mode: *\(normal\|cap\|hold\)' "$tmp/out" ||
-      fail "proxguardd did not start"
-#expect RC CMD... : run proxguardctl, output in $tmp / out and $tmp / err
-      expect() {
-    local want = $1;
-    shift set + e;
-    "$ctl" --socket
-        "$sock"
-        "$@" > "$tmp/out" 2 > "$tmp/err";
-    local rc = $ ? ;
-    set - e["$rc" - eq "$want"] || {
-      cat "$tmp/out";
-      fail "proxguardctl $* exited $rc, expected $want";
-    }
-  }
+for _ in $(seq 400); do
+  "$ctl" --socket "$sock" status > "$tmp/out" 2>/dev/null && ! grep -q '^mode: *starting' "$tmp/out" && break
+  sleep 0.05
+done
+grep -q '^mode: *\(normal\|cap\|hold\)' "$tmp/out" || fail "proxguardd did not start"
+
+# expect RC CMD...: run proxguardctl, output in $tmp/out and $tmp/err
+expect() {
+  local want=$1; shift
+  set +e; "$ctl" --socket "$sock" "$@" > "$tmp/out" 2> "$tmp/err"; local rc=$?; set -e
+  [ "$rc" -eq "$want" ] || { cat "$tmp/out"; fail "proxguardctl $* exited $rc, expected $want"; }
+}
 
 expect 0 status
 grep -q '^mode: *\(normal\|cap\|hold (.*)\)   uptime' "$tmp/out" || fail "status: no mode line"
@@ -132,7 +135,7 @@ expect 0 watch --count 3 --interval 0.05
 [ "$(grep -c '^mode:' "$tmp/out")" -eq 3 ] || fail "watch --count 3 printed $(grep -c '^mode:' "$tmp/out") views"
 grep -q '^tracking: ' "$tmp/out" && grep -q '^recording: ' "$tmp/out" || fail "watch: no tracking/recording lines"
 
-#usage errors : exit 2
+# usage errors: exit 2
 expect 2
 expect 2 frobnicate
 expect 2 set kshp
@@ -143,27 +146,23 @@ expect 2 watch --count 0
 expect 2 status --yaml
 expect 0 --help
 
-#a peer outside the control group : read - only requests work, changing ones exit 1
-if [ "$(id -u)" -eq 0 ];
-then chmod 0666 "$sock";
-chmod 0755 "$tmp" set + e setpriv-- reuid = 65534 --regid =
-    65534 --clear - groups "$ctl" --socket "$sock" status > / dev / null 2 > "$tmp/err";
-rc = $ ? ["$rc" - eq 0] || fail "nobody: status exited $rc" setpriv-- reuid = 65534 --regid =
-             65534 --clear - groups "$ctl" --socket "$sock" set kshp 1.5 > / dev / null 2 > "$tmp/err";
-rc = $ ? set - e["$rc" - eq 1] ||
-             fail "nobody: set exited $rc" grep - q
-                 "permission denied: 'set' needs root or group 'proxguard'"
-                 "$tmp/err" ||
-             fail "nobody: reason" else echo "skipping the outside-the-group check: needs root" fi
+# a peer outside the control group: read-only requests work, changing ones exit 1
+if [ "$(id -u)" -eq 0 ]; then
+  chmod 0666 "$sock"; chmod 0755 "$tmp"
+  set +e
+  setpriv --reuid=65534 --regid=65534 --clear-groups "$ctl" --socket "$sock" status > /dev/null 2> "$tmp/err"; rc=$?
+  [ "$rc" -eq 0 ] || fail "nobody: status exited $rc"
+  setpriv --reuid=65534 --regid=65534 --clear-groups "$ctl" --socket "$sock" set kshp 1.5 > /dev/null 2> "$tmp/err"; rc=$?
+  set -e
+  [ "$rc" -eq 1 ] || fail "nobody: set exited $rc"
+  grep -q "permission denied: 'set' needs root or group 'proxguard'" "$tmp/err" || fail "nobody: reason"
+else
+  echo "skipping the outside-the-group check: needs root"
+fi
 
-#daemon unreachable : exit 3
-                 kill "$daemon_pid";
-wait "$daemon_pid" || fail "proxguardd did not exit 0 on SIGTERM";
-daemon_pid = set + e;
-"$ctl" --socket "$sock" status > / dev / null 2 > "$tmp/err";
-rc = $ ? ;
-set - e["$rc" - eq 3] ||
-    fail "unreachable exited $rc" grep - q
-        "cannot connect to $sock"
-        "$tmp/err" ||
-    fail "unreachable message" echo "proxguardctl: ok"
+# daemon unreachable: exit 3
+kill "$daemon_pid"; wait "$daemon_pid" || fail "proxguardd did not exit 0 on SIGTERM"; daemon_pid=
+set +e; "$ctl" --socket "$sock" status > /dev/null 2> "$tmp/err"; rc=$?; set -e
+[ "$rc" -eq 3 ] || fail "unreachable exited $rc"
+grep -q "cannot connect to $sock" "$tmp/err" || fail "unreachable message"
+echo "proxguardctl: ok"
