@@ -110,6 +110,7 @@ monitor:
   stall_frames: 2.0                  # sensor stall after this many frame periods -> hold
   history: 256                       # black-box ring of cycle records
   max_tracking_error_rad: 0.25       # |commanded - measured| of any joint, 2 cycles in a row -> hold
+  max_state_age_ms: 50.0             # newest joint state older than this -> hold (state-stale)
 
 control:
   socket: /run/proxguard/control.sock

@@ -322,13 +322,24 @@ class App {
                         {"dropped_disconnected", lc.commands_dropped_disconnected},
                         {"dropped_stale_session", lc.commands_dropped_stale_session},
                         {"dropped_too_old", lc.commands_dropped_too_old},
+                        {"dropped_invalid", lc.commands_dropped_invalid},
                         {"holds_sent", lc.holds_sent},
                         {"heartbeat_timeouts", lc.heartbeat_timeouts},
-                        {"decode_errors", decode_errors}};
+                        {"decode_errors", decode_errors},
+                        {"states_replayed", lc.states_replayed},
+                        {"states_wrong_joint_count", lc.states_wrong_joint_count},
+                        {"flood_pauses", lc.flood_pauses},
+                        {"flooded", lc.flooded}};
+    j["state"] = {{"check", to_string(static_cast<StateVerdict>(s.state_verdict.load()))},
+                  {"age_ms", s.state_age_ms.load()},
+                  {"implausible", s.states_implausible.load()},
+                  {"stale", s.states_stale.load()},
+                  {"joint_count", s.states_joint_count.load()}};
     j["source_detail"] = {{"errors", s.source_errors.load()},
                           {"reconnects", s.source_reconnects.load()},
                           {"reconnect_attempts", s.source_reconnect_attempts.load()},
                           {"backoff_ms", s.source_backoff_ms.load()},
+                          {"bad_frames", s.source_bad_frames.load()},
                           {"ended", s.source_ended.load()}};
     j["cap_entries"] = s.cap_entries.load();
     j["constraint_failures"] = s.constraint_failures.load();
@@ -342,6 +353,7 @@ class App {
       rec["dir"] = recording_->dir().string();
       rec["written"] = recording_->written();
       rec["dropped"] = recording_->dropped();
+      if (recording_->failed()) rec["error"] = recording_->error();
     }
     j["recording"] = rec;
     return j;
@@ -498,9 +510,17 @@ class App {
                          {"frames", st.written},
                          {"written", st.written},
                          {"dropped", st.dropped}};
-    if (!st.error.empty()) extra["error"] = st.error;
-    spdlog::info("recording stopped: {} frames written, {} dropped", st.written, st.dropped);
+    const std::string dir = recording_->dir().string();
     recording_.reset();
+    if (!st.error.empty()) {
+      // A failed write (full disk, I/O error) loses frames: an error, not a normal stop.
+      spdlog::error("recording {} stopped after a write failure: {}; {} frames written, {} dropped", dir,
+                    st.error, st.written, st.dropped);
+      return ctl::error_reply("record stop: recording " + dir + " is incomplete: " + st.error + " (" +
+                              std::to_string(st.written) + " frames written, " + std::to_string(st.dropped) +
+                              " dropped)");
+    }
+    spdlog::info("recording stopped: {} frames written, {} dropped", st.written, st.dropped);
     return ctl::ok_reply(extra);
   }
 

@@ -38,6 +38,17 @@ namespace {
 
 constexpr std::uint32_t kControllerSoftwareVersion = (0U << 16) | (1U << 8) | 0U;  // 0.1.0
 constexpr std::size_t kTxBytes = 16 * 1024;
+// Flood bound: at most kFrameBudget received frames per kBudgetWindowNs (about 25 times the
+// normal 100 Hz state stream plus heartbeats); beyond it the next read waits for the next
+// window, so a PXI sending faster cannot take the link thread's CPU. Flooding for
+// kFloodSustainedNs makes the link report flooded() until kFloodClearNs without excess.
+constexpr std::uint64_t kFrameBudget = 256;
+constexpr std::uint64_t kBudgetWindowNs = 10'000'000;
+constexpr std::uint64_t kFloodSustainedNs = 100'000'000;
+constexpr std::uint64_t kFloodClearNs = 500'000'000;
+// A session that delivered this many joint states resets the reconnect back-off; one that
+// hangs up sooner (right after its hello) keeps doubling it.
+constexpr std::uint64_t kStatesForBackoffReset = 100;
 
 std::chrono::nanoseconds seconds_to_ns(double s) {
   return std::chrono::nanoseconds(static_cast<std::int64_t>(s * 1e9));
@@ -137,6 +148,7 @@ struct PxiLink::Impl {
         timer(io),
         heartbeat_timer(io),
         stop_timer(io),
+        pause_timer(io),
         wake(io) {
     error_code ec;
     const std::string host = cfg.pxi_host == "localhost" ? std::string("127.0.0.1") : cfg.pxi_host;
@@ -188,6 +200,8 @@ struct PxiLink::Impl {
     decoder.reset();
     tx_sequence = 0;
     last_rx_sequence = 0;
+    have_state_order = false;
+    session_states = 0;
     tx_pending_size = 0;
     writing = false;
     PxiHello hello;
@@ -225,7 +239,7 @@ struct PxiLink::Impl {
     link.counters_.peer_software_version.store(hello.software_version, std::memory_order_relaxed);
     const std::uint64_t n = link.counters_.connects.fetch_add(1, std::memory_order_relaxed) + 1;
     if (n > 1) bump(link.counters_.reconnects);
-    backoff = seconds_to_ns(cfg.reconnect_min_s);
+    // The back-off is reset only by a session that streams (fail()), not by a hello.
     last_rx_ns = PxiLink::now_ns();
     // release: a reader that sees the new session / connected also sees the counters above.
     link.session_id_.store(session, std::memory_order_release);
@@ -246,6 +260,11 @@ struct PxiLink::Impl {
     } else {
       spdlog::debug("pxi link: {} {}: {}", peer_text, what, why);
     }
+    if (was_connected && session_states >= kStatesForBackoffReset)
+      backoff = seconds_to_ns(cfg.reconnect_min_s);
+    session_states = 0;
+    pause_timer.cancel();
+    flood_start_ns = 0;
     // release: pairs with connected()/session_id() readers.
     link.connected_.store(false, std::memory_order_release);
     link.session_id_.store(0, std::memory_order_release);
@@ -281,8 +300,44 @@ struct PxiLink::Impl {
             return;
           }
           on_bytes(std::span<const std::uint8_t>(rx.data(), n), gen);
-          if (gen == generation) start_read(gen);
+          if (gen != generation) return;
+          if (over_budget()) {
+            // Flood: wait for the next budget window before reading on (yields the CPU).
+            bump(link.counters_.flood_pauses);
+            pause_timer.expires_at(std::chrono::steady_clock::time_point(
+                std::chrono::nanoseconds(window_start_ns + kBudgetWindowNs)));
+            pause_timer.async_wait(with_slab(pause_slab, [this, gen](const error_code& pe) {
+              if (pe || gen != generation || phase == Phase::kStopped) return;
+              start_read(gen);
+            }));
+            return;
+          }
+          start_read(gen);
         }));
+  }
+
+  // Frame budget of the current window; updates the flood state. True: pause reading.
+  bool over_budget() {
+    const std::uint64_t now = PxiLink::now_ns();
+    if (now - window_start_ns >= kBudgetWindowNs) {
+      window_start_ns = now;
+      window_frames = 0;
+    }
+    const bool over = window_frames >= kFrameBudget;
+    if (over) {
+      if (flood_start_ns == 0 || now - last_flood_ns > 2 * kBudgetWindowNs) flood_start_ns = now;
+      last_flood_ns = now;
+      if (now - flood_start_ns >= kFloodSustainedNs) link.flooded_.store(true, std::memory_order_release);
+    }
+    update_flood(now);
+    return over;
+  }
+
+  void update_flood(std::uint64_t now) {
+    if (link.flooded_.load(std::memory_order_relaxed) && now - last_flood_ns > kFloodClearNs) {
+      link.flooded_.store(false, std::memory_order_release);
+      flood_start_ns = 0;
+    }
   }
 
   void on_bytes(std::span<const std::uint8_t> chunk, std::uint64_t gen) {
@@ -306,6 +361,7 @@ struct PxiLink::Impl {
 
   void on_message(const PxiMessage& m) {
     bump(link.counters_.frames_rx);
+    ++window_frames;
     const std::uint64_t now = PxiLink::now_ns();
     last_rx_ns = now;
     if (last_rx_sequence != 0 && m.header.sequence != last_rx_sequence + 1)
@@ -317,11 +373,24 @@ struct PxiLink::Impl {
         on_hello(m.hello);
         break;
       case PxiMessageType::kJointState: {
-        if (phase != Phase::kConnected || m.joint_state.session_id != session ||
-            m.joint_state.joint_count != joints) {
+        if (phase != Phase::kConnected || m.joint_state.session_id != session) {
           bump(link.counters_.states_wrong_session);
           break;
         }
+        // A re-sent old state (its sequence or PXI time not after the previous state's) is
+        // never published: the newest state stays the newest, and goes stale if nothing follows.
+        if (have_state_order && (static_cast<std::int32_t>(m.header.sequence - last_state_sequence) <= 0 ||
+                                 m.joint_state.measured_timestamp_ns <= last_state_pxi_ns)) {
+          bump(link.counters_.states_replayed);
+          break;
+        }
+        have_state_order = true;
+        last_state_sequence = m.header.sequence;
+        last_state_pxi_ns = m.joint_state.measured_timestamp_ns;
+        // Another joint count than the hello's is published (counted): the control thread
+        // holds on it with a clear reason instead of seeing the state stream stop.
+        if (m.joint_state.joint_count != joints) bump(link.counters_.states_wrong_joint_count);
+        ++session_states;
         MeasuredJointState st;
         st.session_id = m.joint_state.session_id;
         st.sequence = m.header.sequence;
@@ -367,6 +436,7 @@ struct PxiLink::Impl {
     heartbeat_timer.async_wait(with_slab(heartbeat_slab, [this, gen](const error_code& e) {
       if (e || gen != generation || phase != Phase::kConnected) return;
       const std::uint64_t now = PxiLink::now_ns();
+      update_flood(now);
       if (now - last_rx_ns > static_cast<std::uint64_t>(cfg.heartbeat_timeout_s * 1e9)) {
         bump(link.counters_.heartbeat_timeouts);
         fail("heartbeat", "PXI silent for more than link.heartbeat_timeout_s", false);
@@ -398,7 +468,21 @@ struct PxiLink::Impl {
 
   void drop_queued(std::atomic<std::uint64_t>& counter) {
     PxiLinkCommand c;
-    while (link.commands_.try_pop(c)) bump(counter);
+    while (link.commands_.try_pop(c)) {
+      bump(counter);
+      report_drop(c, 4);
+    }
+  }
+
+  // Tells the monitor that a command will never be written (not a deadline miss).
+  void report_drop(const PxiLinkCommand& c, std::uint8_t why) {
+    if (c.kind != PxiLinkRequest::kCommand) return;
+    PxiSentRecord rec;
+    rec.state_sequence = c.state_sequence;
+    rec.created_ns = c.created_ns;
+    rec.source_timestamp_ns = c.source_timestamp_ns;
+    rec.dropped = why;
+    if (!link.sent_.try_push(rec)) bump(link.counters_.sent_records_dropped);
   }
 
   void drain_commands() {
@@ -406,6 +490,7 @@ struct PxiLink::Impl {
     while (link.commands_.try_pop(c)) {
       if (phase != Phase::kConnected) {
         bump(link.counters_.commands_dropped_disconnected);
+        report_drop(c, 4);
         continue;
       }
       if (c.kind == PxiLinkRequest::kHold) {
@@ -418,16 +503,19 @@ struct PxiLink::Impl {
       }
       if (c.session_id != session) {
         bump(link.counters_.commands_dropped_stale_session);
+        report_drop(c, 1);
         continue;
       }
       const std::uint64_t now = PxiLink::now_ns();
       if (now > c.created_ns &&
           now - c.created_ns > static_cast<std::uint64_t>(opts.command_max_age_s * 1e9)) {
         bump(link.counters_.commands_dropped_too_old);
+        report_drop(c, 2);
         continue;
       }
       if (c.joint_count != joints) {
         bump(link.counters_.commands_dropped_invalid);
+        report_drop(c, 3);
         continue;
       }
       PxiCommand pc;
@@ -517,6 +605,7 @@ struct PxiLink::Impl {
     link.session_id_.store(0, std::memory_order_release);
     timer.cancel();
     heartbeat_timer.cancel();
+    pause_timer.cancel();
     stop_timer.expires_after(std::chrono::milliseconds(200));  // bound on flushing the hold
     stop_timer.async_wait(with_slab(stop_slab, [this](const error_code&) { finish_stop(); }));
     if (!writing) finish_stop();
@@ -536,12 +625,13 @@ struct PxiLink::Impl {
   int joints;
   Options opts;
   // Declared before io: the io_context's destructor returns pending handlers' memory to them.
-  HandlerSlab read_slab, write_slab, wake_slab, heartbeat_slab, timer_slab, stop_slab;
+  HandlerSlab read_slab, write_slab, wake_slab, heartbeat_slab, timer_slab, stop_slab, pause_slab;
   asio::io_context io;
   tcp::socket socket;
   asio::steady_timer timer;            ///< connect / handshake timeout, back-off
   asio::steady_timer heartbeat_timer;  ///< heartbeat period and PXI-silence watchdog
   asio::steady_timer stop_timer;
+  asio::steady_timer pause_timer;  ///< flood: resumes reading at the next budget window
   asio::posix::stream_descriptor wake;
   std::uint64_t wake_value = 0;
   tcp::endpoint peer;
@@ -554,6 +644,14 @@ struct PxiLink::Impl {
   std::uint32_t last_rx_sequence = 0;
   std::uint64_t last_rx_timestamp_ns = 0;
   std::uint64_t last_rx_ns = 0;
+  bool have_state_order = false;  ///< a state of this session was published
+  std::uint32_t last_state_sequence = 0;
+  std::uint64_t last_state_pxi_ns = 0;
+  std::uint64_t session_states = 0;  ///< states published in this session
+  std::uint64_t window_start_ns = 0;
+  std::uint64_t window_frames = 0;
+  std::uint64_t flood_start_ns = 0;
+  std::uint64_t last_flood_ns = 0;
   PxiStreamDecoder decoder;
   PxiMessage msg;
   std::array<std::uint8_t, 4096> rx{};
@@ -643,6 +741,10 @@ PxiLinkCounters PxiLink::counters() const {
   c.frames_tx = counters_.frames_tx.load(r);
   c.states_rx = counters_.states_rx.load(r);
   c.states_wrong_session = counters_.states_wrong_session.load(r);
+  c.states_wrong_joint_count = counters_.states_wrong_joint_count.load(r);
+  c.states_replayed = counters_.states_replayed.load(r);
+  c.flood_pauses = counters_.flood_pauses.load(r);
+  c.flooded = flooded();
   c.sequence_gaps = counters_.sequence_gaps.load(r);
   c.commands_submitted = counters_.commands_submitted.load(r);
   c.commands_sent = counters_.commands_sent.load(r);

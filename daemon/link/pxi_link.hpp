@@ -65,6 +65,9 @@ struct PxiSentRecord {
   std::uint64_t created_ns = 0;
   std::uint64_t source_timestamp_ns = 0;
   std::uint64_t sent_ns = 0;
+  /// 0: written; else the command was dropped (sent_ns 0): 1 stale session, 2 too old,
+  /// 3 invalid, 4 disconnected. The monitor then counts it as dropped, not as a deadline miss.
+  std::uint8_t dropped = 0;
 };
 
 /// Plain copy of the counters (PxiLink::counters()).
@@ -86,6 +89,10 @@ struct PxiLinkCounters {
   std::uint64_t frames_tx = 0;
   std::uint64_t states_rx = 0;
   std::uint64_t states_wrong_session = 0;
+  std::uint64_t states_wrong_joint_count = 0;  ///< published (the control thread holds on them)
+  std::uint64_t states_replayed = 0;           ///< sequence or PXI timestamp not after the previous state's
+  std::uint64_t flood_pauses = 0;   ///< reads deferred: more than the frame budget per 10 ms window
+  bool flooded = false;             ///< over the budget for 100 ms or more, within the last 0.5 s
   std::uint64_t sequence_gaps = 0;  ///< received sequence != previous + 1
   std::uint64_t commands_submitted = 0;
   std::uint64_t commands_sent = 0;
@@ -138,6 +145,13 @@ class PxiLink {
   [[nodiscard]] const LatestValue<MeasuredJointState>& joint_state() const noexcept { return state_; }
   /// True between a completed handshake and the next failure. Any thread, real-time safe.
   [[nodiscard]] bool connected() const noexcept { return connected_.load(std::memory_order_acquire); }
+  /// True while the PXI floods the link (more frames than the link thread's budget, sustained).
+  /// Any thread, real-time safe.
+  [[nodiscard]] bool flooded() const noexcept { return flooded_.load(std::memory_order_acquire); }
+  /// Commands dropped because they named another PXI session, so far. Any thread, real-time safe.
+  [[nodiscard]] std::uint64_t stale_session_drops() const noexcept {
+    return counters_.commands_dropped_stale_session.load(std::memory_order_relaxed);
+  }
   /// Current PXI session id (0 when down). Any thread, real-time safe.
   [[nodiscard]] std::uint32_t session_id() const noexcept {
     return session_id_.load(std::memory_order_acquire);
@@ -159,6 +173,7 @@ class PxiLink {
 
   LatestValue<MeasuredJointState> state_;
   std::atomic<bool> connected_{false};
+  std::atomic<bool> flooded_{false};
   std::atomic<std::uint32_t> session_id_{0};
   SpscRing<PxiLinkCommand> commands_;
   SpscRing<PxiSentRecord> sent_;  ///< link thread -> monitor thread
@@ -171,9 +186,10 @@ class PxiLink {
     std::atomic<std::uint64_t> connects{0}, reconnects{0}, disconnects{0}, connect_failures{0},
         handshake_failures{0}, heartbeat_timeouts{0}, rtt_timeouts{0}, last_rtt_ns{0}, max_rtt_ns{0},
         io_errors{0}, frames_rx{0}, frames_tx{0}, states_rx{0}, states_wrong_session{0}, sequence_gaps{0},
-        commands_submitted{0}, commands_sent{0}, commands_dropped_ring_full{0},
-        commands_dropped_disconnected{0}, commands_dropped_stale_session{0}, commands_dropped_too_old{0},
-        commands_dropped_invalid{0}, holds_sent{0}, sent_records_dropped{0};
+        states_wrong_joint_count{0}, states_replayed{0}, flood_pauses{0}, commands_submitted{0},
+        commands_sent{0}, commands_dropped_ring_full{0}, commands_dropped_disconnected{0},
+        commands_dropped_stale_session{0}, commands_dropped_too_old{0}, commands_dropped_invalid{0},
+        holds_sent{0}, sent_records_dropped{0};
     std::atomic<std::uint32_t> last_command_sequence{0};
     std::array<std::atomic<std::uint64_t>, kPxiDecodeStatusCount> decode_errors{};
   };

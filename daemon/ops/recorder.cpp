@@ -7,6 +7,8 @@
 
 #include "proxguard/core/error.hpp"
 
+#include <spdlog/spdlog.h>
+
 namespace proxguard::daemon {
 
 namespace {
@@ -75,8 +77,13 @@ void Recorder::run() {
           written_.fetch_add(1, std::memory_order_relaxed);
         } catch (const std::exception& e) {
           failed = true;
-          const std::lock_guard lock(error_mutex_);
-          error_ = e.what();
+          {
+            const std::lock_guard lock(error_mutex_);
+            error_ = e.what();
+          }
+          failed_.store(true, std::memory_order_release);
+          // The writer thread is not real-time: it may log at once.
+          spdlog::error("recording {} failed: {}; later frames are dropped", dir_.string(), e.what());
         }
       }
       if (failed) dropped_.fetch_add(1, std::memory_order_relaxed);
@@ -88,6 +95,11 @@ void Recorder::run() {
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
   }
+}
+
+std::string Recorder::error() const {
+  const std::lock_guard lock(error_mutex_);
+  return error_;
 }
 
 Recorder::Stats Recorder::stop() {

@@ -71,6 +71,10 @@ class Recorder {
   [[nodiscard]] std::uint64_t written() const { return written_.load(std::memory_order_relaxed); }
   [[nodiscard]] std::uint64_t dropped() const { return dropped_.load(std::memory_order_relaxed); }
   [[nodiscard]] const std::filesystem::path& dir() const { return dir_; }
+  /// True once a write failed (full disk, I/O error): the recording is incomplete. Any thread.
+  [[nodiscard]] bool failed() const noexcept { return failed_.load(std::memory_order_acquire); }
+  /// The first write error, empty when none. Not real-time safe (copies under a lock).
+  [[nodiscard]] std::string error() const;
 
  private:
   struct Slot {
@@ -88,7 +92,8 @@ class Recorder {
   boost::lockfree::spsc_queue<std::uint32_t> free_, filled_;  // free: writer -> pipeline
   std::atomic<bool> accepting_{true}, stop_{false};
   std::atomic<std::uint64_t> written_{0}, dropped_{0};
-  std::mutex error_mutex_;
+  std::atomic<bool> failed_{false};
+  mutable std::mutex error_mutex_;
   std::string error_;
   std::thread thread_;
 };

@@ -212,6 +212,10 @@ void Pipeline::capture_loop() {
       backoff_ns = kFirstBackoffNs;
       timeouts = 0;
       stats_.source_backoff_ms.store(0, std::memory_order_relaxed);
+      if (stats_.source_bad.load(std::memory_order_relaxed)) {
+        stats_.source_bad.store(false, std::memory_order_release);
+        stats_.source_connected.store(true, std::memory_order_release);
+      }
     } else if (st == SourceStatus::kTimeout) {
       // A device that stays silent is treated as lost (the monitor holds after 2 periods anyway).
       if (lost_after > 0 && ++timeouts >= lost_after) st = SourceStatus::kError;
@@ -237,6 +241,20 @@ void Pipeline::capture_loop() {
     } else if (st == SourceStatus::kDropped) {
       if (have_spare) have_spare = false;  // taken by the source as its next buffer
       stats_.dropped.fetch_add(1, std::memory_order_relaxed);
+    } else if (st == SourceStatus::kBadFrame) {
+      // An unreadable frame (a FIFO, an empty or corrupt file): counted, reported as a source
+      // error, and the next attempt waits (back-off 0.1 s doubling to 2 s, reset by a good
+      // frame), so capture neither blocks nor spins.
+      stats_.source_bad_frames.fetch_add(1, std::memory_order_relaxed);
+      stats_.source_errors.fetch_add(1, std::memory_order_relaxed);
+      stats_.source_bad.store(true, std::memory_order_release);
+      stats_.source_connected.store(false, std::memory_order_release);
+      stats_.source_backoff_ms.store(backoff_ns / 1'000'000, std::memory_order_relaxed);
+      const std::int64_t until = now + backoff_ns;
+      while (!stop_.load(std::memory_order_acquire) && monotonic_ns() < until) {
+        sleep_until_ns(std::min(until, monotonic_ns() + 50'000'000));
+      }
+      backoff_ns = std::min(backoff_ns * 2, kMaxBackoffNs);
     } else if (st == SourceStatus::kEnd) {
       stats_.source_ended.store(true, std::memory_order_release);
       stats_.source_connected.store(false, std::memory_order_release);
@@ -342,15 +360,50 @@ void Pipeline::classify_loop() {
 // --- control: modes, repulsive + preparatory terms, projection, limits -------------------------
 /// The control thread's state across frames (its own; no other thread reads it).
 struct Pipeline::ControlState {
-  explicit ControlState(const TrackingParams& tp, const JointVec& home) noexcept
-      : last_command(home), tracking(tp) {}
+  ControlState(const TrackingParams& tp, const RobotModel& robot, const StateCheckParams& sp)
+      : last_command(robot.home), q_state(robot.home), tracking(tp), checker(robot, sp) {}
   bool was_holding = true;
+  bool synchronised = false;  ///< the controller was reset from a checked state of `session`
   std::uint32_t session = 0;  ///< PXI session the controller is synchronised with
   std::array<double, kMaxJoints> commanded{};
   JointVec last_command;  ///< what the PXI was last told to do
+  JointVec q_state;       ///< the last joint state that passed the check
   TrackingSupervisor tracking;
-  std::int64_t last_step_ns = 0;  ///< when the previous step ran (0: none yet)
+  StateChecker checker;
+  HoldReason state_fault = HoldReason::kNone;  ///< latched until a run of checked states
+  std::int64_t last_step_ns = 0;               ///< when the previous step ran (0: none yet)
 };
+
+namespace {
+/// The check's bound on |measured - last command|: the tracking bound, plus the braking distance
+/// of the fastest joint (the PXI brakes at a_max when told to hold) and one step at v_max.
+StateCheckParams state_check_params(const Config& config, const RobotModel& robot) {
+  StateCheckParams p;
+  p.max_age_ns = static_cast<std::int64_t>(config.monitor.max_state_age_ms * 1e6);
+  double braking = 0.0;
+  double step = 0.0;
+  for (int j = 0; j < robot.num_joints; ++j) {
+    const auto& l = robot.limits[static_cast<std::size_t>(j)];
+    braking =
+        std::max(braking, l.velocity_max_rad_s * l.velocity_max_rad_s / (2.0 * l.acceleration_max_rad_s2));
+    step = std::max(step, l.velocity_max_rad_s / config.sensor.fps);
+  }
+  p.max_command_error_rad = config.monitor.max_tracking_error_rad + braking + step;
+  return p;
+}
+
+JointStateSample to_sample(const MeasuredJointState& m) {
+  JointStateSample s;
+  s.session_id = m.session_id;
+  s.sequence = m.sequence;
+  s.pxi_timestamp_ns = m.pxi_timestamp_ns;
+  s.received_ns = static_cast<std::int64_t>(m.received_ns);
+  s.joint_count = m.joint_count;
+  s.position_rad = m.position_rad;
+  s.velocity_rad_s = m.velocity_rad_s;
+  return s;
+}
+}  // namespace
 
 void Pipeline::control_loop() {
   thread_setup("control", config_.realtime.control);
@@ -359,7 +412,7 @@ void Pipeline::control_loop() {
   ControllerOutput out;
   TrackingParams tp;
   tp.max_error_rad = config_.monitor.max_tracking_error_rad;
-  ControlState st(tp, robot_.home);
+  ControlState st(tp, robot_, state_check_params(config_, robot_));
   while (!stop_.load(std::memory_order_acquire)) {
     const std::uint32_t token = classified_bell_.token();
     if (!classified_ring_.try_pop(in)) {
@@ -395,35 +448,80 @@ void Pipeline::control_idle(std::uint32_t token, double dt, ControlState& st) no
   }
 }
 
-bool Pipeline::control_supervise(const ClassifiedFrame& in, ControlState& st) noexcept {
-  // A new PXI session (first connection or a reconnect): resynchronise from the measured
-  // state; nothing computed for the old session is ever sent.
+void Pipeline::control_state_fault(StateVerdict verdict, std::uint32_t link_session,
+                                   ControlState& st) noexcept {
+  stats_.state_verdict.store(static_cast<int>(verdict), std::memory_order_relaxed);
+  if (is_implausible(verdict)) {
+    st.state_fault = HoldReason::kStateImplausible;
+    stats_.states_implausible.fetch_add(1, std::memory_order_relaxed);
+  } else if (verdict == StateVerdict::kJointCount) {
+    st.state_fault = HoldReason::kStateJointCount;
+    stats_.states_joint_count.fetch_add(1, std::memory_order_relaxed);
+  } else if (verdict == StateVerdict::kStale || verdict == StateVerdict::kNotAdvancing ||
+             (verdict == StateVerdict::kNone && link_session != 0 && st.synchronised)) {
+    // kNone with the link up after a first synchronisation: a session that streams no state.
+    st.state_fault = HoldReason::kStateStale;
+    stats_.states_stale.fetch_add(1, std::memory_order_relaxed);
+  } else if (verdict == StateVerdict::kOk) {
+    st.state_fault = HoldReason::kNone;  // a run of restart_after checked states
+  }
+  state_fault_.store(static_cast<int>(st.state_fault), std::memory_order_release);
+}
+
+bool Pipeline::control_supervise(ClassifiedFrame& in, ControlState& st) noexcept {
+  // The newest joint state, checked (state_check.hpp): fresh, of the link's current session,
+  // advancing, plausible. Only a checked state reaches the controller and the tracking
+  // supervision; otherwise this cycle holds and the controller sees the last checked state.
+  MeasuredJointState raw;
+  const JointStateSample sample = link_->joint_state().read(raw) ? to_sample(raw) : JointStateSample{};
+  const std::uint32_t link_session = link_->session_id();
+  const bool same_session = st.synchronised && sample.session_id == st.session;
+  const auto now = static_cast<std::int64_t>(PxiLink::now_ns());
+  const StateVerdict verdict =
+      st.checker.check(sample, now, link_session, same_session ? &st.last_command : nullptr);
+  control_state_fault(verdict, link_session, st);
+  stats_.state_age_ms.store(
+      sample.session_id != 0 ? static_cast<double>(now - sample.received_ns) * 1e-6 : 0.0,
+      std::memory_order_relaxed);
+  const bool usable = verdict == StateVerdict::kOk;
+  if (usable) {
+    for (int i = 0; i < robot_.num_joints; ++i)
+      st.q_state(i) = sample.position_rad[static_cast<std::size_t>(i)];
+  }
+  in.q_measured = st.q_state;
+  in.have_state = usable;
+  in.state_session = sample.session_id;
+  in.state_sequence = sample.sequence;
+  if (!usable) return true;
+  // A new PXI session (first connection or a reconnect), after a run of checked states:
+  // resynchronise from the measured state (the nominal pose stays); nothing computed for the
+  // old session is ever sent.
   bool resynchronised = false;
-  if (in.have_state && in.state_session != st.session) {
-    (void)controller_->reset(in.q_measured);
+  if (!same_session) {
+    (void)controller_->reset(st.q_state);
     st.tracking.reset();
-    st.session = in.state_session;
+    st.session = sample.session_id;
+    st.synchronised = true;
+    st.last_command = controller_->last_command();
     resynchronised = true;
   }
   // Tracking supervision (tracking.hpp): the measured pose must follow the last command; a
   // fault holds at once (this cycle sends nothing) and tells the monitor (reason tracking).
   // When the held arm is at rest the controller restarts from where the arm is.
-  if (in.have_state) {
-    const bool was_faulted = st.tracking.faulted();
-    const bool faulted =
-        st.tracking.update(st.last_command, in.q_measured, !st.was_holding && !resynchronised);
-    if (faulted != was_faulted) {
-      if (faulted) {
-        stats_.tracking_faults.fetch_add(1, std::memory_order_relaxed);
-      } else {
-        (void)controller_->reset(in.q_measured);
-      }
-      tracking_fault_.store(faulted, std::memory_order_release);
+  const bool was_faulted = st.tracking.faulted();
+  const bool faulted = st.tracking.update(st.last_command, st.q_state, !st.was_holding && !resynchronised);
+  if (faulted != was_faulted) {
+    if (faulted) {
+      stats_.tracking_faults.fetch_add(1, std::memory_order_relaxed);
+    } else {
+      (void)controller_->reset(st.q_state);
+      st.last_command = controller_->last_command();
     }
-    stats_.tracking_error_rad.store(st.tracking.error_rad(), std::memory_order_relaxed);
-    stats_.max_tracking_error_rad.store(st.tracking.max_error_rad(), std::memory_order_relaxed);
+    tracking_fault_.store(faulted, std::memory_order_release);
   }
-  return hold_.load(std::memory_order_acquire) || !in.have_state || st.tracking.faulted();
+  stats_.tracking_error_rad.store(st.tracking.error_rad(), std::memory_order_relaxed);
+  stats_.max_tracking_error_rad.store(st.tracking.max_error_rad(), std::memory_order_relaxed);
+  return hold_.load(std::memory_order_acquire) || st.tracking.faulted();
 }
 
 double Pipeline::control_step_length(double dt, ControlState& st) noexcept {
@@ -542,6 +640,8 @@ void Pipeline::monitor_loop() {
   std::int64_t next = monotonic_ns() + kPeriod;
   std::int64_t fps_window_start = monotonic_ns();
   std::uint64_t fps_window_frames = 0;
+  std::uint64_t last_stale_drops = 0;
+  std::int64_t stale_session_until = 0;
   while (!stop_.load(std::memory_order_acquire)) {
     sleep_until_ns(next);
     const std::int64_t now = monotonic_ns();
@@ -577,14 +677,20 @@ void Pipeline::monitor_loop() {
     while (link_->pop_sent(sent)) {
       for (std::size_t i = 0; i < pending_count_; ++i) {
         if (static_cast<std::uint64_t>(pending_[i].receipt_ns) == sent.source_timestamp_ns) {
-          pending_[i].sent_ns = static_cast<std::int64_t>(sent.sent_ns);
+          // A command the link dropped (stale session, too old, ...) is counted by the link by
+          // reason; it is not a deadline miss.
+          if (sent.dropped != 0) {
+            pending_[i].expect_send = false;
+          } else {
+            pending_[i].sent_ns = static_cast<std::int64_t>(sent.sent_ns);
+          }
           break;
         }
       }
     }
     // Complete records in order: sent ones now, unsent ones once they are older than the budget.
     std::size_t done = 0;
-    while (done < pending_count_ && (pending_[done].sent_ns != 0 ||
+    while (done < pending_count_ && (pending_[done].sent_ns != 0 || !pending_[done].expect_send ||
                                      now - pending_[done].receipt_ns > 2 * monitor_.params().budget_ns)) {
       account(pending_[done]);
       ++done;
@@ -604,9 +710,22 @@ void Pipeline::monitor_loop() {
     }
     monitor_.set_operator_hold(operator_hold_.load(std::memory_order_acquire));
     monitor_.set_tracking_fault(tracking_fault_.load(std::memory_order_acquire));
+    monitor_.set_state_fault(static_cast<HoldReason>(state_fault_.load(std::memory_order_acquire)));
+    // Link faults while connected: a sustained flood, or commands dropped as of another session
+    // (held for 0.5 s after the last such drop).
+    const std::uint64_t stale_drops = link_->stale_session_drops();
+    if (stale_drops != last_stale_drops) {
+      last_stale_drops = stale_drops;
+      stale_session_until = now + 500'000'000;
+    }
+    monitor_.set_link_fault(link_->flooded()            ? HoldReason::kLinkFlood
+                            : now < stale_session_until ? HoldReason::kLinkStaleSession
+                                                        : HoldReason::kNone);
+    monitor_.set_sensor_error(stats_.source_bad.load(std::memory_order_acquire));
     const HoldReason reason = monitor_.on_tick(now, link_->connected());
     hold_.store(reason != HoldReason::kNone, std::memory_order_release);
     stats_.hold_reason.store(static_cast<int>(reason), std::memory_order_relaxed);
+    stats_.holds.store(monitor_.holds(), std::memory_order_relaxed);
     if (now - fps_window_start >= 1'000'000'000) {
       stats_.fps.store(
           static_cast<double>(fps_window_frames) * 1e9 / static_cast<double>(now - fps_window_start),

@@ -19,6 +19,7 @@
 #include "pipeline/realtime.hpp"
 #include "proxguard/config/config.hpp"
 #include "proxguard/control/controller.hpp"
+#include "proxguard/control/state_check.hpp"
 #include "proxguard/control/tracking.hpp"
 #include "proxguard/model/robot.hpp"
 #include "proxguard/perception/classify.hpp"
@@ -72,7 +73,9 @@ struct PipelineStats {
   std::atomic<std::uint64_t> processed{0};  ///< control
   std::atomic<std::uint64_t> classify_errors{0};
   std::atomic<std::uint64_t> source_errors{0};
-  std::atomic<std::uint64_t> source_reconnects{0};          ///< reopened (reconnect() succeeded)
+  std::atomic<std::uint64_t> source_bad_frames{0};  ///< capture: unreadable frames (SourceStatus::kBadFrame)
+  std::atomic<bool> source_bad{false};              ///< capture: the last frame was unreadable
+  std::atomic<std::uint64_t> source_reconnects{0};  ///< reopened (reconnect() succeeded)
   std::atomic<std::uint64_t> source_reconnect_attempts{0};  ///< reconnect() calls
   std::atomic<std::int64_t> source_backoff_ms{0};  ///< wait before the next attempt (0: none pending)
   std::atomic<bool> source_connected{false};
@@ -91,7 +94,12 @@ struct PipelineStats {
   std::atomic<double> tracking_error_rad{0.0};      ///< control: last |commanded - measured|
   std::atomic<double> max_tracking_error_rad{0.0};  ///< control: largest, over the run
   std::atomic<double> control_period_s{0.0};        ///< control: step length of the last cycle
-  std::atomic<double> fps{0.0};                     ///< monitor
+  std::atomic<int> state_verdict{static_cast<int>(StateVerdict::kNone)};  ///< control: last check
+  std::atomic<std::uint64_t> states_implausible{0};  ///< control: states rejected as implausible
+  std::atomic<std::uint64_t> states_stale{0};        ///< control: cycles with a stale / replayed state
+  std::atomic<std::uint64_t> states_joint_count{0};  ///< control: cycles with a wrong joint count
+  std::atomic<double> state_age_ms{0.0};             ///< control: age of the newest state, last cycle
+  std::atomic<double> fps{0.0};                      ///< monitor
   std::atomic<std::uint64_t> deadline_misses{0};
   std::atomic<int> consecutive_misses{0};
   std::atomic<int> hold_reason{static_cast<int>(HoldReason::kStarting)};
@@ -157,8 +165,12 @@ class Pipeline {
   struct ControlState;
   /// Control thread without a frame: acknowledge the recorder request, wait, pass a monitor hold on.
   void control_idle(std::uint32_t token, double dt, ControlState& st) noexcept;
-  /// Control thread: PXI session resynchronisation and tracking supervision; returns whether to hold.
-  bool control_supervise(const ClassifiedFrame& in, ControlState& st) noexcept;
+  /// Control thread: the newest joint state's freshness and plausibility check, PXI session
+  /// resynchronisation and tracking supervision; puts the state used into `in`; returns whether
+  /// to hold.
+  bool control_supervise(ClassifiedFrame& in, ControlState& st) noexcept;
+  /// Control thread: the state check's verdict -> the latched state fault and the stats.
+  void control_state_fault(StateVerdict verdict, std::uint32_t link_session, ControlState& st) noexcept;
   /// Control thread: this step's length (time since the previous step, within [0.1, 1] frame periods).
   double control_step_length(double dt, ControlState& st) noexcept;
   /// Control thread: the frame's obstacle figures into its record and the stats; returns its obstacle points.
@@ -223,6 +235,7 @@ class Pipeline {
   std::size_t pending_count_ = 0;
   std::atomic<bool> operator_hold_{false};
   std::atomic<bool> tracking_fault_{false};  ///< control -> monitor (hold reason tracking)
+  std::atomic<int> state_fault_{0};          ///< control -> monitor: HoldReason of the state check
   std::atomic<bool> hold_{true};             ///< monitor -> control: command hold
 
   PipelineStats stats_;

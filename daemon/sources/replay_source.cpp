@@ -1,6 +1,7 @@
 #include "sources/replay_source.hpp"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -92,8 +93,16 @@ bool ReplaySource::reconnect() {
 }
 
 bool ReplaySource::read_pgm_into(const std::string& path, std::uint16_t* out) noexcept {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  // O_NONBLOCK: opening a FIFO (or a device) must not block capture; only a regular file of at
+  // least a header and the samples is read.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
   if (fd < 0) return false;
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode) ||
+      st.st_size < static_cast<off_t>(kPixels * sizeof(std::uint16_t))) {
+    ::close(fd);
+    return false;
+  }
   // Header: "P5 W H MAX" then one whitespace character; samples follow.
   const ssize_t n = ::pread(fd, header_.data(), header_.size(), 0);
   bool ok = n > 3 && header_[0] == 'P' && header_[1] == '5';

@@ -64,6 +64,24 @@ const char* const kFaultHelp =
     "  freeze-after=N    a stuck drive: after N accepted commands, ignore every command\n"
     "                    (joint state and heartbeats go on; the arm stays where it is)\n"
     "  freeze-for-ms=N   end the freeze N milliseconds after it began (0: never, default)\n"
+    "  glitch-after=N    after N joint states per connection, put glitch-value into joint\n"
+    "                    glitch-joint of the next glitch-count states (the arm does not move)\n"
+    "  glitch-joint=J    joint index of the glitch (default 0)\n"
+    "  glitch-value=X    the glitched position, rad (a real number, e.g. 6.283185 or 1e300)\n"
+    "  glitch-count=N    glitched states (default 25)\n"
+    "  stop-states-after=N    send no joint state after N per connection; heartbeats go on\n"
+    "  replay-states-after=N  after N joint states per connection, re-send the last 10 state\n"
+    "                    frames byte for byte, over and over, instead of new ones\n"
+    "  joint-count-after=N    after N joint states per connection, report joint-count joints\n"
+    "  joint-count=K     the changed joint count (1..8, default: one fewer than the robot's)\n"
+    "  flood-after=N     after N joint states per connection, send flood valid joint states\n"
+    "                    every interpolation tick (1 ms)\n"
+    "  flood=K           joint states per tick of the flood (default 200)\n"
+    "  close-after-hello=1    close each connection right after its hello and first state\n"
+    "  displace-on-reconnect=X  at the first reconnection, the arm has moved X rad on joint\n"
+    "                    displace-joint while disconnected\n"
+    "  mute-after-reconnect=1   connections after the first get a hello but no joint state\n"
+    "  displace-joint=J  joint index of the displacement (default 0)\n"
     "  seed=N            random seed of the corruption positions (default 1)\n"
     "\n"
     "SIGTERM / SIGINT: clean exit with status 0.";
@@ -79,7 +97,36 @@ struct Faults {
   std::optional<std::uint64_t> freeze_after;
   std::uint64_t freeze_for_ms = 0;
   std::uint64_t seed = 1;
+  std::uint64_t glitch_after = 0;
+  bool glitch = false;
+  int glitch_joint = 0;
+  double glitch_value = 0.0;
+  std::uint64_t glitch_count = 25;
+  std::uint64_t stop_states_after = 0;
+  std::uint64_t replay_states_after = 0;
+  std::uint64_t joint_count_after = 0;
+  int joint_count = 0;  ///< 0: the robot's minus one
+  std::uint64_t flood_after = 0;
+  std::uint64_t flood = 200;
+  bool close_after_hello = false;
+  bool mute_after_reconnect = false;
+  double displace_on_reconnect = 0.0;
+  int displace_joint = 0;
 };
+
+double parse_real(const std::string& spec, const std::string& value) {
+  std::size_t used = 0;
+  double v = 0.0;
+  try {
+    v = std::stod(value, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != value.size() || value.empty() || !std::isfinite(v)) {
+    throw InputError("--fault " + spec + ": '" + value + "' is not a finite real number");
+  }
+  return v;
+}
 
 std::uint64_t parse_count(const std::string& spec, const std::string& value) {
   std::size_t used = 0;
@@ -99,6 +146,15 @@ void parse_fault(const std::string& spec, Faults& f) {
   const auto eq = spec.find('=');
   if (eq == std::string::npos) throw InputError("--fault " + spec + ": expected NAME=VALUE (see --help)");
   const std::string name = spec.substr(0, eq);
+  if (name == "glitch-value" || name == "displace-on-reconnect") {
+    const double x = parse_real(spec, spec.substr(eq + 1));
+    if (name == "glitch-value") {
+      f.glitch_value = x;
+    } else {
+      f.displace_on_reconnect = x;
+    }
+    return;
+  }
   const std::uint64_t v = parse_count(spec, spec.substr(eq + 1));
   if (name == "drop-after") {
     f.drop_after = v;
@@ -122,6 +178,34 @@ void parse_fault(const std::string& spec, Faults& f) {
     f.freeze_for_ms = v;
   } else if (name == "seed") {
     f.seed = v;
+  } else if (name == "glitch-after") {
+    f.glitch_after = v;
+    f.glitch = true;
+  } else if (name == "glitch-joint" || name == "displace-joint") {
+    if (v >= static_cast<std::uint64_t>(kMaxJoints))
+      throw InputError("--fault " + spec + ": joint index must be < 8");
+    (name == "glitch-joint" ? f.glitch_joint : f.displace_joint) = static_cast<int>(v);
+  } else if (name == "glitch-count") {
+    f.glitch_count = v;
+  } else if (name == "stop-states-after") {
+    f.stop_states_after = v;
+  } else if (name == "replay-states-after") {
+    f.replay_states_after = v;
+  } else if (name == "joint-count-after") {
+    f.joint_count_after = v;
+  } else if (name == "joint-count") {
+    if (v < 1 || v > static_cast<std::uint64_t>(kMaxJoints))
+      throw InputError("--fault " + spec + ": must be in [1, 8]");
+    f.joint_count = static_cast<int>(v);
+  } else if (name == "flood-after") {
+    f.flood_after = v;
+  } else if (name == "flood") {
+    if (v < 1 || v > 100000) throw InputError("--fault " + spec + ": must be in [1, 100000]");
+    f.flood = v;
+  } else if (name == "close-after-hello") {
+    f.close_after_hello = v != 0;
+  } else if (name == "mute-after-reconnect") {
+    f.mute_after_reconnect = v != 0;
   } else {
     throw InputError("--fault " + spec + ": unknown fault '" + name + "' (see --help)");
   }
@@ -136,8 +220,9 @@ std::uint64_t now_ns() {
 class Simulator {
  public:
   Simulator(asio::io_context& io, const Config& cfg, const RobotModel& robot, const JointVec& home,
-            const tcp::endpoint& endpoint, const Faults& faults)
+            const tcp::endpoint& endpoint, const Faults& faults, std::FILE* command_log)
       : io_(io),
+        command_log_(command_log),
         robot_(robot),
         faults_(faults),
         acceptor_(io, endpoint),  // reuse_address is set by this constructor
@@ -192,6 +277,10 @@ class Simulator {
     std::vector<std::uint8_t> pending;
     std::vector<std::uint8_t> inflight;
     bool writing = false;
+    std::deque<std::vector<std::uint8_t>> replay;  ///< --fault replay-states-after: the last state frames
+    std::size_t replay_next = 0;
+    bool mute = false;          ///< --fault mute-after-reconnect: no joint state at all
+    bool glitch_noted = false;  ///< --fault glitch-after: logged once
   };
 
   void accept() {
@@ -203,7 +292,9 @@ class Simulator {
         return;
       }
       if (session_) close_session("replaced by a new connection");
+      if (connections_++ == 1 && faults_.displace_on_reconnect != 0.0) displace();
       session_ = std::make_shared<Session>(std::move(socket));
+      session_->mute = faults_.mute_after_reconnect && connections_ > 1;
       session_->id = next_session_id_++;
       session_->last_alive_ns = now_ns();
       boost::system::error_code opt_ec;
@@ -215,6 +306,18 @@ class Simulator {
       read(session_);
       accept();
     });
+  }
+
+  // --fault displace-on-reconnect: the arm was moved while no controller was connected.
+  void displace() {
+    const int j = std::min(faults_.displace_joint, robot_.num_joints - 1);
+    const auto& lim = robot_.limits[static_cast<std::size_t>(j)];
+    q_(j) = std::clamp(q_(j) + faults_.displace_on_reconnect, lim.position_min_rad, lim.position_max_rad);
+    v_.setZero();
+    traj_.reset(q_, v_);
+    segment_start_ns_ = now_ns();
+    holding_ = true;
+    std::fprintf(stderr, "pxi-sim: fault: joint %d displaced to %.6f rad\n", j, q_(j));
   }
 
   void close_session(const char* why) {
@@ -270,6 +373,11 @@ class Simulator {
         send(s, h);
         s.hello_done = true;
         send_state(s);
+        if (faults_.close_after_hello) {
+          asio::post(io_, [this, id = s.id] {
+            if (session_ && session_->id == id) close_session("fault close-after-hello");
+          });
+        }
         break;
       }
       case PxiMessageType::kCommand:
@@ -295,9 +403,24 @@ class Simulator {
     }
   }
 
+  // --command-log: one CSV line per command received (accepted or not).
+  void log_command(const PxiCommand& c, std::uint32_t sequence, bool accepted) {
+    if (command_log_ == nullptr) return;
+    std::fprintf(command_log_, "%.6f,%u,%u,%u,%d,%d,%.6f", static_cast<double>(now_ns()) * 1e-9, c.session_id,
+                 sequence, c.state_sequence, accepted ? 1 : 0, c.mode == PxiMode::kHold ? 1 : 0,
+                 c.segment_duration_s);
+    for (int j = 0; j < robot_.num_joints; ++j) {
+      std::fprintf(command_log_, ",%.9f",
+                   j < c.joint_count ? c.position_rad[static_cast<std::size_t>(j)] : 0.0);
+    }
+    std::fputc('\n', command_log_);
+    std::fflush(command_log_);
+  }
+
   void handle_command(Session& s, const PxiCommand& c, std::uint32_t sequence) {
     const bool stale =
         c.session_id != s.id || c.state_sequence == 0 || c.state_sequence > s.last_state_sequence;
+    log_command(c, sequence, !(stale || !s.hello_done || c.joint_count != robot_.num_joints));
     if (stale || !s.hello_done || c.joint_count != robot_.num_joints) {
       ++rejected_commands_;
       command_rejected_ = true;
@@ -390,10 +513,28 @@ class Simulator {
       last_state_ns_ = t;
       send_state(s);
     }
+    // --fault flood-after: valid joint states as fast as the socket takes them (bounded buffer).
+    if (s.hello_done && faults_.flood_after != 0 && s.states_sent >= faults_.flood_after) {
+      for (std::uint64_t k = 0; k < faults_.flood && s.pending.size() < (1U << 20) && !s.closed; ++k)
+        send_state(s);
+    }
     flush_delayed(s, t);
   }
 
   void send_state(Session& s) {
+    if (s.mute) return;
+    if (faults_.stop_states_after != 0 && s.states_sent >= faults_.stop_states_after) {
+      if (s.states_sent++ == faults_.stop_states_after)
+        std::fprintf(stderr, "pxi-sim: fault: joint states stop\n");
+      return;
+    }
+    if (faults_.replay_states_after != 0 && s.states_sent >= faults_.replay_states_after &&
+        !s.replay.empty()) {
+      // Old frames again, byte for byte (their sequence numbers and timestamps are old).
+      write(s, s.replay[s.replay_next++ % s.replay.size()]);
+      ++s.frames_sent;
+      return;
+    }
     PxiJointState st;
     st.joint_count = static_cast<std::uint8_t>(robot_.num_joints);
     st.session_id = s.id;
@@ -414,13 +555,26 @@ class Simulator {
     if (faults_.nan_every != 0 && s.states_sent % faults_.nan_every == 0) {
       st.position_rad[0] = std::numeric_limits<double>::quiet_NaN();
     }
+    if (faults_.glitch && s.states_sent > faults_.glitch_after &&
+        s.states_sent <= faults_.glitch_after + faults_.glitch_count) {
+      st.position_rad[static_cast<std::size_t>(std::min(faults_.glitch_joint, robot_.num_joints - 1))] =
+          faults_.glitch_value;
+      if (!s.glitch_noted) std::fprintf(stderr, "pxi-sim: fault: glitch begins\n");
+      s.glitch_noted = true;
+    }
+    if (faults_.joint_count_after != 0 && s.states_sent > faults_.joint_count_after) {
+      st.joint_count = static_cast<std::uint8_t>(
+          faults_.joint_count != 0 ? faults_.joint_count : std::max(1, robot_.num_joints - 1));
+    }
     // The sequence this frame will carry (send() increments first).
     s.last_state_sequence = s.tx_sequence + 1;
-    send(s, st);
+    const bool keep = faults_.replay_states_after != 0;
+    send(s, st, keep ? &s.replay : nullptr);
+    if (keep && s.replay.size() > 10) s.replay.pop_front();
   }
 
   template <typename Payload>
-  void send(Session& s, const Payload& payload) {
+  void send(Session& s, const Payload& payload, std::deque<std::vector<std::uint8_t>>* keep = nullptr) {
     if (faults_.silent_after != 0 && s.frames_sent >= faults_.silent_after) return;
     PxiHeader h;
     h.sequence = ++s.tx_sequence;
@@ -435,6 +589,7 @@ class Simulator {
     }
     if (faults_.truncate_every != 0 && s.frames_sent % faults_.truncate_every == 0) n /= 2;
     std::vector<std::uint8_t> bytes(buf.begin(), buf.begin() + static_cast<long>(n));
+    if (keep != nullptr) keep->push_back(bytes);
     if (faults_.delay_ms > 0) {
       s.delayed.emplace_back(now_ns() + static_cast<std::uint64_t>(faults_.delay_ms) * 1'000'000ULL,
                              std::move(bytes));
@@ -478,6 +633,8 @@ class Simulator {
   }
 
   asio::io_context& io_;
+  std::FILE* command_log_ = nullptr;
+  std::uint64_t connections_ = 0;
   const RobotModel& robot_;
   Faults faults_;
   tcp::acceptor acceptor_;
@@ -510,6 +667,7 @@ int run(int argc, char** argv) {
   Faults faults;
   std::optional<int> listen_port;
   std::string port_file;
+  std::string command_log;
   CLI::App app{kDescription, "proxguard-pxi-sim"};
   cli::init_app(app);
   cli::add_config(app, config_file, "proxguard YAML config (robot.*, link.*, controller.trajectory)")
@@ -519,6 +677,10 @@ int run(int argc, char** argv) {
       ->type_name("N")
       ->check(cli::integer(0, 65535));
   app.add_option("--port-file", port_file, "write the bound port number to PATH once listening")
+      ->type_name("PATH");
+  app.add_option("--command-log", command_log,
+                 "append one CSV line per command received to PATH: time_s, session, sequence, "
+                 "state_sequence, accepted, hold, segment_s, q0..q(n-1)")
       ->type_name("PATH");
   const CLI::Validator fault_spec(
       [](std::string& spec) -> std::string {
@@ -553,8 +715,13 @@ int run(int argc, char** argv) {
     throw ConfigError("link.pxi.host = " + cfg.link.pxi_host + ": must be an IP address (or localhost)");
   const tcp::endpoint endpoint(address, static_cast<std::uint16_t>(listen_port.value_or(cfg.link.pxi_port)));
 
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> log_file(nullptr, &std::fclose);
+  if (!command_log.empty()) {
+    log_file.reset(std::fopen(command_log.c_str(), "a"));
+    if (!log_file) throw InputError("--command-log " + command_log + ": cannot open for appending");
+  }
   asio::io_context io;
-  Simulator sim(io, cfg, robot, home, endpoint, faults);
+  Simulator sim(io, cfg, robot, home, endpoint, faults, log_file.get());
   asio::signal_set signals(io, SIGINT, SIGTERM);
   signals.async_wait([&](const boost::system::error_code& sig_ec, int signo) {
     if (sig_ec) return;

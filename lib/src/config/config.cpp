@@ -418,6 +418,10 @@ const std::vector<Field>& schema() {
                      "largest difference commanded - measured (absolute, any joint) for two control "
                      "cycles in a row before hold (reason tracking)",
                      PG_REF(monitor.max_tracking_error_rad)));
+    v.push_back(real("monitor.max_state_age_ms", "ms", between(1.0, 1000.0), false,
+                     "newest PXI joint state older than this (or its sequence not advancing) = "
+                     "stale: hold (reason state-stale); heartbeats do not count",
+                     PG_REF(monitor.max_state_age_ms)));
     // --- control socket ---
     v.push_back(path("control.socket", false, "Unix socket of the status/control protocol",
                      PG_REF(control_socket.socket)));

@@ -157,13 +157,14 @@ void Controller::update_preparatory_mask() noexcept {
 
 bool Controller::reset(const JointVec& q_measured) noexcept {
   if (q_measured.size() != n_ || !finite_vec(q_measured)) return false;
+  // Into the joint limits only (not their margin): a pose in the margin band stays where it is
+  // and the braking bounds of the limiter take it inside, so the first command is one limited
+  // step from the arm. The nominal (home) pose is the operator's and is not touched.
   for (int j = 0; j < n_; ++j) {
     const auto& l = model_.limits[static_cast<std::size_t>(j)];
-    q_prev_[j] = std::clamp(q_measured[j], l.position_min_rad + config_.position_margin_rad,
-                            l.position_max_rad - config_.position_margin_rad);
+    q_prev_[j] = std::clamp(q_measured[j], l.position_min_rad, l.position_max_rad);
   }
   v_prev_.setZero(n_);
-  nominal_ = q_prev_;
   hold_pose_ = q_prev_;
   last_measured_ = q_measured;
   mode_ = hold_requested_ ? ControllerMode::kHold : ControllerMode::kNormal;

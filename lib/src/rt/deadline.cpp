@@ -20,6 +20,18 @@ const char* hold_reason_name(HoldReason r) noexcept {
       return "tracking";
     case HoldReason::kOperator:
       return "operator";
+    case HoldReason::kStateImplausible:
+      return "state-implausible";
+    case HoldReason::kStateStale:
+      return "state-stale";
+    case HoldReason::kStateJointCount:
+      return "state-joint-count";
+    case HoldReason::kLinkFlood:
+      return "link-flood";
+    case HoldReason::kLinkStaleSession:
+      return "link-stale-session";
+    case HoldReason::kSensorError:
+      return "sensor-error";
   }
   return "unknown";
 }
@@ -90,8 +102,14 @@ HoldReason DeadlineMonitor::on_tick(std::int64_t now_ns, bool link_up) noexcept 
     next = HoldReason::kOperator;
   } else if (!link_up) {
     next = HoldReason::kLinkDown;
+  } else if (link_fault_ != HoldReason::kNone) {
+    next = link_fault_;
+  } else if (state_fault_ != HoldReason::kNone) {
+    next = state_fault_;
   } else if (tracking_fault_) {
     next = HoldReason::kTracking;
+  } else if (stalled && sensor_error_) {
+    next = HoldReason::kSensorError;
   } else if (stalled) {
     next = last_receipt_ns_ == 0 ? HoldReason::kStarting : HoldReason::kSensorStall;
   } else if (miss_hold_) {

@@ -65,7 +65,8 @@ SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
   for (std::size_t i = 0; i < scenario_.initial_joints.size(); ++i)
     q0[static_cast<Eigen::Index>(i)] = scenario_.initial_joints[i];
   controller.reset(q0);
-  q0 = controller.last_command();  // clamped into the margins
+  q0 = controller.last_command();  // clamped into the limits
+  controller.set_nominal(q0);      // the scenario's start pose is its nominal pose
   pxi.reset(q0, JointVec::Zero(n));
 
   const bool half = fast_render_ && config_.perception.decimate &&

@@ -133,6 +133,7 @@ struct MonitorConfig {
   double stall_frames = 2.0;             ///< stall after this many frame periods without a frame
   int history = 256;                     ///< cycle records kept (black box)
   double max_tracking_error_rad = 0.25;  ///< commanded - measured bound (tracking.hpp)
+  double max_state_age_ms = 50.0;        ///< newest joint state older than this = stale (hold)
 };
 
 struct ControlSocketConfig {

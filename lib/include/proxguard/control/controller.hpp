@@ -90,8 +90,10 @@ class Controller {
   /// (call reset() with the measured pose before the first step). Not real-time safe.
   Controller(const RobotModel& model, const ControlConfig& config);
 
-  /// Start at pose q (rest): previous command = q (clamped into the limits with margin),
-  /// velocity 0, mode normal, nominal pose = q, counters cleared. Returns false for bad input.
+  /// Start at pose q (rest): previous command = q (clamped into the position limits, not into
+  /// their margin), velocity 0, mode normal, counters cleared. The nominal pose is kept (model.home
+  /// or the last set_nominal()): after a reset normal mode returns there. Returns false (and
+  /// changes nothing) for bad input. Callers pass a checked measured pose (state_check.hpp).
   /// Real-time safe.
   bool reset(const JointVec& q_measured) noexcept;
 

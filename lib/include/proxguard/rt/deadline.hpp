@@ -37,8 +37,17 @@ enum class HoldReason : std::uint8_t {
   kDeadlineMisses,
   kLinkDown,
   kOperator,
-  kTracking  ///< the arm does not follow the commands (tracking.hpp)
+  kTracking,          ///< the arm does not follow the commands (tracking.hpp)
+  kStateImplausible,  ///< the measured joint state is physically impossible (state_check.hpp)
+  kStateStale,        ///< no fresh joint state: too old, sequence not advancing, or none of this session
+  kStateJointCount,   ///< the PXI streams joint states with another joint count than the robot's
+  kLinkFlood,         ///< the PXI sends more than the link thread may process per wake-up, sustained
+  kLinkStaleSession,  ///< commands dropped by the link because they name another PXI session
+  kSensorError,       ///< the sensor source reports errors (unreadable frames, device lost)
 };
+/// Number of HoldReason values (they are 0 .. kNumHoldReasons - 1).
+inline constexpr int kNumHoldReasons = static_cast<int>(HoldReason::kSensorError) + 1;
+/// Name of a hold reason ("none", "link-down", "state-stale", ...). Real-time safe.
 const char* hold_reason_name(HoldReason r) noexcept;
 
 struct DeadlineParams {
@@ -67,7 +76,9 @@ class DeadlineMonitor {
   void on_frame_received(std::int64_t receipt_ns) noexcept;
 
   /// Periodic evaluation: stall detection, link state, hold escalation and resume. Returns the
-  /// current hold reason. Real-time safe.
+  /// current hold reason; when several apply, the first of: operator, link-down, the link
+  /// fault, the state fault, tracking, sensor-error (while frames do not flow), starting /
+  /// sensor-stall, deadline-misses. Real-time safe.
   HoldReason on_tick(std::int64_t now_ns, bool link_up) noexcept;
 
   /// A periodic thread woke `lateness_ns` after its deadline. Real-time safe.
@@ -78,6 +89,17 @@ class DeadlineMonitor {
 
   /// The control thread's tracking supervisor faulted / cleared (tracking.hpp). Real-time safe.
   void set_tracking_fault(bool fault) noexcept { tracking_fault_ = fault; }
+
+  /// The control thread's joint-state check (state_check.hpp): kNone, kStateImplausible,
+  /// kStateStale or kStateJointCount. Real-time safe.
+  void set_state_fault(HoldReason reason) noexcept { state_fault_ = reason; }
+
+  /// A fault of the PXI link while it is connected: kNone, kLinkFlood or kLinkStaleSession.
+  /// Real-time safe.
+  void set_link_fault(HoldReason reason) noexcept { link_fault_ = reason; }
+
+  /// The sensor source is in error (unreadable frames, device lost). Real-time safe.
+  void set_sensor_error(bool error) noexcept { sensor_error_ = error; }
 
   [[nodiscard]] HoldReason hold_reason() const noexcept { return reason_; }
   [[nodiscard]] std::uint64_t cycles() const noexcept { return cycles_; }
@@ -109,6 +131,9 @@ class DeadlineMonitor {
   bool stalled_ = false;
   bool operator_hold_ = false;
   bool tracking_fault_ = false;
+  bool sensor_error_ = false;
+  HoldReason state_fault_ = HoldReason::kNone;
+  HoldReason link_fault_ = HoldReason::kNone;
   bool miss_hold_ = false;
   HoldReason reason_ = HoldReason::kStarting;
 };
