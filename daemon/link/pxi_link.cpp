@@ -305,7 +305,7 @@ struct PxiLink::Impl {
             // Flood: wait for the next budget window before reading on (yields the CPU).
             bump(link.counters_.flood_pauses);
             pause_timer.expires_at(std::chrono::steady_clock::time_point(
-                std::chrono::nanoseconds(window_start_ns + kBudgetWindowNs)));
+                std::chrono::nanoseconds(static_cast<std::int64_t>(window_start_ns + kBudgetWindowNs))));
             pause_timer.async_wait(with_slab(pause_slab, [this, gen](const error_code& pe) {
               if (pe || gen != generation || phase == Phase::kStopped) return;
               start_read(gen);

@@ -9,6 +9,11 @@
 #pragma GCC diagnostic ignored "-Wnull-dereference"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <map>
 
 #include <cmath>
 #include <fstream>
@@ -354,8 +359,9 @@ TEST(DaemonStateFaults, PxiClosingAfterHelloKeepsTheBackoff) {
 
 // Safe behaviour: the PXI floods the link with valid joint states (200 per 1 ms tick): the link
 // thread reads at most its budget per 10 ms window (link_detail.flood_pauses counts the
-// deferrals), the sustained flood holds with reason link-flood, capture goes on (frames keep
-// arriving), the status answers and SIGTERM exits 0.
+// deferrals), the sustained flood holds with reason link-flood (the backlog also delays the
+// heartbeat echoes, so the link may time out and reconnect: link-down), capture goes on (frames
+// keep arriving), the status answers and SIGTERM exits 0.
 TEST(DaemonStateFaults, LinkFloodHoldsWithALinkReasonAndStarvesNothing) {
   Setup setup;
   Cell cell(setup.options({"flood-after=300", "flood=200"}));
@@ -365,15 +371,124 @@ TEST(DaemonStateFaults, LinkFloodHoldsWithALinkReasonAndStarvesNothing) {
       << cell.status().dump();
   const auto at = cell.status();
   EXPECT_GT(u64(at["link_detail"]["flood_pauses"]), 0U);
+  const std::size_t first = cell.samples().size();
   const auto received = u64(at["frames"]["received"]);
   EXPECT_TRUE(cell.wait_status(
       [&](const nlohmann::json& s) { return u64(s["frames"]["received"]) >= received + 30; }, 10s))
       << "capture starved: " << cell.status().dump();
-  EXPECT_EQ(cell.status()["hold_reason"], "link-flood");
   cell.stop_poller();
+  const auto samples = cell.samples();
+  for (std::size_t i = first; i < samples.size(); ++i) {
+    const auto& x = samples[i];
+    if (!x["link_detail"]["flooded"].get<bool>()) continue;
+    EXPECT_TRUE(x["hold_reason"] == "link-flood" || x["hold_reason"] == "link-down")
+        << "while flooded: " << timeline(samples);
+  }
   cell.daemon().signal(SIGTERM);
   EXPECT_EQ(cell.daemon().wait(10s), 0) << cell.daemon().log();
   expect_steps_within_limits(read_log(setup.log));
+}
+
+// ---- sensor and recorder ------------------------------------------------------------------------
+
+// Safe behaviour: unreadable replay frames (a FIFO, a zero-byte file, a file with a wrong
+// header) neither block nor spin capture: each is counted (source_detail.bad_frames and
+// errors), the source reports disconnected, the retries back off, the daemon holds with reason
+// sensor-error, and every readable frame after them arrives.
+TEST(DaemonSensorFaults, UnreadableReplayFramesAreCountedAndNeverBlockCapture) {
+  TempDir dir;
+  const auto rec = dir.path() / "rec";
+  std::filesystem::create_directories(rec);
+  const auto data = rec / "depth.bin";
+  {
+    std::ofstream out(data, std::ios::binary);
+    out << "P5 640 480 65535\n";
+    const std::vector<std::uint16_t> samples(640 * 480, 2047);
+    out.write(reinterpret_cast<const char*>(samples.data()),
+              static_cast<std::streamsize>(samples.size() * 2));
+  }
+  std::ofstream index(rec / "INDEX.txt");
+  constexpr int kGood = 90;
+  int i = 0;
+  auto name_of = [&](int k) {
+    return recording::depth_file_name(1000.0 + k / 30.0, static_cast<std::uint32_t>(k) * 2'000'000U);
+  };
+  for (; i < kGood; ++i) {
+    std::filesystem::create_symlink(data, rec / name_of(i));
+    index << name_of(i) << "\n";
+  }
+  ASSERT_EQ(::mkfifo((rec / name_of(i)).c_str(), 0600), 0);  // a FIFO: open() would block
+  index << name_of(i++) << "\n";
+  std::ofstream(rec / name_of(i)).close();  // zero bytes
+  index << name_of(i++) << "\n";
+  {
+    std::ofstream bad(rec / name_of(i), std::ios::binary);
+    bad << "P6 640 480 255\n" << std::string(640 * 480 * 3, 'x');  // a colour PPM, not depth
+  }
+  index << name_of(i++) << "\n";
+  for (int k = 0; k < kGood; ++k, ++i) {
+    std::filesystem::create_symlink(data, rec / name_of(i));
+    index << name_of(i) << "\n";
+  }
+  index.close();
+  CellOptions o;
+  o.daemon_sets = {"sensor.source=replay", "sensor.replay.path=" + rec.string(), "sensor.replay.loop=false"};
+  Cell cell(o);
+  ASSERT_TRUE(cell.wait_status(running, 20s)) << cell.daemon().log();
+  ASSERT_TRUE(cell.wait_status(
+      [&](const nlohmann::json& s) { return u64(s["frames"]["received"]) == 2 * kGood; }, 20s))
+      << "capture blocked: " << cell.status().dump();
+  cell.stop_poller();
+  const auto s = cell.status();
+  EXPECT_EQ(u64(s["source_detail"]["bad_frames"]), 3U) << s.dump();
+  EXPECT_GE(u64(s["source_detail"]["errors"]), 3U) << s.dump();
+  bool disconnected = false, sensor_error = false, back_off = false;
+  for (const auto& x : cell.samples()) {
+    disconnected = disconnected || !x["sensor"]["connected"].get<bool>();
+    sensor_error = sensor_error || x["hold_reason"] == "sensor-error";
+    back_off = back_off || u64(x["source_detail"]["backoff_ms"]) >= 200;
+  }
+  EXPECT_TRUE(disconnected) << "the source must report the errors: " << timeline(cell.samples());
+  EXPECT_TRUE(sensor_error) << timeline(cell.samples());
+  EXPECT_TRUE(back_off) << "retries must back off";
+  cell.daemon().signal(SIGTERM);
+  EXPECT_EQ(cell.daemon().wait(10s), 0) << cell.daemon().log();
+}
+
+// Safe behaviour: a recording whose disk fills (a 1 MiB tmpfs: the second depth frame does not
+// fit) is an error: logged at error level, shown in status (recording.error) and `record stop`
+// replies ok: false naming the failure; the daemon goes on.
+TEST(DaemonRecorderFaults, RecordingToAFullDiskIsAnError) {
+  TempDir dir;
+  const auto mnt = dir.path() / "small";
+  std::filesystem::create_directories(mnt);
+  if (::geteuid() != 0 ||
+      std::system(("mount -t tmpfs -o size=1m tmpfs " + mnt.string() + " 2>/dev/null").c_str()) != 0) {
+    GTEST_SKIP() << "needs root to mount a 1 MiB tmpfs";
+  }
+  struct Unmount {
+    std::filesystem::path p;
+    ~Unmount() { (void)std::system(("umount " + p.string()).c_str()); }
+  } unmount{mnt};
+  CellOptions o;
+  o.daemon_sets = {"sensor.sim.loop=true"};
+  Cell cell(o);
+  ASSERT_TRUE(cell.wait_status(running, 20s)) << cell.daemon().log();
+  auto r = cell.request({{"cmd", "record"}, {"action", "start"}, {"dir", (mnt / "rec").string()}});
+  ASSERT_TRUE(r.value("ok", false)) << r.dump();
+  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["recording"].contains("error"); }, 10s))
+      << cell.status().dump();
+  const auto st = cell.status();
+  EXPECT_NE(st["recording"]["error"].get<std::string>().find("write failed"), std::string::npos) << st.dump();
+  r = cell.request({{"cmd", "record"}, {"action", "stop"}});
+  EXPECT_FALSE(r.value("ok", true)) << r.dump();
+  EXPECT_NE(r.value("error", "").find("incomplete"), std::string::npos) << r.dump();
+  EXPECT_TRUE(
+      wait_for([&] { return cell.daemon().log().find("error recording") != std::string::npos; }, 5000ms))
+      << cell.daemon().log();
+  EXPECT_TRUE(cell.daemon().alive());
+  cell.daemon().signal(SIGTERM);
+  EXPECT_EQ(cell.daemon().wait(10s), 0);
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "proxguard/core/error.hpp"
@@ -57,6 +58,47 @@ TEST(Controller, NameTables) {
   EXPECT_STREQ(to_string(ControllerMode::kHold), "hold");
   EXPECT_STREQ(to_string(ControllerStatus::kConstraintFallback), "constraint_fallback");
   EXPECT_STREQ(to_string(ControllerStatus::kBadInput), "bad_input");
+}
+
+// A resynchronisation (PXI reconnect, tracking restart) at a displaced pose keeps the nominal
+// (home) pose: normal mode returns home from there, each step within the velocity limit. The
+// reset pose itself is kept as measured (within the limits, no clamp into their margin).
+TEST(Controller, ResetKeepsTheNominalPoseAndReturnsHome) {
+  const RobotModel m = ss_arm();
+  ControlConfig c;
+  c.task_constraint = false;
+  Controller ctrl(m, c);
+  JointVec displaced = m.home;
+  displaced[0] += 1.0;
+  ASSERT_TRUE(ctrl.reset(displaced));
+  EXPECT_EQ(ctrl.nominal(), m.home);
+  EXPECT_EQ(ctrl.last_command(), displaced);
+  ControllerOutput out;
+  JointVec q = displaced;
+  for (int k = 0; k < 150; ++k) {
+    ASSERT_NE(ctrl.step(empty_summary(m), q, kDt, out), ControllerStatus::kBadInput);
+    for (int j = 0; j < m.num_joints; ++j) {
+      ASSERT_LE(std::abs(out.q_command[j] - q[j]),
+                m.limits[static_cast<std::size_t>(j)].velocity_max_rad_s * kDt + 1e-9)
+          << "step " << k << " joint " << j;
+    }
+    q = out.q_command;
+  }
+  EXPECT_LT(std::abs(q[0] - m.home[0]), 1e-3) << "normal mode must return to home after a reset";
+  // A pose in the margin band (0.05 rad) is not moved by the reset: the first command is one
+  // limited step from it, towards the inside.
+  JointVec edge = m.home;
+  edge[0] = m.limits[0].position_max_rad - 0.01;
+  ASSERT_TRUE(ctrl.reset(edge));
+  EXPECT_DOUBLE_EQ(ctrl.last_command()[0], edge[0]);
+  ctrl.step(empty_summary(m), edge, kDt, out);
+  EXPECT_LE(out.q_command[0], edge[0]);
+  EXPECT_GE(out.q_command[0], edge[0] - m.limits[0].velocity_max_rad_s * kDt - 1e-9);
+  // Bad input changes nothing.
+  JointVec bad = m.home;
+  bad[2] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(ctrl.reset(bad));
+  EXPECT_DOUBLE_EQ(ctrl.last_command()[0], out.q_command[0]);
 }
 
 TEST(Controller, NormalModeHoldsHomeUpright) {

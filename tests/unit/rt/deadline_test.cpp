@@ -149,6 +149,44 @@ TEST(DeadlineMonitor, StallAfterTwoFramePeriodsThenResume) {
   EXPECT_EQ(m.on_tick(t1 + kMs, true), HoldReason::kOperator);
 }
 
+// The order of the reasons when several apply, and the names of the joint-state, link and
+// sensor reasons.
+TEST(DeadlineMonitor, StateLinkAndSensorFaultsInTheirOrder) {
+  DeadlineParams p;
+  DeadlineMonitor m(p);
+  const std::int64_t t0 = 100 * kMs;
+  m.on_frame_received(t0);
+  m.on_cycle(cycle(1, t0, kMs));
+  ASSERT_EQ(m.on_tick(t0 + kMs, true), HoldReason::kNone);
+  m.set_tracking_fault(true);
+  EXPECT_EQ(m.on_tick(t0 + kMs, true), HoldReason::kTracking);
+  EXPECT_EQ(m.holds(), 1U);
+  m.set_state_fault(HoldReason::kStateStale);
+  EXPECT_EQ(m.on_tick(t0 + kMs, true), HoldReason::kStateStale);  // the state first
+  m.set_link_fault(HoldReason::kLinkFlood);
+  EXPECT_EQ(m.on_tick(t0 + kMs, true), HoldReason::kLinkFlood);  // the link before the state
+  EXPECT_EQ(m.on_tick(t0 + kMs, false), HoldReason::kLinkDown);
+  EXPECT_EQ(m.holds(), 1U) << "one hold, whatever its reasons";
+  m.set_link_fault(HoldReason::kNone);
+  m.set_state_fault(HoldReason::kNone);
+  m.set_tracking_fault(false);
+  EXPECT_EQ(m.on_tick(t0 + kMs, true), HoldReason::kNone);
+  // A stalled sensor that reports errors is named as such.
+  m.set_sensor_error(true);
+  EXPECT_EQ(m.on_tick(t0 + kMs, true), HoldReason::kNone) << "frames flow: no hold";
+  EXPECT_EQ(m.on_tick(t0 + 3 * p.frame_period_ns, true), HoldReason::kSensorError);
+  EXPECT_EQ(m.holds(), 2U);
+  EXPECT_STREQ(hold_reason_name(HoldReason::kStateImplausible), "state-implausible");
+  EXPECT_STREQ(hold_reason_name(HoldReason::kStateStale), "state-stale");
+  EXPECT_STREQ(hold_reason_name(HoldReason::kStateJointCount), "state-joint-count");
+  EXPECT_STREQ(hold_reason_name(HoldReason::kLinkFlood), "link-flood");
+  EXPECT_STREQ(hold_reason_name(HoldReason::kLinkStaleSession), "link-stale-session");
+  EXPECT_STREQ(hold_reason_name(HoldReason::kSensorError), "sensor-error");
+  for (int r = 0; r < kNumHoldReasons; ++r) {
+    EXPECT_STRNE(hold_reason_name(static_cast<HoldReason>(r)), "unknown") << r;
+  }
+}
+
 TEST(DeadlineMonitor, BlackBoxKeepsTheLastNOldestFirst) {
   DeadlineParams p;
   p.history = 4;
