@@ -240,7 +240,8 @@ void expect_stale_hold(const std::vector<std::string>& faults, const std::string
   EXPECT_EQ(cell.daemon().wait(10s), 0);
   const auto log = read_log(setup.log);
   expect_steps_within_limits(log);
-  EXPECT_LE(most_commands_from_one_state(log), 3U);
+  // The age bound (50 ms, x kSanitizerSlowdown in sanitizer builds) over 33 ms frames, + 1.
+  EXPECT_LE(most_commands_from_one_state(log), static_cast<std::size_t>(2 + 50 * kSanitizerSlowdown / 33));
 }
 
 TEST(DaemonStateFaults, StatesStopWhileHeartbeatsGoOnHoldsStateStale) {
@@ -384,8 +385,10 @@ TEST(DaemonStateFaults, LinkFloodHoldsWithALinkReasonAndStarvesNothing) {
     EXPECT_TRUE(x["hold_reason"] == "link-flood" || x["hold_reason"] == "link-down")
         << "while flooded: " << timeline(samples);
   }
+  // Prompt: 5 s is generous for a stop that flushes one hold (it took 8.8 s under a flood that
+  // starved CPU 0).
   cell.daemon().signal(SIGTERM);
-  EXPECT_EQ(cell.daemon().wait(10s), 0) << cell.daemon().log();
+  EXPECT_EQ(cell.daemon().wait(5s * kSanitizerSlowdown), 0) << cell.daemon().log();
   expect_steps_within_limits(read_log(setup.log));
 }
 

@@ -51,7 +51,8 @@ inline constexpr int kSanitizerSlowdown = PROXGUARD_TEST_TSAN ? 8 : (PROXGUARD_T
 /// the 33 ms deadline would put it in hold (deadline-misses) before any behaviour under test
 /// could be seen, so a sanitized daemon gets a budget of 33 ms x kSanitizerSlowdown x 3 and a
 /// stall threshold of 2 x kSanitizerSlowdown frame periods (the sim source renders more slowly
-/// than 30 Hz); and its
+/// than 30 Hz), a joint-state age bound of 50 ms x kSanitizerSlowdown (the sanitized simulator
+/// streams late); and its
 /// threads run under SCHED_OTHER (priority 0), because a SCHED_FIFO thread doing several times
 /// its normal work (run as root, ctest -j2 starts two daemons on the same pinned CPUs) starves
 /// the PXI simulator and the other test of CPU. The timing behaviour itself (overload, deadline
@@ -59,7 +60,8 @@ inline constexpr int kSanitizerSlowdown = PROXGUARD_TEST_TSAN ? 8 : (PROXGUARD_T
 inline std::vector<std::string> sanitizer_daemon_sets() {
   if (kSanitizerSlowdown == 1) return {};
   std::vector<std::string> sets = {"monitor.budget_ms=" + std::to_string(33 * kSanitizerSlowdown * 3),
-                                   "monitor.stall_frames=" + std::to_string(2 * kSanitizerSlowdown)};
+                                   "monitor.stall_frames=" + std::to_string(2 * kSanitizerSlowdown),
+                                   "monitor.max_state_age_ms=" + std::to_string(50 * kSanitizerSlowdown)};
   for (const char* t : {"capture", "classify", "control", "link", "monitor"}) {
     sets.push_back(std::string("realtime.") + t + ".priority=0");
   }
