@@ -137,7 +137,7 @@ std::filesystem::path empty_scene(const TempDir& dir, int frames = 300) {
   return rec;
 }
 
-struct Setup {
+struct Bench {
   TempDir dir;
   std::filesystem::path log = dir.path() / "commands.csv";
   std::filesystem::path scene = empty_scene(dir);
@@ -167,7 +167,7 @@ bool sim_says(Cell& cell, const std::string& what, std::chrono::milliseconds tim
 // commanded on from where it is (no command steps beyond the velocity limit; the glitched joint
 // stays within 0.05 rad of home).
 void expect_glitch_rejected(int joint, const std::string& value) {
-  Setup setup;
+  Bench setup;
   Cell cell(setup.options({"glitch-after=300", "glitch-joint=" + std::to_string(joint),
                            "glitch-value=" + value, "glitch-count=25"}));
   ASSERT_TRUE(cell.wait_status(running, 20s)) << cell.daemon().log();
@@ -215,7 +215,7 @@ TEST(DaemonStateFaults, JointReportedAt1e300IsImplausibleAndNeverBelieved) {
 // bound is 50 ms; a frame comes every 33 ms); the status says so.
 void expect_stale_hold(const std::vector<std::string>& faults, const std::string& reason,
                        const char* counter) {
-  Setup setup;
+  Bench setup;
   Cell cell(setup.options(faults));
   ASSERT_TRUE(cell.wait_status(running, 20s)) << cell.daemon().log();
   ASSERT_TRUE(cell.wait_status([&](const nlohmann::json& s) { return s["hold_reason"] == reason; }, 20s))
@@ -260,7 +260,7 @@ TEST(DaemonStateFaults, ChangedJointCountHoldsWithItsReason) {
 // such: the link is up, hold with reason state-stale, no command is sent in it (none dropped as
 // stale-session either), and no deadline miss is counted for it.
 TEST(DaemonStateFaults, ReconnectedSessionWithoutStatesHoldsStateStale) {
-  Setup setup;
+  Bench setup;
   Cell cell(setup.options({"drop-after=300", "mute-after-reconnect=1"},
                           {"link.reconnect_min_s=0.05", "link.reconnect_max_s=0.2"}));
   ASSERT_TRUE(cell.wait_status(running, 20s)) << cell.daemon().log();
@@ -298,7 +298,7 @@ TEST(DaemonStateFaults, ReconnectedSessionWithoutStatesHoldsStateStale) {
 // operator's nominal pose is kept across the reconnect); the first command of the new session
 // is one limited step from the displaced pose.
 TEST(DaemonStateFaults, ReconnectAtADisplacedPoseReturnsHome) {
-  Setup setup;
+  Bench setup;
   Cell cell(setup.options({"drop-after=400", "displace-on-reconnect=0.8"},
                           {"link.reconnect_min_s=0.05", "link.reconnect_max_s=0.2"}));
   ASSERT_TRUE(cell.wait_status(running, 20s)) << cell.daemon().log();
@@ -339,7 +339,7 @@ TEST(DaemonStateFaults, ReconnectAtADisplacedPoseReturnsHome) {
 // rate: the back-off (0.1 s doubling to 2 s) is reset only by a session that streamed states,
 // so within 6 s there are at most 8 handshakes (0.1 + 0.2 + 0.4 + 0.8 + 1.6 + 2 s of waits).
 TEST(DaemonStateFaults, PxiClosingAfterHelloKeepsTheBackoff) {
-  Setup setup;
+  Bench setup;
   Cell cell(setup.options({"close-after-hello=1"}));
   ASSERT_TRUE(
       cell.wait_status([](const nlohmann::json& s) { return u64(s["link"]["reconnects"]) >= 2; }, 20s))
@@ -364,7 +364,7 @@ TEST(DaemonStateFaults, PxiClosingAfterHelloKeepsTheBackoff) {
 // heartbeat echoes, so the link may time out and reconnect: link-down), capture goes on (frames
 // keep arriving), the status answers and SIGTERM exits 0.
 TEST(DaemonStateFaults, LinkFloodHoldsWithALinkReasonAndStarvesNothing) {
-  Setup setup;
+  Bench setup;
   Cell cell(setup.options({"flood-after=300", "flood=200"}));
   ASSERT_TRUE(cell.wait_status(running, 20s)) << cell.daemon().log();
   ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["hold_reason"] == "link-flood"; }, 20s))
