@@ -70,7 +70,14 @@ TEST(PxiLinkIntegration, CommandsFlowAndTheArmMovesTowardsTheTarget) {
   std::uint32_t last_seq = 0;
   std::uint64_t records = 0;
   std::uint64_t max_submit_to_send_ns = 0;
+  std::uint64_t dropped_records = 0;
   while (link.pop_sent(rec)) {
+    if (rec.dropped != 0) {  // the command dropped as too old above: reported, never written
+      EXPECT_EQ(rec.dropped, 2) << "too old";
+      EXPECT_EQ(rec.sent_ns, 0U);
+      ++dropped_records;
+      continue;
+    }
     EXPECT_GT(rec.command_sequence, last_seq);
     EXPECT_GE(rec.sent_ns, rec.created_ns);
     max_submit_to_send_ns = std::max(max_submit_to_send_ns, rec.sent_ns - rec.created_ns);
@@ -78,6 +85,7 @@ TEST(PxiLinkIntegration, CommandsFlowAndTheArmMovesTowardsTheTarget) {
     ++records;
   }
   EXPECT_EQ(records + c.sent_records_dropped, c.commands_sent);
+  EXPECT_EQ(dropped_records, 1U) << "the monitor learns of every dropped command";
   std::printf(
       "figures: %llu commands, submit->socket max %.3f ms, heartbeat round trip last %.3f ms max %.3f ms\n",
       static_cast<unsigned long long>(c.commands_sent), static_cast<double>(max_submit_to_send_ns) * 1e-6,
