@@ -402,12 +402,19 @@ class App {
                       lc.commands_dropped_disconnected,
                       lc.commands_dropped_stale_session,
                       lc.commands_dropped_too_old,
+                      lc.commands_dropped_invalid,
                       lc.holds_sent,
                       lc.heartbeat_timeouts,
-                      decode_errors};
-    st.source_detail = {s.source_errors.load(), s.source_reconnects.load(),
+                      decode_errors,
+                      lc.states_replayed,
+                      lc.states_wrong_joint_count,
+                      lc.flood_pauses,
+                      lc.flooded};
+    st.source_detail = {s.source_errors.load(),      s.source_reconnects.load(),
                         s.source_reconnect_attempts.load(), s.source_backoff_ms.load(),
-                        s.source_ended.load()};
+                        s.source_bad_frames.load(), s.source_ended.load()};
+    st.state = {to_string(static_cast<StateVerdict>(s.state_verdict.load())), s.state_age_ms.load(),
+                s.states_implausible.load(), s.states_stale.load(), s.states_joint_count.load()};
     st.cap_entries = s.cap_entries.load();
     st.constraint_failures = s.constraint_failures.load();
     st.tracking = {s.tracking_error_rad.load(), s.max_tracking_error_rad.load(), s.tracking_faults.load(),
@@ -417,6 +424,7 @@ class App {
       st.recording.dir = recording_->dir().string();
       st.recording.written = recording_->written();
       st.recording.dropped = recording_->dropped();
+      if (recording_->failed()) st.recording.error = recording_->error();
     }
     for (const auto& o : overrides_) {
       st.overrides.push_back({o.key, o.value, set_keys_.count(o.key) != 0 ? "set" : "command-line"});
@@ -634,6 +642,14 @@ class App {
                  peer_text(peer), reply.dir, st.written, st.dropped,
                  st.error.empty() ? "" : ", error: " + st.error);
     recording_.reset();
+    if (!st.error.empty()) {
+      // A failed write (full disk, I/O error) loses frames: an error, not a normal stop.
+      spdlog::error("recording {} stopped after a write failure: {}; {} frames written, {} dropped", reply.dir,
+                    st.error, st.written, st.dropped);
+      return ctl::error_reply("record stop: recording " + reply.dir + " is incomplete: " + st.error + " (" +
+                              std::to_string(st.written) + " frames written, " + std::to_string(st.dropped) +
+                              " dropped)");
+    }
     return ctl::to_json(reply);
   }
 

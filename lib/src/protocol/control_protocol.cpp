@@ -253,7 +253,8 @@ nlohmann::json to_json(const StatusSnapshot& s) {
        {{"active", s.recording.active},
         {"dir", s.recording.dir},
         {"written", s.recording.written},
-        {"dropped", s.recording.dropped}}},
+        {"dropped", s.recording.dropped},
+        {"error", s.recording.error}}},
       {"overrides", overrides},
       {"link_detail",
        {{"commands_sent", s.link_detail.commands_sent},
@@ -261,15 +262,27 @@ nlohmann::json to_json(const StatusSnapshot& s) {
         {"dropped_disconnected", s.link_detail.dropped_disconnected},
         {"dropped_stale_session", s.link_detail.dropped_stale_session},
         {"dropped_too_old", s.link_detail.dropped_too_old},
+        {"dropped_invalid", s.link_detail.dropped_invalid},
         {"holds_sent", s.link_detail.holds_sent},
         {"heartbeat_timeouts", s.link_detail.heartbeat_timeouts},
-        {"decode_errors", s.link_detail.decode_errors}}},
+        {"decode_errors", s.link_detail.decode_errors},
+        {"states_replayed", s.link_detail.states_replayed},
+        {"states_wrong_joint_count", s.link_detail.states_wrong_joint_count},
+        {"flood_pauses", s.link_detail.flood_pauses},
+        {"flooded", s.link_detail.flooded}}},
       {"source_detail",
        {{"errors", s.source_detail.errors},
         {"reconnects", s.source_detail.reconnects},
         {"reconnect_attempts", s.source_detail.reconnect_attempts},
         {"backoff_ms", s.source_detail.backoff_ms},
+        {"bad_frames", s.source_detail.bad_frames},
         {"ended", s.source_detail.ended}}},
+      {"state",
+       {{"check", s.state.check},
+        {"age_ms", s.state.age_ms},
+        {"implausible", s.state.implausible},
+        {"stale", s.state.stale},
+        {"joint_count", s.state.joint_count}}},
   };
 }
 
@@ -399,7 +412,8 @@ StatusSnapshot status_from_json(const nlohmann::json& j) {
   const json& rec = member(j, "", "recording");
   s.recording = {typed<bool>(rec, "recording", "active"), typed<std::string>(rec, "recording", "dir"),
                  typed<std::uint64_t>(rec, "recording", "written"),
-                 typed<std::uint64_t>(rec, "recording", "dropped")};
+                 typed<std::uint64_t>(rec, "recording", "dropped"),
+                 typed<std::string>(rec, "recording", "error")};
   const json& ov = member(j, "", "overrides");
   if (!ov.is_array()) throw InputError("status: \"overrides\" must be an array");
   for (const auto& o : ov) {
@@ -414,14 +428,25 @@ StatusSnapshot status_from_json(const nlohmann::json& j) {
                    typed<std::uint64_t>(ld, L, "dropped_disconnected"),
                    typed<std::uint64_t>(ld, L, "dropped_stale_session"),
                    typed<std::uint64_t>(ld, L, "dropped_too_old"),
+                   typed<std::uint64_t>(ld, L, "dropped_invalid"),
                    typed<std::uint64_t>(ld, L, "holds_sent"),
                    typed<std::uint64_t>(ld, L, "heartbeat_timeouts"),
-                   typed<std::uint64_t>(ld, L, "decode_errors")};
+                   typed<std::uint64_t>(ld, L, "decode_errors"),
+                   typed<std::uint64_t>(ld, L, "states_replayed"),
+                   typed<std::uint64_t>(ld, L, "states_wrong_joint_count"),
+                   typed<std::uint64_t>(ld, L, "flood_pauses"),
+                   typed<bool>(ld, L, "flooded")};
   const json& sd = member(j, "", "source_detail");
   const std::string D = "source_detail";
   s.source_detail = {typed<std::uint64_t>(sd, D, "errors"), typed<std::uint64_t>(sd, D, "reconnects"),
                      typed<std::uint64_t>(sd, D, "reconnect_attempts"),
-                     typed<std::int64_t>(sd, D, "backoff_ms"), typed<bool>(sd, D, "ended")};
+                     typed<std::int64_t>(sd, D, "backoff_ms"), typed<std::uint64_t>(sd, D, "bad_frames"),
+                     typed<bool>(sd, D, "ended")};
+  const json& sc = member(j, "", "state");
+  const std::string C = "state";
+  s.state = {typed<std::string>(sc, C, "check"), typed<double>(sc, C, "age_ms"),
+             typed<std::uint64_t>(sc, C, "implausible"), typed<std::uint64_t>(sc, C, "stale"),
+             typed<std::uint64_t>(sc, C, "joint_count")};
   return s;
 }
 

@@ -221,15 +221,18 @@ TEST(ControlProtocol, StatusJsonHasExactlyTheContractKeys) {
                         "recording",
                         "overrides",
                         "link_detail",
-                        "source_detail"}));
+                        "source_detail",
+                        "state"}));
   EXPECT_EQ(keys(j["tracking"]), (S{"error_rad", "max_error_rad", "faults", "control_period_ms"}));
-  EXPECT_EQ(keys(j["recording"]), (S{"active", "dir", "written", "dropped"}));
+  EXPECT_EQ(keys(j["recording"]), (S{"active", "dir", "written", "dropped", "error"}));
   EXPECT_EQ(keys(j["overrides"][0]), (S{"key", "value", "origin"}));
   EXPECT_EQ(keys(j["link_detail"]),
             (S{"commands_sent", "dropped_ring_full", "dropped_disconnected", "dropped_stale_session",
-               "dropped_too_old", "holds_sent", "heartbeat_timeouts", "decode_errors"}));
+               "dropped_too_old", "dropped_invalid", "holds_sent", "heartbeat_timeouts", "decode_errors",
+               "states_replayed", "states_wrong_joint_count", "flood_pauses", "flooded"}));
   EXPECT_EQ(keys(j["source_detail"]),
-            (S{"errors", "reconnects", "reconnect_attempts", "backoff_ms", "ended"}));
+            (S{"errors", "reconnects", "reconnect_attempts", "backoff_ms", "bad_frames", "ended"}));
+  EXPECT_EQ(keys(j["state"]), (S{"check", "age_ms", "implausible", "stale", "joint_count"}));
   EXPECT_EQ(keys(j["frames"]), (S{"received", "processed", "dropped"}));
   EXPECT_EQ(keys(j["deadline"]), (S{"budget_ms", "misses", "consecutive_misses"}));
   EXPECT_EQ(keys(j["latency_us"]), (S{"p50", "p99", "p999", "max"}));
@@ -250,13 +253,15 @@ TEST(ControlProtocol, StatusJsonHasExactlyTheContractKeys) {
       R"("joints":{"commanded":[],"measured":[]},)"
       R"("latency_us":{"max":0.0,"p50":0.0,"p99":0.0,"p999":0.0},)"
       R"("link":{"connected":false,"errors":0,"peer":"","reconnects":0},)"
-      R"("link_detail":{"commands_sent":0,"decode_errors":0,"dropped_disconnected":0,"dropped_ring_full":0,)"
-      R"("dropped_stale_session":0,"dropped_too_old":0,"heartbeat_timeouts":0,"holds_sent":0},)"
+      R"("link_detail":{"commands_sent":0,"decode_errors":0,"dropped_disconnected":0,"dropped_invalid":0,)"
+      R"("dropped_ring_full":0,"dropped_stale_session":0,"dropped_too_old":0,"flood_pauses":0,"flooded":false,)"
+      R"("heartbeat_timeouts":0,"holds_sent":0,"states_replayed":0,"states_wrong_joint_count":0},)"
       R"("min_distance_m":null,)"
       R"("mode":"starting","obstacle_points":0,"overrides":[],"params":{"kshp":0.0,"sensing_range_m":0.0},)"
-      R"("params_version":0,"recording":{"active":false,"dir":"","dropped":0,"written":0},)"
+      R"("params_version":0,"recording":{"active":false,"dir":"","dropped":0,"error":"","written":0},)"
       R"("sensor":{"connected":false,"fps":0.0,"source":"sim"},)"
-      R"("source_detail":{"backoff_ms":0,"ended":false,"errors":0,"reconnect_attempts":0,"reconnects":0},)"
+      R"("source_detail":{"backoff_ms":0,"bad_frames":0,"ended":false,"errors":0,"reconnect_attempts":0,)"
+      R"("reconnects":0},"state":{"age_ms":0.0,"check":"","implausible":0,"joint_count":0,"stale":0},)"
       R"("threads":[],"tracking":{"control_period_ms":0.0,"error_rad":0.0,"faults":0,"max_error_rad":0.0},)"
       R"("uptime_s":0.0})");
 }

@@ -80,18 +80,27 @@ struct StatusSnapshot {
     bool active = false;
     std::string dir;  ///< empty when not recording
     std::uint64_t written = 0, dropped = 0;
+    std::string error;  ///< the first write error (a full disk ...), empty when none
   } recording;
   std::vector<OverrideStatus> overrides;  ///< in the order they were applied
   struct LinkDetail {
     std::uint64_t commands_sent = 0, dropped_ring_full = 0, dropped_disconnected = 0,
-                  dropped_stale_session = 0, dropped_too_old = 0, holds_sent = 0, heartbeat_timeouts = 0,
-                  decode_errors = 0;
+                  dropped_stale_session = 0, dropped_too_old = 0, dropped_invalid = 0, holds_sent = 0,
+                  heartbeat_timeouts = 0, decode_errors = 0, states_replayed = 0, states_wrong_joint_count = 0,
+                  flood_pauses = 0;
+    bool flooded = false;
   } link_detail;
   struct SourceDetail {
     std::uint64_t errors = 0, reconnects = 0, reconnect_attempts = 0;
     std::int64_t backoff_ms = 0;
+    std::uint64_t bad_frames = 0;  ///< unreadable frames (replay)
     bool ended = false;
   } source_detail;
+  struct StateCheck {     ///< the joint-state check (proxguard/control/state_check.hpp)
+    std::string check;    ///< the last verdict: "ok", "warming-up", "stale", "outside-limits", ...
+    double age_ms = 0.0;  ///< age of the newest joint state
+    std::uint64_t implausible = 0, stale = 0, joint_count = 0;  ///< cycles rejected for each
+  } state;
 };
 
 }  // namespace proxguard::ctl
