@@ -56,7 +56,13 @@ function(proxguard_fuzzer name smoke_runs)
   set(work ${CMAKE_CURRENT_BINARY_DIR}/corpus-${name})
   set(artifacts ${CMAKE_CURRENT_BINARY_DIR}/artifacts-${name}/)
   file(MAKE_DIRECTORY ${work} ${artifacts})
-  set(common -artifact_prefix=${artifacts} -timeout=30 -print_final_stats=1 ${work})
+  set(common -artifact_prefix=${artifacts} -timeout=30 -print_final_stats=1)
+  # A libFuzzer dictionary (tests/fuzz/dict/<name>.dict) when the target has one.
+  set(dict ${CMAKE_CURRENT_SOURCE_DIR}/dict/${name}.dict)
+  if(EXISTS ${dict})
+    list(APPEND common -dict=${dict})
+  endif()
+  list(APPEND common ${work})
   foreach(dir ${seeds})
     if(IS_DIRECTORY ${dir})
       list(APPEND common ${dir})
@@ -69,8 +75,11 @@ function(proxguard_fuzzer name smoke_runs)
 endfunction()
 
 proxguard_fuzzer(pxi_decoder_fuzz 50000 pxi_decoder_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/protocol/pxi_protocol.cpp)
+# The control socket's real line reader: daemon/ops/control_server.cpp on a private socket.
 proxguard_fuzzer(control_request_fuzz 50000 control_request_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/protocol/control_protocol.cpp
-                 ${PROJECT_SOURCE_DIR}/lib/src/core/mode.cpp)
+                 ${PROJECT_SOURCE_DIR}/lib/src/core/mode.cpp ${PROJECT_SOURCE_DIR}/daemon/ops/control_server.cpp)
+target_include_directories(control_request_fuzz PRIVATE ${PROJECT_SOURCE_DIR}/daemon)
+target_link_libraries(control_request_fuzz PRIVATE Threads::Threads)
 # recording.cpp reads depth PGMs through depth_io (in proxguard_fuzz_core, with core/mode.cpp).
 proxguard_fuzzer(fakenect_index_fuzz 50000 fakenect_index_fuzz.cpp ${PROJECT_SOURCE_DIR}/lib/src/perception/recording.cpp)
 target_link_libraries(fakenect_index_fuzz PRIVATE proxguard_fuzz_core)

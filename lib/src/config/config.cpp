@@ -56,6 +56,33 @@ std::string fmt_double(double v) {
   return os.str();
 }
 
+/// A YAML double-quoted scalar that reads back as `s`: '"' and '\' escaped, control bytes as
+/// \n, \t, \r or \xNN (a raw line break inside quotes would fold into a space).
+std::string yaml_quoted(const std::string& s) {
+  std::string q = "\"";
+  for (const char ch : s) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (ch == '"' || ch == '\\') {
+      q += '\\';
+      q += ch;
+    } else if (ch == '\n') {
+      q += "\\n";
+    } else if (ch == '\t') {
+      q += "\\t";
+    } else if (ch == '\r') {
+      q += "\\r";
+    } else if (c < 0x20 || c == 0x7F) {
+      static constexpr char kHex[] = "0123456789abcdef";
+      q += "\\x";
+      q += kHex[c >> 4];
+      q += kHex[c & 0xF];
+    } else {
+      q += ch;
+    }
+  }
+  return q + "\"";
+}
+
 using DoubleRef = std::function<double&(Config&)>;
 using IntRef = std::function<int&(Config&)>;
 
@@ -124,7 +151,7 @@ Field string(std::string key, bool nonempty, bool runtime, std::string doc,
   f.read = [ref, nonempty](Config& c, const yaml::Node& n, Context&) {
     ref(c) = nonempty ? n.nonempty_text() : n.text();
   };
-  f.show = [ref](const Config& c) { return "\"" + ref(const_cast<Config&>(c)) + "\""; };
+  f.show = [ref](const Config& c) { return yaml_quoted(ref(const_cast<Config&>(c))); };
   return f;
 }
 
@@ -141,7 +168,7 @@ Field path(std::string key, bool runtime, std::string doc,
     if (!p.empty() && p.is_relative()) p = (ctx.base_dir / p).lexically_normal();
     ref(c) = p;
   };
-  f.show = [ref](const Config& c) { return "\"" + ref(const_cast<Config&>(c)).string() + "\""; };
+  f.show = [ref](const Config& c) { return yaml_quoted(ref(const_cast<Config&>(c)).string()); };
   return f;
 }
 

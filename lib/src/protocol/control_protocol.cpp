@@ -123,6 +123,11 @@ ParseResult parse_request(std::string_view line, std::size_t max_bytes) noexcept
       return fail("request of " + std::to_string(line.size()) + " bytes exceeds the limit of " +
                   std::to_string(max_bytes) + " bytes");
     }
+    // nlohmann's lexer ends the input at a NUL byte: without this check the bytes after it
+    // (another request, garbage) would be ignored and the line accepted.
+    if (const std::size_t nul = line.find('\0'); nul != std::string_view::npos) {
+      return fail("request contains a NUL byte at offset " + std::to_string(nul));
+    }
     json j = json::parse(line, nullptr, /*allow_exceptions=*/false);
     if (j.is_discarded()) return fail("malformed JSON");
     return parse_object(j);

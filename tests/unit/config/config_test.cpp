@@ -228,6 +228,25 @@ TEST(Config, DumpShowsEveryKey) {
   for (const auto& e : config_schema()) EXPECT_NE(text.find(e.key + ": "), std::string::npos) << e.key;
 }
 
+TEST(Config, DumpQuotesStringsAndPathsSoTheDumpLoadsBackUnchanged) {
+  TempDir dir;
+  // A path with a line break, a quote, a backslash, a tab and a control byte; a group name
+  // with a quote and a backslash (YAML double-quoted escapes in the source file).
+  const auto f = write(dir, "proxguard.yaml",
+                       "sensor:\n  replay:\n    path: \"/rec/a\\nb \\\"q\\\" c\\\\d\\te\\x01\"\n"
+                       "control:\n  group: \"op\\\"s\\\\\"\n");
+  const Config c = load_config(f);
+  EXPECT_EQ(c.sensor.replay_path.string(), "/rec/a\nb \"q\" c\\d\te\x01");
+  EXPECT_EQ(c.control_socket.group, "op\"s\\");
+  const std::string text = dump_config(c);
+  EXPECT_NE(text.find("sensor.replay.path: \"/rec/a\\nb \\\"q\\\" c\\\\d\\te\\x01\""), std::string::npos)
+      << text;
+  const Config again = load_config(write(dir, "dump.yaml", text));
+  EXPECT_EQ(again.sensor.replay_path, c.sensor.replay_path);
+  EXPECT_EQ(again.control_socket.group, c.control_socket.group);
+  EXPECT_EQ(dump_config(again).substr(text.find('\n')), text.substr(text.find('\n')));
+}
+
 TEST(Config, PoseIsFixedAxisRollPitchYaw) {
   Pose p;
   p.rpy = Vec3(0.0, 0.0, M_PI / 2);

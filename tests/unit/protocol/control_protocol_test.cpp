@@ -69,6 +69,15 @@ TEST(ControlProtocol, RejectsMalformedJson) {
   EXPECT_EQ(error_of("42"), "request must be a JSON object");
 }
 
+TEST(ControlProtocol, RejectsANulByteAnywhere) {
+  using namespace std::string_literals;
+  EXPECT_EQ(error_of("{\"cmd\":\"status\"}\0"s), "request contains a NUL byte at offset 16");
+  EXPECT_EQ(error_of("{\"cmd\":\"status\"}\0{\"cmd\":\"hold\"}\n"s),
+            "request contains a NUL byte at offset 16");
+  EXPECT_EQ(error_of("\0{\"cmd\":\"status\"}"s), "request contains a NUL byte at offset 0");
+  EXPECT_EQ(error_of("{\"cmd\":\"sta\0tus\"}"s), "request contains a NUL byte at offset 11");
+}
+
 TEST(ControlProtocol, RejectsBadCommandField) {
   EXPECT_EQ(error_of("{}"), "missing \"cmd\"");
   EXPECT_EQ(error_of(R"({"cmd":7})"), "\"cmd\" must be a string");
