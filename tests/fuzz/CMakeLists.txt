@@ -15,16 +15,23 @@ endif()
 # executions per second) is for long runs whose corpus is then replayed once under the ASan build
 # (`<asan-build>/tests/fuzz/<name> <corpus> -runs=0`), see docs/reliability.md. Configure such a
 # build with PROXGUARD_SANITIZE empty or 'undefined' (that option applies to every target).
-set(PROXGUARD_FUZZ_SANITIZE "address,undefined" CACHE STRING "Fuzzer sanitizers: 'address,undefined' or 'undefined'")
-if(NOT PROXGUARD_FUZZ_SANITIZE MATCHES "^(address,undefined|undefined)$")
-  message(FATAL_ERROR "PROXGUARD_FUZZ_SANITIZE='${PROXGUARD_FUZZ_SANITIZE}': must be address,undefined or undefined")
+# 'none' (libFuzzer only) is for the coverage build of docs/reliability.md (configure it with
+# CMAKE_CXX_FLAGS="-fprofile-instr-generate -fcoverage-mapping" and replay the corpora).
+set(PROXGUARD_FUZZ_SANITIZE "address,undefined" CACHE STRING "Fuzzer sanitizers: 'address,undefined', 'undefined' or 'none'")
+if(NOT PROXGUARD_FUZZ_SANITIZE MATCHES "^(address,undefined|undefined|none)$")
+  message(FATAL_ERROR "PROXGUARD_FUZZ_SANITIZE='${PROXGUARD_FUZZ_SANITIZE}': must be address,undefined, undefined or none")
 endif()
 if(PROXGUARD_SANITIZE MATCHES "address" AND NOT PROXGUARD_FUZZ_SANITIZE MATCHES "address")
   message(FATAL_ERROR "PROXGUARD_FUZZ_SANITIZE='${PROXGUARD_FUZZ_SANITIZE}' with PROXGUARD_SANITIZE="
                       "'${PROXGUARD_SANITIZE}': ASan would still be on; leave PROXGUARD_SANITIZE empty or 'undefined'")
 endif()
-message(STATUS "proxguard fuzzers: -fsanitize=fuzzer,${PROXGUARD_FUZZ_SANITIZE}")
-set(PROXGUARD_FUZZ_FLAGS -fsanitize=fuzzer,${PROXGUARD_FUZZ_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+if(PROXGUARD_FUZZ_SANITIZE STREQUAL "none")
+  set(proxguard_fuzz_extra "")
+else()
+  set(proxguard_fuzz_extra ",${PROXGUARD_FUZZ_SANITIZE}")
+endif()
+message(STATUS "proxguard fuzzers: -fsanitize=fuzzer${proxguard_fuzz_extra}")
+set(PROXGUARD_FUZZ_FLAGS -fsanitize=fuzzer${proxguard_fuzz_extra} -fno-sanitize-recover=all -fno-omit-frame-pointer)
 
 # The loaders' sources once more, with coverage instrumentation (fuzzer-no-link), for the
 # fuzzers that exercise loaders spread over several files (config + robot + scenario + depth I/O).
@@ -39,7 +46,7 @@ target_include_directories(proxguard_fuzz_core PUBLIC ${PROJECT_SOURCE_DIR}/lib/
 target_link_libraries(proxguard_fuzz_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json
                       PkgConfig::LIBPNG PkgConfig::LIBHWY)
 target_compile_features(proxguard_fuzz_core PUBLIC cxx_std_20)
-target_compile_options(proxguard_fuzz_core PRIVATE -ffp-contract=off -fsanitize=fuzzer-no-link,${PROXGUARD_FUZZ_SANITIZE}
+target_compile_options(proxguard_fuzz_core PRIVATE -ffp-contract=off -fsanitize=fuzzer-no-link${proxguard_fuzz_extra}
                        -fno-sanitize-recover=all -fno-omit-frame-pointer)
 proxguard_setup_target(proxguard_fuzz_core)
 
