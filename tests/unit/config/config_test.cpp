@@ -244,7 +244,10 @@ TEST(Config, DumpQuotesStringsAndPathsSoTheDumpLoadsBackUnchanged) {
   const Config again = load_config(write(dir, "dump.yaml", text));
   EXPECT_EQ(again.sensor.replay_path, c.sensor.replay_path);
   EXPECT_EQ(again.control_socket.group, c.control_socket.group);
-  EXPECT_EQ(dump_config(again).substr(text.find('\n')), text.substr(text.find('\n')));
+  const auto body = [](const std::string& dump) {
+    return dump.substr(dump.find('\n'));
+  };  // after the source line
+  EXPECT_EQ(body(dump_config(again)), body(text));
 }
 
 TEST(Config, PoseIsFixedAxisRollPitchYaw) {
