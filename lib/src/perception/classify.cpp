@@ -70,6 +70,40 @@ Classifier::Classifier(const Camera& camera, int sensor_width, int sensor_height
       lut_finite_hi_ = hi;
     }
   }
+  {
+    // The raw samples that decode to a valid depth (decode_sample: table or scale, then the
+    // gate), as one interval of u16 values when they form one: the summary-only SIMD pass then
+    // counts the invalid pixels outside every sensing volume's bound from the raw samples,
+    // without decoding them.
+    const float scale = depth_scale_m(format_);
+    const bool kinect = format_ == DepthFormat::kKinect11;
+    const auto valid = [&](int v) {
+      const float d = kinect ? lut_.metres[static_cast<std::size_t>(std::min(v, KinectDepthLut::kSize - 1))]
+                             : gate_.apply(static_cast<float>(v) * scale);
+      return d < kInvalidDepth;
+    };
+    constexpr int kRawValues = 65536;
+    int lo = 0;
+    while (lo < kRawValues && !valid(lo)) ++lo;
+    int hi = kRawValues - 1;
+    while (hi >= lo && !valid(hi)) --hi;
+    bool contiguous = true;
+    for (int v = lo; v <= hi && contiguous; ++v) contiguous = valid(v);
+    if (contiguous && lo <= hi) {
+      raw_valid_lo_ = lo;
+      raw_valid_hi_ = hi;
+      // Depth by raw sample over the valid range, for the raw bounds of compute_row_bounds.
+      raw_depth_.resize(static_cast<std::size_t>(hi - lo + 1));
+      bool increasing = true;
+      for (int v = lo; v <= hi; ++v) {
+        const float d = kinect ? lut_.metres[static_cast<std::size_t>(std::min(v, KinectDepthLut::kSize - 1))]
+                               : gate_.apply(static_cast<float>(v) * scale);
+        raw_depth_[static_cast<std::size_t>(v - lo)] = d;
+        increasing = increasing && (v == lo || !(d < raw_depth_[static_cast<std::size_t>(v - lo - 1)]));
+      }
+      if (!increasing) raw_depth_.clear();
+    }
+  }
   const float* cx = camera_.column_ray_x();
   columns_increasing_ = true;
   for (int c = 1; c < width_; ++c) columns_increasing_ = columns_increasing_ && cx[c] > cx[c - 1];
@@ -120,7 +154,8 @@ bool finite_iso(const Iso3& t) { return t.matrix().allFinite(); }
 /// put it inside cylinder k or its sensing volume. Real-time safe (no allocation).
 void compute_row_bounds(const Camera& camera, bool columns_increasing, bool rows_increasing, int width,
                         int height, std::span<const CylinderPose> cylinders, const ClassifyParams& params,
-                        float gate_max_m, detail::RowBound* out) noexcept {
+                        float gate_max_m, std::span<const float> raw_depth, int raw_depth_base,
+                        detail::RowBound* out) noexcept {
   const float* col_x = camera.column_ray_x();
   const float* row_y = camera.row_ray_y();
   for (std::size_t k = 0; k < cylinders.size(); ++k) {
@@ -196,6 +231,14 @@ void compute_row_bounds(const Camera& camera, bool columns_increasing, bool rows
         // The float rounding of the bounds (< 1e-6 of them) is far inside eps.
         b.z_lo_m = static_cast<float>(z0 - eps);
         b.z_hi_m = static_cast<float>(z1 + eps);
+        if (!raw_depth.empty()) {
+          // The samples decoding into [z_lo, z_hi] (the pass's test: d >= z_lo && d <= z_hi):
+          // from the first with depth >= z_lo to the last with depth <= z_hi.
+          const auto first = std::lower_bound(raw_depth.begin(), raw_depth.end(), b.z_lo_m);
+          const auto last = std::upper_bound(raw_depth.begin(), raw_depth.end(), b.z_hi_m);
+          b.raw_lo = raw_depth_base + static_cast<int>(first - raw_depth.begin());
+          b.raw_hi = raw_depth_base + static_cast<int>(last - raw_depth.begin()) - 1;
+        }
         b.c0 = 0;
         b.c1 = width - 1;
         if (!behind && columns_increasing) {
@@ -233,6 +276,8 @@ ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, co
   a.lut_padded = lut_padded_.data();
   a.lut_lo = lut_finite_lo_;
   a.lut_hi = lut_finite_hi_;
+  a.raw_valid_lo = raw_valid_lo_;
+  a.raw_valid_hi = raw_valid_hi_;
   a.scale = depth_scale_m(format_);
   a.gate_min = gate_.min_m;
   a.gate_max = gate_.max_m;
@@ -271,7 +316,7 @@ ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, co
   // evaluates every pixel, so the tests check that the bounds are conservative).
   if (impl == ClassifyImpl::kSimd) {
     compute_row_bounds(camera_, columns_increasing_, rows_increasing_, width_, height_, cylinders, params,
-                       gate_.max_m, row_bounds_.data());
+                       gate_.max_m, raw_depth_, raw_valid_lo_, row_bounds_.data());
     a.bounds = row_bounds_.data();
     for (std::size_t i = 0; i < force_pairs_.size(); ++i) {
       std::uint32_t lo = 0, hi = 0;

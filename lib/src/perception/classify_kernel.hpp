@@ -59,6 +59,10 @@ struct KernelArgs {
   /// the table is finite (kInvalidDepth outside it); lut_lo > lut_hi disables the windows.
   const float* lut_padded = nullptr;
   int lut_lo = 1, lut_hi = 0;
+  /// decode_sample(v) is a valid depth exactly for v in [raw_valid_lo, raw_valid_hi] (u16
+  /// values); raw_valid_lo > raw_valid_hi when the valid samples are not one interval. Lets the
+  /// summary-only SIMD pass count invalid pixels from the raw frame without decoding them.
+  int raw_valid_lo = 1, raw_valid_hi = 0;
   float scale = 0.0F;  ///< metres per count (mm / TUM)
   float gate_min = 0.5F, gate_max = 4.0F;
   // image

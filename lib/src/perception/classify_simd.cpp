@@ -20,6 +20,7 @@
 #include <hwy/highway.h>
 
 #include <algorithm>
+#include <optional>
 
 #include "classify_kernel.hpp"
 
@@ -37,107 +38,182 @@ using DU = hn::RebindToUnsigned<DF>;
 // the scalar reference is the same computation.
 void ClassifyRows(const KernelArgs& a, FrameAccum& acc) noexcept { classify_scalar_rows(a, acc); }
 #else
-void DecodeRow(const KernelArgs& a, int r, float* HWY_RESTRICT out) {
-  const DF df;
-  const DI di;
-  const DU du;
-  const hn::Repartition<std::uint16_t, DF> d16full;  // 2N lanes of u16
-  const hn::Rebind<std::uint16_t, DF> d16half;       // N lanes of u16
-  const int n = static_cast<int>(hn::Lanes(df));
-  const auto in_w = static_cast<std::size_t>(a.in_width);
-  const auto inf = hn::Set(df, kInvalidDepth);
-  const auto vmin = hn::Set(df, a.gate_min);
-  const auto vmax = hn::Set(df, a.gate_max);
-  const auto vscale = hn::Set(df, a.scale);
-  const auto max_index = hn::Set(du, static_cast<std::uint32_t>(KinectDepthLut::kSize - 1));
-  const auto lo_mask = hn::Set(du, 0xFFFFU);
-  auto decode = [&](hn::Vec<DU> v) {
-    if (a.kinect11) return hn::GatherIndex(df, a.lut, hn::BitCast(di, hn::Min(v, max_index)));
-    const auto d = hn::Mul(hn::ConvertTo(df, hn::BitCast(di, v)), vscale);
-    return hn::IfThenElse(hn::And(hn::Ge(d, vmin), hn::Le(d, vmax)), d, inf);
-  };
-  // Window lookup of the Kinect table (instead of a gather): neighbouring pixels have nearly the
-  // same raw value, so the table entries a vector needs usually lie in the n entries
-  // lut[base - n/2 .. base + n/2) around its first sample; one load and one in-register
-  // permutation fetch them. Lanes outside the table's finite range [lut_lo, lut_hi] decode to
-  // kInvalidDepth without the table (the table holds exactly that there). The result equals
-  // lut[min(v, kSize - 1)] lane for lane; `fits` says whether every lane in range hit the window.
-  const bool windows = a.kinect11 && a.lut_lo <= a.lut_hi;
-  // (Highway 1.0.3 has only < and > for integer lanes.)
-  const auto w_lo = hn::Set(di, a.lut_lo - 1);
-  const auto w_hi = hn::Set(di, a.lut_hi + 1);
-  const auto w_n = hn::Set(di, n);
-  const auto w_mask = hn::Set(di, n - 1);
-  const auto w_minus1 = hn::Set(di, -1);
+/// Decoder of raw Kinect/millimetre/TUM samples into gated metres, one float vector of output
+/// columns at a time (the constants are set up once per frame).
+class Decoder {
+ public:
+  explicit Decoder(const KernelArgs& a)
+      : a_(a),
+        n_(static_cast<int>(hn::Lanes(DF()))),
+        in_w_(static_cast<std::size_t>(a.in_width)),
+        inf_(hn::Set(DF(), kInvalidDepth)),
+        vmin_(hn::Set(DF(), a.gate_min)),
+        vmax_(hn::Set(DF(), a.gate_max)),
+        vscale_(hn::Set(DF(), a.scale)),
+        max_index_(hn::Set(DU(), static_cast<std::uint32_t>(KinectDepthLut::kSize - 1))),
+        lo_mask_(hn::Set(DU(), 0xFFFFU)),
+        windows_(a.kinect11 && a.lut_lo <= a.lut_hi),
+        w_lo_(hn::Set(DI(), a.lut_lo - 1)),
+        w_hi_(hn::Set(DI(), a.lut_hi + 1)),
+        w_n_(hn::Set(DI(), n_)),
+        w_mask_(hn::Set(DI(), n_ - 1)),
+        w_minus1_(hn::Set(DI(), -1)) {}
+
+  /// First raw sample row of output row r (the second is row0 + in_width when decimating).
+  [[nodiscard]] const std::uint16_t* Row(int r) const {
+    return a_.raw + static_cast<std::size_t>(a_.decimate ? 2 * r : r) * in_w_;
+  }
+
+  /// Output columns [c, c + N) of the row whose first raw sample row is `p0`.
+  HWY_INLINE hn::Vec<DF> Vector(const std::uint16_t* HWY_RESTRICT p0, int c) const {
+    const DU du;
+    const DI di;
+    const DF df;
+    if (a_.decimate) {
+      const hn::Repartition<std::uint16_t, DF> d16full;  // 2N lanes of u16
+      const std::uint16_t* p1 = p0 + in_w_;
+      // 2N samples as N u32 lanes: low half = even column, high half = odd column.
+      const auto v0 = hn::BitCast(du, hn::LoadU(d16full, p0 + 2 * c));
+      const auto v1 = hn::BitCast(du, hn::LoadU(d16full, p1 + 2 * c));
+      const auto e0 = hn::And(v0, lo_mask_), o0 = hn::ShiftRight<16>(v0);
+      const auto e1 = hn::And(v1, lo_mask_), o1 = hn::ShiftRight<16>(v1);
+      if (windows_) {
+        const int start = WindowStart(p0[2 * c]);
+        const auto vbase = hn::Set(di, start);
+        bool fits = true;
+        const Window we0 = WindowIndex(e0, vbase, fits), wo0 = WindowIndex(o0, vbase, fits);
+        const Window we1 = WindowIndex(e1, vbase, fits), wo1 = WindowIndex(o1, vbase, fits);
+        if (fits) {
+          const auto table = hn::LoadU(df, a_.lut_padded + kLutPad + start);
+          const auto a0 = WindowLookup(table, we0), b0 = WindowLookup(table, wo0);
+          const auto a1 = WindowLookup(table, we1), b1 = WindowLookup(table, wo1);
+          return hn::Min(hn::Min(a0, b0), hn::Min(a1, b1));  // nearest wins
+        }
+      }
+      const auto a0 = Decode(e0), b0 = Decode(o0);
+      const auto a1 = Decode(e1), b1 = Decode(o1);
+      return hn::Min(hn::Min(a0, b0), hn::Min(a1, b1));  // nearest wins
+    }
+    const hn::Rebind<std::uint16_t, DF> d16half;  // N lanes of u16
+    const auto v = hn::PromoteTo(du, hn::LoadU(d16half, p0 + c));
+    if (windows_) {
+      const int start = WindowStart(p0[c]);
+      bool fits = true;
+      const Window w = WindowIndex(v, hn::Set(di, start), fits);
+      if (fits) return WindowLookup(hn::LoadU(df, a_.lut_padded + kLutPad + start), w);
+    }
+    return Decode(v);
+  }
+
+ private:
   struct Window {
     hn::Vec<DI> idx;
     hn::Mask<DI> in_range;
   };
-  const auto window_index = [&](hn::Vec<DU> v, hn::Vec<DI> vbase, bool& fits) {
-    const auto vi = hn::BitCast(di, hn::Min(v, max_index));
-    const auto in_range = hn::And(hn::Gt(vi, w_lo), hn::Lt(vi, w_hi));
+  HWY_INLINE hn::Vec<DF> Decode(hn::Vec<DU> v) const {
+    const DF df;
+    if (a_.kinect11) return hn::GatherIndex(df, a_.lut, hn::BitCast(DI(), hn::Min(v, max_index_)));
+    const auto d = hn::Mul(hn::ConvertTo(df, hn::BitCast(DI(), v)), vscale_);
+    return hn::IfThenElse(hn::And(hn::Ge(d, vmin_), hn::Le(d, vmax_)), d, inf_);
+  }
+  // Window lookup of the Kinect table (instead of a gather): neighbouring pixels have nearly
+  // the same raw value, so the table entries a vector needs usually lie in the n entries
+  // lut[base - n/2 .. base + n/2) around its first sample; one load and one in-register
+  // permutation fetch them. Lanes outside the table's finite range [lut_lo, lut_hi] decode to
+  // kInvalidDepth without the table (the table holds exactly that there). The result equals
+  // lut[min(v, kSize - 1)] lane for lane; `fits` says whether every lane in range hit the
+  // window. (Highway 1.0.3 has only < and > for integer lanes.)
+  HWY_INLINE Window WindowIndex(hn::Vec<DU> v, hn::Vec<DI> vbase, bool& fits) const {
+    const DI di;
+    const auto vi = hn::BitCast(di, hn::Min(v, max_index_));
+    const auto in_range = hn::And(hn::Gt(vi, w_lo_), hn::Lt(vi, w_hi_));
     const auto idx = hn::Sub(vi, vbase);
-    const auto hit = hn::And(hn::Gt(idx, w_minus1), hn::Lt(idx, w_n));
+    const auto hit = hn::And(hn::Gt(idx, w_minus1_), hn::Lt(idx, w_n_));
     fits = fits && hn::AllTrue(di, hn::Or(hn::Not(in_range), hit));
-    return Window{hn::And(idx, w_mask), in_range};
-  };
-  const auto window_lookup = [&](hn::Vec<DF> table, const Window& w) {
+    return Window{hn::And(idx, w_mask_), in_range};
+  }
+  HWY_INLINE hn::Vec<DF> WindowLookup(hn::Vec<DF> table, const Window& w) const {
+    const DF df;
     const auto got = hn::TableLookupLanes(table, hn::IndicesFromVec(df, w.idx));
-    return hn::IfThenElse(hn::RebindMask(df, w.in_range), got, inf);
-  };
+    return hn::IfThenElse(hn::RebindMask(df, w.in_range), got, inf_);
+  }
   // Window start for a first sample `first` (clamped like the gather), as an index into the
   // padded table: [kLutPad + first - n/2, + n) lies inside it since kLutPad >= n/2.
-  const auto window_start = [&](std::uint16_t first) {
+  [[nodiscard]] int WindowStart(std::uint16_t first) const {
     const int f = first < KinectDepthLut::kSize ? first : KinectDepthLut::kSize - 1;
-    return f - n / 2;
+    return f - n_ / 2;
+  }
+
+  const KernelArgs& a_;
+  int n_;
+  std::size_t in_w_;
+  hn::Vec<DF> inf_, vmin_, vmax_, vscale_;
+  hn::Vec<DU> max_index_, lo_mask_;
+  bool windows_;
+  hn::Vec<DI> w_lo_, w_hi_, w_n_, w_mask_, w_minus1_;
+};
+
+/// Decode output columns [c_begin, c_end) of row r into out[c_begin, c_end) (vectors from
+/// c_begin, the rest scalar).
+void DecodeRow(const KernelArgs& a, const Decoder& dec, int r, float* HWY_RESTRICT out, int c_begin,
+               int c_end) {
+  const DF df;
+  const int n = static_cast<int>(hn::Lanes(df));
+  const std::uint16_t* p0 = dec.Row(r);
+  int c = c_begin;
+  for (; c + n <= c_end; c += n) hn::StoreU(dec.Vector(p0, c), df, out + c);
+  for (; c < c_end; ++c) out[c] = decode_pixel(a, r, c);
+}
+
+/// Number of output pixels of row r in columns [c_begin, c_end) (multiples of the float
+/// vector's lane count) whose depth decodes to kInvalidDepth, from the raw samples alone:
+/// a sample is valid exactly when it lies in [a.raw_valid_lo, a.raw_valid_hi] (requires
+/// a.raw_valid_lo <= a.raw_valid_hi), a decimated pixel when one of its 2x2 samples is.
+std::size_t CountInvalidRaw(const KernelArgs& a, int r, int c_begin, int c_end) {
+  const DF df;
+  const hn::Repartition<std::uint16_t, DF> d16;  // 2N lanes of u16
+  const hn::Rebind<std::uint16_t, DF> d16half;   // N lanes of u16
+  const DU du;
+  const int n = static_cast<int>(hn::Lanes(df));
+  const auto in_w = static_cast<std::size_t>(a.in_width);
+  const auto lo = hn::Set(d16, static_cast<std::uint16_t>(a.raw_valid_lo));
+  const auto span = hn::Set(d16, static_cast<std::uint16_t>(a.raw_valid_hi - a.raw_valid_lo));
+  const auto one = hn::Set(d16, static_cast<std::uint16_t>(1));
+  // 1 where the sample is outside [lo, hi] (v - lo wraps below lo), else 0.
+  const auto invalid = [&](hn::Vec<decltype(d16)> v) {
+    return hn::Min(hn::SaturatedSub(hn::Sub(v, lo), span), one);
   };
-  int c = 0;
+  const auto lo16 = hn::Set(du, 0xFFFFU);
+  int c = c_begin;
+  std::size_t count = 0;
   if (a.decimate) {
+    // 2N samples of each of the two rows = N output columns; u32 lane l holds columns 2l, 2l+1.
     const std::uint16_t* p0 = a.raw + static_cast<std::size_t>(2 * r) * in_w;
     const std::uint16_t* p1 = p0 + in_w;
-    for (; c + n <= a.width; c += n) {
-      // 2N samples as N u32 lanes: low half = even column, high half = odd column.
-      const auto v0 = hn::BitCast(du, hn::LoadU(d16full, p0 + 2 * c));
-      const auto v1 = hn::BitCast(du, hn::LoadU(d16full, p1 + 2 * c));
-      const auto e0 = hn::And(v0, lo_mask), o0 = hn::ShiftRight<16>(v0);
-      const auto e1 = hn::And(v1, lo_mask), o1 = hn::ShiftRight<16>(v1);
-      if (windows) {
-        const int start = window_start(p0[2 * c]);
-        const auto vbase = hn::Set(di, start);
-        bool fits = true;
-        const Window we0 = window_index(e0, vbase, fits), wo0 = window_index(o0, vbase, fits);
-        const Window we1 = window_index(e1, vbase, fits), wo1 = window_index(o1, vbase, fits);
-        if (fits) {
-          const auto table = hn::LoadU(df, a.lut_padded + kLutPad + start);
-          const auto a0 = window_lookup(table, we0), b0 = window_lookup(table, wo0);
-          const auto a1 = window_lookup(table, we1), b1 = window_lookup(table, wo1);
-          hn::StoreU(hn::Min(hn::Min(a0, b0), hn::Min(a1, b1)), df, out + c);  // nearest wins
-          continue;
-        }
-      }
-      const auto a0 = decode(e0);
-      const auto b0 = decode(o0);
-      const auto a1 = decode(e1);
-      const auto b1 = decode(o1);
-      hn::StoreU(hn::Min(hn::Min(a0, b0), hn::Min(a1, b1)), df, out + c);  // nearest wins
+    auto acc = hn::Zero(du);
+    for (; c + n <= c_end; c += n) {
+      const auto both =
+          hn::BitCast(du, hn::And(invalid(hn::LoadU(d16, p0 + 2 * c)), invalid(hn::LoadU(d16, p1 + 2 * c))));
+      acc = hn::Add(acc, hn::And(both, hn::ShiftRight<16>(both)));  // all four samples invalid
     }
+    count = static_cast<std::size_t>(hn::GetLane(hn::SumOfLanes(du, hn::And(acc, lo16))));
   } else {
     const std::uint16_t* p = a.raw + static_cast<std::size_t>(r) * in_w;
-    for (; c + n <= a.width; c += n) {
-      const auto v = hn::PromoteTo(du, hn::LoadU(d16half, p + c));
-      if (windows) {
-        const int start = window_start(p[c]);
-        bool fits = true;
-        const Window w = window_index(v, hn::Set(di, start), fits);
-        if (fits) {
-          hn::StoreU(window_lookup(hn::LoadU(df, a.lut_padded + kLutPad + start), w), df, out + c);
-          continue;
-        }
-      }
-      hn::StoreU(decode(v), df, out + c);
+    auto acc = hn::Zero(d16);  // at most width / 2N per lane
+    for (; c + 2 * n <= c_end; c += 2 * n) acc = hn::Add(acc, invalid(hn::LoadU(d16, p + c)));
+    const auto acc32 = hn::BitCast(du, acc);
+    count = static_cast<std::size_t>(
+        hn::GetLane(hn::SumOfLanes(du, hn::Add(hn::And(acc32, lo16), hn::ShiftRight<16>(acc32)))));
+    if (c < c_end) {  // one half vector (c_end - c == N)
+      const auto v = hn::LoadU(d16half, p + c);
+      const auto bad = hn::Min(
+          hn::SaturatedSub(hn::Sub(v, hn::Set(d16half, static_cast<std::uint16_t>(a.raw_valid_lo))),
+                           hn::Set(d16half, static_cast<std::uint16_t>(a.raw_valid_hi - a.raw_valid_lo))),
+          hn::Set(d16half, static_cast<std::uint16_t>(1)));
+      count += static_cast<std::size_t>(hn::GetLane(hn::SumOfLanes(du, hn::PromoteTo(du, bad))));
     }
   }
-  for (; c < a.width; ++c) out[c] = decode_pixel(a, r, c);
+  return count;
 }
 
 /// End of a row, one cylinder: adds the row's float sums of its obstacle lanes (reduced into
@@ -205,6 +281,21 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
   std::uint8_t* HWY_RESTRICT deciding_out = a.deciding;
   const bool paper = a.paper;
   const bool store = a.store_pixels;  // PixelOutputs::kStore
+  // Summary-only from a raw frame: pixels outside every bound are not decoded.
+  const bool raw_count = a.raw != nullptr && !store && a.raw_valid_lo <= a.raw_valid_hi;
+  const DU du;
+  const hn::Rebind<std::uint16_t, DF> d16h;       // N lanes of u16
+  const hn::Repartition<std::uint16_t, DF> d16f;  // 2N lanes of u16
+  const auto zero16h = hn::Zero(d16h);
+  const auto zero16f = hn::Zero(d16f);
+  const auto one16h = hn::Set(d16h, static_cast<std::uint16_t>(1));
+  const auto one16f = hn::Set(d16f, static_cast<std::uint16_t>(1));
+  const auto valid_lo = hn::Set(d16h, static_cast<std::uint16_t>(a.raw_valid_lo));
+  const auto valid_span = hn::Set(d16h, static_cast<std::uint16_t>(a.raw_valid_hi - a.raw_valid_lo));
+  const auto valid_lo2 = hn::Set(d16f, static_cast<std::uint16_t>(a.raw_valid_lo));
+  const auto valid_span2 = hn::Set(d16f, static_cast<std::uint16_t>(a.raw_valid_hi - a.raw_valid_lo));
+  std::optional<Decoder> decoder;
+  if (a.raw != nullptr) decoder.emplace(a);
   hn::Vec<DF> cm[K][12], c_height[K], c_radius2[K], c_range2[K], c_radius[K];
   for (int k = 0; k < K; ++k) {
     const CylinderKernel& ck = a.cyl[static_cast<std::size_t>(k)];
@@ -219,7 +310,6 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
     const std::size_t row_off = static_cast<std::size_t>(r) * static_cast<std::size_t>(a.width);
     // kSummaryOnly decodes into the one-row buffer, which stays in L1.
     float* HWY_RESTRICT depth = (a.raw != nullptr && !store) ? a.row_depth : a.depth + row_off;
-    if (a.raw != nullptr) DecodeRow(a, r, depth);
     const auto vry = hn::Set(df, a.row_y[r]);
     // Per-row float accumulators, reduced into double at the end of the row.
     hn::Vec<DF> s_area[K], s_f[K], s_dx[K], s_dy[K], s_px[K], s_py[K], s_pz[K], s_min[K];
@@ -249,9 +339,72 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         u_c1 = std::max(u_c1, rb[k].c1);
       }
     }
+    // The vectors [c_lo, c_hi) meet the union of the column intervals; the loop below labels
+    // the others ignored/invalid from their depth alone. Summary-only from a raw frame, only
+    // [c_lo, c_hi) (and the scalar row tail) is decoded, and the invalid pixels of the other
+    // vectors are counted from the raw samples.
+    const int c_vec = width - width % n;  // end of the vectors; the rest is the scalar tail
+    int c_lo = 0, c_hi = 0;
+    if (u_c0 <= u_c1) {
+      c_lo = std::min(c_vec, u_c0 - u_c0 % n);
+      c_hi = std::min(c_vec, u_c1 - u_c1 % n + n);
+    }
     int c = 0;
-    for (; c + n <= width; c += n) {
-      const auto d = hn::LoadU(df, depth + c);
+    const std::uint16_t* HWY_RESTRICT raw0 = nullptr;  // this row's first raw sample row
+    if (a.raw != nullptr) raw0 = decoder->Row(r);
+    const std::uint16_t* HWY_RESTRICT raw1 = raw0 != nullptr && a.decimate ? raw0 + a.in_width : raw0;
+    // The raw samples that can decode into some cylinder's depth interval of this row (the
+    // union of the intervals; Kinect and millimetre decodes are monotonic).
+    int ru_lo = 65535, ru_hi = 0;
+    if (raw_count) {
+      for (int k = 0; k < K; ++k) {
+        if (rb[k].c0 > rb[k].c1 || rb[k].raw_lo > rb[k].raw_hi) continue;
+        ru_lo = std::min(ru_lo, rb[k].raw_lo);
+        ru_hi = std::max(ru_hi, rb[k].raw_hi);
+      }
+      if (ru_lo > ru_hi) c_lo = c_hi = 0;  // no sample of the row can be claimed
+      n_invalid += CountInvalidRaw(a, r, 0, c_lo) + CountInvalidRaw(a, r, c_hi, c_vec);
+      DecodeRow(a, *decoder, r, depth, c_vec, width);  // the scalar tail
+      c = c_lo;
+    } else if (a.raw != nullptr) {
+      DecodeRow(a, *decoder, r, depth, 0, width);
+    }
+    const auto vru_lo = hn::Set(d16h, static_cast<std::uint16_t>(ru_lo));
+    const auto vru_span = hn::Set(d16h, static_cast<std::uint16_t>(ru_hi - ru_lo));
+    const auto vru_lo2 = hn::Set(d16f, static_cast<std::uint16_t>(ru_lo));
+    const auto vru_span2 = hn::Set(d16f, static_cast<std::uint16_t>(ru_hi - ru_lo));
+    auto inv_h = hn::Zero(d16h);  // invalid pixels of raw-culled vectors (1 a lane each)
+    auto inv_u = hn::Zero(du);    // the same when decimating
+    const int c_loop_end = raw_count ? c_hi : c_vec;
+    for (; c < c_loop_end; c += n) {
+      hn::Vec<DF> d;
+      if (raw_count) {
+        // Raw early-out: no sample of the vector decodes into a cylinder's depth interval of
+        // this row, so no lane can be claimed; count its invalid pixels from the samples.
+        if (a.decimate) {
+          const auto v0 = hn::LoadU(d16f, raw0 + 2 * c);
+          const auto v1 = hn::LoadU(d16f, raw1 + 2 * c);
+          const auto t = hn::Min(hn::SaturatedSub(hn::Sub(v0, vru_lo2), vru_span2),
+                                 hn::SaturatedSub(hn::Sub(v1, vru_lo2), vru_span2));
+          if (hn::AllFalse(d16f, hn::Eq(t, zero16f))) {
+            const auto both = hn::BitCast(
+                du, hn::And(hn::Min(hn::SaturatedSub(hn::Sub(v0, valid_lo2), valid_span2), one16f),
+                            hn::Min(hn::SaturatedSub(hn::Sub(v1, valid_lo2), valid_span2), one16f)));
+            inv_u = hn::Add(inv_u, hn::And(both, hn::ShiftRight<16>(both)));
+            continue;
+          }
+        } else {
+          const auto v = hn::LoadU(d16h, raw0 + c);
+          if (hn::AllFalse(d16h, hn::Eq(hn::SaturatedSub(hn::Sub(v, vru_lo), vru_span), zero16h))) {
+            inv_h = hn::Add(inv_h, hn::Min(hn::SaturatedSub(hn::Sub(v, valid_lo), valid_span), one16h));
+            continue;
+          }
+        }
+        d = decoder->Vector(raw0, c);
+        hn::StoreU(d, df, depth + c);  // AddRowSums reads the depth of the row's minima
+      } else {
+        d = hn::LoadU(df, depth + c);
+      }
       const auto valid = hn::Lt(d, inf);
       // Every lane ignored or invalid: no label composition, no counts beyond invalid.
       const auto store_plain = [&]() {
@@ -425,9 +578,15 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         s_imin[k] = hn::IfThenElse(hn::RebindMask(di, better), index, s_imin[k]);
       }
     }
+    if (raw_count) {
+      n_invalid += a.decimate
+                       ? static_cast<std::size_t>(hn::GetLane(hn::SumOfLanes(du, inv_u)))
+                       : static_cast<std::size_t>(hn::GetLane(hn::SumOfLanes(du, hn::PromoteTo(du, inv_h))));
+    }
     acc.counts[1] += static_cast<std::int64_t>(n_manip);
     acc.counts[2] += static_cast<std::int64_t>(n_obst);
     acc.counts[3] += static_cast<std::int64_t>(n_invalid);
+    c = c_vec;
     acc.counts[0] += static_cast<std::int64_t>(static_cast<std::size_t>(c) - n_manip - n_obst - n_invalid);
     for (int k = 0; k < K; ++k) {
       CylinderAccum& ca = acc.cyl[static_cast<std::size_t>(k)];

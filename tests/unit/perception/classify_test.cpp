@@ -543,6 +543,154 @@ TEST(AllTargets, EarlyOutsAreExactAtTheBounds) {
   EXPECT_GT(claimed, 100000);          // and many pixels were manipulator or obstacle
 }
 
+/// A random cylinder pose for SummaryOnlyCulledPassEqualsScalarOnRandomScenes: `where` 0 in
+/// front of the sensor, 1 partly behind it (origin near or behind the image plane), 2 at an
+/// image border (origin on the ray of a border pixel, so the volume is partly outside the view).
+Iso3 random_cylinder_from_sensor(std::mt19937& rng, const Camera& cam, int where) {
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  // One draw per statement (argument evaluation order differs between GCC and clang).
+  Vec3 axis, position;
+  for (int i = 0; i < 3; ++i) axis[i] = u01(rng) - 0.5;
+  if (where == 0) {
+    position.x() = 2.0 * u01(rng) - 1.0;
+    position.y() = 1.4 * u01(rng) - 0.7;
+    position.z() = 0.4 + 2.8 * u01(rng);
+  } else if (where == 1) {
+    position.x() = 1.6 * u01(rng) - 0.8;
+    position.y() = 1.2 * u01(rng) - 0.6;
+    position.z() = 0.7 * u01(rng) - 0.4;
+  } else {
+    const int side = static_cast<int>(rng() % 4);
+    const int r = side == 0 ? 0 : side == 1 ? cam.height() - 1 : static_cast<int>(rng() % cam.height());
+    const int c = side == 2 ? 0 : side == 3 ? cam.width() - 1 : static_cast<int>(rng() % cam.width());
+    const double d = 0.6 + 2.6 * u01(rng);
+    position =
+        d * Vec3(static_cast<double>(cam.column_ray_x()[c]), static_cast<double>(cam.row_ray_y()[r]), 1.0);
+  }
+  if (axis.norm() < 1e-3) axis = Vec3::UnitX();
+  Iso3 sensor_from_cyl = Iso3::Identity();
+  sensor_from_cyl.linear() =
+      Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), axis.normalized()).toRotationMatrix();
+  sensor_from_cyl.translation() = position;
+  return sensor_from_cyl.inverse();
+}
+
+TEST(AllTargets, SummaryOnlyCulledPassEqualsScalarOnRandomScenes) {
+  // Property test of the summary-only SIMD pass (the daemon's every frame), which decodes only
+  // the columns that can meet a sensing volume and counts the invalid pixels elsewhere from the
+  // raw samples, against the scalar reference (every pixel decoded and evaluated). Seeded random
+  // scenes: 1-4 cylinders in front of the sensor, partly behind it, or at an image border;
+  // random radius, length, Kshp and SR (also SR < r). Pixels: 40% exactly on (or one raw step
+  // either side of) a volume or sensing-volume boundary of some cylinder, 15% raw values at the
+  // edges of the valid raw range (gate and table ends, no-reading codes, values past the 11-bit
+  // table), the rest random depths and holes. Kinect and millimetre frames, 640x480, decimated
+  // 320x240 and an odd 250x37 (vector row tails), both semantics. Counts, minima and their
+  // points exactly, sums within 1e-5; the stored SIMD pass's labels bit for bit.
+  std::mt19937 rng(424242);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  const std::vector<std::string> targets = simd_targets();
+  struct Size {
+    int w, h;
+    bool decimate;
+  };
+  const Size sizes[] = {{640, 480, false}, {640, 480, true}, {250, 37, false}};
+  long claimed = 0, invalid = 0, runs = 0, behind_or_border = 0;
+  for (int trial = 0; trial < 12; ++trial) {
+    const Size sz = sizes[trial % 3];
+    const DepthFormat fmt = (trial / 3) % 2 == 0 ? DepthFormat::kKinect11 : DepthFormat::kMillimetre;
+    const Camera cam(CameraConfig{}, sz.w, sz.h, sz.decimate);
+    const int w = cam.width(), h = cam.height();
+    const int ncyl = 1 + static_cast<int>(rng() % 4);
+    ClassifyParams p;
+    p.kshp = 1.0 + 0.6 * u01(rng);
+    p.sensing_range_m = 0.05 + 0.65 * u01(rng);
+    p.min_obstacle_points = 0;
+    std::vector<CylinderPose> cyl;
+    for (int k = 0; k < ncyl; ++k) {
+      const int where = static_cast<int>(rng() % 3);
+      behind_or_border += where != 0;
+      const Iso3 pose = random_cylinder_from_sensor(rng, cam, where);
+      const double radius = 0.03 + 0.3 * u01(rng);
+      const double length = 0.05 + 0.95 * u01(rng);
+      cyl.push_back(CylinderPose{pose, radius, length});
+    }
+    ForceTable table;
+    table.build(SigmoidForceLaw{1.0, p.sensing_range_m, 6.0}, p.sensing_range_m);
+    const bool kinect = fmt == DepthFormat::kKinect11;
+    const auto encode = [&](double d) {
+      return kinect ? static_cast<int>(kinect_raw_from_depth_m(d))
+                    : static_cast<int>(std::lround(d * 1000.0));
+    };
+    // Raw values at the edges of the valid range (gate 0.5-4 m) and special codes.
+    const int g_lo = encode(0.5), g_hi = encode(4.0);
+    const int edges[] = {0,        1,        g_lo - 2, g_lo - 1, g_lo,
+                         g_lo + 1, g_hi - 1, g_hi,     g_hi + 1, g_hi + 2,
+                         2046,     2047,     2048,     4095,     kinect ? 1100 : 6000,
+                         32768,    65534,    65535};
+    const int sw = sz.decimate ? 2 * w : w, sh = sz.decimate ? 2 * h : h;  // sensor resolution
+    std::vector<std::uint16_t> raw(static_cast<std::size_t>(sw) * static_cast<std::size_t>(sh), 0);
+    const int f2 = sz.decimate ? 2 : 1;
+    for (int r = 0; r < h; ++r) {
+      for (int c = 0; c < w; ++c) {
+        const Vec3 u(static_cast<double>(cam.column_ray_x()[c]), static_cast<double>(cam.row_ray_y()[r]),
+                     1.0);
+        for (int dr = 0; dr < f2; ++dr) {
+          for (int dc = 0; dc < f2; ++dc) {
+            const double x = u01(rng);
+            int v = 0;
+            if (x < 0.4) {
+              const auto which = static_cast<std::size_t>(rng() % cyl.size());
+              const double d = boundary_depth(cyl[which], p, u, static_cast<int>(rng() % 5));
+              v = std::isfinite(d) && d > 0.3 && d < 5.0 ? encode(d) + static_cast<int>(rng() % 3) - 1
+                                                         : encode(0.5 + 3.5 * u01(rng));
+            } else if (x < 0.55) {
+              v = edges[rng() % (sizeof(edges) / sizeof(edges[0]))];
+            } else if (x < 0.6) {
+              v = kinect ? kKinectNoReading : 0;
+            } else {
+              v = encode(0.4 + 3.8 * u01(rng));
+            }
+            v = std::clamp(v, 0, 65535);
+            raw[static_cast<std::size_t>(r * f2 + dr) * static_cast<std::size_t>(sw) +
+                static_cast<std::size_t>(c * f2 + dc)] = static_cast<std::uint16_t>(v);
+          }
+        }
+      }
+    }
+    Classifier ref(cam, sw, sh, sz.decimate, fmt, DepthGate{0.5F, 4.0F}, ncyl);
+    Classifier simd(cam, sw, sh, sz.decimate, fmt, DepthGate{0.5F, 4.0F}, ncyl);
+    for (const Classification sem : {Classification::kUnion, Classification::kPaper}) {
+      p.semantics = sem;
+      ProximitySummary a;
+      ASSERT_EQ(ref.classify(raw, Iso3::Identity(), cyl, table, p, a, ClassifyImpl::kScalar),
+                ClassifyStatus::kOk);
+      claimed += a.manipulator_points + a.obstacle_points;
+      invalid += a.invalid_points;
+      for (const std::string& t : targets) {
+        ASSERT_TRUE(simd.set_simd_target(t));
+        const std::string what = t + " trial " + std::to_string(trial) + " " + std::to_string(w) + "x" +
+                                 std::to_string(h) + (kinect ? " kinect11" : " mm") +
+                                 (sem == Classification::kPaper ? " paper" : " union") + " " +
+                                 std::to_string(ncyl) + " cylinders";
+        ProximitySummary b, s;
+        ASSERT_EQ(simd.classify(raw, Iso3::Identity(), cyl, table, p, s, ClassifyImpl::kSimd,
+                                PixelOutputs::kSummaryOnly),
+                  ClassifyStatus::kOk);
+        expect_same_summary(a, s, what + " summary-only", 1e-5);
+        ASSERT_EQ(simd.classify(raw, Iso3::Identity(), cyl, table, p, b, ClassifyImpl::kSimd),
+                  ClassifyStatus::kOk);
+        expect_same(ref, a, simd, b, what + " stored");
+        expect_same_summary(b, s, what + " stored vs summary-only", 0.0);
+        ++runs;
+      }
+    }
+  }
+  EXPECT_EQ(runs, 24 * static_cast<long>(targets.size()));
+  EXPECT_GT(behind_or_border, 6);  // cylinders behind the sensor or at a border were drawn
+  EXPECT_GT(claimed, 50000);       // many manipulator/obstacle pixels
+  EXPECT_GT(invalid, 50000);       // and many invalid ones (counted from the raw samples)
+}
+
 TEST(Classify, ClassifyAllocatesNothing) {
   std::mt19937 rng(3);
   const Camera cam(CameraConfig{}, 640, 480, true);

@@ -32,12 +32,15 @@ namespace detail {
 /// Conservative bound of one cylinder's sensing volume on one image row (the SIMD pass's
 /// early-out; see Classifier::run): a pixel of the row whose depth lies outside [z_lo_m, z_hi_m]
 /// or whose column lies outside [c0, c1] is in neither the cylinder nor its sensing volume.
-/// Empty when c0 > c1.
+/// Empty when c0 > c1. [raw_lo, raw_hi] holds every raw sample that decodes into
+/// [z_lo_m, z_hi_m] (all samples when the decode is not monotonic).
 struct RowBound {
   float z_lo_m = 0.0F;
   float z_hi_m = -1.0F;
   std::int32_t c0 = 0;
   std::int32_t c1 = -1;
+  std::int32_t raw_lo = 0;
+  std::int32_t raw_hi = 65535;
 };
 }  // namespace detail
 
@@ -150,10 +153,13 @@ class Classifier {
   std::vector<float> row_depth_;   ///< one decoded row (PixelOutputs::kSummaryOnly)
   std::vector<float> lut_padded_;  ///< lut_ with kLutPad entries before and after (SIMD decode windows)
   int lut_finite_lo_ = 1, lut_finite_hi_ = 0;  ///< lut_ is finite exactly on [lo, hi] (else lo > hi)
-  std::vector<std::int64_t> force_pairs_;      ///< (value[i], value[i + 1]) of the call's force table
-  std::vector<detail::RowBound> row_bounds_;   ///< height() x kMaxCylinders, rewritten per frame
-  bool columns_increasing_ = false;            ///< column ray table strictly increasing
-  bool rows_increasing_ = false;               ///< row ray table strictly increasing
+  int raw_valid_lo_ = 1, raw_valid_hi_ = 0;    ///< raw samples decoding to a valid depth (else lo > hi)
+  /// Decoded depth of raw sample raw_valid_lo_ + i, when non-decreasing (else empty).
+  std::vector<float> raw_depth_;
+  std::vector<std::int64_t> force_pairs_;     ///< (value[i], value[i + 1]) of the call's force table
+  std::vector<detail::RowBound> row_bounds_;  ///< height() x kMaxCylinders, rewritten per frame
+  bool columns_increasing_ = false;           ///< column ray table strictly increasing
+  bool rows_increasing_ = false;              ///< row ray table strictly increasing
 };
 
 }  // namespace proxguard
