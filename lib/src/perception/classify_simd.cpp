@@ -9,10 +9,13 @@
 // into the depth row (LUT table windows, gather fallback; nearest-of-2x2 decimation; with
 // PixelOutputs::kSummaryOnly into a one-row buffer, and no label stores), then
 // classify that row while it is in L1; vectors outside every cylinder's per-row bound
-// (compute_row_bounds, classify.cpp) skip the cylinder arithmetic. Per pixel: p = d * (ray_x[c], ray_y[r],
-// 1); per cylinder one affine transform, radial^2 compares, the height band; obstacle lanes only (a vector
-// with none skips the work) pay for sqrt, the table gather and the accumulation. Every float operation
-// matches classify_pixel() (classify_kernel.hpp) in order, so labels and minima are bit-identical.
+// (compute_row_bounds, classify.cpp) skip the cylinder arithmetic. Summary-only from a raw
+// frame, a vector whose columns or raw samples lie outside every bound is not decoded: its
+// invalid pixels are counted from the raw samples (the valid ones form one raw interval). Per pixel: p = d *
+// (ray_x[c], ray_y[r], 1); per cylinder one affine transform, radial^2 compares, the height band; obstacle
+// lanes only (a vector with none skips the work) pay for sqrt, the table gather and the accumulation. Every
+// float operation matches classify_pixel() (classify_kernel.hpp) in order, so labels and minima are
+// bit-identical.
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "classify_simd.cpp"
 #include <hwy/foreach_target.h>  // IWYU pragma: keep

@@ -745,6 +745,13 @@ void real_frame_check(const std::filesystem::path& file) {
                 ClassifyStatus::kOk);
       EXPECT_GT(a.valid_points, 0);
       expect_same(ref, a, simd, b, file.filename().string() + (decimate ? " 320" : " 640"));
+      // The daemon's summary-only pass (raw-sample culling) on the same real frame.
+      ProximitySummary s;
+      ASSERT_EQ(simd.classify(img.samples, pose.isometry(), arm, table, p, s, ClassifyImpl::kSimd,
+                              PixelOutputs::kSummaryOnly),
+                ClassifyStatus::kOk);
+      expect_same_summary(a, s, file.filename().string() + (decimate ? " 320" : " 640") + " summary-only",
+                          1e-5);
     }
   }
 }
