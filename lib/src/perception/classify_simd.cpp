@@ -254,7 +254,9 @@ HWY_INLINE void AddRowSums(CylinderAccum& ca, std::size_t obstacles, hn::Vec<DF>
   }
 }
 
-template <int K>
+/// K cylinders; kRawCull: summary-only from a raw frame whose valid samples form one interval
+/// (a separate instantiation, so the stored pass's loop carries none of its state).
+template <int K, bool kRawCull>
 void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
   const DF df;
   const DI di;
@@ -285,7 +287,7 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
   const bool paper = a.paper;
   const bool store = a.store_pixels;  // PixelOutputs::kStore
   // Summary-only from a raw frame: pixels outside every bound are not decoded.
-  const bool raw_count = a.raw != nullptr && !store && a.raw_valid_lo <= a.raw_valid_hi;
+  constexpr bool raw_count = kRawCull;
   const DU du;
   const hn::Rebind<std::uint16_t, DF> d16h;       // N lanes of u16
   const hn::Repartition<std::uint16_t, DF> d16f;  // 2N lanes of u16
@@ -605,20 +607,29 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
   }
 }
 
-void ClassifyRows(const KernelArgs& a, FrameAccum& acc) noexcept {
+template <bool kRawCull>
+void ClassifyRowsCull(const KernelArgs& a, FrameAccum& acc) noexcept {
   switch (a.num_cyl) {
     case 1:
-      ClassifyRowsK<1>(a, acc);
+      ClassifyRowsK<1, kRawCull>(a, acc);
       break;
     case 2:
-      ClassifyRowsK<2>(a, acc);
+      ClassifyRowsK<2, kRawCull>(a, acc);
       break;
     case 3:
-      ClassifyRowsK<3>(a, acc);
+      ClassifyRowsK<3, kRawCull>(a, acc);
       break;
     default:
-      ClassifyRowsK<4>(a, acc);
+      ClassifyRowsK<4, kRawCull>(a, acc);
       break;
+  }
+}
+
+void ClassifyRows(const KernelArgs& a, FrameAccum& acc) noexcept {
+  if (a.raw != nullptr && !a.store_pixels && a.raw_valid_lo <= a.raw_valid_hi) {
+    ClassifyRowsCull<true>(a, acc);
+  } else {
+    ClassifyRowsCull<false>(a, acc);
   }
 }
 
