@@ -14,10 +14,37 @@ option(PROXGUARD_STRICT "Treat warnings as errors (CI)" OFF)
 set(PROXGUARD_SANITIZE "" CACHE STRING "Sanitizers: empty, 'address,undefined' or 'thread'")
 option(PROXGUARD_BUILD_TESTS "Build the tests" ${PROJECT_IS_TOP_LEVEL})
 option(PROXGUARD_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
+option(PROXGUARD_HARDENING "Debian's hardening flags: PIE, stack protector, FORTIFY, RELRO, BIND_NOW" ON)
+
+# Hardening, the flags of Debian's `dpkg-buildflags` with hardening=+all, for every target:
+# position-independent executables (-fPIE/-pie), -fstack-protector-strong,
+# -fstack-clash-protection, -D_FORTIFY_SOURCE=2 (glibc's checked string and I/O functions; needs
+# optimisation, so not in Debug), full RELRO (-z relro -z now: GOT read-only after start-up, no lazy
+# binding). FORTIFY is off under the sanitizers and in fuzzer builds: ASan replaces the same libc
+# functions and the checked variants would hide errors from it. tests/cli/hardening.sh checks the
+# programs (readelf).
+if(PROXGUARD_HARDENING)
+  include(CheckPIESupported)
+  check_pie_supported(OUTPUT_VARIABLE PROXGUARD_PIE_OUTPUT LANGUAGES C CXX)
+  if(NOT CMAKE_CXX_LINK_PIE_SUPPORTED)
+    message(FATAL_ERROR "PROXGUARD_HARDENING: the toolchain cannot link position-independent executables "
+                        "(-DPROXGUARD_HARDENING=OFF to build without): ${PROXGUARD_PIE_OUTPUT}")
+  endif()
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+  add_compile_options(-fstack-protector-strong -fstack-clash-protection)
+  if(NOT PROXGUARD_SANITIZE AND NOT PROXGUARD_BUILD_FUZZERS)
+    set(optimised "$<CONFIG:Release,RelWithDebInfo,MinSizeRel>")
+    add_compile_options("$<${optimised}:-U_FORTIFY_SOURCE>" "$<${optimised}:-D_FORTIFY_SOURCE=2>")
+  endif()
+  add_link_options(LINKER:-z,relro LINKER:-z,now)
+endif()
 
 include(cmake/ProxguardWarnings.cmake)
 include(cmake/ProxguardLayers.cmake)
 include(GNUInstallDirs)
+# Everything installed without a COMPONENT (the programs) belongs to the proxguard runtime
+# package; cmake/Packaging.cmake names the other components.
+set(CMAKE_INSTALL_DEFAULT_COMPONENT_NAME programs)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)

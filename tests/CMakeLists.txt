@@ -45,12 +45,15 @@ file(GLOB PROXGUARD_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/
 foreach(script ${PROXGUARD_CLI_TESTS})
   get_filename_component(name ${script} NAME_WE)
   # A package of a sanitizer build cannot be linked by an ordinary consumer project (its static
-  # library needs the sanitizer runtime): the package test belongs to the plain builds.
-  if(name STREQUAL "package_deb" AND PROXGUARD_SANITIZE)
+  # library needs the sanitizer runtime) and has no manual pages: the package tests belong to
+  # the plain builds.
+  if(name MATCHES "^package_" AND PROXGUARD_SANITIZE)
     continue()
   endif()
   add_test(NAME cli.${name} COMMAND bash ${script} $<TARGET_FILE:proxguard> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
-  set_tests_properties(cli.${name} PROPERTIES LABELS cli ENVIRONMENT "PROXGUARD_DATA=${PROXGUARD_DATA_DEFAULT}")
+  # exit 77: skipped (a tool the test needs is missing), shown as such by ctest
+  set_tests_properties(cli.${name} PROPERTIES LABELS cli SKIP_RETURN_CODE 77
+                       ENVIRONMENT "PROXGUARD_DATA=${PROXGUARD_DATA_DEFAULT}")
 endforeach()
 
 # Stand-in daemon for the proxguardctl contract test (tests/cli/proxguardctl.sh).

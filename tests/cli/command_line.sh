@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The shared command-line layer (tools/common/cli.hpp) in each of the four programs: --help exits 0
-# and lists --config / --set where the program takes them, --version prints "<program> <version>",
+# and lists --config / --set where the program takes them, --version prints "<program> <version>"
+# (the project version, plus "+git.<commit>" naming a commit of the source checkout when it is one),
 # an unknown option exits 2 with the usage line on stderr, a --set value without '=' exits 2
 # naming --set and the rule.
 set -u
@@ -9,6 +10,9 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 version=$(sed -n 's/^project(proxguard VERSION \([0-9.]*\).*/\1/p' "$src/CMakeLists.txt")
 [ -n "$version" ] || { echo "FAIL: no project version in $src/CMakeLists.txt"; exit 1; }
+# The commit --version must name: one of this checkout (the build may predate the newest commit).
+in_git=no
+if command -v git > /dev/null && git -C "$src" rev-parse --git-dir > /dev/null 2>&1; then in_git=yes; fi
 cfg=$src/config/proxguard.yaml
 fail() { echo "FAIL: $*"; [ -f "$tmp/err" ] && cat "$tmp/err"; exit 1; }
 
@@ -30,7 +34,18 @@ check() {
     grep -q -- '--set' "$tmp/out" || fail "$name --help does not list --set"
   fi
   run 0 "$exe" --version
-  [ "$(cat "$tmp/out")" = "$name $version" ] || fail "$name --version printed '$(cat "$tmp/out")'"
+  local printed commit re
+  printed=$(cat "$tmp/out")
+  if [ "$in_git" = yes ]; then
+    re="^$name ${version//./[.]}[+]git[.]([0-9a-f]{12})\$"
+    [[ "$printed" =~ $re ]] \
+      || fail "$name --version printed '$printed', expected '$name $version+git.<12 hex digits>'"
+    commit=${BASH_REMATCH[1]}
+    git -C "$src" cat-file -e "$commit^{commit}" 2> /dev/null \
+      || fail "$name --version names $commit, not a commit of $src"
+  else
+    [ "$printed" = "$name $version" ] || fail "$name --version printed '$printed'"
+  fi
   run 2 "$exe" "$@" --no-such-option
   grep -q '^Usage' "$tmp/err" || fail "$name: unknown option: no usage line on stderr"
   grep -q -- '--no-such-option' "$tmp/err" || fail "$name: unknown option not named"

@@ -4,6 +4,9 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+
+#include "proxguard_git_commit.hpp"  // generated: PROXGUARD_GIT_COMMIT (cmake/GitCommit.cmake)
 
 #ifndef PROXGUARD_VERSION
 #error "PROXGUARD_VERSION (the project version) must be defined by the build"
@@ -23,9 +26,15 @@ const CLI::App& selected(const CLI::App& app) {
 
 }  // namespace
 
+std::string version() {
+  std::string v = PROXGUARD_VERSION;
+  if (std::strlen(PROXGUARD_GIT_COMMIT) > 0) v += std::string("+git.") + PROXGUARD_GIT_COMMIT;
+  return v;
+}
+
 void init_app(CLI::App& app) {
   app.set_help_flag("-h,--help", "print this help and exit");
-  app.set_version_flag("--version", app.get_name() + " " + PROXGUARD_VERSION, "print the version and exit");
+  app.set_version_flag("--version", app.get_name() + " " + version(), "print the version and exit");
   app.get_formatter()->column_width(30);
 }
 

@@ -9,7 +9,7 @@
 // Contract: misuse (an unknown option or argument, a missing value, a value its validator
 // rejects, a missing subcommand, a rule between options) prints "<program>: <what is wrong>"
 // and the usage line on stderr and exits with kUsageExit (2); --help prints the generated help
-// on stdout and --version "<program> <PROJECT_VERSION>", both exit 0.
+// on stdout and --version "<program> <version>" (see version()), both exit 0.
 //
 // Not real-time code: parsing allocates and throws, once, before any real-time thread starts.
 #pragma once
@@ -36,7 +36,12 @@ class UsageError : public Error {
   using Error::Error;
 };
 
-/// Sets up `app` (the top-level App of a program): --help, --version ("<name> <version>"),
+/// The version every program reports: the project version, followed by "+git.<commit>" (12 hex
+/// digits) when the build was made from a git checkout, e.g. "0.1.0+git.2b7b11e1c0ff".
+/// Not real-time safe (allocates).
+std::string version();
+
+/// Sets up `app` (the top-level App of a program): --help, --version ("<name> <version()>"),
 /// the usage-error formatting. Not real-time safe.
 void init_app(CLI::App& app);
 
