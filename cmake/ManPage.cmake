@@ -37,6 +37,7 @@ endfunction()
 # `text` as roff for a no-fill block: backslashes and minus signs escaped, a leading . or ' made
 # literal.
 function(roff var text)
+  string(REGEX REPLACE "[ \n]+$" "" text "${text}")
   string(REPLACE "\\" "\\e" text "${text}")
   string(REPLACE "-" "\\-" text "${text}")
   string(REGEX REPLACE "(^|\n)([.'])" "\\1\\\\&\\2" text "${text}")

@@ -18,6 +18,7 @@
 #     /usr/lib/libproxguard.a (debug info stripped), /usr/include/proxguard,
 #     /usr/lib/cmake/proxguard                       find_package(proxguard) -> proxguard::core
 #     /usr/share/doc/proxguard-dev/                  copyright, changelog.Debian.gz
+#     /usr/share/lintian/overrides/proxguard-dev     the same overrides
 # The component `files` needs no compiled target (only proxguard_package_files), so that
 # tests/cli/install_layout.sh can install it from a freshly configured tree.
 include(CMakePackageConfigHelpers)
@@ -114,6 +115,8 @@ install(FILES ${PROXGUARD_DEBIAN_DIR}/copyright ${PROXGUARD_CHANGELOG_GZ}
         DESTINATION ${CMAKE_INSTALL_DATAROOTDIR}/doc/proxguard-dev COMPONENT dev)
 install(FILES ${PROXGUARD_DEBIAN_DIR}/lintian-overrides DESTINATION ${CMAKE_INSTALL_DATAROOTDIR}/lintian/overrides
         RENAME proxguard COMPONENT files)
+install(FILES ${PROXGUARD_DEBIAN_DIR}/lintian-overrides DESTINATION ${CMAKE_INSTALL_DATAROOTDIR}/lintian/overrides
+        RENAME proxguard-dev COMPONENT dev)
 
 # --- manual pages: component programs ---
 include(${PROJECT_SOURCE_DIR}/cmake/ManPages.cmake)

@@ -45,11 +45,11 @@ libdir=$(sed -n 's/^CMAKE_INSTALL_LIBDIR:PATH=//p' "$bin/CMakeCache.txt")
 has "$tmp/dev-files" ./usr/include/proxguard/protocol/control_protocol.hpp "./usr/$libdir/libproxguard.a" \
   "./usr/$libdir/cmake/proxguard/proxguardConfig.cmake" "./usr/$libdir/cmake/proxguard/proxguardConfigVersion.cmake" \
   "./usr/$libdir/cmake/proxguard/proxguardTargets.cmake" ./usr/share/doc/proxguard-dev/copyright \
-  ./usr/share/doc/proxguard-dev/changelog.Debian.gz
+  ./usr/share/doc/proxguard-dev/changelog.Debian.gz ./usr/share/lintian/overrides/proxguard-dev
 # each file in exactly one package: no headers, library or CMake files in the runtime package,
 # nothing but those (and its doc folder) in -dev
 ! grep -E '^\./usr/include/.|\.a$|/cmake/proxguard/.' "$tmp/files" || fail "development files in proxguard"
-! grep -vE '^\./$|^\./usr/$|^\./usr/include/|^\./usr/lib/|^\./usr/share/$|^\./usr/share/doc/$|^\./usr/share/doc/proxguard-dev/' \
+! grep -vE '^\./$|^\./usr/$|^\./usr/include/|^\./usr/lib/|^\./usr/share/$|^\./usr/share/doc/$|^\./usr/share/doc/proxguard-dev/|^\./usr/share/lintian/' \
   "$tmp/dev-files" || fail "proxguard-dev holds files outside include/, lib/ and its doc folder"
 
 version=$(dpkg-deb -f "$deb" Version)

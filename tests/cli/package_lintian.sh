@@ -13,8 +13,8 @@ command -v cpack > /dev/null || { echo "cpack not installed: skipped"; exit 77; 
 cpack -G DEB -B "$tmp/out" --config "$bin/CPackConfig.cmake" > "$tmp/cpack.log" 2>&1 || { cat "$tmp/cpack.log"; exit 1; }
 status=0
 for deb in "$tmp"/out/*.deb; do
-  # --info: also the I: tags (the hardening ones are info level); overrides are applied.
-  lintian --info --no-tag-display-limit "$deb" > "$tmp/lintian.out" 2>&1 || true
+  # --display-info: also the I: tags (the hardening ones are info level); overrides are applied.
+  lintian --display-info --tag-display-limit 0 "$deb" > "$tmp/lintian.out" 2>&1 || true
   echo "lintian $(basename "$deb"):"
   sed 's/^/  /' "$tmp/lintian.out"
   if grep -Eq '^[EW]: |^I: [^ ]+: hardening-' "$tmp/lintian.out"; then status=1; fi
