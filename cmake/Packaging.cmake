@@ -50,16 +50,17 @@ install(TARGETS proxguard_core EXPORT proxguardTargets
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT dev
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 # `cmake --install --strip` and cpack (CPACK_STRIP_FILES) strip the programs but not a static
-# library: drop its debug sections here (as Debian's dh_strip does; 134 MB -> a few MB).
+# library: drop its debug sections here (as Debian's dh_strip does; 134 MB -> a few MB). The
+# manifest holds the path without DESTDIR (which cpack sets).
 install(CODE "
   if(CMAKE_INSTALL_DO_STRIP)
     foreach(f IN LISTS CMAKE_INSTALL_MANIFEST_FILES)
       if(f MATCHES \"/libproxguard[.]a$\")
         execute_process(COMMAND \"${CMAKE_STRIP}\" --strip-debug --remove-section=.comment
-                                --remove-section=.note --enable-deterministic-archives \"\${f}\"
+                                --remove-section=.note --enable-deterministic-archives \"\$ENV{DESTDIR}\${f}\"
                         RESULT_VARIABLE rc)
         if(NOT rc EQUAL 0)
-          message(FATAL_ERROR \"strip --strip-debug \${f} failed (\${rc})\")
+          message(FATAL_ERROR \"strip --strip-debug \$ENV{DESTDIR}\${f} failed (\${rc})\")
         endif()
       endif()
     endforeach()

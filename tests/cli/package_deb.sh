@@ -95,7 +95,7 @@ grep -q '^    scenario: /usr/share/proxguard/scenarios/' "$cfg"
 if [ -d "$tmp/root/usr/share/proxguard/robots" ]; then
   sed "s|/usr/share/proxguard/|$tmp/root/usr/share/proxguard/|" "$cfg" > "$tmp/check.yaml"
   "$tmp/root/usr/bin/proxguard" config check "$tmp/check.yaml" > "$tmp/check.out"
-  grep -q 'sensor.source.*freenect' "$tmp/check.out" || { cat "$tmp/check.out"; fail "config check: source"; }
+  grep -q '^sensor.source: freenect ' "$tmp/check.out" || { cat "$tmp/check.out"; fail "config check: source"; }
 fi
 
 # The maintainer scripts, as dpkg --root=$tmp/root runs them (DPKG_ROOT): install, remove, purge.
