@@ -22,6 +22,7 @@
 #include "ops/notify.hpp"
 #include "ops/recorder.hpp"
 #include "ops/safe_file.hpp"
+#include "pipeline/latency_report.hpp"
 #include "pipeline/pipeline.hpp"
 #include "proxguard/config/config.hpp"
 #include "proxguard/core/error.hpp"
@@ -286,9 +287,10 @@ class App {
     const auto& s = pipeline_->stats();
     spdlog::info(
         "summary: {} frames received, {} processed, {} dropped; modes entered: cap {} times, hold {} times; "
-        "latency receipt->sent p50 {} us, p99 {} us, p99.9 {} us, max {} us; {} deadline misses; {}",
+        "latency receipt->sent p50 {} us, p99 {} us, p99.9 {} us, max {} us; per hop: {}; deadline misses: {}; {}",
         s.received.load(), s.processed.load(), s.dropped.load(), s.cap_entries.load(), s.holds.load(),
-        s.p50_us.load(), s.p99_us.load(), s.p999_us.load(), s.max_us.load(), s.deadline_misses.load(),
+        s.p50_us.load(), s.p99_us.load(), s.p999_us.load(), s.max_us.load(), describe_hop_latency(s),
+        describe_misses(s),
         format_closest_obstacle(s.min_distance_seen_m.load(), s.min_distance_seen_held.load(),
                                 s.sensing_range_m.load()));
     shutdown_logging();
@@ -327,8 +329,11 @@ class App {
   std::string metrics_text() {
     const auto& s = pipeline_->stats();
     metrics::MetricsSnapshot m;
-    (void)pipeline_->latency_histogram(m.latency, 200);
+    (void)pipeline_->latency_histogram(m.latency, 200, &m.hop_latency);
     m.deadline_misses = s.deadline_misses.load();
+    for (int c = 1; c < kMissCauseCount; ++c) {
+      m.misses_by_cause[static_cast<std::size_t>(c)] = s.misses_by_cause[static_cast<std::size_t>(c)].load();
+    }
     m.frames_received = s.received.load();
     m.frames_processed = s.processed.load();
     m.frames_dropped = s.dropped.load();
@@ -373,6 +378,19 @@ class App {
     st.latency_us.p99 = static_cast<double>(s.p99_us.load());
     st.latency_us.p999 = static_cast<double>(s.p999_us.load());
     st.latency_us.max = static_cast<double>(s.max_us.load());
+    const auto hop = [&](Hop h) {
+      const auto& x = s.hop_latency[static_cast<std::size_t>(h)];
+      return ctl::StatusSnapshot::Percentiles{static_cast<double>(x.p50_us.load()), static_cast<double>(x.p99_us.load()),
+                                              static_cast<double>(x.p999_us.load()),
+                                              static_cast<double>(x.max_us.load())};
+    };
+    st.latency_us.receipt_classified = hop(Hop::kClassify);
+    st.latency_us.classified_controlled = hop(Hop::kControl);
+    st.latency_us.controlled_sent = hop(Hop::kSend);
+    for (int c = 1; c < kMissCauseCount; ++c) {
+      st.deadline.causes[miss_cause_name(static_cast<MissCause>(c))] =
+          s.misses_by_cause[static_cast<std::size_t>(c)].load();
+    }
     st.sensor.source = pipeline_->source_name();
     st.sensor.connected = s.source_connected.load();
     st.sensor.fps = s.fps.load();

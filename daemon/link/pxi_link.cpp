@@ -501,31 +501,29 @@ struct PxiLink::Impl {
                          }));
   }
 
-  void drop_queued(std::atomic<std::uint64_t>& counter) {
-    PxiLinkCommand c;
-    while (link.commands_.try_pop(c)) {
-      bump(counter);
-      report_drop(c, 4);
-    }
-  }
-
-  // Tells the monitor that a command will never be written (not a deadline miss).
-  void report_drop(const PxiLinkCommand& c, std::uint8_t why) {
+  // A command that will not be written: counted, and reported to the deadline monitor with the
+  // reason (a hold request has no deadline and is only counted).
+  void drop(const PxiLinkCommand& c, std::atomic<std::uint64_t>& counter, MissCause why) {
+    bump(counter);
     if (c.kind != PxiLinkRequest::kCommand) return;
     PxiSentRecord rec;
     rec.state_sequence = c.state_sequence;
     rec.created_ns = c.created_ns;
     rec.source_timestamp_ns = c.source_timestamp_ns;
-    rec.dropped = why;
+    rec.not_sent = why;
     if (!link.sent_.try_push(rec)) bump(link.counters_.sent_records_dropped);
+  }
+
+  void drop_queued(std::atomic<std::uint64_t>& counter) {
+    PxiLinkCommand c;
+    while (link.commands_.try_pop(c)) drop(c, counter, MissCause::kNotSentDisconnected);
   }
 
   void drain_commands() {
     PxiLinkCommand c;
     while (link.commands_.try_pop(c)) {
       if (phase != Phase::kConnected) {
-        bump(link.counters_.commands_dropped_disconnected);
-        report_drop(c, 4);
+        drop(c, link.counters_.commands_dropped_disconnected, MissCause::kNotSentDisconnected);
         continue;
       }
       if (c.kind == PxiLinkRequest::kHold) {
@@ -537,20 +535,17 @@ struct PxiLink::Impl {
         continue;
       }
       if (c.session_id != session) {
-        bump(link.counters_.commands_dropped_stale_session);
-        report_drop(c, 1);
+        drop(c, link.counters_.commands_dropped_stale_session, MissCause::kNotSentStaleSession);
         continue;
       }
       const std::uint64_t now = PxiLink::now_ns();
       if (now > c.created_ns &&
           now - c.created_ns > static_cast<std::uint64_t>(opts.command_max_age_s * 1e9)) {
-        bump(link.counters_.commands_dropped_too_old);
-        report_drop(c, 2);
+        drop(c, link.counters_.commands_dropped_too_old, MissCause::kNotSentTooOld);
         continue;
       }
       if (c.joint_count != joints) {
-        bump(link.counters_.commands_dropped_invalid);
-        report_drop(c, 3);
+        drop(c, link.counters_.commands_dropped_invalid, MissCause::kNotSentInvalid);
         continue;
       }
       PxiCommand pc;

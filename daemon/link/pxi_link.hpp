@@ -22,6 +22,7 @@
 #include "proxguard/config/config.hpp"
 #include "proxguard/core/types.hpp"
 #include "proxguard/protocol/pxi_protocol.hpp"
+#include "proxguard/rt/deadline.hpp"
 #include "proxguard/rt/latest_value.hpp"
 #include "proxguard/rt/spsc_ring.hpp"
 
@@ -57,17 +58,16 @@ struct PxiLinkCommand {
   std::array<double, kMaxJoints> velocity_rad_s{};
 };
 
-/// One command handed to the socket (PxiLink::pop_sent), for the deadline monitor: host receipt
-/// of the sensor frame (source_timestamp_ns) -> command written (sent_ns), all PxiLink::now_ns().
+/// What became of one command (PxiLink::pop_sent), for the deadline monitor: host receipt of the
+/// sensor frame (source_timestamp_ns) -> command written (sent_ns), all PxiLink::now_ns(); or, for
+/// a command the link dropped, sent_ns = 0 and not_sent = why.
 struct PxiSentRecord {
   std::uint32_t command_sequence = 0;  ///< header sequence of the command frame
   std::uint32_t state_sequence = 0;    ///< PXI joint state it was computed from
   std::uint64_t created_ns = 0;
   std::uint64_t source_timestamp_ns = 0;
   std::uint64_t sent_ns = 0;
-  /// 0: written; else the command was dropped (sent_ns 0): 1 stale session, 2 too old,
-  /// 3 invalid, 4 disconnected. The monitor then counts it as dropped, not as a deadline miss.
-  std::uint8_t dropped = 0;
+  MissCause not_sent = MissCause::kNone;  ///< kNone: written at sent_ns
 };
 
 /// Plain copy of the counters (PxiLink::counters()).

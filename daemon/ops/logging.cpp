@@ -71,13 +71,24 @@ std::string stage(const char* what, std::int64_t at_ns, std::int64_t receipt_ns)
 }  // namespace
 
 std::string format_cycle_record(const CycleRecord& r) {
-  const std::string sent = r.sent_ns != 0  ? stage("sent", r.sent_ns, r.receipt_ns)
-                           : r.expect_send ? std::string("not sent (never written to the socket)")
-                                           : std::string("not sent (held)");
+  std::string sent;
+  if (r.sent_ns != 0) {
+    sent = stage("sent", r.sent_ns, r.receipt_ns);
+  } else if (!r.expect_send) {
+    sent = "not sent (held)";
+  } else if (r.not_sent != MissCause::kNone) {
+    // "not-sent:stale-session" -> "not sent (stale-session)"
+    std::string why = miss_cause_name(r.not_sent);
+    if (const auto colon = why.find(':'); colon != std::string::npos) why = why.substr(colon + 1);
+    sent = "not sent (" + why + ")";
+  } else {
+    sent = "not sent (never written to the socket)";
+  }
   const char* mode = r.mode < kNumControllerModes ? kControllerModeNames[r.mode] : "unknown";
-  return fmt::format("frame {}: {}, {}, {} after receipt, mode {}", r.frame,
+  return fmt::format("frame {}: {}, {}, {} after receipt, mode {}{}", r.frame,
                      stage("classified", r.classified_ns, r.receipt_ns),
-                     stage("controlled", r.controlled_ns, r.receipt_ns), sent, mode);
+                     stage("controlled", r.controlled_ns, r.receipt_ns), sent, mode,
+                     r.miss != MissCause::kNone ? fmt::format(", deadline miss: {}", miss_cause_name(r.miss)) : "");
 }
 
 std::string format_closest_obstacle(double closest_m, bool while_held, double sensing_range_m) {

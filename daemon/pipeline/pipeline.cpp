@@ -64,7 +64,8 @@ Pipeline::Pipeline(const Config& config, const RobotModel& robot, std::unique_pt
         p.hold_after_consecutive_misses = config.monitor.hold_after_consecutive_misses;
         p.history = config.monitor.history;
         return p;
-      }()) {
+      }()),
+      joiner_(64, 2 * static_cast<std::int64_t>(config.monitor.budget_ms * 1e6)) {
   const auto n = static_cast<std::size_t>(config.realtime.frame_pool_size);
   pool_.resize(n, nullptr);
   pool_records_.resize(n);
@@ -434,7 +435,7 @@ void Pipeline::control_loop() {
     control_record(in, out, hold, obstacle_points, st.commanded);
     (void)free_ring_.try_push(in.pool_index);  // cannot fail: one slot per pool frame
     stats_.processed.fetch_add(1, std::memory_order_relaxed);
-    (void)record_ring_.try_push(in.record);
+    if (!record_ring_.try_push(in.record)) stats_.records_dropped.fetch_add(1, std::memory_order_relaxed);
   }
 }
 
@@ -595,7 +596,8 @@ void Pipeline::control_send(ClassifiedFrame& in, const ControllerOutput& out, bo
   commanded_.write(st.commanded);
   // The link thread writes it at once (eventfd wake-up) and reports the write time through
   // PxiLink::pop_sent(); the monitor completes the record with it.
-  in.record.expect_send = link_->submit(cmd);
+  in.record.expect_send = true;
+  if (!link_->submit(cmd)) in.record.not_sent = MissCause::kNotSentRingFull;
   stats_.running.store(true, std::memory_order_relaxed);
 }
 
@@ -663,48 +665,38 @@ void Pipeline::monitor_loop() {
       if (rec.expect_send && rec.sent_ns != 0) {
         prom_latency_.observe(static_cast<double>(rec.sent_ns - rec.receipt_ns) * 1e-9);
       }
+      const auto hop = [this](Hop h, std::int64_t from_ns, std::int64_t to_ns) {
+        if (from_ns != 0 && to_ns != 0)
+          prom_hops_[static_cast<std::size_t>(h)].observe(static_cast<double>(to_ns - from_ns) * 1e-9);
+      };
+      hop(Hop::kClassify, rec.receipt_ns, rec.classified_ns);
+      hop(Hop::kControl, rec.classified_ns, rec.controlled_ns);
+      if (rec.expect_send) hop(Hop::kSend, rec.controlled_ns, rec.sent_ns);
     };
+    // The link's outcome of a command can be popped before the control thread's record of the
+    // same cycle (the link thread may run between submit and the record push): CycleJoiner
+    // pairs them in either order.
     CycleRecord r;
     while (record_ring_.try_pop(r)) {
       if (!r.expect_send) {
         account(r);
         continue;
       }
-      if (pending_count_ == pending_.size()) {  // full: the oldest never got written
-        account(pending_[0]);
-        for (std::size_t i = 1; i < pending_count_; ++i) pending_[i - 1] = pending_[i];
-        --pending_count_;
-      }
-      pending_[pending_count_++] = r;
+      joiner_.add_record(r, account);
     }
     PxiSentRecord sent;
     while (link_->pop_sent(sent)) {
-      for (std::size_t i = 0; i < pending_count_; ++i) {
-        if (static_cast<std::uint64_t>(pending_[i].receipt_ns) == sent.source_timestamp_ns) {
-          // A command the link dropped (stale session, too old, ...) is counted by the link by
-          // reason; it is not a deadline miss.
-          if (sent.dropped != 0) {
-            pending_[i].expect_send = false;
-          } else {
-            pending_[i].sent_ns = static_cast<std::int64_t>(sent.sent_ns);
-          }
-          break;
-        }
-      }
+      SendOutcome o;
+      o.source_timestamp_ns = sent.source_timestamp_ns;
+      o.sent_ns = static_cast<std::int64_t>(sent.sent_ns);
+      o.not_sent = sent.not_sent;
+      joiner_.add_outcome(o);
     }
-    // Complete records in order: sent ones now, unsent ones once they are older than the budget.
-    std::size_t done = 0;
-    while (done < pending_count_ && (pending_[done].sent_ns != 0 || !pending_[done].expect_send ||
-                                     now - pending_[done].receipt_ns > 2 * monitor_.params().budget_ns)) {
-      account(pending_[done]);
-      ++done;
-    }
-    if (done > 0) {
-      for (std::size_t i = done; i < pending_count_; ++i) pending_[i - done] = pending_[i];
-      pending_count_ -= done;
-    }
+    // Complete records in order: known outcomes now, unknown ones once older than two budgets.
+    joiner_.flush(now, account);
     if (prom_requested_.load(std::memory_order_acquire) && !prom_ready_.load(std::memory_order_acquire)) {
       prom_latency_copy_ = prom_latency_;  // same bucket count: reuses the copy's storage
+      prom_hops_copy_ = prom_hops_;
       prom_ready_.store(true, std::memory_order_release);
     }
     if (history_requested_.load(std::memory_order_acquire) &&
@@ -751,6 +743,18 @@ void Pipeline::publish_monitor() {
   stats_.p999_us.store(h.percentile(0.999), std::memory_order_relaxed);
   stats_.max_us.store(h.max_us(), std::memory_order_relaxed);
   stats_.latency_count.store(h.count(), std::memory_order_relaxed);
+  for (int i = 0; i < kHopCount; ++i) {
+    const auto& hh = monitor_.hop_latency(static_cast<Hop>(i));
+    auto& out = stats_.hop_latency[static_cast<std::size_t>(i)];
+    out.p50_us.store(hh.percentile(0.5), std::memory_order_relaxed);
+    out.p99_us.store(hh.percentile(0.99), std::memory_order_relaxed);
+    out.p999_us.store(hh.percentile(0.999), std::memory_order_relaxed);
+    out.max_us.store(hh.max_us(), std::memory_order_relaxed);
+  }
+  for (int c = 1; c < kMissCauseCount; ++c) {
+    stats_.misses_by_cause[static_cast<std::size_t>(c)].store(monitor_.misses_by_cause(static_cast<MissCause>(c)),
+                                                              std::memory_order_relaxed);
+  }
 }
 
 std::vector<CycleRecord> Pipeline::history(std::size_t n) const {
@@ -804,7 +808,8 @@ void Pipeline::joints(std::vector<double>& measured, std::vector<double>& comman
   }
 }
 
-bool Pipeline::latency_histogram(metrics::LatencyHistogram& out, int timeout_ms) const {
+bool Pipeline::latency_histogram(metrics::LatencyHistogram& out, int timeout_ms,
+                                 std::array<metrics::LatencyHistogram, kHopCount>* hops) const {
   prom_ready_.store(false, std::memory_order_release);
   prom_requested_.store(true, std::memory_order_release);
   bool ok = false;
@@ -812,7 +817,10 @@ bool Pipeline::latency_histogram(metrics::LatencyHistogram& out, int timeout_ms)
     ok = prom_ready_.load(std::memory_order_acquire);
     if (!ok) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
-  if (ok) out = prom_latency_copy_;
+  if (ok) {
+    out = prom_latency_copy_;
+    if (hops != nullptr) *hops = prom_hops_copy_;
+  }
   prom_requested_.store(false, std::memory_order_release);
   return ok;
 }

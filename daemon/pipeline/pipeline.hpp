@@ -110,6 +110,14 @@ struct PipelineStats {
   std::atomic<bool> running{false};  ///< first command sent
   std::atomic<std::int64_t> p50_us{0}, p99_us{0}, p999_us{0}, max_us{0};
   std::atomic<std::uint64_t> latency_count{0};
+  /// Per hop (index: Hop): p50, p99, p99.9 and max in microseconds (monitor).
+  struct HopLatency {
+    std::atomic<std::int64_t> p50_us{0}, p99_us{0}, p999_us{0}, max_us{0};
+  };
+  std::array<HopLatency, kHopCount> hop_latency{};
+  /// Deadline misses per cause (index: MissCause; [0] stays 0) (monitor).
+  std::array<std::atomic<std::uint64_t>, kMissCauseCount> misses_by_cause{};
+  std::atomic<std::uint64_t> records_dropped{0};  ///< control: cycle records the monitor never saw
 };
 
 class Pipeline {
@@ -157,10 +165,12 @@ class Pipeline {
   /// thread only; not real-time safe.
   bool set_recorder(Recorder* recorder, int timeout_ms);
 
-  /// A copy of the Prometheus latency histogram (receipt -> written to the socket), taken by
-  /// the monitor thread on request; false when it did not answer within timeout_ms. Not
-  /// real-time safe (metrics server thread).
-  bool latency_histogram(metrics::LatencyHistogram& out, int timeout_ms) const;
+  /// A copy of the Prometheus latency histogram (receipt -> written to the socket) and, when
+  /// `hops` is given, of the per-hop histograms (index: Hop), taken by the monitor thread on
+  /// request; false when it did not answer within timeout_ms. Not real-time safe (metrics
+  /// server thread).
+  bool latency_histogram(metrics::LatencyHistogram& out, int timeout_ms,
+                         std::array<metrics::LatencyHistogram, kHopCount>* hops = nullptr) const;
 
  private:
   void capture_loop();
@@ -233,10 +243,11 @@ class Pipeline {
   std::vector<CycleRecord> history_copy_;
   metrics::LatencyHistogram prom_latency_;       ///< monitor thread
   metrics::LatencyHistogram prom_latency_copy_;  ///< written by monitor on request
+  std::array<metrics::LatencyHistogram, kHopCount> prom_hops_{};       ///< monitor thread, per Hop
+  std::array<metrics::LatencyHistogram, kHopCount> prom_hops_copy_{};  ///< written by monitor on request
   mutable std::atomic<bool> prom_requested_{false};
   mutable std::atomic<bool> prom_ready_{false};
-  std::array<CycleRecord, 32> pending_{};  ///< monitor: records waiting for their write time
-  std::size_t pending_count_ = 0;
+  CycleJoiner joiner_;  ///< monitor: records waiting for the link's outcome (written / dropped)
   std::atomic<bool> operator_hold_{false};
   std::atomic<bool> tracking_fault_{false};  ///< control -> monitor (hold reason tracking)
   std::atomic<int> state_fault_{0};          ///< control -> monitor: HoldReason of the state check

@@ -54,6 +54,7 @@ expect 0 status
 grep -q '^mode: *\(normal\|cap\|hold (.*)\)   uptime' "$tmp/out" || fail "status: no mode line"
 grep -q '^sensor: *sim, connected, [0-9.]* fps$' "$tmp/out" || fail "status sensor"
 grep -q '^latency: *p50 [0-9]* us, p99 [0-9]* us, p99.9 [0-9]* us, max [0-9]* us$' "$tmp/out" || fail "status latency"
+grep -q "^  controlled->sent  *p50 [0-9]* us, p99 [0-9]* us, max [0-9]* us$" "$tmp/out" || fail "status per-hop latency"
 grep -q '^tracking: *error [0-9.]* rad (max [0-9.]* rad), [0-9]* faults$' "$tmp/out" || fail "status tracking"
 grep -qx 'recording:   off' "$tmp/out" || fail "status recording"
 grep -qx "override:    control.socket = $sock (--set on the command line)" "$tmp/out" || fail "status overrides"

@@ -72,8 +72,8 @@ TEST(PxiLinkIntegration, CommandsFlowAndTheArmMovesTowardsTheTarget) {
   std::uint64_t max_submit_to_send_ns = 0;
   std::uint64_t dropped_records = 0;
   while (link.pop_sent(rec)) {
-    if (rec.dropped != 0) {  // the command dropped as too old above: reported, never written
-      EXPECT_EQ(rec.dropped, 2) << "too old";
+    if (rec.not_sent != MissCause::kNone) {  // the command dropped as too old above: reported, never written
+      EXPECT_EQ(rec.not_sent, MissCause::kNotSentTooOld) << "too old";
       EXPECT_EQ(rec.sent_ns, 0U);
       ++dropped_records;
       continue;

@@ -195,7 +195,7 @@ TEST(Soak, FramesThroughSimAndPxiSimMemoryStableCountersConsistent) {
               end_status["link"]["reconnects"].get<std::uint64_t>() > 0);
   EXPECT_EQ(exit_status, 0) << "daemon log:\n" << text.substr(text.size() > 20000 ? text.size() - 20000 : 0);
   const std::regex stopped(
-      R"(summary: (\d+) frames received, (\d+) processed, (\d+) dropped; .* (\d+) deadline misses)");
+      R"(summary: (\d+) frames received, (\d+) processed, (\d+) dropped; .* deadline misses: (\d+))");
   std::smatch m;
   ASSERT_TRUE(std::regex_search(text, m, stopped)) << "no final counters in the log";
   const auto r = std::stoull(m[1]), p = std::stoull(m[2]), d = std::stoull(m[3]);

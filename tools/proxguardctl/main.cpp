@@ -149,9 +149,20 @@ void print_status(const ctl::StatusSnapshot& s, std::FILE* out) {
                static_cast<unsigned long long>(s.frames.dropped));
   std::fprintf(out, "latency:     p50 %.0f us, p99 %.0f us, p99.9 %.0f us, max %.0f us\n", s.latency_us.p50,
                s.latency_us.p99, s.latency_us.p999, s.latency_us.max);
-  std::fprintf(out, "deadline:    %.1f ms budget, %llu misses (%llu consecutive)\n", s.deadline.budget_ms,
+  const auto hop = [&](const char* name, const ctl::StatusSnapshot::Percentiles& p) {
+    std::fprintf(out, "  %-22s p50 %.0f us, p99 %.0f us, max %.0f us\n", name, p.p50, p.p99, p.max);
+  };
+  hop("receipt->classified", s.latency_us.receipt_classified);
+  hop("classified->controlled", s.latency_us.classified_controlled);
+  hop("controlled->sent", s.latency_us.controlled_sent);
+  std::string causes;
+  for (const auto& [cause, n] : s.deadline.causes) {
+    if (n == 0) continue;
+    causes += (causes.empty() ? ": " : ", ") + cause + " " + std::to_string(n);
+  }
+  std::fprintf(out, "deadline:    %.1f ms budget, %llu misses (%llu consecutive)%s\n", s.deadline.budget_ms,
                static_cast<unsigned long long>(s.deadline.misses),
-               static_cast<unsigned long long>(s.deadline.consecutive_misses));
+               static_cast<unsigned long long>(s.deadline.consecutive_misses), causes.c_str());
   std::fprintf(out, "obstacle:    %llu points, min distance %s\n",
                static_cast<unsigned long long>(s.obstacle_points),
                s.min_distance_m ? (fixed3(*s.min_distance_m) + " m").c_str() : "none in range");

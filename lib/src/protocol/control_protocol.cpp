@@ -212,6 +212,12 @@ std::string to_line(const nlohmann::json& message) {
   return message.dump(-1, ' ', false, json::error_handler_t::replace) + "\n";
 }
 
+namespace {
+json percentiles_json(const StatusSnapshot::Percentiles& p) {
+  return {{"p50", p.p50}, {"p99", p.p99}, {"p999", p.p999}, {"max", p.max}};
+}
+}  // namespace
+
 nlohmann::json to_json(const StatusSnapshot& s) {
   json threads = json::array();
   for (const auto& t : s.threads) {
@@ -228,12 +234,16 @@ nlohmann::json to_json(const StatusSnapshot& s) {
       {"deadline",
        {{"budget_ms", s.deadline.budget_ms},
         {"misses", s.deadline.misses},
-        {"consecutive_misses", s.deadline.consecutive_misses}}},
+        {"consecutive_misses", s.deadline.consecutive_misses},
+        {"causes", s.deadline.causes}}},
       {"latency_us",
        {{"p50", s.latency_us.p50},
         {"p99", s.latency_us.p99},
         {"p999", s.latency_us.p999},
-        {"max", s.latency_us.max}}},
+        {"max", s.latency_us.max},
+        {"receipt_classified", percentiles_json(s.latency_us.receipt_classified)},
+        {"classified_controlled", percentiles_json(s.latency_us.classified_controlled)},
+        {"controlled_sent", percentiles_json(s.latency_us.controlled_sent)}}},
       {"sensor", {{"source", s.sensor.source}, {"connected", s.sensor.connected}, {"fps", s.sensor.fps}}},
       {"link",
        {{"connected", s.link.connected},
@@ -378,9 +388,24 @@ StatusSnapshot status_from_json(const nlohmann::json& j) {
   const json& d = member(j, "", "deadline");
   s.deadline = {typed<double>(d, "deadline", "budget_ms"), typed<std::uint64_t>(d, "deadline", "misses"),
                 typed<std::uint64_t>(d, "deadline", "consecutive_misses")};
+  const json& causes = member(d, "deadline", "causes");
+  if (!causes.is_object()) throw InputError("status: deadline.causes: must be an object");
+  for (const auto& [name, n] : causes.items()) {
+    if (!n.is_number_unsigned()) throw InputError("status: deadline.causes." + name + ": must be a count");
+    s.deadline.causes[name] = n.get<std::uint64_t>();
+  }
   const json& l = member(j, "", "latency_us");
   s.latency_us = {typed<double>(l, "latency_us", "p50"), typed<double>(l, "latency_us", "p99"),
                   typed<double>(l, "latency_us", "p999"), typed<double>(l, "latency_us", "max")};
+  const auto hop = [&](const char* name) {
+    const json& h = member(l, "latency_us", name);
+    const std::string where = std::string("latency_us.") + name;
+    return ctl::StatusSnapshot::Percentiles{typed<double>(h, where, "p50"), typed<double>(h, where, "p99"),
+                                            typed<double>(h, where, "p999"), typed<double>(h, where, "max")};
+  };
+  s.latency_us.receipt_classified = hop("receipt_classified");
+  s.latency_us.classified_controlled = hop("classified_controlled");
+  s.latency_us.controlled_sent = hop("controlled_sent");
   const json& se = member(j, "", "sensor");
   s.sensor = {typed<std::string>(se, "sensor", "source"), typed<bool>(se, "sensor", "connected"),
               typed<double>(se, "sensor", "fps")};

@@ -103,23 +103,46 @@ void gauge(std::string& out, std::string_view name, std::string_view help, doubl
 
 }  // namespace
 
-std::string format_prometheus(const MetricsSnapshot& m) {
-  std::string out;
-  out.reserve(4096);
-  const auto& h = m.latency;
-  header(out, "proxguard_latency_seconds", "histogram",
-         "Host receipt of a depth frame to the joint command written to the PXI socket.");
+namespace {
+// The samples of one histogram; `labels` (may be empty) precede the le label.
+void histogram_samples(std::string& out, std::string_view name, const std::string& labels,
+                       const LatencyHistogram& h) {
+  const std::string prefix = labels.empty() ? std::string() : labels + ",";
   std::uint64_t cumulative = 0;
   for (std::size_t i = 0; i < h.bucket_counts().size(); ++i) {
     cumulative += h.bucket_counts()[i];
     const std::string le = i < h.upper_bounds_s().size() ? format_value(h.upper_bounds_s()[i]) : "+Inf";
-    sample(out, "proxguard_latency_seconds_bucket", "le=\"" + le + "\"", std::to_string(cumulative));
+    sample(out, std::string(name) + "_bucket", prefix + "le=\"" + le + "\"", std::to_string(cumulative));
   }
-  sample(out, "proxguard_latency_seconds_sum", {}, format_value(h.sum_s()));
-  sample(out, "proxguard_latency_seconds_count", {}, std::to_string(h.count()));
+  sample(out, std::string(name) + "_sum", labels, format_value(h.sum_s()));
+  sample(out, std::string(name) + "_count", labels, std::to_string(h.count()));
+}
+}  // namespace
 
-  counter(out, "proxguard_deadline_misses_total", "Frames whose latency exceeded monitor.budget_ms.",
+std::string format_prometheus(const MetricsSnapshot& m) {
+  std::string out;
+  out.reserve(8192);
+  header(out, "proxguard_latency_seconds", "histogram",
+         "Host receipt of a depth frame to the joint command written to the PXI socket.");
+  histogram_samples(out, "proxguard_latency_seconds", {}, m.latency);
+  header(out, "proxguard_hop_latency_seconds", "histogram",
+         "One hop of a cycle: receipt -> classified, classified -> controlled, controlled -> written.");
+  for (int i = 0; i < kHopCount; ++i) {
+    histogram_samples(out, "proxguard_hop_latency_seconds",
+                      "hop=\"" + std::string(hop_name(static_cast<Hop>(i))) + "\"",
+                      m.hop_latency[static_cast<std::size_t>(i)]);
+  }
+
+  counter(out, "proxguard_deadline_misses_total",
+          "Commands not written within monitor.budget_ms of the frame's receipt (late or never written).",
           m.deadline_misses);
+  header(out, "proxguard_deadline_misses_by_cause_total", "counter",
+         "Deadline misses by cause: not-sent:<why the link dropped it> or late:<the longest hop>.");
+  for (int c = 1; c < kMissCauseCount; ++c) {
+    sample(out, "proxguard_deadline_misses_by_cause_total",
+           "cause=\"" + escape_label_value(miss_cause_name(static_cast<MissCause>(c))) + "\"",
+           std::to_string(m.misses_by_cause[static_cast<std::size_t>(c)]));
+  }
   counter(out, "proxguard_frames_received_total", "Depth frames received from the sensor.",
           m.frames_received);
   counter(out, "proxguard_frames_processed_total", "Depth frames that produced a joint command.",

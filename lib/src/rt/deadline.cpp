@@ -36,6 +36,44 @@ const char* hold_reason_name(HoldReason r) noexcept {
   return "unknown";
 }
 
+const char* miss_cause_name(MissCause c) noexcept {
+  switch (c) {
+    case MissCause::kNone:
+      return "none";
+    case MissCause::kNotSentRingFull:
+      return "not-sent:ring-full";
+    case MissCause::kNotSentDisconnected:
+      return "not-sent:disconnected";
+    case MissCause::kNotSentStaleSession:
+      return "not-sent:stale-session";
+    case MissCause::kNotSentTooOld:
+      return "not-sent:too-old";
+    case MissCause::kNotSentInvalid:
+      return "not-sent:invalid";
+    case MissCause::kNotSentNoOutcome:
+      return "not-sent:no-outcome";
+    case MissCause::kLateClassify:
+      return "late:classify";
+    case MissCause::kLateControl:
+      return "late:control";
+    case MissCause::kLateSend:
+      return "late:send";
+  }
+  return "unknown";
+}
+
+const char* hop_name(Hop h) noexcept {
+  switch (h) {
+    case Hop::kClassify:
+      return "receipt_classified";
+    case Hop::kControl:
+      return "classified_controlled";
+    case Hop::kSend:
+      return "controlled_sent";
+  }
+  return "unknown";
+}
+
 DeadlineMonitor::DeadlineMonitor(const DeadlineParams& params) : params_(params) {
   if (params.history < 1) throw std::invalid_argument("DeadlineMonitor: history must be >= 1");
   ring_.resize(static_cast<std::size_t>(params.history));
@@ -47,11 +85,34 @@ void DeadlineMonitor::on_frame_received(std::int64_t receipt_ns) noexcept {
   last_receipt_ns_ = receipt_ns;
 }
 
-void DeadlineMonitor::on_cycle(const CycleRecord& record) noexcept {
+MissCause DeadlineMonitor::classify_miss(const CycleRecord& r) const noexcept {
+  if (r.not_sent != MissCause::kNone) return r.not_sent;
+  if (r.sent_ns == 0 || r.receipt_ns == 0) return MissCause::kNotSentNoOutcome;
+  if (r.sent_ns - r.receipt_ns <= params_.budget_ns) return MissCause::kNone;
+  // Late: name the longest hop (a stage not reached counts from the previous one reached).
+  const std::int64_t classified = r.classified_ns != 0 ? r.classified_ns : r.receipt_ns;
+  const std::int64_t controlled = r.controlled_ns != 0 ? r.controlled_ns : classified;
+  const std::int64_t classify = classified - r.receipt_ns;
+  const std::int64_t control = controlled - classified;
+  const std::int64_t send = r.sent_ns - controlled;
+  if (classify >= control && classify >= send) return MissCause::kLateClassify;
+  if (control >= send) return MissCause::kLateControl;
+  return MissCause::kLateSend;
+}
+
+void DeadlineMonitor::on_cycle(const CycleRecord& in) noexcept {
+  CycleRecord record = in;
+  record.miss = record.expect_send ? classify_miss(record) : MissCause::kNone;
   ring_[ring_next_] = record;
   ring_next_ = (ring_next_ + 1) % ring_.size();
   if (ring_count_ < ring_.size()) ++ring_count_;
   ++cycles_;
+  const auto hop = [this](Hop h, std::int64_t from_ns, std::int64_t to_ns) {
+    if (from_ns != 0 && to_ns != 0) hop_latency_[static_cast<std::size_t>(h)].add((to_ns - from_ns) / 1000);
+  };
+  hop(Hop::kClassify, record.receipt_ns, record.classified_ns);
+  hop(Hop::kControl, record.classified_ns, record.controlled_ns);
+  if (record.expect_send) hop(Hop::kSend, record.controlled_ns, record.sent_ns);
   if (!record.expect_send) {
     // Held on purpose: no command, so no deadline and no miss. But while the controller holds
     // (for instance because of the misses), every cycle is held: the pipeline's health is then
@@ -69,11 +130,11 @@ void DeadlineMonitor::on_cycle(const CycleRecord& record) noexcept {
     }
     return;
   }
-  const bool sent = record.sent_ns != 0 && record.receipt_ns != 0;
-  const std::int64_t latency_ns = sent ? record.sent_ns - record.receipt_ns : 0;
-  if (sent) latency_.add(latency_ns / 1000);
-  if (!sent || latency_ns > params_.budget_ns) {
+  const bool sent = record.not_sent == MissCause::kNone && record.sent_ns != 0 && record.receipt_ns != 0;
+  if (sent) latency_.add((record.sent_ns - record.receipt_ns) / 1000);
+  if (record.miss != MissCause::kNone) {
     ++misses_;
+    ++misses_by_cause_[static_cast<std::size_t>(record.miss)];
     ++consecutive_misses_;
     good_streak_ = 0;
     if (consecutive_misses_ >= params_.hold_after_consecutive_misses) miss_hold_ = true;
@@ -126,6 +187,46 @@ std::size_t DeadlineMonitor::copy_history(std::vector<CycleRecord>& out, std::si
   const std::size_t start = (ring_next_ + ring_.size() - count) % ring_.size();
   for (std::size_t i = 0; i < count; ++i) out[i] = ring_[(start + i) % ring_.size()];
   return count;
+}
+
+CycleJoiner::CycleJoiner(std::size_t capacity, std::int64_t give_up_ns)
+    : pending_(capacity), orphans_(capacity), give_up_ns_(give_up_ns) {
+  if (capacity == 0) throw std::invalid_argument("CycleJoiner: capacity must be >= 1");
+}
+
+void CycleJoiner::apply(CycleRecord& r, const SendOutcome& o) noexcept {
+  if (o.not_sent != MissCause::kNone) {
+    r.not_sent = o.not_sent;
+  } else {
+    r.sent_ns = o.sent_ns;
+  }
+}
+
+void CycleJoiner::add_outcome(const SendOutcome& o) noexcept {
+  for (std::size_t i = 0; i < pending_count_; ++i) {
+    CycleRecord& r = pending_[i];
+    if (static_cast<std::uint64_t>(r.receipt_ns) == o.source_timestamp_ns && r.sent_ns == 0 &&
+        r.not_sent == MissCause::kNone) {
+      apply(r, o);
+      return;
+    }
+  }
+  if (orphan_count_ == orphans_.size()) {
+    erase_front(orphans_, orphan_count_, 1);
+    ++orphans_dropped_;
+  }
+  orphans_[orphan_count_++] = o;
+}
+
+void CycleJoiner::take_orphan(CycleRecord& r) noexcept {
+  for (std::size_t i = 0; i < orphan_count_; ++i) {
+    if (orphans_[i].source_timestamp_ns == static_cast<std::uint64_t>(r.receipt_ns)) {
+      apply(r, orphans_[i]);
+      for (std::size_t j = i + 1; j < orphan_count_; ++j) orphans_[j - 1] = orphans_[j];
+      --orphan_count_;
+      return;
+    }
+  }
 }
 
 }  // namespace proxguard

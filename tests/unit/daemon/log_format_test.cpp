@@ -46,6 +46,22 @@ TEST(LogFormat, UnsentCommandsSayNotSentNotMinusOne) {
       "mode unknown");
 }
 
+TEST(LogFormat, AMissNamesItsCause) {
+  CycleRecord dropped = record_at(1'000'000);
+  dropped.sent_ns = 0;
+  dropped.not_sent = MissCause::kNotSentStaleSession;
+  dropped.miss = MissCause::kNotSentStaleSession;
+  EXPECT_EQ(format_cycle_record(dropped),
+            "frame 812: classified +310 us, controlled +322 us, not sent (stale-session) after receipt, mode cap, "
+            "deadline miss: not-sent:stale-session");
+  CycleRecord late = record_at(1'000'000);
+  late.sent_ns = late.receipt_ns + 40'000'000;
+  late.miss = MissCause::kLateSend;
+  EXPECT_EQ(format_cycle_record(late),
+            "frame 812: classified +310 us, controlled +322 us, sent +40000 us after receipt, mode cap, "
+            "deadline miss: late:send");
+}
+
 TEST(LogFormat, SourceNames) {
   EXPECT_STREQ(source_name(SensorSource::kFreenect), "freenect");
   EXPECT_STREQ(source_name(SensorSource::kReplay), "replay");

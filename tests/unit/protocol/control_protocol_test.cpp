@@ -187,6 +187,8 @@ ctl::StatusSnapshot sample_status() {
   s.frames = {300, 298, 2};
   s.deadline = {33.0, 4, 1};
   s.latency_us = {4100.0, 9000.0, 12000.0, 15000.0};
+  s.latency_us.controlled_sent = {150.0, 480.0, 700.0, 34000.0};
+  s.deadline.causes = {{"late:send", 1}, {"not-sent:disconnected", 3}};
   s.sensor = {"replay", true, 29.9};
   s.link = {true, "127.0.0.1:30330", 3, 1};
   s.params = {1.3, 0.45};
@@ -243,8 +245,10 @@ TEST(ControlProtocol, StatusJsonHasExactlyTheContractKeys) {
             (S{"errors", "reconnects", "reconnect_attempts", "backoff_ms", "bad_frames", "ended"}));
   EXPECT_EQ(keys(j["state"]), (S{"check", "age_ms", "implausible", "stale", "joint_count"}));
   EXPECT_EQ(keys(j["frames"]), (S{"received", "processed", "dropped"}));
-  EXPECT_EQ(keys(j["deadline"]), (S{"budget_ms", "misses", "consecutive_misses"}));
-  EXPECT_EQ(keys(j["latency_us"]), (S{"p50", "p99", "p999", "max"}));
+  EXPECT_EQ(keys(j["deadline"]), (S{"budget_ms", "misses", "consecutive_misses", "causes"}));
+  EXPECT_EQ(keys(j["latency_us"]),
+            (S{"p50", "p99", "p999", "max", "receipt_classified", "classified_controlled", "controlled_sent"}));
+  EXPECT_EQ(keys(j["latency_us"]["controlled_sent"]), (S{"p50", "p99", "p999", "max"}));
   EXPECT_EQ(keys(j["sensor"]), (S{"source", "connected", "fps"}));
   EXPECT_EQ(keys(j["link"]), (S{"connected", "peer", "reconnects", "errors"}));
   EXPECT_EQ(keys(j["params"]), (S{"kshp", "sensing_range_m"}));
@@ -257,10 +261,12 @@ TEST(ControlProtocol, StatusJsonHasExactlyTheContractKeys) {
   EXPECT_EQ(
       ctl::to_json(s).dump(),
       R"({"cap_entries":0,"constraint_failures":0,)"
-      R"("deadline":{"budget_ms":0.0,"consecutive_misses":0,"misses":0},)"
+      R"("deadline":{"budget_ms":0.0,"causes":{},"consecutive_misses":0,"misses":0},)"
       R"("frames":{"dropped":0,"processed":0,"received":0},"hold_reason":"starting",)"
       R"("joints":{"commanded":[],"measured":[]},)"
-      R"("latency_us":{"max":0.0,"p50":0.0,"p99":0.0,"p999":0.0},)"
+      R"("latency_us":{"classified_controlled":{"max":0.0,"p50":0.0,"p99":0.0,"p999":0.0},)"
+      R"("controlled_sent":{"max":0.0,"p50":0.0,"p99":0.0,"p999":0.0},"max":0.0,"p50":0.0,"p99":0.0,"p999":0.0,)"
+      R"("receipt_classified":{"max":0.0,"p50":0.0,"p99":0.0,"p999":0.0}},)"
       R"("link":{"connected":false,"errors":0,"peer":"","reconnects":0},)"
       R"("link_detail":{"commands_sent":0,"decode_errors":0,"dropped_disconnected":0,"dropped_invalid":0,)"
       R"("dropped_ring_full":0,"dropped_stale_session":0,"dropped_too_old":0,"flood_pauses":0,"flooded":false,)"
@@ -283,6 +289,8 @@ TEST(ControlProtocol, StatusRoundTripsAndReportsMissingKeys) {
   EXPECT_EQ(back.mode, ctl::Mode::kCap);
   EXPECT_DOUBLE_EQ(*back.min_distance_m, 0.21);
   EXPECT_EQ(back.threads[1].name, "control");
+  EXPECT_DOUBLE_EQ(back.latency_us.controlled_sent.max, 34000.0);
+  EXPECT_EQ(back.deadline.causes.at("not-sent:disconnected"), 3U);
 
   json missing = j;
   missing["link"].erase("peer");

@@ -129,6 +129,183 @@ TEST(DeadlineMonitor, AnUnsentCycleIsAMiss) {
   EXPECT_EQ(m.latency().count(), 0U);
 }
 
+// Every miss has a cause: the link's reason for a command it did not write, or the hop that made a
+// written command late (the longest one).
+TEST(DeadlineMonitor, EveryMissHasACause) {
+  DeadlineParams p;
+  p.hold_after_consecutive_misses = 100;
+  DeadlineMonitor m(p);
+  CycleRecord ok = cycle(1, 10 * kMs, 1 * kMs);
+  EXPECT_EQ(m.classify_miss(ok), MissCause::kNone);
+  CycleRecord dropped = cycle(2, 20 * kMs, 0);
+  dropped.sent_ns = 0;
+  dropped.not_sent = MissCause::kNotSentStaleSession;
+  CycleRecord lost = cycle(3, 30 * kMs, 0);
+  lost.sent_ns = 0;
+  // Late by classify: receipt 0 -> classified +30 ms -> controlled +31 ms -> sent +34 ms.
+  CycleRecord late_classify = cycle(4, 40 * kMs, 0);
+  late_classify.classified_ns = late_classify.receipt_ns + 30 * kMs;
+  late_classify.controlled_ns = late_classify.receipt_ns + 31 * kMs;
+  late_classify.sent_ns = late_classify.receipt_ns + 34 * kMs;
+  // Late by control: 1 ms, then 20 ms, then 13 ms.
+  CycleRecord late_control = cycle(5, 80 * kMs, 0);
+  late_control.classified_ns = late_control.receipt_ns + 1 * kMs;
+  late_control.controlled_ns = late_control.receipt_ns + 21 * kMs;
+  late_control.sent_ns = late_control.receipt_ns + 34 * kMs;
+  // Late by send: 1 ms, 1 ms, then 40 ms waiting for the link.
+  CycleRecord late_send = cycle(6, 120 * kMs, 0);
+  late_send.classified_ns = late_send.receipt_ns + 1 * kMs;
+  late_send.controlled_ns = late_send.receipt_ns + 2 * kMs;
+  late_send.sent_ns = late_send.receipt_ns + 42 * kMs;
+  // A held cycle is never a miss, even without a send.
+  CycleRecord held = cycle(7, 200 * kMs, 1 * kMs);
+  held.expect_send = false;
+  held.sent_ns = 0;
+  for (const auto& r : {ok, dropped, lost, late_classify, late_control, late_send, held}) m.on_cycle(r);
+  EXPECT_EQ(m.misses(), 5U);
+  EXPECT_EQ(m.misses_by_cause(MissCause::kNotSentStaleSession), 1U);
+  EXPECT_EQ(m.misses_by_cause(MissCause::kNotSentNoOutcome), 1U);
+  EXPECT_EQ(m.misses_by_cause(MissCause::kLateClassify), 1U);
+  EXPECT_EQ(m.misses_by_cause(MissCause::kLateControl), 1U);
+  EXPECT_EQ(m.misses_by_cause(MissCause::kLateSend), 1U);
+  std::uint64_t sum = 0;
+  for (int c = 0; c < kMissCauseCount; ++c) sum += m.misses_by_cause(static_cast<MissCause>(c));
+  EXPECT_EQ(sum, m.misses());
+  // The black box carries the cause of each cycle.
+  std::vector<CycleRecord> box;
+  ASSERT_EQ(m.copy_history(box, 7), 7U);
+  EXPECT_EQ(box[0].miss, MissCause::kNone);
+  EXPECT_EQ(box[1].miss, MissCause::kNotSentStaleSession);
+  EXPECT_EQ(box[5].miss, MissCause::kLateSend);
+  EXPECT_EQ(box[6].miss, MissCause::kNone);
+  // Only written commands enter the receipt -> sent histogram (ok + 3 late ones).
+  EXPECT_EQ(m.latency().count(), 4U);
+}
+
+// Per-hop histograms: hand-made stamps, exact microseconds (all below 64 us: 1 us buckets).
+TEST(DeadlineMonitor, PerHopLatency) {
+  DeadlineMonitor m(DeadlineParams{});
+  CycleRecord r;
+  r.receipt_ns = 1'000'000;
+  r.classified_ns = r.receipt_ns + 20'000;   // 20 us
+  r.controlled_ns = r.classified_ns + 7'000;  // 7 us
+  r.sent_ns = r.controlled_ns + 33'000;       // 33 us
+  m.on_cycle(r);
+  CycleRecord held = r;
+  held.receipt_ns += 40'000'000;
+  held.classified_ns = held.receipt_ns + 10'000;
+  held.controlled_ns = held.classified_ns + 5'000;
+  held.sent_ns = 0;
+  held.expect_send = false;
+  m.on_cycle(held);
+  EXPECT_EQ(m.hop_latency(Hop::kClassify).count(), 2U);
+  EXPECT_EQ(m.hop_latency(Hop::kClassify).max_us(), 20);
+  EXPECT_EQ(m.hop_latency(Hop::kClassify).percentile(0.0), 10);
+  EXPECT_EQ(m.hop_latency(Hop::kControl).max_us(), 7);
+  EXPECT_EQ(m.hop_latency(Hop::kControl).percentile(0.0), 5);
+  EXPECT_EQ(m.hop_latency(Hop::kSend).count(), 1U);  // the held cycle sent nothing
+  EXPECT_EQ(m.hop_latency(Hop::kSend).max_us(), 33);
+  EXPECT_STREQ(hop_name(Hop::kSend), "controlled_sent");
+  EXPECT_STREQ(miss_cause_name(MissCause::kNotSentRingFull), "not-sent:ring-full");
+}
+
+CycleRecord sent_cycle(std::int64_t receipt) {
+  CycleRecord r;
+  r.receipt_ns = receipt;
+  r.classified_ns = receipt + 100'000;
+  r.controlled_ns = receipt + 200'000;
+  return r;
+}
+
+// The link's outcome can arrive before the control thread's record: the joiner still pairs them
+// (this order used to lose the write time and count a miss for a command sent in 1 ms).
+TEST(CycleJoiner, PairsRecordsAndOutcomesInEitherOrder) {
+  CycleJoiner j(8, 66 * kMs);
+  std::vector<CycleRecord> done;
+  const auto complete = [&](const CycleRecord& r) { done.push_back(r); };
+  const std::int64_t t0 = 1000 * kMs;
+  // Outcome first (the race), then the record.
+  j.add_outcome(SendOutcome{static_cast<std::uint64_t>(t0), t0 + 900'000, MissCause::kNone});
+  EXPECT_EQ(j.orphans(), 1U);
+  j.add_record(sent_cycle(t0), complete);
+  EXPECT_EQ(j.orphans(), 0U);
+  // Record first, then outcome.
+  j.add_record(sent_cycle(t0 + 33 * kMs), complete);
+  j.add_outcome(SendOutcome{static_cast<std::uint64_t>(t0 + 33 * kMs), t0 + 34 * kMs, MissCause::kNone});
+  // A dropped command: the reason travels into the record.
+  j.add_record(sent_cycle(t0 + 66 * kMs), complete);
+  j.add_outcome(SendOutcome{static_cast<std::uint64_t>(t0 + 66 * kMs), 0, MissCause::kNotSentTooOld});
+  // A record whose outcome never comes, followed by one whose outcome came.
+  j.add_record(sent_cycle(t0 + 99 * kMs), complete);
+  j.add_record(sent_cycle(t0 + 132 * kMs), complete);
+  j.add_outcome(SendOutcome{static_cast<std::uint64_t>(t0 + 132 * kMs), t0 + 133 * kMs, MissCause::kNone});
+  j.flush(t0 + 140 * kMs, complete);
+  // In order: the first three complete; the 4th (unknown, 41 ms old) blocks the 5th.
+  ASSERT_EQ(done.size(), 3U);
+  EXPECT_EQ(done[0].sent_ns, t0 + 900'000);
+  EXPECT_EQ(done[1].sent_ns, t0 + 34 * kMs);
+  EXPECT_EQ(done[2].sent_ns, 0);
+  EXPECT_EQ(done[2].not_sent, MissCause::kNotSentTooOld);
+  j.flush(t0 + 99 * kMs + 67 * kMs, complete);  // now older than give-up
+  ASSERT_EQ(done.size(), 5U);
+  EXPECT_EQ(done[3].not_sent, MissCause::kNotSentNoOutcome);
+  EXPECT_EQ(done[4].sent_ns, t0 + 133 * kMs);
+  EXPECT_EQ(j.pending(), 0U);
+  // The monitor counts the two records that were not written as misses, with their causes.
+  DeadlineMonitor m(DeadlineParams{});
+  for (const auto& r : done) m.on_cycle(r);
+  EXPECT_EQ(m.misses(), 2U);
+  EXPECT_EQ(m.misses_by_cause(MissCause::kNotSentTooOld), 1U);
+  EXPECT_EQ(m.misses_by_cause(MissCause::kNotSentNoOutcome), 1U);
+}
+
+// Property over seeded random interleavings: every written command is paired with its write time
+// whatever the order the two rings are drained in, so no written command is counted as a miss.
+TEST(CycleJoiner, RandomInterleavingsNeverLoseAWriteTime) {
+  for (std::uint32_t seed = 1; seed <= 20; ++seed) {
+    std::mt19937 rng(seed);
+    CycleJoiner j(32, 66 * kMs);
+    DeadlineMonitor m(DeadlineParams{});
+    const auto complete = [&](const CycleRecord& r) { m.on_cycle(r); };
+    std::vector<CycleRecord> records;
+    std::vector<SendOutcome> outcomes;
+    std::int64_t t = 1000 * kMs;
+    std::size_t ri = 0, oi = 0;
+    const int n = 300;
+    for (int k = 0; k < n; ++k) {
+      records.push_back(sent_cycle(t));
+      outcomes.push_back(SendOutcome{static_cast<std::uint64_t>(t), t + 300'000, MissCause::kNone});
+      t += 33 * kMs;
+      // Drain a random number from each ring, in a random order (the monitor's 10 ms tick).
+      const auto drain_records = [&] {
+        std::size_t take = rng() % 3;
+        while (take-- > 0 && ri < records.size()) j.add_record(records[ri++], complete);
+      };
+      const auto drain_outcomes = [&] {
+        std::size_t take = rng() % 3;
+        while (take-- > 0 && oi < outcomes.size()) j.add_outcome(outcomes[oi++]);
+      };
+      if (rng() % 2 != 0) {
+        drain_records();
+        drain_outcomes();
+      } else {
+        drain_outcomes();
+        drain_records();
+      }
+      // Keep the backlog bounded like the real rings (both sides catch up within a few ticks).
+      while (ri + 2 < records.size()) j.add_record(records[ri++], complete);
+      while (oi + 2 < outcomes.size()) j.add_outcome(outcomes[oi++]);
+      j.flush(t - 33 * kMs, complete);
+    }
+    while (oi < outcomes.size()) j.add_outcome(outcomes[oi++]);
+    while (ri < records.size()) j.add_record(records[ri++], complete);
+    j.flush(t + 100 * kMs, complete);
+    EXPECT_EQ(m.cycles(), static_cast<std::uint64_t>(n)) << "seed " << seed;
+    EXPECT_EQ(m.misses(), 0U) << "seed " << seed;
+    EXPECT_EQ(m.latency().count(), static_cast<std::uint64_t>(n)) << "seed " << seed;
+  }
+}
+
 TEST(DeadlineMonitor, StallAfterTwoFramePeriodsThenResume) {
   DeadlineParams p;
   DeadlineMonitor m(p);

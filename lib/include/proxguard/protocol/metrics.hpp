@@ -3,7 +3,9 @@
 //
 // Names (docs/operations.md, "Metrics"): proxguard_latency_seconds (histogram: host receipt
 // of a depth frame -> command written to the PXI socket, buckets 100 us .. 100 ms),
-// proxguard_deadline_misses_total, proxguard_frames_{received,processed,dropped}_total,
+// proxguard_hop_latency_seconds{hop=receipt_classified|classified_controlled|controlled_sent}
+// (histogram per hop, same buckets), proxguard_deadline_misses_total,
+// proxguard_deadline_misses_by_cause_total{cause=...} (every MissCause name but "none"), proxguard_frames_{received,processed,dropped}_total,
 // proxguard_mode{mode=...} (one-hot gauge), proxguard_hold_reason{reason=...} (one-hot gauge over
 // every HoldReason name), proxguard_holds_total, proxguard_cap_entries_total,
 // proxguard_link_connected, proxguard_link_reconnects_total, proxguard_link_errors_total,
@@ -14,6 +16,7 @@
 // construction and every formatting function allocate (the metrics thread calls them).
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -62,7 +65,9 @@ struct CylinderDistance {
 /// Everything exported; the daemon fills a copy from its monitor (counters are totals since start).
 struct MetricsSnapshot {
   LatencyHistogram latency;
+  std::array<LatencyHistogram, kHopCount> hop_latency{};  ///< index: Hop
   std::uint64_t deadline_misses = 0;
+  std::array<std::uint64_t, kMissCauseCount> misses_by_cause{};  ///< index: MissCause
   std::uint64_t frames_received = 0, frames_processed = 0, frames_dropped = 0;
   ctl::Mode mode = ctl::Mode::kStarting;
   HoldReason hold_reason = HoldReason::kStarting;

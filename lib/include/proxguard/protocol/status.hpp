@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -43,9 +44,16 @@ struct StatusSnapshot {
   struct Deadline {
     double budget_ms = 0.0;
     std::uint64_t misses = 0, consecutive_misses = 0;
+    /// Misses by cause, every miss_cause_name() but "none" (proxguard/rt/deadline.hpp):
+    /// "not-sent:<why the link dropped it>" or "late:<the longest hop>"; they sum to misses.
+    std::map<std::string, std::uint64_t> causes;
   } deadline;
-  struct Latency {  ///< host receipt -> command written, microseconds
+  struct Percentiles {
     double p50 = 0.0, p99 = 0.0, p999 = 0.0, max = 0.0;
+  };
+  struct Latency {  ///< microseconds
+    double p50 = 0.0, p99 = 0.0, p999 = 0.0, max = 0.0;  ///< host receipt -> command written
+    Percentiles receipt_classified, classified_controlled, controlled_sent;  ///< the hops
   } latency_us;
   struct Sensor {
     std::string source;  ///< "freenect", "replay", "sim"

@@ -7,12 +7,39 @@
 // per-cycle calls and the accessors are real-time safe (see each function).
 #pragma once
 
+#include <array>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
 #include "proxguard/rt/histogram.hpp"
 
 namespace proxguard {
+
+/// Why a cycle that should have written a command missed its deadline: either the command never
+/// reached the socket (the link says why) or it was written after the budget (the hop that took
+/// longest is named). Names: miss_cause_name().
+enum class MissCause : std::uint8_t {
+  kNone = 0,
+  kNotSentRingFull,      ///< the control -> link command ring was full (submit failed)
+  kNotSentDisconnected,  ///< the link had no connection when it took the command
+  kNotSentStaleSession,  ///< computed from a joint state of an earlier PXI session
+  kNotSentTooOld,        ///< older than one control cycle when the link took it
+  kNotSentInvalid,       ///< wrong joint count for the connected PXI
+  kNotSentNoOutcome,     ///< the link never reported the command (its outcome ring overflowed)
+  kLateClassify,         ///< written late; receipt -> classified was the longest hop
+  kLateControl,          ///< written late; classified -> controlled was the longest hop
+  kLateSend,             ///< written late; controlled -> written was the longest hop
+};
+inline constexpr int kMissCauseCount = 10;
+/// "not-sent:ring-full", "late:send", ... ("none" for kNone). Real-time safe.
+const char* miss_cause_name(MissCause c) noexcept;
+
+/// The hops of one cycle: receipt -> classified -> controlled -> written to the socket.
+enum class Hop : std::uint8_t { kClassify = 0, kControl, kSend };
+inline constexpr int kHopCount = 3;
+/// "receipt_classified", "classified_controlled", "controlled_sent". Real-time safe.
+const char* hop_name(Hop h) noexcept;
 
 /// One frame's journey; host times are CLOCK_MONOTONIC nanoseconds, 0 = stage not reached.
 struct CycleRecord {
@@ -23,6 +50,11 @@ struct CycleRecord {
   std::int64_t controlled_ns = 0;      ///< control thread produced the command
   std::int64_t sent_ns = 0;            ///< link thread wrote the command to the socket
   bool expect_send = true;             ///< false: held on purpose (no command), not a miss
+  /// Set when the command is known not to have been written (by the control thread when submit
+  /// failed, by CycleJoiner from the link's outcome); kNone otherwise.
+  MissCause not_sent = MissCause::kNone;
+  /// Filled by DeadlineMonitor::on_cycle for the black box: kNone, or why this cycle missed.
+  MissCause miss = MissCause::kNone;
   std::uint8_t mode = 0;               ///< controller mode (ControllerMode value)
   std::uint8_t status = 0;             ///< controller status code
   std::int32_t obstacle_points = 0;
@@ -111,6 +143,17 @@ class DeadlineMonitor {
   [[nodiscard]] std::int64_t max_wakeup_lateness_ns() const noexcept { return max_lateness_ns_; }
   [[nodiscard]] std::uint64_t late_wakeups() const noexcept { return late_wakeups_; }
   [[nodiscard]] const LatencyHistogram& latency() const noexcept { return latency_; }
+  /// Per-hop latency (every cycle that reached both ends of the hop, held ones included).
+  [[nodiscard]] const LatencyHistogram& hop_latency(Hop h) const noexcept {
+    return hop_latency_[static_cast<std::size_t>(h)];
+  }
+  /// Misses of one cause; the sum over all causes equals misses(). Real-time safe.
+  [[nodiscard]] std::uint64_t misses_by_cause(MissCause c) const noexcept {
+    return misses_by_cause_[static_cast<std::size_t>(c)];
+  }
+  /// The cause of a cycle that expected a send, as on_cycle classifies it (kNone: on time).
+  /// Real-time safe.
+  [[nodiscard]] MissCause classify_miss(const CycleRecord& record) const noexcept;
   [[nodiscard]] const DeadlineParams& params() const noexcept { return params_; }
 
   /// Copy the last min(n, history) records, oldest first, into out; returns how many. Not
@@ -123,6 +166,8 @@ class DeadlineMonitor {
   std::size_t ring_next_ = 0;
   std::size_t ring_count_ = 0;
   LatencyHistogram latency_;
+  std::array<LatencyHistogram, kHopCount> hop_latency_{};
+  std::array<std::uint64_t, kMissCauseCount> misses_by_cause_{};
   std::uint64_t cycles_ = 0, misses_ = 0, frame_gaps_ = 0, stalls_ = 0, holds_ = 0, late_wakeups_ = 0;
   int consecutive_misses_ = 0;
   int good_streak_ = 0;
@@ -136,6 +181,88 @@ class DeadlineMonitor {
   HoldReason link_fault_ = HoldReason::kNone;
   bool miss_hold_ = false;
   HoldReason reason_ = HoldReason::kStarting;
+};
+
+/// What the link did with one command: written at sent_ns, or not written (not_sent says why).
+struct SendOutcome {
+  std::uint64_t source_timestamp_ns = 0;  ///< CycleRecord::receipt_ns of the command's frame
+  std::int64_t sent_ns = 0;               ///< 0 when not written
+  MissCause not_sent = MissCause::kNone;
+};
+
+/// Joins the control thread's cycle records with the link's send outcomes, which arrive on
+/// another ring in either order: an outcome can come before its record (the link thread may
+/// preempt the control thread between submit and the record push). Records complete in
+/// arrival order once their outcome is known, or as kNotSentNoOutcome once older than
+/// give_up_ns. Outcomes without a record are kept (bounded) until their record comes.
+/// Construction allocates; everything else is real-time safe (fixed arrays, linear scans).
+class CycleJoiner {
+ public:
+  CycleJoiner(std::size_t capacity, std::int64_t give_up_ns);
+
+  /// A record of a cycle that expects a send. When the pending table is full the oldest record
+  /// completes first (as not reported). Real-time safe.
+  template <typename Complete>
+  void add_record(const CycleRecord& record, Complete&& complete) {
+    if (pending_count_ == pending_.size()) {
+      CycleRecord oldest = pending_[0];
+      if (oldest.sent_ns == 0 && oldest.not_sent == MissCause::kNone) oldest.not_sent = MissCause::kNotSentNoOutcome;
+      complete(oldest);
+      erase_front(pending_, pending_count_, 1);
+    }
+    CycleRecord r = record;
+    take_orphan(r);
+    pending_[pending_count_++] = r;
+  }
+
+  /// An outcome from the link: completes the matching pending record's fields, or is kept
+  /// until its record arrives (the oldest kept one is dropped when full). Real-time safe.
+  void add_outcome(const SendOutcome& outcome) noexcept;
+
+  /// Completes, in order, every leading record whose outcome is known or that is older than
+  /// give_up_ns at now_ns; forgets kept outcomes older than that. Real-time safe.
+  template <typename Complete>
+  void flush(std::int64_t now_ns, Complete&& complete) {
+    std::size_t done = 0;
+    while (done < pending_count_) {
+      CycleRecord& r = pending_[done];
+      const bool known = r.sent_ns != 0 || r.not_sent != MissCause::kNone;
+      if (!known && now_ns - r.receipt_ns <= give_up_ns_) break;
+      if (!known) r.not_sent = MissCause::kNotSentNoOutcome;
+      complete(r);
+      ++done;
+    }
+    erase_front(pending_, pending_count_, done);
+    std::size_t keep = 0;
+    for (std::size_t i = 0; i < orphan_count_; ++i) {
+      if (now_ns - static_cast<std::int64_t>(orphans_[i].source_timestamp_ns) <= give_up_ns_)
+        orphans_[keep++] = orphans_[i];
+    }
+    orphan_count_ = keep;
+  }
+
+  [[nodiscard]] std::size_t pending() const noexcept { return pending_count_; }
+  [[nodiscard]] std::size_t orphans() const noexcept { return orphan_count_; }
+  /// Outcomes dropped because the orphan table was full (their records then complete as
+  /// kNotSentNoOutcome). Real-time safe.
+  [[nodiscard]] std::uint64_t orphans_dropped() const noexcept { return orphans_dropped_; }
+
+ private:
+  static void apply(CycleRecord& r, const SendOutcome& o) noexcept;
+  void take_orphan(CycleRecord& r) noexcept;
+  template <typename T>
+  static void erase_front(std::vector<T>& v, std::size_t& count, std::size_t n) noexcept {
+    if (n == 0) return;
+    for (std::size_t i = n; i < count; ++i) v[i - n] = v[i];
+    count -= n;
+  }
+
+  std::vector<CycleRecord> pending_;
+  std::size_t pending_count_ = 0;
+  std::vector<SendOutcome> orphans_;
+  std::size_t orphan_count_ = 0;
+  std::uint64_t orphans_dropped_ = 0;
+  std::int64_t give_up_ns_;
 };
 
 }  // namespace proxguard
