@@ -1,18 +1,21 @@
 # proxguard default configuration. Every key is documented below with its unit and rule;
 # `proxguard config schema --markdown` prints the full table, `proxguard config check FILE`
-# validates a file and prints the effective values. Unknown keys are errors. Relative paths
-# resolve against the folder of this file. Keys marked [runtime] may change while the daemon
-# runs (proxguardctl set / reload / SIGHUP); all others need a restart.
+# validates a file exactly as proxguardd does at start and prints the effective values with
+# where each came from. Unknown keys are errors. Relative paths resolve against the folder of
+# this file. Keys marked [runtime] may change while the daemon runs (proxguardctl set / reload
+# / SIGHUP); all others need a restart. A configuration must name robot.description and
+# sensor.source and end with a newline (an empty or cut file is refused). proxguardd never
+# writes this file: `proxguardctl set --persist` writes control.overrides_file.
 
 perception:
-  kshp: 1.2                 # sensing height parameter Kshp (Section 2.3), >= 1.0 [runtime]
+  kshp: 1.2                 # sensing height parameter Kshp (Section 2.3), 1.0..3.0 [runtime]
   sensing_range_m: 0.45     # SR in metres from the cylinder axis, > every cylinder radius [runtime]
   classification: union     # union (any cylinder) | paper (Table 1 stage by stage)
   decimate: true            # 640x480 -> 320x240 (the paper's resolution), nearest depth of 2x2 wins
   min_depth_m: 0.5          # valid depth range gating, metres
   max_depth_m: 4.0
-  min_obstacle_points: 8    # speckle rejection per cylinder [runtime]
-  min_obstacle_area_m2: 0.0 # speckle rejection per cylinder, m^2 [runtime]
+  min_obstacle_points: 8    # speckle rejection per cylinder, 0..50 points [runtime]
+  min_obstacle_area_m2: 0.0 # speckle rejection per cylinder, 0..0.01 m^2 [runtime]
 
 sensor:
   source: sim               # freenect | replay | sim
@@ -113,6 +116,9 @@ monitor:
 
 control:
   socket: /run/proxguard/control.sock
+  # `proxguardctl set --persist` writes here (relative: next to this file), never into this
+  # file; read after this file (and the sim scenario) at start and on reload.
+  overrides_file: overrides.yaml
   group: proxguard          # may send changing requests (root always may)
   max_request_bytes: 4096
 

@@ -5,6 +5,7 @@
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <mutex>
@@ -28,88 +29,10 @@ namespace proxguard::daemon {
 
 namespace {
 
-/// Robot-dependent rules of the configuration (the schema cannot know the robot).
-void validate_with_robot(const Config& c, const RobotModel& robot) {
-  const std::string file = c.source.empty() ? std::string("<defaults>") : c.source.filename().string();
-  double largest = 0.0;
-  for (int i = 0; i < robot.num_cylinders; ++i)
-    largest = std::max(largest, robot.cylinders[static_cast<std::size_t>(i)].radius_m);
-  if (!(c.perception.sensing_range_m > largest)) {
-    std::ostringstream os;
-    os << file << ": perception.sensing_range_m = " << c.perception.sensing_range_m
-       << ": must be larger than the largest cylinder radius (" << largest << " m, "
-       << robot.source.filename().string() << ")";
-    throw ConfigError(os.str());
-  }
-  if (!c.robot.home.empty() && static_cast<int>(c.robot.home.size()) != robot.num_joints) {
-    throw ConfigError(file + ": robot.home: has " + std::to_string(c.robot.home.size()) +
-                      " angles: must have one per joint (" + std::to_string(robot.num_joints) + ")");
-  }
-  for (std::size_t i = 0; i < c.robot.home.size(); ++i) {
-    const auto& l = robot.limits[i];
-    if (c.robot.home[i] < l.position_min_rad || c.robot.home[i] > l.position_max_rad) {
-      throw ConfigError(file + ": robot.home[" + std::to_string(i) +
-                        "] = " + std::to_string(c.robot.home[i]) + ": must be within the joint limits [" +
-                        std::to_string(l.position_min_rad) + ", " + std::to_string(l.position_max_rad) + "]");
-    }
-  }
-}
-
 ctl::Mode status_mode(const PipelineStats& s) {
   if (!s.running.load()) return ctl::Mode::kStarting;
   if (s.hold_reason.load() != static_cast<int>(HoldReason::kNone)) return ctl::Mode::kHold;
   return s.mode.load() == static_cast<int>(ControllerMode::kCap) ? ctl::Mode::kCap : ctl::Mode::kNormal;
-}
-
-/// Replace the value of `key` in the YAML file in place (comments kept) or add it, then
-/// rename a temporary file over the original (atomic on one file system).
-void persist_key(const std::filesystem::path& file, const std::string& key, const std::string& value_yaml) {
-  std::ifstream in(file);
-  std::stringstream buf;
-  buf << in.rdbuf();
-  std::string text = buf.str();
-  YAML::Node root = YAML::Load(text);
-  std::vector<std::string> parts;
-  std::stringstream ks(key);
-  for (std::string p; std::getline(ks, p, '.');) parts.push_back(p);
-  YAML::Node node = root;
-  bool found = true;
-  for (const auto& p : parts) {
-    if (!node.IsMap() || !node[p]) {
-      found = false;
-      break;
-    }
-    node = node[p];
-  }
-  std::string out;
-  if (found && node.IsScalar() && node.Mark().line >= 0) {
-    // Find the line and column yaml-cpp reported and replace the scalar token there.
-    std::vector<std::string> lines;
-    std::stringstream ls(text);
-    for (std::string l; std::getline(ls, l);) lines.push_back(l);
-    auto& line = lines[static_cast<std::size_t>(node.Mark().line)];
-    const auto col = static_cast<std::size_t>(node.Mark().column);
-    std::size_t end = col;
-    while (end < line.size() && line[end] != ' ' && line[end] != '#' && line[end] != ',' && line[end] != '}')
-      ++end;
-    line = line.substr(0, col) + value_yaml + line.substr(end);
-    for (const auto& l : lines) out += l + "\n";
-  } else {
-    YAML::Node n = root;
-    for (std::size_t i = 0; i + 1 < parts.size(); ++i) n = n[parts[i]];
-    n[parts.back()] = YAML::Load(value_yaml);
-    YAML::Emitter e;
-    e << root;
-    out = std::string(e.c_str()) + "\n";
-  }
-  const auto tmp = file.string() + ".tmp." + std::to_string(getpid());
-  {
-    std::ofstream o(tmp, std::ios::trunc);
-    o << out;
-    o.flush();
-    if (!o) throw Error(tmp + ": cannot write");
-  }
-  std::filesystem::rename(tmp, file);
 }
 
 class App {
@@ -117,8 +40,11 @@ class App {
   explicit App(const AppOptions& options) : options_(options), overrides_(options.overrides) {
     config_ = load_effective_config(options.config_file, overrides_);
     init_logging("proxguardd", options.log_level.empty() ? config_.logging.level : options.log_level);
-    robot_ = load_robot(config_);
-    validate_with_robot(config_, robot_);
+    robot_ = validate_for_start(config_);  // the rules `proxguard config check` applies
+    for (const auto& [key, src] : scenario_overrides(config_)) {
+      spdlog::info("scenario sets {} = {} ({}{})", key, src.value, src.where,
+                   src.replaced.empty() ? "" : "; replaces " + src.replaced);
+    }
   }
 
   int run() {
@@ -378,11 +304,26 @@ class App {
     return ctl::ok_reply(extra);
   }
 
+  /// The scenario's values (sim source), for the reload reply: a file edit of one of these
+  /// keys has no effect while the scenario sets it.
+  static nlohmann::json scenario_overrides_json(const Config& c) {
+    nlohmann::json list = nlohmann::json::array();
+    for (const auto& [key, src] : scenario_overrides(c)) {
+      nlohmann::json e{{"key", key}, {"value", src.value}, {"where", src.where}};
+      if (!src.replaced.empty()) e["replaces"] = src.replaced;
+      list.push_back(e);
+    }
+    return list;
+  }
+
   nlohmann::json reload() {
     try {
       Config next = load_effective_config(options_.config_file, overrides_);
-      validate_with_robot(next, robot_);
-      return apply(next);
+      (void)validate_for_start(next);     // the file must still be one the daemon starts with
+      validate_with_robot(next, robot_);  // and fit the running robot
+      auto reply = apply(next);
+      if (reply.value("ok", false)) reply["scenario_overrides"] = scenario_overrides_json(next);
+      return reply;
     } catch (const ConfigError& e) {
       return ctl::error_reply(std::string("reload rejected, nothing changed: ") + e.what());
     }
@@ -400,17 +341,35 @@ class App {
     o.push_back({key, value});
     try {
       Config next = load_effective_config(options_.config_file, o);
+      (void)validate_for_start(next);
       validate_with_robot(next, robot_);
+      if (r.persist) {
+        // The overrides file first (validated as at start, then renamed into place): a value
+        // that cannot be persisted is not applied either.
+        const auto file = persist_override(options_.config_file, options_.overrides, key, value,
+                                           [this](const Config& c) { validate_with_robot(c, robot_); });
+        auto reply = apply(next);
+        if (!reply.value("ok", false)) return reply;
+        // The file has it now; a --set of the key on the command line would win over the file at
+        // reload, so the running value stays in the run-time layer then.
+        const bool on_command_line = std::any_of(options_.overrides.begin(), options_.overrides.end(),
+                                                 [&](const Override& x) { return x.key == key; });
+        overrides_ = o;
+        if (!on_command_line) std::erase_if(overrides_, [&](const Override& x) { return x.key == key; });
+        reply["key"] = key;
+        reply["value"] = r.value;
+        reply["persisted"] = true;
+        reply["overrides_file"] = file.string();
+        if (on_command_line)
+          reply["warning"] =
+              "--set " + key + " on proxguardd's command line wins over the overrides file at start";
+        return reply;
+      }
       auto reply = apply(next);
       if (!reply.value("ok", false)) return reply;
       overrides_ = o;  // later reloads keep the value
-      if (r.persist) {
-        persist_key(options_.config_file, key, value);
-        // Persisted: the file has it now, the override is no longer needed.
-        std::erase_if(overrides_, [&](const Override& x) { return x.key == key; });
-        reply["persisted"] = options_.config_file;
-      }
       reply["key"] = key;
+      reply["value"] = r.value;
       return reply;
     } catch (const ConfigError& e) {
       return ctl::error_reply(e.what());

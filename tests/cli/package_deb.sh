@@ -46,7 +46,7 @@ grep -q '^    scenario: /usr/share/proxguard/scenarios/' "$cfg"
 # With the data installed, the packaged config validates against the packaged data.
 if [ -d "$tmp/root/usr/share/proxguard/robots" ]; then
   sed "s|/usr/share/proxguard/|$tmp/root/usr/share/proxguard/|" "$cfg" > "$tmp/check.yaml"
-  "$tmp/root/usr/bin/proxguard" config check "$tmp/check.yaml" > /dev/null
+  "$tmp/root/usr/bin/proxguard" config check "$tmp/check.yaml" --set control.socket="$tmp/control.sock" > /dev/null
 fi
 
 # find_package(proxguard) from the unpacked package.

@@ -112,7 +112,8 @@ TEST(Daemon, LiveReconfigurationIsValidatedAndAppliedBetweenFrames) {
 
   auto r = cell.request({{"cmd", "set"}, {"key", "kshp"}, {"value", 0.8}});
   EXPECT_FALSE(r.value("ok", true));
-  EXPECT_NE(r.value("error", "").find("--set perception.kshp=0.8: perception.kshp: must be >= 1.0 (got 0.8)"),
+  EXPECT_NE(r.value("error", "")
+                .find("--set perception.kshp=0.8: perception.kshp: must be >= 1.0 and <= 3.0 (got 0.8)"),
             std::string::npos)
       << r.dump();
   EXPECT_DOUBLE_EQ(cell.status()["params"]["kshp"].get<double>(), 1.2);
@@ -134,20 +135,24 @@ TEST(Daemon, LiveReconfigurationIsValidatedAndAppliedBetweenFrames) {
   EXPECT_FALSE(r.value("ok", true));
   EXPECT_NE(r.value("error", "").find("needs a restart"), std::string::npos) << r.dump();
 
-  // set --persist writes the value back into the file in place (comments kept), atomically.
-  r = cell.request({{"cmd", "set"}, {"key", "kshp"}, {"value", 1.4}, {"persist", true}});
-  ASSERT_TRUE(r.value("ok", false)) << r.dump();
-  EXPECT_TRUE(
-      cell.wait_status([](const nlohmann::json& s) { return s["params"]["kshp"].get<double>() == 1.4; }, 2s));
-  {
-    std::ifstream in(config);
+  // set --persist writes the value into the overrides file next to the config (never the
+  // config file itself), atomically.
+  const auto read_text = [](const std::filesystem::path& p) {
+    std::ifstream in(p);
     std::stringstream text;
     text << in.rdbuf();
-    EXPECT_NE(text.str().find("  kshp: 1.4 "), std::string::npos) << text.str().substr(0, 400);
-    EXPECT_NE(text.str().find("# sensing height parameter Kshp"), std::string::npos);  // comment kept
-    EXPECT_DOUBLE_EQ(load_config(config).perception.kshp, 1.4);
-    EXPECT_FALSE(std::filesystem::exists(config.string() + ".tmp." + std::to_string(cell.daemon().pid())));
-  }
+    return text.str();
+  };
+  const std::string config_text = read_text(config);
+  r = cell.request({{"cmd", "set"}, {"key", "kshp"}, {"value", 1.4}, {"persist", true}});
+  ASSERT_TRUE(r.value("ok", false)) << r.dump();
+  EXPECT_TRUE(r.value("persisted", false)) << r.dump();
+  EXPECT_EQ(r.value("overrides_file", ""), (dir.path() / "overrides.yaml").string()) << r.dump();
+  EXPECT_TRUE(
+      cell.wait_status([](const nlohmann::json& s) { return s["params"]["kshp"].get<double>() == 1.4; }, 2s));
+  EXPECT_EQ(read_text(config), config_text);
+  EXPECT_NE(read_text(dir.path() / "overrides.yaml").find("\nperception.kshp: 1.4\n"), std::string::npos)
+      << read_text(dir.path() / "overrides.yaml");
 
   // A broken YAML on reload changes nothing.
   { std::ofstream(config, std::ios::app) << "perception: [broken\n"; }
@@ -160,17 +165,16 @@ TEST(Daemon, LiveReconfigurationIsValidatedAndAppliedBetweenFrames) {
   // No frame was dropped by any of it.
   EXPECT_EQ(after["frames"]["dropped"].get<int>(), before["frames"]["dropped"].get<int>());
 
-  // SIGHUP re-reads the (now repaired) file like `reload`.
+  // SIGHUP re-reads the (now repaired) file like `reload`; with the overrides file deleted, the
+  // config file's value applies.
   {
-    std::ifstream in(config);
-    std::stringstream text;
-    text << in.rdbuf();
-    std::string t = text.str();
+    std::string t = read_text(config);
     t = t.substr(0, t.rfind("perception: [broken"));
-    const auto k = t.find("  kshp: 1.4 ");
+    const auto k = t.find("  kshp: 1.2 ");
     ASSERT_NE(k, std::string::npos);
     t.replace(k, 12, "  kshp: 1.6 ");
     std::ofstream(config, std::ios::trunc) << t;
+    std::filesystem::remove(dir.path() / "overrides.yaml");
   }
   cell.daemon().signal(SIGHUP);
   EXPECT_TRUE(

@@ -1,4 +1,7 @@
 // proxguard config check FILE [--set KEY=VALUE ...] | proxguard config schema [--markdown]
+// `config check` loads FILE exactly as proxguardd does at start (config file, sim scenario,
+// overrides file, --set: load_effective_config) and applies the same start rules
+// (validate_for_start), then prints every key with where its value came from.
 #include <iostream>
 #include <memory>
 #include <string>
@@ -8,6 +11,7 @@
 #include "commands.hpp"
 #include "proxguard/config/config.hpp"
 #include "proxguard/core/error.hpp"
+#include "proxguard/sim/effective_config.hpp"
 
 namespace proxguard::tool {
 
@@ -43,7 +47,9 @@ Command add_config_command(CLI::App& parent) {
   CLI::App* app =
       parent.add_subcommand("config", "validate a config, print the effective config or the schema");
   app->require_subcommand(1);
-  CLI::App* check = app->add_subcommand("check", "validate FILE, print the effective config (every key)");
+  CLI::App* check = app->add_subcommand("check",
+                                        "validate FILE as proxguardd does at start, print the effective "
+                                        "config (every key, where it came from)");
   check->add_option("FILE", o->file, "configuration file (YAML)")->required();
   cli::add_set(*check, o->overrides);
   CLI::App* schema =
@@ -52,8 +58,20 @@ Command add_config_command(CLI::App& parent) {
   return {app, [o, schema]() -> int {
             if (schema->parsed()) return print_schema(o->markdown);
             try {
-              const Config cfg = load_config(o->file, o->overrides);
-              std::cout << dump_config(cfg);
+              const Config cfg = load_effective_config(o->file, o->overrides);
+              (void)validate_for_start(cfg);
+              std::cout << dump_config(cfg, true);
+              std::cout << "\n# overrides file: " << cfg.control_socket.overrides_file.string()
+                        << (cfg.overrides_loaded.empty() ? " (absent)" : " (read)") << "\n";
+              const auto scenario = scenario_overrides(cfg);
+              if (!scenario.empty()) {
+                std::cout << "# the scenario " << cfg.sensor.sim_scenario.string()
+                          << " sets (sensor.source is sim; edits of these keys in the config file have no "
+                             "effect):\n";
+                for (const auto& [key, src] : scenario)
+                  std::cout << "#   " << key << " = " << src.value << "  (" << src.where
+                            << (src.replaced.empty() ? "" : "; replaces " + src.replaced) << ")\n";
+              }
               return 0;
             } catch (const ConfigError& e) {
               std::cerr << e.what() << "\n";

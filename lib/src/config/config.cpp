@@ -3,12 +3,17 @@
 // config.hpp. Not real-time safe.
 #include "proxguard/config/config.hpp"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <functional>
 #include <map>
 #include <optional>
-#include <set>
 #include <sstream>
 
 #include "proxguard/config/yaml_reader.hpp"
@@ -31,7 +36,6 @@ namespace {
 struct Context {
   std::filesystem::path base_dir;
   std::string file_label;                    // the config file as shown in messages
-  std::set<std::string> overridden;          // keys a --set gives: the file's value is not read
   std::map<std::string, yaml::Node> source;  // key -> the node its value was read from
   std::vector<std::string> errors;
 };
@@ -62,8 +66,6 @@ using IntRef = std::function<int&(Config&)>;
 /// A real number with a closed/open range rule.
 using Range = yaml::Bounds;
 
-Range ge(double lo) { return yaml::at_least(lo); }
-Range gt(double lo) { return yaml::greater_than(lo); }
 Range between(double lo, double hi) { return yaml::between(lo, hi); }
 
 Field real(std::string key, std::string unit, Range range, bool runtime, std::string doc, DoubleRef ref) {
@@ -235,8 +237,9 @@ const std::vector<Field>& schema() {
     std::vector<Field> v;
     // --- perception (Section 2) ---
     v.push_back(
-        real("perception.kshp", "", ge(1.0), true,
-             "sensing height parameter Kshp: each cylinder's band is 0 < z < Kshp * l_k (Section 2.3)",
+        real("perception.kshp", "", between(1.0, 3.0), true,
+             "sensing height parameter Kshp: each cylinder's band is 0 < z < Kshp * l_k (Section 2.3; >= 1 "
+             "covers the whole link, above 3 the band reaches far past the next joint)",
              PG_REF(perception.kshp)));
     v.push_back(real("perception.sensing_range_m", "m", {0.0, 4.0, true, false}, true,
                      "sensing range SR, measured from the cylinder axis; must exceed every cylinder radius",
@@ -248,15 +251,17 @@ const std::vector<Field>& schema() {
     v.push_back(boolean("perception.decimate", false,
                         "640x480 -> 320x240, nearest depth of each 2x2 block wins",
                         PG_REF(perception.decimate)));
-    v.push_back(real("perception.min_depth_m", "m", gt(0.0), false, "valid range gating: nearest valid depth",
-                     PG_REF(perception.min_depth_m)));
+    v.push_back(real("perception.min_depth_m", "m", {0.0, 10.0, true, false}, false,
+                     "valid range gating: nearest valid depth", PG_REF(perception.min_depth_m)));
     v.push_back(real("perception.max_depth_m", "m", between(0.0, 10.0), false,
                      "valid range gating: farthest valid depth", PG_REF(perception.max_depth_m)));
-    v.push_back(integer("perception.min_obstacle_points", "points", 0, 1000000, true,
-                        "speckle rejection: fewer obstacle points per cylinder count as none",
+    v.push_back(integer("perception.min_obstacle_points", "points", 0, 50, true,
+                        "speckle rejection: fewer obstacle points per cylinder count as none (a 10 x 10 cm "
+                        "obstacle at 4 m covers about 54 points of the 320 x 240 image)",
                         PG_REF(perception.min_obstacle_points)));
-    v.push_back(real("perception.min_obstacle_area_m2", "m^2", ge(0.0), true,
-                     "speckle rejection: smaller obstacle area per cylinder counts as none",
+    v.push_back(real("perception.min_obstacle_area_m2", "m^2", between(0.0, 0.01), true,
+                     "speckle rejection: smaller obstacle area per cylinder counts as none (at most a "
+                     "10 x 10 cm patch)",
                      PG_REF(perception.min_obstacle_area_m2)));
     // --- sensor ---
     v.push_back(enumeration<SensorSource>("sensor.source",
@@ -280,10 +285,10 @@ const std::vector<Field>& schema() {
     v.push_back(real("sensor.camera.fov_v_deg", "deg", {0.0, 180.0, true, true}, false,
                      "paper model: full vertical field of view (Kinect v1: 43)",
                      PG_REF(sensor.camera.fov_v_deg)));
-    v.push_back(real("sensor.camera.fx", "px", gt(0.0), false, "pinhole focal length x at 640x480",
-                     PG_REF(sensor.camera.fx)));
-    v.push_back(real("sensor.camera.fy", "px", gt(0.0), false, "pinhole focal length y at 640x480",
-                     PG_REF(sensor.camera.fy)));
+    v.push_back(real("sensor.camera.fx", "px", {0.0, 10000.0, true, false}, false,
+                     "pinhole focal length x at 640x480", PG_REF(sensor.camera.fx)));
+    v.push_back(real("sensor.camera.fy", "px", {0.0, 10000.0, true, false}, false,
+                     "pinhole focal length y at 640x480", PG_REF(sensor.camera.fy)));
     v.push_back(real("sensor.camera.cx", "px", between(0.0, 640.0), false,
                      "pinhole principal point x at 640x480", PG_REF(sensor.camera.cx)));
     v.push_back(real("sensor.camera.cy", "px", between(0.0, 480.0), false,
@@ -297,7 +302,7 @@ const std::vector<Field>& schema() {
     v.push_back(path("sensor.replay.path", false,
                      "replay source: fakenect dump folder (INDEX.txt) or PNG folder",
                      PG_REF(sensor.replay_path)));
-    v.push_back(real("sensor.replay.rate", "", ge(0.0), false,
+    v.push_back(real("sensor.replay.rate", "", between(0.0, 100.0), false,
                      "replay speed factor: 1 recorded timing, 0 as fast as possible",
                      PG_REF(sensor.replay_rate)));
     v.push_back(boolean("sensor.replay.loop", false, "replay source: start over at the end",
@@ -306,7 +311,7 @@ const std::vector<Field>& schema() {
                      "sim source: scenario YAML (default scenarios/paper-demo.yaml)",
                      PG_REF(sensor.sim_scenario)));
     v.push_back(boolean("sensor.sim.loop", false, "sim source: loop the scenario", PG_REF(sensor.sim_loop)));
-    v.push_back(real("sensor.sim.rate", "", ge(0.0), false,
+    v.push_back(real("sensor.sim.rate", "", between(0.0, 100.0), false,
                      "sim source: pace frames at fps * rate in wall time; 0 = as fast as possible (soak)",
                      PG_REF(sensor.sim_rate)));
     v.push_back(real("sensor.sim.noise_m", "m", between(0.0, 0.1), false,
@@ -319,25 +324,25 @@ const std::vector<Field>& schema() {
     v.push_back(joint_list("robot.home", "rad", false, "home joint angles; empty: the robot file's home",
                            PG_REF(robot.home)));
     // --- controller (Sections 3, 4) ---
-    v.push_back(real("controller.repulsive_gain_m_per_n", "m/N", ge(0.0), true, "dx_i = gain * f_i (eq. 3)",
-                     PG_REF(control.repulsive_gain_m_per_n)));
-    v.push_back(real("controller.max_displacement_m", "m", gt(0.0), true, "clamp of |dx_i| per cycle",
-                     PG_REF(control.max_displacement_m)));
-    v.push_back(real("controller.repulsive_min_area_m2", "m^2", ge(0.0), true,
+    v.push_back(real("controller.repulsive_gain_m_per_n", "m/N", between(0.0, 1000.0), true,
+                     "dx_i = gain * f_i (eq. 3)", PG_REF(control.repulsive_gain_m_per_n)));
+    v.push_back(real("controller.max_displacement_m", "m", {0.0, 0.1, true, false}, true,
+                     "clamp of |dx_i| per cycle", PG_REF(control.max_displacement_m)));
+    v.push_back(real("controller.repulsive_min_area_m2", "m^2", between(0.0, 1.0), true,
                      "f_i (eq. 3) is scaled as if the obstacle points covered at least this area (0 = off)",
                      PG_REF(control.repulsive_min_area_m2)));
-    v.push_back(real("controller.dls_damping_max", "", ge(0.0), false,
+    v.push_back(real("controller.dls_damping_max", "", between(0.0, 1.0), false,
                      "damped least squares: lambda at sigma_min = 0", PG_REF(control.dls_damping_max)));
-    v.push_back(real("controller.dls_sigma_threshold", "", gt(0.0), false,
+    v.push_back(real("controller.dls_sigma_threshold", "", {0.0, 1.0, true, false}, false,
                      "damping starts below this singular value", PG_REF(control.dls_sigma_threshold)));
     v.push_back(real("controller.preparatory_gain", "", between(0.0, 1.0), true,
                      "fraction of theta (eq. 4) applied per cycle (eq. 5)",
                      PG_REF(control.preparatory_gain)));
-    v.push_back(real("controller.preparatory_rate_max_rad_s", "rad/s", gt(0.0), true,
+    v.push_back(real("controller.preparatory_rate_max_rad_s", "rad/s", {0.0, 10.0, true, false}, true,
                      "rate limit of the preparatory term", PG_REF(control.preparatory_rate_max_rad_s)));
     v.push_back(boolean("controller.task_constraint", false, "keep the tool z axis upright (eqs. 6-8)",
                         PG_REF(control.task_constraint)));
-    v.push_back(real("controller.constraint_epsilon", "", gt(0.0), false,
+    v.push_back(real("controller.constraint_epsilon", "", {0.0, 0.1, true, false}, false,
                      "projection tolerance on the tilt error", PG_REF(control.constraint_epsilon)));
     v.push_back(integer("controller.constraint_max_iterations", "", 1, 100, false,
                         "Newton-Raphson iteration bound", PG_REF(control.constraint_max_iterations)));
@@ -348,14 +353,14 @@ const std::vector<Field>& schema() {
                         "frames with obstacles before entering cap", PG_REF(control.cap_enter_frames)));
     v.push_back(integer("controller.cap_leave_frames", "frames", 1, 10000, true,
                         "frames without obstacles before leaving cap", PG_REF(control.cap_leave_frames)));
-    v.push_back(real("controller.obstacle_memory_distance_m", "m", ge(0.0), true,
+    v.push_back(real("controller.obstacle_memory_distance_m", "m", between(0.0, 1.0), true,
                      "an obstacle last seen closer than this to a cylinder surface is remembered when it "
                      "disappears",
                      PG_REF(control.obstacle_memory_distance_m)));
     v.push_back(integer("controller.obstacle_memory_frames", "frames", 0, 10000, true,
                         "frames cap mode goes on with the last summary after a close obstacle disappeared",
                         PG_REF(control.obstacle_memory_frames)));
-    v.push_back(real("controller.position_margin_rad", "rad", ge(0.0), false,
+    v.push_back(real("controller.position_margin_rad", "rad", between(0.0, 0.5), false,
                      "margin inside the joint position limits", PG_REF(control.position_margin_rad)));
     v.push_back(enumeration<PreparatoryJoints>(
         "controller.preparatory_joints",
@@ -364,7 +369,7 @@ const std::vector<Field>& schema() {
         "cancelling theta; "
         "vsj = the paper's literal single-joint form",
         PG_REF(control.preparatory_joints)));
-    v.push_back(real("controller.preparatory_min_sensitivity", "rad/rad", ge(0.0), true,
+    v.push_back(real("controller.preparatory_min_sensitivity", "rad/rad", between(0.0, 1.0), true,
                      "no preparatory step when |d theta' / dq| is below this",
                      PG_REF(control.preparatory_min_sensitivity)));
     v.push_back(boolean("controller.interpolation_safe_limits", false,
@@ -376,16 +381,16 @@ const std::vector<Field>& schema() {
     // --- link to the PXI ---
     v.push_back(string("link.pxi.host", true, false, "PXI address (the PXI listens)", PG_REF(link.pxi_host)));
     v.push_back(integer("link.pxi.port", "", 1, 65535, false, "PXI TCP port", PG_REF(link.pxi_port)));
-    v.push_back(real("link.connect_timeout_s", "s", gt(0.0), false, "TCP connect timeout",
+    v.push_back(real("link.connect_timeout_s", "s", {0.0, 60.0, true, false}, false, "TCP connect timeout",
                      PG_REF(link.connect_timeout_s)));
-    v.push_back(real("link.reconnect_min_s", "s", gt(0.0), false, "first reconnection back-off",
-                     PG_REF(link.reconnect_min_s)));
-    v.push_back(real("link.reconnect_max_s", "s", gt(0.0), false, "largest reconnection back-off",
-                     PG_REF(link.reconnect_max_s)));
-    v.push_back(real("link.heartbeat_period_s", "s", gt(0.0), false, "heartbeat period",
+    v.push_back(real("link.reconnect_min_s", "s", {0.0, 60.0, true, false}, false,
+                     "first reconnection back-off", PG_REF(link.reconnect_min_s)));
+    v.push_back(real("link.reconnect_max_s", "s", {0.0, 60.0, true, false}, false,
+                     "largest reconnection back-off", PG_REF(link.reconnect_max_s)));
+    v.push_back(real("link.heartbeat_period_s", "s", {0.0, 5.0, true, false}, false, "heartbeat period",
                      PG_REF(link.heartbeat_period_s)));
-    v.push_back(real("link.heartbeat_timeout_s", "s", gt(0.0), false, "peer silent this long = link down",
-                     PG_REF(link.heartbeat_timeout_s)));
+    v.push_back(real("link.heartbeat_timeout_s", "s", {0.0, 10.0, true, false}, false,
+                     "peer silent this long = link down", PG_REF(link.heartbeat_timeout_s)));
     v.push_back(real("link.pxi_rate_hz", "Hz", between(10.0, 20000.0), false,
                      "PXI interpolation rate (simulator)", PG_REF(link.pxi_rate_hz)));
     v.push_back(real("link.pxi_state_rate_hz", "Hz", between(1.0, 2000.0), false,
@@ -410,7 +415,7 @@ const std::vector<Field>& schema() {
     v.push_back(integer("monitor.hold_after_consecutive_misses", "frames", 1, 1000, false,
                         "K: consecutive deadline misses that command hold",
                         PG_REF(monitor.hold_after_consecutive_misses)));
-    v.push_back(real("monitor.stall_frames", "frame periods", gt(0.0), false,
+    v.push_back(real("monitor.stall_frames", "frame periods", {0.0, 30.0, true, false}, false,
                      "no frame for this long = sensor stall (hold)", PG_REF(monitor.stall_frames)));
     v.push_back(integer("monitor.history", "cycles", 8, 100000, false,
                         "cycle records kept in the black-box ring", PG_REF(monitor.history)));
@@ -421,6 +426,10 @@ const std::vector<Field>& schema() {
     // --- control socket ---
     v.push_back(path("control.socket", false, "Unix socket of the status/control protocol",
                      PG_REF(control_socket.socket)));
+    v.push_back(path("control.overrides_file", false,
+                     "where `proxguardctl set --persist` writes (default overrides.yaml next to the config "
+                     "file); read after the config file (and the sim scenario) at start and on reload",
+                     PG_REF(control_socket.overrides_file)));
     v.push_back(string("control.group", false, false,
                        "group allowed to send changing requests (root always is)",
                        PG_REF(control_socket.group)));
@@ -475,8 +484,14 @@ void read_field(const Field& f, Config& cfg, const yaml::Node& value, Context& c
   }
 }
 
-/// Walk a map: every leaf must be a schema key, every map a section.
-void walk(Config& cfg, const yaml::Node& node, Context& ctx) {
+struct Entry {
+  const Field* field = nullptr;
+  yaml::Node node;
+};
+
+/// Collect the leaves of a map: every leaf must be a schema key (a run-time key when
+/// `runtime_only`), every map a section. Keys may be nested or dotted ("controller.gain: 1").
+void collect(const yaml::Node& node, std::vector<Entry>& out, Context& ctx, bool runtime_only) {
   std::vector<std::pair<std::string, yaml::Node>> members;
   try {
     members = node.entries();
@@ -487,13 +502,25 @@ void walk(Config& cfg, const yaml::Node& node, Context& ctx) {
   for (const auto& [name, value] : members) {
     const std::string& key = value.key();
     if (const Field* f = find_field(key)) {
-      if (ctx.overridden.count(key) == 0) read_field(*f, cfg, value, ctx);
+      if (runtime_only && !f->runtime) {
+        ctx.errors.push_back(value.key_message(
+            "not a run-time key (an overrides file holds only values of `proxguardctl set --persist`; "
+            "put it in the config file)"));
+      } else {
+        out.push_back({f, value});
+      }
     } else if (is_section(key)) {
-      walk(cfg, value, ctx);
+      collect(value, out, ctx, runtime_only);
     } else {
       ctx.errors.push_back(value.key_message("unknown key"));
     }
   }
+}
+
+std::string error_text(const std::vector<std::string>& errors) {
+  std::string all;
+  for (const auto& e : errors) all += (all.empty() ? "" : "\n") + e;
+  return all;
 }
 
 /// A rule over several keys, reported at the node `key` was read from (or the file's name when
@@ -528,39 +555,103 @@ void cross_checks(const Config& c, Context& ctx) {
   }
 }
 
+struct Layer {
+  ValueOrigin origin = ValueOrigin::kConfigFile;
+  std::vector<Entry> entries;
+};
+
+/// The entries of one layer. A missing file of a file layer gives no entries.
+Layer layer_entries(const ConfigLayer& l, Context& ctx, Config& cfg) {
+  Layer out;
+  out.origin = l.origin;
+  const bool runtime_only = l.origin == ValueOrigin::kOverridesFile;
+  if (!l.file.empty()) {
+    std::error_code ec;
+    if (!std::filesystem::exists(l.file, ec)) return out;
+    const yaml::Node root = yaml::load_file(l.file, std::string(origin_name(l.origin)));
+    if (l.origin == ValueOrigin::kOverridesFile) cfg.overrides_loaded = l.file;
+    if (!root.is_null()) collect(root, out.entries, ctx, runtime_only);
+  }
+  for (const auto& o : l.values) {
+    const std::string label = o.where.empty() ? "--set " + o.key + "=" + o.value : o.where;
+    const Field* f = find_field(o.key);
+    if (f == nullptr) throw ConfigError(yaml::message(label, o.key, "unknown key"));
+    if (runtime_only && !f->runtime) throw ConfigError(yaml::message(label, o.key, "not a run-time key"));
+    out.entries.push_back({f, yaml::parse(o.value, label, o.key, false)});
+  }
+  return out;
+}
+
 Config load_tree(const std::optional<yaml::Node>& root, const std::filesystem::path& file,
-                 const std::filesystem::path& base_dir, const std::vector<Override>& overrides) {
+                 const std::filesystem::path& base_dir, const std::vector<ConfigLayer>& extra) {
   Context ctx;
   ctx.base_dir = base_dir;
   ctx.file_label = file.empty() ? std::string("<defaults>") : file.string();
-  std::vector<std::pair<const Field*, yaml::Node>> set_values;
-  for (const auto& o : overrides) {
-    const std::string label = "--set " + o.key + "=" + o.value;
-    const Field* f = find_field(o.key);
-    if (f == nullptr) throw ConfigError(yaml::message(label, o.key, "unknown key"));
-    yaml::Node value = yaml::parse(o.value, label, o.key, false);
-    // A later --set of the same key wins.
-    std::erase_if(set_values, [&](const auto& v) { return v.first == f; });
-    set_values.emplace_back(f, std::move(value));
-    ctx.overridden.insert(o.key);
-  }
   Config cfg;
   cfg.source = file;
   // Defaults that depend on where the config lives.
   cfg.robot.description = (base_dir / "robots/ss-arm-1.yaml").lexically_normal();
   cfg.sensor.sim_scenario = (base_dir / "scenarios/paper-demo.yaml").lexically_normal();
-  if (root && !root->is_null()) walk(cfg, *root, ctx);
-  for (const auto& [f, value] : set_values) read_field(*f, cfg, value, ctx);
-  if (ctx.errors.empty()) cross_checks(cfg, ctx);
-  if (!ctx.errors.empty()) {
-    std::string all;
-    for (const auto& e : ctx.errors) all += (all.empty() ? "" : "\n") + e;
-    throw ConfigError(all);
+  cfg.control_socket.overrides_file = (base_dir / "overrides.yaml").lexically_normal();
+  std::vector<Layer> layers;
+  layers.push_back({ValueOrigin::kConfigFile, {}});
+  if (root && !root->is_null()) collect(*root, layers.back().entries, ctx, false);
+  for (const auto& l : extra) layers.push_back(layer_entries(l, ctx, cfg));
+  // The last layer (and within it the last entry) that gives a key wins; only it is read, so a
+  // --set can replace a file's bad value.
+  struct Winner {
+    std::size_t layer = 0, index = 0;
+    std::string replaced;
+  };
+  std::map<const Field*, Winner> winners;
+  for (std::size_t li = 0; li < layers.size(); ++li) {
+    for (std::size_t ei = 0; ei < layers[li].entries.size(); ++ei) {
+      const Entry& e = layers[li].entries[ei];
+      auto [it, fresh] = winners.try_emplace(e.field, Winner{li, ei, {}});
+      if (!fresh) {
+        const Entry& previous = layers[it->second.layer].entries[it->second.index];
+        it->second = Winner{li, ei, previous.node.where()};
+      }
+    }
   }
+  for (std::size_t li = 0; li < layers.size(); ++li) {
+    for (std::size_t ei = 0; ei < layers[li].entries.size(); ++ei) {
+      const Entry& e = layers[li].entries[ei];
+      const Winner& w = winners.at(e.field);
+      if (w.layer != li || w.index != ei) continue;
+      const std::size_t before = ctx.errors.size();
+      read_field(*e.field, cfg, e.node, ctx);
+      if (ctx.errors.size() == before)
+        cfg.sources[e.field->key] = ValueSource{layers[li].origin, e.node.where(), e.node.flow(), w.replaced};
+    }
+  }
+  if (ctx.errors.empty()) cross_checks(cfg, ctx);
+  if (!ctx.errors.empty()) throw ConfigError(error_text(ctx.errors));
   return cfg;
 }
 
 }  // namespace
+
+const char* origin_name(ValueOrigin origin) {
+  switch (origin) {
+    case ValueOrigin::kDefault:
+      return "default";
+    case ValueOrigin::kConfigFile:
+      return "config file";
+    case ValueOrigin::kScenario:
+      return "scenario";
+    case ValueOrigin::kOverridesFile:
+      return "overrides file";
+    case ValueOrigin::kCommandLine:
+      return "--set";
+  }
+  return "?";
+}
+
+std::string Config::where(const std::string& key) const {
+  if (auto it = sources.find(key); it != sources.end()) return it->second.where;
+  return source.empty() ? std::string("<defaults>") : source.string();
+}
 
 Override parse_override(const std::string& arg) {
   const auto eq = arg.find('=');
@@ -570,17 +661,22 @@ Override parse_override(const std::string& arg) {
   return {arg.substr(0, eq), arg.substr(eq + 1)};
 }
 
-Config load_config(const std::filesystem::path& file, const std::vector<Override>& overrides) {
+Config load_config_layers(const std::filesystem::path& file, const std::vector<ConfigLayer>& layers) {
   const yaml::Node root = yaml::load_file(file, "config file");
   const auto base = std::filesystem::absolute(file).parent_path();
-  return load_tree(root, file, base, overrides);
+  return load_tree(root, file, base, layers);
+}
+
+Config load_config(const std::filesystem::path& file, const std::vector<Override>& overrides) {
+  return load_config_layers(file, {ConfigLayer{ValueOrigin::kCommandLine, {}, overrides}});
 }
 
 Config default_config(const std::filesystem::path& base_dir, const std::vector<Override>& overrides) {
-  return load_tree(std::nullopt, {}, std::filesystem::absolute(base_dir), overrides);
+  return load_tree(std::nullopt, {}, std::filesystem::absolute(base_dir),
+                   {ConfigLayer{ValueOrigin::kCommandLine, {}, overrides}});
 }
 
-std::string dump_config(const Config& config) {
+std::string dump_config(const Config& config, bool with_sources) {
   std::ostringstream os;
   os << "# effective proxguard configuration";
   if (!config.source.empty()) os << " (from " << config.source.string() << ")";
@@ -593,7 +689,16 @@ std::string dump_config(const Config& config) {
       os << "\n";
     }
     os << f.key << ": " << f.show(config) << "  # " << (f.unit.empty() ? "" : f.unit + "; ") << f.rule
-       << (f.runtime ? " [runtime]" : "") << "\n";
+       << (f.runtime ? " [runtime]" : "");
+    if (with_sources) {
+      const auto it = config.sources.find(f.key);
+      if (it == config.sources.end()) {
+        os << " (default)";
+      } else {
+        os << " (" << origin_name(it->second.origin) << " " << it->second.where << ")";
+      }
+    }
+    os << "\n";
   }
   return os.str();
 }
@@ -611,6 +716,102 @@ std::vector<SchemaEntry> config_schema() {
     out.push_back({f.key, f.type, f.unit, f.show(defaults), f.rule, f.runtime, f.doc, f.min, f.max,
                    f.min_open, f.max_open});
   return out;
+}
+
+std::vector<Override> read_overrides_file(const std::filesystem::path& file) {
+  std::error_code ec;
+  if (!std::filesystem::exists(file, ec)) return {};
+  const yaml::Node root = yaml::load_file(file, "overrides file");
+  if (root.is_null()) return {};
+  Context ctx;
+  std::vector<Entry> entries;
+  collect(root, entries, ctx, true);
+  if (!ctx.errors.empty()) throw ConfigError(error_text(ctx.errors));
+  std::vector<Override> out;
+  for (const auto& e : entries) out.push_back({e.field->key, e.node.flow(), e.node.where()});
+  return out;
+}
+
+namespace {
+
+[[noreturn]] void io_fail(const std::string& what) { throw Error(what + ": " + std::strerror(errno)); }
+
+void write_all(int fd, const std::string& text, const std::string& name) {
+  std::size_t done = 0;
+  while (done < text.size()) {
+    const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      io_fail(name + ": cannot write");
+    }
+    done += static_cast<std::size_t>(n);
+  }
+}
+
+}  // namespace
+
+void write_overrides_file(const std::filesystem::path& file, const std::vector<Override>& values,
+                          const std::function<void(const std::filesystem::path&)>& validate) {
+  std::string text =
+      "# proxguard overrides: values changed with `proxguardctl set --persist`, applied over the\n"
+      "# config file (and the sim scenario) at start and on reload; --set on the command line wins.\n"
+      "# Written by proxguardd (temporary file, fsync, rename); run-time keys only. Delete a line\n"
+      "# to fall back to the config file's value.\n";
+  for (const auto& o : values) {
+    const std::string label = "--set " + o.key + "=" + o.value;
+    const Field* f = find_field(o.key);
+    if (f == nullptr) throw ConfigError(yaml::message(label, o.key, "unknown key"));
+    if (!f->runtime) throw ConfigError(yaml::message(label, o.key, "not a run-time key"));
+    const std::string flow = yaml::parse(o.value, label, o.key, false).flow();
+    if (flow.empty() || flow.find_first_of("\r\n") != std::string::npos)
+      throw ConfigError(yaml::message(label, o.key, "must be a single-line YAML value"));
+    text += o.key + ": " + flow + "\n";
+  }
+  const std::filesystem::path dir =
+      file.parent_path().empty() ? std::filesystem::path(".") : file.parent_path();
+  std::string tmp = (dir / ("." + file.filename().string() + ".XXXXXX")).string();
+  const int fd = ::mkstemp(tmp.data());
+  if (fd < 0) io_fail(dir.string() + ": cannot create a temporary file for " + file.filename().string());
+  const auto discard = [&] { ::unlink(tmp.c_str()); };
+  try {
+    if (::fchmod(fd, 0644) != 0) io_fail(tmp + ": cannot set its mode");
+    write_all(fd, text, tmp);
+    if (::fsync(fd) != 0) io_fail(tmp + ": fsync failed");
+  } catch (...) {
+    ::close(fd);
+    discard();
+    throw;
+  }
+  if (::close(fd) != 0) {
+    discard();
+    io_fail(tmp + ": close failed");
+  }
+  try {
+    if (validate) validate(tmp);
+  } catch (const ConfigError& e) {
+    discard();
+    // Name the file as it would be written, not the temporary one.
+    std::string m = e.what();
+    for (auto pos = m.find(tmp); pos != std::string::npos; pos = m.find(tmp, pos + file.string().size()))
+      m.replace(pos, tmp.size(), file.string());
+    throw ConfigError(m);
+  } catch (...) {
+    discard();
+    throw;
+  }
+  if (::rename(tmp.c_str(), file.c_str()) != 0) {
+    const int err = errno;
+    discard();
+    errno = err;
+    io_fail(file.string() + ": cannot rename " + tmp + " over it");
+  }
+  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd < 0) io_fail(dir.string() + ": cannot open the folder to fsync it");
+  const int rc = ::fsync(dfd);
+  const int err = errno;
+  ::close(dfd);
+  errno = err;
+  if (rc != 0) io_fail(dir.string() + ": fsync of the folder failed");
 }
 
 }  // namespace proxguard

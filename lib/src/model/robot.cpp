@@ -393,7 +393,7 @@ RobotModel load_robot(const Config& config) {
   RobotModel m = load_robot(config.robot.description);
   const auto& home = config.robot.home;
   if (home.empty()) return m;
-  const std::string where = config.source.empty() ? std::string("<defaults>") : config.source.string();
+  const std::string where = config.where("robot.home");  // the config file, the scenario or a --set
   if (static_cast<int>(home.size()) != m.num_joints)
     throw ConfigError(yaml::message(
         where, "robot.home",

@@ -59,17 +59,30 @@ Scenario load_scenario(const std::filesystem::path& file) {
   Scenario s;
   s.source = file;
   const auto dir = file.parent_path();
+  const auto mark = [&s](const yaml::Node& n) {
+    s.where[n.key()] = n.where() + " (scenario " + n.key() + ")";
+  };
   if (const auto robot = root.find("robot")) {
     const auto p = std::filesystem::path(robot->nonempty_text());
     s.robot = p.is_absolute() ? p : dir / p;
+    mark(*robot);
   }
-  if (const auto pose = root.find("sensor_pose")) s.sensor_pose = read_pose(*pose);
-  if (const auto q = root.find("initial_joints"))
+  if (const auto pose = root.find("sensor_pose")) {
+    s.sensor_pose = read_pose(*pose);
+    mark(*pose);
+  }
+  if (const auto q = root.find("initial_joints")) {
     s.initial_joints = q->numbers(0, static_cast<std::size_t>(kMaxJoints));
-  if (const auto tc = root.find("task_constraint")) s.task_constraint = tc->boolean();
+    mark(*q);
+  }
+  if (const auto tc = root.find("task_constraint")) {
+    s.task_constraint = tc->boolean();
+    mark(*tc);
+  }
   s.duration_s = root.at("duration_s").number(yaml::Bounds{0.0, 3600.0, true, false});
   if (const auto ov = root.find("overrides")) {
-    for (const auto& [key, value] : ov->entries()) s.overrides.push_back({key, value.flow()});
+    for (const auto& [key, value] : ov->entries())
+      s.overrides.push_back({key, value.flow(), value.where() + " (scenario " + value.key() + ")"});
   }
   const auto obstacles =
       root.at("obstacles")

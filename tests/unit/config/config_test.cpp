@@ -69,7 +69,7 @@ TEST(Config, DefaultFileIsValid) {
 TEST(Config, KshpBelowOneNamesFileLineKeyValueRule) {
   TempDir dir;
   const auto f = write(dir, "proxguard.yaml", "# comment\nperception:\n  kshp: 0.8\n");
-  EXPECT_EQ(error_of(f), f.string() + ":3:9: perception.kshp: must be >= 1.0 (got 0.8)");
+  EXPECT_EQ(error_of(f), f.string() + ":3:9: perception.kshp: must be >= 1.0 and <= 3.0 (got 0.8)");
 }
 
 TEST(Config, UnknownKeyIsRejectedWithLine) {
@@ -168,6 +168,29 @@ TEST(Config, EveryRuleRejectsABadValue) {
   EXPECT_GT(checked, 100);
 }
 
+// Values that switch the safety function off silently are refused (kshp 1e300: every point is in
+// a band; min_obstacle_points 1,000,000: no obstacle is ever counted); every number key has a
+// finite upper bound.
+TEST(Config, SafetyRangesRefuseValuesThatSwitchAvoidanceOff) {
+  TempDir dir;
+  const auto f = write(dir, "a.yaml", "perception:\n  kshp: 1e300\n  min_obstacle_points: 1000000\n");
+  EXPECT_EQ(error_of(f),
+            f.string() + ":2:9: perception.kshp: must be >= 1.0 and <= 3.0 (got 1e300)\n" + f.string() +
+                ":3:24: perception.min_obstacle_points: must be an integer >= 0 and <= 50 (got 1000000)");
+  for (const char* key : {"perception.min_obstacle_area_m2", "controller.max_displacement_m",
+                          "controller.preparatory_min_sensitivity", "controller.obstacle_memory_distance_m",
+                          "controller.constraint_epsilon", "monitor.stall_frames", "link.heartbeat_timeout_s",
+                          "link.heartbeat_period_s", "link.connect_timeout_s"}) {
+    const auto g = write(dir, "b.yaml", nested(key, "1e300"));
+    EXPECT_NE(error_of(g).find(std::string(key) + ": must be "), std::string::npos)
+        << key << ": " << error_of(g);
+  }
+  for (const auto& e : config_schema()) {
+    if (e.type == "real" || e.type == "int")
+      EXPECT_TRUE(std::isfinite(e.max)) << e.key << " has no upper bound";
+  }
+}
+
 TEST(Config, CrossKeyRules) {
   TempDir dir;
   // At the node the value was read from; a default is reported at the file.
@@ -190,7 +213,7 @@ TEST(Config, OverridesAreYamlAndNamed) {
   EXPECT_DOUBLE_EQ(c.sensor.pose.xyz.z(), 0.8);
   EXPECT_DOUBLE_EQ(c.perception.kshp, 1.7);
   EXPECT_EQ(error_of(file, {parse_override("perception.kshp=0.5")}),
-            "--set perception.kshp=0.5: perception.kshp: must be >= 1.0 (got 0.5)");
+            "--set perception.kshp=0.5: perception.kshp: must be >= 1.0 and <= 3.0 (got 0.5)");
   EXPECT_EQ(error_of(file, {parse_override("perception.nope=1")}),
             "--set perception.nope=1: perception.nope: unknown key");
   // A --set replaces the file's value before it is checked; every bad key is reported.
@@ -200,8 +223,8 @@ TEST(Config, OverridesAreYamlAndNamed) {
       load_config(bad, {parse_override("perception.kshp=1.5"), parse_override("perception.decimate=true")})
           .perception.kshp,
       1.5);
-  EXPECT_EQ(error_of(bad), bad.string() + ":2:9: perception.kshp: must be >= 1.0 (got 0.5)\n" + bad.string() +
-                               ":3:13: perception.decimate: must be true or false (got 2)");
+  EXPECT_EQ(error_of(bad), bad.string() + ":2:9: perception.kshp: must be >= 1.0 and <= 3.0 (got 0.5)\n" +
+                               bad.string() + ":3:13: perception.decimate: must be true or false (got 2)");
   EXPECT_THROW(parse_override("novalue"), ConfigError);
 }
 

@@ -7,8 +7,11 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <limits>
+#include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "proxguard/core/types.hpp"
@@ -137,6 +140,9 @@ struct MonitorConfig {
 
 struct ControlSocketConfig {
   std::filesystem::path socket = "/run/proxguard/control.sock";
+  /// Where `proxguardctl set --persist` writes (resolved against the config folder; default
+  /// overrides.yaml next to the config file). The config file itself is never rewritten.
+  std::filesystem::path overrides_file;
   std::string group = "proxguard";
   int max_request_bytes = 4096;
 };
@@ -150,8 +156,25 @@ struct MetricsConfig {
   int port = 9733;  ///< loopback only
 };
 
+/// Where a configuration value came from, lowest layer first (a later layer wins).
+enum class ValueOrigin { kDefault, kConfigFile, kScenario, kOverridesFile, kCommandLine };
+
+/// "default", "config file", "scenario", "overrides file", "--set".
+const char* origin_name(ValueOrigin origin);
+
+struct ValueSource {
+  ValueOrigin origin = ValueOrigin::kDefault;
+  std::string where;     ///< "<file>:<line>:<col>" (scenario values: plus the scenario key), "--set k=v"
+  std::string value;     ///< the value as written (flow YAML)
+  std::string replaced;  ///< `where` of the lower layer's value it replaced ("" = the default)
+};
+
 struct Config {
   std::filesystem::path source;  ///< file it was loaded from, empty for built-in defaults
+  /// Dotted key -> where its value came from; keys at their default are absent.
+  std::map<std::string, ValueSource> sources;
+  /// The overrides file that was read (empty when none was read: absent file or no such layer).
+  std::filesystem::path overrides_loaded;
   PerceptionConfig perception;
   SensorConfig sensor;
   RobotConfig robot;
@@ -162,12 +185,28 @@ struct Config {
   ControlSocketConfig control_socket;
   LoggingConfig logging;
   MetricsConfig metrics;
+
+  /// The position shown in messages about `key`: where its value came from, else the config
+  /// file (or "<defaults>").
+  [[nodiscard]] std::string where(const std::string& key) const;
 };
 
 /// One `--set dotted.key=VALUE` override; VALUE is parsed as YAML.
 struct Override {
   std::string key;
   std::string value;
+  std::string where;  ///< position shown in messages; empty: "--set KEY=VALUE"
+  Override() = default;
+  Override(std::string k, std::string v, std::string w = {})
+      : key(std::move(k)), value(std::move(v)), where(std::move(w)) {}
+};
+
+/// One layer of values on top of the config file: the values of a YAML file (`file` not
+/// empty; nested or dotted keys; skipped when the file does not exist) or key=value pairs.
+struct ConfigLayer {
+  ValueOrigin origin = ValueOrigin::kCommandLine;
+  std::filesystem::path file;
+  std::vector<Override> values;
 };
 
 /// Parse "key=value" (throws ConfigError naming the argument when there is no '=').
@@ -178,11 +217,32 @@ Override parse_override(const std::string& arg);
 /// position for an override). Not real-time safe.
 Config load_config(const std::filesystem::path& file, const std::vector<Override>& overrides = {});
 
+/// The config file, then `layers` in order (a later layer's value of a key wins; a key given by
+/// a later layer is not read from an earlier one). A layer of kind kOverridesFile may hold only
+/// run-time keys. Every value's origin is recorded in Config::sources. Throws ConfigError as
+/// load_config. Not real-time safe.
+Config load_config_layers(const std::filesystem::path& file, const std::vector<ConfigLayer>& layers);
+
 /// Built-in defaults (no file) with overrides. Relative paths resolve against `base_dir`.
 Config default_config(const std::filesystem::path& base_dir, const std::vector<Override>& overrides = {});
 
-/// The effective configuration as YAML (every key, documented), for `proxguard config check`.
-std::string dump_config(const Config& config);
+/// The effective configuration as YAML (every key, documented), for `proxguard config check`;
+/// `with_sources` appends where each value came from ("(from <where>)", "(default)").
+std::string dump_config(const Config& config, bool with_sources = false);
+
+/// The values of an overrides file (a YAML map of run-time keys, nested or dotted), in file
+/// order, each with its position in `where`; empty when the file does not exist or holds no
+/// keys. Throws ConfigError naming file:line:col for anything else. Not real-time safe.
+std::vector<Override> read_overrides_file(const std::filesystem::path& file);
+
+/// Writes `values` (dotted run-time keys, values as YAML flow text on one line) to `file` so
+/// that it cannot be lost or left half-written: a temporary file in the same folder, write,
+/// fsync, `validate(temporary)` (throws to refuse; the temporary file is removed and `file`
+/// stays as it was), rename over `file`, fsync the folder. Throws ConfigError for a value that
+/// is not a run-time key or not single-line YAML, Error naming the file and errno for I/O.
+/// Not real-time safe.
+void write_overrides_file(const std::filesystem::path& file, const std::vector<Override>& values,
+                          const std::function<void(const std::filesystem::path&)>& validate);
 
 /// True when the dotted key may change while the daemon runs (perception.kshp, ...).
 bool is_runtime_key(const std::string& dotted_key);

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <filesystem>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -43,7 +44,10 @@ struct Scenario {
   std::vector<double> initial_joints;  ///< empty = the robot's home
   std::optional<bool> task_constraint;
   double duration_s = 10.0;
-  std::vector<Override> overrides;  ///< config overrides (key=value, value as YAML)
+  std::vector<Override> overrides;  ///< config overrides (key=value, value as YAML, where = position)
+  /// Scenario key ("robot", "sensor_pose", "initial_joints", "task_constraint") -> where it is
+  /// written, "<file>:<line>:<col> (scenario <key>)", for messages about the values it sets.
+  std::map<std::string, std::string> where;
   std::vector<ObstacleSpec> obstacles;
 };
 
