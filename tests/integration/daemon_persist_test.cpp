@@ -5,8 +5,8 @@
 
 #include <csignal>
 #include <fstream>
-#include <iterator>
 #include <set>
+#include <sstream>
 
 #include "support/cell.hpp"
 
@@ -15,7 +15,9 @@ namespace {
 
 std::string read(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
 }
 
 void write(const std::filesystem::path& p, const std::string& text) {

@@ -186,8 +186,9 @@ TEST(Config, SafetyRangesRefuseValuesThatSwitchAvoidanceOff) {
         << key << ": " << error_of(g);
   }
   for (const auto& e : config_schema()) {
-    if (e.type == "real" || e.type == "int")
+    if (e.type == "real" || e.type == "int") {
       EXPECT_TRUE(std::isfinite(e.max)) << e.key << " has no upper bound";
+    }
   }
 }
 

@@ -105,7 +105,7 @@ TEST(YamlReader, OutOfRange) {
   EXPECT_EQ(error_of([] {
               (void)doc("perception:\n  kshp: 0.8\n").at("perception").at("kshp").number(at_least(1.0));
             }),
-            "t.yaml:2:9: perception.kshp: must be >= 1.0 and <= 3.0 (got 0.8)");
+            "t.yaml:2:9: perception.kshp: must be >= 1.0 (got 0.8)");
   EXPECT_EQ(error_of([] { (void)doc("port: 0\n").at("port").integer(1, 65535); }),
             "t.yaml:1:7: port: must be an integer >= 1 and <= 65535 (got 0)");
   EXPECT_EQ(error_of([] { (void)doc("x: .nan\n").at("x").number(); }),
@@ -158,7 +158,7 @@ TEST(YamlReader, SyntaxError) {
 TEST(YamlReader, SourceWithoutPositions) {
   const Node v = parse("0.5", "--set perception.kshp=0.5", "perception.kshp", false);
   EXPECT_EQ(error_of([&] { (void)v.number(at_least(1.0)); }),
-            "--set perception.kshp=0.5: perception.kshp: must be >= 1.0 and <= 3.0 (got 0.5)");
+            "--set perception.kshp=0.5: perception.kshp: must be >= 1.0 (got 0.5)");
   EXPECT_EQ(message("c.yaml", "link.reconnect_min_s", "must be <= link.reconnect_max_s (2)", "3"),
             "c.yaml: link.reconnect_min_s: must be <= link.reconnect_max_s (2) (got 3)");
   EXPECT_EQ(message("c.yaml", "x", "unknown key"), "c.yaml: x: unknown key");
@@ -186,7 +186,7 @@ TEST(YamlReader, Files) {
   EXPECT_EQ(error_of([&] {
               (void)load_file(good, "config file").at("perception").at("kshp").number(at_least(1.0));
             }),
-            good.string() + ":3:9: perception.kshp: must be >= 1.0 and <= 3.0 (got 0.8)");
+            good.string() + ":3:9: perception.kshp: must be >= 1.0 (got 0.8)");
   const auto empty = dir.path() / "empty.yaml";
   std::ofstream(empty) << "";
   EXPECT_TRUE(load_file(empty, "config file").is_null());

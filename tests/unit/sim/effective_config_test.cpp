@@ -8,7 +8,6 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-#include <iterator>
 #include <map>
 #include <random>
 #include <set>
@@ -29,7 +28,9 @@ std::filesystem::path write(const std::filesystem::path& p, const std::string& t
 
 std::string read(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
 }
 
 std::string robots() { return (test::source_dir() / "config/robots").string(); }
