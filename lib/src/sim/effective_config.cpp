@@ -59,7 +59,9 @@ Config load_effective_config(const std::filesystem::path& file, const std::vecto
                               overrides_file ? *overrides_file : paths.control_socket.overrides_file,
                               {}};
   Config first = load_config_layers(file, {persisted, cli});
-  if (first.sensor.source != SensorSource::kSim) return first;
+  // A sim source only by default (sensor.source not given) loads no scenario: validate_for_start()
+  // refuses such a configuration for the missing key (an empty file says "empty configuration").
+  if (first.sensor.source != SensorSource::kSim || first.sources.count("sensor.source") == 0) return first;
   std::error_code ec;
   if (!std::filesystem::is_regular_file(first.sensor.sim_scenario, ec)) {
     throw ConfigError(yaml::message(first.where("sensor.sim.scenario"), "sensor.sim.scenario",
