@@ -490,13 +490,19 @@ json to_json(const SetReply& r) {
   json j = ok_reply(json{
       {"key", r.key}, {"value", r.value}, {"params_version", r.params_version}, {"persisted", r.persisted}});
   if (r.persisted) j["overrides_file"] = r.overrides_file;
+  if (r.persisted && !r.warning.empty()) j["warning"] = r.warning;
   return j;
 }
 
 json to_json(const ReloadReply& r) {
+  json so = json::array();
+  for (const auto& o : r.scenario_overrides) {
+    so.push_back({{"key", o.key}, {"value", o.value}, {"where", o.where}, {"replaces", o.replaces}});
+  }
   return ok_reply(json{{"params_version", r.params_version},
                        {"changed", r.changed},
-                       {"restart_required", r.restart_required}});
+                       {"restart_required", r.restart_required},
+                       {"scenario_overrides", so}});
 }
 
 json to_json(const ModeReply& r) {
@@ -534,6 +540,7 @@ void from_reply(const json& j, SetReply& out) {
   out.params_version = typed<std::uint64_t>(j, c, "", "params_version");
   out.persisted = typed<bool>(j, c, "", "persisted");
   out.overrides_file = out.persisted ? typed<std::string>(j, c, "", "overrides_file") : std::string();
+  out.warning = out.persisted && j.contains("warning") ? typed<std::string>(j, c, "", "warning") : std::string();
 }
 
 void from_reply(const json& j, ReloadReply& out) {
@@ -542,6 +549,15 @@ void from_reply(const json& j, ReloadReply& out) {
   out.params_version = typed<std::uint64_t>(j, c, "", "params_version");
   out.changed = strings(j, c, "changed");
   out.restart_required = strings(j, c, "restart_required");
+  const json& so = member(j, c, "", "scenario_overrides");
+  if (!so.is_array()) throw InputError(std::string(c) + ": \"scenario_overrides\" must be an array");
+  out.scenario_overrides.clear();
+  for (const auto& o : so) {
+    const std::string path = "scenario_overrides[]";
+    out.scenario_overrides.push_back({typed<std::string>(o, c, path, "key"), typed<std::string>(o, c, path, "value"),
+                                      typed<std::string>(o, c, path, "where"),
+                                      typed<std::string>(o, c, path, "replaces")});
+  }
 }
 
 void from_reply(const json& j, ModeReply& out) {

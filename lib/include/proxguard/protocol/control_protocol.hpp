@@ -87,11 +87,22 @@ struct SetReply {
   std::uint64_t params_version = 0;
   bool persisted = false;
   std::string overrides_file;  ///< only with persisted (absent from the JSON otherwise)
+  /// Only with persisted, when proxguardd's own --set gives the key too (it wins at start);
+  /// absent from the JSON when empty.
+  std::string warning;
 };
-/// `reload` (and SIGHUP): run-time keys applied, keys whose change needs a restart (not applied).
+/// A value the scenario sets (sim source), which beats the configuration file's.
+struct ScenarioOverride {
+  std::string key, value;
+  std::string where;     ///< "scenario.yaml:3:17 (initial_joints)"
+  std::string replaces;  ///< where the value it replaces came from ("file:line:col"; empty: the default)
+};
+/// `reload` (and SIGHUP): run-time keys applied, keys whose change needs a restart (not applied),
+/// and the scenario's values that a file edit cannot change.
 struct ReloadReply {
   std::uint64_t params_version = 0;
   std::vector<std::string> changed, restart_required;
+  std::vector<ScenarioOverride> scenario_overrides;
 };
 /// `hold`, `resume`: the mode once the monitor has taken the request (another reason may hold).
 struct ModeReply {
