@@ -213,7 +213,8 @@ class App {
     const auto& s = pipeline_->stats();
     spdlog::info(
         "summary: {} frames received, {} processed, {} dropped; modes entered: cap {} times, hold {} times; "
-        "latency receipt->sent p50 {} us, p99 {} us, p99.9 {} us, max {} us; per hop: {}; deadline misses: {}; {}",
+        "latency receipt->sent p50 {} us, p99 {} us, p99.9 {} us, max {} us; per hop: {}; deadline misses: "
+        "{}; {}",
         s.received.load(), s.processed.load(), s.dropped.load(), s.cap_entries.load(), s.holds.load(),
         s.p50_us.load(), s.p99_us.load(), s.p999_us.load(), s.max_us.load(), describe_hop_latency(s),
         describe_misses(s),
@@ -306,9 +307,9 @@ class App {
     st.latency_us.max = static_cast<double>(s.max_us.load());
     const auto hop = [&](Hop h) {
       const auto& x = s.hop_latency[static_cast<std::size_t>(h)];
-      return ctl::StatusSnapshot::Percentiles{static_cast<double>(x.p50_us.load()), static_cast<double>(x.p99_us.load()),
-                                              static_cast<double>(x.p999_us.load()),
-                                              static_cast<double>(x.max_us.load())};
+      return ctl::StatusSnapshot::Percentiles{
+          static_cast<double>(x.p50_us.load()), static_cast<double>(x.p99_us.load()),
+          static_cast<double>(x.p999_us.load()), static_cast<double>(x.max_us.load())};
     };
     st.latency_us.receipt_classified = hop(Hop::kClassify);
     st.latency_us.classified_controlled = hop(Hop::kControl);
@@ -354,9 +355,9 @@ class App {
                       lc.states_wrong_joint_count,
                       lc.flood_pauses,
                       lc.flooded};
-    st.source_detail = {s.source_errors.load(),      s.source_reconnects.load(),
-                        s.source_reconnect_attempts.load(), s.source_backoff_ms.load(),
-                        s.source_bad_frames.load(), s.source_ended.load()};
+    st.source_detail = {
+        s.source_errors.load(),     s.source_reconnects.load(), s.source_reconnect_attempts.load(),
+        s.source_backoff_ms.load(), s.source_bad_frames.load(), s.source_ended.load()};
     st.state = {to_string(static_cast<StateVerdict>(s.state_verdict.load())), s.state_age_ms.load(),
                 s.states_implausible.load(), s.states_stale.load(), s.states_joint_count.load()};
     st.cap_entries = s.cap_entries.load();
@@ -414,7 +415,8 @@ class App {
   /// keys has no effect while the scenario sets it.
   static std::vector<ctl::ScenarioOverride> scenario_values(const Config& c) {
     std::vector<ctl::ScenarioOverride> list;
-    for (const auto& [key, src] : scenario_overrides(c)) list.push_back({key, src.value, src.where, src.replaced});
+    for (const auto& [key, src] : scenario_overrides(c))
+      list.push_back({key, src.value, src.where, src.replaced});
     return list;
   }
 
@@ -488,7 +490,8 @@ class App {
         reply.persisted = true;
         reply.overrides_file = file.string();
         if (on_command_line)
-          reply.warning = "--set " + key + " on proxguardd's command line wins over the overrides file at start";
+          reply.warning =
+              "--set " + key + " on proxguardd's command line wins over the overrides file at start";
       }
       spdlog::warn("audit: {} set {}: {} -> {}{}", peer_text(peer), key, old_value, new_value,
                    r.persist ? " (persisted to " + file.string() + ")" : std::string());
@@ -610,8 +613,8 @@ class App {
     recording_.reset();
     if (!st.error.empty()) {
       // A failed write (full disk, I/O error) loses frames: an error, not a normal stop.
-      spdlog::error("recording {} stopped after a write failure: {}; {} frames written, {} dropped", reply.dir,
-                    st.error, st.written, st.dropped);
+      spdlog::error("recording {} stopped after a write failure: {}; {} frames written, {} dropped",
+                    reply.dir, st.error, st.written, st.dropped);
       return ctl::error_reply("record stop: recording " + reply.dir + " is incomplete: " + st.error + " (" +
                               std::to_string(st.written) + " frames written, " + std::to_string(st.dropped) +
                               " dropped)");

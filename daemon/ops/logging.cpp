@@ -85,10 +85,11 @@ std::string format_cycle_record(const CycleRecord& r) {
     sent = "not sent (never written to the socket)";
   }
   const char* mode = r.mode < kNumControllerModes ? kControllerModeNames[r.mode] : "unknown";
-  return fmt::format("frame {}: {}, {}, {} after receipt, mode {}{}", r.frame,
-                     stage("classified", r.classified_ns, r.receipt_ns),
-                     stage("controlled", r.controlled_ns, r.receipt_ns), sent, mode,
-                     r.miss != MissCause::kNone ? fmt::format(", deadline miss: {}", miss_cause_name(r.miss)) : "");
+  return fmt::format(
+      "frame {}: {}, {}, {} after receipt, mode {}{}", r.frame,
+      stage("classified", r.classified_ns, r.receipt_ns), stage("controlled", r.controlled_ns, r.receipt_ns),
+      sent, mode,
+      r.miss != MissCause::kNone ? fmt::format(", deadline miss: {}", miss_cause_name(r.miss)) : "");
 }
 
 std::string format_closest_obstacle(double closest_m, bool while_held, double sensing_range_m) {

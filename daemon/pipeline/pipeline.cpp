@@ -752,8 +752,8 @@ void Pipeline::publish_monitor() {
     out.max_us.store(hh.max_us(), std::memory_order_relaxed);
   }
   for (int c = 1; c < kMissCauseCount; ++c) {
-    stats_.misses_by_cause[static_cast<std::size_t>(c)].store(monitor_.misses_by_cause(static_cast<MissCause>(c)),
-                                                              std::memory_order_relaxed);
+    stats_.misses_by_cause[static_cast<std::size_t>(c)].store(
+        monitor_.misses_by_cause(static_cast<MissCause>(c)), std::memory_order_relaxed);
   }
 }
 

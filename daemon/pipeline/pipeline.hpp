@@ -241,8 +241,8 @@ class Pipeline {
   std::atomic<bool> history_requested_{false};
   std::atomic<bool> history_ready_{false};
   std::vector<CycleRecord> history_copy_;
-  metrics::LatencyHistogram prom_latency_;       ///< monitor thread
-  metrics::LatencyHistogram prom_latency_copy_;  ///< written by monitor on request
+  metrics::LatencyHistogram prom_latency_;                             ///< monitor thread
+  metrics::LatencyHistogram prom_latency_copy_;                        ///< written by monitor on request
   std::array<metrics::LatencyHistogram, kHopCount> prom_hops_{};       ///< monitor thread, per Hop
   std::array<metrics::LatencyHistogram, kHopCount> prom_hops_copy_{};  ///< written by monitor on request
   mutable std::atomic<bool> prom_requested_{false};

@@ -33,7 +33,7 @@ set -e
 set +e
 "$tool" config check "$src/config/proxguard.yaml" > /dev/null 2> "$tmp/err"; rc=$?
 set -e
-[ "$rc" -eq 1 ] && grep -qF "$src/config/proxguard.yaml:118:11: control.socket: its folder must exist (/run/proxguard)" "$tmp/err" \
+[ "$rc" -eq 1 ] && grep -qE "^$src/config/proxguard.yaml:[0-9]+:[0-9]+: control.socket: its folder must exist \(/run/proxguard\)" "$tmp/err" \
   || [ -d /run/proxguard ] || { cat "$tmp/err"; exit 1; }
 printf '# only a comment\n' > "$tmp/empty.yaml"
 set +e

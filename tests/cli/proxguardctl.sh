@@ -66,7 +66,7 @@ s = json.load(open(sys.argv[1]))
 assert set(s) == {"mode", "hold_reason", "uptime_s", "frames", "deadline", "latency_us", "sensor", "link",
                   "params", "params_version", "obstacle_points", "min_distance_m", "joints", "threads",
                   "tracking", "recording", "overrides", "cap_entries", "constraint_failures", "link_detail",
-                  "source_detail"}, sorted(s)
+                  "source_detail", "state"}, sorted(s)
 assert s["params"] == {"kshp": 1.2, "sensing_range_m": 0.45}, s["params"]
 assert s["sensor"]["source"] == "sim" and len(s["threads"]) == 5, s
 assert set(s["threads"][0]) == {"name", "cpu", "policy", "priority"}
@@ -74,7 +74,7 @@ assert isinstance(s["hold_reason"], str) and s["recording"]["active"] is False
 PY
 
 expect 1 set kshp 0.8
-grep -qF 'proxguardctl: rejected: --set perception.kshp=0.8: perception.kshp: must be >= 1.0 (got 0.8)' "$tmp/err" \
+grep -qF 'proxguardctl: rejected: --set perception.kshp=0.8: perception.kshp: must be >= 1.0 and <= 3.0 (got 0.8)' "$tmp/err" \
   || fail "set kshp 0.8 reason"
 expect 0 set kshp 1.3
 grep -qx 'perception.kshp = 1.3' "$tmp/out" || fail "set kshp 1.3 output"
@@ -82,9 +82,11 @@ expect 0 status --json
 python3 -c 'import json,sys; assert json.load(open(sys.argv[1]))["params"]["kshp"] == 1.3' "$tmp/out"
 expect 0 get kshp
 grep -qx '1.3' "$tmp/out" || fail "get kshp"
+cp "$tmp/proxguard.yaml" "$tmp/before-persist.yaml"
 expect 0 set sensing_range 0.5 --persist
-grep -qx "perception.sensing_range_m = 0.5 (persisted to $tmp/proxguard.yaml)" "$tmp/out" || fail "set --persist output"
-grep -q '^  sensing_range_m: 0.5 ' "$tmp/proxguard.yaml" || fail "set --persist did not write the file"
+grep -qx "perception.sensing_range_m = 0.5 (persisted to $tmp/overrides.yaml)" "$tmp/out" || fail "set --persist output"
+grep -q 'sensing_range_m: 0.5' "$tmp/overrides.yaml" || fail "set --persist did not write the overrides file"
+cmp -s "$tmp/proxguard.yaml" "$tmp/before-persist.yaml" || fail "set --persist changed the configuration file"
 expect 0 get perception.sensing_range_m
 grep -qx '0.5' "$tmp/out" || fail "get full key"
 expect 1 set sensing_range 0.01
@@ -100,10 +102,10 @@ sed -i 's/^  fps: 30.0 /  fps: 15.0 /' "$tmp/proxguard.yaml"
 expect 0 reload
 grep -q '; restart required (not applied): sensor.fps$' "$tmp/out" || fail "reload of a restart key"
 cp "$tmp/proxguard.yaml" "$tmp/good.yaml"
-sed -i 's/^  sensing_range_m: 0.5 /  sensing_range_m: 9.0 /' "$tmp/proxguard.yaml"  # persisted above: no override
+sed -i 's/^  min_obstacle_points: [0-9]*/  min_obstacle_points: 100000/' "$tmp/proxguard.yaml"
 expect 1 reload
 grep -qF 'proxguardctl: rejected: reload rejected, nothing changed: ' "$tmp/err" || fail "rejected reload: no reason"
-grep -qF 'perception.sensing_range_m: must be' "$tmp/err" || fail "rejected reload: no rule"
+grep -qF 'perception.min_obstacle_points: must be' "$tmp/err" || fail "rejected reload: no rule"
 cp "$tmp/good.yaml" "$tmp/proxguard.yaml"
 
 expect 0 hold

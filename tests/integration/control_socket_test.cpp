@@ -318,7 +318,7 @@ TEST(ControlSocket, ARejectedReloadLogsItsReasonAndProxguardctlExitsNonZero) {
   EXPECT_EQ(r.rc, 1) << r.out;
   EXPECT_NE(r.out.find("proxguardctl: rejected: reload rejected, nothing changed: "), std::string::npos)
       << r.out;
-  EXPECT_NE(r.out.find("perception.kshp: must be >= 1.0 (got 0.5)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("perception.kshp: must be >= 1.0 and <= 3.0 (got 0.5)"), std::string::npos) << r.out;
   const std::string ctl_line = "warning reload rejected (uid=" + std::to_string(::getuid()) +
                                " pid=" + std::to_string(r.pid) + " (proxguardctl reload)), nothing changed: ";
   EXPECT_TRUE(wait_for([&] { return cell->daemon().log().find(ctl_line) != std::string::npos; }, 5s))
@@ -328,7 +328,8 @@ TEST(ControlSocket, ARejectedReloadLogsItsReasonAndProxguardctlExitsNonZero) {
       [&] {
         const std::string log = cell->daemon().log();
         const auto p = log.find("(SIGHUP)), nothing changed: ");
-        return p != std::string::npos && log.find("must be >= 1.0 (got 0.5)", p) != std::string::npos;
+        return p != std::string::npos &&
+               log.find("must be >= 1.0 and <= 3.0 (got 0.5)", p) != std::string::npos;
       },
       5s))
       << cell->daemon().log();

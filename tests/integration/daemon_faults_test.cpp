@@ -394,6 +394,12 @@ TEST(DaemonFaults, OverloadOnTheClassifyCpuHoldsAndRecovers) {
     GTEST_SKIP() << "deadline accounting under overload is tested in the non-sanitizer build";
   }
   Cell cell(cell_with({"sensor.sim.loop=true"}));
+  // The PXI simulator stands for a machine of its own: keep it off the CPU the load takes, or it
+  // stops streaming joint states and the daemon holds (rightly) for state-stale instead.
+  cpu_set_t cpu0;
+  CPU_ZERO(&cpu0);
+  CPU_SET(0, &cpu0);
+  ASSERT_EQ(sched_setaffinity(cell.sim().pid(), sizeof cpu0, &cpu0), 0);
   ASSERT_TRUE(cell.wait_status(running, 20s)) << cell.daemon().log();
   const auto before = cell.status();
   bool fifo = false;

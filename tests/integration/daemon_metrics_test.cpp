@@ -313,12 +313,13 @@ std::vector<std::string> lines_with(const std::string& log, const std::string& w
   return out;
 }
 
-// The simulator drops every connection after 5 frames: the link connects and fails about ten
+// The simulator drops every connection after 5 frames and the reconnect back-off is pinned at
+// 50 ms (such short sessions otherwise keep doubling it): the link connects and fails about ten
 // times a second. Over 8 s the daemon writes a handful of link lines, not ~160, and says how
 // often they repeated; hold / resume / mode lines are summarised the same way.
 TEST(DaemonMetrics, FlappingLinkLogsFewLinesWithRepeatCounts) {
   CellOptions o;
-  o.daemon_sets = {"sensor.sim.loop=true"};
+  o.daemon_sets = {"sensor.sim.loop=true", "link.reconnect_min_s=0.05", "link.reconnect_max_s=0.05"};
   o.sim_args = {"--fault", "drop-after=5"};
   Cell cell(o);
   ASSERT_TRUE(

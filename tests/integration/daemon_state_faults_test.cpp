@@ -12,6 +12,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <map>
 
@@ -471,7 +472,11 @@ TEST(DaemonRecorderFaults, RecordingToAFullDiskIsAnError) {
   }
   struct Unmount {
     std::filesystem::path p;
-    ~Unmount() { (void)std::system(("umount " + p.string()).c_str()); }
+    ~Unmount() {
+      // (a failed umount leaves a 1 MiB tmpfs under the test's temporary folder: nothing to do)
+      if (std::system(("umount " + p.string()).c_str()) != 0)
+        std::fprintf(stderr, "umount %s failed\n", p.c_str());
+    }
   } unmount{mnt};
   CellOptions o;
   o.daemon_sets = {"sensor.sim.loop=true"};
@@ -479,7 +484,8 @@ TEST(DaemonRecorderFaults, RecordingToAFullDiskIsAnError) {
   ASSERT_TRUE(cell.wait_status(running, 20s)) << cell.daemon().log();
   auto r = cell.request({{"cmd", "record"}, {"action", "start"}, {"dir", (mnt / "rec").string()}});
   ASSERT_TRUE(r.value("ok", false)) << r.dump();
-  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["recording"].contains("error"); }, 10s))
+  ASSERT_TRUE(cell.wait_status(
+      [](const nlohmann::json& s) { return !s["recording"]["error"].get<std::string>().empty(); }, 10s))
       << cell.status().dump();
   const auto st = cell.status();
   EXPECT_NE(st["recording"]["error"].get<std::string>().find("write failed"), std::string::npos) << st.dump();

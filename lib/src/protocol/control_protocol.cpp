@@ -386,8 +386,10 @@ StatusSnapshot status_from_json(const nlohmann::json& j) {
   s.frames = {typed<std::uint64_t>(f, "frames", "received"), typed<std::uint64_t>(f, "frames", "processed"),
               typed<std::uint64_t>(f, "frames", "dropped")};
   const json& d = member(j, "", "deadline");
-  s.deadline = {typed<double>(d, "deadline", "budget_ms"), typed<std::uint64_t>(d, "deadline", "misses"),
-                typed<std::uint64_t>(d, "deadline", "consecutive_misses")};
+  s.deadline = {typed<double>(d, "deadline", "budget_ms"),
+                typed<std::uint64_t>(d, "deadline", "misses"),
+                typed<std::uint64_t>(d, "deadline", "consecutive_misses"),
+                {}};
   const json& causes = member(d, "deadline", "causes");
   if (!causes.is_object()) throw InputError("status: deadline.causes: must be an object");
   for (const auto& [name, n] : causes.items()) {
@@ -395,8 +397,10 @@ StatusSnapshot status_from_json(const nlohmann::json& j) {
     s.deadline.causes[name] = n.get<std::uint64_t>();
   }
   const json& l = member(j, "", "latency_us");
-  s.latency_us = {typed<double>(l, "latency_us", "p50"), typed<double>(l, "latency_us", "p99"),
-                  typed<double>(l, "latency_us", "p999"), typed<double>(l, "latency_us", "max")};
+  s.latency_us.p50 = typed<double>(l, "latency_us", "p50");
+  s.latency_us.p99 = typed<double>(l, "latency_us", "p99");
+  s.latency_us.p999 = typed<double>(l, "latency_us", "p999");
+  s.latency_us.max = typed<double>(l, "latency_us", "max");
   const auto hop = [&](const char* name) {
     const json& h = member(l, "latency_us", name);
     const std::string where = std::string("latency_us.") + name;
@@ -468,9 +472,11 @@ StatusSnapshot status_from_json(const nlohmann::json& j) {
                    typed<bool>(ld, L, "flooded")};
   const json& sd = member(j, "", "source_detail");
   const std::string D = "source_detail";
-  s.source_detail = {typed<std::uint64_t>(sd, D, "errors"), typed<std::uint64_t>(sd, D, "reconnects"),
+  s.source_detail = {typed<std::uint64_t>(sd, D, "errors"),
+                     typed<std::uint64_t>(sd, D, "reconnects"),
                      typed<std::uint64_t>(sd, D, "reconnect_attempts"),
-                     typed<std::int64_t>(sd, D, "backoff_ms"), typed<std::uint64_t>(sd, D, "bad_frames"),
+                     typed<std::int64_t>(sd, D, "backoff_ms"),
+                     typed<std::uint64_t>(sd, D, "bad_frames"),
                      typed<bool>(sd, D, "ended")};
   const json& sc = member(j, "", "state");
   const std::string C = "state";
@@ -540,7 +546,8 @@ void from_reply(const json& j, SetReply& out) {
   out.params_version = typed<std::uint64_t>(j, c, "", "params_version");
   out.persisted = typed<bool>(j, c, "", "persisted");
   out.overrides_file = out.persisted ? typed<std::string>(j, c, "", "overrides_file") : std::string();
-  out.warning = out.persisted && j.contains("warning") ? typed<std::string>(j, c, "", "warning") : std::string();
+  out.warning =
+      out.persisted && j.contains("warning") ? typed<std::string>(j, c, "", "warning") : std::string();
 }
 
 void from_reply(const json& j, ReloadReply& out) {
@@ -554,9 +561,9 @@ void from_reply(const json& j, ReloadReply& out) {
   out.scenario_overrides.clear();
   for (const auto& o : so) {
     const std::string path = "scenario_overrides[]";
-    out.scenario_overrides.push_back({typed<std::string>(o, c, path, "key"), typed<std::string>(o, c, path, "value"),
-                                      typed<std::string>(o, c, path, "where"),
-                                      typed<std::string>(o, c, path, "replaces")});
+    out.scenario_overrides.push_back(
+        {typed<std::string>(o, c, path, "key"), typed<std::string>(o, c, path, "value"),
+         typed<std::string>(o, c, path, "where"), typed<std::string>(o, c, path, "replaces")});
   }
 }
 

@@ -88,7 +88,8 @@ TEST(ControlServer, AnswersAndKeepsServingAfterBadRequests) {
   EXPECT_EQ(ask(c, R"({"cmd":"format_disk"})"), ctl::error_reply("unknown command \"format_disk\""));
   EXPECT_EQ(ask(c, R"({"cmd":"get"})"), ctl::error_reply("get: missing \"key\""));
   EXPECT_EQ(ask(c, R"({"cmd":"get","key":"boom"})"), ctl::error_reply("internal error: kaboom"));
-  EXPECT_EQ(ask(c, std::string("\0\x01\x02", 3)), ctl::error_reply("malformed JSON"));
+  EXPECT_EQ(ask(c, std::string("\0\x01\x02", 3)),
+            ctl::error_reply("request contains a NUL byte at offset 0"));
   EXPECT_EQ(ask(c, R"({"cmd":"get","key":"perception.kshp"})"),
             (json{{"ok", true}, {"key", "perception.kshp"}}));
   // Pipelined requests in one write come back in order.

@@ -51,9 +51,10 @@ TEST(LogFormat, AMissNamesItsCause) {
   dropped.sent_ns = 0;
   dropped.not_sent = MissCause::kNotSentStaleSession;
   dropped.miss = MissCause::kNotSentStaleSession;
-  EXPECT_EQ(format_cycle_record(dropped),
-            "frame 812: classified +310 us, controlled +322 us, not sent (stale-session) after receipt, mode cap, "
-            "deadline miss: not-sent:stale-session");
+  EXPECT_EQ(
+      format_cycle_record(dropped),
+      "frame 812: classified +310 us, controlled +322 us, not sent (stale-session) after receipt, mode cap, "
+      "deadline miss: not-sent:stale-session");
   CycleRecord late = record_at(1'000'000);
   late.sent_ns = late.receipt_ns + 40'000'000;
   late.miss = MissCause::kLateSend;

@@ -191,6 +191,8 @@ TEST(MetricsServer, BacksOffWhenOutOfDescriptors) {
   MetricsServer server(o, [] { return std::string("x 1\n"); });
   server.start();
   const long tick = ::sysconf(_SC_CLK_TCK);
+  // The server thread names itself once it runs: wait for it (bounded).
+  for (int i = 0; i < 200 && thread_cpu_ticks("metrics") < 0; ++i) std::this_thread::sleep_for(5ms);
   ASSERT_GE(thread_cpu_ticks("metrics"), 0) << "no thread named metrics";
 
   // Hold connections open at the descriptor limit: each accepted one costs the server a

@@ -424,15 +424,19 @@ TEST(LoadRobot, ConfigHomeMustMatchTheRobot) {
     FAIL();
   } catch (const ConfigError& e) {
     EXPECT_EQ(std::string(e.what()),
-              "<defaults>: robot.home: must be a list of 7 joint angles (robot ss-arm-1) (got a list of 2)");
+              "--set robot.home=[0, 0]: robot.home: must be a list of 7 joint angles (robot ss-arm-1) (got a "
+              "list of 2)");
   }
   try {
     (void)load_robot(default_config(dir, {parse_override("robot.home=[0, 0, 0, 0, 0, 0, 9]")}));
     FAIL();
   } catch (const ConfigError& e) {
-    EXPECT_EQ(std::string(e.what()).rfind(
-                  "<defaults>: robot.home[6]: must be finite and within the limits of joint 7 [", 0),
-              0U)
+    EXPECT_EQ(
+        std::string(e.what()).rfind(
+            "--set robot.home=[0, 0, 0, 0, 0, 0, 9]: robot.home[6]: must be finite and within the limits of "
+            "joint 7 [",
+            0),
+        0U)
         << e.what();
     EXPECT_NE(std::string(e.what()).find("] (got 9)"), std::string::npos) << e.what();
   }

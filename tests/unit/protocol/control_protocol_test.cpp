@@ -185,8 +185,13 @@ ctl::StatusSnapshot sample_status() {
   s.mode = ctl::Mode::kCap;
   s.uptime_s = 12.5;
   s.frames = {300, 298, 2};
-  s.deadline = {33.0, 4, 1};
-  s.latency_us = {4100.0, 9000.0, 12000.0, 15000.0};
+  s.deadline.budget_ms = 33.0;
+  s.deadline.misses = 4;
+  s.deadline.consecutive_misses = 1;
+  s.latency_us.p50 = 4100.0;
+  s.latency_us.p99 = 9000.0;
+  s.latency_us.p999 = 12000.0;
+  s.latency_us.max = 15000.0;
   s.latency_us.controlled_sent = {150.0, 480.0, 700.0, 34000.0};
   s.deadline.causes = {{"late:send", 1}, {"not-sent:disconnected", 3}};
   s.sensor = {"replay", true, 29.9};
@@ -200,7 +205,7 @@ ctl::StatusSnapshot sample_status() {
   s.hold_reason = "none";
   s.params_version = 3;
   s.tracking = {0.01, 0.05, 1, 33.3};
-  s.recording = {true, "/var/lib/proxguard/rec", 120, 2};
+  s.recording = {true, "/var/lib/proxguard/rec", 120, 2, ""};
   s.overrides = {{"perception.kshp", "1.3", "set"}};
   s.link_detail.holds_sent = 2;
   s.source_detail.backoff_ms = 400;
@@ -246,8 +251,8 @@ TEST(ControlProtocol, StatusJsonHasExactlyTheContractKeys) {
   EXPECT_EQ(keys(j["state"]), (S{"check", "age_ms", "implausible", "stale", "joint_count"}));
   EXPECT_EQ(keys(j["frames"]), (S{"received", "processed", "dropped"}));
   EXPECT_EQ(keys(j["deadline"]), (S{"budget_ms", "misses", "consecutive_misses", "causes"}));
-  EXPECT_EQ(keys(j["latency_us"]),
-            (S{"p50", "p99", "p999", "max", "receipt_classified", "classified_controlled", "controlled_sent"}));
+  EXPECT_EQ(keys(j["latency_us"]), (S{"p50", "p99", "p999", "max", "receipt_classified",
+                                      "classified_controlled", "controlled_sent"}));
   EXPECT_EQ(keys(j["latency_us"]["controlled_sent"]), (S{"p50", "p99", "p999", "max"}));
   EXPECT_EQ(keys(j["sensor"]), (S{"source", "connected", "fps"}));
   EXPECT_EQ(keys(j["link"]), (S{"connected", "peer", "reconnects", "errors"}));
@@ -312,7 +317,7 @@ TEST(ControlProtocol, StatusRoundTripsAndReportsMissingKeys) {
 }
 
 TEST(ControlProtocol, RepliesRoundTripAndNameWhatIsMissing) {
-  ctl::SetReply set{"perception.kshp", json(1.3), 4, true, "/etc/proxguard/overrides.yaml"};
+  ctl::SetReply set{"perception.kshp", json(1.3), 4, true, "/etc/proxguard/overrides.yaml", ""};
   json j = ctl::to_json(set);
   EXPECT_EQ(j, json::parse(R"({"ok":true,"key":"perception.kshp","value":1.3,"params_version":4,)"
                            R"("persisted":true,"overrides_file":"/etc/proxguard/overrides.yaml"})"));
@@ -331,7 +336,7 @@ TEST(ControlProtocol, RepliesRoundTripAndNameWhatIsMissing) {
     EXPECT_STREQ(e.what(), "set reply: \"persisted\" must be a boolean");
   }
 
-  const ctl::ReloadReply reload{7, {"perception.kshp"}, {"sensor.fps"}};
+  const ctl::ReloadReply reload{7, {"perception.kshp"}, {"sensor.fps"}, {}};
   ctl::ReloadReply rb;
   ctl::from_reply(ctl::to_json(reload), rb);
   EXPECT_EQ(rb.params_version, 7U);

@@ -47,7 +47,11 @@ TEST(Metrics, ExpositionLinesAreExact) {
   m.latency.observe(0.004);
   m.latency.observe(0.010);
   m.latency.observe(0.050);
+  for (auto& h : m.hop_latency) h = pm::LatencyHistogram({0.001});
+  m.hop_latency[static_cast<std::size_t>(proxguard::Hop::kSend)].observe(0.0004);
+  m.hop_latency[static_cast<std::size_t>(proxguard::Hop::kSend)].observe(0.040);
   m.deadline_misses = 1;
+  m.misses_by_cause[static_cast<std::size_t>(proxguard::MissCause::kLateSend)] = 1;
   m.frames_received = 300;
   m.frames_processed = 298;
   m.frames_dropped = 2;
@@ -78,9 +82,37 @@ TEST(Metrics, ExpositionLinesAreExact) {
       "proxguard_latency_seconds_bucket{le=\"+Inf\"} 3\n"
       "proxguard_latency_seconds_sum 0.064\n"
       "proxguard_latency_seconds_count 3\n"
-      "# HELP proxguard_deadline_misses_total Frames whose latency exceeded monitor.budget_ms.\n"
+      "# HELP proxguard_hop_latency_seconds One hop of a cycle: receipt -> classified, classified -> "
+      "controlled, controlled -> written.\n"
+      "# TYPE proxguard_hop_latency_seconds histogram\n"
+      "proxguard_hop_latency_seconds_bucket{hop=\"receipt_classified\",le=\"0.001\"} 0\n"
+      "proxguard_hop_latency_seconds_bucket{hop=\"receipt_classified\",le=\"+Inf\"} 0\n"
+      "proxguard_hop_latency_seconds_sum{hop=\"receipt_classified\"} 0\n"
+      "proxguard_hop_latency_seconds_count{hop=\"receipt_classified\"} 0\n"
+      "proxguard_hop_latency_seconds_bucket{hop=\"classified_controlled\",le=\"0.001\"} 0\n"
+      "proxguard_hop_latency_seconds_bucket{hop=\"classified_controlled\",le=\"+Inf\"} 0\n"
+      "proxguard_hop_latency_seconds_sum{hop=\"classified_controlled\"} 0\n"
+      "proxguard_hop_latency_seconds_count{hop=\"classified_controlled\"} 0\n"
+      "proxguard_hop_latency_seconds_bucket{hop=\"controlled_sent\",le=\"0.001\"} 1\n"
+      "proxguard_hop_latency_seconds_bucket{hop=\"controlled_sent\",le=\"+Inf\"} 2\n"
+      "proxguard_hop_latency_seconds_sum{hop=\"controlled_sent\"} 0.0404\n"
+      "proxguard_hop_latency_seconds_count{hop=\"controlled_sent\"} 2\n"
+      "# HELP proxguard_deadline_misses_total Commands not written within monitor.budget_ms of the frame's "
+      "receipt (late or never written).\n"
       "# TYPE proxguard_deadline_misses_total counter\n"
       "proxguard_deadline_misses_total 1\n"
+      "# HELP proxguard_deadline_misses_by_cause_total Deadline misses by cause: not-sent:<why the link "
+      "dropped it> or late:<the longest hop>.\n"
+      "# TYPE proxguard_deadline_misses_by_cause_total counter\n"
+      "proxguard_deadline_misses_by_cause_total{cause=\"not-sent:ring-full\"} 0\n"
+      "proxguard_deadline_misses_by_cause_total{cause=\"not-sent:disconnected\"} 0\n"
+      "proxguard_deadline_misses_by_cause_total{cause=\"not-sent:stale-session\"} 0\n"
+      "proxguard_deadline_misses_by_cause_total{cause=\"not-sent:too-old\"} 0\n"
+      "proxguard_deadline_misses_by_cause_total{cause=\"not-sent:invalid\"} 0\n"
+      "proxguard_deadline_misses_by_cause_total{cause=\"not-sent:no-outcome\"} 0\n"
+      "proxguard_deadline_misses_by_cause_total{cause=\"late:classify\"} 0\n"
+      "proxguard_deadline_misses_by_cause_total{cause=\"late:control\"} 0\n"
+      "proxguard_deadline_misses_by_cause_total{cause=\"late:send\"} 1\n"
       "# HELP proxguard_frames_received_total Depth frames received from the sensor.\n"
       "# TYPE proxguard_frames_received_total counter\n"
       "proxguard_frames_received_total 300\n"
@@ -105,6 +137,12 @@ TEST(Metrics, ExpositionLinesAreExact) {
       "proxguard_hold_reason{reason=\"link-down\"} 1\n"
       "proxguard_hold_reason{reason=\"operator\"} 0\n"
       "proxguard_hold_reason{reason=\"tracking\"} 0\n"
+      "proxguard_hold_reason{reason=\"state-implausible\"} 0\n"
+      "proxguard_hold_reason{reason=\"state-stale\"} 0\n"
+      "proxguard_hold_reason{reason=\"state-joint-count\"} 0\n"
+      "proxguard_hold_reason{reason=\"link-flood\"} 0\n"
+      "proxguard_hold_reason{reason=\"link-stale-session\"} 0\n"
+      "proxguard_hold_reason{reason=\"sensor-error\"} 0\n"
       "# HELP proxguard_holds_total Times the pipeline entered hold after running.\n"
       "# TYPE proxguard_holds_total counter\n"
       "proxguard_holds_total 2\n"
@@ -188,9 +226,9 @@ TEST(Metrics, SubMillisecondLatenciesSpreadOverBuckets) {
 // Every name of the HoldReason enum appears once; the current one is 1, the others 0.
 TEST(Metrics, HoldReasonGaugeCoversEveryReason) {
   const auto reasons = pm::all_hold_reasons();
-  ASSERT_EQ(reasons.size(), 7U);  // kNone .. kTracking (deadline.hpp)
+  ASSERT_EQ(reasons.size(), static_cast<std::size_t>(proxguard::kNumHoldReasons));  // deadline.hpp
   EXPECT_EQ(reasons.front(), proxguard::HoldReason::kNone);
-  EXPECT_EQ(reasons.back(), proxguard::HoldReason::kTracking);
+  EXPECT_EQ(reasons.back(), proxguard::HoldReason::kSensorError);
   for (const auto current : reasons) {
     pm::MetricsSnapshot m;
     m.hold_reason = current;

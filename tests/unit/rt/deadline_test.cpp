@@ -187,7 +187,7 @@ TEST(DeadlineMonitor, PerHopLatency) {
   DeadlineMonitor m(DeadlineParams{});
   CycleRecord r;
   r.receipt_ns = 1'000'000;
-  r.classified_ns = r.receipt_ns + 20'000;   // 20 us
+  r.classified_ns = r.receipt_ns + 20'000;    // 20 us
   r.controlled_ns = r.classified_ns + 7'000;  // 7 us
   r.sent_ns = r.controlled_ns + 33'000;       // 33 us
   m.on_cycle(r);

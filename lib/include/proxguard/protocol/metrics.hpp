@@ -5,15 +5,15 @@
 // of a depth frame -> command written to the PXI socket, buckets 100 us .. 100 ms),
 // proxguard_hop_latency_seconds{hop=receipt_classified|classified_controlled|controlled_sent}
 // (histogram per hop, same buckets), proxguard_deadline_misses_total,
-// proxguard_deadline_misses_by_cause_total{cause=...} (every MissCause name but "none"), proxguard_frames_{received,processed,dropped}_total,
-// proxguard_mode{mode=...} (one-hot gauge), proxguard_hold_reason{reason=...} (one-hot gauge over
-// every HoldReason name), proxguard_holds_total, proxguard_cap_entries_total,
-// proxguard_link_connected, proxguard_link_reconnects_total, proxguard_link_errors_total,
-// proxguard_uptime_seconds, proxguard_obstacle_points, proxguard_obstacle_distance_meters,
-// proxguard_cylinder_obstacle_distance_meters{cylinder,name}, proxguard_kshp,
-// proxguard_sensing_range_meters, proxguard_build_info{version,commit}, process_start_time_seconds.
-// Real-time safety: only LatencyHistogram::observe() and its accessors are real-time safe;
-// construction and every formatting function allocate (the metrics thread calls them).
+// proxguard_deadline_misses_by_cause_total{cause=...} (every MissCause name but "none"),
+// proxguard_frames_{received,processed,dropped}_total, proxguard_mode{mode=...} (one-hot gauge),
+// proxguard_hold_reason{reason=...} (one-hot gauge over every HoldReason name), proxguard_holds_total,
+// proxguard_cap_entries_total, proxguard_link_connected, proxguard_link_reconnects_total,
+// proxguard_link_errors_total, proxguard_uptime_seconds, proxguard_obstacle_points,
+// proxguard_obstacle_distance_meters, proxguard_cylinder_obstacle_distance_meters{cylinder,name},
+// proxguard_kshp, proxguard_sensing_range_meters, proxguard_build_info{version,commit},
+// process_start_time_seconds. Real-time safety: only LatencyHistogram::observe() and its accessors are
+// real-time safe; construction and every formatting function allocate (the metrics thread calls them).
 #pragma once
 
 #include <array>

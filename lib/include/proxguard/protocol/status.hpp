@@ -51,7 +51,7 @@ struct StatusSnapshot {
   struct Percentiles {
     double p50 = 0.0, p99 = 0.0, p999 = 0.0, max = 0.0;
   };
-  struct Latency {  ///< microseconds
+  struct Latency {                                       ///< microseconds
     double p50 = 0.0, p99 = 0.0, p999 = 0.0, max = 0.0;  ///< host receipt -> command written
     Percentiles receipt_classified, classified_controlled, controlled_sent;  ///< the hops
   } latency_us;
@@ -94,8 +94,8 @@ struct StatusSnapshot {
   struct LinkDetail {
     std::uint64_t commands_sent = 0, dropped_ring_full = 0, dropped_disconnected = 0,
                   dropped_stale_session = 0, dropped_too_old = 0, dropped_invalid = 0, holds_sent = 0,
-                  heartbeat_timeouts = 0, decode_errors = 0, states_replayed = 0, states_wrong_joint_count = 0,
-                  flood_pauses = 0;
+                  heartbeat_timeouts = 0, decode_errors = 0, states_replayed = 0,
+                  states_wrong_joint_count = 0, flood_pauses = 0;
     bool flooded = false;
   } link_detail;
   struct SourceDetail {

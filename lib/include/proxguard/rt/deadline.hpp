@@ -55,8 +55,8 @@ struct CycleRecord {
   MissCause not_sent = MissCause::kNone;
   /// Filled by DeadlineMonitor::on_cycle for the black box: kNone, or why this cycle missed.
   MissCause miss = MissCause::kNone;
-  std::uint8_t mode = 0;               ///< controller mode (ControllerMode value)
-  std::uint8_t status = 0;             ///< controller status code
+  std::uint8_t mode = 0;    ///< controller mode (ControllerMode value)
+  std::uint8_t status = 0;  ///< controller status code
   std::int32_t obstacle_points = 0;
   float min_distance_m = 0.0F;
 };
@@ -206,7 +206,8 @@ class CycleJoiner {
   void add_record(const CycleRecord& record, Complete&& complete) {
     if (pending_count_ == pending_.size()) {
       CycleRecord oldest = pending_[0];
-      if (oldest.sent_ns == 0 && oldest.not_sent == MissCause::kNone) oldest.not_sent = MissCause::kNotSentNoOutcome;
+      if (oldest.sent_ns == 0 && oldest.not_sent == MissCause::kNone)
+        oldest.not_sent = MissCause::kNotSentNoOutcome;
       complete(oldest);
       erase_front(pending_, pending_count_, 1);
     }
