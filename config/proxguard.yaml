@@ -96,14 +96,16 @@ link:
 realtime:
   policy: enforce           # enforce (fatal on failure) | warn (log once, go on)
   lock_memory: true
-  # Fits a 2-core machine: sensor capture, the PXI link and the monitor share CPU 0;
-  # classification and control (the hot path) run on CPU 1. On CPU 0 the link (short bursts,
-  # on the latency path to the PXI) preempts the monitor, which preempts capture (the sim
+  # Fits a 2-core machine: sensor capture and the monitor share CPU 0; classification, control
+  # and the PXI link (the hot path) run on CPU 1. The link runs beside the control thread, above
+  # it: the command is written as soon as it is submitted, without a wake-up of the other CPU
+  # (measured: controlled -> sent p99 0.14-0.25 ms beside control, 2.8-2.9 ms on CPU 0;
+  # docs/performance.md, "Thread placement"). On CPU 0 the monitor preempts capture (the sim
   # source renders there; a real Kinect's USB transfers are buffered by the kernel).
   capture:  {cpu: 0, priority: 70}
   classify: {cpu: 1, priority: 70}
   control:  {cpu: 1, priority: 75}
-  link:     {cpu: 0, priority: 85}
+  link:     {cpu: 1, priority: 85}
   monitor:  {cpu: 0, priority: 80}
   frame_pool_size: 8
 

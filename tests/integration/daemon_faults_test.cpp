@@ -373,7 +373,8 @@ TEST(DaemonFaults, FreenectDeviceLostHoldsAndReconnectsWithBackoff) {
 
 // ---- Overload ----------------------------------------------------------------------------------
 
-// Safe behaviour: a SCHED_FIFO busy loop above the classify/control priorities on their CPU for
+// Safe behaviour: a SCHED_FIFO busy loop above the classify/control priorities (below the link's,
+// which shares their CPU and must keep answering heartbeats) on their CPU for
 // 3 s -> deadline misses counted, hold after K (monitor.hold_after_consecutive_misses)
 // consecutive misses with reason deadline-misses, and recovery once the load stops.
 TEST(DaemonFaults, OverloadOnTheClassifyCpuHoldsAndRecovers) {
@@ -405,7 +406,7 @@ TEST(DaemonFaults, OverloadOnTheClassifyCpuHoldsAndRecovers) {
   bool fifo = false;
   for (const auto& t : before["threads"]) fifo = fifo || t["policy"] == "fifo";
   Process stress({"/usr/bin/stress-ng", "--cpu", "1", "--taskset", "1", "--sched", "fifo", "--sched-prio",
-                  "90", "--timeout", "3s", "--quiet"},
+                  "80", "--timeout", "3s", "--quiet"},
                  cell.dir().path() / "stress.log");
   EXPECT_TRUE(
       cell.wait_status([](const nlohmann::json& s) { return s["hold_reason"] == "deadline-misses"; }, 15s))
