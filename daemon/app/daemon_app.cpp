@@ -408,7 +408,20 @@ class App {
     applied.logging = next.logging;
     config_ = applied;
     reply.params_version = version;
+    reply.applied = wait_params_taken(version);
     return {};
+  }
+
+  /// Bounded wait (100 ms, three frames at 30 FPS) until the classify thread has taken the
+  /// parameters of `version`, so that a status after the reply shows them. False when no frame
+  /// took them in time (a stalled sensor): they apply from the next frame.
+  bool wait_params_taken(std::uint64_t version) const {
+    const auto& s = pipeline_->stats();
+    for (int i = 0; i < 50; ++i) {
+      if (s.params_version.load(std::memory_order_acquire) >= version) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    return s.params_version.load(std::memory_order_acquire) >= version;
   }
 
   /// The scenario's values (sim source), for the reload reply: a file edit of one of these
@@ -477,6 +490,7 @@ class App {
       ctl::SetReply reply;
       reply.key = key;
       reply.params_version = applied.params_version;
+      reply.applied = applied.applied;
       const std::string new_value = config_values(config_)[key];
       reply.value = value_json(new_value);
       overrides_ = o;  // later reloads keep the value

@@ -145,10 +145,18 @@ bool ControlServer::is_privileged(uid_t uid, gid_t gid, const std::vector<gid_t>
   return std::find(groups.begin(), groups.end(), g) != groups.end();
 }
 
-void ControlServer::accept_clients(std::vector<Client>& clients) {
+bool ControlServer::accept_clients(std::vector<Client>& clients) {
   for (;;) {
     const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_CLOEXEC | SOCK_NONBLOCK);
-    if (fd < 0) return;  // EAGAIN (or a transient error): poll again
+    if (fd < 0) {
+      // EMFILE / ENFILE / ENOBUFS / ENOMEM stay until a descriptor or memory is freed: the
+      // pending connection keeps the socket readable, so polling again at once would spin.
+      if (errno == EMFILE || errno == ENFILE || errno == ENOBUFS || errno == ENOMEM) {
+        accept_errors_.fetch_add(1, std::memory_order_relaxed);
+        return false;
+      }
+      return true;  // EAGAIN (or a transient error such as ECONNABORTED): poll again
+    }
     Client c;
     c.fd = fd;
     ucred cred{};
@@ -253,10 +261,15 @@ bool ControlServer::serve_input(Client& c) {
 void ControlServer::run() {
   std::vector<Client> clients;
   std::vector<pollfd> fds;
+  constexpr std::int64_t kFirstBackoffNs = 10'000'000, kMaxBackoffNs = 1'000'000'000;
+  std::int64_t backoff_ns = kFirstBackoffNs;
+  std::int64_t accept_paused_until = 0;  // no accept() before this time (after a resource error)
   for (;;) {
     fds.clear();
     fds.push_back({wake_fd_, POLLIN, 0});
-    fds.push_back({listen_fd_, POLLIN, 0});
+    // While accepting is paused, poll() ignores the listening socket (a negative descriptor).
+    const bool paused = now_ns() < accept_paused_until;
+    fds.push_back({paused ? -1 : listen_fd_, POLLIN, 0});
     for (const auto& c : clients) {
       short events = 0;
       if (!c.closing && c.out.size() <= options_.max_reply_backlog / 2) events |= POLLIN;
@@ -272,6 +285,10 @@ void ControlServer::run() {
       const std::int64_t left_ms = std::max<std::int64_t>(0, (c.active_ns + idle_ns - start) / 1'000'000 + 1);
       if (timeout_ms < 0 || left_ms < timeout_ms)
         timeout_ms = static_cast<int>(std::min<std::int64_t>(left_ms, 60'000));
+    }
+    if (paused) {
+      const std::int64_t left_ms = std::max<std::int64_t>(0, (accept_paused_until - start) / 1'000'000 + 1);
+      if (timeout_ms < 0 || left_ms < timeout_ms) timeout_ms = static_cast<int>(left_ms);
     }
     if (::poll(fds.data(), fds.size(), timeout_ms) < 0) {
       if (errno == EINTR) continue;
@@ -304,8 +321,14 @@ void ControlServer::run() {
       if (!keep) close_fd(c.fd);
     }
     std::erase_if(clients, [](const Client& c) { return c.fd < 0; });
-    if ((fds[1].revents & POLLIN) != 0) {
-      accept_clients(clients);
+    if (!paused && (fds[1].revents & POLLIN) != 0) {
+      const std::size_t before = clients.size();
+      if (accept_clients(clients)) {
+        if (clients.size() > before) backoff_ns = kFirstBackoffNs;
+      } else {
+        accept_paused_until = now_ns() + backoff_ns;
+        backoff_ns = std::min(backoff_ns * 2, kMaxBackoffNs);
+      }
       std::erase_if(clients, [](const Client& c) { return c.fd < 0; });  // evicted to make room
     }
   }

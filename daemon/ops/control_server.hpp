@@ -71,6 +71,10 @@ class ControlServer {
   [[nodiscard]] std::uint64_t requests_served() const { return served_.load(std::memory_order_relaxed); }
   /// Clients closed for being idle (timeout or evicted to make room), for tests and logs.
   [[nodiscard]] std::uint64_t idle_closed() const { return idle_closed_.load(std::memory_order_relaxed); }
+  /// accept() calls that failed for want of a resource (EMFILE, ENFILE, ENOBUFS, ENOMEM). Each
+  /// pauses accepting (10 ms, doubling up to 1 s, reset by the next accepted client) instead of
+  /// polling the listening socket again at once. For tests and logs.
+  [[nodiscard]] std::uint64_t accept_errors() const { return accept_errors_.load(std::memory_order_relaxed); }
 
   /// True when `uid` is 0, `gid` is the control group, or the group is among the user's groups
   /// (getgrouplist) or the peer's supplementary groups (`peer_groups`).
@@ -79,7 +83,8 @@ class ControlServer {
  private:
   struct Client;
   void run();
-  void accept_clients(std::vector<Client>& clients);
+  /// Accept every pending client; false when accept() failed for want of a resource.
+  bool accept_clients(std::vector<Client>& clients);
   bool serve_input(Client& c);  ///< false: close the client
   nlohmann::json answer(std::string_view line, const PeerCred& peer, bool& close_after);
 
@@ -91,6 +96,7 @@ class ControlServer {
   std::thread thread_;
   std::atomic<std::uint64_t> served_{0};
   std::atomic<std::uint64_t> idle_closed_{0};
+  std::atomic<std::uint64_t> accept_errors_{0};
 };
 
 }  // namespace proxguard::daemon

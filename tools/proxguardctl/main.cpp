@@ -326,8 +326,9 @@ int cmd_set(const Args& a) {
       checked(c.request({{"cmd", "set"}, {"key", key}, {"value", value}, {"persist", a.persist}}));
   if (!reply) return kRejected;
   const auto r = parse_reply<ctl::SetReply>(*reply);
-  std::printf("%s = %s%s\n", r.key.c_str(), value_text(r.value).c_str(),
-              r.persisted ? (" (persisted to " + r.overrides_file + ")").c_str() : "");
+  std::printf("%s = %s%s%s\n", r.key.c_str(), value_text(r.value).c_str(),
+              r.persisted ? (" (persisted to " + r.overrides_file + ")").c_str() : "",
+              r.applied ? "" : "; not in effect yet: applies from the next frame");
   return kOk;
 }
 
@@ -342,6 +343,7 @@ int cmd_simple(const Args& a, const std::string& cmd) {
     if (!r.changed.empty()) std::printf("; changed: %s", joined(r.changed).c_str());
     if (!r.restart_required.empty())
       std::printf("; restart required (not applied): %s", joined(r.restart_required).c_str());
+    if (!r.applied) std::printf("; not in effect yet: applies from the next frame");
     std::printf("\n");
   } else {
     const auto r = parse_reply<ctl::ModeReply>(*reply);

@@ -494,7 +494,8 @@ json to_json(const GetReply& r) {
 
 json to_json(const SetReply& r) {
   json j = ok_reply(json{
-      {"key", r.key}, {"value", r.value}, {"params_version", r.params_version}, {"persisted", r.persisted}});
+      {"key", r.key}, {"value", r.value}, {"params_version", r.params_version}, {"applied", r.applied},
+      {"persisted", r.persisted}});
   if (r.persisted) j["overrides_file"] = r.overrides_file;
   if (r.persisted && !r.warning.empty()) j["warning"] = r.warning;
   return j;
@@ -506,6 +507,7 @@ json to_json(const ReloadReply& r) {
     so.push_back({{"key", o.key}, {"value", o.value}, {"where", o.where}, {"replaces", o.replaces}});
   }
   return ok_reply(json{{"params_version", r.params_version},
+                       {"applied", r.applied},
                        {"changed", r.changed},
                        {"restart_required", r.restart_required},
                        {"scenario_overrides", so}});
@@ -544,6 +546,7 @@ void from_reply(const json& j, SetReply& out) {
   out.key = typed<std::string>(j, c, "", "key");
   out.value = member(j, c, "", "value");
   out.params_version = typed<std::uint64_t>(j, c, "", "params_version");
+  out.applied = typed<bool>(j, c, "", "applied");
   out.persisted = typed<bool>(j, c, "", "persisted");
   out.overrides_file = out.persisted ? typed<std::string>(j, c, "", "overrides_file") : std::string();
   out.warning =
@@ -554,6 +557,7 @@ void from_reply(const json& j, ReloadReply& out) {
   constexpr const char* c = "reload reply";
   check_ok(j, c);
   out.params_version = typed<std::uint64_t>(j, c, "", "params_version");
+  out.applied = typed<bool>(j, c, "", "applied");
   out.changed = strings(j, c, "changed");
   out.restart_required = strings(j, c, "restart_required");
   const json& so = member(j, c, "", "scenario_overrides");

@@ -1,10 +1,12 @@
 // Control socket server in-process on a temporary socket with fake handlers: error replies for
 // garbage, oversize and unknown requests while it keeps serving, many concurrent clients, idle
-// clients closed (timeout, full table) so that 1000 idle connections lock nobody out,
+// clients closed (timeout, full table) so that 1000 idle connections lock nobody out, a pause
+// instead of a spin when accept() runs out of descriptors,
 // socket file mode and group, stale sockets, and the SO_PEERCRED permission check with a
 // second uid (fork + setuid(nobody); needs root, skipped otherwise).
 #include "ops/control_server.hpp"
 
+#include <fcntl.h>
 #include <grp.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
@@ -15,7 +17,9 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
+#include <filesystem>
 #include <fstream>
 #include <memory>
 #include <thread>
@@ -205,6 +209,50 @@ TEST(ControlServer, AThousandIdleConnectionsDoNotLockOutANewClient) {
   EXPECT_LT(std::chrono::steady_clock::now() - t0,
             std::chrono::seconds(1) * proxguard::test::kSanitizerSlowdown);
   EXPECT_GE(f.server->idle_closed(), 1000U - 64U);
+}
+
+// Out of descriptors, the pending connection keeps the listening socket readable: the server
+// must pause accepting (10 ms doubling to 1 s) rather than spin on accept(), and take the
+// client once a descriptor is free. A spinning loop makes thousands of attempts in 0.5 s; the
+// back-off at most 6 (10 + 20 + 40 + 80 + 160 ms, then the 320 ms pause).
+TEST(ControlServer, OutOfDescriptorsItBacksOffAndAcceptsOnceOneIsFree) {
+  Fixture f;
+  rlimit saved{};
+  ASSERT_EQ(::getrlimit(RLIMIT_NOFILE, &saved), 0);
+  int open_fds = 0;
+  for (const auto& e : std::filesystem::directory_iterator("/proc/self/fd")) {
+    (void)e;
+    ++open_fds;
+  }
+  rlimit low = saved;
+  low.rlim_cur = static_cast<rlim_t>(open_fds + 16);
+  ASSERT_EQ(::setrlimit(RLIMIT_NOFILE, &low), 0);
+  std::vector<int> fillers;
+  for (;;) {
+    const int fd = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
+    if (fd < 0) break;
+    fillers.push_back(fd);
+  }
+  ASSERT_EQ(errno, EMFILE);
+  ASSERT_FALSE(fillers.empty());
+  ::close(fillers.back());  // one descriptor for the client's own socket
+  fillers.pop_back();
+  LineClient c(f.server->path());
+  ASSERT_TRUE(c.connected());  // queued in the listen backlog; the server cannot accept it
+  ASSERT_TRUE(c.send(std::string(R"({"cmd":"status"})") + "\n"));
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const std::uint64_t errors = f.server->accept_errors();
+  EXPECT_GE(errors, 1U);
+  EXPECT_LE(errors, 6U) << "accept() retried without a pause";
+  for (int i = 0; i < 4 && !fillers.empty(); ++i) {
+    ::close(fillers.back());
+    fillers.pop_back();
+  }
+  const auto reply = c.read_line(3000 * proxguard::test::kSanitizerSlowdown);
+  for (const int fd : fillers) ::close(fd);
+  ASSERT_EQ(::setrlimit(RLIMIT_NOFILE, &saved), 0);
+  ASSERT_TRUE(reply.has_value()) << "the queued client was not served once descriptors were free";
+  EXPECT_TRUE(json::parse(*reply)["ok"].get<bool>());
 }
 
 TEST(ControlServer, SocketFileHasMode0660AndTheGroup) {

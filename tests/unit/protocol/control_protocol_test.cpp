@@ -317,12 +317,14 @@ TEST(ControlProtocol, StatusRoundTripsAndReportsMissingKeys) {
 }
 
 TEST(ControlProtocol, RepliesRoundTripAndNameWhatIsMissing) {
-  ctl::SetReply set{"perception.kshp", json(1.3), 4, true, "/etc/proxguard/overrides.yaml", ""};
+  ctl::SetReply set{"perception.kshp", json(1.3), 4, false, true, "/etc/proxguard/overrides.yaml", ""};
   json j = ctl::to_json(set);
   EXPECT_EQ(j, json::parse(R"({"ok":true,"key":"perception.kshp","value":1.3,"params_version":4,)"
-                           R"("persisted":true,"overrides_file":"/etc/proxguard/overrides.yaml"})"));
+                           R"("applied":false,"persisted":true,"overrides_file":"/etc/proxguard/overrides.yaml"})"));
   ctl::SetReply back;
+  back.applied = true;
   ctl::from_reply(j, back);
+  EXPECT_FALSE(back.applied);
   EXPECT_EQ(back.overrides_file, "/etc/proxguard/overrides.yaml");
   EXPECT_TRUE(back.persisted);
   set.persisted = false;
@@ -336,13 +338,14 @@ TEST(ControlProtocol, RepliesRoundTripAndNameWhatIsMissing) {
     EXPECT_STREQ(e.what(), "set reply: \"persisted\" must be a boolean");
   }
 
-  const ctl::ReloadReply reload{7, {"perception.kshp"}, {"sensor.fps"}, {}};
+  const ctl::ReloadReply reload{7, true, {"perception.kshp"}, {"sensor.fps"}, {}};
   ctl::ReloadReply rb;
   ctl::from_reply(ctl::to_json(reload), rb);
   EXPECT_EQ(rb.params_version, 7U);
+  EXPECT_TRUE(rb.applied);
   EXPECT_EQ(rb.changed, std::vector<std::string>{"perception.kshp"});
   EXPECT_EQ(rb.restart_required, std::vector<std::string>{"sensor.fps"});
-  json old_names = json::parse(R"({"ok":true,"params_version":7,"changed":[],"restart_needed":[]})");
+  json old_names = json::parse(R"({"ok":true,"params_version":7,"applied":true,"changed":[],"restart_needed":[]})");
   try {
     ctl::from_reply(old_names, rb);
     FAIL() << "no throw";

@@ -85,6 +85,9 @@ struct SetReply {
   std::string key;
   nlohmann::json value;
   std::uint64_t params_version = 0;
+  /// The pipeline took the new parameters (they hold from the next classified frame on);
+  /// false when no frame took them within 100 ms: they apply from the next frame.
+  bool applied = false;
   bool persisted = false;
   std::string overrides_file;  ///< only with persisted (absent from the JSON otherwise)
   /// Only with persisted, when proxguardd's own --set gives the key too (it wins at start);
@@ -101,6 +104,7 @@ struct ScenarioOverride {
 /// and the scenario's values that a file edit cannot change.
 struct ReloadReply {
   std::uint64_t params_version = 0;
+  bool applied = false;  ///< as in SetReply
   std::vector<std::string> changed, restart_required;
   std::vector<ScenarioOverride> scenario_overrides;
 };
