@@ -493,9 +493,11 @@ json to_json(const GetReply& r) {
 }
 
 json to_json(const SetReply& r) {
-  json j = ok_reply(json{
-      {"key", r.key}, {"value", r.value}, {"params_version", r.params_version}, {"applied", r.applied},
-      {"persisted", r.persisted}});
+  json j = ok_reply(json{{"key", r.key},
+                         {"value", r.value},
+                         {"params_version", r.params_version},
+                         {"applied", r.applied},
+                         {"persisted", r.persisted}});
   if (r.persisted) j["overrides_file"] = r.overrides_file;
   if (r.persisted && !r.warning.empty()) j["warning"] = r.warning;
   return j;

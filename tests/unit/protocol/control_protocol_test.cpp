@@ -319,8 +319,9 @@ TEST(ControlProtocol, StatusRoundTripsAndReportsMissingKeys) {
 TEST(ControlProtocol, RepliesRoundTripAndNameWhatIsMissing) {
   ctl::SetReply set{"perception.kshp", json(1.3), 4, false, true, "/etc/proxguard/overrides.yaml", ""};
   json j = ctl::to_json(set);
-  EXPECT_EQ(j, json::parse(R"({"ok":true,"key":"perception.kshp","value":1.3,"params_version":4,)"
-                           R"("applied":false,"persisted":true,"overrides_file":"/etc/proxguard/overrides.yaml"})"));
+  EXPECT_EQ(j, json::parse(
+                   R"({"ok":true,"key":"perception.kshp","value":1.3,"params_version":4,)"
+                   R"("applied":false,"persisted":true,"overrides_file":"/etc/proxguard/overrides.yaml"})"));
   ctl::SetReply back;
   back.applied = true;
   ctl::from_reply(j, back);
@@ -345,7 +346,8 @@ TEST(ControlProtocol, RepliesRoundTripAndNameWhatIsMissing) {
   EXPECT_TRUE(rb.applied);
   EXPECT_EQ(rb.changed, std::vector<std::string>{"perception.kshp"});
   EXPECT_EQ(rb.restart_required, std::vector<std::string>{"sensor.fps"});
-  json old_names = json::parse(R"({"ok":true,"params_version":7,"applied":true,"changed":[],"restart_needed":[]})");
+  json old_names =
+      json::parse(R"({"ok":true,"params_version":7,"applied":true,"changed":[],"restart_needed":[]})");
   try {
     ctl::from_reply(old_names, rb);
     FAIL() << "no throw";
