@@ -157,7 +157,7 @@ set(CPACK_DEBIAN_DEVEL_PACKAGE_NAME proxguard-dev)
 set(CPACK_DEBIAN_DEVEL_PACKAGE_SECTION libdevel)
 # find_package(proxguard) finds these (cmake/proxguardConfig.cmake.in).
 set(CPACK_DEBIAN_DEVEL_PACKAGE_DEPENDS
-    "proxguard (= ${PROXGUARD_DEBIAN_VERSION}), libeigen3-dev (>= 3.4), libyaml-cpp-dev, nlohmann-json3-dev, libpng-dev, libhwy-dev, pkg-config")
+    "proxguard (= ${PROXGUARD_DEBIAN_VERSION}), libeigen3-dev (>= 3.4), libyaml-cpp-dev, nlohmann-json3-dev, libpng-dev, libhwy-dev, liburdfdom-dev, libassimp-dev, pkg-config")
 set(CPACK_DEBIAN_DEVEL_DESCRIPTION [=[development files of proxguard (static library proxguard::core)
 proxguard keeps a robot arm with passive safety joints clear of obstacles seen
 by a Kinect depth camera, and prepares the arm for a safe collision when one

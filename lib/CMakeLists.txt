@@ -55,6 +55,9 @@ endforeach()
 # yaml-cpp: only the config layer's reader (yaml_reader.hpp) uses it.
 target_link_libraries(proxguard_layer_config PRIVATE yaml-cpp)
 target_link_libraries(proxguard_layer_protocol PRIVATE nlohmann_json::nlohmann_json)
+# liburdfdom (URDF model, TinyXML, console_bridge) and assimp (collision meshes): only the model
+# layer's URDF loader.
+target_link_libraries(proxguard_layer_model PRIVATE urdfdom::urdfdom_model assimp::assimp)
 target_link_libraries(proxguard_layer_perception PRIVATE PkgConfig::LIBPNG)
 # Highway is used header-only (classify_simd.cpp dispatches itself): linking libhwy.so would
 # run its load-time RDTSCP, which valgrind cannot execute. Its foreach_target.h re-includes
@@ -91,5 +94,5 @@ target_include_directories(proxguard_core PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 # Public: Eigen (types.hpp) and nlohmann-json (the control protocol's JSON requests and replies).
 target_link_libraries(proxguard_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
-                      PRIVATE yaml-cpp PkgConfig::LIBPNG)
+                      PRIVATE yaml-cpp PkgConfig::LIBPNG urdfdom::urdfdom_model assimp::assimp)
 target_compile_features(proxguard_core PUBLIC cxx_std_20)

@@ -12,6 +12,7 @@
 #include <cstring>
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <map>
 #include <optional>
 #include <sstream>
@@ -171,6 +172,32 @@ Field path(std::string key, bool runtime, std::string doc,
     ref(c) = p;
   };
   f.show = [ref](const Config& c) { return yaml_quoted(ref(const_cast<Config&>(c)).string()); };
+  return f;
+}
+
+Field path_list(std::string key, bool runtime, std::string doc,
+                std::function<std::vector<std::filesystem::path>&(Config&)> ref) {
+  Field f;
+  f.key = std::move(key);
+  f.type = "list";
+  f.rule = "must be a list of paths (relative paths resolve against the config file's folder)";
+  f.runtime = runtime;
+  f.doc = std::move(doc);
+  f.read = [ref](Config& c, const yaml::Node& n, Context& ctx) {
+    std::vector<std::filesystem::path> out;
+    for (const yaml::Node& item : n.items(0, std::numeric_limits<std::size_t>::max(), "paths")) {
+      std::filesystem::path p = item.nonempty_text();
+      if (p.is_relative()) p = (ctx.base_dir / p).lexically_normal();
+      out.push_back(p);
+    }
+    ref(c) = out;
+  };
+  f.show = [ref](const Config& c) {
+    std::string s = "[";
+    const auto& v = ref(const_cast<Config&>(c));
+    for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + yaml_quoted(v[i].string());
+    return s + "]";
+  };
   return f;
 }
 
@@ -346,10 +373,26 @@ const std::vector<Field>& schema() {
     v.push_back(integer("sensor.freenect.device", "", 0, 15, false, "freenect source: device index",
                         PG_REF(sensor.freenect_device)));
     // --- robot ---
-    v.push_back(path("robot.description", false, "robot YAML (DH chain, limits, cylinders)",
+    v.push_back(path("robot.description", false,
+                     "robot YAML (DH chain, limits, cylinders) or URDF (a name ending in .urdf)",
                      PG_REF(robot.description)));
     v.push_back(joint_list("robot.home", "rad", false, "home joint angles; empty: the robot file's home",
                            PG_REF(robot.home)));
+    v.push_back(path("robot.overlay", false,
+                     "URDF only: overlay YAML (home, accelerations, cylinders, preparatory, tool); empty: "
+                     "<urdf stem>.overlay.yaml next to the URDF when it exists",
+                     PG_REF(robot.overlay)));
+    v.push_back(string("robot.base_link", false, false,
+                       "URDF only: first link of the chain (the robot base frame); empty: the root link",
+                       PG_REF(robot.base_link)));
+    v.push_back(string("robot.tip_link", false, false,
+                       "URDF only: last link of the chain (the overlay's flange pose is relative to it); "
+                       "empty: the end of the longest chain (most movable joints)",
+                       PG_REF(robot.tip_link)));
+    v.push_back(path_list("robot.package_paths", false,
+                          "URDF only: roots of package://NAME/rest mesh names (tried as <root>/NAME/rest, "
+                          "then <root>/rest); empty: the URDF's folder, then its parent",
+                          PG_REF(robot.package_paths)));
     // --- controller (Sections 3, 4) ---
     v.push_back(real("controller.repulsive_gain_m_per_n", "m/N", between(0.0, 1000.0), true,
                      "dx_i = gain * f_i (eq. 3)", PG_REF(control.repulsive_gain_m_per_n)));

@@ -12,6 +12,8 @@
 #include "proxguard/config/config.hpp"
 #include "proxguard/config/yaml_reader.hpp"
 #include "proxguard/core/error.hpp"
+#include "proxguard/model/urdf.hpp"
+#include "robot_yaml.hpp"
 
 namespace proxguard {
 
@@ -55,6 +57,16 @@ Vec3 rpy_from_rotation(const Mat3& r) {
 // -------------------------------------------------------------------------------------------
 // Kinematics
 
+Iso3 joint_motion(const JointSpec& joint, double q) {
+  Iso3 t = Iso3::Identity();
+  if (joint.type == JointType::kPrismatic) {
+    t.translation() = q * joint.axis;
+  } else {
+    t.linear() = Eigen::AngleAxisd(q, joint.axis).toRotationMatrix();
+  }
+  return t;
+}
+
 Iso3 dh_transform(DhConvention convention, const DhRow& row, double q_rad) {
   const double theta = q_rad + row.theta_offset_rad;
   const double ct = std::cos(theta), st = std::sin(theta);
@@ -83,9 +95,12 @@ void forward_kinematics(const RobotModel& model, const JointVec& q, LinkFrames& 
   out.num_joints = n;
   out.frames[0] = model.base;
   for (int i = 0; i < n; ++i) {
-    out.frames[static_cast<std::size_t>(i) + 1] =
-        out.frames[static_cast<std::size_t>(i)] *
-        dh_transform(model.convention, model.dh[static_cast<std::size_t>(i)], q(i));
+    const auto k = static_cast<std::size_t>(i);
+    if (model.convention == DhConvention::kUrdf) {
+      out.frames[k + 1] = out.frames[k] * model.joints[k].origin * joint_motion(model.joints[k], q(i));
+    } else {
+      out.frames[k + 1] = out.frames[k] * dh_transform(model.convention, model.dh[k], q(i));
+    }
   }
   out.flange = out.frames[static_cast<std::size_t>(n)] * model.flange;
   out.tool = out.flange * model.tool;
@@ -93,6 +108,8 @@ void forward_kinematics(const RobotModel& model, const JointVec& q, LinkFrames& 
 
 Vec3 joint_axis(const RobotModel& model, const LinkFrames& frames, int joint) {
   const auto idx = static_cast<std::size_t>(model.convention == DhConvention::kStandard ? joint : joint + 1);
+  if (model.convention == DhConvention::kUrdf)
+    return frames.frames[idx].linear() * model.joints[static_cast<std::size_t>(joint)].axis;
   return frames.frames[idx].linear().col(2);
 }
 
@@ -108,6 +125,10 @@ void point_jacobian(const RobotModel& model, const LinkFrames& frames, int link,
   if (link < 0 || link > n) return;
   for (int j = 0; j < link; ++j) {
     const Vec3 z = joint_axis(model, frames, j);
+    if (model.joints[static_cast<std::size_t>(j)].type == JointType::kPrismatic) {
+      out.block<3, 1>(0, j) = z;  // angular part stays zero
+      continue;
+    }
     const Vec3 o = joint_origin(model, frames, j);
     out.block<3, 1>(0, j) = z.cross(point_base - o);
     out.block<3, 1>(3, j) = z;
@@ -120,7 +141,10 @@ void point_jacobian_translational(const RobotModel& model, const LinkFrames& fra
   out.setZero(3, n);
   if (link < 0 || link > n) return;
   for (int j = 0; j < link; ++j) {
-    out.col(j) = joint_axis(model, frames, j).cross(point_base - joint_origin(model, frames, j));
+    const Vec3 z = joint_axis(model, frames, j);
+    out.col(j) = model.joints[static_cast<std::size_t>(j)].type == JointType::kPrismatic
+                     ? z
+                     : Vec3(z.cross(point_base - joint_origin(model, frames, j)));
   }
 }
 
@@ -185,7 +209,7 @@ double minimal_cylinder_radius(const RobotModel& model, int cylinder, int sample
 // -------------------------------------------------------------------------------------------
 // Loader
 
-namespace {
+namespace detail {
 
 constexpr auto kPi = yaml::NumberSyntax::kPiExpression;
 
@@ -197,6 +221,21 @@ Iso3 read_pose(const yaml::Node& node) {
   return iso_from_xyz_rpy(xyz ? xyz->vec3(kPi) : Vec3::Zero(), rpy ? rpy->vec3(kPi) : Vec3::Zero());
 }
 
+/// A number > 0.
+double positive(const yaml::Node& n) {
+  const double v = n.number(kPi);
+  if (!(v > 0.0)) n.fail("must be > 0");
+  return v;
+}
+
+}  // namespace detail
+
+namespace {
+
+using detail::kPi;
+using detail::positive;
+using detail::read_pose;
+
 /// Name, convention and the fixed poses.
 void read_header(const yaml::Node& root, RobotModel& m) {
   m.name = root.at("name").nonempty_text();
@@ -205,13 +244,6 @@ void read_header(const yaml::Node& root, RobotModel& m) {
   if (const auto n = root.find("base")) m.base = read_pose(*n);
   if (const auto n = root.find("flange")) m.flange = read_pose(*n);
   if (const auto n = root.find("tool")) m.tool = read_pose(*n);
-}
-
-/// A number > 0.
-double positive(const yaml::Node& n) {
-  const double v = n.number(kPi);
-  if (!(v > 0.0)) n.fail("must be > 0");
-  return v;
 }
 
 void read_joints(const yaml::Node& root, RobotModel& m) {
@@ -245,6 +277,10 @@ void read_joints(const yaml::Node& root, RobotModel& m) {
   }
 }
 
+}  // namespace
+
+namespace detail {
+
 void read_home(const yaml::Node& root, RobotModel& m) {
   const auto n = static_cast<std::size_t>(m.num_joints);
   const auto home = root.at("home").items(n, n, "joint angles (rad)");
@@ -261,6 +297,10 @@ void read_home(const yaml::Node& root, RobotModel& m) {
     m.home(static_cast<Eigen::Index>(i)) = v;
   }
 }
+
+}  // namespace detail
+
+namespace {
 
 /// The true link geometry (optional).
 void read_capsules(const yaml::Node& root, RobotModel& m) {
@@ -281,6 +321,10 @@ void read_capsules(const yaml::Node& root, RobotModel& m) {
     cap.radius_m = positive(c.at("radius_m"));
   }
 }
+
+}  // namespace
+
+namespace detail {
 
 /// The cylinders of Section 2.2.
 void read_cylinders(const yaml::Node& root, RobotModel& m) {
@@ -371,9 +415,11 @@ void derive_at_home(const yaml::Node& root, RobotModel& m) {
   }
 }
 
-}  // namespace
+}  // namespace detail
 
 RobotModel load_robot(const std::filesystem::path& file) {
+  if (file.extension() == ".urdf") return load_urdf(file);
+  using namespace detail;
   const yaml::Node root = yaml::load_file(file, "robot description");
   root.allow_only({"name", "convention", "base", "joints", "home", "flange", "tool", "capsules", "cylinders",
                    "preparatory"});
@@ -390,7 +436,23 @@ RobotModel load_robot(const std::filesystem::path& file) {
 }
 
 RobotModel load_robot(const Config& config) {
-  RobotModel m = load_robot(config.robot.description);
+  RobotModel m;
+  if (config.robot.description.extension() == ".urdf") {
+    UrdfOptions options;
+    options.overlay = config.robot.overlay;
+    options.base_link = config.robot.base_link;
+    options.tip_link = config.robot.tip_link;
+    options.package_paths = config.robot.package_paths;
+    options.base_link_where = config.where("robot.base_link");
+    options.tip_link_where = config.where("robot.tip_link");
+    m = load_urdf(config.robot.description, options);
+    if (m.num_cylinders == 0)
+      throw ConfigError(yaml::message(config.where("robot.description"), "robot.description",
+                                      "the URDF chain gives no cylinder (no collision geometry or zero length "
+                                      "on the links): give cylinders in the overlay"));
+  } else {
+    m = load_robot(config.robot.description);
+  }
   const auto& home = config.robot.home;
   if (home.empty()) return m;
   const std::string where = config.where("robot.home");  // the config file, the scenario or a --set

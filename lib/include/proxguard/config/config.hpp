@@ -70,8 +70,14 @@ struct SensorConfig {
 };
 
 struct RobotConfig {
-  std::filesystem::path description;  ///< robot YAML, resolved against the config folder
+  std::filesystem::path description;  ///< robot YAML or URDF, resolved against the config folder
   std::vector<double> home;           ///< joint angles, radians (empty = the robot file's home)
+  /// URDF only: the overlay YAML (empty = `<urdf stem>.overlay.yaml` next to the URDF if present)
+  std::filesystem::path overlay;
+  std::string base_link;  ///< URDF only: first link of the chain (empty = the root link)
+  std::string tip_link;   ///< URDF only: last link of the chain (empty = end of the longest chain)
+  /// URDF only: roots for package:// mesh names (empty = the URDF's folder and its parent)
+  std::vector<std::filesystem::path> package_paths;
 };
 
 struct ControlConfig {

@@ -1,5 +1,6 @@
-// Serial-chain robot description (DH, standard or modified), forward kinematics (x_i = F_i(q),
-// eq. 2) and geometric Jacobians, and the cylinder approximation of the arm (Section 2.2).
+// Serial-chain robot description (DH, standard or modified, or a general chain of joint origins
+// and axes as a URDF gives it), forward kinematics (x_i = F_i(q), eq. 2) and geometric
+// Jacobians, and the cylinder approximation of the arm (Section 2.2).
 // Real-time safety: loading is not real-time safe (throws ConfigError); the kinematics functions
 // are real-time safe (no allocation, no exceptions) once the model is loaded. A RobotModel is a
 // plain fixed-size value; the kinematics write into caller-provided LinkFrames / Jacobians.
@@ -15,12 +16,42 @@
 
 namespace proxguard {
 
-enum class DhConvention { kStandard, kModified };
+/// How the chain is described: a DH table (standard or modified) or, for kUrdf, one JointSpec
+/// per joint (origin transform, axis, type), as a URDF describes it.
+enum class DhConvention { kStandard, kModified, kUrdf };
+
+/// Joint kinds. DH chains are all revolute; a URDF chain may mix them. kContinuous moves like
+/// kRevolute (it differs only in where its position limits come from).
+enum class JointType { kRevolute, kContinuous, kPrismatic };
+
+/// One joint of a general chain (DhConvention::kUrdf):
+///   frame_i = frame_{i-1} * origin * motion(q_i),
+/// motion = rotation by q_i (rad) about `axis` (revolute, continuous) or translation by q_i (m)
+/// along `axis` (prismatic). Fixed joints between two movable joints are folded into `origin`.
+/// The joint frame is the frame of the link the joint moves, so the joint axis passes through
+/// that link's origin.
+struct JointSpec {
+  Iso3 origin = Iso3::Identity();  ///< from the parent link frame to the joint frame at q = 0
+  Vec3 axis = Vec3::UnitZ();       ///< unit vector in the joint frame
+  JointType type = JointType::kRevolute;
+};
+
+/// Most named links of a chain (movable and fixed), see RobotModel::links.
+inline constexpr int kMaxLinks = 24;
+
+/// A named link of the description: its frame is frames[moving_link] * offset (0 = the base,
+/// i = the link moved by joint i). URDF chains list every link of the chain and the links fixed
+/// to them; DH robots list none.
+struct LinkSpec {
+  std::string name;
+  int moving_link = 0;
+  Iso3 offset = Iso3::Identity();
+};
 
 /// One row of the DH table. Lengths in metres, angles in radians.
 /// Standard (Denavit-Hartenberg): T_i = Rz(theta) Tz(d) Tx(a) Rx(alpha).
 /// Modified (Craig):              T_i = Rx(alpha) Tx(a) Rz(theta) Tz(d).
-/// theta = q_i + theta_offset_rad (revolute joints only).
+/// theta = q_i + theta_offset_rad (revolute joints only). Unused for DhConvention::kUrdf.
 struct DhRow {
   double a_m = 0.0;
   double alpha_rad = 0.0;
@@ -28,6 +59,7 @@ struct DhRow {
   double theta_offset_rad = 0.0;
 };
 
+/// Prismatic joints (URDF chains) keep the same fields in m, m/s and m/s^2.
 struct JointLimits {
   double position_min_rad = 0.0;
   double position_max_rad = 0.0;
@@ -50,7 +82,8 @@ struct CylinderSpec {
   bool length_from_file = false;  ///< true when length_m was given in the robot file (override)
 };
 
-/// Most capsules of the true link geometry (several per link allowed).
+/// Most capsules of the true link geometry (several per link allowed; a URDF gives one per
+/// collision element).
 inline constexpr int kMaxCapsules = 24;
 
 /// One capsule of the robot's true link geometry (renderer, collision and clearance checks):
@@ -75,7 +108,8 @@ struct RobotModel {
   std::filesystem::path source;  ///< file it was loaded from (for messages)
   DhConvention convention = DhConvention::kStandard;
   int num_joints = 0;
-  std::array<DhRow, kMaxJoints> dh{};
+  std::array<DhRow, kMaxJoints> dh{};         ///< DH table (kStandard, kModified)
+  std::array<JointSpec, kMaxJoints> joints{};  ///< general chain (kUrdf); type is read for every convention
   std::array<JointLimits, kMaxJoints> limits{};
   Iso3 base = Iso3::Identity();    ///< robot base in the world/base frame
   Iso3 flange = Iso3::Identity();  ///< from the last link frame to the flange
@@ -89,6 +123,8 @@ struct RobotModel {
   std::array<std::string, kMaxJoints> joint_names{};  ///< for messages and logs
   int num_capsules = 0;
   std::array<CapsuleSpec, kMaxCapsules> capsules{};  ///< true link geometry
+  int num_links = 0;
+  std::array<LinkSpec, kMaxLinks> links{};  ///< named links (URDF chains; none for DH robots)
 };
 
 /// Link frames in the base frame: frames[0] = base, frames[i] = frame of link i (moved by joint i).
@@ -114,7 +150,9 @@ RobotModel load_robot(const std::filesystem::path& file);
 
 struct Config;
 
-/// The robot of a loaded configuration: load_robot(config.robot.description), then the
+/// The robot of a loaded configuration: load_robot(config.robot.description) (a URDF with the
+/// config's robot.overlay, base_link, tip_link and package_paths; it must give at least one
+/// cylinder), then the
 /// config's `robot.home` (when non-empty) replaces the file's home; it must have num_joints
 /// finite entries within the position limits (ConfigError naming `robot.home` otherwise).
 /// Not real-time safe.
@@ -125,6 +163,10 @@ RobotModel load_robot(const Config& config);
 Iso3 iso_from_xyz_rpy(const Vec3& xyz_m, const Vec3& rpy_rad);
 /// Inverse of the rotation part of iso_from_xyz_rpy (pitch in [-pi/2, pi/2]). Real-time safe.
 Vec3 rpy_from_rotation(const Mat3& rotation);
+
+/// Motion of a general joint (kUrdf) for joint value q: rotation by q about `joint.axis`
+/// (revolute, continuous) or translation q * axis (prismatic), origin not included. Real-time safe.
+Iso3 joint_motion(const JointSpec& joint, double q);
 
 /// Transform of one DH row for joint value q (q + theta_offset is the DH theta).
 /// Standard: Rz(theta) Tz(d) Tx(a) Rx(alpha); modified: Rx(alpha) Tx(a) Rz(theta) Tz(d).
@@ -139,13 +181,15 @@ void forward_kinematics(const RobotModel& model, const JointVec& q, LinkFrames& 
 
 /// Axis (unit, base frame) and a point on the axis of joint `joint` (0-based). Standard DH:
 /// z and origin of frame i-1 (frames[joint]); modified DH: z and origin of frame i
-/// (frames[joint + 1]). Real-time safe.
+/// (frames[joint + 1]); kUrdf: the joint's axis rotated into the base frame and the origin of
+/// frames[joint + 1]. Real-time safe.
 Vec3 joint_axis(const RobotModel& model, const LinkFrames& frames, int joint);
 Vec3 joint_origin(const RobotModel& model, const LinkFrames& frames, int joint);
 
 /// Geometric Jacobian (rows vx vy vz wx wy wz, base frame) of a point rigidly attached to
 /// `link` (0 = base .. n), given in the base frame. Columns of joints after `link` (0-based
-/// column >= link) are zero. Revolute joints: column j = [z_j x (p - o_j); z_j].
+/// column >= link) are zero. Revolute joints: column j = [z_j x (p - o_j); z_j]; prismatic
+/// joints: [z_j; 0].
 /// Out-of-range `link` yields an all-zero Jacobian. Real-time safe.
 void point_jacobian(const RobotModel& model, const LinkFrames& frames, int link, const Vec3& point_base,
                     Jacobian6& out);
@@ -156,7 +200,7 @@ void point_jacobian_translational(const RobotModel& model, const LinkFrames& fra
 void flange_jacobian(const RobotModel& model, const LinkFrames& frames, Jacobian6& out);
 
 /// Length of link `link` (1..n) at the given frames: standard DH |o_i - o_{i-1}|, modified DH
-/// |o_{i+1} - o_i|; the last link extends to the flange origin. Real-time safe.
+/// and kUrdf |o_{i+1} - o_i|; the last link extends to the flange origin. Real-time safe.
 double link_length(const RobotModel& model, const LinkFrames& frames, int link);
 
 /// Frame of cylinder `cylinder` (0-based) in the base frame: frames[attached_link] * offset.
