@@ -32,9 +32,9 @@ cat > "$tmp/arm.urdf" <<'XML'
   <link name="l2"><collision><geometry><cylinder radius="0.05" length="0.5"/></geometry></collision></link>
   <link name="tool"/>
   <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.5"/>
-    <axis xyz="0 0 1"/><limit lower="-3" upper="3" velocity="1"/></joint>
+    <axis xyz="0 0 1"/><limit effort="1" lower="-3" upper="3" velocity="1"/></joint>
   <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="1 0 0"/>
-    <axis xyz="0 1 0"/><limit lower="-2" upper="2" velocity="1"/></joint>
+    <axis xyz="0 1 0"/><limit effort="1" lower="-2" upper="2" velocity="1"/></joint>
   <joint name="t" type="fixed"><parent link="l2"/><child link="tool"/><origin xyz="0.25 0 0"/></joint>
 </robot>
 XML

@@ -43,7 +43,7 @@ struct Context {
 
 struct Field {
   std::string key;
-  std::string type;  // for docs: real, int, bool, string, path, enum(a|b), vec3, list
+  std::string type;  // for docs: real, int, bool, string, path, paths, enum(a|b), vec3, list
   std::string unit;
   std::string rule;  // human-readable rule
   bool runtime = false;
@@ -179,7 +179,7 @@ Field path_list(std::string key, bool runtime, std::string doc,
                 std::function<std::vector<std::filesystem::path>&(Config&)> ref) {
   Field f;
   f.key = std::move(key);
-  f.type = "list";
+  f.type = "paths";
   f.rule = "must be a list of paths (relative paths resolve against the config file's folder)";
   f.runtime = runtime;
   f.doc = std::move(doc);

@@ -459,8 +459,8 @@ void UrdfReader::read_overlay() {
     overlay_.reset();
     return;
   }
-  overlay_->allow_only({"home", "base", "flange", "tool", "capsule_padding_m", "acceleration_max", "cylinders",
-                        "preparatory"});
+  overlay_->allow_only({"home", "base", "flange", "tool", "capsule_padding_m", "velocity_max", "acceleration_max",
+                        "cylinders", "preparatory"});
   if (const auto p = overlay_->find("capsule_padding_m")) padding_m_ = p->number(yaml::at_least(0.0));
 }
 
@@ -695,16 +695,22 @@ void UrdfReader::derive_cylinders(RobotModel& m) const {
 void UrdfReader::apply_overlay(RobotModel& m) {
   if (!overlay_) return;
   const yaml::Node& o = *overlay_;
-  if (const auto a = o.find("acceleration_max")) {
+  // One number for every joint or one per joint, each > 0.
+  const auto per_joint = [&](const char* key, const char* noun, double JointLimits::*field) {
+    const auto a = o.find(key);
+    if (!a) return;
     if (a->is_list()) {
       const auto n = static_cast<std::size_t>(m.num_joints);
-      const auto items = a->items(n, n, "accelerations (rad/s^2, m/s^2 for prismatic joints)");
-      for (std::size_t i = 0; i < n; ++i) m.limits[i].acceleration_max_rad_s2 = detail::positive(items[i]);
+      const auto items = a->items(n, n, noun);
+      for (std::size_t i = 0; i < n; ++i) m.limits[i].*field = detail::positive(items[i]);
     } else {
       const double v = detail::positive(*a);
-      for (int i = 0; i < m.num_joints; ++i) m.limits[static_cast<std::size_t>(i)].acceleration_max_rad_s2 = v;
+      for (int i = 0; i < m.num_joints; ++i) m.limits[static_cast<std::size_t>(i)].*field = v;
     }
-  }
+  };
+  per_joint("velocity_max", "velocities (rad/s, m/s for prismatic joints)", &JointLimits::velocity_max_rad_s);
+  per_joint("acceleration_max", "accelerations (rad/s^2, m/s^2 for prismatic joints)",
+            &JointLimits::acceleration_max_rad_s2);
   if (o.find("home")) detail::read_home(o, m);
   if (const auto b = o.find("base")) m.base = detail::read_pose(*b);
   if (const auto f = o.find("flange")) m.flange = m.flange * detail::read_pose(*f);

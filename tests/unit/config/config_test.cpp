@@ -137,6 +137,9 @@ TEST(Config, EveryRuleRejectsABadValue) {
       bad.push_back("[0, 0, 0, 0, 0, 0, 0, 0, 0]");
     } else if (e.type == "path" || e.type == "string") {
       bad.push_back("{a: 1}");
+    } else if (e.type == "paths") {
+      bad.push_back("{a: 1}");
+      bad.push_back("[a, {a: 1}]");
     }
     ASSERT_FALSE(bad.empty()) << e.key;
     for (const auto& value : bad) {

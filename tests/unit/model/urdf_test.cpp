@@ -25,6 +25,8 @@
 #include <string>
 
 #include "proxguard/config/config.hpp"
+#include "proxguard/control/controller.hpp"
+#include "proxguard/perception/proximity.hpp"
 #include "proxguard/core/error.hpp"
 #include "proxguard/model/robot.hpp"
 #include "proxguard/model/urdf.hpp"
@@ -427,7 +429,10 @@ TEST(UrdfLoad, Overlay) {
             "o2.yaml:1:14: home[2]: must lie within the position limits of joint 3 [0, 0.4] (got 0.9)");
   EXPECT_EQ(overlay_error("colour: red\n"),
             "o2.yaml:1:1: colour: unknown key (allowed: home, base, flange, tool, capsule_padding_m, "
-            "acceleration_max, cylinders, preparatory)");
+            "velocity_max, acceleration_max, cylinders, preparatory)");
+  write(o.overlay, "velocity_max: [0.1, 0.2, 0.3]\n");
+  EXPECT_DOUBLE_EQ(load_urdf(dir.path() / "arm.urdf", o).limits[2].velocity_max_rad_s, 0.3);
+  EXPECT_EQ(overlay_error("velocity_max: 0\n"), "o2.yaml:1:15: velocity_max: must be > 0 (got 0)");
 }
 
 TEST(UrdfLoad, ConfigKeysChooseTheChain) {
@@ -797,6 +802,79 @@ TEST(UrdfRealRobots, PandaMatchesTheModifiedDhChain) {
         << "frame " << i;
   // The default chain of the Panda ends in a finger (8 movable joints: most joints wins).
   EXPECT_EQ(load_urdf(urdf).num_joints, 8);
+}
+
+TEST(UrdfRealRobots, IiwaConfigWithOverlay) {
+  PROXGUARD_REQUIRE_DATA(urdf, "robots/kuka-iiwa/model.urdf");
+  const Config c = load_config(test::source_dir() / "config" / "proxguard-iiwa.yaml",
+                               {parse_override("robot.description=" + urdf.string())});
+  const RobotModel u = load_robot(c);
+  const RobotModel d = load_robot(test::source_dir() / "config" / "robots" / "iiwa14.yaml");
+  EXPECT_EQ(u.num_joints, 7);
+  EXPECT_EQ(u.vsj_joint, 1);
+  EXPECT_EQ(u.num_cylinders, 2);
+  for (int j = 0; j < 7; ++j) {
+    const auto k = static_cast<std::size_t>(j);
+    EXPECT_DOUBLE_EQ(u.limits[k].velocity_max_rad_s, d.limits[k].velocity_max_rad_s) << j;
+    EXPECT_DOUBLE_EQ(u.limits[k].acceleration_max_rad_s2, d.limits[k].acceleration_max_rad_s2) << j;
+    EXPECT_DOUBLE_EQ(u.home(j), d.home(j)) << j;
+  }
+  // The overlay's flange and tool make the URDF's flange and tool the DH file's.
+  LinkFrames fu, fd;
+  forward_kinematics(u, u.home, fu);
+  forward_kinematics(d, d.home, fd);
+  EXPECT_LT(max_abs(fu.flange.matrix() - fd.flange.matrix()), 1e-9);
+  EXPECT_LT(max_abs(fu.tool.matrix() - fd.tool.matrix()), 1e-9);
+  // Every derived radius is inside the sensing range, and the controller takes the model.
+  for (int k = 0; k < u.num_cylinders; ++k)
+    EXPECT_LT(u.cylinders[static_cast<std::size_t>(k)].radius_m, c.perception.sensing_range_m);
+  EXPECT_NO_THROW(Controller(u, c.control));
+}
+
+TEST(UrdfRealRobots, ControllerRunsWithoutVsj) {
+  PROXGUARD_REQUIRE_DATA(urdf, "robots/kuka-iiwa/model.urdf");
+  UrdfOptions o;
+  test::TempDir dir;
+  o.overlay = dir.path() / "empty.yaml";
+  write(o.overlay, "home: [0, 0.5, 0, -1.4, 0, 0.8, 0]\n");
+  const RobotModel m = load_urdf(urdf, o);
+  ASSERT_EQ(m.vsj_joint, -1);
+  ControlConfig cc;
+  cc.task_constraint = false;  // this home does not hold the tool upright (eqs. 6-8 would move it)
+  Controller ctrl(m, cc);
+  ControllerOutput out;
+  ProximitySummary s;
+  s.num_cylinders = m.num_cylinders;
+  JointVec q = m.home;
+  ASSERT_TRUE(ctrl.reset(q));
+  for (int k = 0; k < 10; ++k) {
+    ASSERT_NE(ctrl.step(s, q, 0.033, out), ControllerStatus::kBadInput);
+    q = out.q_command;
+  }
+  EXPECT_LT((q - m.home).cwiseAbs().maxCoeff(), 1e-6);
+  // An obstacle beside the lower arm pushes it away; the preparatory term stays off.
+  LinkFrames f;
+  forward_kinematics(m, q, f);
+  const Iso3 cf = cylinder_frame(m, f, 1);
+  const Vec3 axis_point = cf * Vec3(0, 0, 0.2);
+  const Vec3 side = cf.linear().col(0);
+  CylinderProximity& cp = s.cylinders[1];
+  cp.obstacle_points = 100;
+  cp.obstacle_area_m2 = 0.01;
+  cp.min_distance_m = 0.05;
+  cp.min_point = axis_point + (m.cylinders[1].radius_m + 0.05) * side;
+  cp.force = -side * 2.0;
+  cp.force_magnitude_sum = 2.0;
+  cp.application_point = axis_point;
+  cp.obstacle_centroid = cp.min_point;
+  for (int k = 0; k < 10; ++k) {
+    ASSERT_NE(ctrl.step(s, q, 0.033, out), ControllerStatus::kBadInput);
+    q = out.q_command;
+  }
+  EXPECT_GT((q - m.home).cwiseAbs().maxCoeff(), 1e-3);
+  EXPECT_TRUE(q.allFinite());
+  EXPECT_FALSE(out.preparatory_valid);
+  EXPECT_EQ(out.dq_preparatory.cwiseAbs().maxCoeff(), 0.0);
 }
 
 }  // namespace
