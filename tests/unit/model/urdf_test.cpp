@@ -30,6 +30,7 @@
 #include "proxguard/core/error.hpp"
 #include "proxguard/model/robot.hpp"
 #include "proxguard/model/urdf.hpp"
+#include "support/alloc_counter.hpp"
 #include "support/test_support.hpp"
 
 namespace proxguard {
@@ -187,6 +188,32 @@ TEST(UrdfKinematics, JacobianMatchesFiniteDifferences) {
       EXPECT_LT((j.col(c).tail<3>() - w).norm(), 1e-7) << "joint " << c << " trial " << trial;
     }
   }
+}
+
+TEST(UrdfKinematics, AllocationFree) {
+  if (!test::kAllocCounterAvailable) GTEST_SKIP() << "allocation counter unavailable under sanitizers";
+  const RobotModel m = load_text(three_joint_arm());
+  JointVec q(3);
+  q << 0.3, -0.2, 0.1;
+  LinkFrames f;
+  Jacobian6 j;
+  Jacobian3 jt;
+  double sink = 0.0;
+  long count = 0;
+  {
+    test::AllocationScope scope;
+    for (int k = 0; k < 100; ++k) {
+      q(0) += 0.01;
+      forward_kinematics(m, q, f);
+      flange_jacobian(m, f, j);
+      point_jacobian_translational(m, f, 2, f.frames[2].translation(), jt);
+      sink += joint_axis(m, f, 2).x() + joint_origin(m, f, 1).y() + link_length(m, f, 2) +
+              cylinder_frame(m, f, 0).translation().z() + capsule_in_base(m, f, 1).radius_m;
+    }
+    count = scope.count();
+  }
+  EXPECT_EQ(count, 0);
+  EXPECT_TRUE(std::isfinite(sink));
 }
 
 /// An orocos KDL chain from the raw XML (TinyXML, not liburdfdom): per joint on the way from
