@@ -1,6 +1,6 @@
-// proxguard kin (--robot FILE | --config FILE) (--joints q1,...,qn | --describe) [--json] [--set KEY=VALUE ...]
-// Forward kinematics, the flange Jacobian, the frame of every named link and the cylinder frames
-// of Section 2.2; --describe prints the model itself (links, joints and limits, bodies, cylinders).
+// proxguard kin (--robot FILE | --config FILE) (--joints q1,...,qn | --describe) [--json] [--set KEY=VALUE
+// ...] Forward kinematics, the flange Jacobian, the frame of every named link and the cylinder frames of
+// Section 2.2; --describe prints the model itself (links, joints and limits, bodies, cylinders).
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -80,7 +80,8 @@ int describe(const RobotModel& m, bool json) {
   out["links"] = nlohmann::json::array();
   for (int k = 0; k < m.num_links; ++k) {
     const LinkSpec& l = m.links[static_cast<std::size_t>(k)];
-    out["links"].push_back({{"name", l.name}, {"moving_link", l.moving_link}, {"offset", matrix_json(l.offset)}});
+    out["links"].push_back(
+        {{"name", l.name}, {"moving_link", l.moving_link}, {"offset", matrix_json(l.offset)}});
   }
   out["joints"] = nlohmann::json::array();
   for (int j = 0; j < m.num_joints; ++j) {
@@ -124,41 +125,44 @@ int describe(const RobotModel& m, bool json) {
     std::cout << out.dump() << "\n";
     return 0;
   }
-  std::printf("robot %s (%d joints, %s) from %s\n", m.name.c_str(), m.num_joints, convention_name(m.convention),
-              m.source.string().c_str());
+  std::printf("robot %s (%d joints, %s) from %s\n", m.name.c_str(), m.num_joints,
+              convention_name(m.convention), m.source.string().c_str());
   if (m.num_links > 0) {
     std::printf("links (frame = frame of the moving link times a fixed offset)\n");
     for (int k = 0; k < m.num_links; ++k) {
       const LinkSpec& l = m.links[static_cast<std::size_t>(k)];
       const Vec3 t = l.offset.translation();
-      std::printf("  %-24s on link %d, offset [% .4f % .4f % .4f] m\n", l.name.c_str(), l.moving_link, t.x(), t.y(),
-                  t.z());
+      std::printf("  %-24s on link %d, offset [% .4f % .4f % .4f] m\n", l.name.c_str(), l.moving_link, t.x(),
+                  t.y(), t.z());
     }
   }
   std::printf("joints (limits in rad, rad/s, rad/s^2; m, m/s, m/s^2 for prismatic joints)\n");
   for (int j = 0; j < m.num_joints; ++j) {
     const auto k = static_cast<std::size_t>(j);
     const JointLimits& l = m.limits[k];
-    std::printf("  %d %-20s %-10s position [% .4f, % .4f] velocity %.4f acceleration %.4f home % .4f\n", j + 1,
-                m.joint_names[k].c_str(), joint_type_name(m.joints[k].type), l.position_min_rad, l.position_max_rad,
-                l.velocity_max_rad_s, l.acceleration_max_rad_s2, m.home(j));
+    std::printf("  %d %-20s %-10s position [% .4f, % .4f] velocity %.4f acceleration %.4f home % .4f\n",
+                j + 1, m.joint_names[k].c_str(), joint_type_name(m.joints[k].type), l.position_min_rad,
+                l.position_max_rad, l.velocity_max_rad_s, l.acceleration_max_rad_s2, m.home(j));
   }
   std::printf("bodies (capsules in the frame of their link)\n");
   for (int k = 0; k < m.num_capsules; ++k) {
     const CapsuleSpec& c = m.capsules[static_cast<std::size_t>(k)];
-    std::printf("  %2d link %d %-20s from [% .4f % .4f % .4f] to [% .4f % .4f % .4f] radius %.4f m\n", k, c.link,
-                link_name(m, c.link).c_str(), c.from_m.x(), c.from_m.y(), c.from_m.z(), c.to_m.x(), c.to_m.y(),
-                c.to_m.z(), c.radius_m);
+    std::printf("  %2d link %d %-20s from [% .4f % .4f % .4f] to [% .4f % .4f % .4f] radius %.4f m\n", k,
+                c.link, link_name(m, c.link).c_str(), c.from_m.x(), c.from_m.y(), c.from_m.z(), c.to_m.x(),
+                c.to_m.y(), c.to_m.z(), c.radius_m);
   }
   std::printf("cylinders (Section 2.2)\n");
   for (int k = 0; k < m.num_cylinders; ++k) {
     const CylinderSpec& c = m.cylinders[static_cast<std::size_t>(k)];
     std::string rep;
     for (int j = 0; j < m.num_joints; ++j)
-      if (c.repulsive_joints[static_cast<std::size_t>(j)]) rep += (rep.empty() ? "" : ",") + std::to_string(j + 1);
-    std::printf("  %-12s attached to link %d, covers links %d..%d, radius %.4f m, length %.4f m, repulsive joints %s\n",
-                c.name.c_str(), c.attached_link, c.first_covered_link, c.last_covered_link, c.radius_m, c.length_m,
-                rep.c_str());
+      if (c.repulsive_joints[static_cast<std::size_t>(j)])
+        rep += (rep.empty() ? "" : ",") + std::to_string(j + 1);
+    std::printf(
+        "  %-12s attached to link %d, covers links %d..%d, radius %.4f m, length %.4f m, repulsive joints "
+        "%s\n",
+        c.name.c_str(), c.attached_link, c.first_covered_link, c.last_covered_link, c.radius_m, c.length_m,
+        rep.c_str());
   }
   if (m.vsj_joint >= 0) {
     std::printf("preparatory: vsj joint %d, cylinder %s\n", m.vsj_joint + 1,
@@ -186,7 +190,8 @@ int run_kin(const KinOptions& o) {
     throw cli::UsageError("give exactly one of --robot FILE and --config FILE");
   }
   if (!o.overrides.empty() && config_file.empty()) throw cli::UsageError("--set needs --config");
-  if (o.describe == !joints_text.empty()) throw cli::UsageError("give exactly one of --joints and --describe");
+  if (o.describe == !joints_text.empty())
+    throw cli::UsageError("give exactly one of --joints and --describe");
 
   RobotModel model;
   try {
@@ -281,12 +286,14 @@ int run_kin(const KinOptions& o) {
 Command add_kin_command(CLI::App& parent) {
   auto o = std::make_shared<KinOptions>();
   CLI::App* app = parent.add_subcommand("kin", "forward kinematics, flange Jacobian, cylinder frames");
-  app->add_option("--robot", o->robot_file, "robot description (YAML, or URDF: a name ending in .urdf); or --config")
+  app->add_option("--robot", o->robot_file,
+                  "robot description (YAML, or URDF: a name ending in .urdf); or --config")
       ->type_name("FILE");
   cli::add_config(*app, o->config_file, "configuration whose robot to use (also gives the cylinders)");
   app->add_option("--joints", o->joints_text, "joint angles in rad, comma-separated (one per joint)")
       ->type_name("q1,...,qn");
-  app->add_flag("--describe", o->describe, "print the model instead: links, joints and limits, bodies, cylinders");
+  app->add_flag("--describe", o->describe,
+                "print the model instead: links, joints and limits, bodies, cylinders");
   cli::add_json(*app, o->json);
   cli::add_set(*app, o->overrides);
   app->footer(

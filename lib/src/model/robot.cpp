@@ -447,9 +447,10 @@ RobotModel load_robot(const Config& config) {
     options.tip_link_where = config.where("robot.tip_link");
     m = load_urdf(config.robot.description, options);
     if (m.num_cylinders == 0)
-      throw ConfigError(yaml::message(config.where("robot.description"), "robot.description",
-                                      "the URDF chain gives no cylinder (no collision geometry or zero length "
-                                      "on the links): give cylinders in the overlay"));
+      throw ConfigError(
+          yaml::message(config.where("robot.description"), "robot.description",
+                        "the URDF chain gives no cylinder (no collision geometry or zero length "
+                        "on the links): give cylinders in the overlay"));
   } else {
     m = load_robot(config.robot.description);
   }

@@ -8,6 +8,8 @@
 #include <console_bridge/console.h>
 #include <tinyxml.h>
 
+#include <urdf_model/model.h>
+#include <urdf_parser/urdf_parser.h>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <assimp/Importer.hpp>
@@ -20,8 +22,6 @@
 #include <set>
 #include <sstream>
 #include <tuple>
-#include <urdf_model/model.h>
-#include <urdf_parser/urdf_parser.h>
 
 #include "proxguard/config/yaml_reader.hpp"
 #include "proxguard/core/error.hpp"
@@ -80,7 +80,8 @@ FittedCapsule fit_capsule(const std::vector<Vec3>& points) {
 namespace {
 
 std::string lower(std::string s) {
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
+  std::transform(s.begin(), s.end(), s.begin(),
+                 [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
   return s;
 }
 
@@ -89,7 +90,8 @@ bool supported_mesh(const fs::path& p) {
   return ext == ".stl" || ext == ".obj" || ext == ".dae";
 }
 
-void collect_vertices(const aiScene& scene, const aiNode& node, const aiMatrix4x4& parent, std::vector<Vec3>& out) {
+void collect_vertices(const aiScene& scene, const aiNode& node, const aiMatrix4x4& parent,
+                      std::vector<Vec3>& out) {
   const aiMatrix4x4 t = parent * node.mTransformation;
   for (unsigned i = 0; i < node.mNumMeshes; ++i) {
     const aiMesh& mesh = *scene.mMeshes[node.mMeshes[i]];
@@ -132,8 +134,6 @@ std::vector<Vec3> load_mesh_vertices(const fs::path& file, const std::string& la
 
 namespace {
 
-constexpr auto kPiSyntax = yaml::NumberSyntax::kPiExpression;
-
 std::string q(const std::string& s) { return "\"" + s + "\""; }
 
 std::string attr(const TiXmlElement& e, const char* name) {
@@ -174,12 +174,14 @@ class UrdfReader {
                          const std::string& got = "") const {
     throw ConfigError(yaml::message(at(line), element, rule, got));
   }
-  [[noreturn]] void fail_option(const std::string& where, const std::string& key, const std::string& rule) const {
+  [[noreturn]] void fail_option(const std::string& where, const std::string& key,
+                                const std::string& rule) const {
     throw ConfigError(yaml::message(where.empty() ? file_.string() : where, key, rule));
   }
 
   void read_xml();
-  void check_triple(const TiXmlElement* e, const char* attribute, const std::string& element, bool nonzero) const;
+  void check_triple(const TiXmlElement* e, const char* attribute, const std::string& element,
+                    bool nonzero) const;
   void check_tree();
   void parse_model();
   void select_chain();
@@ -230,7 +232,8 @@ void UrdfReader::check_triple(const TiXmlElement* e, const char* attribute, cons
   }
   const std::string key = element + " " + e->Value() + " " + attribute;
   if (!ok || count != 3) fail(e->Row(), key, "must be 3 finite numbers", q(text));
-  if (nonzero && x[0] == 0.0 && x[1] == 0.0 && x[2] == 0.0) fail(e->Row(), key, "must be a non-zero vector", q(text));
+  if (nonzero && x[0] == 0.0 && x[1] == 0.0 && x[2] == 0.0)
+    fail(e->Row(), key, "must be a non-zero vector", q(text));
 }
 
 void UrdfReader::read_xml() {
@@ -246,14 +249,15 @@ void UrdfReader::read_xml() {
   TiXmlDocument doc;
   doc.Parse(text_.c_str());
   if (doc.Error())
-    throw ConfigError(file_.string() + ":" + std::to_string(doc.ErrorRow()) + ":" + std::to_string(doc.ErrorCol()) +
-                      ": XML syntax error: " + doc.ErrorDesc());
+    throw ConfigError(file_.string() + ":" + std::to_string(doc.ErrorRow()) + ":" +
+                      std::to_string(doc.ErrorCol()) + ": XML syntax error: " + doc.ErrorDesc());
   const TiXmlElement* robot = doc.RootElement();
   if (robot == nullptr || std::string(robot->Value()) != "robot")
     fail(robot == nullptr ? 1 : robot->Row(), "<robot>", "the root element must be <robot>",
          robot == nullptr ? "" : "<" + std::string(robot->Value()) + ">");
   int order = 0;
-  for (const TiXmlElement* e = robot->FirstChildElement("link"); e != nullptr; e = e->NextSiblingElement("link")) {
+  for (const TiXmlElement* e = robot->FirstChildElement("link"); e != nullptr;
+       e = e->NextSiblingElement("link")) {
     XmlLink l;
     l.name = attr(*e, "name");
     l.line = e->Row();
@@ -270,7 +274,8 @@ void UrdfReader::read_xml() {
     }
     links_[l.name] = l;
   }
-  static const std::set<std::string> kTypes = {"revolute", "continuous", "prismatic", "fixed", "floating", "planar"};
+  static const std::set<std::string> kTypes = {"revolute", "continuous", "prismatic",
+                                               "fixed",    "floating",   "planar"};
   for (const TiXmlElement* e = robot->FirstChildElement("joint"); e != nullptr;
        e = e->NextSiblingElement("joint")) {
     XmlJoint j;
@@ -301,8 +306,9 @@ void UrdfReader::read_xml() {
       const TiXmlElement* limit = e->FirstChildElement("limit");
       const std::string le = element + " limit";
       if (limit == nullptr) {
-        fail(j.line, element, "needs a <limit velocity=\"...\"/> element" +
-                                  std::string(j.type == "continuous" ? "" : " with lower and upper"));
+        fail(j.line, element,
+             "needs a <limit velocity=\"...\"/> element" +
+                 std::string(j.type == "continuous" ? "" : " with lower and upper"));
       }
       const auto number = [&](const char* name, bool required) -> double {
         const char* v = limit->Attribute(name);
@@ -428,8 +434,9 @@ void UrdfReader::select_chain() {
     if (j.type != "fixed") ++movable;
   }
   if (movable == 0)
-    throw ConfigError(yaml::message(tip_where, "robot.tip_link",
-                                    "the chain from " + q(base_) + " to " + q(tip_) + " has no movable joint"));
+    throw ConfigError(
+        yaml::message(tip_where, "robot.tip_link",
+                      "the chain from " + q(base_) + " to " + q(tip_) + " has no movable joint"));
   if (movable > kMaxJoints)
     throw ConfigError(yaml::message(tip_where, "robot.tip_link",
                                     "the chain from " + q(base_) + " to " + q(tip_) + " has " +
@@ -459,8 +466,8 @@ void UrdfReader::read_overlay() {
     overlay_.reset();
     return;
   }
-  overlay_->allow_only({"home", "base", "flange", "tool", "capsule_padding_m", "velocity_max", "acceleration_max",
-                        "cylinders", "preparatory"});
+  overlay_->allow_only({"home", "base", "flange", "tool", "capsule_padding_m", "velocity_max",
+                        "acceleration_max", "cylinders", "preparatory"});
   if (const auto p = overlay_->find("capsule_padding_m")) padding_m_ = p->number(yaml::at_least(0.0));
 }
 
@@ -531,7 +538,8 @@ void UrdfReader::build_chain(RobotModel& m) {
   m.home = JointVec::Zero(n);
   for (int i = 0; i < n; ++i) {
     const JointLimits& l = m.limits[static_cast<std::size_t>(i)];
-    if (l.position_min_rad > 0.0 || l.position_max_rad < 0.0) m.home(i) = 0.5 * (l.position_min_rad + l.position_max_rad);
+    if (l.position_min_rad > 0.0 || l.position_max_rad < 0.0)
+      m.home(i) = 0.5 * (l.position_min_rad + l.position_max_rad);
   }
 }
 
@@ -668,7 +676,8 @@ void UrdfReader::derive_cylinders(RobotModel& m) const {
     c.last_covered_link = r.last;
     // Repulsive joints as in the shipped robot files: the joint that moves the attached link and
     // the one before it.
-    for (int j = std::max(1, r.first - 1); j <= r.first; ++j) c.repulsive_joints[static_cast<std::size_t>(j - 1)] = true;
+    for (int j = std::max(1, r.first - 1); j <= r.first; ++j)
+      c.repulsive_joints[static_cast<std::size_t>(j - 1)] = true;
     // The axis runs from the attached link's origin toward the end of the run (at home).
     const Iso3& f = frames.frames[static_cast<std::size_t>(r.first)];
     const Vec3 end = r.last == n ? frames.flange.translation()
@@ -676,7 +685,8 @@ void UrdfReader::derive_cylinders(RobotModel& m) const {
     const Vec3 dir = f.linear().transpose() * (end - f.translation());
     c.offset = Iso3::Identity();
     if (dir.norm() > 1e-6)
-      c.offset.linear() = Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), dir.normalized()).toRotationMatrix();
+      c.offset.linear() =
+          Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), dir.normalized()).toRotationMatrix();
     double len = 0.0;
     for (int l = r.first; l <= r.last; ++l) len += link_length(m, frames, l);
     c.length_m = len;
@@ -742,6 +752,8 @@ RobotModel UrdfReader::load() {
 
 }  // namespace
 
-RobotModel load_urdf(const fs::path& file, const UrdfOptions& options) { return UrdfReader(file, options).load(); }
+RobotModel load_urdf(const fs::path& file, const UrdfOptions& options) {
+  return UrdfReader(file, options).load();
+}
 
 }  // namespace proxguard

@@ -5,13 +5,13 @@
 // PROXGUARD_DATA against the shipped DH robot files.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <tinyxml.h>
 #include <kdl/chain.hpp>
 #include <kdl/chainfksolverpos_recursive.hpp>
 #include <kdl/chainjnttojacsolver.hpp>
 #include <kdl/frames.hpp>
 #include <kdl/jacobian.hpp>
 #include <kdl/jntarray.hpp>
-#include <tinyxml.h>
 
 #include <algorithm>
 #include <chrono>
@@ -26,10 +26,10 @@
 
 #include "proxguard/config/config.hpp"
 #include "proxguard/control/controller.hpp"
-#include "proxguard/perception/proximity.hpp"
 #include "proxguard/core/error.hpp"
 #include "proxguard/model/robot.hpp"
 #include "proxguard/model/urdf.hpp"
+#include "proxguard/perception/proximity.hpp"
 #include "support/alloc_counter.hpp"
 #include "support/test_support.hpp"
 
@@ -45,10 +45,12 @@ void write(const fs::path& p, const std::string& text) {
 }
 
 std::string joint(const std::string& name, const std::string& type, const std::string& parent,
-                  const std::string& child, const std::string& xyz = "0 0 0", const std::string& rpy = "0 0 0",
-                  const std::string& axis = "0 0 1", const std::string& limit = "lower=\"-2\" upper=\"2\" velocity=\"1\"") {
+                  const std::string& child, const std::string& xyz = "0 0 0",
+                  const std::string& rpy = "0 0 0", const std::string& axis = "0 0 1",
+                  const std::string& limit = "lower=\"-2\" upper=\"2\" velocity=\"1\"") {
   std::string s = "  <joint name=\"" + name + "\" type=\"" + type + "\">\n    <parent link=\"" + parent +
-                  "\"/>\n    <child link=\"" + child + "\"/>\n    <origin xyz=\"" + xyz + "\" rpy=\"" + rpy + "\"/>\n";
+                  "\"/>\n    <child link=\"" + child + "\"/>\n    <origin xyz=\"" + xyz + "\" rpy=\"" + rpy +
+                  "\"/>\n";
   if (type != "fixed") s += "    <axis xyz=\"" + axis + "\"/>\n    <limit effort=\"10\" " + limit + "/>\n";
   return s + "  </joint>\n";
 }
@@ -58,24 +60,28 @@ std::string link(const std::string& name, const std::string& collision = "") {
   return "  <link name=\"" + name + "\">\n" + collision + "  </link>\n";
 }
 
-std::string robot(const std::string& body) { return "<?xml version=\"1.0\"?>\n<robot name=\"synth\">\n" + body + "</robot>\n"; }
+std::string robot(const std::string& body) {
+  return "<?xml version=\"1.0\"?>\n<robot name=\"synth\">\n" + body + "</robot>\n";
+}
 
 std::string box_collision(const std::string& size, const std::string& xyz = "0 0 0") {
-  return "    <collision>\n      <origin xyz=\"" + xyz + "\" rpy=\"0 0 0\"/>\n      <geometry><box size=\"" + size +
-         "\"/></geometry>\n    </collision>\n";
+  return "    <collision>\n      <origin xyz=\"" + xyz + "\" rpy=\"0 0 0\"/>\n      <geometry><box size=\"" +
+         size + "\"/></geometry>\n    </collision>\n";
 }
 
 /// A three-joint arm: revolute z at 0.3 m up, revolute y (via a fixed joint and an rpy), a
 /// prismatic x, then a fixed tool link. Every link carries a box.
 std::string three_joint_arm() {
-  return robot(link("base", box_collision("0.2 0.2 0.1")) + link("l1", box_collision("0.1 0.1 0.3", "0 0 0.15")) +
-               link("mid", box_collision("0.05 0.05 0.05")) + link("l2", box_collision("0.5 0.08 0.08", "0.25 0 0")) +
-               link("l3", box_collision("0.3 0.05 0.05", "0.15 0 0")) + link("tool") +
-               joint("j1", "revolute", "base", "l1", "0 0 0.3") +
-               joint("fix", "fixed", "l1", "mid", "0 0 0.2", "0 0 0.5") +
-               joint("j2", "revolute", "mid", "l2", "0.1 0 0", "1.5707963267948966 0 0", "0 0 1") +
-               joint("j3", "prismatic", "l2", "l3", "0.5 0 0", "0 0 0", "1 0 0", "lower=\"0\" upper=\"0.4\" velocity=\"0.5\"") +
-               joint("tip", "fixed", "l3", "tool", "0.3 0 0"));
+  return robot(
+      link("base", box_collision("0.2 0.2 0.1")) + link("l1", box_collision("0.1 0.1 0.3", "0 0 0.15")) +
+      link("mid", box_collision("0.05 0.05 0.05")) + link("l2", box_collision("0.5 0.08 0.08", "0.25 0 0")) +
+      link("l3", box_collision("0.3 0.05 0.05", "0.15 0 0")) + link("tool") +
+      joint("j1", "revolute", "base", "l1", "0 0 0.3") +
+      joint("fix", "fixed", "l1", "mid", "0 0 0.2", "0 0 0.5") +
+      joint("j2", "revolute", "mid", "l2", "0.1 0 0", "1.5707963267948966 0 0", "0 0 1") +
+      joint("j3", "prismatic", "l2", "l3", "0.5 0 0", "0 0 0", "1 0 0",
+            "lower=\"0\" upper=\"0.4\" velocity=\"0.5\"") +
+      joint("tip", "fixed", "l3", "tool", "0.3 0 0"));
 }
 
 RobotModel load_text(const std::string& urdf, const UrdfOptions& options = {}) {
@@ -133,8 +139,9 @@ TEST(UrdfKinematics, HandComputedThreeJointArm) {
   q << 0.7, -0.4, 0.25;
   LinkFrames f;
   forward_kinematics(m, q, f);
-  const Iso3 tool = Iso3(Eigen::Translation3d(0, 0, 0.3)) * Eigen::AngleAxisd(0.7, Vec3::UnitZ()) * expected_origin *
-                    Eigen::AngleAxisd(-0.4, Vec3::UnitZ()) * Eigen::Translation3d(0.5 + 0.25 + 0.3, 0, 0);
+  const Iso3 tool = Iso3(Eigen::Translation3d(0, 0, 0.3)) * Eigen::AngleAxisd(0.7, Vec3::UnitZ()) *
+                    expected_origin * Eigen::AngleAxisd(-0.4, Vec3::UnitZ()) *
+                    Eigen::Translation3d(0.5 + 0.25 + 0.3, 0, 0);
   EXPECT_LT(max_abs(f.flange.matrix() - tool.matrix()), 1e-12);
   // Hand numbers of the same chain: j2's axis is the mid frame's -y after Rx(pi/2)... computed
   // from its pieces: origin of j2 in the base = Tz(0.5) + Rz(0.7 + 0.5) * (0.1, 0, 0).
@@ -229,7 +236,8 @@ KDL::Chain kdl_chain(const fs::path& urdf, const std::string& base, const std::s
     return v == nullptr ? std::string() : std::string(v);
   };
   std::map<std::string, const TiXmlElement*> parent_joint;
-  for (const TiXmlElement* j = doc.RootElement()->FirstChildElement("joint"); j; j = j->NextSiblingElement("joint"))
+  for (const TiXmlElement* j = doc.RootElement()->FirstChildElement("joint"); j;
+       j = j->NextSiblingElement("joint"))
     parent_joint[link_of(j, "child")] = j;
   std::vector<const TiXmlElement*> path;
   for (std::string cur = tip; cur != base;) {
@@ -250,15 +258,17 @@ KDL::Chain kdl_chain(const fs::path& urdf, const std::string& base, const std::s
   for (const TiXmlElement* j : path) {
     const KDL::Vector xyz = triple(j, "origin", "xyz", KDL::Vector::Zero());
     const KDL::Vector rpy = triple(j, "origin", "rpy", KDL::Vector::Zero());
-    chain.addSegment(KDL::Segment(KDL::Joint(KDL::Joint::None), KDL::Frame(KDL::Rotation::RPY(rpy.x(), rpy.y(), rpy.z()), xyz)));
+    chain.addSegment(KDL::Segment(KDL::Joint(KDL::Joint::None),
+                                  KDL::Frame(KDL::Rotation::RPY(rpy.x(), rpy.y(), rpy.z()), xyz)));
     const char* type_attr = j->Attribute("type");
     const std::string type = type_attr == nullptr ? std::string() : std::string(type_attr);
     if (type == "fixed") continue;
     KDL::Vector axis = triple(j, "axis", "xyz", KDL::Vector(1, 0, 0));
     axis.Normalize();
-    chain.addSegment(KDL::Segment(
-        KDL::Joint(KDL::Vector::Zero(), axis, type == "prismatic" ? KDL::Joint::TransAxis : KDL::Joint::RotAxis),
-        KDL::Frame::Identity()));
+    chain.addSegment(
+        KDL::Segment(KDL::Joint(KDL::Vector::Zero(), axis,
+                                type == "prismatic" ? KDL::Joint::TransAxis : KDL::Joint::RotAxis),
+                     KDL::Frame::Identity()));
     movable_segments.push_back(chain.getNrOfSegments());
   }
   return chain;
@@ -317,11 +327,15 @@ TEST(UrdfKinematics, SyntheticChainMatchesKdl) {
 // Loader: limits, defaults, chain selection, overlay
 
 TEST(UrdfLoad, LimitsAndDefaults) {
-  const std::string urdf = robot(link("a", box_collision("0.1 0.1 0.4", "0 0 0.2")) + link("b", box_collision("0.1 0.1 0.4", "0 0 0.2")) +
-                                 link("c", box_collision("0.1 0.1 0.4", "0 0 0.2")) + link("d", box_collision("0.1 0.1 0.2")) +
-                                 joint("j1", "continuous", "a", "b", "0 0 0.4", "0 0 0", "0 0 1", "velocity=\"2\"") +
-                                 joint("j2", "revolute", "b", "c", "0 0 0.4", "0 0 0", "0 1 0", "lower=\"0.5\" upper=\"1.5\" velocity=\"3\"") +
-                                 joint("j3", "revolute", "c", "d", "0 0 0.4", "0 0 0", "0 2 0", "lower=\"-1\" upper=\"1\" velocity=\"4\""));
+  const std::string urdf =
+      robot(link("a", box_collision("0.1 0.1 0.4", "0 0 0.2")) +
+            link("b", box_collision("0.1 0.1 0.4", "0 0 0.2")) +
+            link("c", box_collision("0.1 0.1 0.4", "0 0 0.2")) + link("d", box_collision("0.1 0.1 0.2")) +
+            joint("j1", "continuous", "a", "b", "0 0 0.4", "0 0 0", "0 0 1", "velocity=\"2\"") +
+            joint("j2", "revolute", "b", "c", "0 0 0.4", "0 0 0", "0 1 0",
+                  "lower=\"0.5\" upper=\"1.5\" velocity=\"3\"") +
+            joint("j3", "revolute", "c", "d", "0 0 0.4", "0 0 0", "0 2 0",
+                  "lower=\"-1\" upper=\"1\" velocity=\"4\""));
   const RobotModel m = load_text(urdf);
   ASSERT_EQ(m.num_joints, 3);
   EXPECT_EQ(m.name, "synth");
@@ -332,7 +346,8 @@ TEST(UrdfLoad, LimitsAndDefaults) {
   EXPECT_DOUBLE_EQ(m.limits[1].position_min_rad, 0.5);
   EXPECT_DOUBLE_EQ(m.limits[1].position_max_rad, 1.5);
   EXPECT_DOUBLE_EQ(m.limits[2].velocity_max_rad_s, 4.0);
-  for (int i = 0; i < 3; ++i) EXPECT_DOUBLE_EQ(m.limits[static_cast<std::size_t>(i)].acceleration_max_rad_s2, 5.0);
+  for (int i = 0; i < 3; ++i)
+    EXPECT_DOUBLE_EQ(m.limits[static_cast<std::size_t>(i)].acceleration_max_rad_s2, 5.0);
   EXPECT_LT((m.joints[2].axis - Vec3::UnitY()).norm(), 1e-15);  // normalised
   // Home: zero where the range allows it, else the middle of the range.
   EXPECT_DOUBLE_EQ(m.home(0), 0.0);
@@ -375,13 +390,14 @@ TEST(UrdfLoad, LimitsAndDefaults) {
 
 TEST(UrdfLoad, ChainSelection) {
   // A tree: base -> a (revolute) -> b (revolute) -> b_tool (fixed); a -> side (prismatic).
-  const std::string urdf =
-      robot(link("base") + link("a", box_collision("0.1 0.1 0.1")) + link("b", box_collision("0.1 0.1 0.1")) +
-            link("b_tool", box_collision("0.05 0.05 0.05")) + link("side") + link("marker", box_collision("0.02 0.02 0.02")) +
-            joint("ja", "revolute", "base", "a", "0 0 0.1") + joint("jb", "revolute", "a", "b", "0 0 0.2") +
-            joint("jt", "fixed", "b", "b_tool", "0 0 0.1") +
-            joint("js", "prismatic", "a", "side", "0.1 0 0", "0 0 0", "1 0 0", "lower=\"0\" upper=\"0.1\" velocity=\"1\"") +
-            joint("jm", "fixed", "a", "marker", "0 0.1 0"));
+  const std::string urdf = robot(
+      link("base") + link("a", box_collision("0.1 0.1 0.1")) + link("b", box_collision("0.1 0.1 0.1")) +
+      link("b_tool", box_collision("0.05 0.05 0.05")) + link("side") +
+      link("marker", box_collision("0.02 0.02 0.02")) + joint("ja", "revolute", "base", "a", "0 0 0.1") +
+      joint("jb", "revolute", "a", "b", "0 0 0.2") + joint("jt", "fixed", "b", "b_tool", "0 0 0.1") +
+      joint("js", "prismatic", "a", "side", "0.1 0 0", "0 0 0", "1 0 0",
+            "lower=\"0\" upper=\"0.1\" velocity=\"1\"") +
+      joint("jm", "fixed", "a", "marker", "0 0.1 0"));
   RobotModel m = load_text(urdf);
   // Default: most movable joints (2 either way), then most links (b_tool: 4), so the tip is b_tool.
   EXPECT_EQ(m.num_joints, 2);
@@ -432,7 +448,8 @@ TEST(UrdfLoad, Overlay) {
   const RobotModel bare = load_urdf(dir.path() / "arm.urdf", none);
   ASSERT_EQ(bare.num_capsules, m.num_capsules);
   for (int k = 0; k < m.num_capsules; ++k)
-    EXPECT_NEAR(m.capsules[static_cast<std::size_t>(k)].radius_m - bare.capsules[static_cast<std::size_t>(k)].radius_m,
+    EXPECT_NEAR(m.capsules[static_cast<std::size_t>(k)].radius_m -
+                    bare.capsules[static_cast<std::size_t>(k)].radius_m,
                 0.01, 1e-12);
   // A single acceleration for every joint; overlay errors in the robot YAML format.
   UrdfOptions o;
@@ -466,7 +483,8 @@ TEST(UrdfLoad, ConfigKeysChooseTheChain) {
   test::TempDir dir;
   write(dir.path() / "robots" / "arm.urdf", three_joint_arm());
   write(dir.path() / "proxguard.yaml",
-        "robot:\n  description: robots/arm.urdf\n  base_link: mid\n  tip_link: l3\n  package_paths: [meshes, /opt/x]\n");
+        "robot:\n  description: robots/arm.urdf\n  base_link: mid\n  tip_link: l3\n  package_paths: [meshes, "
+        "/opt/x]\n");
   const Config c = load_config(dir.path() / "proxguard.yaml");
   EXPECT_EQ(c.robot.tip_link, "l3");
   ASSERT_EQ(c.robot.package_paths.size(), 2U);
@@ -496,27 +514,33 @@ TEST(UrdfLoad, Errors) {
   EXPECT_EQ(urdf_error("<?xml version=\"1.0\"?>\n<model/>\n"),
             "DIR/robot.urdf:2: <robot>: the root element must be <robot> (got <model>)");
   // Unknown joint type.
-  EXPECT_EQ(urdf_error(robot(link("a") + link("b") + joint("j", "screw", "a", "b"))),
-            "DIR/robot.urdf:5: joint \"j\": unknown joint type (revolute, continuous, prismatic, fixed, floating, "
-            "planar) (got \"screw\")");
+  EXPECT_EQ(
+      urdf_error(robot(link("a") + link("b") + joint("j", "screw", "a", "b"))),
+      "DIR/robot.urdf:5: joint \"j\": unknown joint type (revolute, continuous, prismatic, fixed, floating, "
+      "planar) (got \"screw\")");
   // NaN origin.
   EXPECT_EQ(urdf_error(robot(link("a") + link("b") + joint("j", "revolute", "a", "b", "0 nan 0"))),
             "DIR/robot.urdf:8: joint \"j\" origin xyz: must be 3 finite numbers (got \"0 nan 0\")");
-  EXPECT_EQ(urdf_error(robot(link("a") + link("b") + joint("j", "revolute", "a", "b", "0 0 0", "0 0 0", "0 0 0"))),
-            "DIR/robot.urdf:9: joint \"j\" axis xyz: must be a non-zero vector (got \"0 0 0\")");
+  EXPECT_EQ(
+      urdf_error(robot(link("a") + link("b") + joint("j", "revolute", "a", "b", "0 0 0", "0 0 0", "0 0 0"))),
+      "DIR/robot.urdf:9: joint \"j\" axis xyz: must be a non-zero vector (got \"0 0 0\")");
   EXPECT_EQ(urdf_error(robot(link("a") + link("b") +
-                             joint("j", "revolute", "a", "b", "0 0 0", "0 0 0", "0 0 1", "lower=\"1\" upper=\"-1\" velocity=\"1\""))),
+                             joint("j", "revolute", "a", "b", "0 0 0", "0 0 0", "0 0 1",
+                                   "lower=\"1\" upper=\"-1\" velocity=\"1\""))),
             "DIR/robot.urdf:10: joint \"j\" limit: lower must be < upper (got lower 1, upper -1)");
   EXPECT_EQ(urdf_error(robot(link("a") + link("b") +
-                             joint("j", "revolute", "a", "b", "0 0 0", "0 0 0", "0 0 1", "lower=\"-1\" upper=\"1\" velocity=\"0\""))),
+                             joint("j", "revolute", "a", "b", "0 0 0", "0 0 0", "0 0 1",
+                                   "lower=\"-1\" upper=\"1\" velocity=\"0\""))),
             "DIR/robot.urdf:10: joint \"j\" limit velocity: must be > 0 (got \"0\")");
   // Missing links, two parents, a cycle.
   EXPECT_EQ(urdf_error(robot(link("a") + joint("j", "revolute", "a", "ghost"))),
             "DIR/robot.urdf:6: joint \"j\": child link does not exist (got \"ghost\")");
-  EXPECT_EQ(urdf_error(robot(link("a") + link("b") + link("c") + joint("j1", "fixed", "a", "c") + joint("j2", "fixed", "b", "c"))),
+  EXPECT_EQ(urdf_error(robot(link("a") + link("b") + link("c") + joint("j1", "fixed", "a", "c") +
+                             joint("j2", "fixed", "b", "c"))),
             "DIR/robot.urdf:11: joint \"j2\": child link already has the parent joint \"j1\" (got \"c\")");
   EXPECT_EQ(urdf_error(robot(link("r") + link("a") + link("b") + joint("ra", "revolute", "r", "a") +
-                             joint("ab", "revolute", "a", "b") + joint("ba", "revolute", "b", "a", "0 0 0", "0 0 0", "0 0 1"))),
+                             joint("ab", "revolute", "a", "b") +
+                             joint("ba", "revolute", "b", "a", "0 0 0", "0 0 0", "0 0 1"))),
             "DIR/robot.urdf:20: joint \"ba\": child link already has the parent joint \"ra\" (got \"a\")");
   EXPECT_EQ(urdf_error(robot(link("r") + link("a") + link("b") + joint("ab", "revolute", "a", "b") +
                              joint("ba", "revolute", "b", "a"))),
@@ -531,13 +555,21 @@ TEST(UrdfLoad, Errors) {
   o.base_link = "l2";
   o.tip_link = "l1";
   o.tip_link_where = "proxguard.yaml:3:13";
-  EXPECT_EQ(urdf_error(arm, o), "proxguard.yaml:3:13: robot.tip_link: link \"l1\" is not below the base link \"l2\"");
+  EXPECT_EQ(urdf_error(arm, o),
+            "proxguard.yaml:3:13: robot.tip_link: link \"l1\" is not below the base link \"l2\"");
   o.base_link = "l3";
   o.tip_link = "tool";
   EXPECT_EQ(urdf_error(arm, o),
             "proxguard.yaml:3:13: robot.tip_link: the chain from \"l3\" to \"tool\" has no movable joint");
   EXPECT_EQ(urdf_error(robot(link("a") + link("b") + joint("j", "fixed", "a", "b"))),
             "DIR/robot.urdf: robot.tip_link: the chain from \"a\" to \"b\" has no movable joint");
+  std::string nine = link("l0");
+  for (int i = 1; i <= 9; ++i)
+    nine += link("l" + std::to_string(i)) +
+            joint("j" + std::to_string(i), "revolute", "l" + std::to_string(i - 1), "l" + std::to_string(i));
+  EXPECT_EQ(
+      urdf_error(robot(nine)),
+      "DIR/robot.urdf: robot.tip_link: the chain from \"l0\" to \"l9\" has 9 movable joints (at most 8)");
   EXPECT_EQ(urdf_error(robot(link("a") + link("b") + joint("j", "floating", "a", "b"))),
             "DIR/robot.urdf:5: joint \"j\": type floating cannot be part of the chain (revolute, continuous, "
             "prismatic, fixed)");
@@ -551,26 +583,33 @@ TEST(UrdfLoad, Errors) {
             "DIR/robot.urdf:5: link \"b\" collision[0]: mesh not found (tried DIR/meshes/missing.stl) (got "
             "\"meshes/missing.stl\")");
   EXPECT_EQ(urdf_error(robot(link("a") + mesh_link("package://pkg/m/missing.obj") + j)),
-            "DIR/robot.urdf:5: link \"b\" collision[0]: mesh not found (tried DIR/pkg/m/missing.obj, DIR/m/missing.obj, "
-            + fs::temp_directory_path().string() + "/pkg/m/missing.obj, " + fs::temp_directory_path().string() +
-                "/m/missing.obj) (got \"package://pkg/m/missing.obj\")");
-  EXPECT_EQ(urdf_error(robot(link("a") + mesh_link("meshes/part.ply") + j), {}, {{"meshes/part.ply", "ply\n"}}),
-            "DIR/robot.urdf:5: link \"b\" collision[0]: unsupported mesh format (STL, OBJ and DAE are read) (got "
-            "\"meshes/part.ply\")");
-  EXPECT_EQ(urdf_error(robot(link("a") + mesh_link("meshes/bad.stl") + j), {}, {{"meshes/bad.stl", "solid x\nbroken\n"}}),
+            "DIR/robot.urdf:5: link \"b\" collision[0]: mesh not found (tried DIR/pkg/m/missing.obj, "
+            "DIR/m/missing.obj, " +
+                fs::temp_directory_path().string() + "/pkg/m/missing.obj, " +
+                fs::temp_directory_path().string() + "/m/missing.obj) (got \"package://pkg/m/missing.obj\")");
+  EXPECT_EQ(
+      urdf_error(robot(link("a") + mesh_link("meshes/part.ply") + j), {}, {{"meshes/part.ply", "ply\n"}}),
+      "DIR/robot.urdf:5: link \"b\" collision[0]: unsupported mesh format (STL, OBJ and DAE are read) (got "
+      "\"meshes/part.ply\")");
+  EXPECT_EQ(urdf_error(robot(link("a") + mesh_link("meshes/bad.stl") + j), {},
+                       {{"meshes/bad.stl", "solid x\nbroken\n"}}),
             "DIR/robot.urdf:5: link \"b\" collision[0]: mesh DIR/meshes/bad.stl has no vertices");
   // urdfdom's own rules come through with its message.
-  EXPECT_EQ(urdf_error(robot(link("a") + "  <link name=\"b\">\n    <collision>\n      <geometry><box/></geometry>\n"
-                                         "    </collision>\n  </link>\n" + j)),
-            "DIR/robot.urdf:4: link \"b\": liburdfdom read 0 of its 1 <collision> elements; Box shape has no size "
-            "attribute; Could not parse collision element for Link [b]");
+  EXPECT_EQ(
+      urdf_error(robot(link("a") +
+                       "  <link name=\"b\">\n    <collision>\n      <geometry><box/></geometry>\n"
+                       "    </collision>\n  </link>\n" +
+                       j)),
+      "DIR/robot.urdf:4: link \"b\": liburdfdom read 0 of its 1 <collision> elements; Box shape has no size "
+      "attribute; Could not parse collision element for Link [b]");
   // Missing file.
   EXPECT_EQ(urdf_error("", {}, {}).rfind("DIR/robot.urdf:", 0), 0U);
   try {
     (void)load_robot(fs::path("/nonexistent/robot.urdf"));
     FAIL();
   } catch (const ConfigError& e) {
-    EXPECT_EQ(std::string(e.what()), "/nonexistent/robot.urdf: cannot read robot description (No such file or directory)");
+    EXPECT_EQ(std::string(e.what()),
+              "/nonexistent/robot.urdf: cannot read robot description (No such file or directory)");
   }
 }
 
@@ -594,7 +633,8 @@ TEST(CapsuleFit, EveryPointInsideOverRandomSets) {
     const Vec3 shift(n(rng), n(rng), n(rng));
     std::vector<Vec3> pts;
     const int count = 1 + trial % 60;
-    for (int i = 0; i < count; ++i) pts.push_back(rot * Vec3(n(rng), n(rng), n(rng)).cwiseProduct(scale) + shift);
+    for (int i = 0; i < count; ++i)
+      pts.push_back(rot * Vec3(n(rng), n(rng), n(rng)).cwiseProduct(scale) + shift);
     const FittedCapsule c = fit_capsule(pts);
     double worst = 0.0;
     for (const Vec3& p : pts) worst = std::max(worst, segment_distance(p, c.from_m, c.to_m) - c.radius_m);
@@ -631,7 +671,8 @@ std::string ascii_stl_box(double sx, double sy, double sz) {
   std::ostringstream os;
   os << "solid box\n";
   const double x = sx / 2, y = sy / 2, z = sz / 2;
-  const Vec3 v[8] = {{-x, -y, -z}, {x, -y, -z}, {x, y, -z}, {-x, y, -z}, {-x, -y, z}, {x, -y, z}, {x, y, z}, {-x, y, z}};
+  const Vec3 v[8] = {{-x, -y, -z}, {x, -y, -z}, {x, y, -z}, {-x, y, -z},
+                     {-x, -y, z},  {x, -y, z},  {x, y, z},  {-x, y, z}};
   const int f[12][3] = {{0, 2, 1}, {0, 3, 2}, {4, 5, 6}, {4, 6, 7}, {0, 1, 5}, {0, 5, 4},
                         {2, 3, 7}, {2, 7, 6}, {1, 2, 6}, {1, 6, 5}, {0, 4, 7}, {0, 7, 3}};
   for (const auto& t : f) {
@@ -646,8 +687,10 @@ std::string ascii_stl_box(double sx, double sy, double sz) {
 std::string obj_box(double sx, double sy, double sz) {
   std::ostringstream os;
   const double x = sx / 2, y = sy / 2, z = sz / 2;
-  for (int c = 0; c < 8; ++c) os << "v " << (c & 1 ? x : -x) << " " << (c & 2 ? y : -y) << " " << (c & 4 ? z : -z) << "\n";
-  os << "f 1 3 2\nf 2 3 4\nf 5 6 8\nf 5 8 7\nf 1 2 6\nf 1 6 5\nf 3 7 8\nf 3 8 4\nf 1 5 7\nf 1 7 3\nf 2 4 8\nf 2 8 6\n";
+  for (int c = 0; c < 8; ++c)
+    os << "v " << (c & 1 ? x : -x) << " " << (c & 2 ? y : -y) << " " << (c & 4 ? z : -z) << "\n";
+  os << "f 1 3 2\nf 2 3 4\nf 5 6 8\nf 5 8 7\nf 1 2 6\nf 1 6 5\nf 3 7 8\nf 3 8 4\nf 1 5 7\nf 1 7 3\nf 2 4 "
+        "8\nf 2 8 6\n";
   return os.str();
 }
 
@@ -664,10 +707,12 @@ TEST(UrdfMeshes, StlObjDaeAndPrimitivesBecomeCapsules) {
         "  <library_geometries><geometry id=\"g\"><mesh>\n"
         "    <source id=\"p\"><float_array id=\"pa\" count=\"9\">0 0 0 100 0 0 0 10 0</float_array>\n"
         "      <technique_common><accessor source=\"#pa\" count=\"3\" stride=\"3\">\n"
-        "        <param name=\"X\" type=\"float\"/><param name=\"Y\" type=\"float\"/><param name=\"Z\" type=\"float\"/>\n"
+        "        <param name=\"X\" type=\"float\"/><param name=\"Y\" type=\"float\"/><param name=\"Z\" "
+        "type=\"float\"/>\n"
         "      </accessor></technique_common></source>\n"
         "    <vertices id=\"v\"><input semantic=\"POSITION\" source=\"#p\"/></vertices>\n"
-        "    <triangles count=\"1\"><input semantic=\"VERTEX\" source=\"#v\" offset=\"0\"/><p>0 1 2</p></triangles>\n"
+        "    <triangles count=\"1\"><input semantic=\"VERTEX\" source=\"#v\" offset=\"0\"/><p>0 1 "
+        "2</p></triangles>\n"
         "  </mesh></geometry></library_geometries>\n"
         "  <library_visual_scenes><visual_scene id=\"s\"><node id=\"n\">\n"
         "    <instance_geometry url=\"#g\"/></node></visual_scene></library_visual_scenes>\n"
@@ -680,8 +725,8 @@ TEST(UrdfMeshes, StlObjDaeAndPrimitivesBecomeCapsules) {
   const std::string urdf = robot(
       link("base", col("<mesh filename=\"meshes/rod.stl\"/>", "0 0 1")) +
       link("b", col("<mesh filename=\"package://arm_description/meshes/rod.obj\" scale=\"2 1 1\"/>") +
-                    col("<cylinder radius=\"0.2\" length=\"0.6\"/>", "0 0 0.5") + col("<sphere radius=\"0.3\"/>", "1 2 3") +
-                    col("<mesh filename=\"meshes/rod.dae\"/>")) +
+                    col("<cylinder radius=\"0.2\" length=\"0.6\"/>", "0 0 0.5") +
+                    col("<sphere radius=\"0.3\"/>", "1 2 3") + col("<mesh filename=\"meshes/rod.dae\"/>")) +
       joint("j", "revolute", "base", "b", "0 0 0.5", "0 0 1.5707963267948966"));
   write(dir.path() / "arm.urdf", urdf);
   UrdfOptions o;
@@ -707,6 +752,11 @@ TEST(UrdfMeshes, StlObjDaeAndPrimitivesBecomeCapsules) {
   const CapsuleSpec& sph = m.capsules[3];
   EXPECT_NEAR(sph.radius_m, 0.3, 1e-15);
   EXPECT_EQ(sph.from_m, Vec3(1, 2, 3));
+  // The DAE element's capsule holds its triangle (1 m along x, 0.1 m along y, in metres).
+  const CapsuleSpec& dae_cap = m.capsules[4];
+  for (const Vec3& v : {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 0.1, 0)})
+    EXPECT_LE(segment_distance(v, dae_cap.from_m, dae_cap.to_m), dae_cap.radius_m + 1e-7) << v.transpose();
+  EXPECT_GT((dae_cap.to_m - dae_cap.from_m).norm(), 0.5);  // along the 1 m side, not a sphere
   // DAE: unit centimetre applied (100 cm = 1 m), Z_UP kept: the triangle spans 1 m along x.
   const std::vector<Vec3> dae = load_mesh_vertices(dir.path() / "meshes" / "rod.dae", "dae");
   ASSERT_EQ(dae.size(), 3U);
@@ -825,7 +875,9 @@ TEST(UrdfRealRobots, PandaMatchesTheModifiedDhChain) {
   forward_kinematics(u, q, fu);
   forward_kinematics(d, q, fd);
   for (int i = 0; i <= 7; ++i)
-    EXPECT_LT(max_abs(fu.frames[static_cast<std::size_t>(i)].matrix() - fd.frames[static_cast<std::size_t>(i)].matrix()), 1e-9)
+    EXPECT_LT(max_abs(fu.frames[static_cast<std::size_t>(i)].matrix() -
+                      fd.frames[static_cast<std::size_t>(i)].matrix()),
+              1e-9)
         << "frame " << i;
   // The default chain of the Panda ends in a finger (8 movable joints: most joints wins).
   EXPECT_EQ(load_urdf(urdf).num_joints, 8);

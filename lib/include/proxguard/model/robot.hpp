@@ -108,7 +108,7 @@ struct RobotModel {
   std::filesystem::path source;  ///< file it was loaded from (for messages)
   DhConvention convention = DhConvention::kStandard;
   int num_joints = 0;
-  std::array<DhRow, kMaxJoints> dh{};         ///< DH table (kStandard, kModified)
+  std::array<DhRow, kMaxJoints> dh{};          ///< DH table (kStandard, kModified)
   std::array<JointSpec, kMaxJoints> joints{};  ///< general chain (kUrdf); type is read for every convention
   std::array<JointLimits, kMaxJoints> limits{};
   Iso3 base = Iso3::Identity();    ///< robot base in the world/base frame
@@ -145,7 +145,8 @@ namespace proxguard {
 /// the limits and link/joint indices out of range throw ConfigError reading
 /// `<file>:<line>:<col>: <key>: <rule> (got <value>)`. Angles may be written as numbers or as `pi`, `-pi/2`,
 /// `3*pi/4`. Cylinder lengths not given in the file are computed at the home pose
-/// (Section 2.2: sum of the covered link lengths, see link_length()). Not real-time safe.
+/// (Section 2.2: sum of the covered link lengths, see link_length()). A name ending in `.urdf`
+/// is read by load_urdf(file) with default options (proxguard/model/urdf.hpp). Not real-time safe.
 RobotModel load_robot(const std::filesystem::path& file);
 
 struct Config;
