@@ -16,6 +16,8 @@ perception:
   max_depth_m: 4.0
   min_obstacle_points: 8    # speckle rejection per cylinder, 0..50 points [runtime]
   min_obstacle_area_m2: 0.0 # speckle rejection per cylinder, 0..0.01 m^2 [runtime]
+  self_filter: true         # points inside the robot file's padded body capsules are manipulator
+  self_padding_m: 0.03      # added to every body capsule's radius, 0..0.2 m
 
 sensor:
   source: sim               # freenect | replay | sim

@@ -2,6 +2,7 @@
 
 #include <time.h>
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -292,6 +293,8 @@ void Pipeline::classify_loop() {
   const Iso3 base_from_sensor = config_.sensor.pose.isometry();
   const Iso3 sensor_from_base = base_from_sensor.inverse();
   std::array<CylinderPose, kMaxCylinders> cylinders{};
+  std::array<BodyCapsulePose, kMaxBodyCapsules> bodies{};  // the self-filter (perception.self_filter)
+  const bool self_filter = config_.perception.self_filter;
   JointVec q = robot_.home;
   ClassifiedFrame out;
   while (!stop_.load(std::memory_order_acquire)) {
@@ -328,7 +331,7 @@ void Pipeline::classify_loop() {
       cp.radius_m = spec.radius_m;
       cp.length_m = spec.length_m;
     }
-    (void)sensor_from_base;
+    const int num_bodies = self_filter ? pose_body_capsules(robot_, frames_, sensor_from_base, bodies) : 0;
     // Per-pixel outputs only for a pending snapshot; every other frame needs the summary only.
     const bool take_snapshot = snapshot_requested_.load(std::memory_order_acquire) &&
                                !snapshot_ready_.load(std::memory_order_acquire);
@@ -336,7 +339,8 @@ void Pipeline::classify_loop() {
         std::span<const std::uint16_t>(pool_[idx], static_cast<std::size_t>(kSensorWidth * kSensorHeight)),
         base_from_sensor,
         std::span<const CylinderPose>(cylinders.data(), static_cast<std::size_t>(robot_.num_cylinders)),
-        force_table_, classify_params_, out.summary, ClassifyImpl::kSimd,
+        std::span<const BodyCapsulePose>(bodies.data(), static_cast<std::size_t>(num_bodies)), force_table_,
+        classify_params_, out.summary, ClassifyImpl::kSimd,
         take_snapshot ? PixelOutputs::kStore : PixelOutputs::kSummaryOnly);
     if (status != ClassifyStatus::kOk) stats_.classify_errors.fetch_add(1, std::memory_order_relaxed);
     out.record = pool_records_[idx];

@@ -2,6 +2,7 @@
 //   [--impl scalar|simd] [--out-png FILE] [--out-ply FILE] [--json] [--set KEY=VALUE ...]
 // One depth frame through the perception pass (Section 2): decode, classify against the
 // cylinders posed by the forward kinematics at --joints, the proximity summary (eq. 1).
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -35,7 +36,9 @@ const char* status_text(ClassifyStatus s) {
     case ClassifyStatus::kBadCylinderCount:
       return "cylinder count does not match the robot";
     case ClassifyStatus::kBadPose:
-      return "a cylinder or sensor pose is not finite";
+      return "a cylinder, body or sensor pose is not finite";
+    case ClassifyStatus::kBadBodyCount:
+      return "too many body capsules";
   }
   return "unknown status";
 }
@@ -90,6 +93,11 @@ int run_classify(const ClassifyOptions& o) {
         robot.cylinders[static_cast<std::size_t>(k)].length_m};
   }
 
+  // The self-filter's body capsules (perception.self_filter).
+  std::array<BodyCapsulePose, kMaxBodyCapsules> bodies;
+  const int num_bodies =
+      cfg.perception.self_filter ? pose_body_capsules(robot, frames, base_from_sensor.inverse(), bodies) : 0;
+
   const bool decimate = cfg.perception.decimate;
   const Camera camera(cfg.sensor.camera, img.width, img.height, decimate);
   Classifier classifier(camera, img.width, img.height, decimate, img.format, DepthGate::from(cfg.perception),
@@ -99,8 +107,10 @@ int run_classify(const ClassifyOptions& o) {
   table.build(SigmoidForceLaw{1.0, cfg.perception.sensing_range_m, 6.0}, cfg.perception.sensing_range_m);
   ProximitySummary summary;
   const auto t0 = std::chrono::steady_clock::now();
-  const ClassifyStatus st = classifier.classify(img.samples, base_from_sensor, cylinders, table,
-                                                ClassifyParams::from(cfg.perception), summary, impl);
+  const ClassifyStatus st = classifier.classify(
+      img.samples, base_from_sensor, cylinders,
+      std::span<const BodyCapsulePose>(bodies.data(), static_cast<std::size_t>(num_bodies)), table,
+      ClassifyParams::from(cfg.perception), summary, impl);
   const auto t1 = std::chrono::steady_clock::now();
   if (st != ClassifyStatus::kOk) throw InputError(depth_file + ": " + status_text(st));
   const double elapsed_us = std::chrono::duration<double, std::micro>(t1 - t0).count();

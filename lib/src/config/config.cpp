@@ -290,6 +290,14 @@ const std::vector<Field>& schema() {
                      "speckle rejection: smaller obstacle area per cylinder counts as none (at most a "
                      "10 x 10 cm patch)",
                      PG_REF(perception.min_obstacle_area_m2)));
+    v.push_back(boolean("perception.self_filter", false,
+                        "self-filter: a point inside a padded body capsule of the robot file is manipulator "
+                        "whatever the cylinders say, and pushes nothing",
+                        PG_REF(perception.self_filter)));
+    v.push_back(real("perception.self_padding_m", "m", between(0.0, 0.2), false,
+                     "self-filter: added to every body capsule's radius (covers depth noise, calibration "
+                     "and joint-state lag)",
+                     PG_REF(perception.self_padding_m)));
     // --- sensor ---
     v.push_back(enumeration<SensorSource>("sensor.source",
                                           {{"freenect", SensorSource::kFreenect},

@@ -53,6 +53,7 @@ Classifier::Classifier(const Camera& camera, int sensor_width, int sensor_height
   deciding_.assign(out.pixels(), kNoCylinder);
   row_depth_.assign(static_cast<std::size_t>(width_), kInvalidDepth);
   row_bounds_.assign(static_cast<std::size_t>(height_) * kMaxCylinders, detail::RowBound{});
+  body_bounds_.assign(static_cast<std::size_t>(height_) * kMaxBodyCapsules, detail::RowBound{});
   force_pairs_.assign(ForceTable::kSamples, 0);
   lut_padded_.assign(KinectDepthLut::kSize + 2 * detail::kLutPad, kInvalidDepth);
   std::copy(lut_.metres.begin(), lut_.metres.end(), lut_padded_.begin() + detail::kLutPad);
@@ -113,28 +114,133 @@ Classifier::Classifier(const Camera& camera, int sensor_width, int sensor_height
 }
 
 ClassifyStatus Classifier::classify(std::span<const std::uint16_t> frame, const Iso3& base_from_sensor,
-                                    std::span<const CylinderPose> cylinders, const ForceTable& table,
+                                    std::span<const CylinderPose> cylinders,
+                                    std::span<const BodyCapsulePose> bodies, const ForceTable& table,
                                     const ClassifyParams& params, ProximitySummary& summary,
                                     ClassifyImpl impl, PixelOutputs outputs) noexcept {
   if (frame.size() != static_cast<std::size_t>(sensor_width_) * static_cast<std::size_t>(sensor_height_)) {
     return ClassifyStatus::kBadFrameSize;
   }
-  return run(frame.data(), nullptr, base_from_sensor, cylinders, table, params, summary, impl, outputs);
+  return run(frame.data(), nullptr, base_from_sensor, cylinders, bodies, table, params, summary, impl,
+             outputs);
 }
 
 ClassifyStatus Classifier::classify_m(std::span<const float> frame_m, const Iso3& base_from_sensor,
-                                      std::span<const CylinderPose> cylinders, const ForceTable& table,
+                                      std::span<const CylinderPose> cylinders,
+                                      std::span<const BodyCapsulePose> bodies, const ForceTable& table,
                                       const ClassifyParams& params, ProximitySummary& summary,
                                       ClassifyImpl impl, PixelOutputs outputs) noexcept {
   if (frame_m.size() != static_cast<std::size_t>(sensor_width_) * static_cast<std::size_t>(sensor_height_)) {
     return ClassifyStatus::kBadFrameSize;
   }
-  return run(nullptr, frame_m.data(), base_from_sensor, cylinders, table, params, summary, impl, outputs);
+  return run(nullptr, frame_m.data(), base_from_sensor, cylinders, bodies, table, params, summary, impl,
+             outputs);
 }
 
 namespace {
 
 bool finite_iso(const Iso3& t) { return t.matrix().allFinite(); }
+
+/// Bounds (detail::RowBound) of every image row for the box [lo, hi] of a local frame
+/// (`sensor_from_local`), written to out[r * stride]; `eps` is the box's inflation (already in
+/// lo/hi) and the margin of the depth bounds. See compute_row_bounds. Real-time safe.
+void box_row_bounds(const Camera& camera, bool columns_increasing, bool rows_increasing, int width,
+                    int height, const Iso3& sensor_from_local, const Vec3& lo, const Vec3& hi, double eps,
+                    std::span<const float> raw_depth, int raw_depth_base, detail::RowBound* out,
+                    std::size_t stride) noexcept {
+  const float* col_x = camera.column_ray_x();
+  const float* row_y = camera.row_ray_y();
+  std::array<Vec3, 8> p;
+  for (int i = 0; i < 8; ++i) {
+    const Vec3 q((i & 1) != 0 ? hi.x() : lo.x(), (i & 2) != 0 ? hi.y() : lo.y(),
+                 (i & 4) != 0 ? hi.z() : lo.z());
+    p[static_cast<std::size_t>(i)] = sensor_from_local * q;
+  }
+  // With every corner in front of the sensor, planes with ray_y outside the corners' y/z range
+  // leave all corners on one side and miss the box; blocks of 8 rows are then safe.
+  const bool in_front = std::all_of(p.begin(), p.end(), [](const Vec3& v) { return v.z() > 1e-6; });
+  double ry_lo = -std::numeric_limits<double>::infinity(), ry_hi = -ry_lo;
+  std::array<double, 8> slope{};  // corner y/z
+  if (in_front) {
+    ry_lo = -ry_lo;
+    ry_hi = -ry_hi;
+    for (std::size_t i = 0; i < 8; ++i) {
+      slope[i] = p[i].y() / p[i].z();
+      ry_lo = std::min(ry_lo, slope[i]);
+      ry_hi = std::max(ry_hi, slope[i]);
+    }
+  }
+  const int block = in_front && rows_increasing ? 8 : 1;
+  for (int r0 = 0; r0 < height; r0 += block) {
+    const int r1 = std::min(height - 1, r0 + block - 1);
+    const double ry_a = static_cast<double>(row_y[r0]);
+    const double ry_b = static_cast<double>(row_y[r1]);
+    detail::RowBound b;  // empty
+    double z0 = std::numeric_limits<double>::infinity(), z1 = -z0, t0 = z0, t1 = -z0;
+    bool any = false, behind = false;
+    const auto add = [&](const Vec3& v) {
+      any = true;
+      z0 = std::min(z0, v.z());
+      z1 = std::max(z1, v.z());
+      if (v.z() > 1e-6) {
+        t0 = std::min(t0, v.x() / v.z());
+        t1 = std::max(t1, v.x() / v.z());
+      } else {
+        behind = true;
+      }
+    };
+    const auto slice = [&](double ry) {
+      std::array<double, 8> s;
+      for (std::size_t i = 0; i < 8; ++i) s[i] = p[i].y() - ry * p[i].z();
+      for (std::size_t i = 0; i < 8; ++i) {
+        if (s[i] == 0.0) add(p[i]);
+        for (std::size_t bit = 1; bit < 8; bit <<= 1) {  // the 3 edges from corner i to a higher corner
+          const std::size_t j = i | bit;
+          if (j == i) continue;
+          if ((s[i] < 0.0 && s[j] > 0.0) || (s[i] > 0.0 && s[j] < 0.0)) {
+            add(p[i] + (s[i] / (s[i] - s[j])) * (p[j] - p[i]));
+          }
+        }
+      }
+    };
+    if (!(ry_b < ry_lo || ry_a > ry_hi)) {
+      slice(ry_a);
+      if (r1 != r0) {
+        slice(ry_b);
+        for (std::size_t i = 0; i < 8; ++i) {
+          if (slope[i] >= ry_a && slope[i] <= ry_b) add(p[i]);  // corners inside the wedge
+        }
+      }
+    }
+    if (any) {
+      // The float rounding of the bounds (< 1e-6 of them) is far inside eps.
+      b.z_lo_m = static_cast<float>(z0 - eps);
+      b.z_hi_m = static_cast<float>(z1 + eps);
+      if (!raw_depth.empty()) {
+        // The samples decoding into [z_lo, z_hi] (the pass's test: d >= z_lo && d <= z_hi):
+        // from the first with depth >= z_lo to the last with depth <= z_hi.
+        const auto first = std::lower_bound(raw_depth.begin(), raw_depth.end(), b.z_lo_m);
+        const auto last = std::upper_bound(raw_depth.begin(), raw_depth.end(), b.z_hi_m);
+        b.raw_lo = raw_depth_base + static_cast<int>(first - raw_depth.begin());
+        b.raw_hi = raw_depth_base + static_cast<int>(last - raw_depth.begin()) - 1;
+      }
+      b.c0 = 0;
+      b.c1 = width - 1;
+      if (!behind && columns_increasing) {
+        const double xlo = t0 - 1e-6 * (1.0 + std::abs(t0));
+        const double xhi = t1 + 1e-6 * (1.0 + std::abs(t1));
+        // First column with ray_x >= xlo, last with ray_x <= xhi, one column of margin each.
+        const float* first = std::lower_bound(col_x, col_x + width, xlo,
+                                              [](float v, double x) { return static_cast<double>(v) < x; });
+        const float* last = std::upper_bound(col_x, col_x + width, xhi,
+                                             [](double x, float v) { return x < static_cast<double>(v); });
+        b.c0 = std::max(0, static_cast<int>(first - col_x) - 1);
+        b.c1 = std::min(width - 1, static_cast<int>(last - col_x));
+      }
+    }
+    for (int r = r0; r <= r1; ++r) out[static_cast<std::size_t>(r) * stride] = b;
+  }
+}
 
 /// The SIMD pass's early-out bounds (detail::RowBound), for every row and cylinder.
 ///
@@ -156,8 +262,6 @@ void compute_row_bounds(const Camera& camera, bool columns_increasing, bool rows
                         int height, std::span<const CylinderPose> cylinders, const ClassifyParams& params,
                         float gate_max_m, std::span<const float> raw_depth, int raw_depth_base,
                         detail::RowBound* out) noexcept {
-  const float* col_x = camera.column_ray_x();
-  const float* row_y = camera.row_ray_y();
   for (std::size_t k = 0; k < cylinders.size(); ++k) {
     const CylinderPose& c = cylinders[k];
     const Iso3 sensor_from_cyl = c.cylinder_from_sensor.inverse();
@@ -166,105 +270,41 @@ void compute_row_bounds(const Camera& camera, bool columns_increasing, bool rows
     const double scale = sensor_from_cyl.translation().norm() + static_cast<double>(gate_max_m) + h + reach;
     const double eps = 1e-3 + 1e-4 * scale;
     const double rr = reach + eps;
-    std::array<Vec3, 8> p;
-    for (int i = 0; i < 8; ++i) {
-      const Vec3 q((i & 1) != 0 ? rr : -rr, (i & 2) != 0 ? rr : -rr, (i & 4) != 0 ? h + eps : -eps);
-      p[static_cast<std::size_t>(i)] = sensor_from_cyl * q;
-    }
-    // With every corner in front of the sensor, planes with ray_y outside the corners' y/z range
-    // leave all corners on one side and miss the box; blocks of 8 rows are then safe.
-    const bool in_front = std::all_of(p.begin(), p.end(), [](const Vec3& v) { return v.z() > 1e-6; });
-    double ry_lo = -std::numeric_limits<double>::infinity(), ry_hi = -ry_lo;
-    std::array<double, 8> slope{};  // corner y/z
-    if (in_front) {
-      ry_lo = -ry_lo;
-      ry_hi = -ry_hi;
-      for (std::size_t i = 0; i < 8; ++i) {
-        slope[i] = p[i].y() / p[i].z();
-        ry_lo = std::min(ry_lo, slope[i]);
-        ry_hi = std::max(ry_hi, slope[i]);
-      }
-    }
-    const int block = in_front && rows_increasing ? 8 : 1;
-    for (int r0 = 0; r0 < height; r0 += block) {
-      const int r1 = std::min(height - 1, r0 + block - 1);
-      const double ry_a = static_cast<double>(row_y[r0]);
-      const double ry_b = static_cast<double>(row_y[r1]);
-      detail::RowBound b;  // empty
-      double z0 = std::numeric_limits<double>::infinity(), z1 = -z0, t0 = z0, t1 = -z0;
-      bool any = false, behind = false;
-      const auto add = [&](const Vec3& v) {
-        any = true;
-        z0 = std::min(z0, v.z());
-        z1 = std::max(z1, v.z());
-        if (v.z() > 1e-6) {
-          t0 = std::min(t0, v.x() / v.z());
-          t1 = std::max(t1, v.x() / v.z());
-        } else {
-          behind = true;
-        }
-      };
-      const auto slice = [&](double ry) {
-        std::array<double, 8> s;
-        for (std::size_t i = 0; i < 8; ++i) s[i] = p[i].y() - ry * p[i].z();
-        for (std::size_t i = 0; i < 8; ++i) {
-          if (s[i] == 0.0) add(p[i]);
-          for (std::size_t bit = 1; bit < 8; bit <<= 1) {  // the 3 edges from corner i to a higher corner
-            const std::size_t j = i | bit;
-            if (j == i) continue;
-            if ((s[i] < 0.0 && s[j] > 0.0) || (s[i] > 0.0 && s[j] < 0.0)) {
-              add(p[i] + (s[i] / (s[i] - s[j])) * (p[j] - p[i]));
-            }
-          }
-        }
-      };
-      if (!(ry_b < ry_lo || ry_a > ry_hi)) {
-        slice(ry_a);
-        if (r1 != r0) {
-          slice(ry_b);
-          for (std::size_t i = 0; i < 8; ++i) {
-            if (slope[i] >= ry_a && slope[i] <= ry_b) add(p[i]);  // corners inside the wedge
-          }
-        }
-      }
-      if (any) {
-        // The float rounding of the bounds (< 1e-6 of them) is far inside eps.
-        b.z_lo_m = static_cast<float>(z0 - eps);
-        b.z_hi_m = static_cast<float>(z1 + eps);
-        if (!raw_depth.empty()) {
-          // The samples decoding into [z_lo, z_hi] (the pass's test: d >= z_lo && d <= z_hi):
-          // from the first with depth >= z_lo to the last with depth <= z_hi.
-          const auto first = std::lower_bound(raw_depth.begin(), raw_depth.end(), b.z_lo_m);
-          const auto last = std::upper_bound(raw_depth.begin(), raw_depth.end(), b.z_hi_m);
-          b.raw_lo = raw_depth_base + static_cast<int>(first - raw_depth.begin());
-          b.raw_hi = raw_depth_base + static_cast<int>(last - raw_depth.begin()) - 1;
-        }
-        b.c0 = 0;
-        b.c1 = width - 1;
-        if (!behind && columns_increasing) {
-          const double lo = t0 - 1e-6 * (1.0 + std::abs(t0));
-          const double hi = t1 + 1e-6 * (1.0 + std::abs(t1));
-          // First column with ray_x >= lo, last with ray_x <= hi, one column of margin each.
-          const float* first = std::lower_bound(col_x, col_x + width, lo,
-                                                [](float v, double x) { return static_cast<double>(v) < x; });
-          const float* last = std::upper_bound(col_x, col_x + width, hi,
-                                               [](double x, float v) { return x < static_cast<double>(v); });
-          b.c0 = std::max(0, static_cast<int>(first - col_x) - 1);
-          b.c1 = std::min(width - 1, static_cast<int>(last - col_x));
-        }
-      }
-      for (int r = r0; r <= r1; ++r) out[static_cast<std::size_t>(r) * kMaxCylinders + k] = b;
-    }
+    box_row_bounds(camera, columns_increasing, rows_increasing, width, height, sensor_from_cyl,
+                   Vec3(-rr, -rr, -eps), Vec3(rr, rr, h + eps), eps, raw_depth, raw_depth_base, out + k,
+                   kMaxCylinders);
+  }
+}
+
+/// The same for the body capsules: capsule j (padded radius R, length L) lies in the box
+/// [-R, R]^2 x [-R, L + R] of its frame, inflated by eps like a cylinder's. Real-time safe.
+void compute_body_bounds(const Camera& camera, bool columns_increasing, bool rows_increasing, int width,
+                         int height, std::span<const BodyCapsulePose> bodies, const ClassifyParams& params,
+                         float gate_max_m, std::span<const float> raw_depth, int raw_depth_base,
+                         detail::RowBound* out) noexcept {
+  for (std::size_t j = 0; j < bodies.size(); ++j) {
+    const BodyCapsulePose& b = bodies[j];
+    const Iso3 sensor_from_cap = b.capsule_from_sensor.inverse();
+    const double rad = b.radius_m + params.self_padding_m;
+    const double len = std::max(0.0, b.length_m);
+    const double scale = sensor_from_cap.translation().norm() + static_cast<double>(gate_max_m) + len + rad;
+    const double eps = 1e-3 + 1e-4 * scale;
+    const double rr = rad + eps;
+    box_row_bounds(camera, columns_increasing, rows_increasing, width, height, sensor_from_cap,
+                   Vec3(-rr, -rr, -rr), Vec3(rr, rr, len + rr), eps, raw_depth, raw_depth_base, out + j,
+                   kMaxBodyCapsules);
   }
 }
 
 }  // namespace
 
 ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, const Iso3& base_from_sensor,
-                               std::span<const CylinderPose> cylinders, const ForceTable& table,
+                               std::span<const CylinderPose> cylinders,
+                               std::span<const BodyCapsulePose> bodies, const ForceTable& table,
                                const ClassifyParams& params, ProximitySummary& summary, ClassifyImpl impl,
                                PixelOutputs outputs) noexcept {
   if (static_cast<int>(cylinders.size()) != num_cylinders_) return ClassifyStatus::kBadCylinderCount;
+  if (bodies.size() > static_cast<std::size_t>(kMaxBodyCapsules)) return ClassifyStatus::kBadBodyCount;
   if (!finite_iso(base_from_sensor)) return ClassifyStatus::kBadPose;
   detail::KernelArgs a;
   a.raw = raw;
@@ -311,6 +351,25 @@ ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, co
     ck.radius2 = static_cast<float>(c.radius_m * c.radius_m);
     ck.range2 = static_cast<float>(sr * sr);
   }
+  const double pad = params.self_padding_m;
+  if (!bodies.empty() && (!std::isfinite(pad) || pad < 0.0)) return ClassifyStatus::kBadPose;
+  a.num_body = static_cast<int>(bodies.size());
+  for (int j = 0; j < a.num_body; ++j) {
+    const BodyCapsulePose& b = bodies[static_cast<std::size_t>(j)];
+    if (!finite_iso(b.capsule_from_sensor) || !std::isfinite(b.radius_m) || !std::isfinite(b.length_m) ||
+        b.radius_m < 0.0 || b.length_m < 0.0) {
+      return ClassifyStatus::kBadPose;
+    }
+    auto& bk = a.body[static_cast<std::size_t>(j)];
+    const Eigen::Matrix<double, 3, 4> m = b.capsule_from_sensor.matrix().topRows<3>();
+    for (int r = 0; r < 3; ++r) {
+      for (int col = 0; col < 4; ++col)
+        bk.m[static_cast<std::size_t>(r * 4 + col)] = static_cast<float>(m(r, col));
+    }
+    bk.length_m = static_cast<float>(b.length_m);
+    const double rad = b.radius_m + pad;
+    bk.radius2 = static_cast<float>(rad * rad);
+  }
 
   // Per-row bounds of the sensing volumes (the SIMD pass's early-out; the scalar reference
   // evaluates every pixel, so the tests check that the bounds are conservative).
@@ -318,6 +377,11 @@ ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, co
     compute_row_bounds(camera_, columns_increasing_, rows_increasing_, width_, height_, cylinders, params,
                        gate_.max_m, raw_depth_, raw_valid_lo_, row_bounds_.data());
     a.bounds = row_bounds_.data();
+    if (a.num_body > 0) {
+      compute_body_bounds(camera_, columns_increasing_, rows_increasing_, width_, height_, bodies, params,
+                          gate_.max_m, raw_depth_, raw_valid_lo_, body_bounds_.data());
+      a.body_bounds = body_bounds_.data();
+    }
     for (std::size_t i = 0; i < force_pairs_.size(); ++i) {
       std::uint32_t lo = 0, hi = 0;
       std::memcpy(&lo, &table.value[i], sizeof(lo));
@@ -368,6 +432,29 @@ ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, co
     }
   }
   return ClassifyStatus::kOk;
+}
+
+int pose_body_capsules(const RobotModel& model, const LinkFrames& frames, const Iso3& sensor_from_base,
+                       std::span<BodyCapsulePose> out) noexcept {
+  const int n = std::min(model.num_capsules, static_cast<int>(out.size()));
+  for (int i = 0; i < n; ++i) {
+    const Capsule c = capsule_in_base(model, frames, i);
+    const Vec3 a = sensor_from_base * c.a;
+    const Vec3 axis = sensor_from_base.linear() * (c.b - c.a);
+    const double len = axis.norm();
+    // Sensor from capsule: origin at a, z along the segment.
+    Iso3 sensor_from_cap = Iso3::Identity();
+    if (len > 1e-9) {
+      sensor_from_cap.linear() =
+          Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), axis / len).toRotationMatrix();
+    }
+    sensor_from_cap.translation() = a;
+    BodyCapsulePose& p = out[static_cast<std::size_t>(i)];
+    p.capsule_from_sensor = sensor_from_cap.inverse();
+    p.length_m = len > 1e-9 ? len : 0.0;
+    p.radius_m = c.radius_m;
+  }
+  return n;
 }
 
 const char* Classifier::simd_target() const noexcept { return detail::simd_target_name(simd_target_); }

@@ -2,6 +2,7 @@
 // row tails), and the arguments of one pass. Not a public header.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstddef>
@@ -25,6 +26,24 @@ struct CylinderKernel {
   float radius2 = 0.0F;  ///< r_k^2
   float range2 = 0.0F;   ///< SR^2
 };
+
+/// One body capsule in float: p_cap = M * p_sensor + t; inside when
+/// (x^2 + y^2) + e^2 < radius2, e = max(max(-z, z - length_m), 0).
+struct BodyKernel {
+  std::array<float, 12> m{};  ///< row-major 3x4, as CylinderKernel::m
+  float length_m = 0.0F;
+  float radius2 = 0.0F;  ///< (radius + padding)^2
+};
+
+/// Body-capsule test of one point (scalar; the SIMD pass evaluates the same operations).
+inline bool inside_body(const BodyKernel& b, float x, float y, float z) noexcept {
+  const auto& m = b.m;
+  const float px = ((m[0] * x + m[1] * y) + m[2] * z) + m[3];
+  const float py = ((m[4] * x + m[5] * y) + m[6] * z) + m[7];
+  const float pz = ((m[8] * x + m[9] * y) + m[10] * z) + m[11];
+  const float e = std::max(std::max(-pz, pz - b.length_m), 0.0F);
+  return (px * px + py * py) + e * e < b.radius2;
+}
 
 /// Sums of one cylinder over the frame (cylinder frame), double.
 struct CylinderAccum {
@@ -81,6 +100,11 @@ struct KernelArgs {
   /// see compute_row_bounds in classify.cpp); the SIMD pass labels vectors that lie outside
   /// every bound ignored/invalid without the cylinder arithmetic. Set for the SIMD pass only.
   const RowBound* bounds = nullptr;
+  // self-filter body capsules
+  int num_body = 0;
+  std::array<BodyKernel, kMaxBodyCapsules> body{};
+  /// Per-row conservative bounds of each body capsule ([row * kMaxBodyCapsules + j]); SIMD only.
+  const RowBound* body_bounds = nullptr;
   // outputs
   float* depth = nullptr;  ///< decoded (written by the pass when raw != nullptr, else input)
   std::uint8_t* labels = nullptr;
@@ -175,12 +199,22 @@ inline void classify_pixel(const KernelArgs& a, FrameAccum& acc, std::size_t ind
       }
     }
   }
+  // Self-filter: a point inside a padded body capsule is manipulator whatever the cylinders say.
+  if (label != Label::kManipulator) {
+    for (int j = 0; j < a.num_body; ++j) {
+      if (inside_body(a.body[static_cast<std::size_t>(j)], x, y, z)) {
+        label = Label::kManipulator;
+        decider = kBodyCapsule;
+        break;
+      }
+    }
+  }
   if (a.store_pixels) {
     a.labels[index] = static_cast<std::uint8_t>(label);
     a.deciding[index] = decider;
   }
   ++acc.counts[static_cast<std::size_t>(label)];
-  if (label == Label::kManipulator) ++acc.cyl[decider].manipulator;
+  if (label == Label::kManipulator && decider < kMaxCylinders) ++acc.cyl[decider].manipulator;
   if (label != Label::kObstacle) return;
   const float area = (d * d) * a.inv_ff;
   for (int k = 0; k < a.num_cyl; ++k) {

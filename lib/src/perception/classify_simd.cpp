@@ -276,6 +276,8 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
 #endif
   const auto i0 = hn::Set(di, 0), i1 = hn::Set(di, 1), i2 = hn::Set(di, 2), i3 = hn::Set(di, 3);
   const auto i255 = hn::Set(di, kNoCylinder);
+  const auto i254 = hn::Set(di, kBodyCapsule);
+  const int num_body = a.num_body;
   const auto lane = hn::Iota(di, 0);
   // Everything the inner loop reads is copied into locals first: the label stores go through
   // uint8_t*, which may alias anything, so values read through `a` would be reloaded (and
@@ -327,6 +329,7 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
       row_any[k] = false;
     }
     std::size_t n_manip = 0, n_obst = 0, n_invalid = 0;
+    std::size_t n_self = 0;  // manipulator lanes of the self-filter alone (no cylinder)
     std::size_t n_cyl_manip[K] = {};
     std::size_t n_cyl_obst[K] = {};
     // This row's bounds of the sensing volumes (compute_row_bounds, classify.cpp).
@@ -343,6 +346,24 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         u_c0 = std::min(u_c0, rb[k].c0);
         u_c1 = std::max(u_c1, rb[k].c1);
       }
+    }
+    // This row's body capsules with a non-empty bound (the self-filter), compacted.
+    const RowBound* bb =
+        num_body > 0 ? a.body_bounds + static_cast<std::size_t>(r) * kMaxBodyCapsules : nullptr;
+    int nb = 0;
+    int bj[kMaxBodyCapsules];
+    int bb_c0[kMaxBodyCapsules], bb_c1[kMaxBodyCapsules];
+    hn::Vec<DF> bb_lo[kMaxBodyCapsules], bb_hi[kMaxBodyCapsules];
+    for (int j = 0; j < num_body; ++j) {
+      if (bb[j].c0 > bb[j].c1) continue;
+      bj[nb] = j;
+      bb_c0[nb] = bb[j].c0;
+      bb_c1[nb] = bb[j].c1;
+      bb_lo[nb] = hn::Set(df, bb[j].z_lo_m);
+      bb_hi[nb] = hn::Set(df, bb[j].z_hi_m);
+      ++nb;
+      u_c0 = std::min(u_c0, bb[j].c0);
+      u_c1 = std::max(u_c1, bb[j].c1);
     }
     // The vectors [c_lo, c_hi) meet the union of the column intervals; the loop below labels
     // the others ignored/invalid from their depth alone. Summary-only from a raw frame, only
@@ -366,6 +387,12 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         if (rb[k].c0 > rb[k].c1 || rb[k].raw_lo > rb[k].raw_hi) continue;
         ru_lo = std::min(ru_lo, rb[k].raw_lo);
         ru_hi = std::max(ru_hi, rb[k].raw_hi);
+      }
+      for (int i = 0; i < nb; ++i) {
+        const RowBound& q = bb[bj[i]];
+        if (q.raw_lo > q.raw_hi) continue;
+        ru_lo = std::min(ru_lo, q.raw_lo);
+        ru_hi = std::max(ru_hi, q.raw_hi);
       }
       if (ru_lo > ru_hi) c_lo = c_hi = 0;  // no sample of the row can be claimed
       n_invalid += CountInvalidRaw(a, r, 0, c_lo) + CountInvalidRaw(a, r, c_hi, c_vec);
@@ -433,7 +460,14 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
                   !hn::AllFalse(df, hn::And(hn::Ge(d, b_lo[k]), hn::Le(d, b_hi[k])));
         need_any = need_any || need[k];
       }
-      if (!need_any) {
+      bool bneed[kMaxBodyCapsules];
+      bool need_body = false;
+      for (int i = 0; i < nb; ++i) {
+        bneed[i] = c + n > bb_c0[i] && c <= bb_c1[i] &&
+                   !hn::AllFalse(df, hn::And(hn::Ge(d, bb_lo[i]), hn::Le(d, bb_hi[i])));
+        need_body = need_body || bneed[i];
+      }
+      if (!need_any && !need_body) {
         store_plain();
         continue;
       }
@@ -460,10 +494,35 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         inside[k] = hn::And(band[k], hn::Lt(r2[k], c_radius2[k]));                           // l.7
         near[k] = hn::AndNot(inside[k], hn::And(band[k], hn::Lt(r2[k], c_range2[k])));       // l.9
       }
+      // Self-filter: lanes inside a padded body capsule (the same operations as inside_body()).
+      auto body = hn::FirstN(df, 0);
+      if (need_body) {
+        for (int i = 0; i < nb; ++i) {
+          if (!bneed[i]) continue;
+          const BodyKernel& bk = a.body[static_cast<std::size_t>(bj[i])];
+          const float* m = bk.m.data();
+          const auto bx =
+              hn::Add(hn::Add(hn::Add(hn::Mul(hn::Set(df, m[0]), x), hn::Mul(hn::Set(df, m[1]), y)),
+                              hn::Mul(hn::Set(df, m[2]), z)),
+                      hn::Set(df, m[3]));
+          const auto by =
+              hn::Add(hn::Add(hn::Add(hn::Mul(hn::Set(df, m[4]), x), hn::Mul(hn::Set(df, m[5]), y)),
+                              hn::Mul(hn::Set(df, m[6]), z)),
+                      hn::Set(df, m[7]));
+          const auto bz =
+              hn::Add(hn::Add(hn::Add(hn::Mul(hn::Set(df, m[8]), x), hn::Mul(hn::Set(df, m[9]), y)),
+                              hn::Mul(hn::Set(df, m[10]), z)),
+                      hn::Set(df, m[11]));
+          const auto e = hn::Max(hn::Max(hn::Neg(bz), hn::Sub(bz, hn::Set(df, bk.length_m))), zero);
+          const auto d2 = hn::Add(hn::Add(hn::Mul(bx, bx), hn::Mul(by, by)), hn::Mul(e, e));
+          body = hn::Or(body, hn::Lt(d2, hn::Set(df, bk.radius2)));
+        }
+        body = hn::And(body, valid);
+      }
       {
-        // No lane inside a cylinder or its sensing volume: ignored/invalid under both semantics
-        // (a 'paper' relabelling by a band without SR also yields ignored, cylinder 255).
-        auto any = hn::Or(inside[0], near[0]);
+        // No lane inside a cylinder, its sensing volume or a body capsule: ignored/invalid under
+        // both semantics (a 'paper' relabelling by a band without SR also yields ignored, cylinder 255).
+        auto any = hn::Or(body, hn::Or(inside[0], near[0]));
         for (int k = 1; k < K; ++k) any = hn::Or(any, hn::Or(inside[k], near[k]));
         if (hn::AllFalse(df, any)) {
           store_plain();
@@ -487,6 +546,11 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
           label = hn::IfThenElse(touch, new_label, label);
           decider = hn::IfThenElse(touch, new_decider, decider);
         }
+        // Self-filter: body lanes the cylinders did not make manipulator.
+        const auto self = hn::AndNot(hn::Eq(label, i1), hn::RebindMask(di, body));
+        n_self += hn::CountTrue(di, self);
+        label = hn::IfThenElse(self, i1, label);
+        decider = hn::IfThenElse(self, i254, decider);
         obst = hn::RebindMask(df, hn::Eq(label, i2));
         n_manip += hn::CountTrue(di, hn::Eq(label, i1));
       } else {
@@ -496,8 +560,14 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
           manip = hn::Or(manip, inside[k]);
           near_any = hn::Or(near_any, near[k]);
         }
-        obst = hn::AndNot(manip, near_any);
+        const auto self = hn::AndNot(manip, body);  // the self-filter's own manipulator lanes
+        obst = hn::AndNot(hn::Or(manip, body), near_any);
         n_manip += hn::CountTrue(df, manip);
+        if (need_body) {
+          const std::size_t ns = hn::CountTrue(df, self);
+          n_manip += ns;
+          n_self += ns;
+        }
         // A manipulator lane's deciding cylinder is the lowest-index one containing it: count
         // the lanes each cylinder claims first (no labels needed).
         if (K > 1) {
@@ -517,9 +587,12 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
           }
           const auto manip_i = hn::RebindMask(di, manip);
           const auto obst_i = hn::RebindMask(di, obst);
-          decider = hn::IfThenElse(manip_i, dec_m, hn::IfThenElse(obst_i, dec_o, i255));
-          label = hn::IfThenElse(hn::RebindMask(di, valid),
-                                 hn::IfThenElse(manip_i, i1, hn::IfThenElseZero(obst_i, i2)), i3);
+          const auto self_i = hn::RebindMask(di, self);
+          decider = hn::IfThenElse(manip_i, dec_m,
+                                   hn::IfThenElse(self_i, i254, hn::IfThenElse(obst_i, dec_o, i255)));
+          label =
+              hn::IfThenElse(hn::RebindMask(di, valid),
+                             hn::IfThenElse(hn::Or(manip_i, self_i), i1, hn::IfThenElseZero(obst_i, i2)), i3);
         }
       }
       n_invalid += static_cast<std::size_t>(n) - hn::CountTrue(df, valid);
@@ -528,7 +601,7 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         hn::StoreU(hn::DemoteTo(d8, decider), d8, deciding_out + row_off + static_cast<std::size_t>(c));
       }
       if (K == 1) {
-        n_cyl_manip[0] = n_manip;
+        n_cyl_manip[0] = n_manip - n_self;
       } else if (paper) {  // (union: counted above from the masks)
         const auto is_m = hn::Eq(label, i1);
         for (int k = 0; k < K; ++k)

@@ -310,7 +310,9 @@ void colour_labels(std::span<const Label> labels, std::span<const std::uint8_t> 
         c = {230, 0, 0};
         break;
       case Label::kManipulator:
-        c = cylinders[i] < kMaxCylinders ? kCyl[cylinders[i]] : std::array<std::uint8_t, 3>{0, 200, 0};
+        c = cylinders[i] < kMaxCylinders   ? kCyl[cylinders[i]]
+            : cylinders[i] == kBodyCapsule ? std::array<std::uint8_t, 3>{0, 200, 200}  // self-filter
+                                           : std::array<std::uint8_t, 3>{0, 200, 0};
         break;
       case Label::kIgnored:
         c = {128, 128, 128};

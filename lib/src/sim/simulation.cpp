@@ -2,6 +2,7 @@
 #include "proxguard/sim/simulation.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -91,6 +92,8 @@ SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
 
   std::vector<std::uint16_t> raw(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
   std::vector<CylinderPose> cylinders(static_cast<std::size_t>(robot_.num_cylinders));
+  std::array<BodyCapsulePose, kMaxBodyCapsules> bodies;  // the self-filter (perception.self_filter)
+  const Iso3 sensor_from_base = base_from_sensor.inverse();
   std::vector<double> alignment_deg;
   Scene scene;
   LinkFrames frames_meas, frames_sample;
@@ -119,8 +122,13 @@ SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
       cylinders[static_cast<std::size_t>(c)] = CylinderPose{
           cylinder_frame(robot_, frames_meas, c).inverse() * base_from_sensor, spec.radius_m, spec.length_m};
     }
-    const auto cs = classifier.classify(raw, base_from_sensor, cylinders, table, params, summary,
-                                        ClassifyImpl::kSimd, PixelOutputs::kSummaryOnly);
+    const int num_bodies = config_.perception.self_filter
+                               ? pose_body_capsules(robot_, frames_meas, sensor_from_base, bodies)
+                               : 0;
+    const auto cs = classifier.classify(
+        raw, base_from_sensor, cylinders,
+        std::span<const BodyCapsulePose>(bodies.data(), static_cast<std::size_t>(num_bodies)), table, params,
+        summary, ClassifyImpl::kSimd, PixelOutputs::kSummaryOnly);
     if (cs != ClassifyStatus::kOk)
       throw InputError("simulate: classification failed at t = " + std::to_string(t));
     controller.step(summary, q_meas, dt, out);

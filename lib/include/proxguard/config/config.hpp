@@ -50,6 +50,8 @@ struct PerceptionConfig {
   double max_depth_m = 4.0;
   int min_obstacle_points = 8;        ///< speckle rejection per cylinder
   double min_obstacle_area_m2 = 0.0;  ///< speckle rejection per cylinder
+  bool self_filter = true;            ///< body capsules label manipulator points, restart
+  double self_padding_m = 0.03;       ///< added to every body capsule's radius, metres, restart
 };
 
 struct SensorConfig {

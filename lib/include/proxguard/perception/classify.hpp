@@ -21,6 +21,7 @@
 
 #include "proxguard/config/config.hpp"
 #include "proxguard/core/types.hpp"
+#include "proxguard/model/robot.hpp"
 #include "proxguard/perception/camera.hpp"
 #include "proxguard/perception/depth.hpp"
 #include "proxguard/perception/force_law.hpp"
@@ -51,17 +52,40 @@ struct CylinderPose {
   double length_m = 0.0;  ///< before Kshp
 };
 
-/// The per-frame parameters that may change at run time.
+/// Most body capsules one classify() call takes (RobotModel::capsules).
+inline constexpr int kMaxBodyCapsules = kMaxCapsules;
+
+/// One capsule of the robot's true body (the self-filter), posed for this frame: the points
+/// within radius_m + ClassifyParams::self_padding_m of the segment 0 <= z <= length_m on the z
+/// axis of the capsule frame. A valid pixel inside it is labelled manipulator whatever the
+/// cylinders say, and contributes no obstacle point or force.
+struct BodyCapsulePose {
+  Iso3 capsule_from_sensor = Iso3::Identity();  ///< maps sensor-frame points into the capsule frame
+  double length_m = 0.0;                        ///< segment length (0 = a sphere)
+  double radius_m = 0.05;                       ///< unpadded
+};
+
+/// The per-frame parameters (kshp, sensing_range_m and the speckle limits may change at run
+/// time; the daemon reads semantics and self_padding_m at start).
 struct ClassifyParams {
   Classification semantics = Classification::kUnion;
   double kshp = 1.2;              ///< Kshp >= 1
   double sensing_range_m = 0.45;  ///< SR, from the cylinder axis
   int min_obstacle_points = 8;
   double min_obstacle_area_m2 = 0.0;
+  double self_padding_m = 0.03;  ///< added to every body capsule's radius (>= 0)
   static ClassifyParams from(const PerceptionConfig& p) noexcept {
-    return {p.classification, p.kshp, p.sensing_range_m, p.min_obstacle_points, p.min_obstacle_area_m2};
+    return {p.classification,       p.kshp,          p.sensing_range_m, p.min_obstacle_points,
+            p.min_obstacle_area_m2, p.self_padding_m};
   }
 };
+
+/// The body capsules of `model` at `frames` for the self-filter, in the sensor frame given by
+/// `sensor_from_base`: out[i] is capsule i (capsule_in_base) with its frame's z axis along the
+/// segment (a sphere's frame is unrotated). Writes min(model.num_capsules, out.size()) entries
+/// and returns that count. Real-time safe (no allocation).
+int pose_body_capsules(const RobotModel& model, const LinkFrames& frames, const Iso3& sensor_from_base,
+                       std::span<BodyCapsulePose> out) noexcept;
 
 enum class ClassifyImpl { kScalar, kSimd };
 
@@ -75,7 +99,7 @@ enum class ClassifyImpl { kScalar, kSimd };
 enum class PixelOutputs { kStore, kSummaryOnly };
 
 /// Status of a classify() call (real-time code returns codes, never throws).
-enum class ClassifyStatus { kOk, kBadFrameSize, kBadCylinderCount, kBadPose };
+enum class ClassifyStatus { kOk, kBadFrameSize, kBadCylinderCount, kBadPose, kBadBodyCount };
 
 /// Name of the best SIMD target compiled in and supported by this CPU ("AVX3" = AVX-512,
 /// "AVX2", "SSE4", "SSSE3", "SCALAR"), as every Classifier chooses it at construction.
@@ -94,21 +118,38 @@ class Classifier {
              const DepthGate& gate, int num_cylinders);
 
   /// Decode a 16-bit frame (sensor resolution, format given at construction), classify, fill
-  /// `summary`. `base_from_sensor` is sensor.pose; `cylinders` has num_cylinders() entries.
-  /// `outputs`: see PixelOutputs. Real-time safe.
+  /// `summary`. `base_from_sensor` is sensor.pose; `cylinders` has num_cylinders() entries;
+  /// `bodies` (at most kMaxBodyCapsules, else kBadBodyCount) are the self-filter's body
+  /// capsules (empty: no self-filter). `outputs`: see PixelOutputs. Real-time safe.
+  ClassifyStatus classify(std::span<const std::uint16_t> frame, const Iso3& base_from_sensor,
+                          std::span<const CylinderPose> cylinders, std::span<const BodyCapsulePose> bodies,
+                          const ForceTable& table, const ClassifyParams& params, ProximitySummary& summary,
+                          ClassifyImpl impl = ClassifyImpl::kSimd,
+                          PixelOutputs outputs = PixelOutputs::kStore) noexcept;
+  /// The same without body capsules. Real-time safe.
   ClassifyStatus classify(std::span<const std::uint16_t> frame, const Iso3& base_from_sensor,
                           std::span<const CylinderPose> cylinders, const ForceTable& table,
                           const ClassifyParams& params, ProximitySummary& summary,
                           ClassifyImpl impl = ClassifyImpl::kSimd,
-                          PixelOutputs outputs = PixelOutputs::kStore) noexcept;
+                          PixelOutputs outputs = PixelOutputs::kStore) noexcept {
+    return classify(frame, base_from_sensor, cylinders, {}, table, params, summary, impl, outputs);
+  }
 
   /// Same for a frame already in metres (NaN or 0 = missing; decoded by the scalar code into
   /// depth_m(), which is therefore written with either PixelOutputs). Real-time safe.
   ClassifyStatus classify_m(std::span<const float> frame_m, const Iso3& base_from_sensor,
+                            std::span<const CylinderPose> cylinders, std::span<const BodyCapsulePose> bodies,
+                            const ForceTable& table, const ClassifyParams& params, ProximitySummary& summary,
+                            ClassifyImpl impl = ClassifyImpl::kSimd,
+                            PixelOutputs outputs = PixelOutputs::kStore) noexcept;
+  /// The same without body capsules. Real-time safe.
+  ClassifyStatus classify_m(std::span<const float> frame_m, const Iso3& base_from_sensor,
                             std::span<const CylinderPose> cylinders, const ForceTable& table,
                             const ClassifyParams& params, ProximitySummary& summary,
                             ClassifyImpl impl = ClassifyImpl::kSimd,
-                            PixelOutputs outputs = PixelOutputs::kStore) noexcept;
+                            PixelOutputs outputs = PixelOutputs::kStore) noexcept {
+    return classify_m(frame_m, base_from_sensor, cylinders, {}, table, params, summary, impl, outputs);
+  }
 
   [[nodiscard]] int width() const noexcept { return width_; }  ///< after decimation
   [[nodiscard]] int height() const noexcept { return height_; }
@@ -134,9 +175,9 @@ class Classifier {
 
  private:
   ClassifyStatus run(const std::uint16_t* raw, const float* metres, const Iso3& base_from_sensor,
-                     std::span<const CylinderPose> cylinders, const ForceTable& table,
-                     const ClassifyParams& params, ProximitySummary& summary, ClassifyImpl impl,
-                     PixelOutputs outputs) noexcept;
+                     std::span<const CylinderPose> cylinders, std::span<const BodyCapsulePose> bodies,
+                     const ForceTable& table, const ClassifyParams& params, ProximitySummary& summary,
+                     ClassifyImpl impl, PixelOutputs outputs) noexcept;
 
   Camera camera_;  ///< copy (ray tables of the decoded image)
   int sensor_width_, sensor_height_;
@@ -156,10 +197,11 @@ class Classifier {
   int raw_valid_lo_ = 1, raw_valid_hi_ = 0;    ///< raw samples decoding to a valid depth (else lo > hi)
   /// Decoded depth of raw sample raw_valid_lo_ + i, when non-decreasing (else empty).
   std::vector<float> raw_depth_;
-  std::vector<std::int64_t> force_pairs_;     ///< (value[i], value[i + 1]) of the call's force table
-  std::vector<detail::RowBound> row_bounds_;  ///< height() x kMaxCylinders, rewritten per frame
-  bool columns_increasing_ = false;           ///< column ray table strictly increasing
-  bool rows_increasing_ = false;              ///< row ray table strictly increasing
+  std::vector<std::int64_t> force_pairs_;      ///< (value[i], value[i + 1]) of the call's force table
+  std::vector<detail::RowBound> row_bounds_;   ///< height() x kMaxCylinders, rewritten per frame
+  std::vector<detail::RowBound> body_bounds_;  ///< height() x kMaxBodyCapsules, rewritten per frame
+  bool columns_increasing_ = false;            ///< column ray table strictly increasing
+  bool rows_increasing_ = false;               ///< row ray table strictly increasing
 };
 
 }  // namespace proxguard

@@ -15,6 +15,9 @@ namespace proxguard {
 enum class Label : std::uint8_t { kIgnored = 0, kManipulator = 1, kObstacle = 2, kInvalid = 3 };
 /// "No cylinder decided this pixel" in the per-pixel cylinder index.
 inline constexpr std::uint8_t kNoCylinder = 255;
+/// "A body capsule, not a cylinder, made this pixel manipulator" (the self-filter; see
+/// BodyCapsulePose) in the per-pixel cylinder index.
+inline constexpr std::uint8_t kBodyCapsule = 254;
 
 /// Proximity of obstacle points to one cylinder. All vectors in the robot base frame.
 struct CylinderProximity {
