@@ -82,7 +82,8 @@ Iso3 cylinder_from_sensor(const Vec3& origin, const Vec3& axis) {
 /// The bench cell, all in the sensor frame (x right, y down, z forward).
 struct Cell {
   std::array<CylinderPose, 2> cylinders;
-  std::vector<std::uint16_t> raw;  ///< 640x480 Kinect 11-bit
+  std::vector<BodyCapsulePose> bodies;  ///< the self-filter's body model of the true links
+  std::vector<std::uint16_t> raw;       ///< 640x480 Kinect 11-bit
 };
 
 Cell make_cell() {
@@ -93,6 +94,21 @@ Cell make_cell() {
   const Vec3 o1(-0.3, 0.30, 1.45), a1(1.0, 0.05, -0.25);
   cell.cylinders = {CylinderPose{cylinder_from_sensor(o0, a0), 0.15, 0.55},
                     CylinderPose{cylinder_from_sensor(o1, a1), 0.25, 0.8}};
+  // Body model (self-filter), 6 capsules like a robot file's: the two true links rendered
+  // below (capped cylinders r = 0.07 / 0.09 along the cylinder axes), a base housing below the
+  // upper arm, an elbow housing, a wrist and a gripper beyond the lower arm's end.
+  const auto capsule = [](const Vec3& a, const Vec3& b, double r) {
+    const Vec3 axis = b - a;
+    const double len = axis.norm();
+    return BodyCapsulePose{cylinder_from_sensor(a, len > 0.0 ? axis : Vec3::UnitZ()), len, r};
+  };
+  const Vec3 end1 = o1 + 0.8 * a1.normalized();
+  cell.bodies = {capsule(o0, o0 + 0.55 * a0, 0.07),
+                 capsule(o1, end1, 0.09),
+                 capsule(o0 + Vec3(0.0, 0.1, 0.0), o0 + Vec3(0.0, 0.1, 0.0), 0.1),
+                 capsule(o1, o1, 0.1),
+                 capsule(end1, end1 + 0.1 * a1.normalized(), 0.06),
+                 capsule(end1 + 0.1 * a1.normalized(), end1 + 0.22 * a1.normalized(), 0.04)};
   const Camera cam(CameraConfig{}, 640, 480, false);
   cell.raw.resize(640 * 480);
   for (int r = 0; r < 480; ++r) {
@@ -125,6 +141,7 @@ Cell make_cell() {
 struct DemoFrame {
   Config config;
   std::vector<CylinderPose> cylinders;
+  std::vector<BodyCapsulePose> bodies;  ///< the robot file's capsules (self-filter)
   std::vector<std::uint16_t> raw;
   Iso3 base_from_sensor = Iso3::Identity();
 };
@@ -153,6 +170,8 @@ DemoFrame make_demo_frame(double t_s) {
     f.cylinders.push_back(CylinderPose{cylinder_frame(robot, frames, c).inverse() * f.base_from_sensor,
                                        spec.radius_m, spec.length_m});
   }
+  f.bodies.resize(static_cast<std::size_t>(robot.num_capsules));
+  (void)pose_body_capsules(robot, frames, f.base_from_sensor.inverse(), f.bodies);
   return f;
 }
 
@@ -167,30 +186,34 @@ struct DemoBenchState {
   ProximitySummary summary;
   ClassifyImpl impl;
   PixelOutputs outputs;
+  bool body;
   DemoBenchState(ClassifyImpl i, const std::string& target, double t_s = kDemoTime,
-                 PixelOutputs o = PixelOutputs::kStore)
+                 PixelOutputs o = PixelOutputs::kStore, bool with_body = false)
       : frame(make_demo_frame(t_s)),
         camera(frame.config.sensor.camera, 640, 480, false),
         classifier(camera, 640, 480, false, DepthFormat::kKinect11, DepthGate::from(frame.config.perception),
                    static_cast<int>(frame.cylinders.size())),
         impl(i),
-        outputs(o) {
+        outputs(o),
+        body(with_body) {
     const double sr = frame.config.perception.sensing_range_m;
     table.build(SigmoidForceLaw{1.0, sr, 6.0}, sr);
     (void)classifier.set_simd_target(target);
   }
   void run() {
-    (void)classifier.classify(frame.raw, frame.base_from_sensor, frame.cylinders, table,
-                              ClassifyParams::from(frame.config.perception), summary, impl, outputs);
+    (void)classifier.classify(
+        frame.raw, frame.base_from_sensor, frame.cylinders,
+        body ? std::span<const BodyCapsulePose>(frame.bodies) : std::span<const BodyCapsulePose>(), table,
+        ClassifyParams::from(frame.config.perception), summary, impl, outputs);
   }
 };
 
 BenchCase demo_case(const char* name, ClassifyImpl impl, const std::string& target,
-                    PixelOutputs outputs = PixelOutputs::kStore) {
+                    PixelOutputs outputs = PixelOutputs::kStore, bool body = false) {
   return BenchCase{name,
                    640.0 * 480.0,
-                   [impl, target, outputs]() {
-                     auto state = std::make_shared<DemoBenchState>(impl, target, kDemoTime, outputs);
+                   [impl, target, outputs, body]() {
+                     auto state = std::make_shared<DemoBenchState>(impl, target, kDemoTime, outputs, body);
                      return std::function<void()>([state]() { state->run(); });
                    },
                    {}};
@@ -204,29 +227,33 @@ struct ClassifyBenchState {
   ProximitySummary summary;
   ClassifyImpl impl;
   PixelOutputs outputs;
+  bool body;
   ClassifyBenchState(bool decimate, ClassifyImpl i, const std::string& target = "",
-                     PixelOutputs o = PixelOutputs::kStore)
+                     PixelOutputs o = PixelOutputs::kStore, bool with_body = false)
       : cell(make_cell()),
         camera(CameraConfig{}, 640, 480, decimate),
         classifier(camera, 640, 480, decimate, DepthFormat::kKinect11, DepthGate{}, 2),
         impl(i),
-        outputs(o) {
+        outputs(o),
+        body(with_body) {
     table.build(SigmoidForceLaw{1.0, 0.45, 6.0}, 0.45);
     (void)classifier.set_simd_target(target);  // checked by cmd_bench
   }
   void run() {
-    (void)classifier.classify(cell.raw, Iso3::Identity(), cell.cylinders, table, ClassifyParams{}, summary,
-                              impl, outputs);
+    (void)classifier.classify(
+        cell.raw, Iso3::Identity(), cell.cylinders,
+        body ? std::span<const BodyCapsulePose>(cell.bodies) : std::span<const BodyCapsulePose>(), table,
+        ClassifyParams{}, summary, impl, outputs);
   }
 };
 
 BenchCase classify_case(const char* name, bool decimate, ClassifyImpl impl, const std::string& target,
-                        PixelOutputs outputs = PixelOutputs::kStore) {
+                        PixelOutputs outputs = PixelOutputs::kStore, bool body = false) {
   // ns_per_pixel counts the 640x480 sensor pixels decoded in both cases.
   return BenchCase{name,
                    640.0 * 480.0,
-                   [decimate, impl, target, outputs]() {
-                     auto state = std::make_shared<ClassifyBenchState>(decimate, impl, target, outputs);
+                   [decimate, impl, target, outputs, body]() {
+                     auto state = std::make_shared<ClassifyBenchState>(decimate, impl, target, outputs, body);
                      return std::function<void()>([state]() { state->run(); });
                    },
                    {}};
@@ -247,7 +274,16 @@ std::vector<BenchCase> classify_bench_cases(const std::string& simd_target) {
           classify_case("classify-simd-320-summary", true, ClassifyImpl::kSimd, simd_target,
                         PixelOutputs::kSummaryOnly),
           demo_case("classify-simd-640-demo-summary", ClassifyImpl::kSimd, simd_target,
-                    PixelOutputs::kSummaryOnly)};
+                    PixelOutputs::kSummaryOnly),
+          // The same with the self-filter's body capsules (perception.self_filter, the default).
+          classify_case("classify-simd-640-summary-body", false, ClassifyImpl::kSimd, simd_target,
+                        PixelOutputs::kSummaryOnly, true),
+          classify_case("classify-simd-640-body", false, ClassifyImpl::kSimd, simd_target,
+                        PixelOutputs::kStore, true),
+          classify_case("classify-scalar-640-body", false, ClassifyImpl::kScalar, simd_target,
+                        PixelOutputs::kStore, true),
+          demo_case("classify-simd-640-demo-summary-body", ClassifyImpl::kSimd, simd_target,
+                    PixelOutputs::kSummaryOnly, true)};
 }
 
 /// Label fractions of the bench cell (for docs/performance.md; `proxguard bench --describe`).

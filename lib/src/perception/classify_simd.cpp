@@ -351,6 +351,7 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
     const RowBound* bb =
         num_body > 0 ? a.body_bounds + static_cast<std::size_t>(r) * kMaxBodyCapsules : nullptr;
     int nb = 0;
+    int ub_c0 = width, ub_c1 = -1;  // the union of the bodies' column intervals
     int bj[kMaxBodyCapsules];
     int bb_c0[kMaxBodyCapsules], bb_c1[kMaxBodyCapsules];
     hn::Vec<DF> bb_lo[kMaxBodyCapsules], bb_hi[kMaxBodyCapsules];
@@ -362,8 +363,12 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
       bb_lo[nb] = hn::Set(df, bb[j].z_lo_m);
       bb_hi[nb] = hn::Set(df, bb[j].z_hi_m);
       ++nb;
-      u_c0 = std::min(u_c0, bb[j].c0);
-      u_c1 = std::max(u_c1, bb[j].c1);
+      ub_c0 = std::min(ub_c0, bb[j].c0);
+      ub_c1 = std::max(ub_c1, bb[j].c1);
+    }
+    if (nb > 0) {
+      u_c0 = std::min(u_c0, ub_c0);
+      u_c1 = std::max(u_c1, ub_c1);
     }
     // The vectors [c_lo, c_hi) meet the union of the column intervals; the loop below labels
     // the others ignored/invalid from their depth alone. Summary-only from a raw frame, only
@@ -462,7 +467,8 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
       }
       bool bneed[kMaxBodyCapsules];
       bool need_body = false;
-      for (int i = 0; i < nb; ++i) {
+      const int nb_vec = c + n > ub_c0 && c <= ub_c1 ? nb : 0;  // outside every body's columns: none
+      for (int i = 0; i < nb_vec; ++i) {
         bneed[i] = c + n > bb_c0[i] && c <= bb_c1[i] &&
                    !hn::AllFalse(df, hn::And(hn::Ge(d, bb_lo[i]), hn::Le(d, bb_hi[i])));
         need_body = need_body || bneed[i];
@@ -495,9 +501,13 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         near[k] = hn::AndNot(inside[k], hn::And(band[k], hn::Lt(r2[k], c_range2[k])));       // l.9
       }
       // Self-filter: lanes inside a padded body capsule (the same operations as inside_body()).
+      // Only lanes no cylinder contains can change (in both semantics a lane inside some
+      // cylinder is manipulator), so a vector without such a lane skips the test.
       auto body = hn::FirstN(df, 0);
-      if (need_body) {
-        for (int i = 0; i < nb; ++i) {
+      auto candidate = valid;
+      for (int k = 0; k < K; ++k) candidate = hn::AndNot(inside[k], candidate);
+      if (need_body && !hn::AllFalse(df, candidate)) {
+        for (int i = 0; i < nb_vec; ++i) {
           if (!bneed[i]) continue;
           const BodyKernel& bk = a.body[static_cast<std::size_t>(bj[i])];
           const float* m = bk.m.data();
@@ -517,7 +527,7 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
           const auto d2 = hn::Add(hn::Add(hn::Mul(bx, bx), hn::Mul(by, by)), hn::Mul(e, e));
           body = hn::Or(body, hn::Lt(d2, hn::Set(df, bk.radius2)));
         }
-        body = hn::And(body, valid);
+        body = hn::And(body, candidate);
       }
       {
         // No lane inside a cylinder, its sensing volume or a body capsule: ignored/invalid under
