@@ -49,6 +49,9 @@ capsules:
   - {link: 5, from: [0, 0.22, 0], to: [0, 0, 0], radius_m: 0.065}     # forearm to the wrist
   - {link: 6, from: [0, 0, 0], to: [0, 0, 0.06], radius_m: 0.060}     # wrist
   - {link: 7, from: [0, 0, -0.066], to: [0, 0, 0.10], radius_m: 0.050}  # flange and tool
+  # The glass (assumed 0.12 m tall, 0.07 m across) held at the tool frame along its z axis: a
+  # tool body on the last link, so the renderer draws it and the self-filter covers it.
+  - {link: 7, from: [0, 0, 0.04], to: [0, 0, 0.16], radius_m: 0.035}   # the glass
 
 cylinders:
   - name: upper_arm
@@ -59,7 +62,7 @@ cylinders:
   - name: lower_arm
     attached_link: 4
     covered_links: [4, 7]
-    radius_m: 0.280   # Section 2.2 rule: minimal radius over the joint ranges (computed 0.276 m)
+    radius_m: 0.325   # Section 2.2 rule: minimal radius over the joint ranges with the glass (computed 0.321 m)
     repulsive_joints: [3, 4]
 
 # No VSJ on the iiwa; joint 2 (A2) is used so that eqs. 4-5 run unchanged. A2's axis is the

@@ -48,6 +48,12 @@ capsules:
   - {link: 5, from: [0, 0, 0], to: [0, 0, 0], radius_m: 0.060}          # wrist
   - {link: 6, from: [0, 0, 0], to: [0.088, 0, 0], radius_m: 0.060}      # wrist offset
   - {link: 7, from: [0, 0, 0], to: [0, 0, 0.20], radius_m: 0.055}       # flange and hand
+  # Hand housing across the finger direction (tool y = flange (1, 1, 0) / sqrt 2), assumed
+  # 0.21 m wide and 0.07 m thick, 0.04 m above the flange.
+  - {link: 7, from: [-0.0495, -0.0495, 0.147], to: [0.0495, 0.0495, 0.147], radius_m: 0.035}
+  # The glass (assumed 0.12 m tall, 0.07 m across) between the fingertips at the tool frame,
+  # along its z axis: a tool body on the last link (renderer and self-filter).
+  - {link: 7, from: [0, 0, 0.1504], to: [0, 0, 0.2704], radius_m: 0.035}  # the glass
 
 # Frame 2's z is the joint-2 axis (horizontal); the upper arm runs along -y2, so the cylinder
 # frame is frame 2 rotated by +pi/2 about x. Frame 4's forearm runs along +y4 (and 0.0825 m
@@ -62,7 +68,7 @@ cylinders:
   - name: lower_arm
     attached_link: 4
     covered_links: [4, 7]
-    radius_m: 0.315   # computed minimal radius 0.314 m (the wrist offset and hand swing wide)
+    radius_m: 0.360   # computed minimal radius 0.359 m (the wrist offset, hand and glass swing wide)
     offset: {xyz: [-0.04125, 0, 0], rpy: [-pi/2, 0, 0]}
     repulsive_joints: [3, 4]
 
