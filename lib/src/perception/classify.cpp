@@ -142,12 +142,13 @@ namespace {
 bool finite_iso(const Iso3& t) { return t.matrix().allFinite(); }
 
 /// Bounds (detail::RowBound) of every image row for the box [lo, hi] of a local frame
-/// (`sensor_from_local`), written to out[r * stride]; `eps` is the box's inflation (already in
-/// lo/hi) and the margin of the depth bounds. See compute_row_bounds. Real-time safe.
+/// (`sensor_from_local`), written to out[r * stride], one bound per block of `rows_per_block`
+/// rows when the box is in front of the sensor (else per row); `eps` is the box's inflation
+/// (already in lo/hi) and the margin of the depth bounds. See compute_row_bounds. Real-time safe.
 void box_row_bounds(const Camera& camera, bool columns_increasing, bool rows_increasing, int width,
                     int height, const Iso3& sensor_from_local, const Vec3& lo, const Vec3& hi, double eps,
                     std::span<const float> raw_depth, int raw_depth_base, detail::RowBound* out,
-                    std::size_t stride) noexcept {
+                    std::size_t stride, int rows_per_block) noexcept {
   const float* col_x = camera.column_ray_x();
   const float* row_y = camera.row_ray_y();
   std::array<Vec3, 8> p;
@@ -157,7 +158,7 @@ void box_row_bounds(const Camera& camera, bool columns_increasing, bool rows_inc
     p[static_cast<std::size_t>(i)] = sensor_from_local * q;
   }
   // With every corner in front of the sensor, planes with ray_y outside the corners' y/z range
-  // leave all corners on one side and miss the box; blocks of 8 rows are then safe.
+  // leave all corners on one side and miss the box; blocks of rows are then safe.
   const bool in_front = std::all_of(p.begin(), p.end(), [](const Vec3& v) { return v.z() > 1e-6; });
   double ry_lo = -std::numeric_limits<double>::infinity(), ry_hi = -ry_lo;
   std::array<double, 8> slope{};  // corner y/z
@@ -170,7 +171,7 @@ void box_row_bounds(const Camera& camera, bool columns_increasing, bool rows_inc
       ry_hi = std::max(ry_hi, slope[i]);
     }
   }
-  const int block = in_front && rows_increasing ? 8 : 1;
+  const int block = in_front && rows_increasing ? rows_per_block : 1;
   for (int r0 = 0; r0 < height; r0 += block) {
     const int r1 = std::min(height - 1, r0 + block - 1);
     const double ry_a = static_cast<double>(row_y[r0]);
@@ -272,9 +273,13 @@ void compute_row_bounds(const Camera& camera, bool columns_increasing, bool rows
     const double rr = reach + eps;
     box_row_bounds(camera, columns_increasing, rows_increasing, width, height, sensor_from_cyl,
                    Vec3(-rr, -rr, -eps), Vec3(rr, rr, h + eps), eps, raw_depth, raw_depth_base, out + k,
-                   kMaxCylinders);
+                   kMaxCylinders, 8);
   }
 }
+
+/// Rows per bound of a body capsule (a capsule covers few rows; each block costs about as much
+/// as the vectors a looser bound lets through; callgrind, docs/performance.md).
+constexpr int kBodyRowsPerBlock = 16;
 
 /// The same for the body capsules: capsule j (padded radius R, length L) lies in the box
 /// [-R, R]^2 x [-R, L + R] of its frame, inflated by eps like a cylinder's. Real-time safe.
@@ -292,7 +297,7 @@ void compute_body_bounds(const Camera& camera, bool columns_increasing, bool row
     const double rr = rad + eps;
     box_row_bounds(camera, columns_increasing, rows_increasing, width, height, sensor_from_cap,
                    Vec3(-rr, -rr, -rr), Vec3(rr, rr, len + rr), eps, raw_depth, raw_depth_base, out + j,
-                   kMaxBodyCapsules);
+                   kMaxBodyCapsules, kBodyRowsPerBlock);
   }
 }
 
