@@ -2,6 +2,7 @@
 
 #include <time.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -288,6 +289,12 @@ void Pipeline::capture_loop() {
 }
 
 // --- classify: labels + proximity summary per frame -------------------------------------------
+namespace {
+/// Longest interval the body model is moved or padded over (a stale joint state or frame does
+/// not grow the self-filter without bound): 100 ms, three frames at 30 Hz.
+constexpr std::int64_t kMaxBodyShiftNs = 100'000'000;
+}  // namespace
+
 void Pipeline::classify_loop() {
   thread_setup("classify", config_.realtime.classify);
   const Iso3 base_from_sensor = config_.sensor.pose.isometry();
@@ -295,6 +302,10 @@ void Pipeline::classify_loop() {
   std::array<CylinderPose, kMaxCylinders> cylinders{};
   std::array<BodyCapsulePose, kMaxBodyCapsules> bodies{};  // the self-filter (perception.self_filter)
   const bool self_filter = config_.perception.self_filter;
+  LinkFrames body_frames;                             // the body model at the frame's time
+  JointVec q_body = robot_.home;                      // the joint state moved to the frame's time
+  JointVec qdot = JointVec::Zero(robot_.num_joints);  // measured joint velocities
+  std::int64_t state_ns = 0;                          // when the link decoded the joint state
   JointVec q = robot_.home;
   ClassifiedFrame out;
   while (!stop_.load(std::memory_order_acquire)) {
@@ -320,6 +331,8 @@ void Pipeline::classify_loop() {
     out.have_state = link_->joint_state().read(state) && state.joint_count == robot_.num_joints;
     if (out.have_state) {
       q = to_joint_vec(state);
+      for (int i = 0; i < state.joint_count; ++i) qdot(i) = state.velocity_rad_s[static_cast<std::size_t>(i)];
+      state_ns = static_cast<std::int64_t>(state.received_ns);
       out.state_session = state.session_id;
       out.state_sequence = state.sequence;
     }
@@ -331,7 +344,26 @@ void Pipeline::classify_loop() {
       cp.radius_m = spec.radius_m;
       cp.length_m = spec.length_m;
     }
-    const int num_bodies = self_filter ? pose_body_capsules(robot_, frames_, sensor_from_base, bodies) : 0;
+    int num_bodies = 0;
+    if (self_filter) {
+      // Latency compensation of the body model (docs/perception.md, "Self-filter"): the joint
+      // state moved by its measured velocity to the frame's receipt time, then every capsule
+      // padded by its link's speed times the frame's age (receipt -> now); both spans at most
+      // kMaxBodyShiftNs. Without a joint state, the last pose (or home) at rest.
+      const std::int64_t frame_ns = pool_records_[idx].receipt_ns;
+      const std::int64_t shift_ns =
+          out.have_state ? std::clamp(frame_ns - state_ns, -kMaxBodyShiftNs, kMaxBodyShiftNs) : 0;
+      const std::int64_t age_ns = std::clamp(monotonic_ns() - frame_ns, std::int64_t{0}, kMaxBodyShiftNs);
+      q_body = q + qdot * (static_cast<double>(shift_ns) * 1e-9);
+      if (!out.have_state) q_body = q;
+      forward_kinematics(robot_, q_body, body_frames);
+      num_bodies = pose_body_capsules(robot_, body_frames, sensor_from_base, bodies);
+      if (out.have_state) {
+        pad_body_capsules_for_motion(
+            robot_, body_frames, qdot, static_cast<double>(age_ns) * 1e-9,
+            std::span<BodyCapsulePose>(bodies.data(), static_cast<std::size_t>(num_bodies)));
+      }
+    }
     // Per-pixel outputs only for a pending snapshot; every other frame needs the summary only.
     const bool take_snapshot = snapshot_requested_.load(std::memory_order_acquire) &&
                                !snapshot_ready_.load(std::memory_order_acquire);

@@ -9,6 +9,7 @@
 
 #include "proxguard/config/config.hpp"
 #include "proxguard/core/types.hpp"
+#include "proxguard/perception/proximity.hpp"
 #include "support/cell.hpp"
 
 namespace proxguard::test {
@@ -294,7 +295,8 @@ TEST(Daemon, ProxguardctlCommandsAgainstTheRunningDaemon) {
   {
     // The snapshot's frame was classified with its per-pixel outputs (the daemon's other frames
     // store none): the rendered arm gives manipulator points with finite coordinates and a
-    // cylinder index; a snapshot of a summary-only frame would hold the initial 'invalid'.
+    // cylinder index (or the self-filter's kBodyCapsule); a snapshot of a summary-only frame
+    // would hold the initial 'invalid'.
     std::vector<char> body(76800 * 14);
     plyin.read(body.data(), static_cast<std::streamsize>(body.size()));
     ASSERT_EQ(plyin.gcount(), static_cast<std::streamsize>(body.size()));
@@ -306,7 +308,8 @@ TEST(Daemon, ProxguardctlCommandsAgainstTheRunningDaemon) {
       if (v[12] != 1) continue;  // Label::kManipulator
       ++manipulator;
       bad += !(std::isfinite(xyz[0]) && std::isfinite(xyz[1]) && std::isfinite(xyz[2])) ||
-             static_cast<unsigned char>(v[13]) >= kMaxCylinders;
+             (static_cast<unsigned char>(v[13]) >= kMaxCylinders &&
+              static_cast<unsigned char>(v[13]) != kBodyCapsule);
     }
     EXPECT_GT(manipulator, 100);
     EXPECT_EQ(bad, 0);

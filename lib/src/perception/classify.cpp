@@ -462,6 +462,25 @@ int pose_body_capsules(const RobotModel& model, const LinkFrames& frames, const 
   return n;
 }
 
+void pad_body_capsules_for_motion(const RobotModel& model, const LinkFrames& frames,
+                                  const JointVec& qdot_rad_s, double latency_s,
+                                  std::span<BodyCapsulePose> bodies) noexcept {
+  const double t = std::isfinite(latency_s) ? std::max(0.0, latency_s) : 0.0;
+  if (t == 0.0 || qdot_rad_s.size() != model.num_joints) return;
+  const int n = std::min(model.num_capsules, static_cast<int>(bodies.size()));
+  Jacobian3 j(3, model.num_joints);
+  for (int i = 0; i < n; ++i) {
+    const Capsule c = capsule_in_base(model, frames, i);
+    const int link = model.capsules[static_cast<std::size_t>(i)].link;
+    double speed = 0.0;
+    for (const Vec3* p : {&c.a, &c.b}) {
+      point_jacobian_translational(model, frames, link, *p, j);
+      speed = std::max(speed, (j * qdot_rad_s).norm());
+    }
+    if (std::isfinite(speed)) bodies[static_cast<std::size_t>(i)].radius_m += speed * t;
+  }
+}
+
 const char* Classifier::simd_target() const noexcept { return detail::simd_target_name(simd_target_); }
 
 bool Classifier::set_simd_target(const std::string& name) {

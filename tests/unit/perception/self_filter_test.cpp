@@ -85,6 +85,32 @@ TEST(SelfFilter, PoseBodyCapsulesPutsTheSegmentOnTheZAxis) {
   EXPECT_EQ(pose_body_capsules(two, base_frames(), Iso3::Identity(), out), 1);
 }
 
+TEST(SelfFilter, MotionPaddingIsLinkSpeedTimesLatency) {
+  // One revolute joint about the base z (standard DH, a = 0): a capsule of link 1 from
+  // (1, 0, 0) to (2, 0, 0) moves at 2 and 4 m/s at 2 rad/s; 0.05 s of latency pads it by
+  // 4 * 0.05 = 0.2 m (the faster end). A capsule on the base does not move.
+  RobotModel m;
+  m.num_joints = 1;
+  m.limits[0] = JointLimits{-3.0, 3.0, 2.0, 5.0};
+  m.home = JointVec::Zero(1);
+  m.num_capsules = 2;
+  m.capsules[0] = CapsuleSpec{1, Vec3(1.0, 0.0, 0.0), Vec3(2.0, 0.0, 0.0), 0.05};
+  m.capsules[1] = CapsuleSpec{0, Vec3(0.0, 0.0, 0.0), Vec3(0.0, 0.0, 0.3), 0.1};
+  LinkFrames f;
+  forward_kinematics(m, JointVec::Constant(1, 0.3), f);
+  std::array<BodyCapsulePose, 2> bodies;
+  ASSERT_EQ(pose_body_capsules(m, f, Iso3::Identity(), bodies), 2);
+  JointVec qdot(1);
+  qdot << 2.0;
+  pad_body_capsules_for_motion(m, f, qdot, 0.05, bodies);
+  EXPECT_NEAR(bodies[0].radius_m, 0.05 + 0.2, 1e-12);
+  EXPECT_EQ(bodies[1].radius_m, 0.1);
+  // No latency (or a negative one) and no motion: unchanged.
+  pad_body_capsules_for_motion(m, f, qdot, -1.0, bodies);
+  pad_body_capsules_for_motion(m, f, JointVec::Zero(1), 0.05, bodies);
+  EXPECT_NEAR(bodies[0].radius_m, 0.25, 1e-12);
+}
+
 /// Pixel (0, 1) at depth 2.4 is the sensor point P = (0.36, 0, 2.4): radial 0.4 from the
 /// cylinder (axis along sensor x at z = 2, r = 0.2, SR = 0.5), an obstacle at surface distance
 /// 0.2. Pixel (0, 0) at depth 2.1 is inside the cylinder (manipulator, cylinder 0). The body

@@ -87,6 +87,15 @@ struct ClassifyParams {
 int pose_body_capsules(const RobotModel& model, const LinkFrames& frames, const Iso3& sensor_from_base,
                        std::span<BodyCapsulePose> out) noexcept;
 
+/// Motion padding of posed body capsules (out[i] from pose_body_capsules() at `frames`): capsule
+/// i's radius grows by the larger speed of its segment's two end points (|J_v(p) qdot|, the
+/// speed of its link there) times `latency_s` (clamped to >= 0), the time its link may have
+/// moved between the joint state and the classification. Writes min(model.num_capsules,
+/// bodies.size()) entries; qdot_rad_s has model.num_joints entries. Real-time safe.
+void pad_body_capsules_for_motion(const RobotModel& model, const LinkFrames& frames,
+                                  const JointVec& qdot_rad_s, double latency_s,
+                                  std::span<BodyCapsulePose> bodies) noexcept;
+
 enum class ClassifyImpl { kScalar, kSimd };
 
 /// What a classify() call writes besides the summary.
