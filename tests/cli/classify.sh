@@ -56,7 +56,7 @@ for i in range(76800):
     x, y, z, lab, cyl = struct.unpack_from("<fffBB", body, 14 * i)
     labels[lab] += 1
     assert (lab == 3) == math.isnan(x)
-    assert cyl == 255 or (lab in (1, 2) and cyl < 2)
+    assert cyl == 255 or (lab in (1, 2) and cyl < 2) or (lab == 1 and cyl == 254)  # 254: the self-filter
 assert labels == [c["ignored"], c["manipulator"], c["obstacle"], c["invalid"]], labels
 assert open(f"{tmp}/simd.png", "rb").read(8) == b"\x89PNG\r\n\x1a\n"
 assert open(f"{tmp}/simd.ply", "rb").read() == open(f"{tmp}/scalar.ply", "rb").read()
