@@ -1,8 +1,9 @@
 // The self-filter on rendered frames: the simulator renders the arm alone (its capsules, no
 // obstacle) in seeded configurations far from home; with the body capsules the classification
 // finds no obstacle point of the arm's own body, without them it finds some (so the test can
-// fail). SS-Arm I and the KUKA iiwa 14, the default sensor pose, 640x480 decimated as the
-// daemon classifies.
+// fail); with the Monte Carlo study's depth noise the few points past the padding fall to the
+// speckle rejection. SS-Arm I and the KUKA iiwa 14, the default sensor pose, 640x480
+// decimated as the daemon classifies.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -11,6 +12,7 @@
 #include <vector>
 
 #include "proxguard/config/config.hpp"
+#include "proxguard/core/error.hpp"
 #include "proxguard/model/robot.hpp"
 #include "proxguard/perception/classify.hpp"
 #include "proxguard/sim/render.hpp"
@@ -26,12 +28,15 @@ struct Totals {
   int frames_with_self_obstacles = 0;
 };
 
-Totals run_robot(const std::string& robot_file, std::uint32_t seed, int trials) {
+Totals run_robot(const std::string& robot_file, std::uint32_t seed, int trials, double noise_sigma_m = 0.0) {
   const Config config = load_config(test::source_dir() / "config/proxguard.yaml");
   const RobotModel robot = load_robot(test::source_dir() / "config/robots" / robot_file);
   const int w = config.sensor.width, h = config.sensor.height;
   const bool decimate = config.perception.decimate;
-  DepthRenderer renderer(config.sensor.camera, w, h);
+  RenderOptions ro;
+  ro.noise_sigma_m = noise_sigma_m;  // constant Gaussian z noise, as the Monte Carlo study draws it
+  ro.seed = seed;
+  DepthRenderer renderer(config.sensor.camera, w, h, ro);
   const Camera camera(config.sensor.camera, w, h, decimate);
   Classifier cl(camera, w, h, decimate, DepthFormat::kKinect11, DepthGate::from(config.perception),
                 robot.num_cylinders);
@@ -50,8 +55,8 @@ Totals run_robot(const std::string& robot_file, std::uint32_t seed, int trials) 
   std::mt19937 rng(seed);
   Totals t;
   for (int trial = 0; trial < trials; ++trial) {
-    // Far from home: joints uniform over the inner 90% of their ranges, every other joint
-    // pushed to at least half its range's distance from home.
+    // Far from home: joints uniform over the inner 90% of their ranges (the escapes of the
+    // Monte Carlo study drive joints up to 3 rad from home, where it stayed in cap mode).
     JointVec q = robot.home;
     for (int j = 0; j < robot.num_joints; ++j) {
       const JointLimits& l = robot.limits[static_cast<std::size_t>(j)];
@@ -84,11 +89,17 @@ Totals run_robot(const std::string& robot_file, std::uint32_t seed, int trials) 
               ClassifyStatus::kOk);
     const std::string what = robot_file + " trial " + std::to_string(trial);
     EXPECT_GT(with.manipulator_points, 500) << what << ": the arm should be in view";
-    EXPECT_EQ(with.obstacle_points, 0) << what;
-    EXPECT_EQ(reference.obstacle_points, 0) << what;
+    if (noise_sigma_m == 0.0) {
+      EXPECT_EQ(with.obstacle_points, 0) << what;
+      EXPECT_EQ(reference.obstacle_points, 0) << what;
+    }
+    EXPECT_EQ(reference.obstacle_points, with.obstacle_points) << what;
     EXPECT_EQ(reference.manipulator_points, with.manipulator_points) << what;
-    // Every valid pixel is the arm: manipulator with the self-filter.
-    EXPECT_EQ(with.ignored_points, 0) << what;
+    // Every valid pixel is the arm: manipulator with the self-filter; with noise, no cylinder
+    // reports an obstacle after speckle rejection.
+    if (noise_sigma_m == 0.0) {
+      EXPECT_EQ(with.ignored_points, 0) << what;
+    }
     for (int c = 0; c < robot.num_cylinders; ++c)
       EXPECT_EQ(with.cylinders[static_cast<std::size_t>(c)].obstacle_points, 0) << what << " cylinder " << c;
     ++t.frames;
@@ -99,12 +110,39 @@ Totals run_robot(const std::string& robot_file, std::uint32_t seed, int trials) 
   return t;
 }
 
+TEST(SelfFilterConfig, KeysHaveTheirDefaultsAndRanges) {
+  const auto file = test::source_dir() / "config/proxguard.yaml";
+  const Config c = load_config(file);
+  EXPECT_TRUE(c.perception.self_filter);
+  EXPECT_EQ(c.perception.self_padding_m, 0.03);
+  EXPECT_EQ(ClassifyParams::from(c.perception).self_padding_m, 0.03);
+  EXPECT_EQ(load_config(file, {parse_override("perception.self_padding_m=0.2")}).perception.self_padding_m,
+            0.2);
+  EXPECT_FALSE(load_config(file, {parse_override("perception.self_filter=false")}).perception.self_filter);
+  EXPECT_THROW((void)load_config(file, {parse_override("perception.self_padding_m=0.25")}), ConfigError);
+  EXPECT_THROW((void)load_config(file, {parse_override("perception.self_padding_m=-0.01")}), ConfigError);
+}
+
 TEST(SelfFilterRendered, SsArmFarFromHomeHasNoSelfObstacles) {
   const Totals t = run_robot("ss-arm-1.yaml", 1, 24);
   EXPECT_EQ(t.with_body, 0);
   std::printf("ss-arm-1: %d frames, obstacle points without the self-filter %ld (%d frames), with 0\n",
               t.frames, t.without_body, t.frames_with_self_obstacles);
   EXPECT_GT(t.frames_with_self_obstacles, t.frames / 4);  // without the body test the arm repels itself
+}
+
+TEST(SelfFilterRendered, NoisyFramesHaveNoSelfObstacleAfterSpeckleRejection) {
+  // Depth noise of the study's median (0.005 m, 3 sigma half the padding) and its largest
+  // (0.01 m, 3 sigma = the padding): points past the padded surface are rare and fewer than
+  // perception.min_obstacle_points per cylinder.
+  for (const double sigma : {0.005, 0.01}) {
+    for (const char* robot : {"ss-arm-1.yaml", "iiwa14.yaml"}) {
+      const Totals t = run_robot(robot, 3, 12, sigma);
+      std::printf("%s, noise %.3f m: obstacle points with the self-filter %ld, without %ld (%d frames)\n",
+                  robot, sigma, t.with_body, t.without_body, t.frames);
+      EXPECT_LT(t.with_body * 20, t.without_body) << robot << " noise " << sigma;
+    }
+  }
 }
 
 TEST(SelfFilterRendered, Iiwa14FarFromHomeHasNoSelfObstacles) {
