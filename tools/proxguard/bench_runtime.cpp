@@ -418,6 +418,7 @@ struct PipelineState {
   std::vector<std::vector<std::uint16_t>> pool;
   std::vector<std::int64_t> t_capture;  ///< per pool slot
   std::vector<CylinderPose> cylinders;
+  std::vector<BodyCapsulePose> bodies;  ///< the self-filter's capsules (on by default, as the daemon)
   SpscRing<std::uint32_t> free_ring{4}, ready_ring{4};
   struct Summary {
     ProximitySummary summary;
@@ -455,6 +456,8 @@ struct PipelineState {
       cylinders[static_cast<std::size_t>(c)] = CylinderPose{
           cylinder_frame(robot, frames, c).inverse() * base_from_sensor, spec.radius_m, spec.length_m};
     }
+    bodies.resize(static_cast<std::size_t>(robot.num_capsules));
+    (void)pose_body_capsules(robot, frames, base_from_sensor.inverse(), bodies);
     for (std::uint32_t i = 0; i < kPoolFrames; ++i) (void)free_ring.try_push(i);
     classify_thread = std::thread([this]() { classify_loop(); });
     control_thread = std::thread([this]() { control_loop(); });
@@ -492,7 +495,7 @@ struct PipelineState {
       }
       out.t_capture_ns = t_capture[slot];
       // As the daemon: summary only (no snapshot is ever pending here).
-      (void)classifier.classify(pool[slot], sensor_, cylinders, table, params, out.summary,
+      (void)classifier.classify(pool[slot], sensor_, cylinders, bodies, table, params, out.summary,
                                 ClassifyImpl::kSimd, PixelOutputs::kSummaryOnly);
       (void)free_ring.try_push(slot);  // never full: at most kPoolFrames indices exist
       while (!summary_ring.try_push(out)) std::this_thread::yield();
