@@ -44,7 +44,7 @@ endforeach()
 add_library(proxguard_fuzz_core STATIC ${PROXGUARD_FUZZ_CORE_SOURCES})
 target_include_directories(proxguard_fuzz_core PUBLIC ${PROJECT_SOURCE_DIR}/lib/include)
 target_link_libraries(proxguard_fuzz_core PUBLIC Eigen3::Eigen yaml-cpp nlohmann_json::nlohmann_json
-                      PkgConfig::LIBPNG PkgConfig::LIBHWY)
+                      PkgConfig::LIBPNG PkgConfig::LIBHWY urdfdom::urdfdom_model assimp::assimp)
 target_compile_features(proxguard_fuzz_core PUBLIC cxx_std_20)
 target_compile_options(proxguard_fuzz_core PRIVATE -ffp-contract=off -fsanitize=fuzzer-no-link${proxguard_fuzz_extra}
                        -fno-sanitize-recover=all -fno-omit-frame-pointer)
