@@ -217,6 +217,13 @@ TEST(ControlServer, AThousandIdleConnectionsDoNotLockOutANewClient) {
 // back-off at most 6 (10 + 20 + 40 + 80 + 160 ms, then the 320 ms pause).
 TEST(ControlServer, OutOfDescriptorsItBacksOffAndAcceptsOnceOneIsFree) {
   Fixture f;
+  // One request served before the descriptors run out: the server thread is then running and
+  // UndefinedBehaviorSanitizer has checked the types on its path. Its vptr check needs a pipe
+  // for every type it has not seen yet and, without a descriptor, reports a false "invalid
+  // vptr". The warm-up client stays connected, so it frees nothing later.
+  LineClient warm(f.server->path());
+  ASSERT_TRUE(warm.connected());
+  ASSERT_TRUE(ask(warm, R"({"cmd":"status"})")["ok"].get<bool>());
   rlimit saved{};
   ASSERT_EQ(::getrlimit(RLIMIT_NOFILE, &saved), 0);
   int open_fds = 0;
@@ -244,7 +251,7 @@ TEST(ControlServer, OutOfDescriptorsItBacksOffAndAcceptsOnceOneIsFree) {
   const std::uint64_t errors = f.server->accept_errors();
   EXPECT_GE(errors, 1U);
   EXPECT_LE(errors, 6U) << "accept() retried without a pause";
-  for (int i = 0; i < 4 && !fillers.empty(); ++i) {
+  for (int i = 0; i < 8 && !fillers.empty(); ++i) {
     ::close(fillers.back());
     fillers.pop_back();
   }
