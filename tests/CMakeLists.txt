@@ -21,6 +21,8 @@ foreach(t control_server_test notify_test recorder_test metrics_server_test runt
   set(PROXGUARD_TEST_LIBS_${t} proxguard::runtime)
 endforeach()
 
+set(PROXGUARD_SLOW_TESTS monte_carlo_study_test monte_carlo_test)
+set(PROXGUARD_SLOW_CLI_TESTS simulate_mc layers)
 file(GLOB PROXGUARD_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*/*_test.cpp)
 foreach(src ${PROXGUARD_UNIT_TESTS})
   get_filename_component(name ${src} NAME_WE)
@@ -37,6 +39,14 @@ foreach(src ${PROXGUARD_UNIT_TESTS})
   proxguard_setup_target(${name})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit
                        ENVIRONMENT "PROXGUARD_DATA=${PROXGUARD_DATA_DEFAULT}")
+  # Label `slow`: whole Monte Carlo studies (numerics). They run in the quick suite; the
+  # sanitizer stages leave them out (tools/run-tests). A list cannot pass through
+  # gtest_discover_tests' PROPERTIES, so a script run after the discovered tests sets it.
+  if(name IN_LIST PROXGUARD_SLOW_TESTS)
+    set(script ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake)
+    file(WRITE ${script} "if(${name}_TESTS)\n  set_tests_properties(\${${name}_TESTS} PROPERTIES LABELS \"unit;slow\")\nendif()\n")
+    set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${script})
+  endif()
 endforeach()
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/integration/CMakeLists.txt)
@@ -55,7 +65,11 @@ foreach(script ${PROXGUARD_CLI_TESTS})
   endif()
   add_test(NAME cli.${name} COMMAND bash ${script} $<TARGET_FILE:proxguard> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
   # exit 77: skipped (a tool the test needs is missing), shown as such by ctest
-  set_tests_properties(cli.${name} PROPERTIES LABELS cli SKIP_RETURN_CODE 77
+  set(labels cli)
+  if(name IN_LIST PROXGUARD_SLOW_CLI_TESTS)
+    list(APPEND labels slow)
+  endif()
+  set_tests_properties(cli.${name} PROPERTIES LABELS "${labels}" SKIP_RETURN_CODE 77
                        ENVIRONMENT "PROXGUARD_DATA=${PROXGUARD_DATA_DEFAULT}")
 endforeach()
 
