@@ -13,8 +13,8 @@ perception:
   min_obstacle_area_m2: 0.0 # speckle rejection per cylinder, 0..0.01 m^2 [runtime]
 
 sensor:
-  # freenect | replay | sim. Not sim: the sim scenarios name their own robot (scenario robot),
-  # which would replace this file's.
+  # freenect | replay | sim. `--set sensor.source=sim` runs the simulated scene below with this
+  # file's robot (scenarios/iiwa-approach.yaml names none).
   source: freenect
   # Pose of the sensor's optical frame (x right, y down, z along the view) in the robot base
   # frame: xyz in metres, fixed-axis roll-pitch-yaw in radians. This one looks at the arm from
@@ -37,7 +37,7 @@ sensor:
     rate: 1.0               # 1 = recorded timing, 0 = as fast as possible
     loop: false
   sim:
-    scenario: scenarios/paper-demo.yaml
+    scenario: scenarios/iiwa-approach.yaml
     loop: true
     noise_m: 0.0            # extra Gaussian depth noise, metres
     rate: 1.0               # 1 = real time at sensor.fps, 0 = as fast as possible

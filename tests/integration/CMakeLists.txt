@@ -27,10 +27,11 @@ if(TARGET proxguardd AND TARGET proxguard-pxi-sim)
       PROXGUARD_PXI_SIM_PATH="$<TARGET_FILE:proxguard-pxi-sim>"
       PROXGUARDD_PATH="$<TARGET_FILE:proxguardd>"
       PROXGUARDCTL_PATH="$<TARGET_FILE:proxguardctl>"
+      PROXGUARD_TOOL_PATH="$<TARGET_FILE:proxguard>"
       PROXGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
       PROXGUARD_BINARY_DIR="${PROJECT_BINARY_DIR}"
       PROXGUARD_DATA_DEFAULT="${PROXGUARD_DATA_DEFAULT}")
-    add_dependencies(${name} proxguard-pxi-sim proxguardd proxguardctl)
+    add_dependencies(${name} proxguard-pxi-sim proxguardd proxguardctl proxguard)
     proxguard_setup_target(${name})
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration TIMEOUT 120
                          RUN_SERIAL TRUE)

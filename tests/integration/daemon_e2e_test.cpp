@@ -1,14 +1,17 @@
-// The paper's demonstration end to end (Section 4.2, Figure 11): proxguardd with
-// `sensor.source: sim` on config/scenarios/paper-demo.yaml and proxguard-pxi-sim as separate
-// processes over loopback TCP. The daemon records every frame (`record start`): the CSV holds
-// the measured joints per frame and the sim frame index (device_timestamp), so the test
-// evaluates, with the library's own kinematics and the scenario's true obstacle geometry:
+// Scenes end to end: the paper's demonstration (Section 4.2, Figure 11; SS-Arm I,
+// config/scenarios/paper-demo.yaml) and the iiwa 14 read from its URDF
+// (config/proxguard-iiwa.yaml, config/scenarios/iiwa-approach.yaml). proxguardd with
+// `sensor.source: sim` and proxguard-pxi-sim run as separate processes over loopback TCP. The
+// daemon records every frame (`record start`): the CSV holds the measured joints per frame and
+// the sim frame index (device_timestamp), so the test evaluates, with the library's own
+// kinematics and the scenario's true obstacle geometry:
 //  - the mode enters cap once the obstacle enters the sensing volume;
 //  - no contact: obstacle_clearance() of the measured arm > 0 at every recorded frame;
 //  - glass tilt (tool z axis against vertical, as in simulation.cpp) <= 1 deg throughout;
-//  - within 3 s after the obstacle has left (its last waypoint, t = 6.5 s) the arm is back
+//  - within 3 s after the obstacle has left (its last waypoint) the arm is back
 //    within 1 deg (every joint) of its pose before the obstacle came;
-//  - no deadline miss.
+//  - no deadline miss;
+//  - `proxguard classify` on two recorded frames agrees with the daemon's mode.
 // GCC 12 reports false "potential null pointer dereference" inside nlohmann::json::value().
 #pragma GCC diagnostic ignored "-Wnull-dereference"
 
@@ -19,6 +22,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "proxguard/config/config.hpp"
 #include "proxguard/control/constraint.hpp"
 #include "proxguard/model/robot.hpp"
 #include "proxguard/sim/scenario.hpp"
@@ -30,7 +34,8 @@ namespace {
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 
 struct Row {
-  double t_s = 0.0;  ///< scenario time of the frame
+  std::uint64_t device_ts = 0;  ///< the sim frame index (the recorded file's name ends with it)
+  double t_s = 0.0;             ///< scenario time of the frame
   std::string mode;
   JointVec q;
   double latency_us = 0.0;  ///< host receipt -> command written (0 when nothing was sent)
@@ -66,7 +71,8 @@ std::vector<Row> read_csv(const std::filesystem::path& file, int joints, double 
     for (std::string c; std::getline(ss, c, ',');) f.push_back(c);
     if (static_cast<int>(f.size()) < q0 + joints) continue;
     Row r;
-    r.t_s = std::stod(f[static_cast<std::size_t>(ts)]) / fps;
+    r.device_ts = std::stoull(f[static_cast<std::size_t>(ts)]);
+    r.t_s = static_cast<double>(r.device_ts) / fps;
     r.mode = f[static_cast<std::size_t>(mode)];
     r.q = JointVec::Zero(joints);
     for (int j = 0; j < joints; ++j) r.q(j) = std::stod(f[static_cast<std::size_t>(q0 + j)]);
@@ -81,11 +87,58 @@ std::vector<Row> read_csv(const std::filesystem::path& file, int joints, double 
   return rows;
 }
 
-TEST(DaemonE2e, PaperDemonstration) {
+/// One scene run end to end: `config` with `sets` (a sim source on `scenario`), judged with
+/// `robot`'s kinematics. `name` prefixes what the run prints.
+struct Scene {
+  std::string name;
+  std::filesystem::path config;
+  std::vector<std::string> sets;
+  std::filesystem::path scenario;
+  RobotModel robot;
+};
+
+/// Obstacle points of the recorded frame of `row`, classified by `proxguard classify` with the
+/// scene's configuration and sets at the row's measured joints; -1 when the tool failed.
+int classified_obstacle_points(const Scene& scene, const std::filesystem::path& rec, const Row& row,
+                               const std::filesystem::path& work) {
+  const std::string suffix = "-" + std::to_string(row.device_ts) + ".pgm";
+  std::filesystem::path frame;
+  for (const auto& e : std::filesystem::directory_iterator(rec)) {
+    const std::string name = e.path().filename().string();
+    if (name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0)
+      frame = e.path();
+  }
+  if (frame.empty()) {
+    ADD_FAILURE() << "no recorded frame " << row.device_ts << " in " << rec;
+    return -1;
+  }
+  std::ostringstream joints;
+  joints.precision(17);
+  for (int j = 0; j < row.q.size(); ++j) joints << (j ? "," : "") << row.q(j);
+  std::vector<std::string> args = {
+      PROXGUARD_TOOL_PATH, "classify",   "--config", scene.config.string(), "--depth", frame.string(),
+      "--joints",          joints.str(), "--json"};
+  for (const auto& s : scene.sets) {
+    args.push_back("--set");
+    args.push_back(s);
+  }
+  const auto log = work / ("classify-" + std::to_string(row.device_ts) + ".json");
+  Process tool(args, log);
+  const int rc = tool.wait(std::chrono::seconds(30) * kSanitizerSlowdown);
+  const std::string out = tool.log();
+  if (rc != 0) {
+    ADD_FAILURE() << "proxguard classify exited " << rc << ": " << out;
+    return -1;
+  }
+  return nlohmann::json::parse(out)["counts"]["obstacle"].get<int>();
+}
+
+void run_scene(const Scene& scene) {
   TempDir tmp;
   const auto rec = tmp.path() / "rec";
   CellOptions o;
-  o.daemon_sets = {"sensor.sim.loop=false"};
+  o.config = scene.config;
+  o.daemon_sets = scene.sets;
   Cell cell(o);
   ASSERT_TRUE(cell.daemon().alive()) << cell.daemon().log();
   auto r = cell.request({{"cmd", "record"}, {"action", "start"}, {"dir", rec.string()}});
@@ -100,7 +153,7 @@ TEST(DaemonE2e, PaperDemonstration) {
         << "every frame must be in the recording: " << r.dump();
   } else {
     // The sanitized recorder writes its PGM files several times more slowly than 30 Hz.
-    std::cout << "paper demo: recorder dropped " << r.value("dropped", std::uint64_t{0})
+    std::cout << scene.name << ": recorder dropped " << r.value("dropped", std::uint64_t{0})
               << " frames (asserted 0 in the plain build only)\n";
   }
   cell.stop_poller();
@@ -108,8 +161,8 @@ TEST(DaemonE2e, PaperDemonstration) {
   cell.daemon().signal(SIGTERM);
   EXPECT_EQ(cell.daemon().wait(10s), 0);
 
-  const RobotModel robot = load_robot(source_dir() / "config/robots/ss-arm-1.yaml");
-  const Scenario scenario = load_scenario(source_dir() / "config/scenarios/paper-demo.yaml");
+  const RobotModel& robot = scene.robot;
+  const Scenario scenario = load_scenario(scene.scenario);
   const auto rows = read_csv(rec / "frames.csv", robot.num_joints, 30.0);
   ASSERT_GT(rows.size(), 200U) << "frames.csv: too few rows";
   // The obstacle starts moving at t = 1.0 s (its second waypoint); the recording must have begun
@@ -121,6 +174,7 @@ TEST(DaemonE2e, PaperDemonstration) {
 
   LinkFrames frames;
   double min_clearance = std::numeric_limits<double>::infinity();
+  const Row* closest = nullptr;  // the frame of the smallest clearance
   double max_tilt_deg = 0.0;
   double first_cap_t = -1.0;
   double first_obstacle_in_range_t = -1.0;
@@ -129,6 +183,7 @@ TEST(DaemonE2e, PaperDemonstration) {
   for (const auto& row : rows) {
     forward_kinematics(robot, row.q, frames);
     const double c = obstacle_clearance(scenario, row.t_s, robot, frames);
+    if (c < min_clearance) closest = &row;
     min_clearance = std::min(min_clearance, c);
     if (first_obstacle_in_range_t < 0.0 && c < range) first_obstacle_in_range_t = row.t_s;
     max_tilt_deg =
@@ -145,8 +200,8 @@ TEST(DaemonE2e, PaperDemonstration) {
       late += " t=" + std::to_string(row.t_s) + "s:" + std::to_string(row.latency_us) + "us (perception " +
               std::to_string(row.perception_us) + ", control " + std::to_string(row.control_us) + ")";
   }
-  std::cout << "paper demo: frames over the 33 ms budget:" << (late.empty() ? " none" : late) << "\n";
-  std::cout << "paper demo: " << rows.size() << " frames recorded from t = " << rows.front().t_s
+  std::cout << scene.name << ": frames over the 33 ms budget:" << (late.empty() ? " none" : late) << "\n";
+  std::cout << scene.name << ": " << rows.size() << " frames recorded from t = " << rows.front().t_s
             << " s; obstacle within the sensing range at t = " << first_obstacle_in_range_t
             << " s; cap at t = " << first_cap_t << " s; min clearance " << min_clearance << " m; max tilt "
             << max_tilt_deg << " deg; return error " << max_return_error_deg << " deg; deadline misses "
@@ -154,12 +209,37 @@ TEST(DaemonE2e, PaperDemonstration) {
   EXPECT_GE(first_cap_t, 0.0) << "the mode never entered cap";
   EXPECT_GT(first_cap_t, 1.0) << "cap before the obstacle started moving toward the arm";
   ASSERT_GT(rows.back().t_s, leave_t + 3.0) << "the recording ended before the return window";
+
+  // The offline tool agrees with the daemon on the recorded frames: `proxguard classify` with
+  // the same configuration and the recorded joints finds no obstacle in the first normal frame
+  // (obstacle far) and an obstacle in the frame where the obstacle came closest (cap).
+  ASSERT_NE(closest, nullptr);
+  EXPECT_EQ(closest->mode, "cap");
+  const Row* first_normal = nullptr;  // the daemon holds until the first joint state has come
+  for (const auto& row : rows) {
+    if (row.mode == "normal") {
+      first_normal = &row;
+      break;
+    }
+  }
+  ASSERT_NE(first_normal, nullptr);
+  ASSERT_LT(first_normal->t_s, 1.0) << "no normal frame before the obstacle started moving";
+  std::vector<Override> overrides;
+  for (const auto& set : scene.sets) overrides.push_back(parse_override(set));
+  const int min_points = load_config(scene.config, overrides).perception.min_obstacle_points;
+  const int first_obstacles = classified_obstacle_points(scene, rec, *first_normal, tmp.path());
+  const int closest_obstacles = classified_obstacle_points(scene, rec, *closest, tmp.path());
+  std::cout << scene.name << ": proxguard classify on the recording: " << first_obstacles
+            << " obstacle points at t = " << first_normal->t_s << " s, " << closest_obstacles
+            << " at t = " << closest->t_s << " s\n";
+  EXPECT_LT(first_obstacles, min_points);
+  EXPECT_GE(closest_obstacles, min_points);
   if (kSanitizerSlowdown != 1) {
     // A sanitized daemon and simulator run several times slower than the 30 Hz loop the
     // avoidance is tuned for (the sim source renders a frame in ~80 ms under ASan): the
     // closed-loop figures (clearance, tilt, return) are asserted in the plain build only; here
     // the run checks the same path for memory errors, undefined behaviour and data races.
-    std::cout << "paper demo: closed-loop figures not asserted in a sanitizer build\n";
+    std::cout << scene.name << ": closed-loop figures not asserted in a sanitizer build\n";
     return;
   }
   EXPECT_GT(min_clearance, 0.0) << "contact with the true link geometry";
@@ -172,8 +252,29 @@ TEST(DaemonE2e, PaperDemonstration) {
   } else {
     ::testing::Test::RecordProperty("deadline_misses",
                                     std::to_string(status["deadline"]["misses"].get<std::uint64_t>()));
-    std::cout << "paper demo: deadline misses asserted only with PROXGUARD_DEDICATED_MACHINE=1\n";
+    std::cout << scene.name << ": deadline misses asserted only with PROXGUARD_DEDICATED_MACHINE=1\n";
   }
+}
+
+TEST(DaemonE2e, PaperDemonstration) {
+  run_scene({"paper demo",
+             source_dir() / "config/proxguard.yaml",
+             {"sensor.sim.loop=false"},
+             source_dir() / "config/scenarios/paper-demo.yaml",
+             load_robot(source_dir() / "config/robots/ss-arm-1.yaml")});
+}
+
+// The iiwa 14 from its URDF (real data): config/proxguard-iiwa.yaml with its sim scene, the
+// same criteria as the paper demo.
+TEST(DaemonE2e, IiwaFromItsUrdf) {
+  PROXGUARD_REQUIRE_DATA(urdf, "robots/kuka-iiwa/model.urdf");
+  const auto config = source_dir() / "config/proxguard-iiwa.yaml";
+  const std::string description = "robot.description=" + urdf.string();
+  run_scene({"iiwa",
+             config,
+             {"sensor.source=sim", "sensor.sim.loop=false", description},
+             source_dir() / "config/scenarios/iiwa-approach.yaml",
+             load_robot(load_config(config, {parse_override(description)}))});
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 
 #include <cmath>
 
+#include "proxguard/config/config.hpp"
 #include "proxguard/core/error.hpp"
 #include "support/test_support.hpp"
 
@@ -67,6 +68,33 @@ TEST(Simulation, InitialJointsMustMatchTheRobot) {
   Scenario s = load_scenario(test::source_dir() / "config/scenarios/paper-demo.yaml");
   s.initial_joints = {0.0, 0.1};
   EXPECT_THROW(Simulation(c, m, s, Baseline::kFull, 1), ConfigError);
+}
+
+// The iiwa 14 read from its URDF (real data) with config/proxguard-iiwa.yaml runs its own scene:
+// the ball that hits the still forearm is avoided, the glass stays upright, the arm returns, and
+// the preparatory term turns the VSJ towards the ball better than the repulsion alone.
+TEST(Simulation, IiwaFromItsUrdfAvoidsKeepsTheGlassUprightAndReturns) {
+  PROXGUARD_REQUIRE_DATA(urdf, "robots/kuka-iiwa/model.urdf");
+  const std::vector<Override> urdf_path{parse_override("robot.description=" + urdf.string())};
+  auto iiwa = [&](Baseline b) {
+    return simulate_files(test::source_dir() / "config/proxguard-iiwa.yaml",
+                          test::source_dir() / "config/scenarios/iiwa-approach.yaml", b, 1, urdf_path,
+                          nullptr, true);
+  };
+  const auto none = iiwa(Baseline::kNone);
+  EXPECT_GT(none.collisions, 10);
+  EXPECT_LT(none.min_clearance_m, 0.0);
+  EXPECT_LT(none.first_cap_s, none.first_collision_s);
+  const auto full = iiwa(Baseline::kFull);
+  EXPECT_EQ(full.collisions, 0);
+  EXPECT_GT(full.min_clearance_m, 0.05);
+  EXPECT_LE(full.max_tilt_deg, 1.0);
+  EXPECT_LE(full.return_error_deg, 1.0);
+  EXPECT_GT(full.cap_frames, 30);
+  const auto repulsive = iiwa(Baseline::kRepulsive);
+  EXPECT_EQ(repulsive.collisions, 0);
+  EXPECT_LT(full.vsj_alignment_deg_p50, 0.75 * repulsive.vsj_alignment_deg_p50)
+      << "full " << full.vsj_alignment_deg_p50 << " repulsive " << repulsive.vsj_alignment_deg_p50;
 }
 
 }  // namespace
