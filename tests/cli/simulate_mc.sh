@@ -25,6 +25,8 @@ single = {"collisions", "min_clearance_m", "max_tilt_deg", "return_error_deg", "
 assert len(d["trials"]) == 3, len(d["trials"])
 for r in d["trials"]:
     assert single <= set(r), r
+    # returned_s: null exactly when the arm is not back within 1 deg at the end
+    assert "returned_s" in r and (r["returned_s"] is None) == (r["return_error_deg"] > 1.0), r
     for k in ["trial", "seed", "baseline", "shape", "size_m", "target_m", "start_m", "speed_m_per_s",
               "dwell_s", "noise_m", "approach_azimuth_deg", "approach_elevation_deg"]:
         assert k in r, k

@@ -8,13 +8,15 @@
 // The closed-loop simulator (lib/include/proxguard/sim/simulation.hpp): render -> classify ->
 // control -> PXI trajectory generator, every frame period. Offline, single-threaded.
 // JSON contract (stable; outside checks use it):
-//   {"collisions","min_clearance_m","max_tilt_deg","return_error_deg","vsj_alignment_deg_p50",
-//    "cap_frames","frames"}  (vsj_alignment_deg_p50 is null when no cap frame had a V_obs').
+//   {"collisions","min_clearance_m","max_tilt_deg","return_error_deg","returned_s",
+//    "vsj_alignment_deg_p50","cap_frames","frames"}  (vsj_alignment_deg_p50 is null when no cap
+//    frame had a V_obs'; returned_s, the time from which every joint stays within 1 deg of the
+//    initial pose, is null when the arm is not back at the end).
 // Monte Carlo (the study: lib/include/proxguard/sim/monte_carlo_study.hpp; the randomised
 // ranges: monte_carlo.hpp; this file only prints it): N trials drawn from seed S, each run for
 // the baselines none, repulsive and full on the identical trial; prints
 //   {"study":{"ranges","seed","trials","draws","rejected_unobservable","rejected_unescapable",
-//             "rejected_fixed_contact"},
+//             "rejected_fixed_contact","return_time_s"},
 //    "trials":[{single-run keys + "trial","seed","baseline", randomised parameters, "redraw",
 //               "observable","escapable","warning_s","required_m","reach_m",
 //               "escape_speed_m_per_s"}, ...],
@@ -62,6 +64,11 @@ nlohmann::json result_json(const SimulationResult& r) {
   j["min_clearance_m"] = r.min_clearance_m;
   j["max_tilt_deg"] = r.max_tilt_deg;
   j["return_error_deg"] = r.return_error_deg;
+  if (std::isinf(r.returned_s)) {
+    j["returned_s"] = nullptr;
+  } else {
+    j["returned_s"] = r.returned_s;
+  }
   if (std::isnan(r.vsj_alignment_deg_p50)) {
     j["vsj_alignment_deg_p50"] = nullptr;
   } else {
@@ -184,6 +191,7 @@ void print_study(const MonteCarloStudyResult& r, bool json) {
     study["rejected_unobservable"] = r.rejected_unobservable;
     study["rejected_unescapable"] = r.rejected_unescapable;
     study["rejected_fixed_contact"] = r.rejected_fixed_contact;
+    study["return_time_s"] = r.return_time_s;
     nlohmann::json out;
     out["study"] = study;
     out["trials"] = trials;

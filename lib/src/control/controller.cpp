@@ -127,6 +127,7 @@ Controller::Controller(const RobotModel& model, const ControlConfig& config)
   q_target_ = JointVec::Zero(n_);
   q_limited_ = JointVec::Zero(n_);
   q_reproj_ = JointVec::Zero(n_);
+  q_first_ = JointVec::Zero(n_);
   q_desired_ = JointVec::Zero(n_);
   dq_cyl_ = JointVec::Zero(n_);
   gradient_ = JointVec::Zero(n_);
@@ -536,9 +537,16 @@ void Controller::project_with_retries(double dt_s, ControllerOutput& out, Contro
   // for the glass; the Monte Carlo study showed that letting the repulsive step through
   // instead costs the glass several degrees of tilt in the paper demo, so cap mode keeps
   // the ladder down to coasting.)
+  // If even the braked arm leaves a wrist joint at its position limit, the level tool is out of
+  // the wrist's range at this pose: braking cannot help the glass and, repeated every cycle,
+  // would keep the arm where the escape left it for good. The arm then returns (the first,
+  // full-speed attempt) with the wrist as level as its range allows; home is on the manifold.
   const ConstraintParams cp = constraint_params();
   constexpr std::array<double, 6> kRetry = {1.0, 0.5, 0.25, 0.1, 0.0, -1.0};  // -1: brake
   const std::size_t attempts = mode_ == ControllerMode::kCap ? kRetry.size() - 1 : kRetry.size();
+  std::uint32_t first_flags = 0;
+  double first_scale = out.limit_scale;
+  ProjectionResult first_result{};
   for (std::size_t attempt = 0; attempt < attempts; ++attempt) {
     std::uint32_t attempt_flags = 0;
     if (attempt > 0 && kRetry[attempt] < 0.0) {
@@ -566,8 +574,26 @@ void Controller::project_with_retries(double dt_s, ControllerOutput& out, Contro
       return;
     }
     const std::uint32_t clamp_flags = clamp_to_box(q_reproj_, dt_s, q_limited_);
+    if ((clamp_flags & kJointLimitFlags) == 0) {
+      limit_flags |= attempt_flags | clamp_flags;
+      return;
+    }
+    if (attempt == 0) {
+      q_first_ = q_limited_;
+      first_flags = clamp_flags;
+      first_scale = out.limit_scale;
+      first_result = r;
+    }
+    if (kRetry[attempt] < 0.0 && (clamp_flags & kFlagPositionLimited) != 0) {
+      q_limited_ = q_first_;
+      out.limit_scale = first_scale;
+      out.projection = first_result.status;
+      out.constraint_iterations = first_result.iterations;
+      out.flags |= kFlagReturnOffManifold;
+      limit_flags |= first_flags;
+      return;
+    }
     limit_flags |= attempt_flags | clamp_flags;
-    if ((clamp_flags & kJointLimitFlags) == 0) return;
   }
 }
 

@@ -129,6 +129,7 @@ MonteCarloStudyResult run_monte_carlo_study(const MonteCarloStudyOptions& option
   MonteCarloStudyResult result;
   result.seed = options.seed;
   result.reject_unavoidable = setup.ranges.reject_unavoidable;
+  result.return_time_s = setup.ranges.return_time_s;
   result.trials = options.trials;
   result.outcomes.resize(n);
   // Each body writes only its own slot; the first error by trial index is reported, so the

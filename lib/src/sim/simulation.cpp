@@ -18,7 +18,8 @@ namespace proxguard {
 
 namespace {
 constexpr double kRadToDeg = 180.0 / std::numbers::pi;
-}
+constexpr double kReturnedDeg = 1.0;  ///< SimulationResult::returned_s: every joint within this
+}  // namespace
 
 Simulation::Simulation(const Config& config, const RobotModel& robot, const Scenario& scenario,
                        Baseline baseline, std::uint64_t seed, bool fast_render)
@@ -143,6 +144,11 @@ SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
     fr.theta_deg = out.theta_rad * kRadToDeg;
     fr.theta_valid = out.mode == ControllerMode::kCap && out.preparatory_valid;
     fr.q = q_meas;
+    if ((q_meas - q0).cwiseAbs().maxCoeff() * kRadToDeg > kReturnedDeg) {
+      result.returned_s = std::numeric_limits<double>::infinity();
+    } else if (std::isinf(result.returned_s)) {
+      result.returned_s = t;
+    }
     fr.flags = out.flags;
     fr.limit_scale = out.limit_scale;
     fr.clearance_m = std::numeric_limits<double>::infinity();
@@ -171,6 +177,7 @@ SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
   }
   pxi.sample(t_segment, q_meas, v_meas, a_meas);
   result.return_error_deg = (q_meas - q0).cwiseAbs().maxCoeff() * kRadToDeg;
+  if (result.return_error_deg > kReturnedDeg) result.returned_s = std::numeric_limits<double>::infinity();
   result.frames = frames;
   if (alignment_deg.empty()) {
     result.vsj_alignment_deg_p50 = std::numeric_limits<double>::quiet_NaN();

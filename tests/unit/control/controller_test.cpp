@@ -221,6 +221,39 @@ TEST(Controller, RepulsiveAreaFloorMakesTheEscapeIndependentOfTheVisibleArea) {
                "controller.repulsive_min_area_m2: must be >= 0");
 }
 
+// Where an escape left the arm (Monte Carlo study, seed 1, trial 128 of the default ranges),
+// the wrist cannot level the glass within its range even with the arm braked. Normal mode must
+// still bring the arm home (flag kFlagReturnOffManifold) rather than brake there every cycle.
+TEST(Controller, NormalModeReturnsFromWhereTheWristCannotLevelTheTool) {
+  RobotModel m = ss_arm();
+  m.home = JointVec::Zero(7);
+  m.home << 0.0, 0.4, 0.0, -1.2, 0.0, -0.029204, 0.0;  // the paper demo's initial pose
+  ControlConfig c;                                     // task constraint on
+  Controller ctrl(m, c);
+  JointVec q = m.home;
+  q << -0.44, -1.64, 0.03, 2.04, 2.92, 1.03, 3.0;
+  ASSERT_TRUE(ctrl.reset(q));
+  const double start_error = (q - m.home).cwiseAbs().maxCoeff();
+  ControllerOutput out;
+  bool flagged = false;
+  for (int k = 0; k < 300; ++k) {  // 10 s
+    ASSERT_NE(ctrl.step(empty_summary(m), q, kDt, out), ControllerStatus::kBadInput);
+    EXPECT_EQ(out.mode, ControllerMode::kNormal);
+    flagged = flagged || (out.flags & kFlagReturnOffManifold) != 0;
+    for (int j = 0; j < m.num_joints; ++j) {
+      const auto& l = m.limits[static_cast<std::size_t>(j)];
+      ASSERT_LE(std::abs(out.q_command[j] - q[j]), l.velocity_max_rad_s * kDt + 1e-9) << k << " " << j;
+      ASSERT_GE(out.q_command[j], l.position_min_rad - 1e-9) << k << " " << j;
+      ASSERT_LE(out.q_command[j], l.position_max_rad + 1e-9) << k << " " << j;
+    }
+    q = out.q_command;
+  }
+  EXPECT_TRUE(flagged) << "the case no longer needs the off-manifold return";
+  const double end_error = (q - m.home).cwiseAbs().maxCoeff();
+  EXPECT_LT(end_error, 0.5 * start_error)
+      << "start " << start_error << " rad, after 10 s " << end_error << " rad";
+}
+
 TEST(Controller, RepulsionPushesTheCylinderAwayAndTheArmReturns) {
   const RobotModel m = ss_arm();
   ControlConfig cfg;

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "proxguard/config/config.hpp"
 #include "proxguard/core/error.hpp"
@@ -43,6 +44,17 @@ TEST(Simulation, PaperDemoFullAvoidsKeepsTheGlassUprightAndReturns) {
   }
   EXPECT_EQ(r.first_cap_s, first_cap);
   EXPECT_TRUE(std::isinf(r.first_collision_s));
+  // returned_s: the first frame from which every joint stays within 1 deg of the initial pose.
+  ASSERT_TRUE(std::isfinite(r.returned_s));
+  EXPECT_GT(r.returned_s, r.first_cap_s);
+  for (const auto& fr : trace) {
+    const double e = (fr.q - trace.front().q).cwiseAbs().maxCoeff() * 180.0 / std::numbers::pi;
+    if (fr.t_s >= r.returned_s) {
+      EXPECT_LE(e, 1.0) << fr.t_s;
+    } else if (fr.t_s >= r.returned_s - 1e-9 - 1.0 / 30.0) {
+      EXPECT_GT(e, 1.0) << "the frame before returned_s is still away, t = " << fr.t_s;
+    }
+  }
 }
 
 TEST(Simulation, PaperDemoWithoutAvoidanceCollides) {
@@ -52,6 +64,7 @@ TEST(Simulation, PaperDemoWithoutAvoidanceCollides) {
   // The ball is seen (cap mode, gains 0) before it reaches the still arm.
   EXPECT_LT(r.first_cap_s, r.first_collision_s);
   EXPECT_TRUE(std::isfinite(r.first_collision_s));
+  EXPECT_EQ(r.returned_s, 0.0);  // no avoidance: the arm never left its pose
 }
 
 TEST(Simulation, PreparatoryTermAlignsBetterThanRepulsionAlone) {

@@ -61,6 +61,8 @@ enum ControllerFlag : std::uint32_t {
   kFlagDlsDamped = 1U << 7,            ///< some repulsive pseudo-inverse was damped (near-singular)
   kFlagPreparatoryGated = 1U << 8,     ///< the clearance gate changed (or zeroed) dq_p
   kFlagObstacleRemembered = 1U << 9,   ///< cap mode used the remembered summary (obstacle memory)
+  kFlagReturnOffManifold = 1U << 10,   ///< normal mode: the wrist cannot level the tool within its
+                                       ///< range even with the arm braked; the arm returns anyway
 };
 
 struct ControllerOutput {
@@ -176,7 +178,7 @@ class Controller {
   ProximitySummary remembered_{};  ///< the last summary with an obstacle
   // Scratch (preallocated: fixed-size members).
   LinkFrames frames_;
-  JointVec q_target_, q_desired_, q_limited_, q_reproj_, dq_cyl_, gradient_;
+  JointVec q_target_, q_desired_, q_limited_, q_reproj_, q_first_, dq_cyl_, gradient_;
   Jacobian3 jt_;
   std::array<JointVec, kMaxGateConstraints> gate_normals_{};  ///< clearance gate scratch (cap mode)
   Jacobian6 j6_;

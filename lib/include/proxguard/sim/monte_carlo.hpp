@@ -30,7 +30,9 @@ struct MonteCarloRanges {
   double wait_min_s = 0.3, wait_max_s = 1.0;
   double speed_min_m_per_s = 0.15, speed_max_m_per_s = 0.45;
   double dwell_min_s = 0.0, dwell_max_s = 1.5;
-  double return_time_s = 3.0;
+  /// The run after the obstacle is back at its start, for the arm to return (returned_s). Longer
+  /// than the return from the study's largest escapes takes (docs/evaluation.md, "Metrics").
+  double return_time_s = 12.0;
   double noise_min_m = 0.0, noise_max_m = 0.01;
   bool reject_unavoidable = true;  ///< redraw draws that fail assess_avoidability()
   bool start_outside_sensing = true;

@@ -75,6 +75,7 @@ struct MonteCarloAggregate {
 struct MonteCarloStudyResult {
   std::uint64_t seed = 0;
   bool reject_unavoidable = true;  ///< the ranges' (true: default ranges, false: wide)
+  double return_time_s = 0.0;      ///< the ranges': each trial's run after the obstacle is back
   long trials = 0;
   long draws = 0;  ///< trials + every rejected draw
   int rejected_unobservable = 0, rejected_unescapable = 0, rejected_fixed_contact = 0;

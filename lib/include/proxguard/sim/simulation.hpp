@@ -39,6 +39,9 @@ struct SimulationResult {
   /// there was none (the Monte Carlo avoidability criterion, monte_carlo.hpp, uses them).
   double first_cap_s = std::numeric_limits<double>::infinity();
   double first_collision_s = std::numeric_limits<double>::infinity();
+  /// Time of the first frame from which every joint stays within 1 deg of the initial pose to
+  /// the end (0 when it never left); +infinity when the arm is not back at the end.
+  double returned_s = 0.0;
 };
 
 /// Per-frame trace (for tests and plots).
