@@ -437,6 +437,7 @@ struct PxiLink::Impl {
         st.position_rad = m.joint_state.position_rad;
         st.velocity_rad_s = m.joint_state.velocity_rad_s;
         link.state_.write(st);
+        link.history_.push(st);
         bump(link.counters_.states_rx);
         break;
       }

@@ -23,6 +23,7 @@
 #include "proxguard/core/types.hpp"
 #include "proxguard/protocol/pxi_protocol.hpp"
 #include "proxguard/rt/deadline.hpp"
+#include "proxguard/rt/latest_history.hpp"
 #include "proxguard/rt/latest_value.hpp"
 #include "proxguard/rt/spsc_ring.hpp"
 
@@ -143,6 +144,13 @@ class PxiLink {
 
   /// Latest measured joint state (any thread; LatestValue::read for a consistent snapshot).
   [[nodiscard]] const LatestValue<MeasuredJointState>& joint_state() const noexcept { return state_; }
+  /// The last kJointStateHistory measured joint states (any thread; LatestHistory::newest): the
+  /// classify thread interpolates the body model to a depth frame's time from them.
+  static constexpr std::size_t kJointStateHistory = 16;  // 160 ms at the PXI's 100 Hz
+  [[nodiscard]] const LatestHistory<MeasuredJointState, kJointStateHistory>& joint_state_history()
+      const noexcept {
+    return history_;
+  }
   /// True between a completed handshake and the next failure. Any thread, real-time safe.
   [[nodiscard]] bool connected() const noexcept { return connected_.load(std::memory_order_acquire); }
   /// True while the PXI floods the link (more frames than the link thread's budget, sustained).
@@ -172,6 +180,7 @@ class PxiLink {
   friend struct Impl;
 
   LatestValue<MeasuredJointState> state_;
+  LatestHistory<MeasuredJointState, kJointStateHistory> history_;
   std::atomic<bool> connected_{false};
   std::atomic<bool> flooded_{false};
   std::atomic<std::uint32_t> session_id_{0};

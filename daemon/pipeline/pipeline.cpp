@@ -11,6 +11,7 @@
 
 #include "proxguard/core/error.hpp"
 #include "proxguard/core/mode.hpp"
+#include "proxguard/model/joint_interpolation.hpp"
 
 namespace proxguard::daemon {
 
@@ -302,10 +303,11 @@ void Pipeline::classify_loop() {
   std::array<CylinderPose, kMaxCylinders> cylinders{};
   std::array<BodyCapsulePose, kMaxBodyCapsules> bodies{};  // the self-filter (perception.self_filter)
   const bool self_filter = config_.perception.self_filter;
-  LinkFrames body_frames;                             // the body model at the frame's time
-  JointVec q_body = robot_.home;                      // the joint state moved to the frame's time
-  JointVec qdot = JointVec::Zero(robot_.num_joints);  // measured joint velocities
-  std::int64_t state_ns = 0;                          // when the link decoded the joint state
+  LinkFrames body_frames;                                  // the body model at the frame's time
+  JointVec q_body = robot_.home;                           // the joint state at the frame's time
+  JointVec qdot_body = JointVec::Zero(robot_.num_joints);  // and the joint velocities then
+  std::array<MeasuredJointState, PxiLink::kJointStateHistory> recent{};  // the link's history
+  std::array<TimedJointState, PxiLink::kJointStateHistory + 1> timed{};  // it + the latest state
   JointVec q = robot_.home;
   ClassifiedFrame out;
   while (!stop_.load(std::memory_order_acquire)) {
@@ -331,8 +333,6 @@ void Pipeline::classify_loop() {
     out.have_state = link_->joint_state().read(state) && state.joint_count == robot_.num_joints;
     if (out.have_state) {
       q = to_joint_vec(state);
-      for (int i = 0; i < state.joint_count; ++i) qdot(i) = state.velocity_rad_s[static_cast<std::size_t>(i)];
-      state_ns = static_cast<std::int64_t>(state.received_ns);
       out.state_session = state.session_id;
       out.state_sequence = state.sequence;
     }
@@ -347,20 +347,35 @@ void Pipeline::classify_loop() {
     int num_bodies = 0;
     if (self_filter) {
       // Latency compensation of the body model (docs/perception.md, "Self-filter"): the joint
-      // state moved by its measured velocity to the frame's receipt time, then every capsule
-      // padded by its link's speed times the frame's age (receipt -> now); both spans at most
-      // kMaxBodyShiftNs. Without a joint state, the last pose (or home) at rest.
+      // state at the frame's receipt time, interpolated between the link's recent joint states
+      // of this session (first order from the nearest one outside them, at most
+      // kMaxBodyShiftNs), then every capsule padded by its link's speed times the frame's age
+      // (receipt -> now, at most kMaxBodyShiftNs). Without a joint state, the last pose (or
+      // home) at rest.
       const std::int64_t frame_ns = pool_records_[idx].receipt_ns;
-      const std::int64_t shift_ns =
-          out.have_state ? std::clamp(frame_ns - state_ns, -kMaxBodyShiftNs, kMaxBodyShiftNs) : 0;
       const std::int64_t age_ns = std::clamp(monotonic_ns() - frame_ns, std::int64_t{0}, kMaxBodyShiftNs);
-      q_body = q + qdot * (static_cast<double>(shift_ns) * 1e-9);
-      if (!out.have_state) q_body = q;
+      bool have_body_state = false;
+      if (out.have_state) {
+        std::size_t m = 0;
+        auto add = [&](const MeasuredJointState& s) {
+          if (s.session_id != state.session_id || s.joint_count != robot_.num_joints) return;
+          timed[m].t_ns = static_cast<std::int64_t>(s.received_ns);
+          timed[m].position_rad = s.position_rad;
+          timed[m].velocity_rad_s = s.velocity_rad_s;
+          ++m;
+        };
+        add(state);
+        const std::size_t n = link_->joint_state_history().newest(recent);
+        for (std::size_t k = 0; k < n; ++k) add(recent[k]);
+        have_body_state = joint_state_at(std::span<const TimedJointState>(timed.data(), m), frame_ns,
+                                         kMaxBodyShiftNs, robot_.num_joints, q_body, qdot_body);
+      }
+      if (!have_body_state) q_body = q;
       forward_kinematics(robot_, q_body, body_frames);
       num_bodies = pose_body_capsules(robot_, body_frames, sensor_from_base, bodies);
-      if (out.have_state) {
+      if (have_body_state) {
         pad_body_capsules_for_motion(
-            robot_, body_frames, qdot, static_cast<double>(age_ns) * 1e-9,
+            robot_, body_frames, qdot_body, static_cast<double>(age_ns) * 1e-9,
             std::span<BodyCapsulePose>(bodies.data(), static_cast<std::size_t>(num_bodies)));
       }
     }
