@@ -11,7 +11,8 @@
 //  - within 3 s after the obstacle has left (its last waypoint) the arm is back
 //    within 1 deg (every joint) of its pose before the obstacle came;
 //  - no deadline miss;
-//  - `proxguard classify` on two recorded frames agrees with the daemon's mode.
+//  - `proxguard classify` on two recorded frames agrees with the daemon on whether they hold
+//    an obstacle.
 // GCC 12 reports false "potential null pointer dereference" inside nlohmann::json::value().
 #pragma GCC diagnostic ignored "-Wnull-dereference"
 
@@ -41,6 +42,7 @@ struct Row {
   double latency_us = 0.0;  ///< host receipt -> command written (0 when nothing was sent)
   double perception_us = 0.0;
   double control_us = 0.0;
+  long obstacle_points = -1;  ///< the daemon's obstacle points of the frame (-1: no column)
 };
 
 std::vector<Row> read_csv(const std::filesystem::path& file, int joints, double fps) {
@@ -63,6 +65,7 @@ std::vector<Row> read_csv(const std::filesystem::path& file, int joints, double 
   const int lat = col("latency_us");
   const int perc = col("perception_us");
   const int ctrl = col("control_us");
+  const int obst = col("obstacle_points");
   std::vector<Row> rows;
   if (ts < 0 || mode < 0 || q0 < 0) return rows;
   while (std::getline(in, line)) {
@@ -82,6 +85,8 @@ std::vector<Row> read_csv(const std::filesystem::path& file, int joints, double 
       r.perception_us = std::stod(f[static_cast<std::size_t>(perc)]);
     if (ctrl >= 0 && ctrl < static_cast<int>(f.size()))
       r.control_us = std::stod(f[static_cast<std::size_t>(ctrl)]);
+    if (obst >= 0 && obst < static_cast<int>(f.size()))
+      r.obstacle_points = std::stol(f[static_cast<std::size_t>(obst)]);
     rows.push_back(r);
   }
   return rows;
@@ -99,8 +104,8 @@ struct Scene {
 
 /// Obstacle points of the recorded frame of `row`, classified by `proxguard classify` with the
 /// scene's configuration and sets at the row's measured joints; -1 when the tool failed.
-int classified_obstacle_points(const Scene& scene, const std::filesystem::path& rec, const Row& row,
-                               const std::filesystem::path& work) {
+long classified_obstacle_points(const Scene& scene, const std::filesystem::path& rec, const Row& row,
+                                const std::filesystem::path& work) {
   const std::string suffix = "-" + std::to_string(row.device_ts) + ".pgm";
   std::filesystem::path frame;
   for (const auto& e : std::filesystem::directory_iterator(rec)) {
@@ -130,7 +135,7 @@ int classified_obstacle_points(const Scene& scene, const std::filesystem::path& 
     ADD_FAILURE() << "proxguard classify exited " << rc << ": " << out;
     return -1;
   }
-  return nlohmann::json::parse(out)["counts"]["obstacle"].get<int>();
+  return nlohmann::json::parse(out)["counts"]["obstacle"].get<long>();
 }
 
 void run_scene(const Scene& scene) {
@@ -174,7 +179,6 @@ void run_scene(const Scene& scene) {
 
   LinkFrames frames;
   double min_clearance = std::numeric_limits<double>::infinity();
-  const Row* closest = nullptr;  // the frame of the smallest clearance
   double max_tilt_deg = 0.0;
   double first_cap_t = -1.0;
   double first_obstacle_in_range_t = -1.0;
@@ -183,7 +187,6 @@ void run_scene(const Scene& scene) {
   for (const auto& row : rows) {
     forward_kinematics(robot, row.q, frames);
     const double c = obstacle_clearance(scenario, row.t_s, robot, frames);
-    if (c < min_clearance) closest = &row;
     min_clearance = std::min(min_clearance, c);
     if (first_obstacle_in_range_t < 0.0 && c < range) first_obstacle_in_range_t = row.t_s;
     max_tilt_deg =
@@ -211,29 +214,32 @@ void run_scene(const Scene& scene) {
   ASSERT_GT(rows.back().t_s, leave_t + 3.0) << "the recording ended before the return window";
 
   // The offline tool agrees with the daemon on the recorded frames: `proxguard classify` with
-  // the same configuration and the recorded joints finds no obstacle in the first normal frame
-  // (obstacle far) and an obstacle in the frame where the obstacle came closest (cap).
-  ASSERT_NE(closest, nullptr);
-  EXPECT_EQ(closest->mode, "cap");
+  // the same configuration and the recorded joints finds an obstacle (at least
+  // perception.min_obstacle_points) where the daemon did, in the frame where the daemon counted
+  // the most obstacle points, and none in the first normal frame (obstacle far). (Not the frame
+  // of the smallest clearance: there the obstacle can be inside a cylinder, labelled
+  // manipulator, while the controller remembers it.)
   const Row* first_normal = nullptr;  // the daemon holds until the first joint state has come
+  const Row* most = nullptr;          // the daemon's most obstacle points
   for (const auto& row : rows) {
-    if (row.mode == "normal") {
-      first_normal = &row;
-      break;
-    }
+    if (first_normal == nullptr && row.mode == "normal") first_normal = &row;
+    if (most == nullptr || row.obstacle_points > most->obstacle_points) most = &row;
   }
   ASSERT_NE(first_normal, nullptr);
   ASSERT_LT(first_normal->t_s, 1.0) << "no normal frame before the obstacle started moving";
   std::vector<Override> overrides;
   for (const auto& set : scene.sets) overrides.push_back(parse_override(set));
-  const int min_points = load_config(scene.config, overrides).perception.min_obstacle_points;
-  const int first_obstacles = classified_obstacle_points(scene, rec, *first_normal, tmp.path());
-  const int closest_obstacles = classified_obstacle_points(scene, rec, *closest, tmp.path());
+  const long min_points = load_config(scene.config, overrides).perception.min_obstacle_points;
+  ASSERT_GE(most->obstacle_points, min_points) << "frames.csv: the daemon never saw the obstacle";
+  const long first_obstacles = classified_obstacle_points(scene, rec, *first_normal, tmp.path());
+  const long most_obstacles = classified_obstacle_points(scene, rec, *most, tmp.path());
   std::cout << scene.name << ": proxguard classify on the recording: " << first_obstacles
-            << " obstacle points at t = " << first_normal->t_s << " s, " << closest_obstacles
-            << " at t = " << closest->t_s << " s\n";
+            << " obstacle points at t = " << first_normal->t_s << " s (daemon "
+            << first_normal->obstacle_points << "), " << most_obstacles << " at t = " << most->t_s
+            << " s (daemon " << most->obstacle_points << ")\n";
   EXPECT_LT(first_obstacles, min_points);
-  EXPECT_GE(closest_obstacles, min_points);
+  EXPECT_GE(most_obstacles, min_points);
+
   if (kSanitizerSlowdown != 1) {
     // A sanitized daemon and simulator run several times slower than the 30 Hz loop the
     // avoidance is tuned for (the sim source renders a frame in ~80 ms under ASan): the
