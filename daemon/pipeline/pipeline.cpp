@@ -596,11 +596,12 @@ double Pipeline::control_step_length(double dt, ControlState& st) noexcept {
 int Pipeline::publish_control_stats(ClassifiedFrame& in, const ControllerOutput& out) noexcept {
   if (out.projection != ProjectionStatus::kConverged)
     stats_.constraint_failures.fetch_add(1, std::memory_order_relaxed);
-  int obstacle_points = 0;
+  // Distinct obstacle pixels (a pixel in the bands of two cylinders counts in both cylinders'
+  // obstacle_points but once here).
+  const int obstacle_points = in.summary.obstacle_points;
   double min_d = std::numeric_limits<double>::infinity();
   for (int c = 0; c < in.summary.num_cylinders; ++c) {
     const auto& cp = in.summary.cylinders[static_cast<std::size_t>(c)];
-    obstacle_points += cp.obstacle_points;
     if (cp.min_distance_m < min_d) min_d = cp.min_distance_m;
     stats_.cylinder_min_distance_m[static_cast<std::size_t>(c)].store(cp.min_distance_m,
                                                                       std::memory_order_relaxed);

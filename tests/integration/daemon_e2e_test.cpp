@@ -12,7 +12,7 @@
 //    within 1 deg (every joint) of its pose before the obstacle came;
 //  - no deadline miss;
 //  - `proxguard classify` on two recorded frames agrees with the daemon on whether they hold
-//    an obstacle.
+//    an obstacle, and on the number of obstacle points to 10%.
 // GCC 12 reports false "potential null pointer dereference" inside nlohmann::json::value().
 #pragma GCC diagnostic ignored "-Wnull-dereference"
 
@@ -239,6 +239,10 @@ void run_scene(const Scene& scene) {
             << " s (daemon " << most->obstacle_points << ")\n";
   EXPECT_LT(first_obstacles, min_points);
   EXPECT_GE(most_obstacles, min_points);
+  // The same pixels, but for the self-filter: the daemon places the body at the joint state of
+  // the frame's receipt time, padded by its motion, the tool at the recorded joints.
+  EXPECT_NEAR(static_cast<double>(most_obstacles), static_cast<double>(most->obstacle_points),
+              0.1 * static_cast<double>(most->obstacle_points));
 
   if (kSanitizerSlowdown != 1) {
     // A sanitized daemon and simulator run several times slower than the 30 Hz loop the
