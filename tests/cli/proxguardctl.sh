@@ -77,9 +77,22 @@ expect 1 set kshp 0.8
 grep -qF 'proxguardctl: rejected: --set perception.kshp=0.8: perception.kshp: must be >= 1.0 and <= 3.0 (got 0.8)' "$tmp/err" \
   || fail "set kshp 0.8 reason"
 expect 0 set kshp 1.3
-grep -qx 'perception.kshp = 1.3' "$tmp/out" || fail "set kshp 1.3 output"
-expect 0 status --json
-python3 -c 'import json,sys; assert json.load(open(sys.argv[1]))["params"]["kshp"] == 1.3' "$tmp/out"
+# The reply comes once the classify thread has taken the value, or after 100 ms (three frames)
+# with "not in effect yet" when no frame came in time (a slow, e.g. sanitized, daemon): then the
+# status shows it from the next frame on.
+if grep -qx 'perception.kshp = 1.3' "$tmp/out"; then
+  expect 0 status --json
+  python3 -c 'import json,sys; assert json.load(open(sys.argv[1]))["params"]["kshp"] == 1.3' "$tmp/out"
+else
+  grep -qx 'perception.kshp = 1.3; not in effect yet: applies from the next frame' "$tmp/out" ||
+    fail "set kshp 1.3 output"
+  for _ in $(seq 100); do
+    expect 0 status --json
+    python3 -c 'import json,sys; sys.exit(json.load(open(sys.argv[1]))["params"]["kshp"] != 1.3)' "$tmp/out" && break
+    sleep 0.1
+  done
+  python3 -c 'import json,sys; assert json.load(open(sys.argv[1]))["params"]["kshp"] == 1.3' "$tmp/out"
+fi
 expect 0 get kshp
 grep -qx '1.3' "$tmp/out" || fail "get kshp"
 cp "$tmp/proxguard.yaml" "$tmp/before-persist.yaml"
