@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "support/counter_record.hpp"
 #include "support/sanitizer_detect.hpp"
 
 #include <array>
@@ -16,27 +17,9 @@
 namespace proxguard {
 namespace {
 
-// Fields all derived from one counter, so a torn read (fields from two writes) is detectable.
-struct Record {
-  std::uint64_t k = 0;
-  std::array<double, 8> position{};
-  std::array<double, 8> velocity{};
-};
-
-Record make_record(std::uint64_t k) {
-  Record r;
-  r.k = k;
-  for (int i = 0; i < 8; ++i) {
-    r.position[static_cast<std::size_t>(i)] = static_cast<double>(k) + 0.125 * i;
-    r.velocity[static_cast<std::size_t>(i)] = -static_cast<double>(k) - 0.5 * i;
-  }
-  return r;
-}
-
-bool consistent(const Record& r) {
-  const Record expect = make_record(r.k);
-  return r.position == expect.position && r.velocity == expect.velocity;
-}
+using Record = test::CounterRecord;
+using test::consistent;
+using test::make_record;
 
 static_assert(noexcept(std::declval<LatestHistory<Record, 4>&>().push(std::declval<const Record&>())));
 static_assert(

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include "support/counter_record.hpp"
 #include "support/sanitizer_detect.hpp"
 
 #include <array>
@@ -15,33 +16,9 @@
 namespace proxguard {
 namespace {
 
-// A joint-state-sized record whose fields are all derived from one counter, so a torn read
-// (fields from two writes) is detectable.
-struct Record {
-  std::uint64_t k = 0;
-  std::array<double, 8> position{};
-  std::array<double, 8> velocity{};
-  std::uint32_t flags = 0;
-  std::int32_t count = 0;
-};
-
-Record make_record(std::uint64_t k) {
-  Record r;
-  r.k = k;
-  for (int i = 0; i < 8; ++i) {
-    r.position[static_cast<std::size_t>(i)] = static_cast<double>(k) + 0.125 * i;
-    r.velocity[static_cast<std::size_t>(i)] = -static_cast<double>(k) - 0.5 * i;
-  }
-  r.flags = static_cast<std::uint32_t>(k * 2654435761U);
-  r.count = static_cast<std::int32_t>(k % 1000);
-  return r;
-}
-
-bool consistent(const Record& r) {
-  const Record expect = make_record(r.k);
-  return r.position == expect.position && r.velocity == expect.velocity && r.flags == expect.flags &&
-         r.count == expect.count;
-}
+using Record = test::CounterRecord;
+using test::consistent;
+using test::make_record;
 
 static_assert(noexcept(std::declval<LatestValue<Record>&>().write(std::declval<const Record&>())));
 static_assert(noexcept(std::declval<const LatestValue<Record>&>().try_read(std::declval<Record&>())));
