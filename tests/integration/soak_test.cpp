@@ -4,7 +4,8 @@
 // PROXGUARD_SOAK_FRAMES overrides, e.g. for the shorter LeakSanitizer run in the ASan build).
 // Asserts:
 //   - resident memory (VmRSS of /proc/<pid>/status) grows by less than 1 MB between the
-//     warm-up sample (after kWarmupFrames) and the end (not in a sanitizer build: ASan's
+//     warm-up sample (after kWarmupFrames, or half the run if that is shorter) and the end
+//     (not in a sanitizer build: ASan's
 //     quarantine keeps freed blocks, e.g. of the status requests, resident; LeakSanitizer at
 //     exit is the leak check there);
 //   - the counters of the control socket's status JSON are consistent while running
@@ -22,6 +23,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
@@ -79,7 +81,10 @@ std::optional<nlohmann::json> daemon_status(const std::filesystem::path& socket)
 TEST(Soak, FramesThroughSimAndPxiSimMemoryStableCountersConsistent) {
   std::uint64_t total = 108'000;
   if (const char* env = std::getenv("PROXGUARD_SOAK_FRAMES")) total = std::strtoull(env, nullptr, 10);
-  ASSERT_GT(total, kWarmupFrames);
+  // The warm-up sample is taken after kWarmupFrames, or half way through a shorter run (the
+  // LeakSanitizer run, where the growth is not asserted).
+  const std::uint64_t warmup = std::min<std::uint64_t>(kWarmupFrames, total / 2);
+  ASSERT_GT(warmup, 0u) << "PROXGUARD_SOAK_FRAMES must be at least 2";
   test::TempDir dir;
   const std::string config = (test::source_dir() / "config/proxguard.yaml").string();
   const auto port_file = dir.path() / "pxi-port";
@@ -129,7 +134,7 @@ TEST(Soak, FramesThroughSimAndPxiSimMemoryStableCountersConsistent) {
         },
         timeout, 200ms);
   };
-  ASSERT_TRUE(poll_until(kWarmupFrames, 600s)) << "no warm-up; daemon log:\n" << read_file(log);
+  ASSERT_TRUE(poll_until(warmup, 600s)) << "no warm-up; daemon log:\n" << read_file(log);
   const long rss_warm_kb = vm_rss_kb(daemon.pid());
   const auto warm_status = st;
   ASSERT_TRUE(poll_until(total, 36000s)) << "stopped early; daemon log:\n" << read_file(log);
