@@ -36,6 +36,13 @@ class SplitMix64 {
   std::uint64_t state_;
 };
 
+/// SplitMix64's output function (a bijection of 64-bit words with full avalanche).
+constexpr std::uint64_t mix64(std::uint64_t z) {
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
+
 /// Unit vector perpendicular to `axis` (any).
 Vec3 any_perpendicular(const Vec3& axis) {
   const Vec3 helper = std::abs(axis.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
@@ -43,6 +50,14 @@ Vec3 any_perpendicular(const Vec3& axis) {
 }
 
 }  // namespace
+
+std::uint64_t monte_carlo_stream(std::uint64_t seed, int trial, int redraw) {
+  constexpr std::uint64_t kGolden = 0x9E3779B97F4A7C15ULL;
+  std::uint64_t h = mix64(seed + kGolden);
+  h = mix64(h ^ (static_cast<std::uint64_t>(static_cast<std::uint32_t>(trial)) + 2 * kGolden));
+  h = mix64(h ^ (static_cast<std::uint64_t>(static_cast<std::uint32_t>(redraw)) + 3 * kGolden));
+  return h;
+}
 
 const char* to_string(ObstacleShape shape) {
   switch (shape) {
@@ -79,8 +94,7 @@ MonteCarloTrial make_monte_carlo_trial(const Scenario& base, const RobotModel& r
   MonteCarloTrial t;
   t.trial = trial;
   t.redraw = std::max(0, redraw);
-  t.seed =
-      seed + static_cast<std::uint64_t>(trial) + static_cast<std::uint64_t>(t.redraw) * 0x9E3779B97F4A7C15ULL;
+  t.seed = monte_carlo_stream(seed, trial, t.redraw);
   SplitMix64 rng(t.seed);
 
   // Initial pose and its true geometry.

@@ -10,6 +10,8 @@
 #include <cstdio>
 #include <limits>
 #include <random>
+#include <set>
+#include <tuple>
 
 #include "proxguard/config/config.hpp"
 #include "proxguard/sim/render.hpp"
@@ -35,7 +37,7 @@ TEST(MonteCarlo, SameSeedAndTrialGiveTheSameTrial) {
   for (int i = 0; i < 5; ++i) {
     const auto a = make_monte_carlo_trial(f.base, f.robot, 42, i);
     const auto b = make_monte_carlo_trial(f.base, f.robot, 42, i);
-    EXPECT_EQ(a.seed, 42U + static_cast<unsigned>(i));
+    EXPECT_EQ(a.seed, monte_carlo_stream(42, i, 0));
     EXPECT_EQ(a.shape, b.shape);
     EXPECT_EQ(a.size_m, b.size_m);
     EXPECT_EQ(a.start_m, b.start_m);
@@ -51,6 +53,36 @@ TEST(MonteCarlo, DifferentSeedsDiffer) {
   const auto b = make_monte_carlo_trial(f.base, f.robot, 1000, 0);
   EXPECT_NE(a.start_m, b.start_m);
   EXPECT_NE(a.speed_m_per_s, b.speed_m_per_s);
+}
+
+// The stream hash against values computed independently (Python, 64-bit wrap-around):
+// m(z) = SplitMix64's output function, h = m(m(m(S + G) ^ (i + 2G)) ^ (a + 3G)).
+TEST(MonteCarlo, StreamMatchesAnIndependentComputation) {
+  EXPECT_EQ(monte_carlo_stream(1, 0, 0), 0xda0909b7e1251b72ULL);
+  EXPECT_EQ(monte_carlo_stream(1, 7, 2), 0x8f3e4b810b6184b3ULL);
+  EXPECT_EQ(monte_carlo_stream(2, 0, 0), 0xd0697b9c73677c9dULL);
+}
+
+// Seeds S and S + 1 used to share 199 of 200 trials (stream S + i). Now no two of (seed 1-5,
+// trial 0-199, redraw 0-3) share a stream, and seeds 2 and 3 share no trial's draws.
+TEST(MonteCarlo, TwoSeedsShareNoTrial) {
+  std::set<std::uint64_t> streams;
+  for (std::uint64_t seed = 1; seed <= 5; ++seed)
+    for (int i = 0; i < 200; ++i)
+      for (int a = 0; a < 4; ++a) streams.insert(monte_carlo_stream(seed, i, a));
+  EXPECT_EQ(streams.size(), 5U * 200U * 4U);
+  Fixture f;
+  std::set<std::tuple<int, double, double>> draws2;
+  for (int i = 0; i < 200; ++i) {
+    const auto t = make_monte_carlo_trial(f.base, f.robot, 2, i, kMonteCarloRangesWide);
+    draws2.insert({static_cast<int>(t.shape), t.size_m, t.speed_m_per_s});
+  }
+  int shared = 0;
+  for (int i = 0; i < 200; ++i) {
+    const auto t = make_monte_carlo_trial(f.base, f.robot, 3, i, kMonteCarloRangesWide);
+    shared += draws2.count({static_cast<int>(t.shape), t.size_m, t.speed_m_per_s}) > 0 ? 1 : 0;
+  }
+  EXPECT_EQ(shared, 0);
 }
 
 TEST(MonteCarlo, ParametersStayInTheDocumentedRangesAndCoverEveryShape) {

@@ -1,7 +1,8 @@
 // Monte Carlo trials for the collision-avoidance evaluation (the paper's future work,
 // Section 5): one obstacle per trial on an approach-dwell-retreat path aimed at a point of the
 // robot's true link geometry, run through the closed-loop simulator (simulation.hpp). Draws
-// are reproducible from the study seed (trial i uses SplitMix64(S + i)); with
+// are reproducible from the study seed (trial i, redraw a uses SplitMix64(monte_carlo_stream(S,
+// i, a)), so two seeds share no trial); with
 // reject_unavoidable, draws that fail a necessary condition of avoidance (observable,
 // escapable, clear of fixed geometry; assess_avoidability()) are redrawn.
 // kMonteCarloRanges below is the one place the ranges are set; kMonteCarloRangesWide keeps
@@ -54,7 +55,7 @@ inline constexpr MonteCarloRanges kMonteCarloRangesWide = [] {
 /// The randomised parameters of one trial (reported per trial in the JSON).
 struct MonteCarloTrial {
   int trial = 0;
-  std::uint64_t seed = 0;  ///< S + trial: parameter stream and renderer noise seed
+  std::uint64_t seed = 0;  ///< monte_carlo_stream(S, trial, redraw): parameter stream and renderer noise seed
   ObstacleShape shape = ObstacleShape::kSphere;
   double size_m = 0.0;  ///< sphere/capsule radius, box largest half extent
   int target_capsule = -1;
@@ -73,6 +74,12 @@ struct MonteCarloTrial {
   int redraw = 0;            ///< a: 0 = the first draw of trial i
   Scenario scenario;         ///< the base scenario with this trial's obstacle and duration
 };
+
+/// The stream of trial `trial`, redraw `redraw` of the study with seed `seed`: the seed of its
+/// SplitMix64 parameter generator and of the renderer's noise. A hash of the three (SplitMix64's
+/// output function applied after each is mixed in), so streams of different (seed, trial,
+/// redraw) are unrelated: seeds S and S + 1 share no trial. Real-time safe (pure arithmetic).
+std::uint64_t monte_carlo_stream(std::uint64_t seed, int trial, int redraw);
 
 /// Draw trial `trial` of the study with seed `seed`. `base` gives the robot, sensor pose,
 /// initial joints, task constraint and overrides (its obstacles are replaced); `robot` is the

@@ -36,7 +36,7 @@ const char* baseline_name(Baseline baseline);
 
 struct MonteCarloStudyOptions {
   long trials = 1;         ///< N, >= 1
-  std::uint64_t seed = 1;  ///< trial i uses seed + i (monte_carlo.hpp)
+  std::uint64_t seed = 1;  ///< trial i uses monte_carlo_stream(seed, i, a) (monte_carlo.hpp)
   std::filesystem::path config_file = "config/proxguard.yaml";
   std::filesystem::path scenario_file = "config/scenarios/paper-demo.yaml";  ///< the base scenario
   std::vector<Override> overrides;  ///< applied after the scenario's own overrides
