@@ -83,6 +83,25 @@ controller:
   position_margin_rad: 0.05
   trajectory: hermite            # hermite (stable) | c2 (the paper's literal scheme, unstable)
 
+# Speed and separation monitoring (ISO/TS 15066 5.5.4), after the controller, per cylinder
+# surface: below the protective separation distance S_p the command is slowed, and when no
+# speed keeps S_p within the separation the arm stops (hold, reason ssm) until the obstacle is
+# back beyond S_p at rest + resume_margin_m. Every term: docs/control.md. With the defaults S_p
+# at rest is about 0.22 m for a person at 2.0 m/s: each cylinder's sensing band
+# (perception.sensing_range_m - its radius) should be wider, or the arm stops at first sight
+# (the daemon warns at start).
+ssm:
+  enabled: true
+  human_speed: measured          # measured (filtered closing speed) | standard (ISO 13855: 1.6 / 2.0 m/s)
+  intrusion_distance_m: 0.05     # C: reach before detection (ISO 13855 from the detection capability)
+  sensor_uncertainty_m: 0.02     # Z_d
+  robot_uncertainty_m: 0.01      # Z_r
+  sensor_latency_s: 0.033        # part of T_r: exposure to receipt (one Kinect frame)
+  min_processing_s: 0.002        # part of T_r: floor of the measured receipt -> sent p99.9
+  resume_margin_m: 0.05
+  motion_alpha: 0.5              # alpha-beta filter of each cylinder's separation
+  motion_beta: 0.1667            # (critically damped with alpha 0.5)
+
 link:
   pxi:
     host: 127.0.0.1         # the PXI listens; proxguardd connects only to this peer

@@ -98,6 +98,9 @@ class App {
     pipeline_ = std::make_unique<Pipeline>(config_, robot_, make_source(config_, robot_));
     for (const auto& w : pipeline_->start()) spdlog::warn("{} (realtime.policy: warn, continuing)", w);
     for (const auto& n : kernel_realtime_notes(config_.realtime)) spdlog::info("real-time: {}", n);
+    for (const auto& w :
+         ssm_sensing_shortfalls(robot_, config_.ssm, config_.perception.sensing_range_m, config_.sensor.fps))
+      spdlog::warn("{}", w);
     ControlServerOptions so;
     so.socket_path = config_.control_socket.socket;
     so.group = config_.control_socket.group;
@@ -251,6 +254,29 @@ class App {
       if (d.log) spdlog::info("mode {}{}", to_string(static_cast<ControllerMode>(mode)), repeat_suffix(d));
       last_mode_ = mode;
     }
+    // Speed scaling of the speed-and-separation supervisor: a line when commands start being
+    // slowed (from the counter, so a scaling of one cycle between two checks is not missed) and
+    // when a check finds none slowed since the previous one.
+    const std::uint64_t scaled = s.ssm_scaled_cycles.load();
+    const bool scaling = scaled != last_ssm_scaled_;
+    if (scaling != last_ssm_scaling_) {
+      const auto d = ssm_log_.occurred(monotonic_ns());
+      if (d.log) {
+        const int k = s.ssm_limiting.load();
+        const std::string cyl =
+            k >= 0 && k < robot_.num_cylinders ? robot_.cylinders[static_cast<std::size_t>(k)].name : "-";
+        if (scaling) {
+          spdlog::warn(
+              "ssm: speed scaling (cylinder {}: separation below the protective separation distance, "
+              "scale {:.2f}){}",
+              cyl, s.ssm_scale.load(), repeat_suffix(d));
+        } else {
+          spdlog::info("ssm: speed scaling ended{}", repeat_suffix(d));
+        }
+      }
+      last_ssm_scaling_ = scaling;
+    }
+    last_ssm_scaled_ = scaled;
   }
 
   std::string metrics_text() {
@@ -279,8 +305,15 @@ class App {
     m.min_obstacle_distance_m = s.min_distance_m.load();
     for (int c = 0; c < robot_.num_cylinders; ++c) {
       const auto cu = static_cast<std::size_t>(c);
-      m.cylinders.push_back({robot_.cylinders[cu].name, s.cylinder_min_distance_m[cu].load()});
+      m.cylinders.push_back({robot_.cylinders[cu].name, s.cylinder_min_distance_m[cu].load(),
+                             s.cylinder_closing_speed_m_s[cu].load(), s.cylinder_time_to_contact_s[cu].load(),
+                             s.cylinder_protective_m[cu].load()});
     }
+    m.ssm_enabled = config_.ssm.enabled;
+    m.ssm_stopped = s.ssm_stopped.load();
+    m.ssm_scale = s.ssm_scale.load();
+    m.ssm_stops = s.ssm_stops.load();
+    m.ssm_scaled_cycles = s.ssm_scaled_cycles.load();
     m.kshp = s.kshp.load();
     m.sensing_range_m = s.sensing_range_m.load();
     m.version = build_version();
@@ -360,6 +393,28 @@ class App {
         s.source_backoff_ms.load(), s.source_bad_frames.load(), s.source_ended.load()};
     st.state = {to_string(static_cast<StateVerdict>(s.state_verdict.load())), s.state_age_ms.load(),
                 s.states_implausible.load(), s.states_stale.load(), s.states_joint_count.load()};
+    st.ssm.enabled = config_.ssm.enabled;
+    st.ssm.stopped = s.ssm_stopped.load();
+    st.ssm.scale = s.ssm_scale.load();
+    const int limiting = s.ssm_limiting.load();
+    if (limiting >= 0 && limiting < robot_.num_cylinders)
+      st.ssm.limiting = robot_.cylinders[static_cast<std::size_t>(limiting)].name;
+    st.ssm.reaction_time_s = s.ssm_reaction_time_s.load();
+    st.ssm.stops = s.ssm_stops.load();
+    st.ssm.scaled_cycles = s.ssm_scaled_cycles.load();
+    for (int c = 0; c < robot_.num_cylinders && c < kMaxCylinders; ++c) {
+      const auto cu = static_cast<std::size_t>(c);
+      ctl::StatusSnapshot::SsmCylinder x;
+      x.name = robot_.cylinders[cu].name;
+      const double d = s.cylinder_min_distance_m[cu].load();
+      if (std::isfinite(d)) x.separation_m = d;
+      x.closing_speed_m_s = s.cylinder_closing_speed_m_s[cu].load();
+      const double ttc = s.cylinder_time_to_contact_s[cu].load();
+      if (std::isfinite(ttc)) x.time_to_contact_s = ttc;
+      x.protective_m = s.cylinder_protective_m[cu].load();
+      x.stop_m = s.cylinder_stop_m[cu].load();
+      st.ssm.cylinders.push_back(std::move(x));
+    }
     st.cap_entries = s.cap_entries.load();
     st.constraint_failures = s.constraint_failures.load();
     st.tracking = {s.tracking_error_rad.load(), s.max_tracking_error_rad.load(), s.tracking_faults.load(),
@@ -692,6 +747,9 @@ class App {
   RepeatLimiter hold_log_{5'000'000'000};    ///< "hold: <reason>" lines
   RepeatLimiter resume_log_{5'000'000'000};  ///< "resumed" lines
   RepeatLimiter mode_log_{5'000'000'000};    ///< "mode <name>" lines
+  RepeatLimiter ssm_log_{5'000'000'000};     ///< "ssm: speed scaling" lines
+  bool last_ssm_scaling_ = false;
+  std::uint64_t last_ssm_scaled_ = 0;
 };
 
 }  // namespace

@@ -87,6 +87,8 @@ Pipeline::Pipeline(const Config& config, const RobotModel& robot, std::unique_pt
   force_table_.build(SigmoidForceLaw{1.0, config.perception.sensing_range_m, 6.0},
                      config.perception.sensing_range_m);
   controller_ = std::make_unique<Controller>(robot_, config.control);
+  ssm_ = std::make_unique<SsmSupervisor>(robot_, config.ssm);
+  motion_ = std::make_unique<ObstacleMotionFilter>(config.ssm.motion_alpha, config.ssm.motion_beta);
   link_ = std::make_unique<PxiLink>(config.link, robot.num_joints);
   source_->attach_joint_state(&link_->joint_state());
   history_copy_.reserve(static_cast<std::size_t>(config.monitor.history));
@@ -466,6 +468,7 @@ void Pipeline::control_loop() {
   TrackingParams tp;
   tp.max_error_rad = config_.monitor.max_tracking_error_rad;
   ControlState st(tp, robot_, state_check_params(config_, robot_));
+  JointVec q_before = robot_.home, v_before = JointVec::Zero(robot_.num_joints);
   while (!stop_.load(std::memory_order_acquire)) {
     const std::uint32_t token = classified_bell_.token();
     if (!classified_ring_.try_pop(in)) {
@@ -474,10 +477,14 @@ void Pipeline::control_loop() {
     }
     RuntimeParams p;
     while (params_to_control_.try_pop(p)) (void)controller_->set_params(p.control);
-    const bool hold = control_supervise(in, st);
-    controller_->set_hold(hold);
     const double step_s = control_step_length(dt, st);
+    const bool ssm_stop = control_ssm_stop(in, step_s);
+    const bool hold = control_supervise(in, st) || ssm_stop;
+    controller_->set_hold(hold);
+    q_before = controller_->last_command();  // fixed-capacity vectors: no allocation
+    v_before = controller_->last_velocity();
     const auto status = controller_->step(in.summary, in.q_measured, step_s, out);
+    if (!hold) control_ssm_scale(in, step_s, dt, q_before, v_before, out);
     in.record.controlled_ns = monotonic_ns();
     in.record.mode = static_cast<std::uint8_t>(out.mode);
     in.record.status = static_cast<std::uint8_t>(status);
@@ -575,6 +582,61 @@ bool Pipeline::control_supervise(ClassifiedFrame& in, ControlState& st) noexcept
   stats_.tracking_error_rad.store(st.tracking.error_rad(), std::memory_order_relaxed);
   stats_.max_tracking_error_rad.store(st.tracking.max_error_rad(), std::memory_order_relaxed);
   return hold_.load(std::memory_order_acquire) || st.tracking.faulted();
+}
+
+double Pipeline::ssm_reaction_time(double dt) const noexcept {
+  const double processing = static_cast<double>(stats_.p999_us.load(std::memory_order_relaxed)) * 1e-6;
+  return config_.ssm.sensor_latency_s + std::max(config_.ssm.min_processing_s, processing) + dt;
+}
+
+bool Pipeline::control_ssm_stop(const ClassifiedFrame& in, double step_s) noexcept {
+  motion_->update(in.summary, step_s);
+  for (int c = 0; c < robot_.num_cylinders && c < kMaxCylinders; ++c) {
+    const ObstacleMotion& m = motion_->cylinder(c);
+    const auto cu = static_cast<std::size_t>(c);
+    stats_.cylinder_closing_speed_m_s[cu].store(m.closing_speed_m_s, std::memory_order_relaxed);
+    stats_.cylinder_time_to_contact_s[cu].store(m.time_to_contact_s, std::memory_order_relaxed);
+  }
+  if (!config_.ssm.enabled) return false;
+  const double t_r = ssm_reaction_time(1.0 / config_.sensor.fps);
+  SsmAssessment a;
+  const bool was = ssm_->stopped();
+  const bool stop = ssm_->update_stop(in.summary, *motion_, controller_->last_command(),
+                                      controller_->last_velocity(), t_r, a);
+  if (stop && !was) stats_.ssm_stops.fetch_add(1, std::memory_order_relaxed);
+  stats_.ssm_stopped.store(stop, std::memory_order_relaxed);
+  stats_.ssm_reaction_time_s.store(t_r, std::memory_order_relaxed);
+  for (int c = 0; c < a.num_cylinders; ++c) {
+    const auto cu = static_cast<std::size_t>(c);
+    stats_.cylinder_stop_m[cu].store(a.cylinders[cu].active ? a.cylinders[cu].stop_distance_m : 0.0,
+                                     std::memory_order_relaxed);
+  }
+  if (stop) {
+    stats_.ssm_scale.store(0.0, std::memory_order_relaxed);
+    stats_.ssm_limiting.store(a.limiting, std::memory_order_relaxed);
+  }
+  ssm_stop_.store(stop, std::memory_order_release);
+  return stop;
+}
+
+void Pipeline::control_ssm_scale(const ClassifiedFrame& in, double step_s, double dt,
+                                 const JointVec& q_before, const JointVec& v_before,
+                                 ControllerOutput& out) noexcept {
+  if (!config_.ssm.enabled) return;
+  SsmAssessment a;
+  const double scale = ssm_->scale_for(in.summary, *motion_, q_before, v_before, out.q_command, step_s,
+                                       ssm_reaction_time(dt), a);
+  if (scale < 1.0) {
+    controller_->scale_command(scale, step_s, out);
+    stats_.ssm_scaled_cycles.fetch_add(1, std::memory_order_relaxed);
+  }
+  stats_.ssm_scale.store(scale, std::memory_order_relaxed);
+  stats_.ssm_limiting.store(a.limiting, std::memory_order_relaxed);
+  for (int c = 0; c < a.num_cylinders; ++c) {
+    const auto cu = static_cast<std::size_t>(c);
+    stats_.cylinder_protective_m[cu].store(a.cylinders[cu].active ? a.cylinders[cu].protective_m : 0.0,
+                                           std::memory_order_relaxed);
+  }
 }
 
 double Pipeline::control_step_length(double dt, ControlState& st) noexcept {
@@ -770,6 +832,7 @@ void Pipeline::monitor_loop() {
                             : now < stale_session_until ? HoldReason::kLinkStaleSession
                                                         : HoldReason::kNone);
     monitor_.set_sensor_error(stats_.source_bad.load(std::memory_order_acquire));
+    monitor_.set_ssm_stop(ssm_stop_.load(std::memory_order_acquire));
     const HoldReason reason = monitor_.on_tick(now, link_->connected());
     hold_.store(reason != HoldReason::kNone, std::memory_order_release);
     stats_.hold_reason.store(static_cast<int>(reason), std::memory_order_relaxed);

@@ -20,6 +20,7 @@
 #include "pipeline/realtime.hpp"
 #include "proxguard/config/config.hpp"
 #include "proxguard/control/controller.hpp"
+#include "proxguard/control/ssm.hpp"
 #include "proxguard/control/state_check.hpp"
 #include "proxguard/control/tracking.hpp"
 #include "proxguard/model/robot.hpp"
@@ -118,6 +119,20 @@ struct PipelineStats {
   /// Deadline misses per cause (index: MissCause; [0] stays 0) (monitor).
   std::array<std::atomic<std::uint64_t>, kMissCauseCount> misses_by_cause{};
   std::atomic<std::uint64_t> records_dropped{0};  ///< control: cycle records the monitor never saw
+  // Speed and separation monitoring (control thread).
+  std::atomic<bool> ssm_stopped{false};             ///< protective stop in effect
+  std::atomic<std::uint64_t> ssm_stops{0};          ///< protective stops entered
+  std::atomic<std::uint64_t> ssm_scaled_cycles{0};  ///< commands slowed by the supervisor
+  std::atomic<double> ssm_scale{1.0};               ///< scale of the last command (1: unchanged)
+  std::atomic<int> ssm_limiting{-1};                ///< cylinder that set it (-1: none)
+  std::atomic<double> ssm_reaction_time_s{0.0};     ///< T_r used
+  /// Per cylinder: the obstacle's closing speed (m/s, filtered), time to contact (s, +inf when
+  /// not closing), and the protective separation distance S_p and stop distance (m; 0 without an
+  /// obstacle).
+  std::array<std::atomic<double>, kMaxCylinders> cylinder_closing_speed_m_s{};
+  std::array<std::atomic<double>, kMaxCylinders> cylinder_time_to_contact_s{};
+  std::array<std::atomic<double>, kMaxCylinders> cylinder_protective_m{};
+  std::array<std::atomic<double>, kMaxCylinders> cylinder_stop_m{};
 };
 
 class Pipeline {
@@ -185,6 +200,15 @@ class Pipeline {
   bool control_supervise(ClassifiedFrame& in, ControlState& st) noexcept;
   /// Control thread: the state check's verdict -> the latched state fault and the stats.
   void control_state_fault(StateVerdict verdict, std::uint32_t link_session, ControlState& st) noexcept;
+  /// Control thread: the obstacles' motion and the supervisor's protective stop of this frame
+  /// (before the controller's step); returns whether the arm is stopped.
+  bool control_ssm_stop(const ClassifiedFrame& in, double step_s) noexcept;
+  /// Control thread: the supervisor's speed scaling of the step's command (after the step).
+  void control_ssm_scale(const ClassifiedFrame& in, double step_s, double dt, const JointVec& q_before,
+                         const JointVec& v_before, ControllerOutput& out) noexcept;
+  /// T_r of the supervisor: sensor latency + measured receipt -> sent p99.9 (at least
+  /// ssm.min_processing_s) + one PXI segment.
+  double ssm_reaction_time(double dt) const noexcept;
   /// Control thread: this step's length (time since the previous step, within [0.1, 1] frame periods).
   double control_step_length(double dt, ControlState& st) noexcept;
   /// Control thread: the frame's obstacle figures into its record and the stats; returns its obstacle points.
@@ -228,6 +252,8 @@ class Pipeline {
 
   // Control-thread state.
   std::unique_ptr<Controller> controller_;
+  std::unique_ptr<SsmSupervisor> ssm_;  ///< speed and separation monitoring (config ssm)
+  std::unique_ptr<ObstacleMotionFilter> motion_;
   LatestValue<std::array<double, kMaxJoints>> commanded_;
 
   // Recording: the control thread copies frames into the recorder's slots (never waits).
@@ -251,6 +277,7 @@ class Pipeline {
   std::atomic<bool> operator_hold_{false};
   std::atomic<bool> tracking_fault_{false};  ///< control -> monitor (hold reason tracking)
   std::atomic<int> state_fault_{0};          ///< control -> monitor: HoldReason of the state check
+  std::atomic<bool> ssm_stop_{false};        ///< control -> monitor (hold reason ssm)
   std::atomic<bool> hold_{true};             ///< monitor -> control: command hold
 
   PipelineStats stats_;

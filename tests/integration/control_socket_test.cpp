@@ -98,8 +98,11 @@ std::string type_of(const json& j) {
 void compare_shape(const json& doc, const json& real, const std::string& path,
                    std::vector<std::string>& diffs) {
   const std::string td = type_of(doc), tr = type_of(real);
-  // min_distance_m is documented as a number that is null while no obstacle is in range.
-  const bool nullable = path.ends_with(".min_distance_m") && (td == "null" || tr == "null");
+  // min_distance_m (and the supervisor's separation_m and time_to_contact_s) are numbers that
+  // are null while no obstacle is in range (or closing); ssm.limiting a name, null when none.
+  const bool nullable = (path.ends_with(".min_distance_m") || path.ends_with(".separation_m") ||
+                         path.ends_with(".time_to_contact_s") || path.ends_with(".ssm.limiting")) &&
+                        (td == "null" || tr == "null");
   if (td != tr && !nullable) {
     diffs.push_back(path + ": documented " + td + ", real " + tr + " (" + real.dump() + ")");
     return;

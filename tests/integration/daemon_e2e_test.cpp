@@ -266,10 +266,13 @@ void run_scene(const Scene& scene) {
   }
 }
 
+// The scenes check the paper's controller against the simulator's `full` baseline, which has no
+// speed-and-separation supervisor: ssm.enabled=false (the supervisor's own end-to-end test is
+// Daemon.FastApproachScalesThenStopsThenResumes).
 TEST(DaemonE2e, PaperDemonstration) {
   run_scene({"paper demo",
              source_dir() / "config/proxguard.yaml",
-             {"sensor.sim.loop=false"},
+             {"sensor.sim.loop=false", "ssm.enabled=false"},
              source_dir() / "config/scenarios/paper-demo.yaml",
              load_robot(source_dir() / "config/robots/ss-arm-1.yaml")});
 }
@@ -282,7 +285,7 @@ TEST(DaemonE2e, IiwaFromItsUrdf) {
   const std::string description = "robot.description=" + urdf.string();
   run_scene({"iiwa",
              config,
-             {"sensor.source=sim", "sensor.sim.loop=false", description},
+             {"sensor.source=sim", "sensor.sim.loop=false", "ssm.enabled=false", description},
              source_dir() / "config/scenarios/iiwa-approach.yaml",
              load_robot(load_config(config, {parse_override(description)}))});
 }

@@ -218,7 +218,9 @@ TEST(DaemonFaults, PxiNanJointStatesAreRejected) {
 // the daemon stays up, and once the drive follows again it resumes from where the arm is.
 TEST(DaemonFaults, PxiNotFollowingHoldsOnTrackingErrorAndResumes) {
   const std::string freeze_ms = std::to_string(8000 * kSanitizerSlowdown);
-  Cell cell(cell_with({"sensor.sim.loop=true"},
+  // Without the speed-and-separation supervisor, whose stops near the paper demo's ball would
+  // hold the arm (a held arm that does not move cannot show a tracking error).
+  Cell cell(cell_with({"sensor.sim.loop=true", "ssm.enabled=false"},
                       {"--fault", "freeze-after=1", "--fault", "freeze-for-ms=" + freeze_ms}));
   ASSERT_TRUE(cell.daemon().alive()) << cell.daemon().log();
   ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["hold_reason"] == "tracking"; }, 30s))

@@ -22,9 +22,10 @@ CellOptions sim_cell(std::vector<std::string> sets = {"sensor.sim.loop=false"}) 
 }
 
 // The loop works: commands flow, joint states come back, and the paper-demo scenario takes the
-// mode normal -> cap -> normal.
+// mode normal -> cap -> normal (the paper's controller: without the speed-and-separation
+// supervisor, which holds the arm near the ball; its test is FastApproachScalesThenStopsThenResumes).
 TEST(Daemon, ClosedLoopNormalCapNormal) {
-  Cell cell(sim_cell());
+  Cell cell(sim_cell({"sensor.sim.loop=false", "ssm.enabled=false"}));
   ASSERT_TRUE(cell.daemon().alive()) << cell.daemon().log();
   ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "normal"; }, 20s))
       << cell.daemon().log();
@@ -223,6 +224,61 @@ Ctl ctl(const Cell& cell, const std::vector<std::string>& args, bool as_nobody =
   r.rc = p.wait(30s);
   r.out = p.log();
   return r;
+}
+
+// Speed and separation monitoring (ssm.hpp) end to end: config/scenarios/ssm-approach.yaml
+// brings a hand at 1.6 m/s to the forearm and keeps it there for 2 s. With ISO 13855's speeds
+// (the scenario sets ssm.human_speed standard and a sensing range of 0.7 m, so that the hand is
+// seen before it is inside the protective separation distance) the supervisor slows the escape
+// of cap mode (scaled commands), then stops the
+// arm (hold, reason ssm, in the status and the log, and in proxguardctl status), and the arm
+// resumes once the hand has left and returns to normal mode.
+TEST(Daemon, FastApproachScalesThenStopsThenResumes) {
+  Cell cell(sim_cell(
+      {"sensor.sim.loop=false",
+       "sensor.sim.scenario=" + (test::source_dir() / "config/scenarios/ssm-approach.yaml").string()}));
+  ASSERT_TRUE(cell.daemon().alive()) << cell.daemon().log();
+  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "normal"; }, 20s))
+      << cell.daemon().log();
+  ASSERT_TRUE(cell.wait_status(
+      [](const nlohmann::json& s) { return s["mode"] == "hold" && s["hold_reason"] == "ssm"; }, 30s))
+      << join(cell.mode_sequence()) << "\n"
+      << cell.daemon().log();
+  const auto stopped = cell.status();
+  EXPECT_TRUE(stopped["ssm"]["stopped"].get<bool>()) << stopped["ssm"].dump();
+  EXPECT_GE(stopped["ssm"]["stops"].get<std::uint64_t>(), 1U);
+  EXPECT_GE(stopped["ssm"]["scaled_cycles"].get<std::uint64_t>(), 1U) << stopped["ssm"].dump();
+  // The stop distance of some cylinder is above its separation (that is why it stopped).
+  bool below = false;
+  for (const auto& c : stopped["ssm"]["cylinders"]) {
+    if (!c["separation_m"].is_null() && c["separation_m"].get<double>() < c["stop_m"].get<double>() + 0.05)
+      below = true;
+  }
+  EXPECT_TRUE(below) << stopped["ssm"].dump();
+  const auto r = ctl(cell, {"status"});
+  EXPECT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("hold (ssm)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("PROTECTIVE STOP"), std::string::npos) << r.out;
+  // The hand leaves at t = 4.5 s: the arm resumes and returns to normal mode.
+  EXPECT_TRUE(cell.wait_status(
+      [](const nlohmann::json& s) { return s["mode"] == "normal" && !s["ssm"]["stopped"].get<bool>(); }, 30s))
+      << join(cell.mode_sequence()) << "\n"
+      << cell.daemon().log();
+  wait_for(  // let the poller see the last normal before stopping it
+      [&] {
+        const auto m = cell.mode_sequence();
+        return !m.empty() && m.back() == "normal";
+      },
+      2s);
+  cell.stop_poller();
+  EXPECT_TRUE(contains_in_order(cell.mode_sequence(), {"normal", "hold", "normal"}))
+      << join(cell.mode_sequence());
+  const std::string log = cell.daemon().log();
+  EXPECT_NE(log.find("ssm: speed scaling"), std::string::npos) << log;
+  EXPECT_NE(log.find("hold: ssm"), std::string::npos) << log;
+  EXPECT_NE(log.find("resumed"), std::string::npos) << log;
+  cell.daemon().signal(SIGTERM);
+  EXPECT_EQ(cell.daemon().wait(10s), 0) << cell.daemon().log();
 }
 
 // Every proxguardctl command against the running daemon.

@@ -9,9 +9,9 @@
 // control -> PXI trajectory generator, every frame period. Offline, single-threaded.
 // JSON contract (stable; outside checks use it):
 //   {"collisions","min_clearance_m","max_tilt_deg","return_error_deg","returned_s",
-//    "vsj_alignment_deg_p50","cap_frames","frames"}  (vsj_alignment_deg_p50 is null when no cap
-//    frame had a V_obs'; returned_s, the time from which every joint stays within 1 deg of the
-//    initial pose, is null when the arm is not back at the end).
+//    "vsj_alignment_deg_p50","cap_frames","ssm_stop_frames","ssm_scaled_frames","frames"}
+//    (vsj_alignment_deg_p50 is null when no cap frame had a V_obs'; returned_s, the time from which every
+//    joint stays within 1 deg of the initial pose, is null when the arm is not back at the end).
 // Monte Carlo (the study: lib/include/proxguard/sim/monte_carlo_study.hpp; the randomised
 // ranges: monte_carlo.hpp; this file only prints it): N trials drawn from seed S, each run for
 // the baselines none, repulsive and full on the identical trial; prints
@@ -75,6 +75,8 @@ nlohmann::json result_json(const SimulationResult& r) {
     j["vsj_alignment_deg_p50"] = r.vsj_alignment_deg_p50;
   }
   j["cap_frames"] = r.cap_frames;
+  j["ssm_stop_frames"] = r.ssm_stop_frames;
+  j["ssm_scaled_frames"] = r.ssm_scaled_frames;
   j["frames"] = r.frames;
   return j;
 }
@@ -309,10 +311,13 @@ Command add_simulate_command(CLI::App& parent) {
          [o](const std::string& b) {
            o->baseline = b == "none"        ? Baseline::kNone
                          : b == "repulsive" ? Baseline::kRepulsive
+                         : b == "ssm"       ? Baseline::kSsm
+                         : b == "full+ssm"  ? Baseline::kFullSsm
                                             : Baseline::kFull;
          },
-         "none: no avoidance; repulsive: no preparatory term; full (default): both")
-      ->check(cli::one_of({"none", "repulsive", "full"}));
+         "none: no avoidance; repulsive: no preparatory term; full (default): both; ssm: the "
+         "speed-and-separation supervisor alone; full+ssm: full with the supervisor")
+      ->check(cli::one_of({"none", "repulsive", "full", "ssm", "full+ssm"}));
   app->add_option("--seed", o->seed, "random seed (sensor noise; the study's trials)")
       ->check(cli::integer(0, std::numeric_limits<long long>::max(), "a non-negative integer"));
   cli::add_set(*app, o->overrides);

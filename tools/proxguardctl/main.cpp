@@ -174,6 +174,23 @@ void print_status(const ctl::StatusSnapshot& s, std::FILE* out) {
                s.params.sensing_range_m, static_cast<unsigned long long>(s.params_version));
   std::fprintf(out, "tracking:    error %.4f rad (max %.4f rad), %llu faults\n", s.tracking.error_rad,
                s.tracking.max_error_rad, static_cast<unsigned long long>(s.tracking.faults));
+  if (!s.ssm.enabled) {
+    std::fprintf(out, "ssm:         off\n");
+  } else {
+    std::fprintf(out, "ssm:         %s, speed scale %.2f%s, T_r %.0f ms, %llu stops, %llu slowed commands\n",
+                 s.ssm.stopped ? "PROTECTIVE STOP" : "monitoring", s.ssm.scale,
+                 s.ssm.limiting ? (" (" + *s.ssm.limiting + ")").c_str() : "", s.ssm.reaction_time_s * 1e3,
+                 static_cast<unsigned long long>(s.ssm.stops),
+                 static_cast<unsigned long long>(s.ssm.scaled_cycles));
+    for (const auto& c : s.ssm.cylinders) {
+      if (!c.separation_m) continue;
+      std::fprintf(
+          out, "  %-12s separation %.3f m, closing %.2f m/s, contact in %s, S_p %.3f m, stop below %.3f m\n",
+          c.name.c_str(), *c.separation_m, c.closing_speed_m_s,
+          c.time_to_contact_s ? (fixed3(*c.time_to_contact_s) + " s").c_str() : "-", c.protective_m,
+          c.stop_m);
+    }
+  }
   if (s.recording.active) {
     std::fprintf(out, "recording:   %s, %llu frames written, %llu dropped\n", s.recording.dir.c_str(),
                  static_cast<unsigned long long>(s.recording.written),

@@ -456,6 +456,40 @@ const std::vector<Field>& schema() {
     v.push_back(enumeration<TrajectoryMode>(
         "controller.trajectory", {{"hermite", TrajectoryMode::kHermite}, {"c2", TrajectoryMode::kC2}}, false,
         "PXI interpolation: hermite (stable) or c2 (the paper's, unstable)", PG_REF(control.trajectory)));
+    // --- speed and separation monitoring (ISO/TS 15066 5.5.4; docs/control.md) ---
+    v.push_back(boolean("ssm.enabled", false,
+                        "speed-and-separation supervisor after the controller: speed scaling below the "
+                        "protective separation distance S_p, protective stop (hold, reason ssm) below S_p "
+                        "at rest",
+                        PG_REF(ssm.enabled)));
+    v.push_back(enumeration<HumanSpeed>(
+        "ssm.human_speed", {{"measured", HumanSpeed::kMeasured}, {"standard", HumanSpeed::kStandard}}, false,
+        "v_h of S_h: measured = each cylinder's filtered closing speed minus the arm's own; standard = "
+        "ISO 13855's 1.6 m/s (2.0 m/s closer than 0.5 m)",
+        PG_REF(ssm.human_speed)));
+    v.push_back(real("ssm.intrusion_distance_m", "m", between(0.0, 1.0), false,
+                     "C: how far a body part can reach before it is detected (ISO 13855 from the detection "
+                     "capability)",
+                     PG_REF(ssm.intrusion_distance_m)));
+    v.push_back(real("ssm.sensor_uncertainty_m", "m", between(0.0, 1.0), false,
+                     "Z_d: position uncertainty of the measured obstacle", PG_REF(ssm.sensor_uncertainty_m)));
+    v.push_back(real("ssm.robot_uncertainty_m", "m", between(0.0, 1.0), false,
+                     "Z_r: position uncertainty of the arm", PG_REF(ssm.robot_uncertainty_m)));
+    v.push_back(real("ssm.sensor_latency_s", "s", between(0.0, 1.0), false,
+                     "part of T_r: from the exposure of a frame to its host receipt",
+                     PG_REF(ssm.sensor_latency_s)));
+    v.push_back(real("ssm.min_processing_s", "s", between(0.0, 1.0), false,
+                     "part of T_r: floor of the measured receipt -> sent p99.9 (used until it is measured)",
+                     PG_REF(ssm.min_processing_s)));
+    v.push_back(real("ssm.resume_margin_m", "m", between(0.0, 1.0), false,
+                     "a protective stop ends when every separation exceeds its stop distance by this",
+                     PG_REF(ssm.resume_margin_m)));
+    v.push_back(real("ssm.motion_alpha", "", {0.0, 1.0, true, false}, false,
+                     "alpha-beta filter of each cylinder's separation: position gain",
+                     PG_REF(ssm.motion_alpha)));
+    v.push_back(real("ssm.motion_beta", "", {0.0, 2.0, true, false}, false,
+                     "alpha-beta filter: rate gain (stable for 0 < beta < 4 - 2 alpha)",
+                     PG_REF(ssm.motion_beta)));
     // --- link to the PXI ---
     v.push_back(string("link.pxi.host", true, false, "PXI address (the PXI listens)", PG_REF(link.pxi_host)));
     v.push_back(integer("link.pxi.port", "", 1, 65535, false, "PXI TCP port", PG_REF(link.pxi_port)));
@@ -633,6 +667,11 @@ void cross_fail(Context& ctx, const std::string& key, const std::string& shown, 
 }
 
 void cross_checks(const Config& c, Context& ctx) {
+  if (!(c.ssm.motion_beta < 4.0 - 2.0 * c.ssm.motion_alpha)) {
+    cross_fail(ctx, "ssm.motion_beta", fmt_double(c.ssm.motion_beta),
+               "must be < 4 - 2 * ssm.motion_alpha (" + fmt_double(4.0 - 2.0 * c.ssm.motion_alpha) +
+                   "): otherwise the alpha-beta filter is unstable");
+  }
   if (!(c.perception.min_depth_m < c.perception.max_depth_m)) {
     cross_fail(ctx, "perception.min_depth_m", fmt_double(c.perception.min_depth_m),
                "must be < perception.max_depth_m (" + fmt_double(c.perception.max_depth_m) + ")");

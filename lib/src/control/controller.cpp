@@ -172,6 +172,7 @@ bool Controller::reset(const JointVec& q_measured) noexcept {
   obstacle_frames_ = 0;
   clear_frames_ = 0;
   memory_left_ = 0;
+  have_step_ = false;
   return true;
 }
 
@@ -613,9 +614,32 @@ void Controller::commit_command(double dt_s, ControllerOutput& out) noexcept {
     const double u = (q_limited_[j] - q_prev_[j]) / dt_s;
     out.v_command[j] = u + beta * (u - v_prev_[j]);
   }
+  q_before_ = q_prev_;
+  v_before_ = v_prev_;
+  have_step_ = true;
   v_prev_ = out.v_command;
   q_prev_ = q_limited_;
   out.q_command = q_limited_;
+}
+
+void Controller::scale_command(double scale, double dt_s, ControllerOutput& out) noexcept {
+  if (!have_step_ || !std::isfinite(scale) || !(scale < 1.0) || !(dt_s > 0.0) || out.q_command.size() != n_)
+    return;
+  const double s = std::max(0.0, scale);
+  // Redo the last commit from the state before it, with each joint's step velocity slowed.
+  q_prev_ = q_before_;
+  v_prev_ = v_before_;
+  q_limited_.resize(n_);
+  for (int j = 0; j < n_; ++j) {
+    const Box b = velocity_box(j, dt_s);
+    const double u = (out.q_command[j] - q_prev_[j]) / dt_s;
+    const double lo = std::max(b.lo, std::min(0.0, u));
+    const double hi = std::min(b.hi, std::max(0.0, u));
+    const double u_new = lo <= hi ? std::clamp(s * u, lo, hi) : u;  // u outside its box: keep it
+    q_limited_[j] = q_prev_[j] + u_new * dt_s;
+  }
+  out.flags |= kFlagSsmScaled;
+  commit_command(dt_s, out);
 }
 
 }  // namespace proxguard

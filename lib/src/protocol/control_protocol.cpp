@@ -216,6 +216,28 @@ namespace {
 json percentiles_json(const StatusSnapshot::Percentiles& p) {
   return {{"p50", p.p50}, {"p99", p.p99}, {"p999", p.p999}, {"max", p.max}};
 }
+
+json optional_json(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
+
+json ssm_json(const StatusSnapshot::Ssm& s) {
+  json cylinders = json::array();
+  for (const auto& c : s.cylinders) {
+    cylinders.push_back({{"name", c.name},
+                         {"separation_m", optional_json(c.separation_m)},
+                         {"closing_speed_m_s", c.closing_speed_m_s},
+                         {"time_to_contact_s", optional_json(c.time_to_contact_s)},
+                         {"protective_m", c.protective_m},
+                         {"stop_m", c.stop_m}});
+  }
+  return {{"enabled", s.enabled},
+          {"stopped", s.stopped},
+          {"scale", s.scale},
+          {"limiting", s.limiting ? json(*s.limiting) : json(nullptr)},
+          {"reaction_time_s", s.reaction_time_s},
+          {"stops", s.stops},
+          {"scaled_cycles", s.scaled_cycles},
+          {"cylinders", cylinders}};
+}
 }  // namespace
 
 nlohmann::json to_json(const StatusSnapshot& s) {
@@ -298,6 +320,7 @@ nlohmann::json to_json(const StatusSnapshot& s) {
         {"implausible", s.state.implausible},
         {"stale", s.state.stale},
         {"joint_count", s.state.joint_count}}},
+      {"ssm", ssm_json(s.ssm)},
   };
 }
 
@@ -372,6 +395,46 @@ void check_ok(const json& j, const char* ctx) {
 std::string optional_string(const json& j, const char* ctx, const char* name) {
   if (!j.contains(name)) return {};
   return typed<std::string>(j, ctx, "", name);
+}
+
+/// A number or null of the status.
+std::optional<double> number_or_null(const json& j, const std::string& path, const char* name) {
+  const json& v = member(j, path, name);
+  if (v.is_number()) return v.get<double>();
+  if (!v.is_null())
+    throw InputError("status: \"" + (path.empty() ? "" : path + ".") + name + "\" must be a number or null");
+  return std::nullopt;
+}
+
+StatusSnapshot::Ssm ssm_from_json(const json& j) {
+  const std::string S = "ssm";
+  StatusSnapshot::Ssm s;
+  s.enabled = typed<bool>(j, S, "enabled");
+  s.stopped = typed<bool>(j, S, "stopped");
+  s.scale = typed<double>(j, S, "scale");
+  const json& lim = member(j, S, "limiting");
+  if (lim.is_string()) {
+    s.limiting = lim.get<std::string>();
+  } else if (!lim.is_null()) {
+    throw InputError("status: \"ssm.limiting\" must be a string or null");
+  }
+  s.reaction_time_s = typed<double>(j, S, "reaction_time_s");
+  s.stops = typed<std::uint64_t>(j, S, "stops");
+  s.scaled_cycles = typed<std::uint64_t>(j, S, "scaled_cycles");
+  const json& cs = member(j, S, "cylinders");
+  if (!cs.is_array()) throw InputError("status: \"ssm.cylinders\" must be an array");
+  const std::string C = "ssm.cylinders";
+  for (const auto& c : cs) {
+    StatusSnapshot::SsmCylinder x;
+    x.name = typed<std::string>(c, C, "name");
+    x.separation_m = number_or_null(c, C, "separation_m");
+    x.closing_speed_m_s = typed<double>(c, C, "closing_speed_m_s");
+    x.time_to_contact_s = number_or_null(c, C, "time_to_contact_s");
+    x.protective_m = typed<double>(c, C, "protective_m");
+    x.stop_m = typed<double>(c, C, "stop_m");
+    s.cylinders.push_back(std::move(x));
+  }
+  return s;
 }
 
 }  // namespace
@@ -483,6 +546,7 @@ StatusSnapshot status_from_json(const nlohmann::json& j) {
   s.state = {typed<std::string>(sc, C, "check"), typed<double>(sc, C, "age_ms"),
              typed<std::uint64_t>(sc, C, "implausible"), typed<std::uint64_t>(sc, C, "stale"),
              typed<std::uint64_t>(sc, C, "joint_count")};
+  s.ssm = ssm_from_json(member(j, "", "ssm"));
   return s;
 }
 

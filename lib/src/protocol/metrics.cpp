@@ -183,7 +183,35 @@ std::string format_prometheus(const MetricsSnapshot& m) {
           "cylinder=\"" + std::to_string(i) + "\",name=\"" + escape_label_value(m.cylinders[i].name) + "\"",
           format_value(m.cylinders[i].min_distance_m));
     }
+    const auto per_cylinder = [&](const char* name, const char* help, auto value) {
+      header(out, name, "gauge", help);
+      for (std::size_t i = 0; i < m.cylinders.size(); ++i) {
+        sample(
+            out, name,
+            "cylinder=\"" + std::to_string(i) + "\",name=\"" + escape_label_value(m.cylinders[i].name) + "\"",
+            format_value(value(m.cylinders[i])));
+      }
+    };
+    per_cylinder("proxguard_cylinder_closing_speed_meters_per_second",
+                 "Filtered closing speed of this cylinder's closest obstacle, m/s (> 0 approaching).",
+                 [](const CylinderDistance& c) { return c.closing_speed_m_s; });
+    per_cylinder(
+        "proxguard_cylinder_time_to_contact_seconds",
+        "Time to contact of this cylinder's closest obstacle at its closing speed, s (+Inf: not closing).",
+        [](const CylinderDistance& c) { return c.time_to_contact_s; });
+    per_cylinder(
+        "proxguard_cylinder_protective_distance_meters",
+        "Protective separation distance S_p (ISO/TS 15066) of this cylinder for the last command, m.",
+        [](const CylinderDistance& c) { return c.protective_m; });
   }
+  gauge(out, "proxguard_ssm_enabled", "1 when the speed-and-separation supervisor is on.",
+        m.ssm_enabled ? 1.0 : 0.0);
+  gauge(out, "proxguard_ssm_protective_stop", "1 while the supervisor's protective stop holds the arm.",
+        m.ssm_stopped ? 1.0 : 0.0);
+  gauge(out, "proxguard_ssm_speed_scale", "Speed scale the supervisor applied to the last command (1: none).",
+        m.ssm_scale);
+  counter(out, "proxguard_ssm_protective_stops_total", "Protective stops of the supervisor.", m.ssm_stops);
+  counter(out, "proxguard_ssm_scaled_commands_total", "Commands the supervisor slowed.", m.ssm_scaled_cycles);
   gauge(out, "proxguard_kshp", "Sensing height parameter Kshp in effect.", m.kshp);
   gauge(out, "proxguard_sensing_range_meters", "Sensing range SR in effect, metres.", m.sensing_range_m);
   header(out, "proxguard_build_info", "gauge",

@@ -32,6 +32,8 @@ const char* hold_reason_name(HoldReason r) noexcept {
       return "link-stale-session";
     case HoldReason::kSensorError:
       return "sensor-error";
+    case HoldReason::kSsm:
+      return "ssm";
   }
   return "unknown";
 }
@@ -175,6 +177,8 @@ HoldReason DeadlineMonitor::on_tick(std::int64_t now_ns, bool link_up) noexcept 
     next = last_receipt_ns_ == 0 ? HoldReason::kStarting : HoldReason::kSensorStall;
   } else if (miss_hold_) {
     next = HoldReason::kDeadlineMisses;
+  } else if (ssm_stop_) {
+    next = HoldReason::kSsm;
   }
   if (next != HoldReason::kNone && reason_ == HoldReason::kNone) ++holds_;
   reason_ = next;

@@ -117,6 +117,10 @@ const char* baseline_name(Baseline baseline) {
       return "repulsive";
     case Baseline::kFull:
       return "full";
+    case Baseline::kSsm:
+      return "ssm";
+    case Baseline::kFullSsm:
+      return "full+ssm";
   }
   return "unknown";
 }

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "proxguard/control/constraint.hpp"
+#include "proxguard/control/ssm.hpp"
 #include "proxguard/core/error.hpp"
 #include "proxguard/perception/camera.hpp"
 #include "proxguard/perception/depth.hpp"
@@ -54,13 +55,24 @@ SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
 
   ControlConfig cc = config_.control;
   if (scenario_.task_constraint) cc.task_constraint = *scenario_.task_constraint;
-  if (baseline_ == Baseline::kNone) {
+  if (baseline_ == Baseline::kNone || baseline_ == Baseline::kSsm) {
     cc.repulsive_gain_m_per_n = 0.0;
     cc.preparatory_gain = 0.0;
   } else if (baseline_ == Baseline::kRepulsive) {
     cc.preparatory_gain = 0.0;
   }
   Controller controller(robot_, cc);
+  // The supervisor of the *ssm baselines (the daemon's order: stop before the step, scaling
+  // after it). T_r: the sensor latency, the processing floor (the simulator itself takes no
+  // time) and one PXI segment.
+  const bool with_ssm = baseline_ == Baseline::kSsm || baseline_ == Baseline::kFullSsm;
+  SsmConfig ssm_config = config_.ssm;
+  ssm_config.enabled = with_ssm;
+  SsmSupervisor ssm(robot_, ssm_config);
+  ObstacleMotionFilter motion(config_.ssm.motion_alpha, config_.ssm.motion_beta);
+  const double reaction_s = config_.ssm.sensor_latency_s + config_.ssm.min_processing_s + dt;
+  SsmAssessment assessment;
+  JointVec q_before, v_before;
   CubicTrajectory pxi(n, robot_.limits, cc.trajectory);
 
   JointVec q0 = robot_.home;
@@ -132,7 +144,30 @@ SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
         summary, ClassifyImpl::kSimd, PixelOutputs::kSummaryOnly);
     if (cs != ClassifyStatus::kOk)
       throw InputError("simulate: classification failed at t = " + std::to_string(t));
+    double ssm_scale = 1.0;
+    bool ssm_stop = false;
+    if (with_ssm) {
+      motion.update(summary, dt);
+      ssm_stop = ssm.update_stop(summary, motion, controller.last_command(), controller.last_velocity(),
+                                 reaction_s, assessment);
+      controller.set_hold(ssm_stop);
+      q_before = controller.last_command();
+      v_before = controller.last_velocity();
+    }
     controller.step(summary, q_meas, dt, out);
+    if (with_ssm) {
+      if (ssm_stop) {
+        ssm_scale = 0.0;
+        ++result.ssm_stop_frames;
+      } else {
+        ssm_scale =
+            ssm.scale_for(summary, motion, q_before, v_before, out.q_command, dt, reaction_s, assessment);
+        if (ssm_scale < 1.0) {
+          controller.scale_command(ssm_scale, dt, out);
+          ++result.ssm_scaled_frames;
+        }
+      }
+    }
     pxi.set_target(out.q_command, out.v_command, dt, t_segment);
     t_segment = dt;
 
@@ -151,6 +186,7 @@ SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
     }
     fr.flags = out.flags;
     fr.limit_scale = out.limit_scale;
+    fr.ssm_scale = ssm_scale;
     fr.clearance_m = std::numeric_limits<double>::infinity();
     if (out.mode == ControllerMode::kCap) {
       if (result.cap_frames == 0) result.first_cap_s = t;

@@ -209,6 +209,15 @@ ctl::StatusSnapshot sample_status() {
   s.overrides = {{"perception.kshp", "1.3", "set"}};
   s.link_detail.holds_sent = 2;
   s.source_detail.backoff_ms = 400;
+  s.ssm.enabled = true;
+  s.ssm.stopped = true;
+  s.ssm.scale = 0.0;
+  s.ssm.limiting = "upper_arm";
+  s.ssm.reaction_time_s = 0.071;
+  s.ssm.stops = 1;
+  s.ssm.scaled_cycles = 4;
+  s.ssm.cylinders = {{"upper_arm", 0.21, 1.5, 0.14, 0.0, 0.222},
+                     {"lower_arm", std::nullopt, 0.0, std::nullopt, 0.0, 0.0}};
   return s;
 }
 
@@ -238,7 +247,14 @@ TEST(ControlProtocol, StatusJsonHasExactlyTheContractKeys) {
                         "overrides",
                         "link_detail",
                         "source_detail",
-                        "state"}));
+                        "state",
+                        "ssm"}));
+  EXPECT_EQ(keys(j["ssm"]), (S{"enabled", "stopped", "scale", "limiting", "reaction_time_s", "stops",
+                               "scaled_cycles", "cylinders"}));
+  EXPECT_EQ(keys(j["ssm"]["cylinders"][0]),
+            (S{"name", "separation_m", "closing_speed_m_s", "time_to_contact_s", "protective_m", "stop_m"}));
+  EXPECT_TRUE(j["ssm"]["cylinders"][1]["separation_m"].is_null());
+  EXPECT_TRUE(j["ssm"]["cylinders"][1]["time_to_contact_s"].is_null());
   EXPECT_EQ(keys(j["tracking"]), (S{"error_rad", "max_error_rad", "faults", "control_period_ms"}));
   EXPECT_EQ(keys(j["recording"]), (S{"active", "dir", "written", "dropped", "error"}));
   EXPECT_EQ(keys(j["overrides"][0]), (S{"key", "value", "origin"}));
@@ -281,7 +297,9 @@ TEST(ControlProtocol, StatusJsonHasExactlyTheContractKeys) {
       R"("params_version":0,"recording":{"active":false,"dir":"","dropped":0,"error":"","written":0},)"
       R"("sensor":{"connected":false,"fps":0.0,"source":"sim"},)"
       R"("source_detail":{"backoff_ms":0,"bad_frames":0,"ended":false,"errors":0,"reconnect_attempts":0,)"
-      R"("reconnects":0},"state":{"age_ms":0.0,"check":"","implausible":0,"joint_count":0,"stale":0},)"
+      R"("reconnects":0},"ssm":{"cylinders":[],"enabled":false,"limiting":null,"reaction_time_s":0.0,)"
+      R"("scale":1.0,"scaled_cycles":0,"stopped":false,"stops":0},)"
+      R"("state":{"age_ms":0.0,"check":"","implausible":0,"joint_count":0,"stale":0},)"
       R"("threads":[],"tracking":{"control_period_ms":0.0,"error_rad":0.0,"faults":0,"max_error_rad":0.0},)"
       R"("uptime_s":0.0})");
 }

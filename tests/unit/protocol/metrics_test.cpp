@@ -67,7 +67,12 @@ TEST(Metrics, ExpositionLinesAreExact) {
   m.holds = 2;
   m.cap_entries = 5;
   m.min_obstacle_distance_m = 0.125;
-  m.cylinders = {{"upper arm", 0.125}, {"fore\"arm", std::numeric_limits<double>::infinity()}};
+  m.cylinders = {{"upper arm", 0.125, 0.8, 0.15625, 0.31},
+                 {"fore\"arm", std::numeric_limits<double>::infinity()}};
+  m.ssm_enabled = true;
+  m.ssm_scale = 0.5;
+  m.ssm_stops = 2;
+  m.ssm_scaled_cycles = 17;
   m.version = "0.1.0";
   m.commit = "abc123-dirty";
   m.process_start_time_s = 1766180000.5;
@@ -143,6 +148,7 @@ TEST(Metrics, ExpositionLinesAreExact) {
       "proxguard_hold_reason{reason=\"link-flood\"} 0\n"
       "proxguard_hold_reason{reason=\"link-stale-session\"} 0\n"
       "proxguard_hold_reason{reason=\"sensor-error\"} 0\n"
+      "proxguard_hold_reason{reason=\"ssm\"} 0\n"
       "# HELP proxguard_holds_total Times the pipeline entered hold after running.\n"
       "# TYPE proxguard_holds_total counter\n"
       "proxguard_holds_total 2\n"
@@ -175,6 +181,36 @@ TEST(Metrics, ExpositionLinesAreExact) {
       "# TYPE proxguard_cylinder_obstacle_distance_meters gauge\n"
       "proxguard_cylinder_obstacle_distance_meters{cylinder=\"0\",name=\"upper arm\"} 0.125\n"
       "proxguard_cylinder_obstacle_distance_meters{cylinder=\"1\",name=\"fore\\\"arm\"} +Inf\n"
+      "# HELP proxguard_cylinder_closing_speed_meters_per_second Filtered closing speed of this cylinder's "
+      "closest obstacle, m/s (> 0 approaching).\n"
+      "# TYPE proxguard_cylinder_closing_speed_meters_per_second gauge\n"
+      "proxguard_cylinder_closing_speed_meters_per_second{cylinder=\"0\",name=\"upper arm\"} 0.8\n"
+      "proxguard_cylinder_closing_speed_meters_per_second{cylinder=\"1\",name=\"fore\\\"arm\"} 0\n"
+      "# HELP proxguard_cylinder_time_to_contact_seconds Time to contact of this cylinder's closest obstacle "
+      "at its closing speed, s (+Inf: not closing).\n"
+      "# TYPE proxguard_cylinder_time_to_contact_seconds gauge\n"
+      "proxguard_cylinder_time_to_contact_seconds{cylinder=\"0\",name=\"upper arm\"} 0.15625\n"
+      "proxguard_cylinder_time_to_contact_seconds{cylinder=\"1\",name=\"fore\\\"arm\"} +Inf\n"
+      "# HELP proxguard_cylinder_protective_distance_meters Protective separation distance S_p (ISO/TS "
+      "15066) of this cylinder for the last command, m.\n"
+      "# TYPE proxguard_cylinder_protective_distance_meters gauge\n"
+      "proxguard_cylinder_protective_distance_meters{cylinder=\"0\",name=\"upper arm\"} 0.31\n"
+      "proxguard_cylinder_protective_distance_meters{cylinder=\"1\",name=\"fore\\\"arm\"} 0\n"
+      "# HELP proxguard_ssm_enabled 1 when the speed-and-separation supervisor is on.\n"
+      "# TYPE proxguard_ssm_enabled gauge\n"
+      "proxguard_ssm_enabled 1\n"
+      "# HELP proxguard_ssm_protective_stop 1 while the supervisor's protective stop holds the arm.\n"
+      "# TYPE proxguard_ssm_protective_stop gauge\n"
+      "proxguard_ssm_protective_stop 0\n"
+      "# HELP proxguard_ssm_speed_scale Speed scale the supervisor applied to the last command (1: none).\n"
+      "# TYPE proxguard_ssm_speed_scale gauge\n"
+      "proxguard_ssm_speed_scale 0.5\n"
+      "# HELP proxguard_ssm_protective_stops_total Protective stops of the supervisor.\n"
+      "# TYPE proxguard_ssm_protective_stops_total counter\n"
+      "proxguard_ssm_protective_stops_total 2\n"
+      "# HELP proxguard_ssm_scaled_commands_total Commands the supervisor slowed.\n"
+      "# TYPE proxguard_ssm_scaled_commands_total counter\n"
+      "proxguard_ssm_scaled_commands_total 17\n"
       "# HELP proxguard_kshp Sensing height parameter Kshp in effect.\n"
       "# TYPE proxguard_kshp gauge\n"
       "proxguard_kshp 1.2\n"
@@ -228,7 +264,7 @@ TEST(Metrics, HoldReasonGaugeCoversEveryReason) {
   const auto reasons = pm::all_hold_reasons();
   ASSERT_EQ(reasons.size(), static_cast<std::size_t>(proxguard::kNumHoldReasons));  // deadline.hpp
   EXPECT_EQ(reasons.front(), proxguard::HoldReason::kNone);
-  EXPECT_EQ(reasons.back(), proxguard::HoldReason::kSensorError);
+  EXPECT_EQ(reasons.back(), proxguard::HoldReason::kSsm);
   for (const auto current : reasons) {
     pm::MetricsSnapshot m;
     m.hold_reason = current;

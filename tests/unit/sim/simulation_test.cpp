@@ -20,6 +20,39 @@ SimulationResult run(Baseline b) {
                         test::source_dir() / "config/scenarios/paper-demo.yaml", b, 1, {}, nullptr, true);
 }
 
+// The speed-and-separation baselines on config/scenarios/ssm-approach.yaml (a hand at 1.6 m/s
+// stops beside the forearm for 2 s): full never runs the supervisor; full+ssm slows the escape,
+// then stops the arm, and both it and ssm (no avoidance) are stopped while the hand is there and
+// back home at the end; ssm never moves the arm (no cap-mode escape, nothing to slow).
+TEST(Simulation, SsmBaselinesSlowThenStopForAFastHandAndResume) {
+  const auto sim = [](Baseline b, std::vector<SimulationFrame>* trace) {
+    return simulate_files(test::source_dir() / "config/proxguard.yaml",
+                          test::source_dir() / "config/scenarios/ssm-approach.yaml", b, 1, {}, trace, true);
+  };
+  const auto full = sim(Baseline::kFull, nullptr);
+  EXPECT_EQ(full.ssm_stop_frames, 0);
+  EXPECT_EQ(full.ssm_scaled_frames, 0);
+  std::vector<SimulationFrame> trace;
+  const auto both = sim(Baseline::kFullSsm, &trace);
+  EXPECT_GT(both.ssm_scaled_frames, 0);
+  EXPECT_GT(both.ssm_stop_frames, 10);  // the hand stays 2 s (60 frames); the stop lasts part of it
+  int first_scaled = -1, first_stop = -1;
+  for (std::size_t i = 0; i < trace.size(); ++i) {
+    if (first_scaled < 0 && trace[i].ssm_scale > 0.0 && trace[i].ssm_scale < 1.0)
+      first_scaled = static_cast<int>(i);
+    if (first_stop < 0 && trace[i].mode == ControllerMode::kHold) first_stop = static_cast<int>(i);
+  }
+  ASSERT_GE(first_scaled, 0);
+  ASSERT_GE(first_stop, 0);
+  EXPECT_LT(first_scaled, first_stop) << "slowed before stopped";
+  EXPECT_NE(trace.back().mode, ControllerMode::kHold);
+  EXPECT_LT(both.return_error_deg, 1.0);
+  const auto alone = sim(Baseline::kSsm, nullptr);
+  EXPECT_GT(alone.ssm_stop_frames, 10);
+  EXPECT_EQ(alone.ssm_scaled_frames, 0);
+  EXPECT_LT(alone.return_error_deg, 0.01);
+}
+
 TEST(Simulation, PaperDemoFullAvoidsKeepsTheGlassUprightAndReturns) {
   std::vector<SimulationFrame> trace;
   const auto r = simulate_files(test::source_dir() / "config/proxguard.yaml",

@@ -27,6 +27,9 @@ enum class TrajectoryMode { kHermite, kC2 };
 /// Joints the preparatory term (eq. 5) may move: the VSJ only (literal eq. 5) or every joint
 /// that moves the VSJ cylinder's frame (minimum-norm, default). See preparatory.hpp.
 enum class PreparatoryJoints { kCylinder, kVsj };
+/// Human speed of the speed-and-separation supervisor: the measured closing speed of each
+/// cylinder's obstacle, or ISO 13855's 1.6 m/s (2.0 m/s closer than 0.5 m).
+enum class HumanSpeed { kMeasured, kStandard };
 
 struct Pose {
   Vec3 xyz = Vec3::Zero();  ///< metres
@@ -114,6 +117,22 @@ struct ControlConfig {
   bool interpolation_safe_limits = true;
 };
 
+/// Speed and separation monitoring (ISO/TS 15066 5.5.4; lib/include/proxguard/control/ssm.hpp,
+/// docs/control.md "Speed and separation monitoring").
+struct SsmConfig {
+  bool enabled = true;
+  HumanSpeed human_speed = HumanSpeed::kMeasured;
+  double intrusion_distance_m = 0.05;  ///< C: intrusion before detection (detection capability)
+  double sensor_uncertainty_m = 0.02;  ///< Z_d: position uncertainty of the obstacle
+  double robot_uncertainty_m = 0.01;   ///< Z_r: position uncertainty of the arm
+  double sensor_latency_s = 0.033;     ///< part of T_r: exposure to host receipt of a frame
+  double min_processing_s = 0.002;     ///< part of T_r: floor of the measured receipt -> sent p99.9
+  double resume_margin_m = 0.05;       ///< a protective stop ends when every separation exceeds
+                                       ///< its stop distance by this much
+  double motion_alpha = 0.5;           ///< alpha-beta filter of each cylinder's separation
+  double motion_beta = 0.1667;         ///< (alpha 0.5, beta 1/6: critically damped)
+};
+
 struct LinkConfig {
   std::string pxi_host = "127.0.0.1";
   int pxi_port = 30330;
@@ -193,6 +212,7 @@ struct Config {
   SensorConfig sensor;
   RobotConfig robot;
   ControlConfig control;
+  SsmConfig ssm;
   LinkConfig link;
   RealtimeConfig realtime;
   MonitorConfig monitor;

@@ -63,6 +63,7 @@ enum ControllerFlag : std::uint32_t {
   kFlagObstacleRemembered = 1U << 9,   ///< cap mode used the remembered summary (obstacle memory)
   kFlagReturnOffManifold = 1U << 10,   ///< normal mode: the wrist cannot level the tool within its
                                        ///< range even with the arm braked; the arm returns anyway
+  kFlagSsmScaled = 1U << 11,           ///< the speed-and-separation supervisor slowed the command
 };
 
 struct ControllerOutput {
@@ -113,12 +114,24 @@ class Controller {
   /// Nominal pose of normal mode (size must match; returns false otherwise). Real-time safe.
   bool set_nominal(const JointVec& q) noexcept;
 
+  /// Slow the command of the last step() by `scale` in [0, 1) (the speed-and-separation
+  /// supervisor, ssm.hpp): each joint's step velocity u = (q_command - q_previous) / dt becomes
+  /// the value closest to scale * u inside that step's admissible velocity interval (the
+  /// acceleration, velocity and braking bounds step() obeyed) and between 0 and u, so no joint
+  /// moves faster or reverses, and no limit is violated; the knot velocity, the tilt diagnostics
+  /// and the next step's start follow the slowed command. `dt_s` must be the last step's. Sets
+  /// kFlagSsmScaled. No effect for scale >= 1, non-finite scale, or before the first step.
+  /// Real-time safe.
+  void scale_command(double scale, double dt_s, ControllerOutput& out) noexcept;
+
   /// Accessors. Real-time safe.
   [[nodiscard]] ControllerMode mode() const noexcept { return mode_; }
   [[nodiscard]] const ControlConfig& params() const noexcept { return config_; }
   [[nodiscard]] const RobotModel& model() const noexcept { return model_; }
   [[nodiscard]] const JointVec& nominal() const noexcept { return nominal_; }
   [[nodiscard]] const JointVec& last_command() const noexcept { return q_prev_; }
+  /// Knot (end) velocity of the last command: the arm's velocity when it reaches it, rad/s.
+  [[nodiscard]] const JointVec& last_velocity() const noexcept { return v_prev_; }
 
   /// Validation used by the constructor and set_params(): empty string when valid, else the
   /// first violated rule (static storage). Real-time safe.
@@ -170,6 +183,8 @@ class Controller {
   std::array<bool, kMaxJoints> preparatory_mask_{};
   std::array<bool, kMaxJoints> constraint_mask_{};  ///< joints the projection moves (the wrist)
   JointVec q_prev_, v_prev_, nominal_, hold_pose_, last_measured_;
+  JointVec q_before_, v_before_;  ///< q_prev_, v_prev_ before the last commit (scale_command)
+  bool have_step_ = false;        ///< a step() committed a command since the last reset()
   ControllerMode mode_ = ControllerMode::kNormal;
   bool hold_requested_ = false;
   int obstacle_frames_ = 0;

@@ -60,6 +60,10 @@ class LatencyHistogram {
 struct CylinderDistance {
   std::string name;  ///< the robot file's cylinder name (label `name`; label `cylinder` is the index)
   double min_distance_m = std::numeric_limits<double>::infinity();  ///< +Inf: none in range
+  double closing_speed_m_s = 0.0;  ///< the obstacle's filtered closing speed (ssm.hpp), m/s
+  /// Time to contact at that speed, s; +Inf when not closing.
+  double time_to_contact_s = std::numeric_limits<double>::infinity();
+  double protective_m = 0.0;  ///< S_p of the last command, m (0: no obstacle or ssm off)
 };
 
 /// Everything exported; the daemon fills a copy from its monitor (counters are totals since start).
@@ -81,6 +85,10 @@ struct MetricsSnapshot {
   double min_obstacle_distance_m = std::numeric_limits<double>::infinity();
   std::vector<CylinderDistance> cylinders{};  ///< per cylinder, robot order
   double kshp = 0.0, sensing_range_m = 0.0;
+  bool ssm_enabled = false;
+  bool ssm_stopped = false;  ///< protective stop in effect
+  double ssm_scale = 1.0;    ///< speed scale of the last command
+  std::uint64_t ssm_stops = 0, ssm_scaled_cycles = 0;
   std::string version = "unknown", commit = "unknown";  ///< proxguard_build_info labels
   double process_start_time_s = 0.0;                    ///< Unix time the process started, seconds
 };

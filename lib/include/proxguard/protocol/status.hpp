@@ -109,6 +109,24 @@ struct StatusSnapshot {
     double age_ms = 0.0;  ///< age of the newest joint state
     std::uint64_t implausible = 0, stale = 0, joint_count = 0;  ///< cycles rejected for each
   } state;
+  /// Speed and separation monitoring (proxguard/control/ssm.hpp) and the obstacles' motion.
+  struct SsmCylinder {
+    std::string name;
+    std::optional<double> separation_m;       ///< null without an obstacle
+    double closing_speed_m_s = 0.0;           ///< filtered; > 0 approaching
+    std::optional<double> time_to_contact_s;  ///< null when not closing
+    double protective_m = 0.0;                ///< S_p of the last command (0 without an obstacle)
+    double stop_m = 0.0;                      ///< S_p at rest: the protective-stop distance
+  };
+  struct Ssm {
+    bool enabled = false;
+    bool stopped = false;                 ///< protective stop in effect (hold reason "ssm")
+    double scale = 1.0;                   ///< speed scale of the last command (1 = unchanged)
+    std::optional<std::string> limiting;  ///< the cylinder that set it, null when none
+    double reaction_time_s = 0.0;         ///< T_r
+    std::uint64_t stops = 0, scaled_cycles = 0;
+    std::vector<SsmCylinder> cylinders;
+  } ssm;
 };
 
 }  // namespace proxguard::ctl

@@ -76,9 +76,10 @@ enum class HoldReason : std::uint8_t {
   kLinkFlood,         ///< the PXI sends more than the link thread may process per wake-up, sustained
   kLinkStaleSession,  ///< commands dropped by the link because they name another PXI session
   kSensorError,       ///< the sensor source reports errors (unreadable frames, device lost)
+  kSsm,               ///< protective stop of the speed-and-separation supervisor (control/ssm.hpp)
 };
 /// Number of HoldReason values (they are 0 .. kNumHoldReasons - 1).
-inline constexpr int kNumHoldReasons = static_cast<int>(HoldReason::kSensorError) + 1;
+inline constexpr int kNumHoldReasons = static_cast<int>(HoldReason::kSsm) + 1;
 /// Name of a hold reason ("none", "link-down", "state-stale", ...). Real-time safe.
 const char* hold_reason_name(HoldReason r) noexcept;
 
@@ -132,6 +133,8 @@ class DeadlineMonitor {
 
   /// The sensor source is in error (unreadable frames, device lost). Real-time safe.
   void set_sensor_error(bool error) noexcept { sensor_error_ = error; }
+  /// The speed-and-separation supervisor's protective stop (reason ssm, below every fault).
+  void set_ssm_stop(bool stop) noexcept { ssm_stop_ = stop; }
 
   [[nodiscard]] HoldReason hold_reason() const noexcept { return reason_; }
   [[nodiscard]] std::uint64_t cycles() const noexcept { return cycles_; }
@@ -177,6 +180,7 @@ class DeadlineMonitor {
   bool operator_hold_ = false;
   bool tracking_fault_ = false;
   bool sensor_error_ = false;
+  bool ssm_stop_ = false;
   HoldReason state_fault_ = HoldReason::kNone;
   HoldReason link_fault_ = HoldReason::kNone;
   bool miss_hold_ = false;

@@ -31,7 +31,7 @@ using ParallelFor = std::function<void(long n, const std::function<void(long i)>
 inline constexpr std::array<Baseline, 3> kStudyBaselines = {Baseline::kNone, Baseline::kRepulsive,
                                                             Baseline::kFull};
 
-/// "none", "repulsive", "full".
+/// "none", "repulsive", "full", "ssm", "full+ssm".
 const char* baseline_name(Baseline baseline);
 
 struct MonteCarloStudyOptions {

@@ -25,7 +25,10 @@
 
 namespace proxguard {
 
-enum class Baseline { kNone, kRepulsive, kFull };
+/// none: no avoidance; repulsive: no preparatory term; full: the paper's controller; ssm: no
+/// avoidance, the speed-and-separation supervisor (control/ssm.hpp) only; full_ssm: full with the
+/// supervisor after it. Only the *ssm baselines run the supervisor, whatever config.ssm.enabled.
+enum class Baseline { kNone, kRepulsive, kFull, kSsm, kFullSsm };
 
 struct SimulationResult {
   int collisions = 0;
@@ -42,6 +45,8 @@ struct SimulationResult {
   /// Time of the first frame from which every joint stays within 1 deg of the initial pose to
   /// the end (0 when it never left); +infinity when the arm is not back at the end.
   double returned_s = 0.0;
+  int ssm_stop_frames = 0;    ///< frames in the supervisor's protective stop (*ssm baselines)
+  int ssm_scaled_frames = 0;  ///< frames whose command the supervisor slowed
 };
 
 /// Per-frame trace (for tests and plots).
@@ -56,6 +61,7 @@ struct SimulationFrame {
   bool theta_valid = false;
   std::uint32_t flags = 0;   ///< ControllerOutput::flags
   double limit_scale = 1.0;  ///< ControllerOutput::limit_scale
+  double ssm_scale = 1.0;    ///< the supervisor's speed scale (0 in its protective stop)
   JointVec q;                ///< plant joints at the frame time
 };
 
