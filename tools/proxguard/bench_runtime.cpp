@@ -6,6 +6,11 @@
 //                 "allocations_per_iter": heap allocations counted (tests/support/alloc_counter.hpp
 //                 interposes malloc in this executable) over one timed batch, divided by the
 //                 iterations.
+//   control-step-ssm  the same step with what the daemon adds for speed and separation
+//                 monitoring (ssm.hpp): the obstacle-motion filter and the protective-stop
+//                 check before the step, the speed scaling's assessment after it (still
+//                 obstacles, measured speeds, no fixed margins: never stopped, seldom slowed;
+//                 extra keys "ssm_stopped", "ssm_scaled_steps").
 //   spsc          proxguard::SpscRing<Payload64> (capacity 1024): one iteration = 4096 items
 //                 pushed by the benchmark thread and popped by a consumer thread; extra keys
 //                 "items_per_iter", "ns_per_item".
@@ -44,6 +49,7 @@
 #include "bench.hpp"
 #include "proxguard/config/config.hpp"
 #include "proxguard/control/controller.hpp"
+#include "proxguard/control/ssm.hpp"
 #include "proxguard/core/error.hpp"
 #include "proxguard/model/robot.hpp"
 #include "proxguard/perception/camera.hpp"
@@ -108,6 +114,19 @@ ProximitySummary cap_summary(const RobotModel& robot, const JointVec& q) {
   return s;
 }
 
+/// The supervisor of control-step-ssm: measured speeds of the still obstacles (0 once the
+/// filter has a rate), no fixed margins, so the arm is never stopped and every step is assessed
+/// (the stop check and the scale of the command; the command itself is seldom slowed).
+SsmConfig bench_ssm_config(bool enabled) {
+  SsmConfig c;
+  c.enabled = enabled;
+  c.human_speed = HumanSpeed::kMeasured;
+  c.intrusion_distance_m = 0.0;
+  c.sensor_uncertainty_m = 0.0;
+  c.robot_uncertainty_m = 0.0;
+  return c;
+}
+
 struct ControlBenchState {
   RobotModel robot;
   Controller controller;
@@ -116,8 +135,19 @@ struct ControlBenchState {
   ControllerOutput out;
   long allocations = 0;
   long counted_iterations = 0;
-  explicit ControlBenchState(const ControlConfig& cc)
-      : robot(bench_robot()), controller(robot, cc), summary(), q(bench_pose(robot)) {
+  bool with_ssm = false;
+  long scaled_steps = 0;
+  SsmSupervisor ssm;
+  ObstacleMotionFilter motion{0.5, 1.0 / 6.0};
+  SsmAssessment assessment;
+  JointVec q_before, v_before;
+  explicit ControlBenchState(const ControlConfig& cc, bool ssm_on = false)
+      : robot(bench_robot()),
+        controller(robot, cc),
+        summary(),
+        q(bench_pose(robot)),
+        with_ssm(ssm_on),
+        ssm(robot, bench_ssm_config(ssm_on)) {
     controller.reset(q);
     q = controller.last_command();
     summary = cap_summary(robot, q);
@@ -126,7 +156,28 @@ struct ControlBenchState {
       throw InputError("bench control-step: controller did not enter cap mode");
   }
   void step() {
-    (void)controller.step(summary, q, 1.0 / 30.0, out);
+    constexpr double kDt = 1.0 / 30.0;
+    if (!with_ssm) {
+      (void)controller.step(summary, q, kDt, out);
+    } else {
+      // The daemon's order (daemon/pipeline/pipeline.cpp): motion and stop, step, scaling.
+      constexpr double kReaction = 0.033 + 0.002 + kDt;
+      motion.update(summary, kDt);
+      const bool stop = ssm.update_stop(summary, motion, controller.last_command(),
+                                        controller.last_velocity(), kReaction, assessment);
+      controller.set_hold(stop);
+      q_before = controller.last_command();
+      v_before = controller.last_velocity();
+      (void)controller.step(summary, q, kDt, out);
+      if (!stop) {
+        const double s =
+            ssm.scale_for(summary, motion, q_before, v_before, out.q_command, kDt, kReaction, assessment);
+        if (s < 1.0) {
+          controller.scale_command(s, kDt, out);
+          ++scaled_steps;
+        }
+      }
+    }
     q = out.q_command;  // the PXI follows the command exactly
   }
 };
@@ -137,11 +188,11 @@ ControlConfig bench_control_config() {
   return cc;
 }
 
-BenchCase control_step_case() {
+BenchCase control_step_case(bool with_ssm) {
   BenchCase c;
-  c.name = "control-step";
-  c.setup_reported = []() {
-    auto state = std::make_shared<ControlBenchState>(bench_control_config());
+  c.name = with_ssm ? "control-step-ssm" : "control-step";
+  c.setup_reported = [with_ssm]() {
+    auto state = std::make_shared<ControlBenchState>(bench_control_config(), with_ssm);
     BenchBody b;
     b.run = [state]() { state->step(); };
     b.batch = [state](long iterations) {
@@ -157,6 +208,10 @@ BenchCase control_step_case() {
                                                          static_cast<double>(state->counted_iterations))
                                         : nlohmann::json(nullptr);
       row["mode"] = to_string(state->out.mode);
+      if (state->with_ssm) {
+        row["ssm_stopped"] = state->ssm.stopped();
+        row["ssm_scaled_steps"] = state->scaled_steps;
+      }
     };
     return b;
   };
@@ -562,7 +617,8 @@ BenchCase pipeline_case() {
 }  // namespace
 
 std::vector<BenchCase> runtime_bench_cases(const std::string& /*simd_target*/) {
-  return {control_step_case(),
+  return {control_step_case(false),
+          control_step_case(true),
           ring_case<SpscRing<Payload64>>("spsc"),
           ring_case<boost::lockfree::spsc_queue<Payload64>>("boost-spsc"),
           ring_1t_case<SpscRing<Payload64>>("spsc-1t"),
