@@ -5,7 +5,7 @@
 #   config      configuration schema and loading, the YAML reader
 #   model       robot description, kinematics, cylinders
 #   perception  camera, depth decoding and files, classification, calibration, recordings
-#   control     repulsive, preparatory, constraint, controller, tracking, state check
+#   control     repulsive, preparatory, constraint, controller, tracking, state check, speed and separation monitoring
 #   protocol    PXI frames, control socket requests and status, metrics text
 #   sim         renderer, scenarios, simulator, Monte Carlo study, trajectories
 #
