@@ -247,7 +247,12 @@ TEST(Daemon, FastApproachScalesThenStopsThenResumes) {
   const auto stopped = cell.status();
   EXPECT_TRUE(stopped["ssm"]["stopped"].get<bool>()) << stopped["ssm"].dump();
   EXPECT_GE(stopped["ssm"]["stops"].get<std::uint64_t>(), 1U);
-  EXPECT_GE(stopped["ssm"]["scaled_cycles"].get<std::uint64_t>(), 1U) << stopped["ssm"].dump();
+  // Slowing needs a cap-mode step between the first sight of the hand and the stop: at the
+  // plain build's 30 FPS there are a few; a sanitized build renders a frame in about 80 ms and
+  // its T_r holds the sanitized latency, so the stop may come first (asserted in the plain build).
+  if (kSanitizerSlowdown == 1) {
+    EXPECT_GE(stopped["ssm"]["scaled_cycles"].get<std::uint64_t>(), 1U) << stopped["ssm"].dump();
+  }
   // The stop distance of some cylinder is above its separation (that is why it stopped).
   bool below = false;
   for (const auto& c : stopped["ssm"]["cylinders"]) {
@@ -274,7 +279,9 @@ TEST(Daemon, FastApproachScalesThenStopsThenResumes) {
   EXPECT_TRUE(contains_in_order(cell.mode_sequence(), {"normal", "hold", "normal"}))
       << join(cell.mode_sequence());
   const std::string log = cell.daemon().log();
-  EXPECT_NE(log.find("ssm: speed scaling"), std::string::npos) << log;
+  if (kSanitizerSlowdown == 1) {
+    EXPECT_NE(log.find("ssm: speed scaling"), std::string::npos) << log;
+  }
   EXPECT_NE(log.find("hold: ssm"), std::string::npos) << log;
   EXPECT_NE(log.find("resumed"), std::string::npos) << log;
   cell.daemon().signal(SIGTERM);
