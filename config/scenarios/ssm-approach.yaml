@@ -13,8 +13,9 @@ overrides:
   # The lower arm's cylinder (radius 0.25 m) sees obstacles out to sensing_range_m - 0.25 from
   # its surface; the protective separation distance of the arm at rest is about 0.22 m here
   # (2.0 m/s x T_r + C + Z_d + Z_r), so with the default 0.45 m the hand would be first seen
-  # inside it and the arm stopped at once, without a chance to slow down first.
-  perception.sensing_range_m: 0.7
+  # inside it and the arm stopped at once, without a chance to slow down first. At 0.9 m the
+  # hand is seen 0.65 m from the surface, about 13 frames before it is inside that distance.
+  perception.sensing_range_m: 0.9
   ssm.human_speed: standard
 obstacles:
   - name: hand

@@ -228,7 +228,7 @@ Ctl ctl(const Cell& cell, const std::vector<std::string>& args, bool as_nobody =
 
 // Speed and separation monitoring (ssm.hpp) end to end: config/scenarios/ssm-approach.yaml
 // brings a hand at 1.6 m/s to the forearm and keeps it there for 2 s. With ISO 13855's speeds
-// (the scenario sets ssm.human_speed standard and a sensing range of 0.7 m, so that the hand is
+// (the scenario sets ssm.human_speed standard and a sensing range of 0.9 m, so that the hand is
 // seen before it is inside the protective separation distance) the supervisor slows the escape
 // of cap mode (scaled commands), then stops the
 // arm (hold, reason ssm, in the status and the log, and in proxguardctl status), and the arm
