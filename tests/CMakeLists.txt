@@ -22,7 +22,7 @@ foreach(t control_server_test notify_test recorder_test metrics_server_test runt
 endforeach()
 
 set(PROXGUARD_SLOW_TESTS monte_carlo_study_test monte_carlo_test)
-set(PROXGUARD_SLOW_CLI_TESTS simulate_mc layers)
+set(PROXGUARD_SLOW_CLI_TESTS simulate_mc layers study_shards)
 file(GLOB PROXGUARD_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*/*_test.cpp)
 foreach(src ${PROXGUARD_UNIT_TESTS})
   get_filename_component(name ${src} NAME_WE)

@@ -41,6 +41,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include "cli.hpp"
@@ -176,6 +178,213 @@ nlohmann::json aggregate_json(const MonteCarloAggregate& g) {
   return a;
 }
 
+// --- shards: one JSON line per kept trial, exact (reals round-trip; non-finite as strings) ---
+
+nlohmann::json exact(double v) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  return v;
+}
+
+double exact_real(const nlohmann::json& j, const char* key, const std::string& where) {
+  const auto it = j.find(key);
+  if (it == j.end()) throw InputError(where + ": missing \"" + key + "\"");
+  if (it->is_number()) return it->get<double>();
+  if (it->is_string()) {
+    const auto t = it->get<std::string>();
+    if (t == "nan") return std::numeric_limits<double>::quiet_NaN();
+    if (t == "inf") return std::numeric_limits<double>::infinity();
+    if (t == "-inf") return -std::numeric_limits<double>::infinity();
+  }
+  throw InputError(where + ": \"" + key + "\" must be a number, \"nan\", \"inf\" or \"-inf\"");
+}
+
+template <typename T>
+T exact_int(const nlohmann::json& j, const char* key, const std::string& where) {
+  const auto it = j.find(key);
+  if (it == j.end() || !it->is_number_integer())
+    throw InputError(where + ": \"" + key + "\" must be an integer");
+  return it->get<T>();
+}
+
+Vec3 exact_vec(const nlohmann::json& j, const char* key, const std::string& where) {
+  const auto it = j.find(key);
+  if (it == j.end() || !it->is_array() || it->size() != 3)
+    throw InputError(where + ": \"" + key + "\" must be [x, y, z]");
+  Vec3 v;
+  for (int a = 0; a < 3; ++a) {
+    const auto& x = (*it)[static_cast<std::size_t>(a)];
+    if (!x.is_number()) throw InputError(where + ": \"" + key + "\" must hold numbers");
+    v[a] = x.get<double>();
+  }
+  return v;
+}
+
+nlohmann::json shard_line(const MonteCarloTrialOutcome& o) {
+  const MonteCarloTrial& t = o.trial;
+  nlohmann::json d;
+  d["trial"] = t.trial;
+  d["seed"] = t.seed;
+  d["shape"] = static_cast<int>(t.shape);
+  d["size_m"] = exact(t.size_m);
+  d["target_capsule"] = t.target_capsule;
+  d["target_link"] = t.target_link;
+  d["target_m"] = vec_json(t.target_m);
+  d["start_m"] = vec_json(t.start_m);
+  d["approach_azimuth_deg"] = exact(t.approach_azimuth_deg);
+  d["approach_elevation_deg"] = exact(t.approach_elevation_deg);
+  d["start_distance_m"] = exact(t.start_distance_m);
+  d["speed_m_per_s"] = exact(t.speed_m_per_s);
+  d["wait_s"] = exact(t.wait_s);
+  d["dwell_s"] = exact(t.dwell_s);
+  d["noise_m"] = exact(t.noise_m);
+  d["arrive_s"] = exact(t.arrive_s);
+  d["inscribed_m"] = exact(t.inscribed_m);
+  d["redraw"] = t.redraw;
+  d["duration_s"] = exact(t.scenario.duration_s);
+  const Avoidability& av = o.avoidability;
+  nlohmann::json a;
+  a["observable"] = av.observable;
+  a["escapable"] = av.escapable;
+  a["warning_s"] = exact(av.warning_s);
+  a["required_m"] = exact(av.required_m);
+  a["reach_m"] = exact(av.reach_m);
+  a["escape_speed_m_s"] = exact(av.escape_speed_m_s);
+  nlohmann::json results = nlohmann::json::array();
+  for (const auto& r : o.results) {
+    results.push_back({{"collisions", r.collisions},
+                       {"min_clearance_m", exact(r.min_clearance_m)},
+                       {"max_tilt_deg", exact(r.max_tilt_deg)},
+                       {"return_error_deg", exact(r.return_error_deg)},
+                       {"vsj_alignment_deg_p50", exact(r.vsj_alignment_deg_p50)},
+                       {"cap_frames", r.cap_frames},
+                       {"frames", r.frames},
+                       {"first_cap_s", exact(r.first_cap_s)},
+                       {"first_collision_s", exact(r.first_collision_s)},
+                       {"returned_s", exact(r.returned_s)},
+                       {"ssm_stop_frames", r.ssm_stop_frames},
+                       {"ssm_scaled_frames", r.ssm_scaled_frames}});
+  }
+  return {{"draw", d},
+          {"avoidability", a},
+          {"rejected", {o.rejected_unobservable, o.rejected_unescapable, o.rejected_fixed_contact}},
+          {"results", results}};
+}
+
+MonteCarloTrialOutcome outcome_from_line(const nlohmann::json& j, const std::string& where) {
+  MonteCarloTrialOutcome o;
+  const auto member = [&](const char* key) -> const nlohmann::json& {
+    const auto it = j.find(key);
+    if (it == j.end() || it->is_null()) throw InputError(where + ": missing \"" + key + "\"");
+    return *it;
+  };
+  const auto& d = member("draw");
+  const auto& a = member("avoidability");
+  const auto& rej = member("rejected");
+  const auto& results = member("results");
+  MonteCarloTrial& t = o.trial;
+  t.trial = exact_int<int>(d, "trial", where);
+  t.seed = exact_int<std::uint64_t>(d, "seed", where);
+  const int shape = exact_int<int>(d, "shape", where);
+  if (shape < 0 || shape > 2) throw InputError(where + ": \"shape\" must be 0, 1 or 2");
+  t.shape = static_cast<ObstacleShape>(shape);
+  t.size_m = exact_real(d, "size_m", where);
+  t.target_capsule = exact_int<int>(d, "target_capsule", where);
+  t.target_link = exact_int<int>(d, "target_link", where);
+  t.target_m = exact_vec(d, "target_m", where);
+  t.start_m = exact_vec(d, "start_m", where);
+  t.approach_azimuth_deg = exact_real(d, "approach_azimuth_deg", where);
+  t.approach_elevation_deg = exact_real(d, "approach_elevation_deg", where);
+  t.start_distance_m = exact_real(d, "start_distance_m", where);
+  t.speed_m_per_s = exact_real(d, "speed_m_per_s", where);
+  t.wait_s = exact_real(d, "wait_s", where);
+  t.dwell_s = exact_real(d, "dwell_s", where);
+  t.noise_m = exact_real(d, "noise_m", where);
+  t.arrive_s = exact_real(d, "arrive_s", where);
+  t.inscribed_m = exact_real(d, "inscribed_m", where);
+  t.redraw = exact_int<int>(d, "redraw", where);
+  t.scenario.duration_s = exact_real(d, "duration_s", where);
+  if (!a.is_object() || !a.contains("observable") || !a["observable"].is_boolean() ||
+      !a.contains("escapable") || !a["escapable"].is_boolean())
+    throw InputError(where + ": \"avoidability\" must hold booleans observable and escapable");
+  o.avoidability.observable = a["observable"].get<bool>();
+  o.avoidability.escapable = a["escapable"].get<bool>();
+  o.avoidability.warning_s = exact_real(a, "warning_s", where);
+  o.avoidability.required_m = exact_real(a, "required_m", where);
+  o.avoidability.reach_m = exact_real(a, "reach_m", where);
+  o.avoidability.escape_speed_m_s = exact_real(a, "escape_speed_m_s", where);
+  if (!rej.is_array() || rej.size() != 3) throw InputError(where + ": \"rejected\" must be [u, e, f]");
+  for (const auto& x : rej)
+    if (!x.is_number_integer()) throw InputError(where + ": \"rejected\" must hold integers");
+  o.rejected_unobservable = rej[0].get<int>();
+  o.rejected_unescapable = rej[1].get<int>();
+  o.rejected_fixed_contact = rej[2].get<int>();
+  if (!results.is_array() || results.size() != o.results.size())
+    throw InputError(where + ": \"results\" must hold " + std::to_string(o.results.size()) + " baselines");
+  for (std::size_t b = 0; b < o.results.size(); ++b) {
+    const auto& r = results[b];
+    SimulationResult& x = o.results[b];
+    x.collisions = exact_int<int>(r, "collisions", where);
+    x.min_clearance_m = exact_real(r, "min_clearance_m", where);
+    x.max_tilt_deg = exact_real(r, "max_tilt_deg", where);
+    x.return_error_deg = exact_real(r, "return_error_deg", where);
+    x.vsj_alignment_deg_p50 = exact_real(r, "vsj_alignment_deg_p50", where);
+    x.cap_frames = exact_int<int>(r, "cap_frames", where);
+    x.frames = exact_int<int>(r, "frames", where);
+    x.first_cap_s = exact_real(r, "first_cap_s", where);
+    x.first_collision_s = exact_real(r, "first_collision_s", where);
+    x.returned_s = exact_real(r, "returned_s", where);
+    x.ssm_stop_frames = exact_int<int>(r, "ssm_stop_frames", where);
+    x.ssm_scaled_frames = exact_int<int>(r, "ssm_scaled_frames", where);
+  }
+  return o;
+}
+
+/// --shard I/K: a header line, then one line per trial of the shard.
+void print_shard(const MonteCarloStudyResult& r) {
+  nlohmann::json head;
+  head["shard"] = {{"index", r.shard_index}, {"count", r.shard_count}};
+  head["study"] = {{"ranges", r.reject_unavoidable ? "default" : "wide"},
+                   {"seed", r.seed},
+                   {"trials", r.trials},
+                   {"return_time_s", exact(r.return_time_s)}};
+  std::printf("%s\n", head.dump().c_str());
+  for (const auto& o : r.outcomes) std::printf("%s\n", shard_line(o).dump().c_str());
+}
+
+/// A shard file written by print_shard. Throws InputError naming the file and line.
+MonteCarloStudyResult read_shard(const std::string& file) {
+  std::ifstream in(file);
+  if (!in) throw InputError(file + ": cannot read");
+  MonteCarloStudyResult r;
+  std::string line;
+  long n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    const std::string where = file + ":" + std::to_string(n);
+    const auto j = nlohmann::json::parse(line, nullptr, false);
+    if (j.is_discarded() || !j.is_object()) throw InputError(where + ": not a JSON object");
+    if (n == 1) {
+      if (!j.contains("shard") || !j.contains("study"))
+        throw InputError(where + ": not a shard header (proxguard simulate --monte-carlo N --shard I/K)");
+      const auto& sh = j["shard"];
+      const auto& st = j["study"];
+      r.shard_index = exact_int<long>(sh, "index", where);
+      r.shard_count = exact_int<long>(sh, "count", where);
+      r.seed = exact_int<std::uint64_t>(st, "seed", where);
+      r.trials = exact_int<long>(st, "trials", where);
+      if (!st.contains("ranges") || !st["ranges"].is_string())
+        throw InputError(where + ": \"ranges\" must be default or wide");
+      r.reject_unavoidable = st["ranges"].get<std::string>() == "default";
+      r.return_time_s = exact_real(st, "return_time_s", where);
+      continue;
+    }
+    r.outcomes.push_back(outcome_from_line(j, where));
+  }
+  if (n == 0) throw InputError(file + ": empty (not a shard)");
+  return r;
+}
+
 void print_study(const MonteCarloStudyResult& r, bool json) {
   if (json) {
     nlohmann::json trials = nlohmann::json::array();
@@ -236,7 +445,29 @@ struct SimulateOptions {
   long only_trial = -1;
   MonteCarloRanges ranges = kMonteCarloRanges;
   int jobs = 1;
+  std::string shard;  ///< "I/K" (empty: the whole study)
 };
+
+/// "I/K" with 0 <= I < K -> (I, K); UsageError otherwise.
+std::pair<long, long> parse_shard(const std::string& text) {
+  const auto slash = text.find('/');
+  const auto bad = [&] {
+    return cli::UsageError("--shard " + text + ": must be I/K with 0 <= I < K, e.g. 0/4");
+  };
+  if (slash == std::string::npos || slash == 0 || slash + 1 >= text.size()) throw bad();
+  long i = 0, k = 0;
+  try {
+    std::size_t used = 0;
+    i = std::stol(text.substr(0, slash), &used);
+    if (used != slash) throw bad();
+    k = std::stol(text.substr(slash + 1), &used);
+    if (used != text.size() - slash - 1) throw bad();
+  } catch (const std::logic_error&) {
+    throw bad();
+  }
+  if (k < 1 || i < 0 || i >= k) throw bad();
+  return {i, k};
+}
 
 int run_simulate(const SimulateOptions& o) {
   const std::string& config_file = o.config_file;
@@ -253,6 +484,10 @@ int run_simulate(const SimulateOptions& o) {
                             std::to_string(monte_carlo));
     }
     MonteCarloStudyOptions study;
+    if (!o.shard.empty()) {
+      if (only_trial >= 0) throw cli::UsageError("--shard and --trial exclude each other");
+      std::tie(study.shard_index, study.shard_count) = parse_shard(o.shard);
+    }
     study.trials = monte_carlo;
     study.seed = o.seed;
     if (!config_file.empty()) study.config_file = config_file;
@@ -263,6 +498,10 @@ int run_simulate(const SimulateOptions& o) {
     study.parallel_for = thread_pool(o.jobs);
     try {
       if (only_trial >= 0) return print_single_trial(study, only_trial, o.baseline, trace_file);
+      if (!o.shard.empty()) {
+        print_shard(run_monte_carlo_study(study));
+        return 0;
+      }
       print_study(run_monte_carlo_study(study), o.json);
       return 0;
     } catch (const Error& e) {
@@ -270,6 +509,7 @@ int run_simulate(const SimulateOptions& o) {
       return 1;
     }
   }
+  if (!o.shard.empty()) throw cli::UsageError("--shard needs --monte-carlo N");
   if (config_file.empty() || scenario_file.empty()) {
     throw cli::UsageError("--config FILE and --scenario FILE are required (without --monte-carlo)");
   }
@@ -341,8 +581,38 @@ Command add_simulate_command(CLI::App& parent) {
   app->add_option("--jobs", o->jobs, "worker threads of the study (the output does not depend on J)")
       ->type_name("J")
       ->check(cli::integer(1, 64));
+  app->add_option(
+         "--shard", o->shard,
+         "with --monte-carlo: run only shard I of K (trials i with i mod K = I) and print it as JSON "
+         "lines for `proxguard study merge`")
+      ->type_name("I/K");
   app->footer("Monte Carlo ranges: lib/include/proxguard/sim/monte_carlo.hpp, docs/evaluation.md.");
   return {app, [o] { return run_simulate(*o); }};
+}
+
+Command add_study_command(CLI::App& parent) {
+  auto files = std::make_shared<std::vector<std::string>>();
+  auto json = std::make_shared<bool>(false);
+  CLI::App* app = parent.add_subcommand("study", "Monte Carlo study tools");
+  CLI::App* merge = app->add_subcommand(
+      "merge",
+      "combine the K shard files of `simulate --monte-carlo N --shard I/K` into the study of one run");
+  merge->add_option("files", *files, "the shard files, one per shard, any order")
+      ->required()
+      ->type_name("FILE");
+  cli::add_json(*merge, *json);
+  app->require_subcommand(1);
+  return {app, [files, json] {
+            try {
+              std::vector<MonteCarloStudyResult> shards;
+              for (const auto& f : *files) shards.push_back(read_shard(f));
+              print_study(merge_monte_carlo_shards(std::move(shards)), *json);
+              return 0;
+            } catch (const Error& e) {
+              std::fprintf(stderr, "proxguard study merge: %s\n", e.what());
+              return 1;
+            }
+          }};
 }
 
 }  // namespace proxguard::tool

@@ -128,43 +128,101 @@ const char* baseline_name(Baseline baseline) {
 MonteCarloStudyResult run_monte_carlo_study(const MonteCarloStudyOptions& options) {
   if (options.trials < 1)
     throw InputError("Monte Carlo: trials " + std::to_string(options.trials) + ": must be >= 1");
+  if (options.shard_count < 1 || options.shard_index < 0 || options.shard_index >= options.shard_count) {
+    throw InputError("Monte Carlo: shard " + std::to_string(options.shard_index) + "/" +
+                     std::to_string(options.shard_count) + ": must be I/K with 0 <= I < K");
+  }
   const StudySetup setup = load_setup(options);
-  const auto n = static_cast<std::size_t>(options.trials);
   MonteCarloStudyResult result;
   result.seed = options.seed;
   result.reject_unavoidable = setup.ranges.reject_unavoidable;
   result.return_time_s = setup.ranges.return_time_s;
   result.trials = options.trials;
+  result.shard_index = options.shard_index;
+  result.shard_count = options.shard_count;
+  // This shard's trials: i = I, I + K, I + 2K, ... < N.
+  const long first = options.shard_index, step = options.shard_count;
+  const long count = first < options.trials ? (options.trials - 1 - first) / step + 1 : 0;
+  const auto n = static_cast<std::size_t>(count);
   result.outcomes.resize(n);
   // Each body writes only its own slot; the first error by trial index is reported, so the
   // outcome does not depend on the order either.
   std::vector<std::optional<std::string>> errors(n);
-  const std::function<void(long)> body = [&](long i) {
-    const auto ui = static_cast<std::size_t>(i);
+  const std::function<void(long)> body = [&](long j) {
+    const auto uj = static_cast<std::size_t>(j);
+    const long i = first + j * step;
     try {
-      result.outcomes[ui] = run_trial(setup, options.seed, i, options.fast);
+      result.outcomes[uj] = run_trial(setup, options.seed, i, options.fast);
     } catch (const std::exception& e) {
-      errors[ui] = "trial " + std::to_string(i) + ": " + e.what();
+      errors[uj] = "trial " + std::to_string(i) + ": " + e.what();
     }
   };
   if (options.parallel_for) {
-    options.parallel_for(options.trials, body);
+    options.parallel_for(count, body);
   } else {
-    for (long i = 0; i < options.trials; ++i) body(i);
+    for (long j = 0; j < count; ++j) body(j);
   }
   for (const auto& e : errors) {
     if (e) throw InputError(*e);
   }
-  for (const auto& o : result.outcomes) {
-    result.rejected_unobservable += o.rejected_unobservable;
-    result.rejected_unescapable += o.rejected_unescapable;
-    result.rejected_fixed_contact += o.rejected_fixed_contact;
-  }
-  result.draws = result.trials + result.rejected_unobservable + result.rejected_unescapable +
-                 result.rejected_fixed_contact;
-  for (std::size_t b = 0; b < kStudyBaselines.size(); ++b)
-    result.aggregate[b] = aggregate(result.outcomes, b);
+  finish_monte_carlo_study(result);
   return result;
+}
+
+void finish_monte_carlo_study(MonteCarloStudyResult& r) {
+  r.rejected_unobservable = r.rejected_unescapable = r.rejected_fixed_contact = 0;
+  for (const auto& o : r.outcomes) {
+    r.rejected_unobservable += o.rejected_unobservable;
+    r.rejected_unescapable += o.rejected_unescapable;
+    r.rejected_fixed_contact += o.rejected_fixed_contact;
+  }
+  r.draws = static_cast<long>(r.outcomes.size()) + r.rejected_unobservable + r.rejected_unescapable +
+            r.rejected_fixed_contact;
+  for (std::size_t b = 0; b < kStudyBaselines.size(); ++b) r.aggregate[b] = aggregate(r.outcomes, b);
+}
+
+MonteCarloStudyResult merge_monte_carlo_shards(std::vector<MonteCarloStudyResult> shards) {
+  if (shards.empty()) throw InputError("no shard");
+  const MonteCarloStudyResult& ref = shards.front();
+  const long k = ref.shard_count;
+  if (static_cast<long>(shards.size()) != k) {
+    throw InputError(std::to_string(shards.size()) + " shards given, the study has " +
+                     std::to_string(k));
+  }
+  std::vector<bool> seen_shard(static_cast<std::size_t>(k), false);
+  for (const auto& s : shards) {
+    const std::string name = "shard " + std::to_string(s.shard_index) + "/" + std::to_string(s.shard_count);
+    if (s.seed != ref.seed || s.trials != ref.trials || s.reject_unavoidable != ref.reject_unavoidable ||
+        s.return_time_s != ref.return_time_s || s.shard_count != k) {
+      throw InputError(name +
+                       " is of another study (seed, trials, ranges or shard count differ)");
+    }
+    if (s.shard_index < 0 || s.shard_index >= k || seen_shard[static_cast<std::size_t>(s.shard_index)])
+      throw InputError(name + " given twice or out of range");
+    seen_shard[static_cast<std::size_t>(s.shard_index)] = true;
+  }
+  MonteCarloStudyResult out;
+  out.seed = ref.seed;
+  out.trials = ref.trials;
+  out.reject_unavoidable = ref.reject_unavoidable;
+  out.return_time_s = ref.return_time_s;
+  for (auto& s : shards) {
+    for (auto& o : s.outcomes) out.outcomes.push_back(std::move(o));
+  }
+  std::sort(out.outcomes.begin(), out.outcomes.end(),
+            [](const MonteCarloTrialOutcome& a, const MonteCarloTrialOutcome& b) {
+              return a.trial.trial < b.trial.trial;
+            });
+  if (static_cast<long>(out.outcomes.size()) != out.trials) {
+    throw InputError("the shards hold " + std::to_string(out.outcomes.size()) +
+                     " trials, the study " + std::to_string(out.trials));
+  }
+  for (std::size_t i = 0; i < out.outcomes.size(); ++i) {
+    if (out.outcomes[i].trial.trial != static_cast<int>(i))
+      throw InputError("trial " + std::to_string(i) + " is missing or given twice");
+  }
+  finish_monte_carlo_study(out);
+  return out;
 }
 
 MonteCarloSingleRun run_monte_carlo_single_trial(const MonteCarloStudyOptions& options, long trial,

@@ -44,6 +44,11 @@ struct MonteCarloStudyOptions {
   /// The ranges; sensing_range_m and kshp are replaced by the configuration's.
   MonteCarloRanges ranges = kMonteCarloRanges;
   ParallelFor parallel_for;  ///< empty: the trials run sequentially on the calling thread
+  /// Shard I of K (0 <= I < K): only the trials i with i % K == I. Each trial's result depends
+  /// only on (seed, i), so K shards run anywhere and merged (merge_monte_carlo_shards) give the
+  /// study of a single run.
+  long shard_index = 0;
+  long shard_count = 1;
 };
 
 /// One kept trial: its draw, the avoidability of that draw, and the runs of kStudyBaselines.
@@ -79,14 +84,26 @@ struct MonteCarloStudyResult {
   long trials = 0;
   long draws = 0;  ///< trials + every rejected draw
   int rejected_unobservable = 0, rejected_unescapable = 0, rejected_fixed_contact = 0;
-  std::vector<MonteCarloTrialOutcome> outcomes;  ///< by trial index
-  std::array<MonteCarloAggregate, 3> aggregate;  ///< by kStudyBaselines
+  std::vector<MonteCarloTrialOutcome> outcomes;  ///< by trial index (a shard's trials only)
+  std::array<MonteCarloAggregate, 3> aggregate;  ///< by kStudyBaselines, over `outcomes`
+  long shard_index = 0, shard_count = 1;         ///< 0 of 1: the whole study
 };
 
 /// Runs the study. Throws ConfigError for a bad config or scenario, and InputError naming the
 /// lowest failing trial when a trial fails (e.g. no avoidable draw in max_redraws + 1).
 /// Not real-time safe.
 MonteCarloStudyResult run_monte_carlo_study(const MonteCarloStudyOptions& options);
+
+/// The whole study from its K shards (any order): checks that they are shards 0..K-1 of one
+/// study (same seed, trials, ranges, return time and K) that together hold every trial once,
+/// then sums and aggregates exactly as run_monte_carlo_study does (the same outcomes in the same
+/// order give the same bits). Throws InputError naming the first inconsistency. Not real-time safe.
+MonteCarloStudyResult merge_monte_carlo_shards(std::vector<MonteCarloStudyResult> shards);
+
+/// Sums the rejections and draws of `r.outcomes` and aggregates them per baseline (what
+/// run_monte_carlo_study does after the trials; merge_monte_carlo_shards after merging).
+/// Not real-time safe.
+void finish_monte_carlo_study(MonteCarloStudyResult& r);
 
 /// One trial of a study, one baseline (diagnosis): the draw the study keeps for trial `trial`.
 struct MonteCarloSingleRun {
