@@ -186,16 +186,14 @@ MonteCarloStudyResult merge_monte_carlo_shards(std::vector<MonteCarloStudyResult
   const MonteCarloStudyResult& ref = shards.front();
   const long k = ref.shard_count;
   if (static_cast<long>(shards.size()) != k) {
-    throw InputError(std::to_string(shards.size()) + " shards given, the study has " +
-                     std::to_string(k));
+    throw InputError(std::to_string(shards.size()) + " shards given, the study has " + std::to_string(k));
   }
   std::vector<bool> seen_shard(static_cast<std::size_t>(k), false);
   for (const auto& s : shards) {
     const std::string name = "shard " + std::to_string(s.shard_index) + "/" + std::to_string(s.shard_count);
     if (s.seed != ref.seed || s.trials != ref.trials || s.reject_unavoidable != ref.reject_unavoidable ||
         s.return_time_s != ref.return_time_s || s.shard_count != k) {
-      throw InputError(name +
-                       " is of another study (seed, trials, ranges or shard count differ)");
+      throw InputError(name + " is of another study (seed, trials, ranges or shard count differ)");
     }
     if (s.shard_index < 0 || s.shard_index >= k || seen_shard[static_cast<std::size_t>(s.shard_index)])
       throw InputError(name + " given twice or out of range");
@@ -214,8 +212,8 @@ MonteCarloStudyResult merge_monte_carlo_shards(std::vector<MonteCarloStudyResult
               return a.trial.trial < b.trial.trial;
             });
   if (static_cast<long>(out.outcomes.size()) != out.trials) {
-    throw InputError("the shards hold " + std::to_string(out.outcomes.size()) +
-                     " trials, the study " + std::to_string(out.trials));
+    throw InputError("the shards hold " + std::to_string(out.outcomes.size()) + " trials, the study " +
+                     std::to_string(out.trials));
   }
   for (std::size_t i = 0; i < out.outcomes.size(); ++i) {
     if (out.outcomes[i].trial.trial != static_cast<int>(i))
