@@ -591,12 +591,16 @@ double Pipeline::ssm_reaction_time(double dt) const noexcept {
 
 bool Pipeline::control_ssm_stop(const ClassifiedFrame& in, double step_s) noexcept {
   motion_->update(in.summary, step_s);
+  std::array<double, kMaxCylinders> closing{};
   for (int c = 0; c < robot_.num_cylinders && c < kMaxCylinders; ++c) {
     const ObstacleMotion& m = motion_->cylinder(c);
     const auto cu = static_cast<std::size_t>(c);
+    closing[cu] = m.closing_speed_m_s;
     stats_.cylinder_closing_speed_m_s[cu].store(m.closing_speed_m_s, std::memory_order_relaxed);
     stats_.cylinder_time_to_contact_s[cu].store(m.time_to_contact_s, std::memory_order_relaxed);
   }
+  // For controller.repulsion velocity (the SR the classify thread applies).
+  controller_->set_closing_speeds(closing, stats_.sensing_range_m.load(std::memory_order_relaxed));
   if (!config_.ssm.enabled) return false;
   const double t_r = ssm_reaction_time(1.0 / config_.sensor.fps);
   SsmAssessment a;

@@ -453,6 +453,18 @@ const std::vector<Field>& schema() {
     v.push_back(boolean("controller.interpolation_safe_limits", false,
                         "limit commands so the PXI's Hermite interpolation stays within the joint limits",
                         PG_REF(control.interpolation_safe_limits)));
+    v.push_back(enumeration<RepulsionMode>(
+        "controller.repulsion", {{"static", RepulsionMode::kStatic}, {"velocity", RepulsionMode::kVelocity}},
+        true,
+        "repulsive step (eq. 3): static = the paper's; velocity = multiplied by min(1 + v T / SR, "
+        "repulsion_max_gain), v the obstacle's closing speed",
+        PG_REF(control.repulsion)));
+    v.push_back(
+        real("controller.repulsion_lookahead_s", "s", between(0.0, 5.0), true,
+             "T of the velocity-aware repulsion: the step grows by the closing speed's travel in T over SR",
+             PG_REF(control.repulsion_lookahead_s)));
+    v.push_back(real("controller.repulsion_max_gain", "", between(1.0, 10.0), true,
+                     "largest factor of the velocity-aware repulsion", PG_REF(control.repulsion_max_gain)));
     v.push_back(enumeration<TrajectoryMode>(
         "controller.trajectory", {{"hermite", TrajectoryMode::kHermite}, {"c2", TrajectoryMode::kC2}}, false,
         "PXI interpolation: hermite (stable) or c2 (the paper's, unstable)", PG_REF(control.trajectory)));

@@ -36,6 +36,10 @@ const char* Controller::check(const ControlConfig& c) noexcept {
   if (!finite_ge(c.repulsive_gain_m_per_n, 0.0)) return "controller.repulsive_gain_m_per_n: must be >= 0";
   if (!finite_gt(c.max_displacement_m, 0.0)) return "controller.max_displacement_m: must be > 0";
   if (!finite_ge(c.repulsive_min_area_m2, 0.0)) return "controller.repulsive_min_area_m2: must be >= 0";
+  if (!finite_ge(c.repulsion_lookahead_s, 0.0) || c.repulsion_lookahead_s > 5.0)
+    return "controller.repulsion_lookahead_s: must be in [0, 5]";
+  if (!finite_ge(c.repulsion_max_gain, 1.0) || c.repulsion_max_gain > 10.0)
+    return "controller.repulsion_max_gain: must be in [1, 10]";
   if (!finite_ge(c.dls_damping_max, 0.0)) return "controller.dls_damping_max: must be >= 0";
   if (!finite_gt(c.dls_sigma_threshold, 0.0)) return "controller.dls_sigma_threshold: must be > 0";
   if (!finite_ge(c.preparatory_gain, 0.0) || c.preparatory_gain > 1.0) {
@@ -301,6 +305,19 @@ std::uint32_t Controller::clamp_to_box(const JointVec& q, double dt_s, JointVec&
   return flags;
 }
 
+void Controller::set_closing_speeds(const std::array<double, kMaxCylinders>& speeds_m_s,
+                                    double sensing_range_m) noexcept {
+  for (std::size_t k = 0; k < speeds_m_s.size(); ++k)
+    closing_speed_[k] = std::isfinite(speeds_m_s[k]) ? speeds_m_s[k] : 0.0;
+  if (std::isfinite(sensing_range_m) && sensing_range_m > 0.0) sensing_range_m_ = sensing_range_m;
+}
+
+double Controller::repulsion_gain(int cylinder) const noexcept {
+  if (config_.repulsion != RepulsionMode::kVelocity) return 1.0;
+  const double v = std::max(0.0, closing_speed_[static_cast<std::size_t>(cylinder)]);
+  return std::min(1.0 + v * config_.repulsion_lookahead_s / sensing_range_m_, config_.repulsion_max_gain);
+}
+
 void Controller::compute_cap(const ProximitySummary& summary, double dt_s, ControllerOutput& out) noexcept {
   forward_kinematics(model_, q_prev_, frames_);
   const DlsParams dls{config_.dls_damping_max, config_.dls_sigma_threshold};
@@ -325,8 +342,12 @@ void Controller::compute_cap(const ProximitySummary& summary, double dt_s, Contr
         cp.obstacle_area_m2 < config_.repulsive_min_area_m2) {
       area_scale = config_.repulsive_min_area_m2 / cp.obstacle_area_m2;
     }
-    const Vec3 dx = repulsive_displacement(area_scale * cp.force, config_.repulsive_gain_m_per_n,
-                                           config_.max_displacement_m);
+    // Velocity-aware repulsion (our addition; controller.repulsion velocity): the step and its
+    // clamp grow with the closing speed v_i: g_i = min(1 + max(0, v_i) T / SR, g_max).
+    const double g = repulsion_gain(c);
+    out.repulsion_gain[static_cast<std::size_t>(c)] = g;
+    const Vec3 dx = repulsive_displacement(g * area_scale * cp.force, config_.repulsive_gain_m_per_n,
+                                           g * config_.max_displacement_m);
     if (dx.squaredNorm() == 0.0) continue;
     point_jacobian_translational(model_, frames_, cyl.attached_link, cp.application_point, jt_);
     DlsInfo info;
@@ -433,6 +454,7 @@ void Controller::clear_output(ControllerOutput& out) const noexcept {
   out.projection = ProjectionStatus::kConverged;
   out.constraint_iterations = 0;
   out.sigma_min.fill(0.0);
+  out.repulsion_gain.fill(1.0);
   out.obstacle = false;
 }
 

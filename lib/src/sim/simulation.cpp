@@ -146,8 +146,14 @@ SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
       throw InputError("simulate: classification failed at t = " + std::to_string(t));
     double ssm_scale = 1.0;
     bool ssm_stop = false;
+    motion.update(summary, dt);
+    if (cc.repulsion == RepulsionMode::kVelocity) {
+      std::array<double, kMaxCylinders> closing{};
+      for (int c = 0; c < kMaxCylinders; ++c)
+        closing[static_cast<std::size_t>(c)] = motion.cylinder(c).closing_speed_m_s;
+      controller.set_closing_speeds(closing, config_.perception.sensing_range_m);
+    }
     if (with_ssm) {
-      motion.update(summary, dt);
       ssm_stop = ssm.update_stop(summary, motion, controller.last_command(), controller.last_velocity(),
                                  reaction_s, assessment);
       controller.set_hold(ssm_stop);

@@ -142,6 +142,47 @@ TEST(Controller, HysteresisDoesNotChatter) {
   EXPECT_EQ(frame(false), ControllerMode::kNormal);  // fifth consecutive clear frame
 }
 
+// Velocity-aware repulsion (controller.repulsion velocity): with the obstacle closing at v the
+// repulsive step of its cylinder grows by g = min(1 + v T / SR, g_max) (here T = 0.3 s, SR =
+// 0.4 m: v = 0.4 m/s gives 1.3; 4 m/s gives 4, capped at 3); static mode ignores the speed;
+// the step (eq. 3's dq_r for a small force, below the displacement clamp) is linear in the force,
+// so dq_r grows by exactly g; the command stays inside the joint limits.
+TEST(Controller, VelocityAwareRepulsionGrowsTheStepWithTheClosingSpeed) {
+  const RobotModel m = ss_arm();
+  const Vec3 obstacle(0.45, 0.25, 0.55);
+  const auto first_cap_step = [&](RepulsionMode mode, double v) {
+    ControlConfig cfg;
+    cfg.repulsion = mode;
+    cfg.cap_enter_frames = 1;
+    cfg.task_constraint = false;
+    Controller ctrl(m, cfg);
+    EXPECT_TRUE(ctrl.reset(m.home));
+    std::array<double, kMaxCylinders> speeds{};
+    speeds[1] = v;
+    ctrl.set_closing_speeds(speeds, 0.4);
+    ControllerOutput out;
+    ctrl.step(obstacle_summary(m, ctrl.last_command(), 1, obstacle, 0.001), ctrl.last_command(), kDt, out);
+    EXPECT_EQ(out.mode, ControllerMode::kCap);
+    for (int j = 0; j < m.num_joints; ++j) {
+      const auto& l = m.limits[static_cast<std::size_t>(j)];
+      EXPECT_LE(std::abs(out.v_command[j]), l.velocity_max_rad_s + 1e-9);
+    }
+    return out;
+  };
+  const ControllerOutput base = first_cap_step(RepulsionMode::kStatic, 0.0);
+  ASSERT_GT(base.dq_repulsive.norm(), 0.0);
+  EXPECT_EQ(first_cap_step(RepulsionMode::kStatic, 2.0).dq_repulsive, base.dq_repulsive);
+  const ControllerOutput slow = first_cap_step(RepulsionMode::kVelocity, 0.4);
+  EXPECT_NEAR(slow.repulsion_gain[1], 1.3, 1e-12);
+  EXPECT_NEAR((slow.dq_repulsive - 1.3 * base.dq_repulsive).norm(), 0.0, 1e-12 * base.dq_repulsive.norm());
+  const ControllerOutput fast = first_cap_step(RepulsionMode::kVelocity, 4.0);
+  EXPECT_NEAR(fast.repulsion_gain[1], 3.0, 1e-12);
+  EXPECT_NEAR((fast.dq_repulsive - 3.0 * base.dq_repulsive).norm(), 0.0, 1e-12 * base.dq_repulsive.norm());
+  // Receding or unknown (NaN) speeds: the static step.
+  EXPECT_NEAR(first_cap_step(RepulsionMode::kVelocity, -1.0).repulsion_gain[1], 1.0, 0.0);
+  EXPECT_NEAR(first_cap_step(RepulsionMode::kVelocity, std::nan("")).repulsion_gain[1], 1.0, 0.0);
+}
+
 // Obstacle memory (controller.hpp): an obstacle that disappears after it was seen closer than
 // obstacle_memory_distance_m keeps cap mode going on the last summary (the arm goes on moving
 // away) for obstacle_memory_frames, then cap_leave_frames count; a far one that disappears

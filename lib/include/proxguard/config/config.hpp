@@ -30,6 +30,9 @@ enum class PreparatoryJoints { kCylinder, kVsj };
 /// Human speed of the speed-and-separation supervisor: the measured closing speed of each
 /// cylinder's obstacle, or ISO 13855's 1.6 m/s (2.0 m/s closer than 0.5 m).
 enum class HumanSpeed { kMeasured, kStandard };
+/// Repulsive step (eq. 3): static = the paper's; velocity = grown with the obstacle's closing
+/// speed (controller.hpp, docs/control.md "Velocity-aware repulsion").
+enum class RepulsionMode { kStatic, kVelocity };
 
 struct Pose {
   Vec3 xyz = Vec3::Zero();  ///< metres
@@ -115,6 +118,11 @@ struct ControlConfig {
   /// limits: blended knot velocity v_k = u_k + beta (u_k - v_{k-1}) and |u_k - v_{k-1}| <=
   /// a_max dt / (4 - 2 beta), |v_k| <= v_max (see controller.hpp, kKnotVelocityBlend).
   bool interpolation_safe_limits = true;
+  /// velocity: dx_i and its clamp are multiplied by g_i = min(1 + max(0, v_i) T / SR, g_max),
+  /// v_i the closing speed of cylinder i's obstacle, T = repulsion_lookahead_s.
+  RepulsionMode repulsion = RepulsionMode::kStatic;
+  double repulsion_lookahead_s = 0.3;
+  double repulsion_max_gain = 3.0;
 };
 
 /// Speed and separation monitoring (ISO/TS 15066 5.5.4; lib/include/proxguard/control/ssm.hpp,

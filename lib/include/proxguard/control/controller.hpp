@@ -84,6 +84,8 @@ struct ControllerOutput {
   double tilt_rad = 0.0;                          ///< tool-axis tilt of q_command
   double limit_scale = 1.0;                       ///< s of the limiter (1 = unlimited; a diagnostic)
   std::array<double, kMaxCylinders> sigma_min{};  ///< smallest singular value per cylinder (cap mode)
+  /// Factor of the velocity-aware repulsion per cylinder (1: static, or no obstacle)
+  std::array<double, kMaxCylinders> repulsion_gain{1.0, 1.0, 1.0, 1.0};
 };
 
 class Controller {
@@ -130,6 +132,14 @@ class Controller {
   [[nodiscard]] const RobotModel& model() const noexcept { return model_; }
   [[nodiscard]] const JointVec& nominal() const noexcept { return nominal_; }
   [[nodiscard]] const JointVec& last_command() const noexcept { return q_prev_; }
+  /// Closing speeds of the cylinders' obstacles (m/s, > 0 approaching; ObstacleMotionFilter,
+  /// ssm.hpp) and the sensing range SR, for controller.repulsion velocity: from the next step
+  /// on, cylinder i's repulsive step (eq. 3) and its clamp are multiplied by
+  /// g_i = min(1 + max(0, v_i) repulsion_lookahead_s / SR, repulsion_max_gain). Non-finite
+  /// speeds count as 0. Real-time safe.
+  void set_closing_speeds(const std::array<double, kMaxCylinders>& speeds_m_s,
+                          double sensing_range_m) noexcept;
+
   /// Knot (end) velocity of the last command: the arm's velocity when it reaches it, rad/s.
   [[nodiscard]] const JointVec& last_velocity() const noexcept { return v_prev_; }
 
@@ -175,6 +185,8 @@ class Controller {
   std::uint32_t clamp_to_box(const JointVec& q, double dt_s, JointVec& q_out) const noexcept;
   ConstraintParams constraint_params() const noexcept;
   void update_preparatory_mask() noexcept;
+  /// g_i of the velocity-aware repulsion (1 in static mode).
+  double repulsion_gain(int cylinder) const noexcept;
 
   RobotModel model_;
   ControlConfig config_;
@@ -185,6 +197,8 @@ class Controller {
   JointVec q_prev_, v_prev_, nominal_, hold_pose_, last_measured_;
   JointVec q_before_, v_before_;  ///< q_prev_, v_prev_ before the last commit (scale_command)
   bool have_step_ = false;        ///< a step() committed a command since the last reset()
+  std::array<double, kMaxCylinders> closing_speed_{};  ///< set_closing_speeds()
+  double sensing_range_m_ = 0.4;                       ///< SR of the velocity-aware repulsion
   ControllerMode mode_ = ControllerMode::kNormal;
   bool hold_requested_ = false;
   int obstacle_frames_ = 0;
