@@ -138,3 +138,15 @@ metrics:
   required: false           # true: a port already in use fails the start (false: warn, no metrics)
   max_connections: 16       # open at once; more wait in the kernel's listen queue
   idle_timeout_s: 5.0       # request not sent / answer not read within this -> closed
+
+view:
+  enabled: false            # the live 3D view: http://address:port/ (read-only; docs/view.md)
+  address: 127.0.0.1        # loopback; an interface's address (or 0.0.0.0) lets other machines look
+  port: 9734
+  required: false           # true: an address/port that cannot be bound fails the start
+  rate_hz: 15.0             # frames sent to the browsers per second, 1..30
+  max_points: 20000         # points per frame (valid pixels, decimated by a regular stride)
+  max_connections: 16       # HTTP + WebSocket connections open at once; more wait in the listen queue
+  max_message_bytes: 4096   # a browser's WebSocket message larger than this closes its connection
+  idle_timeout_s: 5.0       # HTTP request not sent / answer not read within this -> closed
+  three_dir: /usr/share/javascript/three  # Debian's libjs-three (three.min.js, OrbitControls.js)

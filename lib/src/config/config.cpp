@@ -3,6 +3,7 @@
 // config.hpp. Not real-time safe.
 #include "proxguard/config/config.hpp"
 
+#include <arpa/inet.h>
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -153,6 +154,25 @@ Field string(std::string key, bool nonempty, bool runtime, std::string doc,
   f.doc = std::move(doc);
   f.read = [ref, nonempty](Config& c, const yaml::Node& n, Context&) {
     ref(c) = nonempty ? n.nonempty_text() : n.text();
+  };
+  f.show = [ref](const Config& c) { return yaml_quoted(ref(const_cast<Config&>(c))); };
+  return f;
+}
+
+/// An IPv4 or IPv6 address literal (no host names: the daemon resolves nothing at start).
+Field address(std::string key, std::string doc, std::function<std::string&(Config&)> ref) {
+  Field f;
+  f.key = std::move(key);
+  f.type = "string";
+  f.rule = "must be an IPv4 or IPv6 address (e.g. 127.0.0.1, ::1, 0.0.0.0)";
+  f.runtime = false;
+  f.doc = std::move(doc);
+  f.read = [ref, rule = f.rule](Config& c, const yaml::Node& n, Context&) {
+    const std::string text = n.nonempty_text();
+    in6_addr buf{};
+    if (inet_pton(AF_INET, text.c_str(), &buf) != 1 && inet_pton(AF_INET6, text.c_str(), &buf) != 1)
+      n.fail(rule);
+    ref(c) = text;
   };
   f.show = [ref](const Config& c) { return yaml_quoted(ref(const_cast<Config&>(c))); };
   return f;
@@ -549,6 +569,39 @@ const std::vector<Field>& schema() {
                      "a metrics connection that has not sent its request or read the answer within this "
                      "is closed",
                      PG_REF(metrics.idle_timeout_s)));
+    // --- live view ---
+    v.push_back(boolean("view.enabled", false, "serve the live 3D view (HTTP + WebSocket, read-only)",
+                        PG_REF(view.enabled)));
+    v.push_back(address("view.address",
+                        "view server address: 127.0.0.1 (loopback), ::1, or an interface's "
+                        "address to let other machines look (0.0.0.0: every interface)",
+                        PG_REF(view.address)));
+    v.push_back(integer("view.port", "", 1, 65535, false, "view server TCP port", PG_REF(view.port)));
+    v.push_back(boolean("view.required", false,
+                        "true: a view address/port that cannot be bound fails the start; false: warn, run "
+                        "without the view",
+                        PG_REF(view.required)));
+    v.push_back(real("view.rate_hz", "Hz", between(1.0, 30.0), false,
+                     "frames sent to the browsers per second (each one is a snapshot of the classify "
+                     "thread; at most one per sensor frame)",
+                     PG_REF(view.rate_hz)));
+    v.push_back(integer("view.max_points", "points", 1000, 307200, false,
+                        "points per frame sent (the valid pixels decimated by a regular stride)",
+                        PG_REF(view.max_points)));
+    v.push_back(integer("view.max_connections", "connections", 1, 1024, false,
+                        "HTTP and WebSocket connections open at once (more wait in the listen queue)",
+                        PG_REF(view.max_connections)));
+    v.push_back(integer("view.max_message_bytes", "bytes", 64, 1048576, false,
+                        "a WebSocket message from a browser larger than this closes its connection (the "
+                        "page sends none)",
+                        PG_REF(view.max_message_bytes)));
+    v.push_back(real("view.idle_timeout_s", "s", between(0.1, 60.0), false,
+                     "an HTTP request not sent or an answer not read within this is closed",
+                     PG_REF(view.idle_timeout_s)));
+    v.push_back(path("view.three_dir", false,
+                     "three.js folder (three.min.js, examples/js/controls/OrbitControls.js): Debian's "
+                     "libjs-three",
+                     PG_REF(view.three_dir)));
     return v;
   }();
   return s;

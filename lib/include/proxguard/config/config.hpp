@@ -170,6 +170,20 @@ struct MetricsConfig {
   double idle_timeout_s = 5.0;  ///< a connection silent this long is closed
 };
 
+/// The live view (daemon/ops/view_server.hpp): an HTTP + WebSocket server of one read-only page.
+struct ViewConfig {
+  bool enabled = false;
+  std::string address = "127.0.0.1";  ///< IPv4 or IPv6 literal the server binds (loopback by default)
+  int port = 9734;
+  bool required = false;         ///< true: an address/port that cannot be bound fails the start
+  double rate_hz = 15.0;         ///< frames sent to the browsers per second (at most sensor.fps)
+  int max_points = 20000;        ///< points per frame after decimation
+  int max_connections = 16;      ///< HTTP + WebSocket connections open at once; more wait in the listen queue
+  int max_message_bytes = 4096;  ///< a browser's WebSocket message larger than this closes the connection
+  double idle_timeout_s = 5.0;   ///< an HTTP request not sent / answer not read within this is closed
+  std::filesystem::path three_dir = "/usr/share/javascript/three";  ///< Debian's libjs-three
+};
+
 /// Where a configuration value came from, lowest layer first (a later layer wins).
 enum class ValueOrigin { kDefault, kConfigFile, kScenario, kOverridesFile, kCommandLine };
 
@@ -199,6 +213,7 @@ struct Config {
   ControlSocketConfig control_socket;
   LoggingConfig logging;
   MetricsConfig metrics;
+  ViewConfig view;
 
   /// The position shown in messages about `key`: where its value came from, else the config
   /// file (or "<defaults>").
