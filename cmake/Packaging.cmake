@@ -145,7 +145,8 @@ set(CPACK_COMPONENT_DEV_GROUP devel)
 
 set(CPACK_DEBIAN_RUNTIME_PACKAGE_NAME proxguard)
 set(CPACK_DEBIAN_RUNTIME_PACKAGE_SECTION science)
-set(CPACK_DEBIAN_RUNTIME_PACKAGE_DEPENDS "systemd (>= 247)")
+# libjs-three: the live view serves its three.js (view.three_dir, docs/view.md).
+set(CPACK_DEBIAN_RUNTIME_PACKAGE_DEPENDS "systemd (>= 247), libjs-three")
 set(CPACK_DEBIAN_RUNTIME_DESCRIPTION [=[real-time collision avoidance for robot arms with a depth camera
 proxguard keeps a robot arm with passive safety joints clear of obstacles seen
 by a Kinect depth camera, and prepares the arm for a safe collision when one

@@ -40,6 +40,14 @@ foreach(layer ${PROXGUARD_DAEMON_LAYERS})
 endforeach()
 set_target_properties(proxguard_runtime PROPERTIES LINKER_LANGUAGE CXX)
 
+# The live view's page (ops/view_page.html) embedded as a string: ops/view_server.hpp,
+# view_page_html(). Editing the page re-runs the configure step.
+set(PROXGUARD_VIEW_PAGE ${CMAKE_CURRENT_SOURCE_DIR}/ops/view_page.html)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROXGUARD_VIEW_PAGE})
+file(READ ${PROXGUARD_VIEW_PAGE} PROXGUARD_VIEW_PAGE_TEXT)
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/ops/view_page.cpp.in ${PROJECT_BINARY_DIR}/daemon/view_page.cpp @ONLY)
+target_sources(proxguard_daemon_ops PRIVATE ${PROJECT_BINARY_DIR}/daemon/view_page.cpp)
+
 # proxguard_build_info{version,commit}: the commit the build tree was configured from (only
 # ops/build_info.cpp sees it, so a new commit recompiles one file). -DPROXGUARD_COMMIT= overrides.
 if(NOT DEFINED PROXGUARD_COMMIT)

@@ -17,9 +17,10 @@ set(PROXGUARD_TEST_LIBS_robot_test ${orocos_kdl_LIBRARIES})
 set(PROXGUARD_TEST_LIBS_urdf_test ${orocos_kdl_LIBRARIES} urdfdom::urdfdom_model)
 # Operations pieces of the daemon, tested in-process against proxguard::runtime.
 foreach(t control_server_test notify_test recorder_test metrics_server_test runtime_params_test
-          log_format_test realtime_notes_test safe_file_test)
+          log_format_test realtime_notes_test safe_file_test view_frame_test)
   set(PROXGUARD_TEST_LIBS_${t} proxguard::runtime)
 endforeach()
+list(APPEND PROXGUARD_TEST_LIBS_view_frame_test PkgConfig::LIBPNG)
 
 set(PROXGUARD_SLOW_TESTS monte_carlo_study_test monte_carlo_test)
 set(PROXGUARD_SLOW_CLI_TESTS simulate_mc layers)
@@ -48,6 +49,10 @@ foreach(src ${PROXGUARD_UNIT_TESTS})
     set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${script})
   endif()
 endforeach()
+
+# Boost.Asio 1.74's scheduler trips GCC 12's -Wnull-dereference after inlining (a false positive
+# inside the library): the tests that run an Asio io_context (tests/support/web_client.hpp).
+target_compile_options(view_frame_test PRIVATE -Wno-null-dereference)
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/integration/CMakeLists.txt)
   add_subdirectory(integration)

@@ -23,8 +23,11 @@
 #include "ops/notify.hpp"
 #include "ops/recorder.hpp"
 #include "ops/safe_file.hpp"
+#include "ops/view_frame.hpp"
+#include "ops/view_server.hpp"
 #include "pipeline/latency_report.hpp"
 #include "pipeline/pipeline.hpp"
+#include "pipeline/view_feed.hpp"
 #include "proxguard/config/config.hpp"
 #include "proxguard/core/error.hpp"
 #include "proxguard/model/robot.hpp"
@@ -37,12 +40,6 @@
 namespace proxguard::daemon {
 
 namespace {
-
-ctl::Mode status_mode(const PipelineStats& s) {
-  if (!s.running.load()) return ctl::Mode::kStarting;
-  if (s.hold_reason.load() != static_cast<int>(HoldReason::kNone)) return ctl::Mode::kHold;
-  return s.mode.load() == static_cast<int>(ControllerMode::kCap) ? ctl::Mode::kCap : ctl::Mode::kNormal;
-}
 
 /// Every key of the effective configuration with its value as dump_config shows it.
 std::map<std::string, std::string> config_values(const Config& c) {
@@ -95,6 +92,7 @@ class App {
     // The metrics port is bound before the pipeline starts (a required port that is taken fails
     // the start before the link comes up); it serves once the pipeline exists.
     if (config_.metrics.enabled) bind_metrics();
+    if (config_.view.enabled) bind_view();
     pipeline_ = std::make_unique<Pipeline>(config_, robot_, make_source(config_, robot_));
     for (const auto& w : pipeline_->start()) spdlog::warn("{} (realtime.policy: warn, continuing)", w);
     for (const auto& n : kernel_realtime_notes(config_.realtime)) spdlog::info("real-time: {}", n);
@@ -111,6 +109,10 @@ class App {
     if (metrics_) {
       metrics_->start();
       spdlog::info("metrics on http://127.0.0.1:{}/metrics", config_.metrics.port);
+    }
+    if (view_) {
+      view_->start();
+      spdlog::info("live view on {}", view_->url());
     }
     return loop();
   }
@@ -132,6 +134,33 @@ class App {
         throw Error(std::string(e.what()) + ": cannot serve metrics (metrics.required: true)");
       }
       spdlog::warn("{}: cannot serve metrics; running without them (metrics.required: false)", e.what());
+    }
+  }
+
+  /// The live view (loopback unless view.address says otherwise). As the metrics: a port that
+  /// cannot be bound is a warning and no view, unless view.required.
+  void bind_view() {
+    ViewServerOptions vo;
+    vo.address = config_.view.address;
+    vo.port = static_cast<std::uint16_t>(config_.view.port);
+    vo.rate_hz = std::min(config_.view.rate_hz, config_.sensor.fps);
+    vo.max_points = config_.view.max_points;
+    vo.max_connections = config_.view.max_connections;
+    vo.max_message_bytes = static_cast<std::size_t>(config_.view.max_message_bytes);
+    vo.idle_timeout = std::chrono::milliseconds(static_cast<std::int64_t>(config_.view.idle_timeout_s * 1e3));
+    vo.three_dir = config_.view.three_dir;
+    try {
+      view_ = std::make_unique<ViewServer>(
+          vo, [this](ViewFrame& f) { return fill_view_frame(*pipeline_, view_snapshot_, f); });
+    } catch (const std::system_error& e) {
+      if (config_.view.required)
+        throw Error(std::string(e.what()) + ": cannot serve the view (view.required: true)");
+      spdlog::warn("{}: cannot serve the view; running without it (view.required: false)", e.what());
+      return;
+    }
+    if (!view_->missing_files().empty()) {
+      spdlog::warn("view: cannot read {} (view.three_dir; Debian package libjs-three): the page cannot draw",
+                   view_->missing_files());
     }
   }
 
@@ -204,6 +233,7 @@ class App {
     server_->stop();
     spdlog::info("control socket closed");
     if (metrics_) metrics_->stop();
+    if (view_) view_->stop();
     if (recording_) {
       // The control thread is joined: nothing feeds the recorder any more.
       const auto st = recording_->stop();
@@ -683,6 +713,8 @@ class App {
   std::unique_ptr<Recorder> recording_;
   std::unique_ptr<ControlServer> server_;
   std::unique_ptr<MetricsServer> metrics_;
+  std::unique_ptr<ViewServer> view_;  ///< after pipeline_: destroyed (stopped) before it
+  Snapshot view_snapshot_;            ///< view-feed thread only
   std::uint64_t params_version_ = 0;
   std::set<std::string> set_keys_;  ///< overrides that came from proxguardctl set (status origin)
   bool operator_hold_ = false;

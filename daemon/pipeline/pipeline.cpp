@@ -400,6 +400,10 @@ void Pipeline::classify_loop() {
       std::copy(labels.begin(), labels.end(), snapshot_.labels.begin());
       std::copy(deciding.begin(), deciding.end(), snapshot_.cylinder.begin());
       snapshot_.frame = out.record.frame;
+      snapshot_.receipt_ns = out.record.receipt_ns;
+      snapshot_.q = q;
+      snapshot_.have_state = out.have_state;
+      snapshot_.summary = out.summary;
       snapshot_ready_.store(true, std::memory_order_release);
     }
     out.pool_index = idx;
@@ -716,6 +720,7 @@ void Pipeline::monitor_loop() {
       monitor_.on_cycle(rec);
       if (rec.expect_send && rec.sent_ns != 0) {
         prom_latency_.observe(static_cast<double>(rec.sent_ns - rec.receipt_ns) * 1e-9);
+        stats_.last_latency_us.store((rec.sent_ns - rec.receipt_ns) / 1000, std::memory_order_relaxed);
       }
       const auto hop = [this](Hop h, std::int64_t from_ns, std::int64_t to_ns) {
         if (from_ns != 0 && to_ns != 0)
@@ -828,6 +833,7 @@ std::vector<CycleRecord> Pipeline::history(std::size_t n) const {
 }
 
 bool Pipeline::take_snapshot(Snapshot& out, int timeout_ms) {
+  const std::lock_guard<std::mutex> lock(snapshot_mutex_);
   snapshot_ready_.store(false, std::memory_order_release);
   snapshot_requested_.store(true, std::memory_order_release);
   for (int i = 0; i < timeout_ms; ++i) {

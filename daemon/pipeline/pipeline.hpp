@@ -57,14 +57,19 @@ struct ClassifiedFrame {
   JointVec q_measured;
 };
 
-/// A latest classified frame copied out for `proxguardctl snapshot` (double-buffered by the
-/// classify thread on request; read by the control-socket thread).
+/// A latest classified frame copied out for `proxguardctl snapshot` and the live view (written
+/// by the classify thread on request into a buffer allocated at construction; read by the
+/// control-socket or the view thread).
 struct Snapshot {
   int width = 0, height = 0;
   std::vector<float> xyz;  ///< base frame, 3 per pixel, NaN when invalid
   std::vector<Label> labels;
   std::vector<std::uint8_t> cylinder;
   std::uint64_t frame = 0;
+  std::int64_t receipt_ns = 0;  ///< when the capture thread got the frame (monotonic_ns())
+  JointVec q;                   ///< the joint state the cylinders were posed at (latest measured, else home)
+  bool have_state = false;      ///< q is a measured joint state
+  ProximitySummary summary;     ///< the frame's proximity summary (forces, minimum distances)
 };
 
 /// Counters and the latest values, for the status client. Every field has one writer thread.
@@ -109,10 +114,12 @@ struct PipelineStats {
   std::atomic<int> hold_reason{static_cast<int>(HoldReason::kStarting)};
   std::atomic<bool> running{false};  ///< first command sent
   std::atomic<std::int64_t> p50_us{0}, p99_us{0}, p999_us{0}, max_us{0};
+  std::atomic<std::int64_t> last_latency_us{-1};  ///< monitor: receipt -> sent of the newest sent cycle
   std::atomic<std::uint64_t> latency_count{0};
   /// Per hop (index: Hop): p50, p99, p99.9 and max in microseconds (monitor).
   struct HopLatency {
     std::atomic<std::int64_t> p50_us{0}, p99_us{0}, p999_us{0}, max_us{0};
+    std::atomic<std::int64_t> last_latency_us{-1};  ///< monitor: receipt -> sent of the newest sent cycle
   };
   std::array<HopLatency, kHopCount> hop_latency{};
   /// Deadline misses per cause (index: MissCause; [0] stays 0) (monitor).
@@ -143,8 +150,12 @@ class Pipeline {
   void set_operator_hold(bool hold) noexcept { operator_hold_.store(hold, std::memory_order_release); }
 
   /// Ask the classify thread for a snapshot of the next classified frame; waits up to timeout.
-  /// Not real-time safe (control-socket thread).
+  /// Callers on several threads (control socket, view) take turns (a mutex the classify thread
+  /// never sees). Not real-time safe.
   bool take_snapshot(Snapshot& out, int timeout_ms);
+  /// The robot model and configuration the pipeline runs with (immutable after construction).
+  [[nodiscard]] const RobotModel& robot() const noexcept { return robot_; }
+  [[nodiscard]] const Config& config() const noexcept { return config_; }
 
   [[nodiscard]] const PipelineStats& stats() const noexcept { return stats_; }
   [[nodiscard]] PxiLinkCounters link_counters() const { return link_->counters(); }
@@ -225,6 +236,7 @@ class Pipeline {
   std::atomic<bool> snapshot_requested_{false};
   std::atomic<bool> snapshot_ready_{false};
   Snapshot snapshot_;  ///< written by classify while requested && !ready, then read by the socket thread
+  std::mutex snapshot_mutex_;  ///< take_snapshot() callers (non-real-time threads) one at a time
 
   // Control-thread state.
   std::unique_ptr<Controller> controller_;

@@ -57,7 +57,7 @@ version=$(dpkg-deb -f "$deb" Version)
 grep -q "^proxguard ($version) " <(zcat -f "$src/cmake/debian/changelog") || fail "changelog lacks $version"
 depends=$(dpkg-deb -f "$deb" Depends)
 echo "proxguard $version Depends: $depends"
-for d in 'libc6' 'libstdc++6' 'systemd'; do
+for d in 'libc6' 'libstdc++6' 'systemd' 'libjs-three'; do
   grep -q "$d" <<< "$depends" || fail "Depends lacks $d"
 done
 dev_depends=$(dpkg-deb -f "$dev" Depends)

@@ -56,6 +56,7 @@ if(TARGET proxguard_runtime AND TARGET proxguard-pxi-sim AND TARGET proxguardd)
   endforeach()
   # backtrace_symbols_fd names the allocating functions of a failure (dynamic symbol table).
   set_target_properties(rt_alloc_test PROPERTIES ENABLE_EXPORTS ON)
+  target_compile_options(rt_alloc_test PRIVATE -Wno-null-dereference)  # Boost.Asio 1.74 with GCC 12
   add_test(NAME rt_alloc_test COMMAND rt_alloc_test)
   set_tests_properties(rt_alloc_test PROPERTIES LABELS integration TIMEOUT 900)
   add_test(NAME soak_test COMMAND soak_test)

@@ -232,12 +232,15 @@ void operator delete(void* p, std::align_val_t, const std::nothrow_t&) noexcept 
 void operator delete[](void* p, std::align_val_t, const std::nothrow_t&) noexcept { counted_delete(p); }
 #endif  // PROXGUARD_RT_ALLOC_HOOKS
 
+#include "ops/view_server.hpp"
 #include "pipeline/pipeline.hpp"
+#include "pipeline/view_feed.hpp"
 #include "proxguard/model/robot.hpp"
 #include "proxguard/sim/effective_config.hpp"
 #include "sources/sources.hpp"
 #include "support/pxi_sim_process.hpp"
 #include "support/test_support.hpp"
+#include "support/web_client.hpp"
 
 extern char** environ;
 
@@ -253,7 +256,9 @@ std::string thread_name(int tid) {
   return name.empty() ? "(exited)" : name;
 }
 
-TEST(RtAlloc, CaptureClassifyControlLinkAllocateNothingAfterWarmUp) {
+/// The armed run; with_view: a ViewServer fed by the pipeline's snapshot path (as proxguardd
+/// runs it with view.enabled) and a WebSocket client reading its frames throughout.
+void run_armed(bool with_view) {
   test::TempDir dir;
   test::SimProcess pxi(dir, 0);
   ASSERT_GT(pxi.port(), 0) << "proxguard-pxi-sim did not report its port";
@@ -268,6 +273,35 @@ TEST(RtAlloc, CaptureClassifyControlLinkAllocateNothingAfterWarmUp) {
   const RobotModel robot = load_robot(cfg);
   daemon::Pipeline pipeline(cfg, robot, daemon::make_source(cfg, robot));
   (void)pipeline.start();  // realtime.policy warn: priorities/affinity may be refused here
+  std::unique_ptr<daemon::ViewServer> view;
+  daemon::Snapshot view_scratch;
+  std::atomic<bool> reader_stop{false};
+  std::atomic<int> view_messages{0};
+  std::thread reader;
+  struct StopView {  // also on an early return (failed assertion): no joinable thread left
+    std::unique_ptr<daemon::ViewServer>& view;
+    std::atomic<bool>& stop;
+    std::thread& reader;
+    ~StopView() {
+      stop.store(true);
+      if (view) view->stop();
+      if (reader.joinable()) reader.join();
+    }
+  } stop_view{view, reader_stop, reader};
+  if (with_view) {
+    daemon::ViewServerOptions vo;
+    vo.rate_hz = 15.0;
+    view = std::make_unique<daemon::ViewServer>(
+        vo, [&](daemon::ViewFrame& f) { return daemon::fill_view_frame(pipeline, view_scratch, f); });
+    view->start();
+    reader = std::thread([&, port = view->port()] {
+      test::WsClient ws;
+      if (!ws.connect(port, "/ws", 10s)) return;
+      std::string payload;
+      bool text = false;
+      while (!reader_stop.load() && ws.read(payload, text, 5s)) view_messages.fetch_add(1);
+    });
+  }
 
   // Warm-up: the link connected and 100 frames through to the controller.
   const auto& stats = pipeline.stats();
@@ -284,8 +318,10 @@ TEST(RtAlloc, CaptureClassifyControlLinkAllocateNothingAfterWarmUp) {
   void* (*volatile checked_malloc)(std::size_t) = std::malloc;
   std::free(checked_malloc(16));
   const int main_tid = static_cast<int>(syscall(SYS_gettid));
+  const int messages_at = view_messages.load();
   const bool enough = test::wait_for([&] { return stats.processed.load() >= armed_at + 1000; }, 600s);
   alloc_hooks::g_armed.store(false);
+  const int view_armed = view_messages.load() - messages_at;
   const std::uint64_t frames = stats.processed.load() - armed_at;
 
   // Map slots to thread names while the pipeline threads still run.
@@ -303,7 +339,17 @@ TEST(RtAlloc, CaptureClassifyControlLinkAllocateNothingAfterWarmUp) {
     rows.push_back({thread_name(tid), i, s.allocs.load(), s.frees.load()});
   }
   const bool link_ok = pipeline.link_connected();
+  if (view) {
+    reader_stop.store(true);
+    view->stop();  // closes the client's connection: the reader's read fails at once
+    reader.join();
+  }
   pipeline.stop();
+  if (with_view) {
+    // Each frame is two messages at up to 15 Hz while the frames run as fast as they can.
+    EXPECT_GT(view_armed, 10) << "the view client received too few messages in the armed window";
+    std::printf("view open during the armed window: %d WebSocket messages received\n", view_armed);
+  }
 
   ASSERT_TRUE(enough) << "only " << frames << " frames in the armed window";
   EXPECT_TRUE(link_ok) << "the PXI link dropped during the armed window";
@@ -341,6 +387,12 @@ TEST(RtAlloc, CaptureClassifyControlLinkAllocateNothingAfterWarmUp) {
   // below 4; the threads are alive (frames flowed through all of them).
   EXPECT_LE(seen, 4);
 }
+
+TEST(RtAlloc, CaptureClassifyControlLinkAllocateNothingAfterWarmUp) { run_armed(false); }
+
+// The live view reads the snapshot path: with a browser-like client open, the real-time threads
+// still allocate nothing (the view's own threads, "view" and "view-feed", do, and are not checked).
+TEST(RtAlloc, CaptureClassifyControlLinkAllocateNothingWithTheViewOpen) { run_armed(true); }
 
 }  // namespace
 }  // namespace proxguard

@@ -298,28 +298,29 @@ void write_classification_ply(const std::filesystem::path& file, int width, int 
   if (!out) throw InputError(q(file) + ": write error");
 }
 
-void colour_labels(std::span<const Label> labels, std::span<const std::uint8_t> cylinders,
-                   std::span<std::uint8_t> rgb) {
+std::array<std::uint8_t, 3> label_colour(Label label, std::uint8_t cylinder) noexcept {
   static constexpr std::array<std::array<std::uint8_t, 3>, kMaxCylinders> kCyl{
       {{0, 200, 0}, {0, 80, 255}, {230, 200, 0}, {200, 0, 200}}};
+  switch (label) {
+    case Label::kObstacle:
+      return {230, 0, 0};
+    case Label::kManipulator:
+      return cylinder < kMaxCylinders   ? kCyl[cylinder]
+             : cylinder == kBodyCapsule ? std::array<std::uint8_t, 3>{0, 200, 200}  // self-filter
+                                        : std::array<std::uint8_t, 3>{0, 200, 0};
+    case Label::kIgnored:
+      return {128, 128, 128};
+    case Label::kInvalid:
+      break;
+  }
+  return {0, 0, 0};
+}
+
+void colour_labels(std::span<const Label> labels, std::span<const std::uint8_t> cylinders,
+                   std::span<std::uint8_t> rgb) {
   const std::size_t n = std::min(labels.size(), std::min(cylinders.size(), rgb.size() / 3));
   for (std::size_t i = 0; i < n; ++i) {
-    std::array<std::uint8_t, 3> c{0, 0, 0};
-    switch (labels[i]) {
-      case Label::kObstacle:
-        c = {230, 0, 0};
-        break;
-      case Label::kManipulator:
-        c = cylinders[i] < kMaxCylinders   ? kCyl[cylinders[i]]
-            : cylinders[i] == kBodyCapsule ? std::array<std::uint8_t, 3>{0, 200, 200}  // self-filter
-                                           : std::array<std::uint8_t, 3>{0, 200, 0};
-        break;
-      case Label::kIgnored:
-        c = {128, 128, 128};
-        break;
-      case Label::kInvalid:
-        break;
-    }
+    const auto c = label_colour(labels[i], cylinders[i]);
     std::memcpy(&rgb[3 * i], c.data(), 3);
   }
 }

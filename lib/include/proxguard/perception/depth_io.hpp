@@ -3,6 +3,7 @@
 // message names the file and the rule that failed.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <span>
@@ -63,8 +64,13 @@ void write_classification_ply(const std::filesystem::path& file, int width, int 
                               std::span<const float> xyz, std::span<const Label> labels,
                               std::span<const std::uint8_t> cylinders);
 
-/// Figure 7's colours: obstacle red, cylinder 0 green, cylinder 1 blue (further cylinders
-/// yellow, magenta), ignored grey, invalid black. rgb: 3 bytes per pixel.
+/// Figure 7's colour of one pixel: obstacle red (230, 0, 0), manipulator of cylinder 0 green
+/// (0, 200, 0), cylinder 1 blue (0, 80, 255), cylinder 2 yellow (230, 200, 0), cylinder 3
+/// magenta (200, 0, 200), the body capsules alone (kBodyCapsule) cyan (0, 200, 200), ignored
+/// grey (128, 128, 128), invalid black. Real-time safe.
+[[nodiscard]] std::array<std::uint8_t, 3> label_colour(Label label, std::uint8_t cylinder) noexcept;
+
+/// Figure 7's colours (label_colour) of every pixel. rgb: 3 bytes per pixel.
 void colour_labels(std::span<const Label> labels, std::span<const std::uint8_t> cylinders,
                    std::span<std::uint8_t> rgb);
 
