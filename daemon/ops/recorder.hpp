@@ -9,6 +9,7 @@
 #include <atomic>
 #include <cstdint>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <span>
@@ -33,6 +34,8 @@ struct RecordedFrame {
   std::array<double, kMaxJoints> measured_rad{}, commanded_rad{};  ///< first `joints` are used
   double latency_us = 0.0, perception_us = 0.0, control_us = 0.0;
   std::uint64_t obstacle_points = 0;
+  double min_distance_m = std::numeric_limits<double>::infinity();  ///< +inf: no obstacle
+  double tilt_rad = 0.0;                                            ///< of the commanded target
 };
 
 struct RecorderOptions {

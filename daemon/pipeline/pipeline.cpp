@@ -676,6 +676,8 @@ void Pipeline::control_record(const ClassifiedFrame& in, const ControllerOutput&
     meta.control_us = static_cast<double>(in.record.controlled_ns - in.record.classified_ns) * 1e-3;
     meta.latency_us = static_cast<double>(in.record.controlled_ns - in.record.receipt_ns) * 1e-3;
     meta.obstacle_points = static_cast<std::uint64_t>(obstacle_points);
+    meta.min_distance_m = stats_.min_distance_m.load(std::memory_order_relaxed);  // this thread's own store
+    meta.tilt_rad = out.tilt_rad;
     (void)rec->submit(std::span<const std::uint16_t>(pool_[in.pool_index],
                                                      static_cast<std::size_t>(kSensorWidth * kSensorHeight)),
                       meta);

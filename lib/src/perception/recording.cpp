@@ -144,7 +144,7 @@ FrameCsvWriter::FrameCsvWriter(const std::filesystem::path& file, int joints) : 
   for (const char* prefix : {"q_meas_", "q_cmd_"}) {
     for (int i = 0; i < joints; ++i) out_ << ',' << prefix << i;
   }
-  out_ << ",latency_us,perception_us,control_us,obstacle_points\n";
+  out_ << ",latency_us,perception_us,control_us,obstacle_points,min_distance_m,tilt_rad\n";
   out_.flush();
 }
 
@@ -168,7 +168,10 @@ void FrameCsvWriter::write(const FrameRecord& r) {
   num(r.latency_us);
   num(r.perception_us);
   num(r.control_us);
-  out_ << ',' << r.obstacle_points << '\n';
+  out_ << ',' << r.obstacle_points;
+  num(r.min_distance_m);
+  num(r.tilt_rad);
+  out_ << '\n';
   out_.flush();
   if (!out_) throw InputError(file_.string() + ": write failed");
 }

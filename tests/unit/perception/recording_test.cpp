@@ -172,8 +172,8 @@ TEST(Recording, CsvRowsHaveTheHeaderColumns) {
   EXPECT_EQ(
       slurp(file),
       "frame,wall_time_s,device_timestamp,mode,q_meas_0,q_meas_1,q_cmd_0,q_cmd_1,latency_us,perception_us,"
-      "control_us,obstacle_points\n"
-      "7,100.250000,99,cap,0.1,-0.25,0.125,-0.5,4100.5,2000,300,812\n");
+      "control_us,obstacle_points,min_distance_m,tilt_rad\n"
+      "7,100.250000,99,cap,0.1,-0.25,0.125,-0.5,4100.5,2000,300,812,inf,0\n");
   EXPECT_THROW(rec::FrameCsvWriter(file, 2), proxguard::InputError);
   EXPECT_THROW(rec::FrameCsvWriter(dir.path() / "x.csv", 0), proxguard::InputError);
 }

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <istream>
+#include <limits>
 #include <span>
 #include <string>
 #include <vector>
@@ -81,11 +82,14 @@ struct FrameRecord {
   double perception_us = 0.0;             ///< decode + classify
   double control_us = 0.0;                ///< controller step
   std::uint64_t obstacle_points = 0;
+  /// Smallest obstacle distance to a cylinder surface in the frame, metres (+inf: none; "inf").
+  double min_distance_m = std::numeric_limits<double>::infinity();
+  double tilt_rad = 0.0;  ///< tilt of the tool (glass) axis of the commanded joint target
 };
 
 /// frames.csv next to INDEX.txt. Header:
 /// frame,wall_time_s,device_timestamp,mode,q_meas_0..q_meas_{n-1},q_cmd_0..q_cmd_{n-1},
-/// latency_us,perception_us,control_us,obstacle_points
+/// latency_us,perception_us,control_us,obstacle_points,min_distance_m,tilt_rad
 class FrameCsvWriter {
  public:
   /// `joints`: the number of joints (1..kMaxJoints). Throws InputError when the file exists or
