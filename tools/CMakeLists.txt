@@ -5,7 +5,9 @@ add_subdirectory(common)
 # and is registered in tools/proxguard/main.cpp.
 file(GLOB PROXGUARD_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/proxguard/*.cpp)
 add_executable(proxguard ${PROXGUARD_TOOL_SOURCES})
-target_link_libraries(proxguard PRIVATE proxguard_cli proxguard::core Boost::headers Threads::Threads)
+# proxguard::runtime: `proxguard view` serves the daemon's view page (daemon/ops/view_server.hpp).
+target_link_libraries(proxguard PRIVATE proxguard_cli proxguard::runtime proxguard::core Boost::headers Threads::Threads)
+target_compile_options(proxguard PRIVATE -Wno-null-dereference)  # Boost.Asio 1.74 with GCC 12, as proxguardd
 # `proxguard bench` (bench_runtime.cpp) loads the source tree's SS-Arm I for the control cases
 # (override: $PROXGUARD_BENCH_ROBOT).
 target_compile_definitions(proxguard PRIVATE PROXGUARD_SOURCE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")

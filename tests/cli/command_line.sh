@@ -65,6 +65,7 @@ check "$bin/tools/proxguard" proxguard yes kin --joints 0
 check "$bin/tools/proxguard" proxguard yes simulate
 check "$bin/tools/proxguard" proxguard yes classify --depth x --joints 0
 check "$bin/tools/proxguard" proxguard yes calibrate --depth x
+check "$bin/tools/proxguard" proxguard yes view --depth x --joints 0
 check "$bin/tools/proxguardctl" proxguardctl no
 check "$bin/tools/proxguard-pxi-sim" proxguard-pxi-sim yes
 check "$bin/daemon/proxguardd" proxguardd yes
@@ -78,6 +79,10 @@ run 2 "$bin/tools/proxguardctl" --timeout -1 status
 grep -q -- '--timeout.*must be > 0 seconds' "$tmp/err" || fail "--timeout -1: rule"
 run 2 "$bin/tools/proxguard-pxi-sim" --config "$cfg" --listen-port 70000
 grep -q -- '--listen-port.*0..65535' "$tmp/err" || fail "--listen-port 70000: rule"
+run 2 "$bin/tools/proxguard" view --config "$cfg"
+grep -q -- 'give exactly one of --depth and --replay' "$tmp/err" || fail "view without a frame: rule"
+run 2 "$bin/tools/proxguard" view --config "$cfg" --depth x
+grep -q -- '--depth needs --joints' "$tmp/err" || fail "view --depth without --joints: rule"
 # help of a command is its own, generated from its options
 run 0 "$bin/tools/proxguard" simulate --help
 grep -q -- '--monte-carlo' "$tmp/out" && grep -q -- '--jobs' "$tmp/out" || fail "simulate --help"

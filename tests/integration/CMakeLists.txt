@@ -38,6 +38,28 @@ if(TARGET proxguardd AND TARGET proxguard-pxi-sim)
   endforeach()
 endif()
 
+# The live view (proxguardd's view server) over real sockets, and in a headless Chromium when
+# Debian's chromium is installed (skipped otherwise).
+if(TARGET proxguardd AND TARGET proxguard-pxi-sim)
+  add_executable(daemon_view_test daemon_view_test.cpp)
+  target_link_libraries(daemon_view_test PRIVATE proxguard::core GTest::gtest_main nlohmann_json::nlohmann_json
+                        Boost::headers Threads::Threads PkgConfig::LIBPNG)
+  target_include_directories(daemon_view_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+  target_compile_definitions(daemon_view_test PRIVATE
+    PROXGUARD_PXI_SIM_PATH="$<TARGET_FILE:proxguard-pxi-sim>"
+    PROXGUARDD_PATH="$<TARGET_FILE:proxguardd>"
+    PROXGUARDCTL_PATH="$<TARGET_FILE:proxguardctl>"
+    PROXGUARD_TOOL_PATH="$<TARGET_FILE:proxguard>"
+    PROXGUARD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    PROXGUARD_BINARY_DIR="${PROJECT_BINARY_DIR}"
+    PROXGUARD_DATA_DEFAULT="${PROXGUARD_DATA_DEFAULT}")
+  add_dependencies(daemon_view_test proxguard-pxi-sim proxguardd proxguardctl proxguard)
+  proxguard_setup_target(daemon_view_test)
+  target_compile_options(daemon_view_test PRIVATE -Wno-null-dereference)
+  gtest_discover_tests(daemon_view_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration TIMEOUT 180
+                       RUN_SERIAL TRUE)
+endif()
+
 # The real-time path allocates nothing (in-process Pipeline + a proxguard-pxi-sim process) and
 # the soak (proxguardd + proxguard-pxi-sim processes, label `soak`, outside the default suite).
 if(TARGET proxguard_runtime AND TARGET proxguard-pxi-sim AND TARGET proxguardd)

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -14,6 +15,7 @@
 
 #include "cli.hpp"
 #include "commands.hpp"
+#include "label_image.hpp"
 #include "proxguard/config/config.hpp"
 #include "proxguard/core/error.hpp"
 #include "proxguard/model/robot.hpp"
@@ -44,7 +46,7 @@ const char* status_text(ClassifyStatus s) {
 }
 
 struct ClassifyOptions {
-  std::string config_file, depth_file, joints_text, png_file, ply_file;
+  std::string config_file, depth_file, joints_text, png_file, ply_file, png_title;
   DepthFileFormat format = DepthFileFormat::kAuto;
   ClassifyImpl impl = ClassifyImpl::kSimd;
   bool json = false;
@@ -118,7 +120,30 @@ int run_classify(const ClassifyOptions& o) {
   if (!png_file.empty()) {
     std::vector<std::uint8_t> rgb(3 * classifier.pixels());
     colour_labels(classifier.labels(), classifier.deciding_cylinder(), rgb);
-    write_png_rgb8(png_file, classifier.width(), classifier.height(), rgb);
+    // Figure 7 scaled x2, the cylinder outlines and sensing bands drawn over it, a legend.
+    std::vector<CylinderOutline> outlines;
+    const Iso3 sensor_from_base = base_from_sensor.inverse();
+    for (int k = 0; k < robot.num_cylinders; ++k) {
+      const auto& spec = robot.cylinders[static_cast<std::size_t>(k)];
+      outlines.push_back({spec.name, sensor_from_base * cylinder_frame(robot, frames, k), spec.radius_m,
+                          spec.length_m, cfg.perception.sensing_range_m,
+                          cfg.perception.kshp * spec.length_m});
+    }
+    double min_d = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < robot.num_cylinders; ++k)
+      min_d = std::min(min_d, summary.cylinders[static_cast<std::size_t>(k)].min_distance_m);
+    std::string title = o.png_title;
+    if (title.empty()) {
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "min distance %s", std::isfinite(min_d) ? "" : "none");
+      title = buf;
+      if (std::isfinite(min_d)) {
+        std::snprintf(buf, sizeof buf, "%.3f m", min_d);
+        title += buf;
+      }
+    }
+    const RgbCanvas img_out = annotated_label_image(rgb, camera, outlines, title);
+    write_png_rgb8(png_file, img_out.width, img_out.height, img_out.rgb);
   }
   if (!ply_file.empty()) {
     std::vector<float> xyz(3 * classifier.pixels());
@@ -183,8 +208,12 @@ Command add_classify_command(CLI::App& parent) {
          [o](const std::string& v) { o->impl = v == "scalar" ? ClassifyImpl::kScalar : ClassifyImpl::kSimd; },
          "classification kernel (default simd)")
       ->check(cli::one_of({"scalar", "simd"}));
-  app->add_option("--out-png", o->png_file, "write the labels as a PNG (Figure 7 colours)")
+  app->add_option("--out-png", o->png_file,
+                  "write the labels as a PNG (Figure 7 colours, x2, cylinder outlines, legend)")
       ->type_name("FILE");
+  app->add_option("--png-title", o->png_title,
+                  "first legend line of --out-png (default: the minimum distance)")
+      ->type_name("TEXT");
   app->add_option("--out-ply", o->ply_file, "write the labelled points as a PLY")->type_name("FILE");
   cli::add_json(*app, o->json);
   cli::add_set(*app, o->overrides);

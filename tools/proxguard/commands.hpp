@@ -23,5 +23,6 @@ Command add_bench_command(CLI::App& parent);
 Command add_kin_command(CLI::App& parent);
 Command add_calibrate_command(CLI::App& parent);
 Command add_simulate_command(CLI::App& parent);
+Command add_view_command(CLI::App& parent);
 
 }  // namespace proxguard::tool
