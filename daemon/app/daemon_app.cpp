@@ -266,10 +266,19 @@ class App {
         if (d.log) spdlog::info("resumed: pipeline healthy{}", repeat_suffix(d));
       } else {
         const auto d = hold_log_.occurred(now);
-        if (d.log)
+        // A recording or a scenario that has ended (sensor.replay.loop / sensor.sim.loop false)
+        // stalls the sensor on purpose: one info line, no black box.
+        const bool ended = reason == static_cast<int>(HoldReason::kSensorStall) &&
+                           s.source_ended.load(std::memory_order_acquire);
+        if (d.log && ended) {
+          spdlog::info("hold: {}: the {} source ended{}", hold_reason_name(static_cast<HoldReason>(reason)),
+                       pipeline_->source_name(), repeat_suffix(d));
+        } else if (d.log) {
           spdlog::warn("hold: {}{}", hold_reason_name(static_cast<HoldReason>(reason)), repeat_suffix(d));
-        if (d.log && (reason == static_cast<int>(HoldReason::kDeadlineMisses) ||
-                      reason == static_cast<int>(HoldReason::kSensorStall))) {
+        }
+        if (d.log && !ended &&
+            (reason == static_cast<int>(HoldReason::kDeadlineMisses) ||
+             reason == static_cast<int>(HoldReason::kSensorStall))) {
           for (const auto& r : pipeline_->history(16)) spdlog::warn("  {}", format_cycle_record(r));
         }
       }

@@ -312,6 +312,37 @@ TEST(DaemonFaults, SensorStallHoldsResumesAndEndHolds) {
   EXPECT_TRUE(cell.daemon().alive());
   cell.daemon().signal(SIGTERM);
   EXPECT_EQ(cell.daemon().wait(10s), 0) << cell.daemon().log();
+  // The gap is a fault: a warning and the black box (the last cycle records).
+  const std::string log = cell.daemon().log();
+  const auto gap = log.find(" warning hold: sensor-stall");
+  ASSERT_NE(gap, std::string::npos) << log;
+  EXPECT_NE(log.find("   frame ", gap), std::string::npos) << "no black box after the stall\n" << log;
+}
+
+// The end of a scenario (sensor.sim.loop false) is expected, not a fault: the hold is one info
+// line naming the ended source, and no black box (cycle records) is logged.
+TEST(DaemonFaults, EndOfTheScenarioIsOneInfoLineWithoutTheBlackBox) {
+  Cell cell(cell_with({"sensor.sim.loop=false"}));
+  ASSERT_TRUE(cell.wait_status(running, 20s)) << cell.daemon().log();
+  EXPECT_TRUE(cell.wait_status(
+      [](const nlohmann::json& s) {
+        return s["source_detail"]["ended"].get<bool>() && s["mode"] == "hold" &&
+               s["hold_reason"] == "sensor-stall";
+      },
+      30s))
+      << timeline(cell.samples());
+  EXPECT_TRUE(wait_for(
+      [&] {
+        return cell.daemon().log().find(" info hold: sensor-stall: the sim source ended") !=
+               std::string::npos;
+      },
+      5s))
+      << cell.daemon().log();
+  cell.daemon().signal(SIGTERM);
+  EXPECT_EQ(cell.daemon().wait(10s), 0);
+  const std::string log = cell.daemon().log();
+  EXPECT_EQ(log.find("   frame "), std::string::npos) << "a black box at the end of the scenario\n" << log;
+  EXPECT_EQ(log.find(" warning hold: sensor-stall"), std::string::npos) << log;
 }
 
 // Safe behaviour: the Kinect disappears (the freenect source through Debian's fakenect: at the
