@@ -233,7 +233,17 @@ class App {
     server_->stop();
     spdlog::info("control socket closed");
     if (metrics_) metrics_->stop();
-    if (view_) view_->stop();
+    if (view_) {
+      view_->stop();
+      const auto c = view_->counters();
+      spdlog::info(
+          "view: {} pages and scripts served, {} WebSocket clients, {} frames produced ({:.1f}/s), {} sent, "
+          "{} "
+          "dropped for slow clients; {} not found, {} bad requests, {} oversized messages",
+          c.pages, c.websockets, c.feeds,
+          c.feed_seconds > 0.0 ? static_cast<double>(c.feeds) / c.feed_seconds : 0.0, c.frames_sent,
+          c.frames_dropped, c.not_found, c.bad_requests, c.oversized_messages);
+    }
     if (recording_) {
       // The control thread is joined: nothing feeds the recorder any more.
       const auto st = recording_->stop();

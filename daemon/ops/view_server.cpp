@@ -110,6 +110,7 @@ struct Core {
       websockets{0}, oversized{0}, feeds{0}, frames_sent{0}, frames_dropped{0}, accept_errors{0},
       provider_errors{0};
   std::atomic<int> open{0}, max_open{0}, open_ws{0};
+  std::atomic<std::int64_t> feed_ns{0};               ///< feed thread: periods with a WebSocket open
   bool paused = false;                                ///< io thread: accepting stopped at max_connections
   std::vector<std::weak_ptr<WsSession>> ws_sessions;  ///< io thread
   std::chrono::milliseconds backoff = kFirstAcceptBackoff;
@@ -388,6 +389,8 @@ void view_detail::Core::feed_loop() {
     const auto now = std::chrono::steady_clock::now();
     if (now > next + period) next = now;  // late (a slow provider): skip ahead, do not burst
     if (open_ws.load(std::memory_order_relaxed) == 0) continue;
+    feed_ns.fetch_add(std::chrono::duration_cast<std::chrono::nanoseconds>(period).count(),
+                      std::memory_order_relaxed);
     auto m = std::make_shared<Message>();
     try {
       if (!provider(frame)) continue;
@@ -452,6 +455,7 @@ ViewServerCounters ViewServer::counters() const {
   c.websockets = impl_->websockets.load(r);
   c.oversized_messages = impl_->oversized.load(r);
   c.feeds = impl_->feeds.load(r);
+  c.feed_seconds = static_cast<double>(impl_->feed_ns.load(r)) * 1e-9;
   c.frames_sent = impl_->frames_sent.load(r);
   c.frames_dropped = impl_->frames_dropped.load(r);
   c.accept_errors = impl_->accept_errors.load(r);

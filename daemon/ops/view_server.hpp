@@ -50,6 +50,7 @@ struct ViewServerCounters {
   std::uint64_t websockets = 0;          ///< WebSocket handshakes completed
   std::uint64_t oversized_messages = 0;  ///< WebSocket connections closed for a message above the limit
   std::uint64_t feeds = 0;               ///< frames the feed thread produced
+  double feed_seconds = 0.0;             ///< time with at least one WebSocket open (feeds / this = rate)
   std::uint64_t frames_sent = 0;         ///< frames written to a WebSocket (summed over clients)
   std::uint64_t frames_dropped = 0;      ///< frames replaced by a newer one before a slow client read them
   std::uint64_t accept_errors = 0;
