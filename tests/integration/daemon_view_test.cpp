@@ -404,20 +404,24 @@ TEST(DaemonView, HeadlessChromiumDrawsTheCloudAndTheCylinders) {
   ASSERT_TRUE(v.cell.wait_status(
       [](const nlohmann::json& s) { return s["obstacle_points"].get<int>() >= 200; }, 60000ms))
       << "no obstacle in view";
-  const auto snap = v.cell.dir().path() / "labels.png";
-  const auto r = v.cell.request({{"cmd", "snapshot"}, {"png", snap.string()}});
-  ASSERT_TRUE(r.value("ok", false)) << r.dump();
-  const auto shot_reply = dt.call("Page.captureScreenshot", {{"format", "png"}}, kIo);
-  ASSERT_TRUE(shot_reply.is_object() && shot_reply.contains("data"));
-  const auto png = base64_decode(shot_reply["data"].get<std::string>());
-  RgbImage shot, labels;
-  ASSERT_TRUE(decode_png_rgb(png.data(), png.size(), shot));
-  {
+  // The scene moves: one label image just before and one just after the screenshot; the frame
+  // the page shows lies between them, so each label's region is the union of the two.
+  const auto label_image = [&](const char* name, RgbImage& img) {
+    const auto snap = v.cell.dir().path() / name;
+    const auto r = v.cell.request({{"cmd", "snapshot"}, {"png", snap.string()}});
+    ASSERT_TRUE(r.value("ok", false)) << r.dump();
     std::ifstream in(snap, std::ios::binary);
     const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    ASSERT_TRUE(decode_png_rgb(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), labels));
-  }
-  ASSERT_EQ(labels.width, 320);
+    ASSERT_TRUE(decode_png_rgb(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), img));
+    ASSERT_EQ(img.width, 320);
+  };
+  RgbImage shot, labels, labels_after;
+  label_image("labels-before.png", labels);
+  const auto shot_reply = dt.call("Page.captureScreenshot", {{"format", "png"}}, kIo);
+  label_image("labels-after.png", labels_after);
+  ASSERT_TRUE(shot_reply.is_object() && shot_reply.contains("data"));
+  const auto png = base64_decode(shot_reply["data"].get<std::string>());
+  ASSERT_TRUE(decode_png_rgb(png.data(), png.size(), shot));
   {
     std::ofstream out(binary_dir() / "view-screenshot.png", std::ios::binary);
     out.write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
@@ -440,7 +444,13 @@ TEST(DaemonView, HeadlessChromiumDrawsTheCloudAndTheCylinders) {
   // Label colours of the cloud (Figure 7's, docs/perception.md) and the two cylinder outlines.
   for (const Check& c : {Check{"cylinder 1 points", {0, 200, 0}}, Check{"cylinder 2 points", {0, 80, 255}},
                          Check{"obstacle points", {230, 0, 0}}}) {
-    const Box lb = colour_box(labels, c.colour);
+    Box lb = colour_box(labels, c.colour);
+    const Box later = colour_box(labels_after, c.colour);
+    if (later.count > 0) {
+      lb.add(later.x0, later.y0);
+      lb.add(later.x1, later.y1);
+      lb.count = std::min(lb.count, later.count) + 2;  // the smaller of the two (+ the corners)
+    }
     ASSERT_GT(lb.count, 30) << c.what << " in the daemon's label image";
     const auto [in, out] = inside_outside(shot, labels, lb, c.colour, cx, cy, cw, ch, 0.15);
     EXPECT_GT(in, 4 * lb.count / 10) << c.what << ": too few pixels where the label image has them";
