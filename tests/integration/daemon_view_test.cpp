@@ -285,6 +285,40 @@ TEST(DaemonView, BadRequestsLeaveCycleLatencyAndDeadlinesUnchanged) {
       static_cast<unsigned long long>(after["deadline"]["misses"].get<std::uint64_t>()));
 }
 
+/// A local process already listens on the view port: by default the daemon warns and runs
+/// without the view; with view.required: true it refuses to start (exit 1, naming the address
+/// and port) before the link comes up.
+TEST(DaemonView, BusyPortIsAWarningUnlessRequired) {
+  const int blocker = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(::bind(blocker, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)), 0);
+  ASSERT_EQ(::listen(blocker, 4), 0);
+  socklen_t len = sizeof(addr);
+  ::getsockname(blocker, reinterpret_cast<sockaddr*>(&addr), &len);
+  const std::string port = std::to_string(ntohs(addr.sin_port));
+  {
+    Cell cell(CellOptions{{"view.enabled=true", "view.port=" + port}, {}, {}});
+    ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] != "starting"; }, 30000ms))
+        << cell.daemon().log();
+    const std::string log = cell.daemon().log();
+    EXPECT_NE(log.find("view.address 127.0.0.1, view.port " + port), std::string::npos) << log;
+    EXPECT_NE(log.find("running without it (view.required: false)"), std::string::npos) << log;
+    cell.daemon().signal(SIGTERM);
+    EXPECT_EQ(cell.daemon().wait(10000ms), 0) << cell.daemon().log();
+  }
+  {
+    Cell cell(CellOptions{{"view.enabled=true", "view.port=" + port, "view.required=true"}, {}, {}});
+    EXPECT_EQ(cell.daemon().wait(20000ms), 1) << cell.daemon().log();
+    const std::string log = cell.daemon().log();
+    EXPECT_NE(log.find("view.port " + port), std::string::npos) << log;
+    EXPECT_NE(log.find("view.required: true"), std::string::npos) << log;
+    EXPECT_EQ(log.find("pxi link: connected"), std::string::npos) << log;  // failed before the link
+  }
+  ::close(blocker);
+}
+
 /// Chromium's path: $PROXGUARD_CHROMIUM, else /usr/bin/chromium; "" when absent.
 std::string chromium_path() {
   const char* env = std::getenv("PROXGUARD_CHROMIUM");
