@@ -83,6 +83,10 @@ run 2 "$bin/tools/proxguard" view --config "$cfg"
 grep -q -- 'give exactly one of --depth and --replay' "$tmp/err" || fail "view without a frame: rule"
 run 2 "$bin/tools/proxguard" view --config "$cfg" --depth x
 grep -q -- '--depth needs --joints' "$tmp/err" || fail "view --depth without --joints: rule"
+run 1 "$bin/tools/proxguard" view --config "$cfg" --depth "$tmp/no-such.pgm" --joints 0,0,0,0,0,0,0
+grep -q -- "no-such.pgm: no such file" "$tmp/err" || fail "view --depth of a missing file: not named"
+run 1 "$bin/tools/proxguard" view --config "$cfg" --replay "$tmp/no-such-recording"
+grep -q -- "no-such-recording/INDEX.txt" "$tmp/err" || fail "view --replay of a missing folder: not named"
 # help of a command is its own, generated from its options
 run 0 "$bin/tools/proxguard" simulate --help
 grep -q -- '--monte-carlo' "$tmp/out" && grep -q -- '--jobs' "$tmp/out" || fail "simulate --help"

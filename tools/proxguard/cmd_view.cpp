@@ -11,6 +11,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <exception>
+#include <filesystem>
 #include <fstream>
 #include <memory>
 #include <sstream>
@@ -195,17 +197,28 @@ int run_view(const ViewOptions& o) {
   } else {
     frames = read_replay(o.replay_dir, robot);
   }
-  // Every frame is read and classified before serving: a bad file fails here, naming it.
-  std::vector<daemon::ViewFrame> views(frames.size());
-  for (std::size_t k = 0; k < frames.size(); ++k) {
-    const DepthImage img = read_depth_file(frames[k].file, o.format);
-    fc.classify(img, frames[k].q, frames[k].file.string(), views[k]);
-    views[k].frame = k + 1;
-    views[k].mode = frames[k].mode;
-    views[k].hold_reason = "none";
-    views[k].source = o.depth_file.empty() ? "replay" : "frame";
-    views[k].fps = cfg.sensor.fps;
+  // A frame is read and classified when it is shown (the view-feed thread; one frame in
+  // memory, however long the recording). Before serving, every file must exist and the first one
+  // must classify, so that a wrong path or a wrong image size fails here, naming the file; a file
+  // that fails later is reported once and the previous frame stays.
+  for (const auto& f : frames) {
+    if (!std::filesystem::is_regular_file(f.file)) throw InputError(f.file.string() + ": no such file");
   }
+  std::size_t shown = frames.size();  // the index in `view` (none yet)
+  daemon::ViewFrame view;
+  const auto show = [&](std::size_t k) {
+    if (k == shown) return;
+    const DepthImage img = read_depth_file(frames[k].file, o.format);
+    fc.classify(img, frames[k].q, frames[k].file.string(), view);
+    view.frame = k + 1;
+    view.mode = frames[k].mode;
+    view.hold_reason = "none";
+    view.source = o.depth_file.empty() ? "replay" : "frame";
+    view.fps = cfg.sensor.fps;
+    shown = k;
+  };
+  show(0);
+  std::vector<bool> reported(frames.size(), false);
 
   daemon::ViewServerOptions vo;
   vo.address = o.address;
@@ -226,7 +239,13 @@ int run_view(const ViewOptions& o) {
       const double t = t0 + std::fmod(now, span);
       while (k + 1 < frames.size() && frames[k + 1].t_s <= t) ++k;
     }
-    f = views[k];
+    try {
+      show(k);
+    } catch (const std::exception& e) {
+      if (!reported[k]) std::fprintf(stderr, "proxguard view: %s (the previous frame stays)\n", e.what());
+      reported[k] = true;
+    }
+    f = view;
     f.time_s = now;
     return true;
   });
@@ -240,8 +259,8 @@ int run_view(const ViewOptions& o) {
   sigaddset(&set, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &set, nullptr);  // before the server's threads start: they inherit it
   server.start();
-  std::printf("%zu frame%s classified; view on %s (Ctrl-C to stop)\n", frames.size(),
-              frames.size() == 1 ? "" : "s", server.url().c_str());
+  std::printf("%zu frame%s; view on %s (Ctrl-C to stop)\n", frames.size(), frames.size() == 1 ? "" : "s",
+              server.url().c_str());
   std::fflush(stdout);
   for (;;) {
     timespec timeout{0, 100'000'000};
