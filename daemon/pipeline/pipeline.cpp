@@ -402,6 +402,10 @@ void Pipeline::classify_loop() {
       std::copy(labels.begin(), labels.end(), snapshot_.labels.begin());
       std::copy(deciding.begin(), deciding.end(), snapshot_.cylinder.begin());
       snapshot_.frame = out.record.frame;
+      snapshot_.receipt_ns = out.record.receipt_ns;
+      snapshot_.q = q;
+      snapshot_.have_state = out.have_state;
+      snapshot_.summary = out.summary;
       snapshot_ready_.store(true, std::memory_order_release);
     }
     out.pool_index = idx;
@@ -738,6 +742,8 @@ void Pipeline::control_record(const ClassifiedFrame& in, const ControllerOutput&
     meta.control_us = static_cast<double>(in.record.controlled_ns - in.record.classified_ns) * 1e-3;
     meta.latency_us = static_cast<double>(in.record.controlled_ns - in.record.receipt_ns) * 1e-3;
     meta.obstacle_points = static_cast<std::uint64_t>(obstacle_points);
+    meta.min_distance_m = stats_.min_distance_m.load(std::memory_order_relaxed);  // this thread's own store
+    meta.tilt_rad = out.tilt_rad;
     (void)rec->submit(std::span<const std::uint16_t>(pool_[in.pool_index],
                                                      static_cast<std::size_t>(kSensorWidth * kSensorHeight)),
                       meta);
@@ -782,6 +788,7 @@ void Pipeline::monitor_loop() {
       monitor_.on_cycle(rec);
       if (rec.expect_send && rec.sent_ns != 0) {
         prom_latency_.observe(static_cast<double>(rec.sent_ns - rec.receipt_ns) * 1e-9);
+        stats_.last_latency_us.store((rec.sent_ns - rec.receipt_ns) / 1000, std::memory_order_relaxed);
       }
       const auto hop = [this](Hop h, std::int64_t from_ns, std::int64_t to_ns) {
         if (from_ns != 0 && to_ns != 0)
@@ -895,6 +902,7 @@ std::vector<CycleRecord> Pipeline::history(std::size_t n) const {
 }
 
 bool Pipeline::take_snapshot(Snapshot& out, int timeout_ms) {
+  const std::lock_guard<std::mutex> lock(snapshot_mutex_);
   snapshot_ready_.store(false, std::memory_order_release);
   snapshot_requested_.store(true, std::memory_order_release);
   for (int i = 0; i < timeout_ms; ++i) {

@@ -24,5 +24,6 @@ Command add_kin_command(CLI::App& parent);
 Command add_calibrate_command(CLI::App& parent);
 Command add_simulate_command(CLI::App& parent);
 Command add_study_command(CLI::App& parent);
+Command add_view_command(CLI::App& parent);
 
 }  // namespace proxguard::tool
