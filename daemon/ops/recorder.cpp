@@ -61,7 +61,7 @@ void Recorder::write(const Slot& slot) {
   fakenect_.write_depth(slot.depth, options_.width, options_.height, m.wall_time_s, m.device_timestamp);
   csv_.write({m.frame, m.wall_time_s, m.device_timestamp, m.mode, std::span(m.measured_rad.data(), n),
               std::span(m.commanded_rad.data(), n), m.latency_us, m.perception_us, m.control_us,
-              m.obstacle_points, m.min_distance_m, m.tilt_rad});
+              m.obstacle_points, m.min_distance_m, m.tilt_rad, m.closing_speed_m_s, m.ssm_scale});
 }
 
 void Recorder::run() {

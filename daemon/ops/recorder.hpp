@@ -36,6 +36,8 @@ struct RecordedFrame {
   std::uint64_t obstacle_points = 0;
   double min_distance_m = std::numeric_limits<double>::infinity();  ///< +inf: no obstacle
   double tilt_rad = 0.0;                                            ///< of the commanded target
+  double closing_speed_m_s = 0.0;  ///< of the closest obstacle (recording::FrameRecord)
+  double ssm_scale = 1.0;          ///< the speed-and-separation supervisor's scale
 };
 
 struct RecorderOptions {

@@ -744,6 +744,18 @@ void Pipeline::control_record(const ClassifiedFrame& in, const ControllerOutput&
     meta.obstacle_points = static_cast<std::uint64_t>(obstacle_points);
     meta.min_distance_m = stats_.min_distance_m.load(std::memory_order_relaxed);  // this thread's own store
     meta.tilt_rad = out.tilt_rad;
+    // The closest cylinder's obstacle motion and the supervisor's scale (this thread's stores).
+    double closest = std::numeric_limits<double>::infinity();
+    meta.closing_speed_m_s = 0.0;
+    for (int c = 0; c < robot_.num_cylinders && c < kMaxCylinders; ++c) {
+      const auto cu = static_cast<std::size_t>(c);
+      const double d = stats_.cylinder_min_distance_m[cu].load(std::memory_order_relaxed);
+      if (d < closest) {
+        closest = d;
+        meta.closing_speed_m_s = stats_.cylinder_closing_speed_m_s[cu].load(std::memory_order_relaxed);
+      }
+    }
+    meta.ssm_scale = stats_.ssm_scale.load(std::memory_order_relaxed);
     (void)rec->submit(std::span<const std::uint16_t>(pool_[in.pool_index],
                                                      static_cast<std::size_t>(kSensorWidth * kSensorHeight)),
                       meta);

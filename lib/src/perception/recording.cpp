@@ -144,7 +144,8 @@ FrameCsvWriter::FrameCsvWriter(const std::filesystem::path& file, int joints) : 
   for (const char* prefix : {"q_meas_", "q_cmd_"}) {
     for (int i = 0; i < joints; ++i) out_ << ',' << prefix << i;
   }
-  out_ << ",latency_us,perception_us,control_us,obstacle_points,min_distance_m,tilt_rad\n";
+  out_ << ",latency_us,perception_us,control_us,obstacle_points,min_distance_m,tilt_rad,closing_speed_m_s,"
+          "ssm_scale\n";
   out_.flush();
 }
 
@@ -171,6 +172,8 @@ void FrameCsvWriter::write(const FrameRecord& r) {
   out_ << ',' << r.obstacle_points;
   num(r.min_distance_m);
   num(r.tilt_rad);
+  num(r.closing_speed_m_s);
+  num(r.ssm_scale);
   out_ << '\n';
   out_.flush();
   if (!out_) throw InputError(file_.string() + ": write failed");

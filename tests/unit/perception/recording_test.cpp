@@ -165,6 +165,7 @@ TEST(Recording, CsvRowsHaveTheHeaderColumns) {
     rec::FrameCsvWriter w(file, 2);
     const double meas[] = {0.1, -0.25}, cmd[] = {0.125, -0.5};
     w.write({7, 100.25, 99, proxguard::ctl::Mode::kCap, meas, cmd, 4100.5, 2000, 300, 812});
+    w.write({8, 100.5, 100, proxguard::ctl::Mode::kHold, meas, cmd, 1, 2, 3, 90, 0.125, 0.5, 1.5, 0.0});
     const double three[] = {1, 2, 3};
     EXPECT_THROW(w.write({8, 100.5, 100, proxguard::ctl::Mode::kCap, three, cmd, 1, 1, 1, 0}),
                  proxguard::InputError);
@@ -172,8 +173,9 @@ TEST(Recording, CsvRowsHaveTheHeaderColumns) {
   EXPECT_EQ(
       slurp(file),
       "frame,wall_time_s,device_timestamp,mode,q_meas_0,q_meas_1,q_cmd_0,q_cmd_1,latency_us,perception_us,"
-      "control_us,obstacle_points,min_distance_m,tilt_rad\n"
-      "7,100.250000,99,cap,0.1,-0.25,0.125,-0.5,4100.5,2000,300,812,inf,0\n");
+      "control_us,obstacle_points,min_distance_m,tilt_rad,closing_speed_m_s,ssm_scale\n"
+      "7,100.250000,99,cap,0.1,-0.25,0.125,-0.5,4100.5,2000,300,812,inf,0,0,1\n"
+      "8,100.500000,100,hold,0.1,-0.25,0.125,-0.5,1,2,3,90,0.125,0.5,1.5,0\n");
   EXPECT_THROW(rec::FrameCsvWriter(file, 2), proxguard::InputError);
   EXPECT_THROW(rec::FrameCsvWriter(dir.path() / "x.csv", 0), proxguard::InputError);
 }

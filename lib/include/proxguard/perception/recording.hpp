@@ -85,11 +85,16 @@ struct FrameRecord {
   /// Smallest obstacle distance to a cylinder surface in the frame, metres (+inf: none; "inf").
   double min_distance_m = std::numeric_limits<double>::infinity();
   double tilt_rad = 0.0;  ///< tilt of the tool (glass) axis of the commanded joint target
+  /// Closing speed of the closest obstacle (that of the cylinder with the smallest separation;
+  /// control/ssm.hpp), m/s, > 0 approaching; 0 without an obstacle.
+  double closing_speed_m_s = 0.0;
+  double ssm_scale = 1.0;  ///< speed scale of the speed-and-separation supervisor (0: stopped)
 };
 
 /// frames.csv next to INDEX.txt. Header:
 /// frame,wall_time_s,device_timestamp,mode,q_meas_0..q_meas_{n-1},q_cmd_0..q_cmd_{n-1},
-/// latency_us,perception_us,control_us,obstacle_points,min_distance_m,tilt_rad
+/// latency_us,perception_us,control_us,obstacle_points,min_distance_m,tilt_rad,closing_speed_m_s,
+/// ssm_scale
 class FrameCsvWriter {
  public:
   /// `joints`: the number of joints (1..kMaxJoints). Throws InputError when the file exists or
