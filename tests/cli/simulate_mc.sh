@@ -18,6 +18,14 @@ if cmp -s "$tmp/a.json" "$tmp/c.json"; then echo "different seeds, same output";
 python3 - "$tmp/a.json" <<'PY'
 import json, sys
 d = json.load(open(sys.argv[1]))
+M, G = (1 << 64) - 1, 0x9E3779B97F4A7C15
+def mix(z):  # SplitMix64's output function (monte_carlo_stream, lib/src/sim/monte_carlo.cpp)
+    z &= M
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & M
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & M
+    return z ^ (z >> 31)
+def stream(seed, trial, redraw):
+    return mix(mix(mix(seed + G) ^ ((trial + 2 * G) & M)) ^ ((redraw + 3 * G) & M))
 assert {"trials", "aggregate"} <= set(d) <= {"trials", "aggregate", "study"}, d.keys()
 assert "ranges" in d.get("study", {"ranges": "default"}), d.get("study")
 single = {"collisions", "min_clearance_m", "max_tilt_deg", "return_error_deg", "vsj_alignment_deg_p50",
@@ -30,7 +38,7 @@ for r in d["trials"]:
     for k in ["trial", "seed", "baseline", "shape", "size_m", "target_m", "start_m", "speed_m_per_s",
               "dwell_s", "noise_m", "approach_azimuth_deg", "approach_elevation_deg"]:
         assert k in r, k
-    assert r["seed"] == 5 + r["trial"]
+    assert r["seed"] == stream(5, r["trial"], r["redraw"]), (r["seed"], r["trial"], r["redraw"])
 assert sorted((r["trial"], r["baseline"]) for r in d["trials"]) == \
     sorted((t, b) for t in (0,) for b in ("none", "repulsive", "full"))
 # identical trials for every baseline

@@ -21,10 +21,13 @@ namespace {
 
 constexpr auto kIo = std::chrono::milliseconds(10000);
 
-/// A cell whose daemon serves the view on a free port.
+/// A cell whose daemon serves the view on a free port. Without the speed-and-separation
+/// supervisor: its protective stops near the paper demo's ball are holds this test would count
+/// against the view, and they change the mode between a screenshot and the status read.
 struct ViewCell {
   int port = free_tcp_port();
-  Cell cell{CellOptions{{"view.enabled=true", "view.port=" + std::to_string(port)}, {}, {}}};
+  Cell cell{
+      CellOptions{{"view.enabled=true", "view.port=" + std::to_string(port), "ssm.enabled=false"}, {}, {}}};
 
   /// Wait until the pipeline runs and has processed `frames` frames.
   bool running(std::uint64_t frames) {
