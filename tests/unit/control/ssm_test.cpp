@@ -18,7 +18,6 @@
 namespace proxguard {
 namespace {
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
 
 /// One revolute joint about the base z axis; link 1 is 1 m along x. The cylinder (radius 0.1 m)
 /// runs from the base origin along the link: at q = 0 its axis is the segment (0..1, 0, 0), and
