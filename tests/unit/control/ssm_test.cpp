@@ -18,7 +18,6 @@
 namespace proxguard {
 namespace {
 
-
 /// One revolute joint about the base z axis; link 1 is 1 m along x. The cylinder (radius 0.1 m)
 /// runs from the base origin along the link: at q = 0 its axis is the segment (0..1, 0, 0), and
 /// a point at x on it moves with (0, x, 0) m/rad.
