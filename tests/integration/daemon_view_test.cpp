@@ -273,9 +273,14 @@ TEST(DaemonView, BadRequestsLeaveCycleLatencyAndDeadlinesUnchanged) {
   EXPECT_EQ(after["deadline"]["misses"], before["deadline"]["misses"]) << after["deadline"].dump();
   EXPECT_GT(after["frames"]["processed"].get<std::uint64_t>(),
             before["frames"]["processed"].get<std::uint64_t>());
-  for (const auto& s : v.cell.samples()) {
-    if (s["uptime_s"].get<double>() >= before["uptime_s"].get<double>()) {
-      EXPECT_NE(s["mode"], "hold") << s["hold_reason"];
+  // No hold during the abuse. Asserted in the plain build: a sanitized build's starved PXI
+  // simulator can fall behind under the load of 200 clients, and the tracking supervision then
+  // holds (correctly; docs/reliability.md, "Sanitizers").
+  if (kSanitizerSlowdown == 1) {
+    for (const auto& s : v.cell.samples()) {
+      if (s["uptime_s"].get<double>() >= before["uptime_s"].get<double>()) {
+        EXPECT_NE(s["mode"], "hold") << s["hold_reason"];
+      }
     }
   }
   std::printf(
