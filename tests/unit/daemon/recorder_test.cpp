@@ -63,7 +63,7 @@ TEST(Recorder, WritesEverySubmittedFrame) {
   EXPECT_EQ(back[5], 205);
   const auto csv = lines(out / "frames.csv");
   ASSERT_EQ(csv.size(), 4U);
-  EXPECT_EQ(csv[2], "1,1000.033000,1000,cap,0.5,-1,0.25,1,100,0,0,0,inf,0");
+  EXPECT_EQ(csv[2], "1,1000.033000,1000,cap,0.5,-1,0.25,1,100,0,0,0,inf,0,0,1");
   EXPECT_FALSE(r.submit(depth, meta(9)));  // stopped
 }
 
