@@ -19,36 +19,10 @@
 #include <sstream>
 
 #include "support/cell.hpp"
+#include "support/tcp.hpp"
 
 namespace proxguard::test {
 namespace {
-
-/// A port that was free a moment ago (bound to 127.0.0.1:0 and released).
-int free_port() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  ::bind(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr));
-  socklen_t len = sizeof(addr);
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
-  ::close(fd);
-  return ntohs(addr.sin_port);
-}
-
-/// A loopback TCP connection to `port` that sends nothing, or -1.
-int connect_idle(int port) {
-  const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_port = htons(static_cast<std::uint16_t>(port));
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)) != 0) {
-    ::close(fd);
-    return -1;
-  }
-  return fd;
-}
 
 /// Body of `curl -s URL` (empty when curl fails).
 std::string curl(const TempDir& dir, const std::string& url) {
@@ -136,7 +110,7 @@ TEST(DaemonMetrics, RealPrometheusScrapesTheDaemon) {
   if (!have_program("prometheus") || !have_program("promtool")) {
     GTEST_SKIP() << "prometheus / promtool not installed (Debian package prometheus, tools/install-deps)";
   }
-  const int port = free_port();
+  const int port = free_tcp_port();
   Cell cell(metrics_cell(port, {"sensor.sim.loop=false"}));  // the scenario: normal -> cap -> normal
   ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "cap"; }, 30s))
       << cell.daemon().log();
@@ -165,7 +139,7 @@ TEST(DaemonMetrics, RealPrometheusScrapesTheDaemon) {
   EXPECT_GT(count, 0.0) << text;
   EXPECT_LT(first, count) << text;
 
-  const int prom_port = free_port();
+  const int prom_port = free_tcp_port();
   const auto cfg = cell.dir().path() / "prometheus.yml";
   std::ofstream(cfg) << "global:\n  scrape_interval: 500ms\n  scrape_timeout: 400ms\n"
                      << "scrape_configs:\n  - job_name: proxguard\n    static_configs:\n"
@@ -240,7 +214,7 @@ TEST(DaemonMetrics, BusyPortIsAWarningUnlessRequired) {
 // of them (its descriptor count grows by no more), closes them after metrics.idle_timeout_s,
 // its metrics thread stays nearly idle, the link stays up, and a scrape works afterwards.
 TEST(DaemonMetrics, ConnectionFloodIsBounded) {
-  const int port = free_port();
+  const int port = free_tcp_port();
   Cell cell(metrics_cell(port, {"metrics.max_connections=8", "metrics.idle_timeout_s=1"}));
   ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "normal"; }, 30s))
       << cell.daemon().log();
@@ -249,7 +223,7 @@ TEST(DaemonMetrics, ConnectionFloodIsBounded) {
   const int fds_before = open_fds(pid);
   std::vector<int> clients;
   for (int i = 0; i < 200; ++i) {
-    const int fd = connect_idle(port);
+    const int fd = tcp_connect(port);
     if (fd >= 0) clients.push_back(fd);
   }
   std::this_thread::sleep_for(300ms);
@@ -268,7 +242,7 @@ TEST(DaemonMetrics, ConnectionFloodIsBounded) {
 // thread must wait rather than retry at once (before: 100% of a core). Checked on the thread's
 // CPU time over 3 s; afterwards, with the limit restored, the port serves again.
 TEST(DaemonMetrics, DescriptorExhaustionDoesNotSpin) {
-  const int port = free_port();
+  const int port = free_tcp_port();
   Cell cell(metrics_cell(port));
   ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] == "normal"; }, 30s))
       << cell.daemon().log();
@@ -289,7 +263,7 @@ TEST(DaemonMetrics, DescriptorExhaustionDoesNotSpin) {
   low.rlim_cur = static_cast<rlim_t>(max_fd + 1);
   ASSERT_EQ(::prlimit(pid, RLIMIT_NOFILE, &low, nullptr), 0);
   std::vector<int> clients;
-  for (int i = 0; i < 24; ++i) clients.push_back(connect_idle(port));
+  for (int i = 0; i < 24; ++i) clients.push_back(tcp_connect(port));
   std::this_thread::sleep_for(500ms);
   const std::string thread = cpu_ticks(pid, "metrics") >= 0 ? "metrics" : "";
   const long before = cpu_ticks(pid, thread);
