@@ -15,6 +15,7 @@ find_package(orocos_kdl REQUIRED)
 set(PROXGUARD_TEST_LIBS_robot_test ${orocos_kdl_LIBRARIES})
 # urdf_test: KDL as well, and TinyXML (through liburdfdom's target) to read the raw joint origins.
 set(PROXGUARD_TEST_LIBS_urdf_test ${orocos_kdl_LIBRARIES} urdfdom::urdfdom_model)
+set(PROXGUARD_TEST_LIBS_dynamics_test ${orocos_kdl_LIBRARIES} urdfdom::urdfdom_model)
 # Operations pieces of the daemon, tested in-process against proxguard::runtime.
 foreach(t control_server_test notify_test recorder_test metrics_server_test runtime_params_test
           log_format_test realtime_notes_test safe_file_test view_frame_test)

@@ -4,13 +4,18 @@
 # ASSUMPTIONS: the paper gives no dimensions, DH table, limits or link geometry. Every number
 # below except the two cylinder radii (150 mm and 250 mm, Section 2.2) is a plausible choice of
 # ours for an anthropomorphic arm of that class: base column 0.30 m, upper arm 0.32 m,
-# forearm 0.30 m, wrist-to-flange 0.10 m, limits like those of comparable 7-DoF arms.
+# forearm 0.30 m, wrist-to-flange 0.10 m, limits like those of comparable 7-DoF arms. The link
+# inertias (used only by the simulator's contact-hardness estimate) are assumed too: 14.8 kg in
+# all, each link a uniform solid cylinder filling its capsule (a ball for the joint housings);
+# the VSJ stiffness is an assumed soft setting (100 N m/rad).
 #
 # Format (read by proxguard::load_robot; unknown keys are errors; angles in radians, written as
 # numbers or as pi, -pi/2, 3*pi/4):
 #   name, convention (standard | modified DH)
 #   base:   {xyz, rpy}  robot base in the base frame (optional, default identity)
-#   joints: list of {name, dh: {a_m, alpha_rad, d_m, theta_offset_rad}, limits: {...}}
+#   joints: list of {name, dh: {a_m, alpha_rad, d_m, theta_offset_rad}, limits: {...},
+#           inertia (optional, every joint or none): {mass_kg, com_m, inertia_kg_m2: [ixx, iyy,
+#           izz, ixy, ixz, iyz]} of the link the joint moves, in its frame, about the centre of mass}
 #           standard DH: T_i = Rz(q_i + theta_offset) Tz(d) Tx(a) Rx(alpha)
 #   home:   joint angles of the home pose (also defines the cylinder lengths, Section 2.2)
 #   flange: {xyz, rpy} from the last link frame; tool: {xyz, rpy} from the flange
@@ -26,26 +31,33 @@ joints:
   - name: shoulder_yaw
     dh: {a_m: 0.0, alpha_rad: -pi/2, d_m: 0.30, theta_offset_rad: 0.0}
     limits: {position_min_rad: -2.9671, position_max_rad: 2.9671, velocity_max_rad_s: 1.5, acceleration_max_rad_s2: 5.0}
+    inertia: {mass_kg: 4.0, com_m: [0, 0.15, 0], inertia_kg_m2: [0.0349, 0.0098, 0.0349, 0, 0, 0]}   # column 0.30 m, r 0.07
   - name: shoulder_pitch   # the VSJ used by the preparatory term (eq. 5)
     dh: {a_m: 0.0, alpha_rad: pi/2, d_m: 0.0, theta_offset_rad: 0.0}
     limits: {position_min_rad: -2.0944, position_max_rad: 2.0944, velocity_max_rad_s: 1.5, acceleration_max_rad_s2: 5.0}
+    inertia: {mass_kg: 2.5, com_m: [0, 0, 0], inertia_kg_m2: [0.0064, 0.0064, 0.0064, 0, 0, 0]}      # VSJ housing, ball r 0.08
   - name: upper_arm_roll
     dh: {a_m: 0.0, alpha_rad: pi/2, d_m: 0.32, theta_offset_rad: 0.0}   # upper arm 0.32 m (assumed)
     limits: {position_min_rad: -2.9671, position_max_rad: 2.9671, velocity_max_rad_s: 1.5, acceleration_max_rad_s2: 5.0}
+    inertia: {mass_kg: 3.0, com_m: [0, -0.16, 0], inertia_kg_m2: [0.0283, 0.0054, 0.0283, 0, 0, 0]}  # tube 0.32 m, r 0.06
   # Elbow.
   - name: elbow
     dh: {a_m: 0.0, alpha_rad: -pi/2, d_m: 0.0, theta_offset_rad: 0.0}
     limits: {position_min_rad: -2.0944, position_max_rad: 2.0944, velocity_max_rad_s: 1.5, acceleration_max_rad_s2: 5.0}
+    inertia: {mass_kg: 1.5, com_m: [0, 0, 0], inertia_kg_m2: [0.00294, 0.00294, 0.00294, 0, 0, 0]}  # housing, ball r 0.07
   # Wrist: forearm roll, wrist pitch, flange roll.
   - name: forearm_roll
     dh: {a_m: 0.0, alpha_rad: -pi/2, d_m: 0.30, theta_offset_rad: 0.0}   # forearm 0.30 m (assumed)
     limits: {position_min_rad: -2.9671, position_max_rad: 2.9671, velocity_max_rad_s: 2.0, acceleration_max_rad_s2: 8.0}
+    inertia: {mass_kg: 2.0, com_m: [0, 0.15, 0], inertia_kg_m2: [0.01625, 0.0025, 0.01625, 0, 0, 0]} # tube 0.30 m, r 0.05
   - name: wrist_pitch
     dh: {a_m: 0.0, alpha_rad: pi/2, d_m: 0.0, theta_offset_rad: 0.0}
     limits: {position_min_rad: -2.0944, position_max_rad: 2.0944, velocity_max_rad_s: 2.0, acceleration_max_rad_s2: 8.0}
+    inertia: {mass_kg: 0.8, com_m: [0, 0, 0], inertia_kg_m2: [0.0008, 0.0008, 0.0008, 0, 0, 0]}     # ball r 0.05
   - name: flange_roll
     dh: {a_m: 0.0, alpha_rad: 0.0, d_m: 0.10, theta_offset_rad: 0.0}     # wrist to flange 0.10 m (assumed)
     limits: {position_min_rad: -3.0543, position_max_rad: 3.0543, velocity_max_rad_s: 2.0, acceleration_max_rad_s2: 8.0}
+    inertia: {mass_kg: 1.0, com_m: [0, 0, 0], inertia_kg_m2: [0.00384, 0.00384, 0.00101, 0, 0, 0]}  # flange, gripper, glass
 
 # Home: upper arm tilted 0.4 rad forward, elbow bent 1.6 rad, wrist pitched so the flange z axis
 # points horizontally forward; the glass (tool z) is then upright. Far from the joint limits and
@@ -92,7 +104,9 @@ cylinders:
 # Preparatory term (Section 3, eqs. 4-5): the VSJ at joint 2 (1-based); V_obs' is projected on
 # the x-y plane of vsj_cylinder's frame; soft_axis = V_soft in that frame, perpendicular to the
 # VSJ axis (joint 2's axis is the y axis of frame 2, so V_soft = x).
+# vsj_stiffness_nm_per_rad (optional): the VSJ's spring, for the contact-compliance estimate.
 preparatory:
   vsj_joint: 2
   vsj_cylinder: upper_arm
   soft_axis: [1, 0, 0]
+  vsj_stiffness_nm_per_rad: 100

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # proxguard simulate --monte-carlo: JSON shape, determinism (same seed -> same output),
-# different seeds differ, every trial runs for the three baselines.
+# different seeds differ, every trial runs for the five baselines (or those of --baselines), the
+# contact-hardness fields and their aggregate.
 set -euo pipefail
 tool=$1
 src=$2
@@ -30,7 +31,8 @@ assert {"trials", "aggregate"} <= set(d) <= {"trials", "aggregate", "study"}, d.
 assert "ranges" in d.get("study", {"ranges": "default"}), d.get("study")
 single = {"collisions", "min_clearance_m", "max_tilt_deg", "return_error_deg", "vsj_alignment_deg_p50",
           "cap_frames", "frames"}
-assert len(d["trials"]) == 3, len(d["trials"])
+BASELINES = ("none", "repulsive", "full", "ssm", "full+ssm")
+assert len(d["trials"]) == 5, len(d["trials"])
 for r in d["trials"]:
     assert single <= set(r), r
     # returned_s: null exactly when the arm is not back within 1 deg at the end
@@ -39,14 +41,24 @@ for r in d["trials"]:
               "dwell_s", "noise_m", "approach_azimuth_deg", "approach_elevation_deg"]:
         assert k in r, k
     assert r["seed"] == stream(5, r["trial"], r["redraw"]), (r["seed"], r["trial"], r["redraw"])
+    assert r["body_region"] in ("hand", "forearm", "upper_arm", "chest", "head"), r["body_region"]
+    # a contact record exactly when the run collided, of the trial's body region
+    assert (r["contact"] is None) == (r["collisions"] == 0), r
+    if r["contact"] is not None:
+        c = r["contact"]
+        assert c["body_region"] == r["body_region"], c
+        assert c["within_limit"] == (c["energy_j"] is not None and c["energy_j"] <= c["energy_limit_j"]), c
+        if c["energy_j"] is not None:
+            v = max(c["normal_speed_m_s"], 0.0)
+            assert abs(c["energy_j"] - 0.5 * c["reduced_mass_kg"] * v * v) <= 1e-12 * (1 + c["energy_j"]), c
 assert sorted((r["trial"], r["baseline"]) for r in d["trials"]) == \
-    sorted((t, b) for t in (0,) for b in ("none", "repulsive", "full"))
+    sorted((t, b) for t in (0,) for b in BASELINES)
 # identical trials for every baseline
 for t in (0,):
     ps = {json.dumps([r["shape"], r["size_m"], r["start_m"], r["target_m"], r["speed_m_per_s"]])
           for r in d["trials"] if r["trial"] == t}
     assert len(ps) == 1, ps
-assert set(d["aggregate"]) == {"none", "repulsive", "full"}
+assert set(d["aggregate"]) == set(BASELINES)
 for b, a in d["aggregate"].items():
     assert single <= set(a) and "collision_rate" in a, a
     rs = [r for r in d["trials"] if r["baseline"] == b]
@@ -54,10 +66,28 @@ for b, a in d["aggregate"].items():
     assert a["min_clearance_m"] == min(r["min_clearance_m"] for r in rs)
     assert a["max_tilt_deg"] == max(r["max_tilt_deg"] for r in rs)
     assert a["frames"] == sum(r["frames"] for r in rs)
+    contacts = [r["contact"] for r in rs if r["contact"] is not None]
+    assert a["contacts"] == len(contacts), (a, contacts)
+    assert a["contacts_within_limit"] == sum(c["within_limit"] for c in contacts)
+    energies = [c["energy_j"] for c in contacts if c["energy_j"] is not None]
+    assert a["energy_j_max"] == (max(energies) if energies else None), a
 # without avoidance the designed trials hit the arm
 assert d["aggregate"]["none"]["collision_rate"] > 0
 PY
 if "$tool" simulate --monte-carlo 0 --seed 1 --json 2> /dev/null; then echo "N = 0 accepted"; exit 1; fi
+# --baselines: none always runs first, then the listed ones in their order
+"$tool" simulate --monte-carlo 1 --seed 5 --baselines full+ssm,repulsive --config "$src/config/proxguard.yaml" \
+  --scenario "$src/config/scenarios/paper-demo.yaml" --fast --json > "$tmp/sub.json"
+python3 - "$tmp/sub.json" "$tmp/a.json" <<'PY'
+import json, sys
+sub, full = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+assert [r["baseline"] for r in sub["trials"]] == ["none", "full+ssm", "repulsive"], sub["trials"]
+for r in sub["trials"]:
+    same = [x for x in full["trials"] if x["baseline"] == r["baseline"]]
+    assert same == [r], (r["baseline"], "differs from the five-baseline study")
+PY
+if "$tool" simulate --monte-carlo 1 --baselines full,fast --json 2> "$tmp/err"; then echo "fast accepted"; exit 1; fi
+grep -q "unknown baseline 'fast'" "$tmp/err" || { echo "no baseline error: $(cat "$tmp/err")"; exit 1; }
 echo ok
 
 # --trial K reproduces trial K of the study for one baseline: the same record as in the study.

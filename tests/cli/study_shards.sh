@@ -9,7 +9,7 @@ src=$2
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 args=(--monte-carlo 6 --seed 11 --config "$src/config/proxguard.yaml"
-      --scenario "$src/config/scenarios/paper-demo.yaml" --fast)
+      --scenario "$src/config/scenarios/paper-demo.yaml" --fast --baselines full,full+ssm)
 "$tool" simulate "${args[@]}" --json > "$tmp/single.json"
 pids=()
 for i in 0 1 2 3; do
@@ -39,8 +39,12 @@ expect_fail() {  # expect_fail TEXT ARGS...: exit 1 with TEXT on stderr
 expect_fail "3 shards given, the study has 4" "$tmp/shard0.jsonl" "$tmp/shard1.jsonl" "$tmp/shard2.jsonl"
 expect_fail "shard 1/4 given twice" "$tmp/shard0.jsonl" "$tmp/shard1.jsonl" "$tmp/shard1.jsonl" "$tmp/shard3.jsonl"
 "$tool" simulate --monte-carlo 6 --seed 12 --config "$src/config/proxguard.yaml" \
-  --scenario "$src/config/scenarios/paper-demo.yaml" --fast --shard 2/4 > "$tmp/other.jsonl"
+  --scenario "$src/config/scenarios/paper-demo.yaml" --fast --baselines full,full+ssm --shard 2/4 > "$tmp/other.jsonl"
 expect_fail "shard 2/4 is of another study" "$tmp/shard0.jsonl" "$tmp/shard1.jsonl" "$tmp/other.jsonl" "$tmp/shard3.jsonl"
+# the same trials with other baselines are another study too
+"$tool" simulate --monte-carlo 6 --seed 11 --config "$src/config/proxguard.yaml" \
+  --scenario "$src/config/scenarios/paper-demo.yaml" --fast --baselines full --shard 3/4 > "$tmp/fewer.jsonl"
+expect_fail "shard 3/4 is of another study" "$tmp/shard0.jsonl" "$tmp/shard1.jsonl" "$tmp/shard2.jsonl" "$tmp/fewer.jsonl"
 printf 'not json\n' > "$tmp/bad.jsonl"
 expect_fail "bad.jsonl:1: not a JSON object" "$tmp/bad.jsonl"
 echo "4 shards merged into the single run's study; bad merges rejected"

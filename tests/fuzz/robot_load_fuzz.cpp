@@ -4,6 +4,8 @@
 // min < max, home within them), and forward kinematics must be finite (std::isfinite on every
 // element of every link frame, the flange and the tool) at home, at both limits and at 16 joint
 // vectors drawn uniformly within the limits (seeded by the input, so a failure reproduces).
+// With link inertias, the effective mass at the last link's origin (dynamics.hpp) is never
+// negative or zero: NaN (M not positive definite), +inf (rigid direction) or > 0.
 // There is no robot-description writer, so there is no dump/load round trip here.
 #include <cmath>
 #include <cstddef>
@@ -12,6 +14,7 @@
 #include <random>
 
 #include "proxguard/core/error.hpp"
+#include "proxguard/model/dynamics.hpp"
 #include "proxguard/model/robot.hpp"
 #include "support/fuzz_files.hpp"
 
@@ -76,6 +79,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       if (!(q(i) <= hi(i))) q(i) = hi(i);  // hi - lo may overflow to inf for huge limits
     }
     check_fk(model, q);
+  }
+  if (model.has_inertia) {
+    proxguard::LinkFrames frames;
+    proxguard::forward_kinematics(model, model.home, frames);
+    const auto& tip = frames.frames[static_cast<std::size_t>(n)];
+    for (const auto& u : {proxguard::Vec3::UnitX(), proxguard::Vec3::UnitY(), proxguard::Vec3::UnitZ()}) {
+      const double m = proxguard::effective_mass(model, frames, n, tip.translation(), u);
+      check(std::isnan(m) || m > 0.0);
+    }
   }
   return 0;
 }

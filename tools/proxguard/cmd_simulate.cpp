@@ -1,34 +1,40 @@
 // proxguard simulate --config FILE --scenario FILE [--baseline none|repulsive|full] [--seed N]
 //                    [--set KEY=VALUE ...] [--json] [--trace FILE]
 // proxguard simulate --monte-carlo N --seed S [--config FILE] [--scenario BASE] [--fast] [--jobs J]
-//                    [--ranges default|wide] [--json]   (J worker threads; the output does not
-//                    depend on J; ranges: monte_carlo.hpp)
+//                    [--ranges default|wide|human] [--baselines LIST] [--json]   (J worker threads; the
+//                    output does not depend on J; ranges: monte_carlo.hpp)
 // proxguard simulate --monte-carlo N --seed S --trial K [--baseline B] [--trace FILE] [...]
 //                    only trial K of that study, one baseline (diagnosis; one JSON record)
 // The closed-loop simulator (lib/include/proxguard/sim/simulation.hpp): render -> classify ->
 // control -> PXI trajectory generator, every frame period. Offline, single-threaded.
 // JSON contract (stable; outside checks use it):
 //   {"collisions","min_clearance_m","max_tilt_deg","return_error_deg","returned_s",
-//    "vsj_alignment_deg_p50","cap_frames","ssm_stop_frames","ssm_scaled_frames","frames"}
+//    "vsj_alignment_deg_p50","cap_frames","ssm_stop_frames","ssm_scaled_frames","frames",
+//    "contact": null | {"t_s","link","capsule","point_m","normal","normal_speed_m_s",
+//               "arm_speed_m_s","robot_mass_kg","body_region","body_mass_kg","reduced_mass_kg",
+//               "energy_j","energy_limit_j","within_limit","vsj_alignment","vsj_compliance_m_per_n"}}
 //    (vsj_alignment_deg_p50 is null when no cap frame had a V_obs'; returned_s, the time from which every
 //    joint stays within 1 deg of the initial pose, is null when the arm is not back at the end).
 // Monte Carlo (the study: lib/include/proxguard/sim/monte_carlo_study.hpp; the randomised
 // ranges: monte_carlo.hpp; this file only prints it): N trials drawn from seed S, each run for
-// the baselines none, repulsive and full on the identical trial; prints
+// the baselines (--baselines; default none, repulsive, full, ssm, full+ssm) on the identical trial; prints
 //   {"study":{"ranges","seed","trials","draws","rejected_unobservable","rejected_unescapable",
 //             "rejected_fixed_contact","return_time_s"},
 //    "trials":[{single-run keys + "trial","seed","baseline", randomised parameters, "redraw",
 //               "observable","escapable","warning_s","required_m","reach_m",
 //               "escape_speed_m_per_s"}, ...],
-//    "aggregate":{"none":{...},"repulsive":{...},"full":{...}}}
+//    "aggregate":{"none":{...},"repulsive":{...},...}}   (one per baseline)
 // (default ranges: draws failing assess_avoidability() are redrawn, monte_carlo.hpp; the
-// aggregate covers the kept trials; --ranges wide keeps every first draw).
+// aggregate covers the kept trials; --ranges wide and human keep every first draw).
 // Aggregate per baseline: collisions = total collision frames over the trials; min_clearance_m
 // = worst (smallest); max_tilt_deg = worst (largest); return_error_deg = largest;
 // vsj_alignment_deg_p50 = median of the trials' medians (null when no trial had one);
 // cap_frames, frames = sums; collision_rate = fraction of trials with >= 1 collision frame;
 // collision_trials; trials; min_clearance_m_p5/p50/p95 = percentiles (nearest rank) of the
-// trials' minimum clearance.
+// trials' minimum clearance; contacts, contacts_within_limit, energy_j_p50/p95/max,
+// normal_speed_m_s_p50/p95, robot_mass_kg_p50, vsj_alignment_p50 over the trials with a contact
+// (null when there is nothing to aggregate).
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cmath>
@@ -60,6 +66,31 @@ namespace proxguard::tool {
 
 namespace {
 
+nlohmann::json nan_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+/// The first contact (null without one). Non-finite reals (no inertias; a rigid direction) are null.
+nlohmann::json contact_json(const ContactMetrics& c) {
+  if (!c.valid) return nullptr;
+  nlohmann::json j;
+  j["t_s"] = c.t_s;
+  j["link"] = c.link;
+  j["capsule"] = c.capsule;
+  j["point_m"] = {c.point_m.x(), c.point_m.y(), c.point_m.z()};
+  j["normal"] = {c.normal.x(), c.normal.y(), c.normal.z()};
+  j["normal_speed_m_s"] = c.normal_speed_m_s;
+  j["arm_speed_m_s"] = c.arm_speed_m_s;
+  j["robot_mass_kg"] = nan_null(c.robot_mass_kg);
+  j["body_region"] = to_string(c.region);
+  j["body_mass_kg"] = c.body_mass_kg;
+  j["reduced_mass_kg"] = nan_null(c.reduced_mass_kg);
+  j["energy_j"] = nan_null(c.energy_j);
+  j["energy_limit_j"] = c.energy_limit_j;
+  j["within_limit"] = c.within_limit;
+  j["vsj_alignment"] = nan_null(c.vsj_alignment);
+  j["vsj_compliance_m_per_n"] = nan_null(c.vsj_compliance_m_per_n);
+  return j;
+}
+
 nlohmann::json result_json(const SimulationResult& r) {
   nlohmann::json j;
   j["collisions"] = r.collisions;
@@ -80,6 +111,7 @@ nlohmann::json result_json(const SimulationResult& r) {
   j["ssm_stop_frames"] = r.ssm_stop_frames;
   j["ssm_scaled_frames"] = r.ssm_scaled_frames;
   j["frames"] = r.frames;
+  j["contact"] = contact_json(r.contact);
   return j;
 }
 
@@ -105,8 +137,6 @@ int write_trace(const std::string& trace_file, const std::vector<SimulationFrame
   }
   return 0;
 }
-
-nlohmann::json nan_null(double v) { return std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v); }
 
 /// J worker threads taking trial indices from a counter (J = 1: the calling thread only).
 ParallelFor thread_pool(int jobs) {
@@ -141,13 +171,14 @@ nlohmann::json trial_record(const MonteCarloTrial& t, const SimulationResult& re
   rec["wait_s"] = t.wait_s;
   rec["dwell_s"] = t.dwell_s;
   rec["noise_m"] = t.noise_m;
+  rec["body_region"] = to_string(t.body_region);
   rec["duration_s"] = t.scenario.duration_s;
   rec["redraw"] = t.redraw;
   return rec;
 }
 
-nlohmann::json trial_json(const MonteCarloTrialOutcome& o, std::size_t b) {
-  nlohmann::json rec = trial_record(o.trial, o.results[b], kStudyBaselines[b]);
+nlohmann::json trial_json(const MonteCarloTrialOutcome& o, std::size_t b, Baseline baseline) {
+  nlohmann::json rec = trial_record(o.trial, o.results[b], baseline);
   const Avoidability& av = o.avoidability;
   rec["observable"] = av.observable;
   rec["escapable"] = av.escapable;
@@ -175,6 +206,15 @@ nlohmann::json aggregate_json(const MonteCarloAggregate& g) {
     a["min_clearance_m_p50"] = g.min_clearance_m_p50;
     a["min_clearance_m_p95"] = g.min_clearance_m_p95;
   }
+  a["contacts"] = g.contacts;
+  a["contacts_within_limit"] = g.contacts_within_limit;
+  a["energy_j_p50"] = nan_null(g.energy_j_p50);
+  a["energy_j_p95"] = nan_null(g.energy_j_p95);
+  a["energy_j_max"] = nan_null(g.energy_j_max);
+  a["normal_speed_m_s_p50"] = nan_null(g.normal_speed_m_s_p50);
+  a["normal_speed_m_s_p95"] = nan_null(g.normal_speed_m_s_p95);
+  a["robot_mass_kg_p50"] = nan_null(g.robot_mass_kg_p50);
+  a["vsj_alignment_p50"] = nan_null(g.vsj_alignment_p50);
   return a;
 }
 
@@ -220,6 +260,65 @@ Vec3 exact_vec(const nlohmann::json& j, const char* key, const std::string& wher
   return v;
 }
 
+/// A contact as exact reals (null without one).
+nlohmann::json shard_contact(const ContactMetrics& c) {
+  if (!c.valid) return nullptr;
+  return {{"t_s", exact(c.t_s)},
+          {"obstacle", c.obstacle},
+          {"capsule", c.capsule},
+          {"link", c.link},
+          {"point_m", vec_json(c.point_m)},
+          {"normal", vec_json(c.normal)},
+          {"normal_speed_m_s", exact(c.normal_speed_m_s)},
+          {"arm_speed_m_s", exact(c.arm_speed_m_s)},
+          {"robot_mass_kg", exact(c.robot_mass_kg)},
+          {"region", static_cast<int>(c.region)},
+          {"body_mass_kg", exact(c.body_mass_kg)},
+          {"reduced_mass_kg", exact(c.reduced_mass_kg)},
+          {"energy_j", exact(c.energy_j)},
+          {"energy_limit_j", exact(c.energy_limit_j)},
+          {"within_limit", c.within_limit},
+          {"vsj_alignment", exact(c.vsj_alignment)},
+          {"vsj_compliance_m_per_n", exact(c.vsj_compliance_m_per_n)}};
+}
+
+int region_index(const nlohmann::json& j, const char* key, const std::string& where) {
+  const int r = exact_int<int>(j, key, where);
+  if (r < 0 || r >= kNumBodyRegions)
+    throw InputError(where + ": \"" + key + "\" must be 0.." + std::to_string(kNumBodyRegions - 1));
+  return r;
+}
+
+ContactMetrics contact_from_json(const nlohmann::json& r, const std::string& where) {
+  ContactMetrics c;
+  const auto it = r.find("contact");
+  if (it == r.end()) throw InputError(where + ": missing \"contact\"");
+  if (it->is_null()) return c;
+  const nlohmann::json& j = *it;
+  if (!j.is_object()) throw InputError(where + ": \"contact\" must be an object or null");
+  c.valid = true;
+  c.t_s = exact_real(j, "t_s", where);
+  c.obstacle = exact_int<int>(j, "obstacle", where);
+  c.capsule = exact_int<int>(j, "capsule", where);
+  c.link = exact_int<int>(j, "link", where);
+  c.point_m = exact_vec(j, "point_m", where);
+  c.normal = exact_vec(j, "normal", where);
+  c.normal_speed_m_s = exact_real(j, "normal_speed_m_s", where);
+  c.arm_speed_m_s = exact_real(j, "arm_speed_m_s", where);
+  c.robot_mass_kg = exact_real(j, "robot_mass_kg", where);
+  c.region = static_cast<BodyRegion>(region_index(j, "region", where));
+  c.body_mass_kg = exact_real(j, "body_mass_kg", where);
+  c.reduced_mass_kg = exact_real(j, "reduced_mass_kg", where);
+  c.energy_j = exact_real(j, "energy_j", where);
+  c.energy_limit_j = exact_real(j, "energy_limit_j", where);
+  if (!j.contains("within_limit") || !j["within_limit"].is_boolean())
+    throw InputError(where + ": \"within_limit\" must be a boolean");
+  c.within_limit = j["within_limit"].get<bool>();
+  c.vsj_alignment = exact_real(j, "vsj_alignment", where);
+  c.vsj_compliance_m_per_n = exact_real(j, "vsj_compliance_m_per_n", where);
+  return c;
+}
+
 nlohmann::json shard_line(const MonteCarloTrialOutcome& o) {
   const MonteCarloTrial& t = o.trial;
   nlohmann::json d;
@@ -238,6 +337,7 @@ nlohmann::json shard_line(const MonteCarloTrialOutcome& o) {
   d["wait_s"] = exact(t.wait_s);
   d["dwell_s"] = exact(t.dwell_s);
   d["noise_m"] = exact(t.noise_m);
+  d["body_region"] = static_cast<int>(t.body_region);
   d["arrive_s"] = exact(t.arrive_s);
   d["inscribed_m"] = exact(t.inscribed_m);
   d["redraw"] = t.redraw;
@@ -263,7 +363,8 @@ nlohmann::json shard_line(const MonteCarloTrialOutcome& o) {
                        {"first_collision_s", exact(r.first_collision_s)},
                        {"returned_s", exact(r.returned_s)},
                        {"ssm_stop_frames", r.ssm_stop_frames},
-                       {"ssm_scaled_frames", r.ssm_scaled_frames}});
+                       {"ssm_scaled_frames", r.ssm_scaled_frames},
+                       {"contact", shard_contact(r.contact)}});
   }
   return {{"draw", d},
           {"avoidability", a},
@@ -271,8 +372,10 @@ nlohmann::json shard_line(const MonteCarloTrialOutcome& o) {
           {"results", results}};
 }
 
-MonteCarloTrialOutcome outcome_from_line(const nlohmann::json& j, const std::string& where) {
+MonteCarloTrialOutcome outcome_from_line(const nlohmann::json& j, std::size_t baselines,
+                                         const std::string& where) {
   MonteCarloTrialOutcome o;
+  o.results.resize(baselines);
   const auto member = [&](const char* key) -> const nlohmann::json& {
     const auto it = j.find(key);
     if (it == j.end() || it->is_null()) throw InputError(where + ": missing \"" + key + "\"");
@@ -300,6 +403,7 @@ MonteCarloTrialOutcome outcome_from_line(const nlohmann::json& j, const std::str
   t.wait_s = exact_real(d, "wait_s", where);
   t.dwell_s = exact_real(d, "dwell_s", where);
   t.noise_m = exact_real(d, "noise_m", where);
+  t.body_region = static_cast<BodyRegion>(region_index(d, "body_region", where));
   t.arrive_s = exact_real(d, "arrive_s", where);
   t.inscribed_m = exact_real(d, "inscribed_m", where);
   t.redraw = exact_int<int>(d, "redraw", where);
@@ -336,6 +440,7 @@ MonteCarloTrialOutcome outcome_from_line(const nlohmann::json& j, const std::str
     x.returned_s = exact_real(r, "returned_s", where);
     x.ssm_stop_frames = exact_int<int>(r, "ssm_stop_frames", where);
     x.ssm_scaled_frames = exact_int<int>(r, "ssm_scaled_frames", where);
+    x.contact = contact_from_json(r, where);
   }
   return o;
 }
@@ -344,10 +449,11 @@ MonteCarloTrialOutcome outcome_from_line(const nlohmann::json& j, const std::str
 void print_shard(const MonteCarloStudyResult& r) {
   nlohmann::json head;
   head["shard"] = {{"index", r.shard_index}, {"count", r.shard_count}};
-  head["study"] = {{"ranges", r.reject_unavoidable ? "default" : "wide"},
-                   {"seed", r.seed},
-                   {"trials", r.trials},
-                   {"return_time_s", exact(r.return_time_s)}};
+  nlohmann::json baselines = nlohmann::json::array();
+  for (const Baseline b : r.baselines) baselines.push_back(baseline_name(b));
+  head["study"] = {{"ranges", r.ranges},     {"reject_unavoidable", r.reject_unavoidable},
+                   {"baselines", baselines}, {"seed", r.seed},
+                   {"trials", r.trials},     {"return_time_s", exact(r.return_time_s)}};
   std::printf("%s\n", head.dump().c_str());
   for (const auto& o : r.outcomes) std::printf("%s\n", shard_line(o).dump().c_str());
 }
@@ -373,13 +479,24 @@ MonteCarloStudyResult read_shard(const std::string& file) {
       r.shard_count = exact_int<long>(sh, "count", where);
       r.seed = exact_int<std::uint64_t>(st, "seed", where);
       r.trials = exact_int<long>(st, "trials", where);
-      if (!st.contains("ranges") || !st["ranges"].is_string())
-        throw InputError(where + ": \"ranges\" must be default or wide");
-      r.reject_unavoidable = st["ranges"].get<std::string>() == "default";
+      if (!st.contains("ranges") || !st["ranges"].is_string() ||
+          !monte_carlo_ranges(st["ranges"].get<std::string>()))
+        throw InputError(where + ": \"ranges\" must be default, wide or human");
+      r.ranges = st["ranges"].get<std::string>();
+      if (!st.contains("reject_unavoidable") || !st["reject_unavoidable"].is_boolean())
+        throw InputError(where + ": \"reject_unavoidable\" must be a boolean");
+      r.reject_unavoidable = st["reject_unavoidable"].get<bool>();
+      if (!st.contains("baselines") || !st["baselines"].is_array() || st["baselines"].empty())
+        throw InputError(where + ": \"baselines\" must be a non-empty list");
+      for (const auto& b : st["baselines"]) {
+        const auto parsed = b.is_string() ? parse_baseline(b.get<std::string>()) : std::nullopt;
+        if (!parsed) throw InputError(where + ": \"baselines\": unknown baseline " + b.dump());
+        r.baselines.push_back(*parsed);
+      }
       r.return_time_s = exact_real(st, "return_time_s", where);
       continue;
     }
-    r.outcomes.push_back(outcome_from_line(j, where));
+    r.outcomes.push_back(outcome_from_line(j, r.baselines.size(), where));
   }
   if (n == 0) throw InputError(file + ": empty (not a shard)");
   return r;
@@ -389,13 +506,13 @@ void print_study(const MonteCarloStudyResult& r, bool json) {
   if (json) {
     nlohmann::json trials = nlohmann::json::array();
     for (const auto& o : r.outcomes) {
-      for (std::size_t b = 0; b < kStudyBaselines.size(); ++b) trials.push_back(trial_json(o, b));
+      for (std::size_t b = 0; b < r.baselines.size(); ++b) trials.push_back(trial_json(o, b, r.baselines[b]));
     }
     nlohmann::json aggregate;
-    for (std::size_t b = 0; b < kStudyBaselines.size(); ++b)
-      aggregate[baseline_name(kStudyBaselines[b])] = aggregate_json(r.aggregate[b]);
+    for (std::size_t b = 0; b < r.baselines.size(); ++b)
+      aggregate[baseline_name(r.baselines[b])] = aggregate_json(r.aggregate[b]);
     nlohmann::json study;
-    study["ranges"] = r.reject_unavoidable ? "default" : "wide";
+    study["ranges"] = r.ranges;
     study["seed"] = r.seed;
     study["trials"] = r.trials;
     study["draws"] = r.draws;
@@ -412,13 +529,14 @@ void print_study(const MonteCarloStudyResult& r, bool json) {
   }
   std::printf("%ld trials (%ld draws; rejected: %d unobservable, %d unescapable, %d fixed contact)\n",
               r.trials, r.draws, r.rejected_unobservable, r.rejected_unescapable, r.rejected_fixed_contact);
-  std::printf("%-10s %8s %10s %14s %12s %12s\n", "baseline", "trials", "coll.rate", "min clear. m",
-              "max tilt", "max return");
-  for (std::size_t b = 0; b < kStudyBaselines.size(); ++b) {
+  std::printf("%-10s %8s %10s %14s %12s %12s %9s %10s %10s %8s\n", "baseline", "trials", "coll.rate",
+              "min clear. m", "max tilt", "max return", "contacts", "E p50 J", "E p95 J", "in limit");
+  for (std::size_t b = 0; b < r.baselines.size(); ++b) {
     const MonteCarloAggregate& a = r.aggregate[b];
-    std::printf("%-10s %8ld %10.3f %14.4f %12.3f %12.3f\n", baseline_name(kStudyBaselines[b]), a.trials,
-                a.collision_rate, std::isnan(a.min_clearance_m) ? 0.0 : a.min_clearance_m, a.max_tilt_deg,
-                a.return_error_deg);
+    std::printf("%-10s %8ld %10.3f %14.4f %12.3f %12.3f %9d %10.4f %10.4f %8d\n",
+                baseline_name(r.baselines[b]), a.trials, a.collision_rate,
+                std::isnan(a.min_clearance_m) ? 0.0 : a.min_clearance_m, a.max_tilt_deg, a.return_error_deg,
+                a.contacts, a.energy_j_p50, a.energy_j_p95, a.contacts_within_limit);
   }
 }
 
@@ -444,6 +562,7 @@ struct SimulateOptions {
   long monte_carlo = 0;
   long only_trial = -1;
   MonteCarloRanges ranges = kMonteCarloRanges;
+  std::vector<Baseline> baselines{kStudyBaselines.begin(), kStudyBaselines.end()};
   int jobs = 1;
   std::string shard;  ///< "I/K" (empty: the whole study)
 };
@@ -495,6 +614,7 @@ int run_simulate(const SimulateOptions& o) {
     study.overrides = o.overrides;
     study.fast = o.fast;
     study.ranges = o.ranges;
+    study.baselines = o.baselines;
     study.parallel_for = thread_pool(o.jobs);
     try {
       if (only_trial >= 0) return print_single_trial(study, only_trial, o.baseline, trace_file);
@@ -532,6 +652,13 @@ int run_simulate(const SimulateOptions& o) {
     std::printf("return error          %.4f deg\n", r.return_error_deg);
     std::printf("VSJ alignment (p50)   %.2f deg\n", r.vsj_alignment_deg_p50);
     std::printf("cap frames            %d of %d\n", r.cap_frames, r.frames);
+    if (r.contact.valid) {
+      const ContactMetrics& c = r.contact;
+      std::printf("first contact         t = %.3f s, link %d, %s, normal speed %.3f m/s\n", c.t_s, c.link,
+                  to_string(c.region), c.normal_speed_m_s);
+      std::printf("contact energy        %.4f J (limit %.4f J: %s), arm mass %.3f kg along the normal\n",
+                  c.energy_j, c.energy_limit_j, c.within_limit ? "within" : "ABOVE", c.robot_mass_kg);
+    }
   }
   return 0;
 }
@@ -567,17 +694,35 @@ Command add_simulate_command(CLI::App& parent) {
       ->type_name("FILE.csv");
   app->add_flag("--fast", o->fast, "render at the decimated resolution (paper camera model only)");
   app->add_option("--monte-carlo", o->monte_carlo,
-                  "run N randomised trials, each for the baselines none, repulsive and full")
+                  "run N randomised trials, each for the baselines (--baselines)")
       ->type_name("N")
       ->check(cli::integer(1, 1000000));
   app->add_option("--trial", o->only_trial, "with --monte-carlo: run only trial K of the study, one baseline")
       ->type_name("K")
       ->check(cli::integer(0, std::numeric_limits<long>::max(), "a non-negative integer"));
   app->add_option_function<std::string>(
-         "--ranges",
-         [o](const std::string& r) { o->ranges = r == "wide" ? kMonteCarloRangesWide : kMonteCarloRanges; },
-         "the study's parameter ranges (lib/include/proxguard/sim/monte_carlo.hpp)")
-      ->check(cli::one_of({"default", "wide"}));
+         "--ranges", [o](const std::string& r) { o->ranges = *monte_carlo_ranges(r); },
+         "the study's parameter ranges (lib/include/proxguard/sim/monte_carlo.hpp): default, wide "
+         "(every first draw), human (speeds up to 2.0 m/s, every first draw)")
+      ->check(cli::one_of({"default", "wide", "human"}));
+  app->add_option_function<std::string>(
+         "--baselines",
+         [o](const std::string& list) {
+           std::vector<Baseline> b{Baseline::kNone};
+           std::size_t start = 0;
+           while (start <= list.size()) {
+             const std::size_t comma = std::min(list.find(',', start), list.size());
+             const std::string name = list.substr(start, comma - start);
+             const auto parsed = parse_baseline(name);
+             if (!parsed) throw cli::UsageError("--baselines: unknown baseline '" + name + "'");
+             if (std::find(b.begin(), b.end(), *parsed) == b.end()) b.push_back(*parsed);
+             start = comma + 1;
+           }
+           o->baselines = b;
+         },
+         "with --monte-carlo: the baselines every trial runs, comma-separated (none always runs "
+         "first; default none,repulsive,full,ssm,full+ssm)")
+      ->type_name("LIST");
   app->add_option("--jobs", o->jobs, "worker threads of the study (the output does not depend on J)")
       ->type_name("J")
       ->check(cli::integer(1, 64));

@@ -2,6 +2,7 @@
 // approximation of Section 2.2 of the paper.
 #include "proxguard/model/robot.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cassert>
 #include <cmath>
@@ -228,6 +229,34 @@ double positive(const yaml::Node& n) {
   return v;
 }
 
+std::string check_inertia(const LinkInertia& in) {
+  if (!(in.mass_kg > 0.0) || !std::isfinite(in.mass_kg)) return "mass must be finite and > 0";
+  const Mat3& i = in.inertia_kg_m2;
+  if (!i.allFinite()) return "inertia must be finite";
+  if ((i - i.transpose()).cwiseAbs().maxCoeff() > 1e-12 * (1.0 + i.cwiseAbs().maxCoeff()))
+    return "inertia must be symmetric";
+  const Eigen::SelfAdjointEigenSolver<Mat3> es(i, Eigen::EigenvaluesOnly);
+  const Vec3 p = es.eigenvalues();  // ascending
+  const double tol = 1e-9 * (1.0 + p.cwiseAbs().maxCoeff());
+  if (p.x() < -tol) return "inertia must be positive semi-definite";
+  // A rigid body's principal moments satisfy the triangle inequality: I_a + I_b >= I_c.
+  if (p.x() + p.y() < p.z() - tol) return "principal moments must satisfy I1 + I2 >= I3 (a rigid body)";
+  return {};
+}
+
+LinkInertia read_inertia(const yaml::Node& node) {
+  node.allow_only({"mass_kg", "com_m", "inertia_kg_m2"});
+  LinkInertia in;
+  in.mass_kg = positive(node.at("mass_kg"));
+  if (const auto c = node.find("com_m")) in.com_m = c->vec3();
+  const yaml::Node t = node.at("inertia_kg_m2");
+  const std::vector<double> v = t.numbers(6, 6);  // ixx, iyy, izz, ixy, ixz, iyz
+  in.inertia_kg_m2 << v[0], v[3], v[4], v[3], v[1], v[5], v[4], v[5], v[2];
+  const std::string rule = check_inertia(in);
+  if (!rule.empty()) t.fail(rule + " ([ixx, iyy, izz, ixy, ixz, iyz] about the centre of mass)");
+  return in;
+}
+
 }  // namespace detail
 
 namespace {
@@ -251,7 +280,7 @@ void read_joints(const yaml::Node& root, RobotModel& m) {
   m.num_joints = static_cast<int>(joints.size());
   for (std::size_t i = 0; i < joints.size(); ++i) {
     const yaml::Node& j = joints[i];
-    j.allow_only({"name", "dh", "limits"});
+    j.allow_only({"name", "dh", "limits", "inertia"});
     const auto name = j.find("name");
     m.joint_names[i] = name ? name->nonempty_text() : "joint" + std::to_string(i + 1);
     const yaml::Node dh = j.at("dh");
@@ -274,6 +303,16 @@ void read_joints(const yaml::Node& root, RobotModel& m) {
     l.acceleration_max_rad_s2 = positive(lim.at("acceleration_max_rad_s2"));
     if (!(l.position_min_rad < l.position_max_rad))
       pmax.fail("must be > position_min_rad (" + pmin.text() + ")");
+    // Inertias: every joint's link or none (the dynamics need the whole chain).
+    const auto inertia = j.find("inertia");
+    if (inertia) m.inertias[i] = detail::read_inertia(*inertia);
+    if (i == 0) {
+      m.has_inertia = inertia.has_value();
+    } else if (m.has_inertia != inertia.has_value()) {
+      (inertia
+           ? inertia->fail_key("given for this joint but not for joint 1: give every joint's inertia or none")
+           : j.fail("has no inertia while joint 1 has one: give every joint's inertia or none"));
+    }
   }
 }
 
@@ -372,7 +411,7 @@ void read_cylinders(const yaml::Node& root, RobotModel& m) {
 void read_preparatory(const yaml::Node& root, RobotModel& m) {
   const auto prep = root.find("preparatory");
   if (!prep) return;
-  prep->allow_only({"vsj_joint", "vsj_cylinder", "soft_axis"});
+  prep->allow_only({"vsj_joint", "vsj_cylinder", "soft_axis", "vsj_stiffness_nm_per_rad"});
   const yaml::Node vj = prep->at("vsj_joint");
   const int jn = vj.integer();
   if (jn < 1 || jn > m.num_joints) vj.fail("must be a joint 1.." + std::to_string(m.num_joints));
@@ -386,6 +425,7 @@ void read_preparatory(const yaml::Node& root, RobotModel& m) {
   const Vec3 axis = sa.vec3(kPi);
   if (axis.norm() < 1e-9) sa.fail("must be a non-zero vector");
   m.vsj_soft_axis = axis.normalized();
+  if (const auto k = prep->find("vsj_stiffness_nm_per_rad")) m.vsj_stiffness_nm_per_rad = positive(*k);
 }
 
 /// What follows from the home pose: cylinder lengths (Section 2.2) and the soft axis check.

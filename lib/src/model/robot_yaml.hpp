@@ -11,6 +11,11 @@ namespace proxguard::detail {
 double positive(const yaml::Node& n);
 /// {xyz: [..], rpy: [..]} (both optional, default zero).
 Iso3 read_pose(const yaml::Node& node);
+/// The rule a link inertia breaks (mass > 0 and finite; inertia finite, symmetric, positive
+/// semi-definite, principal moments satisfying the triangle inequality), "" when it is valid.
+std::string check_inertia(const LinkInertia& inertia);
+/// {mass_kg, com_m (optional, default 0), inertia_kg_m2: [ixx, iyy, izz, ixy, ixz, iyz]}.
+LinkInertia read_inertia(const yaml::Node& node);
 /// root.home: num_joints angles within the limits (required key).
 void read_home(const yaml::Node& root, RobotModel& m);
 /// root.cylinders (required key; 1..kMaxCylinders entries).

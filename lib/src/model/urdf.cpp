@@ -12,6 +12,7 @@
 #include <urdf_parser/urdf_parser.h>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <assimp/Importer.hpp>
 #include <cmath>
 #include <cstdlib>
@@ -191,6 +192,7 @@ class UrdfReader {
                           const std::set<std::string>& chain);
   void add_link(RobotModel& m, const std::string& name, int moving, const Iso3& offset);
   void add_capsules(RobotModel& m);
+  void add_inertias(RobotModel& m) const;
   [[nodiscard]] fs::path resolve_mesh(const std::string& uri, int line, const std::string& element) const;
   void apply_overlay(RobotModel& m);
   void derive_cylinders(RobotModel& m) const;
@@ -727,6 +729,55 @@ void UrdfReader::apply_overlay(RobotModel& m) {
   if (const auto t = o.find("tool")) m.tool = detail::read_pose(*t);
 }
 
+/// Every link's <inertial> lumped into the moving link it is fixed to (parallel-axis theorem);
+/// has_inertia when every moving link has mass.
+void UrdfReader::add_inertias(RobotModel& m) const {
+  std::array<double, kMaxJoints> mass{};
+  std::array<Vec3, kMaxJoints> first_moment{};  // sum m_k c_k
+  first_moment.fill(Vec3::Zero());
+  struct Part {
+    double mass;
+    Vec3 com;
+    Mat3 inertia;  // about the part's own centre of mass, in the moving link's frame
+  };
+  std::array<std::vector<Part>, kMaxJoints> parts;
+  for (int k = 0; k < m.num_links; ++k) {
+    const LinkSpec& ls = m.links[static_cast<std::size_t>(k)];
+    if (ls.moving_link < 1) continue;  // the base does not move
+    const urdf::LinkConstSharedPtr link = model_->getLink(ls.name);
+    if (!link || !link->inertial) continue;
+    const urdf::Inertial& in = *link->inertial;
+    LinkInertia li;
+    li.mass_kg = in.mass;
+    li.inertia_kg_m2 << in.ixx, in.ixy, in.ixz, in.ixy, in.iyy, in.iyz, in.ixz, in.iyz, in.izz;
+    if (in.mass == 0.0) continue;  // a massless marker link: ignored (whatever inertia it states)
+    const std::string rule = detail::check_inertia(li);
+    if (!rule.empty()) fail(links_.at(ls.name).line, "link " + q(ls.name) + " inertial", rule);
+    const Iso3 t = ls.offset * to_iso(in.origin);  // inertial frame in the moving link's frame
+    const auto j = static_cast<std::size_t>(ls.moving_link - 1);
+    parts[j].push_back({in.mass, t.translation(), t.linear() * li.inertia_kg_m2 * t.linear().transpose()});
+    mass[j] += in.mass;
+    first_moment[j] += in.mass * t.translation();
+  }
+  m.has_inertia = m.num_joints > 0;
+  for (int i = 0; i < m.num_joints; ++i) {
+    const auto j = static_cast<std::size_t>(i);
+    if (!(mass[j] > 0.0)) {
+      m.has_inertia = false;
+      continue;
+    }
+    LinkInertia& li = m.inertias[j];
+    li.mass_kg = mass[j];
+    li.com_m = first_moment[j] / mass[j];
+    li.inertia_kg_m2.setZero();
+    for (const Part& p : parts[j]) {
+      const Vec3 d = p.com - li.com_m;
+      li.inertia_kg_m2 += p.inertia + p.mass * (d.squaredNorm() * Mat3::Identity() - d * d.transpose());
+    }
+  }
+  if (!m.has_inertia) m.inertias.fill(LinkInertia{});
+}
+
 RobotModel UrdfReader::load() {
   read_xml();
   check_tree();
@@ -736,6 +787,7 @@ RobotModel UrdfReader::load() {
   RobotModel m;
   m.source = file_;
   build_chain(m);
+  add_inertias(m);
   apply_overlay(m);
   add_capsules(m);
   if (overlay_ && overlay_->find("cylinders")) {

@@ -51,6 +51,14 @@ Vec3 any_perpendicular(const Vec3& axis) {
 
 }  // namespace
 
+const MonteCarloRanges* monte_carlo_ranges(std::string_view name) noexcept {
+  static constexpr const MonteCarloRanges* kAll[] = {&kMonteCarloRanges, &kMonteCarloRangesWide,
+                                                     &kMonteCarloRangesHuman};
+  for (const MonteCarloRanges* r : kAll)
+    if (name == r->name) return r;
+  return nullptr;
+}
+
 std::uint64_t monte_carlo_stream(std::uint64_t seed, int trial, int redraw) {
   constexpr std::uint64_t kGolden = 0x9E3779B97F4A7C15ULL;
   std::uint64_t h = mix64(seed + kGolden);
@@ -132,6 +140,8 @@ MonteCarloTrial make_monte_carlo_trial(const Scenario& base, const RobotModel& r
     t.inscribed_m = ob.radius_m;
   }
   t.shape = ob.shape;
+  ob.body_region = default_body_region(ob.shape, ob.radius_m);  // no draw: the streams stay as they are
+  t.body_region = ob.body_region;
 
   // Target point on the true geometry.
   t.target_capsule = candidates[static_cast<std::size_t>(rng.index(static_cast<int>(candidates.size())))];

@@ -22,6 +22,7 @@ struct StudySetup {
   Config config;
   RobotModel robot;
   MonteCarloRanges ranges;
+  std::vector<Baseline> baselines;
 };
 
 StudySetup load_setup(const MonteCarloStudyOptions& o) {
@@ -34,6 +35,14 @@ StudySetup load_setup(const MonteCarloStudyOptions& o) {
   s.ranges = o.ranges;
   s.ranges.sensing_range_m = s.config.perception.sensing_range_m;
   s.ranges.kshp = s.config.perception.kshp;
+  s.baselines = o.baselines;
+  if (s.baselines.empty() || s.baselines.front() != Baseline::kNone)
+    throw InputError("Monte Carlo: baselines: must start with none (the avoidability criterion needs it)");
+  for (std::size_t i = 0; i < s.baselines.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      if (s.baselines[i] == s.baselines[j])
+        throw InputError(std::string("Monte Carlo: baselines: ") + baseline_name(s.baselines[i]) +
+                         " given twice");
   return s;
 }
 
@@ -41,6 +50,7 @@ StudySetup load_setup(const MonteCarloStudyOptions& o) {
 /// without reject_unavoidable); `none` runs first, since the criterion needs it.
 MonteCarloTrialOutcome run_trial(const StudySetup& s, std::uint64_t seed, long i, bool fast) {
   MonteCarloTrialOutcome out;
+  out.results.resize(s.baselines.size());
   for (int a = 0;; ++a) {
     if (a > s.ranges.max_redraws) {
       throw ConfigError("Monte Carlo: trial " + std::to_string(i) + ": no avoidable draw in " +
@@ -60,8 +70,8 @@ MonteCarloTrialOutcome run_trial(const StudySetup& s, std::uint64_t seed, long i
                          : out.rejected_fixed_contact);
       continue;
     }
-    for (std::size_t b = 1; b < kStudyBaselines.size(); ++b) {
-      out.results[b] = Simulation(trial_config, s.robot, t.scenario, kStudyBaselines[b], t.seed, fast).run();
+    for (std::size_t b = 1; b < s.baselines.size(); ++b) {
+      out.results[b] = Simulation(trial_config, s.robot, t.scenario, s.baselines[b], t.seed, fast).run();
     }
     return out;
   }
@@ -83,9 +93,18 @@ double median(std::vector<double> v) {
 
 MonteCarloAggregate aggregate(const std::vector<MonteCarloTrialOutcome>& outcomes, std::size_t b) {
   MonteCarloAggregate a;
-  std::vector<double> clearance, alignment;
+  std::vector<double> clearance, alignment, energy, speed, mass, vsj;
   for (const auto& o : outcomes) {
     const SimulationResult& r = o.results[b];
+    if (r.contact.valid) {
+      const ContactMetrics& c = r.contact;
+      ++a.contacts;
+      a.contacts_within_limit += c.within_limit ? 1 : 0;
+      if (!std::isnan(c.energy_j)) energy.push_back(c.energy_j);
+      speed.push_back(c.normal_speed_m_s);
+      if (!std::isnan(c.robot_mass_kg)) mass.push_back(c.robot_mass_kg);
+      if (!std::isnan(c.vsj_alignment)) vsj.push_back(c.vsj_alignment);
+    }
     a.collisions += r.collisions;
     a.collision_trials += r.collisions > 0 ? 1 : 0;
     a.cap_frames += r.cap_frames;
@@ -104,6 +123,14 @@ MonteCarloAggregate aggregate(const std::vector<MonteCarloTrialOutcome>& outcome
   a.min_clearance_m_p5 = clearance.empty() ? kNaN : percentile(clearance, 5);
   a.min_clearance_m_p50 = clearance.empty() ? kNaN : percentile(clearance, 50);
   a.min_clearance_m_p95 = clearance.empty() ? kNaN : percentile(clearance, 95);
+  for (auto* v : {&energy, &speed, &mass, &vsj}) std::sort(v->begin(), v->end());
+  a.energy_j_p50 = energy.empty() ? kNaN : percentile(energy, 50);
+  a.energy_j_p95 = energy.empty() ? kNaN : percentile(energy, 95);
+  a.energy_j_max = energy.empty() ? kNaN : energy.back();
+  a.normal_speed_m_s_p50 = speed.empty() ? kNaN : percentile(speed, 50);
+  a.normal_speed_m_s_p95 = speed.empty() ? kNaN : percentile(speed, 95);
+  a.robot_mass_kg_p50 = mass.empty() ? kNaN : percentile(mass, 50);
+  a.vsj_alignment_p50 = vsj.empty() ? kNaN : percentile(vsj, 50);
   return a;
 }
 
@@ -125,6 +152,12 @@ const char* baseline_name(Baseline baseline) {
   return "unknown";
 }
 
+std::optional<Baseline> parse_baseline(std::string_view name) {
+  for (const Baseline b : kStudyBaselines)
+    if (name == baseline_name(b)) return b;
+  return std::nullopt;
+}
+
 MonteCarloStudyResult run_monte_carlo_study(const MonteCarloStudyOptions& options) {
   if (options.trials < 1)
     throw InputError("Monte Carlo: trials " + std::to_string(options.trials) + ": must be >= 1");
@@ -135,6 +168,8 @@ MonteCarloStudyResult run_monte_carlo_study(const MonteCarloStudyOptions& option
   const StudySetup setup = load_setup(options);
   MonteCarloStudyResult result;
   result.seed = options.seed;
+  result.ranges = setup.ranges.name;
+  result.baselines = setup.baselines;
   result.reject_unavoidable = setup.ranges.reject_unavoidable;
   result.return_time_s = setup.ranges.return_time_s;
   result.trials = options.trials;
@@ -178,7 +213,8 @@ void finish_monte_carlo_study(MonteCarloStudyResult& r) {
   }
   r.draws = static_cast<long>(r.outcomes.size()) + r.rejected_unobservable + r.rejected_unescapable +
             r.rejected_fixed_contact;
-  for (std::size_t b = 0; b < kStudyBaselines.size(); ++b) r.aggregate[b] = aggregate(r.outcomes, b);
+  r.aggregate.resize(r.baselines.size());
+  for (std::size_t b = 0; b < r.baselines.size(); ++b) r.aggregate[b] = aggregate(r.outcomes, b);
 }
 
 MonteCarloStudyResult merge_monte_carlo_shards(std::vector<MonteCarloStudyResult> shards) {
@@ -191,9 +227,16 @@ MonteCarloStudyResult merge_monte_carlo_shards(std::vector<MonteCarloStudyResult
   std::vector<bool> seen_shard(static_cast<std::size_t>(k), false);
   for (const auto& s : shards) {
     const std::string name = "shard " + std::to_string(s.shard_index) + "/" + std::to_string(s.shard_count);
-    if (s.seed != ref.seed || s.trials != ref.trials || s.reject_unavoidable != ref.reject_unavoidable ||
-        s.return_time_s != ref.return_time_s || s.shard_count != k) {
-      throw InputError(name + " is of another study (seed, trials, ranges or shard count differ)");
+    if (s.seed != ref.seed || s.trials != ref.trials || s.ranges != ref.ranges ||
+        s.reject_unavoidable != ref.reject_unavoidable || s.return_time_s != ref.return_time_s ||
+        s.baselines != ref.baselines || s.shard_count != k) {
+      throw InputError(name + " is of another study (seed, trials, ranges, baselines or shard count differ)");
+    }
+    for (const auto& o : s.outcomes) {
+      if (o.results.size() != s.baselines.size())
+        throw InputError(name + ": trial " + std::to_string(o.trial.trial) + " holds " +
+                         std::to_string(o.results.size()) + " results, the study " +
+                         std::to_string(s.baselines.size()) + " baselines");
     }
     if (s.shard_index < 0 || s.shard_index >= k || seen_shard[static_cast<std::size_t>(s.shard_index)])
       throw InputError(name + " given twice or out of range");
@@ -202,6 +245,8 @@ MonteCarloStudyResult merge_monte_carlo_shards(std::vector<MonteCarloStudyResult
   MonteCarloStudyResult out;
   out.seed = ref.seed;
   out.trials = ref.trials;
+  out.ranges = ref.ranges;
+  out.baselines = ref.baselines;
   out.reject_unavoidable = ref.reject_unavoidable;
   out.return_time_s = ref.return_time_s;
   for (auto& s : shards) {

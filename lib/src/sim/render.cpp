@@ -169,26 +169,7 @@ Hit hit_cylinder(const Vec3& o_base, const Vec3& d_base, const Cylinder& c) {
 /// Golden-section minimisation of a convex function on [0, 1].
 template <typename F>
 double minimise_convex_01(F&& f) {
-  constexpr double kInvPhi = 0.6180339887498949;
-  double lo = 0.0, hi = 1.0;
-  double x1 = hi - kInvPhi * (hi - lo), x2 = lo + kInvPhi * (hi - lo);
-  double f1 = f(x1), f2 = f(x2);
-  for (int i = 0; i < 64; ++i) {
-    if (f1 < f2) {
-      hi = x2;
-      x2 = x1;
-      f2 = f1;
-      x1 = hi - kInvPhi * (hi - lo);
-      f1 = f(x1);
-    } else {
-      lo = x1;
-      x1 = x2;
-      f1 = f2;
-      x2 = lo + kInvPhi * (hi - lo);
-      f2 = f(x2);
-    }
-  }
-  return std::min({f(0.0), f(1.0), f1, f2});
+  return f(argmin_convex_01(f));
 }
 
 }  // namespace

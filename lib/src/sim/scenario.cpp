@@ -23,7 +23,7 @@ Pose read_pose(const yaml::Node& n) {
 }
 
 ObstacleSpec read_obstacle(const yaml::Node& o, std::size_t index) {
-  o.allow_only({"name", "shape", "radius_m", "half_extents_m", "rpy", "axis_m", "path"});
+  o.allow_only({"name", "shape", "radius_m", "half_extents_m", "rpy", "axis_m", "path", "body_region"});
   ObstacleSpec spec;
   const auto name = o.find("name");
   spec.name = name ? name->text() : "obstacle" + std::to_string(index);
@@ -40,6 +40,11 @@ ObstacleSpec read_obstacle(const yaml::Node& o, std::size_t index) {
     if (const auto rpy = o.find("rpy")) spec.rpy_rad = rpy->vec3();
   }
   if (spec.shape == ObstacleShape::kCapsule) spec.axis_m = o.at("axis_m").vec3();
+  spec.body_region = default_body_region(spec.shape, spec.radius_m);
+  if (const auto region = o.find("body_region")) {
+    static const std::vector<std::string> kRegions{"hand", "forearm", "upper_arm", "chest", "head"};
+    spec.body_region = *parse_body_region(kRegions[region->choice(kRegions)]);
+  }
   for (const yaml::Node& w : o.at("path").items(1, std::numeric_limits<std::size_t>::max(), "waypoints")) {
     w.allow_only({"t", "xyz"});
     const yaml::Node t = w.at("t");
@@ -91,6 +96,18 @@ Scenario load_scenario(const std::filesystem::path& file) {
   return s;
 }
 
+BodyRegion default_body_region(ObstacleShape shape, double radius_m) noexcept {
+  switch (shape) {
+    case ObstacleShape::kSphere:
+      return radius_m < 0.07 ? BodyRegion::kHand : BodyRegion::kHead;
+    case ObstacleShape::kCapsule:
+      return radius_m < 0.05 ? BodyRegion::kForearm : BodyRegion::kUpperArm;
+    case ObstacleShape::kBox:
+      return BodyRegion::kChest;
+  }
+  return BodyRegion::kChest;
+}
+
 Vec3 obstacle_position(const ObstacleSpec& obstacle, double t_s) noexcept {
   const auto& p = obstacle.path;
   if (p.empty()) return Vec3::Zero();
@@ -102,6 +119,15 @@ Vec3 obstacle_position(const ObstacleSpec& obstacle, double t_s) noexcept {
     }
   }
   return p.back().xyz_m;
+}
+
+Vec3 obstacle_velocity(const ObstacleSpec& obstacle, double t_s) noexcept {
+  const auto& p = obstacle.path;
+  if (p.size() < 2 || t_s <= p.front().t_s || t_s > p.back().t_s) return Vec3::Zero();
+  for (std::size_t i = 1; i < p.size(); ++i) {
+    if (t_s <= p[i].t_s) return (p[i].xyz_m - p[i - 1].xyz_m) / (p[i].t_s - p[i - 1].t_s);
+  }
+  return Vec3::Zero();
 }
 
 namespace {
@@ -118,6 +144,21 @@ Box box_of(const ObstacleSpec& o, const Vec3& c) {
 }
 
 }  // namespace
+
+double obstacle_point_distance(const ObstacleSpec& o, double t_s, const Vec3& x) noexcept {
+  const Vec3 c = obstacle_position(o, t_s);
+  switch (o.shape) {
+    case ObstacleShape::kSphere:
+      return (x - c).norm() - o.radius_m;
+    case ObstacleShape::kBox:
+      return point_signed_distance(x, box_of(o, c));
+    case ObstacleShape::kCapsule: {
+      const Capsule k = capsule_of(o, c);
+      return point_segment_distance(x, k.a, k.b) - k.radius_m;
+    }
+  }
+  return std::numeric_limits<double>::infinity();
+}
 
 bool add_obstacles(const Scenario& scenario, double t_s, Scene& scene) noexcept {
   bool ok = true;

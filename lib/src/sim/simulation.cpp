@@ -210,6 +210,8 @@ SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
       fr.clearance_m = std::min(fr.clearance_m, d);
       fr.tilt_deg = std::max(fr.tilt_deg, tilt);
       collided |= d < 0.0;
+      if (d < 0.0 && !result.contact.valid)
+        result.contact = measure_contact(scenario_, t + ts, robot_, frames_sample, v_meas);
     }
     result.min_clearance_m = std::min(result.min_clearance_m, fr.clearance_m);
     result.max_tilt_deg = std::max(result.max_tilt_deg, fr.tilt_deg);

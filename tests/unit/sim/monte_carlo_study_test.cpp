@@ -51,6 +51,7 @@ void expect_same_result(const SimulationResult& a, const SimulationResult& b) {
 
 TEST(MonteCarloStudy, SameSeedSameResultWhateverTheThreadsAndOrder) {
   MonteCarloStudyOptions o = small_study(3, 11);
+  o.baselines = {Baseline::kNone, Baseline::kRepulsive, Baseline::kFull};
   const MonteCarloStudyResult seq = run_monte_carlo_study(o);
   o.parallel_for = reversed_pool(3);
   const MonteCarloStudyResult par = run_monte_carlo_study(o);
@@ -68,6 +69,7 @@ TEST(MonteCarloStudy, SameSeedSameResultWhateverTheThreadsAndOrder) {
       expect_same_result(seq.outcomes[i].results[b], par.outcomes[i].results[b]);
   }
   for (std::size_t b = 0; b < 3; ++b) {
+    EXPECT_EQ(seq.aggregate[b].contacts, par.aggregate[b].contacts);
     EXPECT_EQ(seq.aggregate[b].collisions, par.aggregate[b].collisions);
     EXPECT_EQ(seq.aggregate[b].min_clearance_m, par.aggregate[b].min_clearance_m);
     EXPECT_EQ(seq.aggregate[b].frames, par.aggregate[b].frames);
@@ -78,19 +80,40 @@ TEST(MonteCarloStudy, SameSeedSameResultWhateverTheThreadsAndOrder) {
 }
 
 TEST(MonteCarloStudy, AggregateIsThatOfTheTrials) {
-  const MonteCarloStudyResult r = run_monte_carlo_study(small_study(2, 5));
+  const MonteCarloStudyResult r = run_monte_carlo_study(small_study(2, 5));  // all five baselines
   ASSERT_EQ(r.outcomes.size(), 2U);
+  ASSERT_EQ(r.baselines.size(), kStudyBaselines.size());
+  ASSERT_EQ(r.aggregate.size(), kStudyBaselines.size());
+  EXPECT_EQ(r.ranges, "default");
   EXPECT_EQ(r.draws, r.trials + r.rejected_unobservable + r.rejected_unescapable + r.rejected_fixed_contact);
-  for (std::size_t b = 0; b < 3; ++b) {
-    SCOPED_TRACE(baseline_name(kStudyBaselines[b]));
+  for (std::size_t b = 0; b < r.baselines.size(); ++b) {
+    SCOPED_TRACE(baseline_name(r.baselines[b]));
+    EXPECT_EQ(r.baselines[b], kStudyBaselines[b]);
     const auto& a = r.aggregate[b];
-    int collisions = 0, collision_trials = 0, frames = 0;
-    double min_clearance = 1e300;
+    int collisions = 0, collision_trials = 0, frames = 0, contacts = 0, within = 0;
+    double min_clearance = 1e300, energy_max = -1.0;
     for (const auto& o : r.outcomes) {
-      collisions += o.results[b].collisions;
-      collision_trials += o.results[b].collisions > 0 ? 1 : 0;
-      frames += o.results[b].frames;
-      min_clearance = std::min(min_clearance, o.results[b].min_clearance_m);
+      ASSERT_EQ(o.results.size(), r.baselines.size());
+      const SimulationResult& x = o.results[b];
+      collisions += x.collisions;
+      collision_trials += x.collisions > 0 ? 1 : 0;
+      frames += x.frames;
+      min_clearance = std::min(min_clearance, x.min_clearance_m);
+      EXPECT_EQ(x.contact.valid, x.collisions > 0);
+      if (x.contact.valid) {
+        ++contacts;
+        within += x.contact.within_limit ? 1 : 0;
+        energy_max = std::max(energy_max, x.contact.energy_j);
+        EXPECT_EQ(x.contact.region, o.trial.body_region);
+      }
+    }
+    EXPECT_EQ(a.contacts, contacts);
+    EXPECT_EQ(a.contacts_within_limit, within);
+    if (contacts > 0) {
+      EXPECT_EQ(a.energy_j_max, energy_max);
+      EXPECT_LE(a.energy_j_p50, a.energy_j_p95);
+    } else {
+      EXPECT_TRUE(std::isnan(a.energy_j_p50));
     }
     EXPECT_EQ(a.trials, 2);
     EXPECT_EQ(a.collisions, collisions);
@@ -104,7 +127,8 @@ TEST(MonteCarloStudy, AggregateIsThatOfTheTrials) {
 }
 
 TEST(MonteCarloStudy, SingleTrialReproducesTheStudysTrial) {
-  const MonteCarloStudyOptions o = small_study(2, 5);
+  MonteCarloStudyOptions o = small_study(2, 5);
+  o.baselines = {Baseline::kNone, Baseline::kRepulsive, Baseline::kFull};
   const MonteCarloStudyResult r = run_monte_carlo_study(o);
   std::vector<SimulationFrame> trace;
   const MonteCarloSingleRun one = run_monte_carlo_single_trial(o, 1, Baseline::kFull, &trace);
@@ -113,6 +137,33 @@ TEST(MonteCarloStudy, SingleTrialReproducesTheStudysTrial) {
   EXPECT_EQ(one.trial.start_m, r.outcomes[1].trial.start_m);
   expect_same_result(one.result, r.outcomes[1].results[2]);
   EXPECT_FALSE(trace.empty());
+}
+
+TEST(MonteCarloStudy, BaselinesStartWithNoneAndAppearOnce) {
+  MonteCarloStudyOptions o = small_study(1, 1);
+  o.baselines = {Baseline::kFull};
+  EXPECT_THROW(run_monte_carlo_study(o), InputError);
+  o.baselines = {Baseline::kNone, Baseline::kFull, Baseline::kFull};
+  EXPECT_THROW(run_monte_carlo_study(o), InputError);
+  EXPECT_EQ(parse_baseline("full+ssm"), Baseline::kFullSsm);
+  EXPECT_FALSE(parse_baseline("fast").has_value());
+}
+
+TEST(MonteCarloStudy, HumanRangesReachTwoMetresPerSecondAndKeepEveryDraw) {
+  const MonteCarloRanges* h = monte_carlo_ranges("human");
+  ASSERT_NE(h, nullptr);
+  EXPECT_EQ(h->speed_max_m_per_s, 2.0);
+  EXPECT_FALSE(h->reject_unavoidable);
+  EXPECT_TRUE(h->start_outside_sensing);
+  EXPECT_EQ(monte_carlo_ranges("wide"), &kMonteCarloRangesWide);
+  EXPECT_EQ(monte_carlo_ranges("fast"), nullptr);
+  MonteCarloStudyOptions o = small_study(1, 3);
+  o.ranges = *h;
+  o.baselines = {Baseline::kNone};
+  const MonteCarloStudyResult r = run_monte_carlo_study(o);
+  EXPECT_EQ(r.ranges, "human");
+  EXPECT_EQ(r.outcomes[0].trial.redraw, 0);
+  EXPECT_LE(r.outcomes[0].trial.speed_m_per_s, 2.0);
 }
 
 TEST(MonteCarloStudy, RejectsAnEmptyStudyAndABadConfig) {

@@ -103,6 +103,15 @@ struct Capsule {
   double radius_m = 0.0;
 };
 
+/// Rigid-body inertia of one moving link (the link moved by joint i), in that link's frame:
+/// mass, centre of mass, and the inertia tensor about the centre of mass (symmetric, positive
+/// semi-definite, triangle inequalities). Used by the dynamics (dynamics.hpp) only.
+struct LinkInertia {
+  double mass_kg = 0.0;
+  Vec3 com_m = Vec3::Zero();
+  Mat3 inertia_kg_m2 = Mat3::Zero();
+};
+
 struct RobotModel {
   std::string name;
   std::filesystem::path source;  ///< file it was loaded from (for messages)
@@ -120,6 +129,12 @@ struct RobotModel {
   int vsj_joint = -1;     ///< 0-based index of the variable-stiffness joint used by eq. 5, -1 none
   int vsj_cylinder = -1;  ///< cylinder whose frame defines V_obs' (eq. 4)
   Vec3 vsj_soft_axis = Vec3::UnitX();  ///< V_soft in that cylinder's frame (perpendicular to the VSJ axis)
+  /// Spring stiffness of the VSJ (N m/rad) for the contact-compliance estimate; 0 = not given.
+  double vsj_stiffness_nm_per_rad = 0.0;
+  /// Link inertias (inertias[i]: the link moved by joint i), when the description gives them
+  /// (URDF <inertial>, the YAML `inertia` of every joint); has_inertia false otherwise.
+  bool has_inertia = false;
+  std::array<LinkInertia, kMaxJoints> inertias{};
   std::array<std::string, kMaxJoints> joint_names{};  ///< for messages and logs
   int num_capsules = 0;
   std::array<CapsuleSpec, kMaxCapsules> capsules{};  ///< true link geometry

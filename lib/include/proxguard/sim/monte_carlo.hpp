@@ -13,6 +13,7 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 
 #include "proxguard/config/config.hpp"
 #include "proxguard/model/robot.hpp"
@@ -21,6 +22,7 @@
 namespace proxguard {
 
 struct MonteCarloRanges {
+  const char* name = "default";  ///< how the study reports them: default, wide, human
   double sphere_radius_min_m = 0.04, sphere_radius_max_m = 0.10;
   double box_half_min_m = 0.03, box_half_max_m = 0.10;
   double capsule_radius_min_m = 0.03, capsule_radius_max_m = 0.07;
@@ -47,10 +49,25 @@ inline constexpr MonteCarloRanges kMonteCarloRanges{};
 /// controller can avoid).
 inline constexpr MonteCarloRanges kMonteCarloRangesWide = [] {
   MonteCarloRanges r;
+  r.name = "wide";
   r.reject_unavoidable = false;
   r.start_outside_sensing = false;
   return r;
 }();
+/// Human speeds: the default ranges with obstacle speeds up to 2.0 m/s (ISO 13855's hand
+/// speed; 1.6 m/s is its walking speed), every first draw kept (at these speeds most draws fail
+/// the escapability condition, and those are the contacts whose hardness matters), still
+/// starting outside the sensing range.
+inline constexpr MonteCarloRanges kMonteCarloRangesHuman = [] {
+  MonteCarloRanges r;
+  r.name = "human";
+  r.speed_max_m_per_s = 2.0;
+  r.reject_unavoidable = false;
+  return r;
+}();
+
+/// The ranges named `name` (default, wide, human); nullptr otherwise. Real-time safe.
+const MonteCarloRanges* monte_carlo_ranges(std::string_view name) noexcept;
 
 /// The randomised parameters of one trial (reported per trial in the JSON).
 struct MonteCarloTrial {
@@ -69,7 +86,8 @@ struct MonteCarloTrial {
   double wait_s = 0.0;
   double dwell_s = 0.0;
   double noise_m = 0.0;
-  double arrive_s = 0.0;     ///< time the obstacle reaches the target (end of the approach)
+  BodyRegion body_region = BodyRegion::kHand;  ///< default_body_region(shape, radius): what it stands for
+  double arrive_s = 0.0;                       ///< time the obstacle reaches the target (end of the approach)
   double inscribed_m = 0.0;  ///< radius of the obstacle's inscribed ball about its reference point
   int redraw = 0;            ///< a: 0 = the first draw of trial i
   Scenario scenario;         ///< the base scenario with this trial's obstacle and duration

@@ -1,6 +1,7 @@
 // The Monte Carlo study of the collision avoidance (docs/evaluation.md): N trials drawn from one
-// seed (monte_carlo.hpp: the ranges and the avoidability redraws), each run for the baselines
-// none, repulsive and full on the identical trial, and the per-baseline aggregate. `proxguard
+// seed (monte_carlo.hpp: the ranges and the avoidability redraws), each run for the chosen
+// baselines (default none, repulsive, full, ssm, full+ssm) on the identical trial, and the
+// per-baseline aggregate, including how hard the contacts were (contact.hpp). `proxguard
 // simulate --monte-carlo N` prints the result.
 //
 // Trials are independent, and each trial's result depends only on (seed, trial index): the
@@ -14,7 +15,9 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "proxguard/config/config.hpp"
@@ -27,12 +30,14 @@ namespace proxguard {
 /// have finished. body is safe to call concurrently for different i and does not throw.
 using ParallelFor = std::function<void(long n, const std::function<void(long i)>& body)>;
 
-/// The three baselines of every trial, in the order of MonteCarloTrialOutcome::results.
-inline constexpr std::array<Baseline, 3> kStudyBaselines = {Baseline::kNone, Baseline::kRepulsive,
-                                                            Baseline::kFull};
+/// Every baseline, in the study's default order (none first: the avoidability criterion needs it).
+inline constexpr std::array<Baseline, 5> kStudyBaselines = {
+    Baseline::kNone, Baseline::kRepulsive, Baseline::kFull, Baseline::kSsm, Baseline::kFullSsm};
 
 /// "none", "repulsive", "full", "ssm", "full+ssm".
 const char* baseline_name(Baseline baseline);
+/// The baseline named `name` (baseline_name's names); nullopt otherwise. Real-time safe.
+std::optional<Baseline> parse_baseline(std::string_view name);
 
 struct MonteCarloStudyOptions {
   long trials = 1;         ///< N, >= 1
@@ -49,16 +54,19 @@ struct MonteCarloStudyOptions {
   /// study of a single run.
   long shard_index = 0;
   long shard_count = 1;
+  /// The baselines every trial runs, in this order: none first, each at most once (the study
+  /// throws InputError otherwise).
+  std::vector<Baseline> baselines{kStudyBaselines.begin(), kStudyBaselines.end()};
 };
 
-/// One kept trial: its draw, the avoidability of that draw, and the runs of kStudyBaselines.
+/// One kept trial: its draw, the avoidability of that draw, and the runs of the study's baselines.
 struct MonteCarloTrialOutcome {
   MonteCarloTrial trial;
   Avoidability avoidability;
-  std::array<SimulationResult, 3> results;
-  int rejected_unobservable = 0;   ///< draws of this trial redrawn: not observable
-  int rejected_unescapable = 0;    ///< observable but not escapable
-  int rejected_fixed_contact = 0;  ///< escapable but touching a capsule no joint moves
+  std::vector<SimulationResult> results;  ///< by MonteCarloStudyResult::baselines
+  int rejected_unobservable = 0;          ///< draws of this trial redrawn: not observable
+  int rejected_unescapable = 0;           ///< observable but not escapable
+  int rejected_fixed_contact = 0;         ///< escapable but touching a capsule no joint moves
 };
 
 /// Aggregate of one baseline over the kept trials. NaN where there is nothing to aggregate.
@@ -75,17 +83,27 @@ struct MonteCarloAggregate {
   double vsj_alignment_deg_p50 = 0.0;  ///< median of the trials' medians; NaN when none had one
   /// Nearest-rank percentiles of the trials' minimum clearance; NaN without trials.
   double min_clearance_m_p5 = 0.0, min_clearance_m_p50 = 0.0, min_clearance_m_p95 = 0.0;
+  /// How hard the contacts were, over the trials with a contact (SimulationResult::contact).
+  /// Nearest-rank percentiles; NaN without a contact (or, for the energy, without inertias).
+  int contacts = 0;               ///< trials with a contact (= collision_trials)
+  int contacts_within_limit = 0;  ///< of them, energy within the body region's transient limit
+  double energy_j_p50 = 0.0, energy_j_p95 = 0.0, energy_j_max = 0.0;
+  double normal_speed_m_s_p50 = 0.0, normal_speed_m_s_p95 = 0.0;
+  double robot_mass_kg_p50 = 0.0;
+  double vsj_alignment_p50 = 0.0;  ///< median over contacts the VSJ can yield to
 };
 
 struct MonteCarloStudyResult {
   std::uint64_t seed = 0;
-  bool reject_unavoidable = true;  ///< the ranges' (true: default ranges, false: wide)
+  std::string ranges = "default";  ///< MonteCarloRanges::name
+  bool reject_unavoidable = true;  ///< the ranges' (true: default ranges, false: wide, human)
   double return_time_s = 0.0;      ///< the ranges': each trial's run after the obstacle is back
   long trials = 0;
   long draws = 0;  ///< trials + every rejected draw
   int rejected_unobservable = 0, rejected_unescapable = 0, rejected_fixed_contact = 0;
+  std::vector<Baseline> baselines;               ///< the order of results and aggregate
   std::vector<MonteCarloTrialOutcome> outcomes;  ///< by trial index (a shard's trials only)
-  std::array<MonteCarloAggregate, 3> aggregate;  ///< by kStudyBaselines, over `outcomes`
+  std::vector<MonteCarloAggregate> aggregate;    ///< by baselines, over `outcomes`
   long shard_index = 0, shard_count = 1;         ///< 0 of 1: the whole study
 };
 
@@ -95,7 +113,7 @@ struct MonteCarloStudyResult {
 MonteCarloStudyResult run_monte_carlo_study(const MonteCarloStudyOptions& options);
 
 /// The whole study from its K shards (any order): checks that they are shards 0..K-1 of one
-/// study (same seed, trials, ranges, return time and K) that together hold every trial once,
+/// study (same seed, trials, ranges, baselines, return time and K) that together hold every trial once,
 /// then sums and aggregates exactly as run_monte_carlo_study does (the same outcomes in the same
 /// order give the same bits). Throws InputError naming the first inconsistency. Not real-time safe.
 MonteCarloStudyResult merge_monte_carlo_shards(std::vector<MonteCarloStudyResult> shards);

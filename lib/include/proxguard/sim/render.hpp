@@ -9,6 +9,7 @@
 // Details: docs/robots-render-calibration.md, "Synthetic depth".
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <vector>
@@ -160,6 +161,35 @@ class DepthRenderer {
 
 // ---------------------------------------------------------------------------------------------
 // Signed distances (negative = penetration). All real-time safe.
+
+/// The s in [0, 1] minimising a convex (or unimodal) f, by 64 golden-section steps (the
+/// interval shrinks to 0.618^64 ~ 4e-14), with both ends checked. Real-time safe when f is.
+template <typename F>
+double argmin_convex_01(F&& f) {
+  constexpr double kInvPhi = 0.6180339887498949;
+  double lo = 0.0, hi = 1.0;
+  double x1 = hi - kInvPhi * (hi - lo), x2 = lo + kInvPhi * (hi - lo);
+  double f1 = f(x1), f2 = f(x2);
+  for (int i = 0; i < 64; ++i) {
+    if (f1 < f2) {
+      hi = x2;
+      x2 = x1;
+      f2 = f1;
+      x1 = hi - kInvPhi * (hi - lo);
+      f1 = f(x1);
+    } else {
+      lo = x1;
+      x1 = x2;
+      f1 = f2;
+      x2 = lo + kInvPhi * (hi - lo);
+      f2 = f(x2);
+    }
+  }
+  double best = f1 < f2 ? x1 : x2, fbest = std::min(f1, f2);
+  if (const double f0 = f(0.0); f0 < fbest) best = 0.0, fbest = f0;
+  if (f(1.0) < fbest) best = 1.0;
+  return best;
+}
 
 /// Distance between segments [p0, p1] and [q0, q1].
 double segment_segment_distance(const Vec3& p0, const Vec3& p1, const Vec3& q0, const Vec3& q1);

@@ -16,6 +16,7 @@
 
 #include "proxguard/config/config.hpp"
 #include "proxguard/core/types.hpp"
+#include "proxguard/sim/body_region.hpp"
 #include "proxguard/sim/render.hpp"
 
 namespace proxguard {
@@ -35,7 +36,15 @@ struct ObstacleSpec {
   Vec3 rpy_rad = Vec3::Zero();
   Vec3 axis_m = Vec3::Zero();
   std::vector<Waypoint> path;  ///< at least one, strictly increasing times
+  /// What the obstacle stands for in the contact-hardness estimate (scenario key body_region;
+  /// default default_body_region(shape, radius)).
+  BodyRegion body_region = BodyRegion::kHand;
 };
+
+/// The body region an obstacle stands for when its file does not say: a sphere of radius
+/// < 0.07 m a hand, a larger one a head; a capsule of radius < 0.05 m a forearm, a thicker one
+/// an upper arm; a box the chest. Real-time safe.
+BodyRegion default_body_region(ObstacleShape shape, double radius_m) noexcept;
 
 struct Scenario {
   std::filesystem::path source;
@@ -57,6 +66,14 @@ Scenario load_scenario(const std::filesystem::path& file);
 
 /// Position of the obstacle's reference point at time t (piecewise linear). Real-time safe.
 Vec3 obstacle_position(const ObstacleSpec& obstacle, double t_s) noexcept;
+/// Velocity (m/s) of the reference point at time t: the slope of the path segment with
+/// t_{i-1} < t <= t_i (the one obstacle_position interpolates on); zero before the first and
+/// after the last waypoint. Real-time safe.
+Vec3 obstacle_velocity(const ObstacleSpec& obstacle, double t_s) noexcept;
+
+/// Signed distance (m) from the point x to the surface of `obstacle` at time t (negative
+/// inside). Real-time safe.
+double obstacle_point_distance(const ObstacleSpec& obstacle, double t_s, const Vec3& x) noexcept;
 
 /// Add every obstacle at time t to the scene; false if the scene ran out of slots.
 /// Real-time safe (the Scene has fixed capacity).

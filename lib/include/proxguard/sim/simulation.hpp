@@ -3,7 +3,8 @@
 // measured joints, renders a depth frame of the scene (render.hpp), classifies it
 // (classify.hpp), runs the Controller (controller.hpp) and hands the command to the generator,
 // which is sampled at link.pxi_rate_hz for the metrics (collisions, clearance, tilt, return
-// error, VSJ alignment). Baselines: none, repulsive, full.
+// error, VSJ alignment, and at the first contact how hard it was: contact.hpp). Baselines:
+// none, repulsive, full, ssm, full+ssm.
 // Real-time safety: none needed; construction allocates everything (renderer, classifier,
 // buffers; throws ConfigError / InputError). run() is deterministic for a given seed.
 // The Simulation owns its renderer, classifier, controller and generator.
@@ -19,6 +20,7 @@
 #include "proxguard/control/controller.hpp"
 #include "proxguard/model/robot.hpp"
 #include "proxguard/perception/classify.hpp"
+#include "proxguard/sim/contact.hpp"
 #include "proxguard/sim/render.hpp"
 #include "proxguard/sim/scenario.hpp"
 #include "proxguard/sim/trajectory.hpp"
@@ -47,6 +49,9 @@ struct SimulationResult {
   double returned_s = 0.0;
   int ssm_stop_frames = 0;    ///< frames in the supervisor's protective stop (*ssm baselines)
   int ssm_scaled_frames = 0;  ///< frames whose command the supervisor slowed
+  /// The first contact (the first PXI-rate sample with a negative clearance): how hard it was
+  /// (contact.hpp). valid false when the run had none.
+  ContactMetrics contact;
 };
 
 /// Per-frame trace (for tests and plots).
