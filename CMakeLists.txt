@@ -39,6 +39,17 @@ if(PROXGUARD_HARDENING)
   add_link_options(LINKER:-z,relro LINKER:-z,now)
 endif()
 
+# LLVM's lld (Debian package lld) when the compiler takes it: it links the test programs in
+# less than half the CPU time of GNU ld (docs/performance.md, "Build and CI time").
+option(PROXGUARD_LLD "Link with lld when the compiler accepts -fuse-ld=lld" ON)
+if(PROXGUARD_LLD)
+  include(CheckLinkerFlag)
+  check_linker_flag(CXX "-fuse-ld=lld" PROXGUARD_HAVE_LLD)
+  if(PROXGUARD_HAVE_LLD)
+    add_link_options(-fuse-ld=lld)
+  endif()
+endif()
+
 include(cmake/ProxguardWarnings.cmake)
 include(cmake/ProxguardLayers.cmake)
 include(GNUInstallDirs)
