@@ -66,6 +66,7 @@ check "$bin/tools/proxguard" proxguard yes simulate
 check "$bin/tools/proxguard" proxguard yes classify --depth x --joints 0
 check "$bin/tools/proxguard" proxguard yes calibrate --depth x
 check "$bin/tools/proxguard" proxguard yes view --depth x --joints 0
+check "$bin/tools/proxguard" proxguard yes coverage
 check "$bin/tools/proxguardctl" proxguardctl no
 check "$bin/tools/proxguard-pxi-sim" proxguard-pxi-sim yes
 check "$bin/daemon/proxguardd" proxguardd yes

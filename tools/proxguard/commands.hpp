@@ -25,5 +25,6 @@ Command add_calibrate_command(CLI::App& parent);
 Command add_simulate_command(CLI::App& parent);
 Command add_study_command(CLI::App& parent);
 Command add_view_command(CLI::App& parent);
+Command add_coverage_command(CLI::App& parent);
 
 }  // namespace proxguard::tool

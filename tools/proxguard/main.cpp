@@ -16,7 +16,7 @@ int main(int argc, char** argv) {
   const std::vector<tool::Command> commands = {
       tool::add_config_command(app),    tool::add_classify_command(app), tool::add_bench_command(app),
       tool::add_calibrate_command(app), tool::add_kin_command(app),      tool::add_simulate_command(app),
-      tool::add_study_command(app),     tool::add_view_command(app),
+      tool::add_study_command(app),     tool::add_view_command(app),     tool::add_coverage_command(app),
   };
   if (const auto code = cli::parse(app, argc, argv)) return *code;
   for (const auto& c : commands) {
