@@ -40,7 +40,7 @@ if(PROXGUARD_HARDENING)
 endif()
 
 # LLVM's lld (Debian package lld) when the compiler takes it: it links the test programs in
-# less than half the CPU time of GNU ld (docs/performance.md, "Build and CI time").
+# less than half the CPU time of GNU ld (docs/reliability.md, CI time).
 option(PROXGUARD_LLD "Link with lld when the compiler accepts -fuse-ld=lld" ON)
 if(PROXGUARD_LLD)
   include(CheckLinkerFlag)

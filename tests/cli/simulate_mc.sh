@@ -47,7 +47,9 @@ for r in d["trials"]:
     if r["contact"] is not None:
         c = r["contact"]
         assert c["body_region"] == r["body_region"], c
-        assert c["within_limit"] == (c["energy_j"] is not None and c["energy_j"] <= c["energy_limit_j"]), c
+        # the shipped SS-Arm I has inertias: every energy is known
+        assert c["energy_j"] is not None and c["within_limit"] == (c["energy_j"] <= c["energy_limit_j"]), c
+        assert c["rigid"] == (c["robot_mass_kg"] is None), c
         if c["energy_j"] is not None:
             v = max(c["normal_speed_m_s"], 0.0)
             assert abs(c["energy_j"] - 0.5 * c["reduced_mass_kg"] * v * v) <= 1e-12 * (1 + c["energy_j"]), c
@@ -68,7 +70,8 @@ for b, a in d["aggregate"].items():
     assert a["frames"] == sum(r["frames"] for r in rs)
     contacts = [r["contact"] for r in rs if r["contact"] is not None]
     assert a["contacts"] == len(contacts), (a, contacts)
-    assert a["contacts_within_limit"] == sum(c["within_limit"] for c in contacts)
+    assert a["contacts_with_energy"] == sum(c["energy_j"] is not None for c in contacts)
+    assert a["contacts_within_limit"] == sum(c["within_limit"] is True for c in contacts)
     energies = [c["energy_j"] for c in contacts if c["energy_j"] is not None]
     assert a["energy_j_max"] == (max(energies) if energies else None), a
 # without avoidance the designed trials hit the arm

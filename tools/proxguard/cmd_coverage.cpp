@@ -40,14 +40,16 @@ struct CoverageCliOptions {
 /// "x,y,z,roll,pitch,yaw" -> Pose; UsageError naming the option otherwise.
 Pose parse_pose(const std::string& text) {
   std::vector<double> v;
-  std::stringstream in(text);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    const auto x = cli::to_finite(item);
-    if (!x) break;
-    v.push_back(*x);
+  bool ok = true;
+  std::size_t start = 0;
+  while (ok && start <= text.size()) {  // exactly six comma-separated finite numbers
+    const std::size_t comma = std::min(text.find(',', start), text.size());
+    const auto x = cli::to_finite(text.substr(start, comma - start));
+    ok = x.has_value();
+    if (ok) v.push_back(*x);
+    start = comma + 1;
   }
-  if (v.size() != 6)
+  if (!ok || v.size() != 6)
     throw cli::UsageError("--add-sensor " + text + ": must be x,y,z,roll,pitch,yaw (6 finite numbers)");
   Pose p;
   p.xyz = Vec3(v[0], v[1], v[2]);
@@ -65,9 +67,15 @@ void write_map(const std::string& file, const CoverageResult& r, const std::vect
     y0 = std::min(y0, p.base_m.y());
     y1 = std::max(y1, p.base_m.y());
   }
-  for (const auto& s : sensors) {  // the map shows the sensors too
+  // The map shows the sensors too, unless one is so far away that the volumes would shrink to a
+  // few cells: the extent grows by at most 3 m beyond the volume points (farther sensors are
+  // drawn at the edge, toward where they are).
+  if (r.points.empty()) x0 = y0 = -1.0, x1 = y1 = 1.0;
+  const double vx0 = x0, vx1 = x1, vy0 = y0, vy1 = y1;
+  for (const auto& s : sensors) {
     const Vec3 t = s.base_from_sensor.translation();
-    x0 = std::min(x0, t.x()), x1 = std::max(x1, t.x()), y0 = std::min(y0, t.y()), y1 = std::max(y1, t.y());
+    x0 = std::min(x0, std::max(t.x(), vx0 - 3.0)), x1 = std::max(x1, std::min(t.x(), vx1 + 3.0));
+    y0 = std::min(y0, std::max(t.y(), vy0 - 3.0)), y1 = std::max(y1, std::min(t.y(), vy1 + 3.0));
   }
   x0 -= 0.05, y0 -= 0.05, x1 += 0.05, y1 += 0.05;
   const int cw = std::max(1, static_cast<int>(std::ceil((x1 - x0) / kCell)));
@@ -98,7 +106,7 @@ void write_map(const std::string& file, const CoverageResult& r, const std::vect
     }
   }
   const auto mark = [&](double bx, double by, std::uint8_t r8, std::uint8_t g8, std::uint8_t b8) {
-    if (bx < x0 || bx > x1 || by < y0 || by > y1) return;
+    bx = std::clamp(bx, x0, x1), by = std::clamp(by, y0, y1);
     const int cx = static_cast<int>((bx - x0) / kCell) * kScale,
               cy = static_cast<int>((y1 - by) / kCell) * kScale;
     for (int dy = -4; dy <= 4; ++dy)

@@ -119,6 +119,18 @@ int describe(const RobotModel& m, bool json) {
                                 {"repulsive_joints", rep}});
   }
   out["vsj_joint"] = m.vsj_joint < 0 ? nlohmann::json(nullptr) : nlohmann::json(m.vsj_joint + 1);
+  // Link inertias (the contact-hardness estimate): null without them, with the reason if any.
+  if (m.has_inertia) {
+    nlohmann::json in = nlohmann::json::array();
+    for (int j = 0; j < m.num_joints; ++j) {
+      const LinkInertia& li = m.inertias[static_cast<std::size_t>(j)];
+      in.push_back({{"mass_kg", li.mass_kg}, {"com_m", vec_json(li.com_m)}});
+    }
+    out["inertias"] = in;
+  } else {
+    out["inertias"] = nullptr;
+  }
+  out["inertia_note"] = m.inertia_note;
   out["flange"] = matrix_json(m.flange);
   out["tool"] = matrix_json(m.tool);
   if (json) {
@@ -169,6 +181,14 @@ int describe(const RobotModel& m, bool json) {
                 m.cylinders[static_cast<std::size_t>(m.vsj_cylinder)].name.c_str());
   } else {
     std::printf("preparatory: none (no variable-stiffness joint)\n");
+  }
+  if (m.has_inertia) {
+    double total = 0.0;
+    for (int j = 0; j < m.num_joints; ++j) total += m.inertias[static_cast<std::size_t>(j)].mass_kg;
+    std::printf("inertias: %.3f kg on %d moving links\n", total, m.num_joints);
+  } else {
+    std::printf("inertias: none%s%s\n", m.inertia_note.empty() ? "" : " (",
+                m.inertia_note.empty() ? "" : (m.inertia_note + ")").c_str());
   }
   print_matrix("flange (from the last link frame)", m.flange);
   print_matrix("tool (from the flange)", m.tool);

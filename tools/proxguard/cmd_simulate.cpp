@@ -1,4 +1,4 @@
-// proxguard simulate --config FILE --scenario FILE [--baseline none|repulsive|full] [--seed N]
+// proxguard simulate --config FILE --scenario FILE [--baseline none|repulsive|full|ssm|full+ssm] [--seed N]
 //                    [--set KEY=VALUE ...] [--json] [--trace FILE]
 // proxguard simulate --monte-carlo N --seed S [--config FILE] [--scenario BASE] [--fast] [--jobs J]
 //                    [--ranges default|wide|human] [--baselines LIST] [--json]   (J worker threads; the
@@ -31,7 +31,7 @@
 // vsj_alignment_deg_p50 = median of the trials' medians (null when no trial had one);
 // cap_frames, frames = sums; collision_rate = fraction of trials with >= 1 collision frame;
 // collision_trials; trials; min_clearance_m_p5/p50/p95 = percentiles (nearest rank) of the
-// trials' minimum clearance; contacts, contacts_within_limit, energy_j_p50/p95/max,
+// trials' minimum clearance; contacts, contacts_with_energy, contacts_within_limit, energy_j_p50/p95/max,
 // normal_speed_m_s_p50/p95, robot_mass_kg_p50, vsj_alignment_p50 over the trials with a contact
 // (null when there is nothing to aggregate).
 #include <algorithm>
@@ -79,13 +79,14 @@ nlohmann::json contact_json(const ContactMetrics& c) {
   j["normal"] = {c.normal.x(), c.normal.y(), c.normal.z()};
   j["normal_speed_m_s"] = c.normal_speed_m_s;
   j["arm_speed_m_s"] = c.arm_speed_m_s;
-  j["robot_mass_kg"] = nan_null(c.robot_mass_kg);
+  j["robot_mass_kg"] = nan_null(c.robot_mass_kg);  // null: unknown, or rigid (see "rigid")
+  j["rigid"] = std::isinf(c.robot_mass_kg);        // no joint moves the point along n
   j["body_region"] = to_string(c.region);
   j["body_mass_kg"] = c.body_mass_kg;
   j["reduced_mass_kg"] = nan_null(c.reduced_mass_kg);
   j["energy_j"] = nan_null(c.energy_j);
   j["energy_limit_j"] = c.energy_limit_j;
-  j["within_limit"] = c.within_limit;
+  j["within_limit"] = c.energy_known ? nlohmann::json(c.within_limit) : nlohmann::json(nullptr);
   j["vsj_alignment"] = nan_null(c.vsj_alignment);
   j["vsj_compliance_m_per_n"] = nan_null(c.vsj_compliance_m_per_n);
   return j;
@@ -207,6 +208,7 @@ nlohmann::json aggregate_json(const MonteCarloAggregate& g) {
     a["min_clearance_m_p95"] = g.min_clearance_m_p95;
   }
   a["contacts"] = g.contacts;
+  a["contacts_with_energy"] = g.contacts_with_energy;
   a["contacts_within_limit"] = g.contacts_within_limit;
   a["energy_j_p50"] = nan_null(g.energy_j_p50);
   a["energy_j_p95"] = nan_null(g.energy_j_p95);
@@ -278,6 +280,7 @@ nlohmann::json shard_contact(const ContactMetrics& c) {
           {"energy_j", exact(c.energy_j)},
           {"energy_limit_j", exact(c.energy_limit_j)},
           {"within_limit", c.within_limit},
+          {"energy_known", c.energy_known},
           {"vsj_alignment", exact(c.vsj_alignment)},
           {"vsj_compliance_m_per_n", exact(c.vsj_compliance_m_per_n)}};
 }
@@ -314,6 +317,9 @@ ContactMetrics contact_from_json(const nlohmann::json& r, const std::string& whe
   if (!j.contains("within_limit") || !j["within_limit"].is_boolean())
     throw InputError(where + ": \"within_limit\" must be a boolean");
   c.within_limit = j["within_limit"].get<bool>();
+  if (!j.contains("energy_known") || !j["energy_known"].is_boolean())
+    throw InputError(where + ": \"energy_known\" must be a boolean");
+  c.energy_known = j["energy_known"].get<bool>();
   c.vsj_alignment = exact_real(j, "vsj_alignment", where);
   c.vsj_compliance_m_per_n = exact_real(j, "vsj_compliance_m_per_n", where);
   return c;
@@ -491,8 +497,14 @@ MonteCarloStudyResult read_shard(const std::string& file) {
       for (const auto& b : st["baselines"]) {
         const auto parsed = b.is_string() ? parse_baseline(b.get<std::string>()) : std::nullopt;
         if (!parsed) throw InputError(where + ": \"baselines\": unknown baseline " + b.dump());
+        if (std::find(r.baselines.begin(), r.baselines.end(), *parsed) != r.baselines.end())
+          throw InputError(where + ": \"baselines\": " + b.dump() + " given twice");
         r.baselines.push_back(*parsed);
       }
+      if (r.baselines.front() != Baseline::kNone)
+        throw InputError(where + ": \"baselines\" must start with \"none\"");
+      if (monte_carlo_ranges(r.ranges)->reject_unavoidable != r.reject_unavoidable)
+        throw InputError(where + ": \"reject_unavoidable\" contradicts ranges " + r.ranges);
       r.return_time_s = exact_real(st, "return_time_s", where);
       continue;
     }
@@ -563,6 +575,7 @@ struct SimulateOptions {
   long only_trial = -1;
   MonteCarloRanges ranges = kMonteCarloRanges;
   std::vector<Baseline> baselines{kStudyBaselines.begin(), kStudyBaselines.end()};
+  bool baselines_given = false;
   int jobs = 1;
   std::string shard;  ///< "I/K" (empty: the whole study)
 };
@@ -616,6 +629,8 @@ int run_simulate(const SimulateOptions& o) {
     study.ranges = o.ranges;
     study.baselines = o.baselines;
     study.parallel_for = thread_pool(o.jobs);
+    if (o.baselines_given && only_trial >= 0)
+      throw cli::UsageError("--baselines is for the study; --trial K runs the one --baseline");
     try {
       if (only_trial >= 0) return print_single_trial(study, only_trial, o.baseline, trace_file);
       if (!o.shard.empty()) {
@@ -630,6 +645,8 @@ int run_simulate(const SimulateOptions& o) {
     }
   }
   if (!o.shard.empty()) throw cli::UsageError("--shard needs --monte-carlo N");
+  if (o.baselines_given)
+    throw cli::UsageError("--baselines needs --monte-carlo N (a single run takes --baseline)");
   if (config_file.empty() || scenario_file.empty()) {
     throw cli::UsageError("--config FILE and --scenario FILE are required (without --monte-carlo)");
   }
@@ -656,8 +673,12 @@ int run_simulate(const SimulateOptions& o) {
       const ContactMetrics& c = r.contact;
       std::printf("first contact         t = %.3f s, link %d, %s, normal speed %.3f m/s\n", c.t_s, c.link,
                   to_string(c.region), c.normal_speed_m_s);
-      std::printf("contact energy        %.4f J (limit %.4f J: %s), arm mass %.3f kg along the normal\n",
-                  c.energy_j, c.energy_limit_j, c.within_limit ? "within" : "ABOVE", c.robot_mass_kg);
+      if (c.energy_known) {
+        std::printf("contact energy        %.4f J (limit %.4f J: %s), arm mass %.3f kg along the normal\n",
+                    c.energy_j, c.energy_limit_j, c.within_limit ? "within" : "ABOVE", c.robot_mass_kg);
+      } else {
+        std::printf("contact energy        unknown (the robot description has no link inertias)\n");
+      }
     }
   }
   return 0;
@@ -719,6 +740,7 @@ Command add_simulate_command(CLI::App& parent) {
              start = comma + 1;
            }
            o->baselines = b;
+           o->baselines_given = true;
          },
          "with --monte-carlo: the baselines every trial runs, comma-separated (none always runs "
          "first; default none,repulsive,full,ssm,full+ssm)")

@@ -729,8 +729,13 @@ void UrdfReader::apply_overlay(RobotModel& m) {
   if (const auto t = o.find("tool")) m.tool = detail::read_pose(*t);
 }
 
+bool any_mass(const std::array<double, kMaxJoints>& mass) {
+  return std::any_of(mass.begin(), mass.end(), [](double x) { return x > 0.0; });
+}
+
 /// Every link's <inertial> lumped into the moving link it is fixed to (parallel-axis theorem);
-/// has_inertia when every moving link has mass.
+/// has_inertia when every moving link has mass and every <inertial> is a rigid body's
+/// (inertia_note says why not otherwise).
 void UrdfReader::add_inertias(RobotModel& m) const {
   std::array<double, kMaxJoints> mass{};
   std::array<Vec3, kMaxJoints> first_moment{};  // sum m_k c_k
@@ -752,7 +757,12 @@ void UrdfReader::add_inertias(RobotModel& m) const {
     li.inertia_kg_m2 << in.ixx, in.ixy, in.ixz, in.ixy, in.iyy, in.iyz, in.ixz, in.iyz, in.izz;
     if (in.mass == 0.0) continue;  // a massless marker link: ignored (whatever inertia it states)
     const std::string rule = detail::check_inertia(li);
-    if (!rule.empty()) fail(links_.at(ls.name).line, "link " + q(ls.name) + " inertial", rule);
+    if (!rule.empty()) {  // CAD exports often break the triangle inequality: no inertias, a note
+      m.has_inertia = false;
+      m.inertias.fill(LinkInertia{});
+      m.inertia_note = yaml::message(at(links_.at(ls.name).line), "link " + q(ls.name) + " inertial", rule);
+      return;
+    }
     const Iso3 t = ls.offset * to_iso(in.origin);  // inertial frame in the moving link's frame
     const auto j = static_cast<std::size_t>(ls.moving_link - 1);
     parts[j].push_back({in.mass, t.translation(), t.linear() * li.inertia_kg_m2 * t.linear().transpose()});
@@ -763,6 +773,8 @@ void UrdfReader::add_inertias(RobotModel& m) const {
   for (int i = 0; i < m.num_joints; ++i) {
     const auto j = static_cast<std::size_t>(i);
     if (!(mass[j] > 0.0)) {
+      if (m.has_inertia && m.inertia_note.empty() && any_mass(mass))
+        m.inertia_note = "joint " + q(m.joint_names[j]) + " moves no link with mass: no inertias";
       m.has_inertia = false;
       continue;
     }

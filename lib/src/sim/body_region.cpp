@@ -20,8 +20,9 @@ constexpr std::array<BodyRegionLimits, kNumBodyRegions> kTable = {
     row(BodyRegion::kForearm, "forearm", "lower arms and wrist joints", 2.0, 40.0, 160.0, 2.0),
     row(BodyRegion::kUpperArm, "upper_arm", "upper arms and elbow joints", 3.0, 30.0, 150.0, 2.0),
     row(BodyRegion::kChest, "chest", "chest", 40.0, 25.0, 140.0, 2.0),
-    // The head keeps its quasi-static force: transient contact with the head is to be avoided.
-    row(BodyRegion::kHead, "head", "skull and forehead", 4.4, 150.0, 130.0, 1.0),
+    // The head: ISO/TS 15066 permits no transient contact with the skull, forehead or face,
+    // so its transient force limit, and with it the energy limit, is 0 (any energy is above).
+    row(BodyRegion::kHead, "head", "skull and forehead", 4.4, 150.0, 130.0, 0.0),
 };
 
 }  // namespace

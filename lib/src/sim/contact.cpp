@@ -79,7 +79,8 @@ ContactMetrics measure_contact(const Scenario& scenario, double t_s, const Robot
                           : 1.0 / (1.0 / body.effective_mass_kg + 1.0 / c.robot_mass_kg);
   const double v = std::max(c.normal_speed_m_s, 0.0);
   c.energy_j = 0.5 * c.reduced_mass_kg * v * v;
-  c.within_limit = c.energy_j <= c.energy_limit_j;
+  c.energy_known = std::isfinite(c.energy_j);
+  c.within_limit = c.energy_known && c.energy_j <= c.energy_limit_j;
 
   c.vsj_alignment = kNaN;
   c.vsj_compliance_m_per_n = kNaN;

@@ -95,7 +95,7 @@ CoverageResult compute_coverage(const Config& config, const RobotModel& robot,
           any = true;
         }
         seen_any += any ? 1 : 0;
-        if (options.keep_points) result.points.push_back({p, static_cast<int>(k), any});
+        if (options.keep_points) result.points.push_back({p, pose, static_cast<int>(k), any});
       }
       CylinderCoverage& c = result.cylinders[k];
       c.samples += counted;

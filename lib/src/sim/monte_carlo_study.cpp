@@ -99,6 +99,7 @@ MonteCarloAggregate aggregate(const std::vector<MonteCarloTrialOutcome>& outcome
     if (r.contact.valid) {
       const ContactMetrics& c = r.contact;
       ++a.contacts;
+      a.contacts_with_energy += c.energy_known ? 1 : 0;
       a.contacts_within_limit += c.within_limit ? 1 : 0;
       if (!std::isnan(c.energy_j)) energy.push_back(c.energy_j);
       speed.push_back(c.normal_speed_m_s);

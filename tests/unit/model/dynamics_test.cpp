@@ -255,6 +255,76 @@ TEST(Dynamics, TheLoaderRejectsImpossibleInertias) {
             std::string::npos);
 }
 
+/// A two-joint URDF chain base -> a -> b (b fixed to a marker link "tip"); `inertial_a`,
+/// `inertial_b`, `inertial_tip` are the links' <inertial> elements (or "").
+RobotModel synthetic_urdf(const test::TempDir& dir, const std::string& inertial_a,
+                          const std::string& inertial_b, const std::string& inertial_tip = "") {
+  const auto link = [](const std::string& name, const std::string& inertial) {
+    return "  <link name=\"" + name + "\">\n" + inertial +
+           "    <collision><geometry><box size=\"0.05 0.05 0.3\"/></geometry></collision>\n  </link>\n";
+  };
+  const auto joint = [](const std::string& name, const std::string& parent, const std::string& child,
+                        const std::string& type) {
+    std::string j = "  <joint name=\"" + name + "\" type=\"" + type + "\">\n    <parent link=\"" + parent +
+                    "\"/>\n    <child link=\"" + child +
+                    "\"/>\n    <origin xyz=\"0 0 0.3\" rpy=\"0 0 0\"/>\n";
+    if (type != "fixed")
+      j += "    <axis xyz=\"0 1 0\"/>\n    <limit lower=\"-2\" upper=\"2\" velocity=\"1\" effort=\"1\"/>\n";
+    return j + "  </joint>\n";
+  };
+  const auto file = dir.path() / "synth.urdf";
+  std::ofstream(file) << "<?xml version=\"1.0\"?>\n<robot name=\"synth\">\n" + link("base", "") +
+                             link("a", inertial_a) + link("b", inertial_b) + link("tip", inertial_tip) +
+                             joint("j1", "base", "a", "revolute") + joint("j2", "a", "b", "revolute") +
+                             joint("fix", "b", "tip", "fixed") + "</robot>\n";
+  return load_urdf(file);
+}
+
+std::string inertial(double mass, double ixx, double iyy, double izz, const std::string& xyz = "0 0 0.15") {
+  std::ostringstream s;
+  s << "    <inertial><origin xyz=\"" << xyz << "\" rpy=\"0 0 0\"/><mass value=\"" << mass
+    << "\"/><inertia ixx=\"" << ixx << "\" ixy=\"0\" ixz=\"0\" iyy=\"" << iyy << "\" iyz=\"0\" izz=\"" << izz
+    << "\"/></inertial>\n";
+  return s.str();
+}
+
+TEST(Dynamics, UrdfInertialsLumpIntoTheMovingLinkAndBadOnesOnlyDisableTheEstimate) {
+  test::TempDir dir;
+  // b (1 kg at z = 0.15) and the fixed tip (1 kg at z = 0.45 of b's frame, i.e. 0.3 + 0.15 above
+  // b) lump into one 2 kg link with the centre of mass at z = 0.3 and, about y, 2 x (I + m 0.15^2).
+  const RobotModel m = synthetic_urdf(dir, inertial(2.0, 0.02, 0.02, 0.01), inertial(1.0, 0.01, 0.01, 0.005),
+                                      inertial(1.0, 0.01, 0.01, 0.005));
+  ASSERT_TRUE(m.has_inertia) << m.inertia_note;
+  EXPECT_TRUE(m.inertia_note.empty());
+  const LinkInertia& b = m.inertias[1];
+  EXPECT_NEAR(b.mass_kg, 2.0, 1e-12);
+  EXPECT_NEAR(b.com_m.z(), 0.30, 1e-12);
+  EXPECT_NEAR(b.inertia_kg_m2(1, 1), 2.0 * (0.01 + 1.0 * 0.15 * 0.15), 1e-12);
+  EXPECT_NEAR(b.inertia_kg_m2(2, 2), 2.0 * 0.005, 1e-12);  // about the axis through both
+  // A massless marker (mass 0, whatever inertia it states) is ignored.
+  const RobotModel marker = synthetic_urdf(dir, inertial(2.0, 0.02, 0.02, 0.01),
+                                           inertial(1.0, 0.01, 0.01, 0.005), inertial(0.0, 0.1, 0.1, 0.1));
+  ASSERT_TRUE(marker.has_inertia);
+  EXPECT_NEAR(marker.inertias[1].mass_kg, 1.0, 1e-12);
+  // A tensor no rigid body has (I1 + I2 < I3): the robot loads, without inertias, and says why.
+  const RobotModel bad =
+      synthetic_urdf(dir, inertial(2.0, 0.01, 0.01, 0.05), inertial(1.0, 0.01, 0.01, 0.005));
+  EXPECT_FALSE(bad.has_inertia);
+  EXPECT_NE(bad.inertia_note.find("synth.urdf:"), std::string::npos) << bad.inertia_note;
+  EXPECT_NE(bad.inertia_note.find("link \"a\" inertial: principal moments must satisfy I1 + I2 >= I3"),
+            std::string::npos)
+      << bad.inertia_note;
+  // A moving link without mass while others have some: no inertias, named.
+  const RobotModel partial = synthetic_urdf(dir, inertial(2.0, 0.02, 0.02, 0.01), "");
+  EXPECT_FALSE(partial.has_inertia);
+  EXPECT_NE(partial.inertia_note.find("joint \"j2\" moves no link with mass"), std::string::npos)
+      << partial.inertia_note;
+  // No inertial anywhere: no inertias and nothing to say.
+  const RobotModel none = synthetic_urdf(dir, "", "");
+  EXPECT_FALSE(none.has_inertia);
+  EXPECT_TRUE(none.inertia_note.empty());
+}
+
 TEST(Dynamics, AllocationFree) {
   if (!test::kAllocCounterAvailable) GTEST_SKIP() << "no allocation counter on this platform";
   const RobotModel m =

@@ -19,9 +19,9 @@ namespace {
 /// One revolute joint about the base z axis; link 1 is 1 m along x (a uniform rod of 3 kg:
 /// M = m L^2 / 3 = 1 kg m^2), with its capsule (radius 0.05 m) from the base to the tip. The VSJ
 /// is the joint (stiffness 100 N m/rad).
-RobotModel rod(const test::TempDir& dir) {
+RobotModel rod(const test::TempDir& dir, bool inertia = true) {
   const auto file = dir.path() / "rod.yaml";
-  std::ofstream(file) << R"(name: rod
+  std::string text = R"(name: rod
 convention: standard
 joints:
   - name: yaw
@@ -36,6 +36,8 @@ cylinders:
      offset: {xyz: [-1, 0, 0], rpy: [0, pi/2, 0]}, repulsive_joints: [1]}
 preparatory: {vsj_joint: 1, vsj_cylinder: link, soft_axis: [0, 1, 0], vsj_stiffness_nm_per_rad: 100}
 )";
+  if (!inertia) text.erase(text.find("    inertia:"), text.find("home:") - text.find("    inertia:"));
+  std::ofstream(file) << text;
   return load_robot(file);
 }
 
@@ -55,13 +57,13 @@ JointVec one(double v) {
 }
 
 TEST(BodyRegions, EnergyLimitsFollowFromTheForceAndSpringConstant) {
-  // E = F^2 / (2 K), transient F = 2x quasi-static (the head keeps its quasi-static value).
+  // E = F^2 / (2 K), transient F = 2x quasi-static (the head: none).
   EXPECT_NEAR(body_region_limits(BodyRegion::kHand).energy_limit_j, 280.0 * 280.0 / (2 * 75e3), 1e-12);
   EXPECT_NEAR(body_region_limits(BodyRegion::kHand).energy_limit_j, 0.52267, 1e-5);
   EXPECT_NEAR(body_region_limits(BodyRegion::kForearm).energy_limit_j, 1.28, 1e-12);
   EXPECT_NEAR(body_region_limits(BodyRegion::kUpperArm).energy_limit_j, 1.5, 1e-12);
   EXPECT_NEAR(body_region_limits(BodyRegion::kChest).energy_limit_j, 1.568, 1e-12);
-  EXPECT_NEAR(body_region_limits(BodyRegion::kHead).energy_limit_j, 130.0 * 130.0 / (2 * 150e3), 1e-12);
+  EXPECT_EQ(body_region_limits(BodyRegion::kHead).energy_limit_j, 0.0);  // no transient contact permitted
   EXPECT_EQ(body_region_limits(BodyRegion::kChest).effective_mass_kg, 40.0);
   for (int i = 0; i < kNumBodyRegions; ++i) {
     const auto r = static_cast<BodyRegion>(i);
@@ -125,6 +127,7 @@ TEST(Contact, ASphereHittingTheStillArmHandComputed) {
   const double mu = 1.0 / (1.0 / 0.6 + 1.0 / 4.0);
   EXPECT_NEAR(c.reduced_mass_kg, mu, 1e-6);
   EXPECT_NEAR(c.energy_j, 0.5 * mu, 1e-6);
+  EXPECT_TRUE(c.energy_known);
   EXPECT_TRUE(c.within_limit);  // 0.261 J <= 0.523 J
   // The VSJ (the only joint) moves p along (-0.05, 0.5, 0): a = 0.5 / |.|; C = 0.5^2 / 100.
   EXPECT_NEAR(c.vsj_alignment, 0.5 / std::hypot(0.05, 0.5), 1e-6);
@@ -180,7 +183,24 @@ TEST(Contact, ABoxAgainstTheTipMeetsTheRigidArm) {
   EXPECT_NEAR(c.vsj_compliance_m_per_n, 0.0, 1e-9);
 }
 
-TEST(Contact, NoObstacleOrNoCapsuleIsNoContact) {
+TEST(Contact, WithoutInertiasTheEnergyIsUnknownNotAboveTheLimit) {
+  test::TempDir dir;
+  const RobotModel r = rod(dir, false);
+  ASSERT_FALSE(r.has_inertia);
+  Scenario s;
+  s.obstacles.push_back(sphere(0.05, {{0.0, Vec3(0.5, 1.0, 0)}, {1.0, Vec3(0.5, 0.0, 0)}}));
+  LinkFrames f;
+  forward_kinematics(r, one(0.0), f);
+  const ContactMetrics c = measure_contact(s, 0.905, r, f, one(0.0));
+  ASSERT_TRUE(c.valid);
+  EXPECT_NEAR(c.normal_speed_m_s, 1.0, 1e-6);  // the kinematics do not need inertias
+  EXPECT_TRUE(std::isnan(c.robot_mass_kg));
+  EXPECT_TRUE(std::isnan(c.energy_j));
+  EXPECT_FALSE(c.energy_known);
+  EXPECT_FALSE(c.within_limit);
+}
+
+TEST(Contact, NoObstacleIsNoContact) {
   test::TempDir dir;
   const RobotModel r = rod(dir);
   LinkFrames f;
@@ -205,7 +225,8 @@ TEST(Contact, ThePaperDemoWithoutAvoidanceHitsTheStillArm) {
   EXPECT_TRUE(std::isfinite(c.robot_mass_kg));
   EXPECT_DOUBLE_EQ(c.reduced_mass_kg, 1.0 / (1.0 / 4.4 + 1.0 / c.robot_mass_kg));
   EXPECT_DOUBLE_EQ(c.energy_j, 0.5 * c.reduced_mass_kg * c.normal_speed_m_s * c.normal_speed_m_s);
-  EXPECT_EQ(c.within_limit, c.energy_j <= body_region_limits(BodyRegion::kHead).energy_limit_j);
+  EXPECT_TRUE(c.energy_known);
+  EXPECT_FALSE(c.within_limit);  // a head: no transient contact is within the limit
   EXPECT_NEAR(c.normal.norm(), 1.0, 1e-9);
 }
 

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <numbers>
@@ -111,12 +112,15 @@ TEST(Coverage, ASensorFacingAwaySeesNothingAndASecondOneSeesTheShadow) {
   EXPECT_EQ(compute_coverage(cell_config(), r, {away}, o).cylinders[0].mean, 0.0);
   // North and south: each hides what the other sees (the shadows lie on opposite sides).
   const CoverageResult both = compute_coverage(cell_config(), r, {across(3.0), across(-3.0)}, o);
-  EXPECT_EQ(both.cylinders[0].mean, 1.0);
+  // (a sliver next to the rod's tangent points hides from both)
+  EXPECT_GE(both.cylinders[0].mean, 0.995);
+  EXPECT_GE(both.cylinders[0].mean,
+            std::max(both.cylinders[0].per_sensor_mean[0], both.cylinders[0].per_sensor_mean[1]));
   EXPECT_LT(both.cylinders[0].per_sensor_mean[0], 0.95);
   EXPECT_NEAR(both.cylinders[0].per_sensor_mean[0], both.cylinders[0].per_sensor_mean[1], 0.03);
 }
 
-TEST(Coverage, PointsInsideTheArmAreNotCountedAndPosesVary) {
+TEST(Coverage, PointsInsideTheArmAreNotCounted) {
   test::TempDir dir;
   // A ball (r 0.1 m) of the arm inside the sensing volume: its points are not free space.
   const RobotModel r = rod(dir, "  - {link: 1, from: [-0.4, 0.25, 0], to: [-0.4, 0.25, 0], radius_m: 0.1}\n");
@@ -126,13 +130,20 @@ TEST(Coverage, PointsInsideTheArmAreNotCountedAndPosesVary) {
   o.keep_points = true;
   const CoverageResult res = compute_coverage(cell_config(), r, {across(3.0)}, o);
   EXPECT_LT(res.cylinders[0].samples, 3L * 3000);
-  EXPECT_EQ(res.points.size(), static_cast<std::size_t>(res.cylinders[0].samples));
-  // At the home pose (the first 3000 draws) the ball sits at (0.6, 0.25, 0) in the base frame.
+  ASSERT_EQ(res.points.size(), static_cast<std::size_t>(res.cylinders[0].samples));
+  int home = 0;
   for (const auto& p : res.points) {
-    if (&p - res.points.data() >= 3000) break;
+    if (p.pose != 0) continue;
+    ++home;
+    // at the home pose the ball sits at (0.6, 0.25, 0) in the base frame
     EXPECT_GE((p.base_m - Vec3(0.6, 0.25, 0)).norm(), 0.1);
   }
+  // the ball takes (4/3 pi 0.1^3) / (pi (0.45^2 - 0.1^2) 1.2) = 0.58 % of the volume: ~17 points
+  EXPECT_GT(home, 2965);
+  EXPECT_LT(home, 2996);
   EXPECT_LE(res.cylinders[0].min, res.cylinders[0].mean);
+  EXPECT_GE(res.cylinders[0].worst_pose, 0);
+  EXPECT_LT(res.cylinders[0].worst_pose, 3);
   EXPECT_THROW(compute_coverage(cell_config(), r, {}, o), InputError);
 }
 

@@ -47,6 +47,10 @@ void expect_same_result(const SimulationResult& a, const SimulationResult& b) {
   EXPECT_EQ(a.min_clearance_m, b.min_clearance_m);
   EXPECT_EQ(a.max_tilt_deg, b.max_tilt_deg);
   EXPECT_EQ(a.return_error_deg, b.return_error_deg);
+  EXPECT_EQ(a.contact.valid, b.contact.valid);
+  EXPECT_EQ(a.contact.t_s, b.contact.t_s);
+  EXPECT_EQ(a.contact.energy_j, b.contact.energy_j);
+  EXPECT_EQ(a.contact.normal_speed_m_s, b.contact.normal_speed_m_s);
 }
 
 TEST(MonteCarloStudy, SameSeedSameResultWhateverTheThreadsAndOrder) {

@@ -23,7 +23,8 @@ void joint_space_inertia(const RobotModel& model, const LinkFrames& frames, Join
 
 /// Effective mass (kg) of the arm at `point_base` (a point rigidly attached to `link`, 0..n,
 /// base frame) along the unit direction `direction`: the mass a force along `direction` at that
-/// point meets when every joint is free. +infinity when no joint moves the point along
+/// point meets when the joints move freely under it (no actuator torque; every joint stiff in
+/// the sense that no spring in it yields). +infinity when no joint moves the point along
 /// `direction` (the base holds it); NaN without inertias or when M(q) is not positive definite.
 /// Real-time safe.
 double effective_mass(const RobotModel& model, const LinkFrames& frames, int link, const Vec3& point_base,

@@ -135,6 +135,10 @@ struct RobotModel {
   /// (URDF <inertial>, the YAML `inertia` of every joint); has_inertia false otherwise.
   bool has_inertia = false;
   std::array<LinkInertia, kMaxJoints> inertias{};
+  /// Why a URDF robot has no inertias although it states some ("" otherwise): the first
+  /// <inertial> that breaks a rule (named with its link and line), or the moving link without
+  /// mass. A URDF robot still loads then; only the contact-hardness estimate goes without.
+  std::string inertia_note;
   std::array<std::string, kMaxJoints> joint_names{};  ///< for messages and logs
   int num_capsules = 0;
   std::array<CapsuleSpec, kMaxCapsules> capsules{};  ///< true link geometry

@@ -3,11 +3,13 @@
 //   effective mass m_H           Table A.3 (kg)
 //   effective spring constant K  Table A.3 (N/mm, stored in N/m)
 //   maximum permissible force    Table A.2, quasi-static contact (N); transient contact allows
-//                                2x that value, except at the head (quasi-static value kept)
+//                                2x that value; none at the head (the TS permits no transient
+//                                contact with the skull, forehead or face: limit 0)
 //   transferred energy limit     E_max = F_transient^2 / (2 K) (the energy a spring of constant K
-//                                stores at the permissible force; Annex A.3, eq. A.5 rearranged)
-// The values are the standard's for the region named in `iso_region`; check them against your
-// copy of the standard before relying on them for a risk assessment.
+//                                stores at the permissible force)
+// m_H, K and the quasi-static forces are the standard's for the region named in `iso_region`;
+// the factor 2 and the head's 0 are this project's reading of its transient-contact rule. Check
+// them against your copy of the standard before relying on them for a risk assessment.
 // Real-time safety: every function here is real-time safe (a constant table, no allocation).
 // Sources and use: docs/evaluation.md, "Contact hardness".
 #pragma once

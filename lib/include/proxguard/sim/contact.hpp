@@ -10,9 +10,14 @@
 //   E        mu max(v_n, 0)^2 / 2                   transferred energy (ISO/TS 15066 A.3, eq. A.4)
 //   a_vsj    |n . c| / |c|,  c = dp/dq_vsj          alignment of n with the VSJ's motion, 0..1
 //   C_vsj    (n . c)^2 / k_vsj                      compliance along n (m/N) from the VSJ spring
-// E assumes the rigid arm (every joint stiff): an upper bound for an arm whose compliant joint
-// yields. Real-time safety: none needed (simulator code); measure_contact does not allocate.
-// Derivation and the study's use: docs/evaluation.md, "Contact hardness".
+// m_R is the mass of the links the description gives, every joint stiff (the contact moves the
+// arm through its joints, no joint spring yields). Motor and gear inertia reflected through the
+// joints is not in the descriptions and would add to m_R; the VSJ yielding would lower the mass
+// the contact meets at first: a (a_vsj, C_vsj) say how much it can, instead of an assumed impact
+// model. ISO/TS 15066's own simplification m_R = M/2 + m_L (A.3.2) is not used: m_R here depends
+// on the pose and the contact direction, as the operational-space mass does. Real-time safety: none needed
+// (simulator code); measure_contact does not allocate. Derivation and the study's use: docs/evaluation.md,
+// "Contact hardness".
 #pragma once
 
 #include "proxguard/core/types.hpp"
@@ -32,14 +37,16 @@ struct ContactMetrics {
   Vec3 normal = Vec3::UnitX();    ///< n
   double normal_speed_m_s = 0.0;  ///< v_n
   double arm_speed_m_s = 0.0;     ///< v_arm(p) . n (the arm's share of v_n)
-  double robot_mass_kg = 0.0;     ///< m_R; NaN without inertias, +inf when no joint moves p along n
+  double robot_mass_kg =
+      0.0;  ///< m_R; NaN without inertias or with M(q) singular; +inf: no joint moves p along n
   BodyRegion region = BodyRegion::kHand;
-  double body_mass_kg = 0.0;            ///< m_H of the region
-  double reduced_mass_kg = 0.0;         ///< mu; NaN with m_R
-  double energy_j = 0.0;                ///< E; NaN with m_R
-  double energy_limit_j = 0.0;          ///< the region's transient limit (body_region.hpp)
-  bool within_limit = false;            ///< E <= the limit (false when E is NaN)
-  double vsj_alignment = 0.0;           ///< a_vsj; NaN without a VSJ or when it does not move p
+  double body_mass_kg = 0.0;     ///< m_H of the region
+  double reduced_mass_kg = 0.0;  ///< mu; NaN with m_R
+  double energy_j = 0.0;         ///< E; NaN with m_R
+  double energy_limit_j = 0.0;   ///< the region's transient limit (body_region.hpp)
+  bool within_limit = false;     ///< E <= the limit (false when E is unknown: see energy_known)
+  bool energy_known = false;     ///< E is finite (the robot has inertias and M(q) is positive definite)
+  double vsj_alignment = 0.0;    ///< a_vsj; NaN without a VSJ or when it does not move p
   double vsj_compliance_m_per_n = 0.0;  ///< C_vsj; NaN also without a VSJ stiffness
 };
 

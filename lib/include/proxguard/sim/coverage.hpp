@@ -6,6 +6,9 @@
 // true link capsules (the arm hiding part of its own surroundings, the limit the paper names).
 // Points inside a link capsule are part of the arm, not of the free volume, and are not counted.
 // Fixed scene geometry (floor, table) is not modelled: it hides the same for every placement.
+// Not modelled either: the self-filter's padding (perception.self_padding_m: points that close to
+// the arm are labelled arm, so the figure is slightly high near it) and the shadow of the
+// Kinect's projector (its emitter sits 7.5 cm beside the camera).
 // The estimate is Monte Carlo: points uniform in each volume, joint poses uniform within the
 // limits (the first pose is the home pose), all from one seed.
 // Real-time safety: none; placement-time analysis that allocates.
@@ -44,6 +47,7 @@ struct CylinderCoverage {
 
 struct CoveragePoint {
   Vec3 base_m = Vec3::Zero();
+  int pose = 0;  ///< 0 = home
   int cylinder = 0;
   bool seen = false;  ///< by at least one sensor
 };

@@ -86,7 +86,8 @@ struct MonteCarloAggregate {
   /// How hard the contacts were, over the trials with a contact (SimulationResult::contact).
   /// Nearest-rank percentiles; NaN without a contact (or, for the energy, without inertias).
   int contacts = 0;               ///< trials with a contact (= collision_trials)
-  int contacts_within_limit = 0;  ///< of them, energy within the body region's transient limit
+  int contacts_with_energy = 0;   ///< of them, with a known energy (the robot has inertias)
+  int contacts_within_limit = 0;  ///< of those, energy within the body region's transient limit
   double energy_j_p50 = 0.0, energy_j_p95 = 0.0, energy_j_max = 0.0;
   double normal_speed_m_s_p50 = 0.0, normal_speed_m_s_p95 = 0.0;
   double robot_mass_kg_p50 = 0.0;
