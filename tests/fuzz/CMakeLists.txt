@@ -38,7 +38,7 @@ set(PROXGUARD_FUZZ_FLAGS -fsanitize=fuzzer${proxguard_fuzz_extra} -fno-sanitize-
 # Whole layers by glob (a new file there is picked up), plus the loaders of the upper layers.
 file(GLOB_RECURSE PROXGUARD_FUZZ_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/lib/src/core/*.cpp
      ${PROJECT_SOURCE_DIR}/lib/src/config/*.cpp ${PROJECT_SOURCE_DIR}/lib/src/model/*.cpp)
-foreach(src sim/scenario sim/render perception/camera perception/depth perception/depth_io)
+foreach(src sim/scenario sim/body_region sim/render perception/camera perception/depth perception/depth_io)
   list(APPEND PROXGUARD_FUZZ_CORE_SOURCES ${PROJECT_SOURCE_DIR}/lib/src/${src}.cpp)
 endforeach()
 add_library(proxguard_fuzz_core STATIC ${PROXGUARD_FUZZ_CORE_SOURCES})
