@@ -89,7 +89,9 @@ controller:
 # back beyond S_p at rest + resume_margin_m. Every term: docs/control.md. With the defaults S_p
 # at rest is about 0.22 m for a person at 2.0 m/s: each cylinder's sensing band
 # (perception.sensing_range_m - its radius) should be wider, or the arm stops at first sight
-# (the daemon warns at start).
+# (the daemon warns at start). A surface that does not move towards its obstacle is not slowed,
+# and a stopped arm may still retreat (retreat: true; false = eq. (1) for every motion, which
+# slows and stops the escape too: docs/control.md, "Retreat").
 ssm:
   enabled: true
   human_speed: measured          # measured (filtered closing speed) | standard (ISO 13855: 1.6 / 2.0 m/s)
@@ -99,6 +101,7 @@ ssm:
   sensor_latency_s: 0.033        # part of T_r: exposure to receipt (one Kinect frame)
   min_processing_s: 0.002        # part of T_r: floor of the measured receipt -> sent p99.9
   resume_margin_m: 0.05
+  retreat: true
   motion_alpha: 0.5              # alpha-beta filter of each cylinder's separation
   motion_beta: 0.1667            # (critically damped with alpha 0.5)
 

@@ -1,7 +1,7 @@
 # Speed and separation monitoring in the paper's cell: a hand (a 0.07 m ball) comes at the
 # SS-Arm's forearm at 1.6 m/s, the approach speed ISO 13855 assumes for a person, stops beside
-# it for 2 s and leaves at the same speed. Too fast to escape: the supervisor (ssm:) first
-# slows the arm's escape, then stops it (hold, reason ssm) while the hand is closer than the
+# it for 2 s and leaves at the same speed. Too fast to escape: with eq. (1) applied to every
+# motion (ssm.retreat false, below) the supervisor (ssm:) first slows the arm's escape, then stops it (hold, reason ssm) while the hand is closer than the
 # protective separation distance, and lets it go once the hand has left
 # (tests/integration/daemon_integration_test.cpp, Daemon.FastApproachScalesThenStopsThenResumes).
 description: a hand at 1.6 m/s stops beside the forearm, then leaves (speed and separation monitoring)
@@ -17,6 +17,9 @@ overrides:
   # hand is seen 0.65 m from the surface, about 13 frames before it is inside that distance.
   perception.sensing_range_m: 0.9
   ssm.human_speed: standard
+  # Eq. (1) for every motion: the escape too is slowed, then stopped (with ssm.retreat, the
+  # default, the escape moves the forearm away and goes on: ssm-retreat.yaml).
+  ssm.retreat: false
 obstacles:
   - name: hand
     shape: sphere

@@ -326,6 +326,22 @@ class App {
       last_ssm_scaling_ = scaling;
     }
     last_ssm_scaled_ = scaled;
+    // Retreats from a latched protective stop: a line when they start, the same way.
+    const std::uint64_t retreats = s.ssm_retreat_cycles.load();
+    const bool retreating = retreats != last_ssm_retreats_;
+    if (retreating != last_ssm_retreating_) {
+      const auto d = ssm_retreat_log_.occurred(monotonic_ns());
+      if (d.log) {
+        if (retreating) {
+          spdlog::warn("ssm: protective stop: the command retreats from the obstacle, let go{}",
+                       repeat_suffix(d));
+        } else {
+          spdlog::info("ssm: retreat ended{}", repeat_suffix(d));
+        }
+      }
+      last_ssm_retreating_ = retreating;
+    }
+    last_ssm_retreats_ = retreats;
   }
 
   std::string metrics_text() {
@@ -363,6 +379,7 @@ class App {
     m.ssm_scale = s.ssm_scale.load();
     m.ssm_stops = s.ssm_stops.load();
     m.ssm_scaled_cycles = s.ssm_scaled_cycles.load();
+    m.ssm_retreat_cycles = s.ssm_retreat_cycles.load();
     m.kshp = s.kshp.load();
     m.sensing_range_m = s.sensing_range_m.load();
     m.version = build_version();
@@ -451,6 +468,8 @@ class App {
     st.ssm.reaction_time_s = s.ssm_reaction_time_s.load();
     st.ssm.stops = s.ssm_stops.load();
     st.ssm.scaled_cycles = s.ssm_scaled_cycles.load();
+    st.ssm.retreat_cycles = s.ssm_retreat_cycles.load();
+    st.ssm.retreating = s.ssm_retreating.load();
     for (int c = 0; c < robot_.num_cylinders && c < kMaxCylinders; ++c) {
       const auto cu = static_cast<std::size_t>(c);
       ctl::StatusSnapshot::SsmCylinder x;
@@ -801,6 +820,9 @@ class App {
   RepeatLimiter ssm_log_{5'000'000'000};     ///< "ssm: speed scaling" lines
   bool last_ssm_scaling_ = false;
   std::uint64_t last_ssm_scaled_ = 0;
+  RepeatLimiter ssm_retreat_log_{5'000'000'000};  ///< "ssm: protective stop: ... retreats" lines
+  bool last_ssm_retreating_ = false;
+  std::uint64_t last_ssm_retreats_ = 0;
 };
 
 }  // namespace

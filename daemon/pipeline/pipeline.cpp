@@ -482,13 +482,18 @@ void Pipeline::control_loop() {
     RuntimeParams p;
     while (params_to_control_.try_pop(p)) (void)controller_->set_params(p.control);
     const double step_s = control_step_length(dt, st);
-    const bool ssm_stop = control_ssm_stop(in, step_s);
-    const bool hold = control_supervise(in, st) || ssm_stop;
+    control_ssm_stop(in, step_s);
+    // A fault holds before the step; a latched protective stop after it, unless the command
+    // retreats (control_ssm_scale; ssm.hpp).
+    bool hold = control_supervise(in, st);
     controller_->set_hold(hold);
     q_before = controller_->last_command();  // fixed-capacity vectors: no allocation
     v_before = controller_->last_velocity();
     const auto status = controller_->step(in.summary, in.q_measured, step_s, out);
-    if (!hold) control_ssm_scale(in, step_s, dt, q_before, v_before, out);
+    bool ssm_hold = false;
+    if (!hold) ssm_hold = control_ssm_scale(in, step_s, dt, q_before, v_before, out);
+    ssm_stop_.store(ssm_hold, std::memory_order_release);
+    hold = hold || ssm_hold;
     in.record.controlled_ns = monotonic_ns();
     in.record.mode = static_cast<std::uint8_t>(out.mode);
     in.record.status = static_cast<std::uint8_t>(status);
@@ -593,7 +598,7 @@ double Pipeline::ssm_reaction_time(double dt) const noexcept {
   return config_.ssm.sensor_latency_s + std::max(config_.ssm.min_processing_s, processing) + dt;
 }
 
-bool Pipeline::control_ssm_stop(const ClassifiedFrame& in, double step_s) noexcept {
+void Pipeline::control_ssm_stop(const ClassifiedFrame& in, double step_s) noexcept {
   motion_->update(in.summary, step_s);
   std::array<double, kMaxCylinders> closing{};
   for (int c = 0; c < robot_.num_cylinders && c < kMaxCylinders; ++c) {
@@ -605,7 +610,7 @@ bool Pipeline::control_ssm_stop(const ClassifiedFrame& in, double step_s) noexce
   }
   // For controller.repulsion velocity (the SR the classify thread applies).
   controller_->set_closing_speeds(closing, stats_.sensing_range_m.load(std::memory_order_relaxed));
-  if (!config_.ssm.enabled) return false;
+  if (!config_.ssm.enabled) return;
   const double t_r = ssm_reaction_time(1.0 / config_.sensor.fps);
   SsmAssessment a;
   const bool was = ssm_->stopped();
@@ -619,25 +624,25 @@ bool Pipeline::control_ssm_stop(const ClassifiedFrame& in, double step_s) noexce
     stats_.cylinder_stop_m[cu].store(a.cylinders[cu].active ? a.cylinders[cu].stop_distance_m : 0.0,
                                      std::memory_order_relaxed);
   }
-  if (stop) {
-    stats_.ssm_scale.store(0.0, std::memory_order_relaxed);
-    stats_.ssm_limiting.store(a.limiting, std::memory_order_relaxed);
-  }
-  ssm_stop_.store(stop, std::memory_order_release);
-  return stop;
 }
 
-void Pipeline::control_ssm_scale(const ClassifiedFrame& in, double step_s, double dt,
+bool Pipeline::control_ssm_scale(const ClassifiedFrame& in, double step_s, double dt,
                                  const JointVec& q_before, const JointVec& v_before,
                                  ControllerOutput& out) noexcept {
-  if (!config_.ssm.enabled) return;
+  if (!config_.ssm.enabled) return false;
   SsmAssessment a;
   const double scale = ssm_->scale_for(in.summary, *motion_, q_before, v_before, out.q_command, step_s,
                                        ssm_reaction_time(dt), a);
-  if (scale < 1.0) {
+  if (a.hold) {
+    // Held: nothing is sent and the PXI holds; the controller's own state brakes to rest at the
+    // joints' limits, so that its next command starts next to where the PXI holds the arm.
+    controller_->scale_command(0.0, step_s, out);
+  } else if (scale < 1.0) {
     controller_->scale_command(scale, step_s, out);
     stats_.ssm_scaled_cycles.fetch_add(1, std::memory_order_relaxed);
   }
+  if (a.retreat) stats_.ssm_retreat_cycles.fetch_add(1, std::memory_order_relaxed);
+  stats_.ssm_retreating.store(a.retreat, std::memory_order_relaxed);
   stats_.ssm_scale.store(scale, std::memory_order_relaxed);
   stats_.ssm_limiting.store(a.limiting, std::memory_order_relaxed);
   for (int c = 0; c < a.num_cylinders; ++c) {
@@ -645,6 +650,7 @@ void Pipeline::control_ssm_scale(const ClassifiedFrame& in, double step_s, doubl
     stats_.cylinder_protective_m[cu].store(a.cylinders[cu].active ? a.cylinders[cu].protective_m : 0.0,
                                            std::memory_order_relaxed);
   }
+  return a.hold;
 }
 
 double Pipeline::control_step_length(double dt, ControlState& st) noexcept {
@@ -857,7 +863,9 @@ void Pipeline::monitor_loop() {
     monitor_.set_sensor_error(stats_.source_bad.load(std::memory_order_acquire));
     monitor_.set_ssm_stop(ssm_stop_.load(std::memory_order_acquire));
     const HoldReason reason = monitor_.on_tick(now, link_->connected());
-    hold_.store(reason != HoldReason::kNone, std::memory_order_release);
+    // The protective stop is the control thread's own decision, made after its step (it may let
+    // a retreat go): not a hold the monitor imposes.
+    hold_.store(reason != HoldReason::kNone && reason != HoldReason::kSsm, std::memory_order_release);
     stats_.hold_reason.store(static_cast<int>(reason), std::memory_order_relaxed);
     stats_.holds.store(monitor_.holds(), std::memory_order_relaxed);
     if (now - fps_window_start >= 1'000'000'000) {

@@ -130,6 +130,8 @@ struct PipelineStats {
   std::atomic<bool> ssm_stopped{false};             ///< protective stop in effect
   std::atomic<std::uint64_t> ssm_stops{0};          ///< protective stops entered
   std::atomic<std::uint64_t> ssm_scaled_cycles{0};  ///< commands slowed by the supervisor
+  std::atomic<std::uint64_t> ssm_retreat_cycles{0}; ///< commands a latched stop let go as retreats
+  std::atomic<bool> ssm_retreating{false};          ///< the last command went as a retreat
   std::atomic<double> ssm_scale{1.0};               ///< scale of the last command (1: unchanged)
   std::atomic<int> ssm_limiting{-1};                ///< cylinder that set it (-1: none)
   std::atomic<double> ssm_reaction_time_s{0.0};     ///< T_r used
@@ -213,9 +215,9 @@ class Pipeline {
   void control_state_fault(StateVerdict verdict, std::uint32_t link_session, ControlState& st) noexcept;
   /// Control thread: the obstacles' motion and the supervisor's protective stop of this frame
   /// (before the controller's step); returns whether the arm is stopped.
-  bool control_ssm_stop(const ClassifiedFrame& in, double step_s) noexcept;
+  void control_ssm_stop(const ClassifiedFrame& in, double step_s) noexcept;
   /// Control thread: the supervisor's speed scaling of the step's command (after the step).
-  void control_ssm_scale(const ClassifiedFrame& in, double step_s, double dt, const JointVec& q_before,
+  bool control_ssm_scale(const ClassifiedFrame& in, double step_s, double dt, const JointVec& q_before,
                          const JointVec& v_before, ControllerOutput& out) noexcept;
   /// T_r of the supervisor: sensor latency + measured receipt -> sent p99.9 (at least
   /// ssm.min_processing_s) + one PXI segment.

@@ -288,6 +288,38 @@ TEST(Daemon, FastApproachScalesThenStopsThenResumes) {
   EXPECT_EQ(cell.daemon().wait(10s), 0) << cell.daemon().log();
 }
 
+// ssm.retreat end to end: config/scenarios/ssm-retreat.yaml brings the same hand into the
+// default sensing range, so it is first seen inside the protective separation distance of the
+// arm at rest: the supervisor latches a protective stop, and cap mode's escape, which moves the
+// forearm away from the hand, goes on as a retreat (status ssm.retreat_cycles, the log line);
+// after the hand has left the stop ends and the arm is back in normal mode.
+TEST(Daemon, LatchedStopLetsTheEscapeRetreat) {
+  Cell cell(sim_cell(
+      {"sensor.sim.loop=false",
+       "sensor.sim.scenario=" + (test::source_dir() / "config/scenarios/ssm-retreat.yaml").string()}));
+  ASSERT_TRUE(cell.daemon().alive()) << cell.daemon().log();
+  ASSERT_TRUE(cell.wait_status(
+      [](const nlohmann::json& s) {
+        return s["ssm"]["stops"].get<std::uint64_t>() >= 1 &&
+               s["ssm"]["retreat_cycles"].get<std::uint64_t>() >= 1;
+      },
+      30s))
+      << join(cell.mode_sequence()) << "\n"
+      << cell.status().dump() << "\n"
+      << cell.daemon().log();
+  EXPECT_TRUE(cell.wait_status(
+      [](const nlohmann::json& s) { return s["mode"] == "normal" && !s["ssm"]["stopped"].get<bool>(); }, 30s))
+      << join(cell.mode_sequence()) << "\n"
+      << cell.daemon().log();
+  const auto r = ctl(cell, {"status"});
+  EXPECT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("retreats"), std::string::npos) << r.out;
+  const std::string log = cell.daemon().log();
+  EXPECT_NE(log.find("ssm: protective stop: the command retreats"), std::string::npos) << log;
+  cell.daemon().signal(SIGTERM);
+  EXPECT_EQ(cell.daemon().wait(10s), 0) << cell.daemon().log();
+}
+
 // Every proxguardctl command against the running daemon.
 TEST(Daemon, ProxguardctlCommandsAgainstTheRunningDaemon) {
   Cell cell(sim_cell({"sensor.sim.loop=true"}));

@@ -163,19 +163,16 @@ struct ControlBenchState {
       // The daemon's order (daemon/pipeline/pipeline.cpp): motion and stop, step, scaling.
       constexpr double kReaction = 0.033 + 0.002 + kDt;
       motion.update(summary, kDt);
-      const bool stop = ssm.update_stop(summary, motion, controller.last_command(),
-                                        controller.last_velocity(), kReaction, assessment);
-      controller.set_hold(stop);
+      (void)ssm.update_stop(summary, motion, controller.last_command(), controller.last_velocity(), kReaction,
+                            assessment);
       q_before = controller.last_command();
       v_before = controller.last_velocity();
       (void)controller.step(summary, q, kDt, out);
-      if (!stop) {
-        const double s =
-            ssm.scale_for(summary, motion, q_before, v_before, out.q_command, kDt, kReaction, assessment);
-        if (s < 1.0) {
-          controller.scale_command(s, kDt, out);
-          ++scaled_steps;
-        }
+      const double s =
+          ssm.scale_for(summary, motion, q_before, v_before, out.q_command, kDt, kReaction, assessment);
+      if (s < 1.0) {
+        controller.scale_command(s, kDt, out);  // 0 when held
+        ++scaled_steps;
       }
     }
     q = out.q_command;  // the PXI follows the command exactly

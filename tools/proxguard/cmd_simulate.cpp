@@ -9,7 +9,7 @@
 // control -> PXI trajectory generator, every frame period. Offline, single-threaded.
 // JSON contract (stable; outside checks use it):
 //   {"collisions","min_clearance_m","max_tilt_deg","return_error_deg","returned_s",
-//    "vsj_alignment_deg_p50","cap_frames","ssm_stop_frames","ssm_scaled_frames","frames",
+//    "vsj_alignment_deg_p50","cap_frames","ssm_stop_frames","ssm_scaled_frames","ssm_retreat_frames","frames",
 //    "contact": null | {"t_s","link","capsule","point_m","normal","normal_speed_m_s",
 //               "arm_speed_m_s","robot_mass_kg","body_region","body_mass_kg","reduced_mass_kg",
 //               "energy_j","energy_limit_j","within_limit","vsj_alignment","vsj_compliance_m_per_n"}}
@@ -111,6 +111,7 @@ nlohmann::json result_json(const SimulationResult& r) {
   j["cap_frames"] = r.cap_frames;
   j["ssm_stop_frames"] = r.ssm_stop_frames;
   j["ssm_scaled_frames"] = r.ssm_scaled_frames;
+  j["ssm_retreat_frames"] = r.ssm_retreat_frames;
   j["frames"] = r.frames;
   j["contact"] = contact_json(r.contact);
   return j;
@@ -370,6 +371,7 @@ nlohmann::json shard_line(const MonteCarloTrialOutcome& o) {
                        {"returned_s", exact(r.returned_s)},
                        {"ssm_stop_frames", r.ssm_stop_frames},
                        {"ssm_scaled_frames", r.ssm_scaled_frames},
+                       {"ssm_retreat_frames", r.ssm_retreat_frames},
                        {"contact", shard_contact(r.contact)}});
   }
   return {{"draw", d},
@@ -446,6 +448,7 @@ MonteCarloTrialOutcome outcome_from_line(const nlohmann::json& j, std::size_t ba
     x.returned_s = exact_real(r, "returned_s", where);
     x.ssm_stop_frames = exact_int<int>(r, "ssm_stop_frames", where);
     x.ssm_scaled_frames = exact_int<int>(r, "ssm_scaled_frames", where);
+    x.ssm_retreat_frames = exact_int<int>(r, "ssm_retreat_frames", where);
     x.contact = contact_from_json(r, where);
   }
   return o;

@@ -177,11 +177,15 @@ void print_status(const ctl::StatusSnapshot& s, std::FILE* out) {
   if (!s.ssm.enabled) {
     std::fprintf(out, "ssm:         off\n");
   } else {
-    std::fprintf(out, "ssm:         %s, speed scale %.2f%s, T_r %.0f ms, %llu stops, %llu slowed commands\n",
-                 s.ssm.stopped ? "PROTECTIVE STOP" : "monitoring", s.ssm.scale,
-                 s.ssm.limiting ? (" (" + *s.ssm.limiting + ")").c_str() : "", s.ssm.reaction_time_s * 1e3,
-                 static_cast<unsigned long long>(s.ssm.stops),
-                 static_cast<unsigned long long>(s.ssm.scaled_cycles));
+    std::fprintf(out,
+                 "ssm:         %s, speed scale %.2f%s, T_r %.0f ms, %llu stops, %llu slowed commands, "
+                 "%llu retreats\n",
+                 s.ssm.stopped ? (s.ssm.retreating ? "PROTECTIVE STOP (retreating)" : "PROTECTIVE STOP")
+                               : "monitoring",
+                 s.ssm.scale, s.ssm.limiting ? (" (" + *s.ssm.limiting + ")").c_str() : "",
+                 s.ssm.reaction_time_s * 1e3, static_cast<unsigned long long>(s.ssm.stops),
+                 static_cast<unsigned long long>(s.ssm.scaled_cycles),
+                 static_cast<unsigned long long>(s.ssm.retreat_cycles));
     for (const auto& c : s.ssm.cylinders) {
       if (!c.separation_m) continue;
       std::fprintf(

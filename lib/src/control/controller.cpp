@@ -660,6 +660,26 @@ void Controller::scale_command(double scale, double dt_s, ControllerOutput& out)
     const double u_new = lo <= hi ? std::clamp(s * u, lo, hi) : u;  // u outside its box: keep it
     q_limited_[j] = q_prev_[j] + u_new * dt_s;
   }
+  // A joint that cannot brake harder keeps more of its step than the others, which turns the
+  // tool: re-level it with the wrist joints (the projection of step()), each kept inside its
+  // admissible interval and between 0 and its own unscaled step, so the wrist too is never
+  // faster nor reversed. The arm joints keep their scaled steps.
+  if (config_.task_constraint && mode_ != ControllerMode::kHold) {
+    q_reproj_ = q_limited_;
+    const ProjectionResult r =
+        project_to_constraint(model_, constraint_params(), constraint_mask_, q_reproj_, frames_);
+    if (r.status == ProjectionStatus::kConverged) {
+      for (int j = 0; j < n_; ++j) {
+        if (!constraint_mask_[static_cast<std::size_t>(j)]) continue;
+        const Box b = velocity_box(j, dt_s);
+        const double u = (out.q_command[j] - q_prev_[j]) / dt_s;
+        const double lo = std::max(b.lo, std::min(0.0, u));
+        const double hi = std::min(b.hi, std::max(0.0, u));
+        if (lo > hi) continue;
+        q_limited_[j] = q_prev_[j] + std::clamp((q_reproj_[j] - q_prev_[j]) / dt_s, lo, hi) * dt_s;
+      }
+    }
+  }
   out.flags |= kFlagSsmScaled;
   commit_command(dt_s, out);
 }

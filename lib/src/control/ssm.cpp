@@ -213,7 +213,11 @@ void SsmSupervisor::assess(const ProximitySummary& summary, const ObstacleMotion
     const double b_term = c.human_speed_m_s * t_s + c.robot_speed_m_s * t_r;
     c.stop_distance_m = a_term;
     c.protective_m = a_term + b_term + s_s;
-    if (c.separation_m >= c.protective_m) {
+    // Retreat: the surface point does not move towards the obstacle, nor brake towards it.
+    c.retreating = t_s > 0.0 && c.robot_speed_m_s <= 0.0 && s_s <= 0.0;
+    if (config_.retreat && c.retreating) {
+      c.scale = 1.0;
+    } else if (c.separation_m >= c.protective_m) {
       c.scale = 1.0;
     } else {
       const double s = largest_scale(a_term, b_term, s_s, c.separation_m);
@@ -258,6 +262,22 @@ double SsmSupervisor::scale_for(const ProximitySummary& summary, const ObstacleM
   }
   u_ = (q_command - q_prev) / dt_s;
   assess(summary, motion, q_prev, u_, v_prev, reaction_time_s, out);
+  if (!stopped_) return out.scale;
+  // A latched stop: the command goes only as a retreat from every cylinder that holds the stop.
+  bool retreat = config_.retreat;
+  for (int k = 0; k < out.num_cylinders && retreat; ++k) {
+    const SsmCylinder& c = out.cylinders[static_cast<std::size_t>(k)];
+    if (c.active && c.separation_m < c.stop_distance_m + config_.resume_margin_m && !c.retreating) {
+      retreat = false;
+      out.limiting = k;
+    }
+  }
+  if (!retreat || !(out.scale > 0.0)) {
+    out.hold = true;
+    out.scale = 0.0;
+    return 0.0;
+  }
+  out.retreat = true;
   return out.scale;
 }
 

@@ -231,11 +231,13 @@ json ssm_json(const StatusSnapshot::Ssm& s) {
   }
   return {{"enabled", s.enabled},
           {"stopped", s.stopped},
+          {"retreating", s.retreating},
           {"scale", s.scale},
           {"limiting", s.limiting ? json(*s.limiting) : json(nullptr)},
           {"reaction_time_s", s.reaction_time_s},
           {"stops", s.stops},
           {"scaled_cycles", s.scaled_cycles},
+          {"retreat_cycles", s.retreat_cycles},
           {"cylinders", cylinders}};
 }
 }  // namespace
@@ -411,6 +413,7 @@ StatusSnapshot::Ssm ssm_from_json(const json& j) {
   StatusSnapshot::Ssm s;
   s.enabled = typed<bool>(j, S, "enabled");
   s.stopped = typed<bool>(j, S, "stopped");
+  s.retreating = typed<bool>(j, S, "retreating");
   s.scale = typed<double>(j, S, "scale");
   const json& lim = member(j, S, "limiting");
   if (lim.is_string()) {
@@ -421,6 +424,7 @@ StatusSnapshot::Ssm ssm_from_json(const json& j) {
   s.reaction_time_s = typed<double>(j, S, "reaction_time_s");
   s.stops = typed<std::uint64_t>(j, S, "stops");
   s.scaled_cycles = typed<std::uint64_t>(j, S, "scaled_cycles");
+  s.retreat_cycles = typed<std::uint64_t>(j, S, "retreat_cycles");
   const json& cs = member(j, S, "cylinders");
   if (!cs.is_array()) throw InputError("status: \"ssm.cylinders\" must be an array");
   const std::string C = "ssm.cylinders";

@@ -206,12 +206,15 @@ std::string format_prometheus(const MetricsSnapshot& m) {
   }
   gauge(out, "proxguard_ssm_enabled", "1 when the speed-and-separation supervisor is on.",
         m.ssm_enabled ? 1.0 : 0.0);
-  gauge(out, "proxguard_ssm_protective_stop", "1 while the supervisor's protective stop holds the arm.",
+  gauge(out, "proxguard_ssm_protective_stop", "1 while the supervisor's protective stop is latched.",
         m.ssm_stopped ? 1.0 : 0.0);
   gauge(out, "proxguard_ssm_speed_scale", "Speed scale the supervisor applied to the last command (1: none).",
         m.ssm_scale);
   counter(out, "proxguard_ssm_protective_stops_total", "Protective stops of the supervisor.", m.ssm_stops);
   counter(out, "proxguard_ssm_scaled_commands_total", "Commands the supervisor slowed.", m.ssm_scaled_cycles);
+  counter(out, "proxguard_ssm_retreat_commands_total",
+          "Commands a latched protective stop let go because they retreat from the obstacle.",
+          m.ssm_retreat_cycles);
   gauge(out, "proxguard_kshp", "Sensing height parameter Kshp in effect.", m.kshp);
   gauge(out, "proxguard_sensing_range_meters", "Sensing range SR in effect, metres.", m.sensing_range_m);
   header(out, "proxguard_build_info", "gauge",

@@ -154,20 +154,23 @@ SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
       controller.set_closing_speeds(closing, config_.perception.sensing_range_m);
     }
     if (with_ssm) {
-      ssm_stop = ssm.update_stop(summary, motion, controller.last_command(), controller.last_velocity(),
-                                 reaction_s, assessment);
-      controller.set_hold(ssm_stop);
+      (void)ssm.update_stop(summary, motion, controller.last_command(), controller.last_velocity(),
+                            reaction_s, assessment);
       q_before = controller.last_command();
       v_before = controller.last_velocity();
     }
     controller.step(summary, q_meas, dt, out);
     if (with_ssm) {
-      if (ssm_stop) {
-        ssm_scale = 0.0;
+      // As the daemon: the command of a latched stop goes only as a retreat; a held command
+      // brakes to rest at the joints' limits (the PXI's hold).
+      ssm_scale =
+          ssm.scale_for(summary, motion, q_before, v_before, out.q_command, dt, reaction_s, assessment);
+      if (assessment.hold) {
+        controller.scale_command(0.0, dt, out);
+        ssm_stop = true;
         ++result.ssm_stop_frames;
       } else {
-        ssm_scale =
-            ssm.scale_for(summary, motion, q_before, v_before, out.q_command, dt, reaction_s, assessment);
+        if (assessment.retreat) ++result.ssm_retreat_frames;
         if (ssm_scale < 1.0) {
           controller.scale_command(ssm_scale, dt, out);
           ++result.ssm_scaled_frames;
@@ -179,7 +182,7 @@ SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
 
     SimulationFrame fr;
     fr.t_s = t;
-    fr.mode = out.mode;
+    fr.mode = ssm_stop ? ControllerMode::kHold : out.mode;
     fr.status = out.status;
     fr.obstacle_points = summary.obstacle_points;
     fr.theta_deg = out.theta_rad * kRadToDeg;

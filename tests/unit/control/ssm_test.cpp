@@ -46,9 +46,10 @@ cylinders:
   return load_robot(file);
 }
 
-SsmConfig hand_config(HumanSpeed speed) {
+SsmConfig hand_config(HumanSpeed speed, bool retreat = false) {
   SsmConfig c;
   c.human_speed = speed;
+  c.retreat = retreat;            // false: eq. (1) for every motion (the hand-computed cases below)
   c.intrusion_distance_m = 0.05;  // C
   c.sensor_uncertainty_m = 0.02;  // Z_d
   c.robot_uncertainty_m = 0.01;   // Z_r
@@ -158,6 +159,7 @@ TEST(Ssm, ArmMovingTowardsThePersonIsScaled) {
 // S_p = 0.24 + 1.6 * 0.2 - 0.5 * 0.1 - 0.05 = 0.46 m. At d = 0.45 m (2.0 m/s: A = 0.28,
 // B = 2.0 * 0.2 - 0.05 = 0.35, D = -0.05) S_p(1) = 0.58 m and s solves
 // -0.05 s^2 + 0.35 s - 0.17 = 0: s = (7 - sqrt(49 - 13.6)) / 2.
+// (Without ssm.retreat: RetreatIsNotLimitedAnApproachStillIs shows the default.)
 TEST(Ssm, ArmMovingAwayIsCreditedButStillScaled) {
   test::TempDir dir;
   const RobotModel m = one_joint_arm(dir);
@@ -205,6 +207,77 @@ TEST(Ssm, FastEscapeFromASlowPersonIsNotStopped) {
   EXPECT_NEAR(a.cylinders[0].protective_m, 0.09 - 0.09 - 0.45, 1e-6);
   EXPECT_EQ(a.scale, 1.0);
   EXPECT_FALSE(a.inside_stop);
+}
+
+// ssm.retreat: the same escape as above (1 rad/s away, v_r = -0.5 m/s, S_s = -0.05 m) is not
+// limited at all, inside A = 0.28 m too, while its S_p is still reported; the approach of
+// ArmMovingTowardsThePersonIsScaled is scaled exactly as without it; an arm at rest is not
+// retreating (nothing moves), so a person closer than A still stops it.
+TEST(Ssm, RetreatIsNotLimitedAnApproachStillIs) {
+  test::TempDir dir;
+  const RobotModel m = one_joint_arm(dir);
+  SsmSupervisor ssm(m, hand_config(HumanSpeed::kStandard, true));
+  ObstacleMotionFilter motion(0.5, 1.0 / 6.0);
+  SsmAssessment a;
+  for (const double d : {0.45, 0.27, 0.05}) {
+    ssm.assess(beside(d), motion, one(0.0), one(-1.0), one(-1.0), kTr, a);
+    EXPECT_TRUE(a.cylinders[0].retreating) << d;
+    EXPECT_EQ(a.cylinders[0].scale, 1.0) << d;
+    EXPECT_EQ(a.scale, 1.0) << d;
+    EXPECT_EQ(a.limiting, -1) << d;
+    EXPECT_FALSE(a.inside_stop) << d;
+  }
+  ssm.assess(beside(0.45), motion, one(0.0), one(-1.0), one(-1.0), kTr, a);
+  EXPECT_NEAR(a.cylinders[0].protective_m, 0.58, 1e-12);
+  ssm.assess(beside(0.6), motion, one(0.0), one(1.0), one(1.0), kTr, a);
+  EXPECT_FALSE(a.cylinders[0].retreating);
+  EXPECT_NEAR(a.scale, (-0.37 + std::sqrt(0.37 * 0.37 + 4.0 * 0.05 * 0.36)) / 0.1, 1e-12);
+  ssm.assess(beside(0.27), motion, one(0.0), one(0.0), one(0.0), kTr, a);
+  EXPECT_FALSE(a.cylinders[0].retreating);
+  EXPECT_TRUE(a.inside_stop);
+}
+
+// A protective stop latched with the arm at rest (standard speeds, d = 0.27 m < A = 0.28 m):
+// with ssm.retreat a command that moves the cylinder away (-0.01 rad in 1/30 s) goes unscaled
+// (retreat, not hold) and the stop stays latched; a command towards the person, or no motion,
+// is held (scale 0). Without ssm.retreat the retreat is held too. Once the person is beyond
+// A + resume margin (0.33 m) the stop ends and commands are scaled as usual.
+TEST(Ssm, LatchedStopLetsOnlyARetreatGo) {
+  test::TempDir dir;
+  const RobotModel m = one_joint_arm(dir);
+  const double dt = 1.0 / 30.0;
+  for (const bool retreat : {true, false}) {
+    SCOPED_TRACE(retreat ? "retreat" : "no retreat");
+    SsmSupervisor ssm(m, hand_config(HumanSpeed::kStandard, retreat));
+    ObstacleMotionFilter motion(0.5, 1.0 / 6.0);
+    SsmAssessment a;
+    ASSERT_TRUE(ssm.update_stop(beside(0.27), motion, one(0.0), one(0.0), kTr, a));
+    const double away = ssm.scale_for(beside(0.27), motion, one(0.0), one(0.0), one(-0.01), dt, kTr, a);
+    if (retreat) {
+      EXPECT_EQ(away, 1.0);
+      EXPECT_TRUE(a.retreat);
+      EXPECT_FALSE(a.hold);
+    } else {
+      EXPECT_EQ(away, 0.0);
+      EXPECT_TRUE(a.hold);
+      EXPECT_FALSE(a.retreat);
+    }
+    EXPECT_TRUE(ssm.stopped());
+    EXPECT_EQ(ssm.scale_for(beside(0.27), motion, one(0.0), one(0.0), one(0.01), dt, kTr, a), 0.0);
+    EXPECT_TRUE(a.hold);
+    EXPECT_FALSE(a.retreat);
+    EXPECT_EQ(a.limiting, 0);
+    EXPECT_EQ(ssm.scale_for(beside(0.27), motion, one(0.0), one(0.0), one(0.0), dt, kTr, a), 0.0);
+    EXPECT_TRUE(a.hold);
+    // Inside the resume margin the stop holds on (0.30 < 0.28 + 0.05).
+    ASSERT_TRUE(ssm.update_stop(beside(0.30), motion, one(0.0), one(0.0), kTr, a));
+    EXPECT_EQ(ssm.scale_for(beside(0.30), motion, one(0.0), one(0.0), one(0.01), dt, kTr, a), 0.0);
+    // Released: a slow approach (0.3 rad/s) at 0.34 m is scaled, not held.
+    ASSERT_FALSE(ssm.update_stop(beside(0.34), motion, one(0.0), one(0.0), kTr, a));
+    const double s = ssm.scale_for(beside(0.34), motion, one(0.0), one(0.0), one(0.01), dt, kTr, a);
+    EXPECT_GT(s, 0.0);
+    EXPECT_FALSE(a.hold);
+  }
 }
 
 // Measured human speed: the closing speed of the separation minus the arm's own part. A
@@ -323,66 +396,76 @@ TEST(Ssm, BadConfigIsRejectedByName) {
 // scaled command never moves a joint faster than the controller's and never reverses one, stays
 // inside the acceleration box |u - v_prev| <= a dt / (4 - 2 beta) and the velocity limit, and
 // the next step starts from it.
+// Both without the task constraint and with it (then the wrist is re-levelled after the
+// scaling; the random poses start tilted, so there the wrist's steps are mostly the levelling
+// itself, which the scaling leaves alone within each joint's own step).
 TEST(Ssm, ScaledCommandsNeverSpeedUpAnyJoint) {
-  const RobotModel m = load_robot(test::source_dir() / "config/robots/ss-arm-1.yaml");
-  const ControlConfig cc;
-  std::mt19937_64 rng(20261220);
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
-  const double dt = 1.0 / 30.0;
-  const double beta = kKnotVelocityBlend;
-  int scaled = 0;
-  for (int trial = 0; trial < 200; ++trial) {
-    Controller ctl(m, cc);
-    JointVec q = m.home;
-    for (int j = 0; j < m.num_joints; ++j) {
-      const auto& l = m.limits[static_cast<std::size_t>(j)];
-      q[j] = std::clamp(q[j] + 0.6 * (unit(rng) - 0.5), l.position_min_rad + 0.1, l.position_max_rad - 0.1);
+  for (const bool constraint : {false, true}) {
+    SCOPED_TRACE(constraint ? "task constraint" : "no task constraint");
+    const RobotModel m = load_robot(test::source_dir() / "config/robots/ss-arm-1.yaml");
+    ControlConfig cc;
+    cc.task_constraint = constraint;
+    std::mt19937_64 rng(20261220);
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    const double dt = 1.0 / 30.0;
+    const double beta = kKnotVelocityBlend;
+    int scaled = 0;
+    for (int trial = 0; trial < 200; ++trial) {
+      Controller ctl(m, cc);
+      JointVec q = m.home;
+      for (int j = 0; j < m.num_joints; ++j) {
+        const auto& l = m.limits[static_cast<std::size_t>(j)];
+        q[j] = std::clamp(q[j] + 0.6 * (unit(rng) - 0.5), l.position_min_rad + 0.1, l.position_max_rad - 0.1);
+      }
+      ASSERT_TRUE(ctl.reset(q));
+      ProximitySummary s;
+      s.num_cylinders = m.num_cylinders;
+      const int c = static_cast<int>(unit(rng) * m.num_cylinders);
+      LinkFrames f;
+      forward_kinematics(m, q, f);
+      const Iso3 cf = cylinder_frame(m, f, c);
+      const Vec3 axis_point = cf * Vec3(0.0, 0.0, 0.5 * m.cylinders[static_cast<std::size_t>(c)].length_m);
+      const Vec3 obstacle = axis_point + cf.linear() * Vec3(0.3, 0.1 * (unit(rng) - 0.5), 0.0);
+      auto& cp = s.cylinders[static_cast<std::size_t>(c)];
+      cp.obstacle_points = 100;
+      cp.obstacle_area_m2 = 0.01;
+      cp.min_distance_m = (obstacle - axis_point).norm() - m.cylinders[static_cast<std::size_t>(c)].radius_m;
+      cp.min_point = obstacle;
+      cp.force = 20.0 * (axis_point - obstacle).normalized();
+      cp.force_magnitude_sum = 20.0;
+      cp.application_point = axis_point;
+      cp.obstacle_centroid = obstacle;
+      s.obstacle_points = 100;
+      ControllerOutput out;
+      // A few steps so that the arm moves (cap mode after cap_enter_frames), then scale one.
+      const int steps = 3 + static_cast<int>(unit(rng) * 8);
+      for (int k = 0; k < steps; ++k) ctl.step(s, ctl.last_command(), dt, out);
+      const JointVec q_before = ctl.last_command();
+      const JointVec v_before = ctl.last_velocity();
+      ctl.step(s, q_before, dt, out);
+      const JointVec u_cmd = (out.q_command - q_before) / dt;
+      const double scale = trial % 10 == 0 ? 0.0 : unit(rng);
+      ctl.scale_command(scale, dt, out);
+      EXPECT_NE(out.flags & kFlagSsmScaled, 0U);
+      for (int j = 0; j < m.num_joints; ++j) {
+        const auto& l = m.limits[static_cast<std::size_t>(j)];
+        const double u = (out.q_command[j] - q_before[j]) / dt;
+        EXPECT_LE(std::abs(u), std::abs(u_cmd[j]) + 1e-12) << "trial " << trial << " joint " << j;
+        EXPECT_GE(u * u_cmd[j], -1e-18) << "reversed: trial " << trial << " joint " << j;
+        EXPECT_LE(std::abs(u - v_before[j]), l.acceleration_max_rad_s2 * dt / (4.0 - 2.0 * beta) + 1e-9)
+            << "trial " << trial << " joint " << j;
+        EXPECT_LE(std::abs(out.v_command[j]), l.velocity_max_rad_s + 1e-9);
+        EXPECT_NEAR(out.v_command[j], u + beta * (u - v_before[j]), 1e-12);
+      }
+      EXPECT_EQ((ctl.last_command() - out.q_command).norm(), 0.0);
+      EXPECT_EQ((ctl.last_velocity() - out.v_command).norm(), 0.0);
+      bool slowed = false;
+      for (int j = 0; j < m.num_joints; ++j)
+        slowed = slowed || std::abs(out.q_command[j] - q_before[j]) < std::abs(u_cmd[j]) * dt - 1e-12;
+      if (slowed) ++scaled;
     }
-    ASSERT_TRUE(ctl.reset(q));
-    ProximitySummary s;
-    s.num_cylinders = m.num_cylinders;
-    const int c = static_cast<int>(unit(rng) * m.num_cylinders);
-    LinkFrames f;
-    forward_kinematics(m, q, f);
-    const Iso3 cf = cylinder_frame(m, f, c);
-    const Vec3 axis_point = cf * Vec3(0.0, 0.0, 0.5 * m.cylinders[static_cast<std::size_t>(c)].length_m);
-    const Vec3 obstacle = axis_point + cf.linear() * Vec3(0.3, 0.1 * (unit(rng) - 0.5), 0.0);
-    auto& cp = s.cylinders[static_cast<std::size_t>(c)];
-    cp.obstacle_points = 100;
-    cp.obstacle_area_m2 = 0.01;
-    cp.min_distance_m = (obstacle - axis_point).norm() - m.cylinders[static_cast<std::size_t>(c)].radius_m;
-    cp.min_point = obstacle;
-    cp.force = 20.0 * (axis_point - obstacle).normalized();
-    cp.force_magnitude_sum = 20.0;
-    cp.application_point = axis_point;
-    cp.obstacle_centroid = obstacle;
-    s.obstacle_points = 100;
-    ControllerOutput out;
-    // A few steps so that the arm moves (cap mode after cap_enter_frames), then scale one.
-    const int steps = 3 + static_cast<int>(unit(rng) * 8);
-    for (int k = 0; k < steps; ++k) ctl.step(s, ctl.last_command(), dt, out);
-    const JointVec q_before = ctl.last_command();
-    const JointVec v_before = ctl.last_velocity();
-    ctl.step(s, q_before, dt, out);
-    const JointVec u_cmd = (out.q_command - q_before) / dt;
-    const double scale = trial % 10 == 0 ? 0.0 : unit(rng);
-    ctl.scale_command(scale, dt, out);
-    EXPECT_NE(out.flags & kFlagSsmScaled, 0U);
-    for (int j = 0; j < m.num_joints; ++j) {
-      const auto& l = m.limits[static_cast<std::size_t>(j)];
-      const double u = (out.q_command[j] - q_before[j]) / dt;
-      EXPECT_LE(std::abs(u), std::abs(u_cmd[j]) + 1e-12) << "trial " << trial << " joint " << j;
-      EXPECT_GE(u * u_cmd[j], -1e-18) << "reversed: trial " << trial << " joint " << j;
-      EXPECT_LE(std::abs(u - v_before[j]), l.acceleration_max_rad_s2 * dt / (4.0 - 2.0 * beta) + 1e-9)
-          << "trial " << trial << " joint " << j;
-      EXPECT_LE(std::abs(out.v_command[j]), l.velocity_max_rad_s + 1e-9);
-      EXPECT_NEAR(out.v_command[j], u + beta * (u - v_before[j]), 1e-12);
-    }
-    EXPECT_EQ((ctl.last_command() - out.q_command).norm(), 0.0);
-    EXPECT_EQ((ctl.last_velocity() - out.v_command).norm(), 0.0);
-    if ((out.q_command - q_before).norm() < (u_cmd * dt).norm() - 1e-12) ++scaled;
+    EXPECT_GT(scaled, constraint ? 15 : 100);  // not vacuous: commands were slowed
   }
-  EXPECT_GT(scaled, 100);  // the property is not vacuous: most commands were slowed
 }
 
 // scale 0 from steady motion brakes within the acceleration limit and no further; scale >= 1,

@@ -216,6 +216,8 @@ ctl::StatusSnapshot sample_status() {
   s.ssm.reaction_time_s = 0.071;
   s.ssm.stops = 1;
   s.ssm.scaled_cycles = 4;
+  s.ssm.retreat_cycles = 3;
+  s.ssm.retreating = true;
   s.ssm.cylinders = {{"upper_arm", 0.21, 1.5, 0.14, 0.0, 0.222},
                      {"lower_arm", std::nullopt, 0.0, std::nullopt, 0.0, 0.0}};
   return s;
@@ -249,8 +251,8 @@ TEST(ControlProtocol, StatusJsonHasExactlyTheContractKeys) {
                         "source_detail",
                         "state",
                         "ssm"}));
-  EXPECT_EQ(keys(j["ssm"]), (S{"enabled", "stopped", "scale", "limiting", "reaction_time_s", "stops",
-                               "scaled_cycles", "cylinders"}));
+  EXPECT_EQ(keys(j["ssm"]), (S{"enabled", "stopped", "retreating", "scale", "limiting", "reaction_time_s",
+                               "stops", "scaled_cycles", "retreat_cycles", "cylinders"}));
   EXPECT_EQ(keys(j["ssm"]["cylinders"][0]),
             (S{"name", "separation_m", "closing_speed_m_s", "time_to_contact_s", "protective_m", "stop_m"}));
   EXPECT_TRUE(j["ssm"]["cylinders"][1]["separation_m"].is_null());
@@ -298,7 +300,7 @@ TEST(ControlProtocol, StatusJsonHasExactlyTheContractKeys) {
       R"("sensor":{"connected":false,"fps":0.0,"source":"sim"},)"
       R"("source_detail":{"backoff_ms":0,"bad_frames":0,"ended":false,"errors":0,"reconnect_attempts":0,)"
       R"("reconnects":0},"ssm":{"cylinders":[],"enabled":false,"limiting":null,"reaction_time_s":0.0,)"
-      R"("scale":1.0,"scaled_cycles":0,"stopped":false,"stops":0},)"
+      R"("retreat_cycles":0,"retreating":false,"scale":1.0,"scaled_cycles":0,"stopped":false,"stops":0},)"
       R"("state":{"age_ms":0.0,"check":"","implausible":0,"joint_count":0,"stale":0},)"
       R"("threads":[],"tracking":{"control_period_ms":0.0,"error_rad":0.0,"faults":0,"max_error_rad":0.0},)"
       R"("uptime_s":0.0})");

@@ -73,6 +73,7 @@ TEST(Metrics, ExpositionLinesAreExact) {
   m.ssm_scale = 0.5;
   m.ssm_stops = 2;
   m.ssm_scaled_cycles = 17;
+  m.ssm_retreat_cycles = 5;
   m.version = "0.1.0";
   m.commit = "abc123-dirty";
   m.process_start_time_s = 1766180000.5;
@@ -199,7 +200,7 @@ TEST(Metrics, ExpositionLinesAreExact) {
       "# HELP proxguard_ssm_enabled 1 when the speed-and-separation supervisor is on.\n"
       "# TYPE proxguard_ssm_enabled gauge\n"
       "proxguard_ssm_enabled 1\n"
-      "# HELP proxguard_ssm_protective_stop 1 while the supervisor's protective stop holds the arm.\n"
+      "# HELP proxguard_ssm_protective_stop 1 while the supervisor's protective stop is latched.\n"
       "# TYPE proxguard_ssm_protective_stop gauge\n"
       "proxguard_ssm_protective_stop 0\n"
       "# HELP proxguard_ssm_speed_scale Speed scale the supervisor applied to the last command (1: none).\n"
@@ -211,6 +212,10 @@ TEST(Metrics, ExpositionLinesAreExact) {
       "# HELP proxguard_ssm_scaled_commands_total Commands the supervisor slowed.\n"
       "# TYPE proxguard_ssm_scaled_commands_total counter\n"
       "proxguard_ssm_scaled_commands_total 17\n"
+      "# HELP proxguard_ssm_retreat_commands_total Commands a latched protective stop let go because they "
+      "retreat from the obstacle.\n"
+      "# TYPE proxguard_ssm_retreat_commands_total counter\n"
+      "proxguard_ssm_retreat_commands_total 5\n"
       "# HELP proxguard_kshp Sensing height parameter Kshp in effect.\n"
       "# TYPE proxguard_kshp gauge\n"
       "proxguard_kshp 1.2\n"

@@ -21,13 +21,17 @@ SimulationResult run(Baseline b) {
 }
 
 // The speed-and-separation baselines on config/scenarios/ssm-approach.yaml (a hand at 1.6 m/s
-// stops beside the forearm for 2 s): full never runs the supervisor; full+ssm slows the escape,
-// then stops the arm, and both it and ssm (no avoidance) are stopped while the hand is there and
-// back home at the end; ssm never moves the arm (no cap-mode escape, nothing to slow).
+// stops beside the forearm for 2 s): full never runs the supervisor. With ssm.retreat off (eq.
+// (1) for every motion) full+ssm slows the escape, then stops the arm, and both it and ssm (no
+// avoidance) are stopped while the hand is there and back home at the end; ssm never moves the
+// arm (no cap-mode escape, nothing to slow). With ssm.retreat (the default) the escape, which
+// moves the forearm away, is never slowed or stopped: full+ssm keeps full's clearance, larger
+// than the stopped arm's, and only the return towards the hand is slowed.
 TEST(Simulation, SsmBaselinesSlowThenStopForAFastHandAndResume) {
-  const auto sim = [](Baseline b, std::vector<SimulationFrame>* trace) {
+  const auto sim = [](Baseline b, std::vector<SimulationFrame>* trace, bool retreat = false) {
     return simulate_files(test::source_dir() / "config/proxguard.yaml",
-                          test::source_dir() / "config/scenarios/ssm-approach.yaml", b, 1, {}, trace, true);
+                          test::source_dir() / "config/scenarios/ssm-approach.yaml", b, 1,
+                          {Override("ssm.retreat", retreat ? "true" : "false")}, trace, true);
   };
   const auto full = sim(Baseline::kFull, nullptr);
   EXPECT_EQ(full.ssm_stop_frames, 0);
@@ -51,6 +55,19 @@ TEST(Simulation, SsmBaselinesSlowThenStopForAFastHandAndResume) {
   EXPECT_GT(alone.ssm_stop_frames, 10);
   EXPECT_EQ(alone.ssm_scaled_frames, 0);
   EXPECT_LT(alone.return_error_deg, 0.01);
+
+  const auto retreating = sim(Baseline::kFullSsm, nullptr, true);
+  EXPECT_EQ(retreating.collisions, 0);
+  EXPECT_EQ(retreating.ssm_stop_frames, 0);
+  EXPECT_GT(retreating.ssm_scaled_frames, 0);
+  EXPECT_EQ(retreating.min_clearance_m, full.min_clearance_m);
+  EXPECT_GT(retreating.min_clearance_m, both.min_clearance_m + 0.01);
+  EXPECT_LT(retreating.max_tilt_deg, 1.0);
+  EXPECT_LT(retreating.return_error_deg, 1.0);
+  // ssm alone never moves the arm, so it never retreats: stopped as without ssm.retreat.
+  const auto alone_retreat = sim(Baseline::kSsm, nullptr, true);
+  EXPECT_EQ(alone_retreat.ssm_stop_frames, alone.ssm_stop_frames);
+  EXPECT_EQ(alone_retreat.ssm_retreat_frames, 0);
 }
 
 TEST(Simulation, PaperDemoFullAvoidsKeepsTheGlassUprightAndReturns) {

@@ -137,6 +137,10 @@ struct SsmConfig {
   double min_processing_s = 0.002;     ///< part of T_r: floor of the measured receipt -> sent p99.9
   double resume_margin_m = 0.05;       ///< a protective stop ends when every separation exceeds
                                        ///< its stop distance by this much
+  /// A surface moving away from its closest obstacle (directed speed and braking travel both
+  /// away) is not slowed, and a protective stop lets such a command go (docs/control.md,
+  /// "Retreat"); false: ISO/TS 15066 eq. (1) limits every motion and a stop holds.
+  bool retreat = true;
   double motion_alpha = 0.5;           ///< alpha-beta filter of each cylinder's separation
   double motion_beta = 0.1667;         ///< (alpha 0.5, beta 1/6: critically damped)
 };

@@ -120,7 +120,9 @@ class Controller {
   /// supervisor, ssm.hpp): each joint's step velocity u = (q_command - q_previous) / dt becomes
   /// the value closest to scale * u inside that step's admissible velocity interval (the
   /// acceleration, velocity and braking bounds step() obeyed) and between 0 and u, so no joint
-  /// moves faster or reverses, and no limit is violated; the knot velocity, the tilt diagnostics
+  /// moves faster or reverses, and no limit is violated. With the task constraint the wrist
+  /// joints are then re-levelled by step()'s projection, each kept in that same interval (a
+  /// joint that cannot brake harder would otherwise turn the tool). The knot velocity, the tilt diagnostics
   /// and the next step's start follow the slowed command. `dt_s` must be the last step's. Sets
   /// kFlagSsmScaled. No effect for scale >= 1, non-finite scale, or before the first step.
   /// Real-time safe.

@@ -21,6 +21,12 @@
 // supervisor only ever slows the command. Protective stop (update_stop()): when no s in [0, 1]
 // keeps S_p(s) <= d_k for the arm's current motion (for an arm at rest: d_k < A), latched until
 // every separation is at least its A + ssm.resume_margin_m.
+// Retreat (ssm.retreat, default on): a cylinder whose motion moves its surface away from its
+// closest obstacle (v_r < 0 and S_s <= 0) is not limited: its scale is 1 and it causes no stop.
+// While a stop is latched, scale_for() lets a command go only when every cylinder holding the
+// stop (d_k < A + ssm.resume_margin_m) retreats; otherwise the command is held (scale 0,
+// SsmAssessment::hold). A contact with a retreating surface has a smaller relative normal speed
+// than one with the arm at rest, the state the stop would give (docs/control.md, "Retreat").
 // Every term with its source and unit: docs/control.md, "Speed and separation monitoring".
 //
 // Real-time safety: the constructors validate and are not real-time safe; every other member
@@ -96,6 +102,7 @@ struct SsmCylinder {
   double stop_distance_m = 0.0;      ///< A: S_p at rest (the stop threshold of an arm at rest)
   double protective_m = 0.0;         ///< S_p at s = 1
   double scale = 1.0;                ///< largest s in [0, 1] with S_p(s) <= d_k (0: none)
+  bool retreating = false;           ///< v_r < 0 and S_s <= 0 (with ssm.retreat: not limited)
 };
 
 /// What the supervisor found for one motion of the arm.
@@ -104,6 +111,11 @@ struct SsmAssessment {
   double scale = 1.0;            ///< smallest cylinder scale (1: no cylinder limits the motion)
   int limiting = -1;             ///< the cylinder that sets `scale` (-1: none)
   bool inside_stop = false;      ///< for some cylinder no s in [0, 1] keeps S_p(s) <= d_k
+  /// scale_for() during a latched stop: the command must not go (scale 0; the caller holds).
+  bool hold = false;
+  /// scale_for() during a latched stop: the command retreats from every cylinder holding the stop
+  /// and goes (scaled by `scale` for the other cylinders).
+  bool retreat = false;
   int num_cylinders = 0;
   std::array<SsmCylinder, kMaxCylinders> cylinders{};
 };
@@ -139,7 +151,9 @@ class SsmSupervisor {
                    const JointVec& v_arm, double reaction_time_s, SsmAssessment& out) noexcept;
 
   /// Speed scaling of a command: assess() of the step from (q_prev, v_prev) to q_command over
-  /// dt_s; returns its scale (1: the command may go as it is). Real-time safe.
+  /// dt_s; returns its scale (1: the command may go as it is). While a protective stop is
+  /// latched (stopped()), returns 0 and sets out.hold unless ssm.retreat is on and every
+  /// cylinder with d_k < A + ssm.resume_margin_m retreats (then out.retreat). Real-time safe.
   double scale_for(const ProximitySummary& summary, const ObstacleMotionFilter& motion,
                    const JointVec& q_prev, const JointVec& v_prev, const JointVec& q_command, double dt_s,
                    double reaction_time_s, SsmAssessment& out) noexcept;

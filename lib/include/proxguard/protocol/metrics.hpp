@@ -88,7 +88,7 @@ struct MetricsSnapshot {
   bool ssm_enabled = false;
   bool ssm_stopped = false;  ///< protective stop in effect
   double ssm_scale = 1.0;    ///< speed scale of the last command
-  std::uint64_t ssm_stops = 0, ssm_scaled_cycles = 0;
+  std::uint64_t ssm_stops = 0, ssm_scaled_cycles = 0, ssm_retreat_cycles = 0;
   std::string version = "unknown", commit = "unknown";  ///< proxguard_build_info labels
   double process_start_time_s = 0.0;                    ///< Unix time the process started, seconds
 };

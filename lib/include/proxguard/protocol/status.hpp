@@ -120,11 +120,12 @@ struct StatusSnapshot {
   };
   struct Ssm {
     bool enabled = false;
-    bool stopped = false;                 ///< protective stop in effect (hold reason "ssm")
+    bool stopped = false;                 ///< protective stop latched (hold reason "ssm" unless retreating)
+    bool retreating = false;              ///< the last command went as a retreat from a latched stop
     double scale = 1.0;                   ///< speed scale of the last command (1 = unchanged)
     std::optional<std::string> limiting;  ///< the cylinder that set it, null when none
     double reaction_time_s = 0.0;         ///< T_r
-    std::uint64_t stops = 0, scaled_cycles = 0;
+    std::uint64_t stops = 0, scaled_cycles = 0, retreat_cycles = 0;
     std::vector<SsmCylinder> cylinders;
   } ssm;
 };
