@@ -127,14 +127,14 @@ struct PipelineStats {
   std::array<std::atomic<std::uint64_t>, kMissCauseCount> misses_by_cause{};
   std::atomic<std::uint64_t> records_dropped{0};  ///< control: cycle records the monitor never saw
   // Speed and separation monitoring (control thread).
-  std::atomic<bool> ssm_stopped{false};             ///< protective stop in effect
-  std::atomic<std::uint64_t> ssm_stops{0};          ///< protective stops entered
-  std::atomic<std::uint64_t> ssm_scaled_cycles{0};  ///< commands slowed by the supervisor
-  std::atomic<std::uint64_t> ssm_retreat_cycles{0}; ///< commands a latched stop let go as retreats
-  std::atomic<bool> ssm_retreating{false};          ///< the last command went as a retreat
-  std::atomic<double> ssm_scale{1.0};               ///< scale of the last command (1: unchanged)
-  std::atomic<int> ssm_limiting{-1};                ///< cylinder that set it (-1: none)
-  std::atomic<double> ssm_reaction_time_s{0.0};     ///< T_r used
+  std::atomic<bool> ssm_stopped{false};              ///< protective stop latched
+  std::atomic<std::uint64_t> ssm_stops{0};           ///< protective stops entered
+  std::atomic<std::uint64_t> ssm_scaled_cycles{0};   ///< commands slowed by the supervisor
+  std::atomic<std::uint64_t> ssm_retreat_cycles{0};  ///< commands a latched stop let go as retreats
+  std::atomic<bool> ssm_retreating{false};           ///< the last command went as a retreat
+  std::atomic<double> ssm_scale{1.0};                ///< scale of the last command (1: unchanged)
+  std::atomic<int> ssm_limiting{-1};                 ///< cylinder that set it (-1: none)
+  std::atomic<double> ssm_reaction_time_s{0.0};      ///< T_r used
   /// Per cylinder: the obstacle's closing speed (m/s, filtered), time to contact (s, +inf when
   /// not closing), and the protective separation distance S_p and stop distance (m; 0 without an
   /// obstacle).

@@ -516,10 +516,11 @@ const std::vector<Field>& schema() {
     v.push_back(real("ssm.resume_margin_m", "m", between(0.0, 1.0), false,
                      "a protective stop ends when every separation exceeds its stop distance by this",
                      PG_REF(ssm.resume_margin_m)));
-    v.push_back(boolean("ssm.retreat", false,
-                        "a surface moving away from its closest obstacle is not slowed, and a protective stop "
-                        "lets such a command go; false: every motion is limited and a stop holds",
-                        PG_REF(ssm.retreat)));
+    v.push_back(
+        boolean("ssm.retreat", false,
+                "a surface moving away from its closest obstacle is not slowed, and a protective stop "
+                "lets such a command go; false: every motion is limited and a stop holds",
+                PG_REF(ssm.retreat)));
     v.push_back(real("ssm.motion_alpha", "", {0.0, 1.0, true, false}, false,
                      "alpha-beta filter of each cylinder's separation: position gain",
                      PG_REF(ssm.motion_alpha)));

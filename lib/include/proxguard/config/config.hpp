@@ -141,8 +141,8 @@ struct SsmConfig {
   /// away) is not slowed, and a protective stop lets such a command go (docs/control.md,
   /// "Retreat"); false: ISO/TS 15066 eq. (1) limits every motion and a stop holds.
   bool retreat = true;
-  double motion_alpha = 0.5;           ///< alpha-beta filter of each cylinder's separation
-  double motion_beta = 0.1667;         ///< (alpha 0.5, beta 1/6: critically damped)
+  double motion_alpha = 0.5;    ///< alpha-beta filter of each cylinder's separation
+  double motion_beta = 0.1667;  ///< (alpha 0.5, beta 1/6: critically damped)
 };
 
 struct LinkConfig {

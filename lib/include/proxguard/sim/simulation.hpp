@@ -47,9 +47,9 @@ struct SimulationResult {
   /// Time of the first frame from which every joint stays within 1 deg of the initial pose to
   /// the end (0 when it never left); +infinity when the arm is not back at the end.
   double returned_s = 0.0;
-  int ssm_stop_frames = 0;    ///< frames in the supervisor's protective stop (*ssm baselines)
-  int ssm_scaled_frames = 0;  ///< frames whose command the supervisor slowed
-  int ssm_retreat_frames = 0; ///< frames of a latched stop whose command went as a retreat
+  int ssm_stop_frames = 0;     ///< frames held by the supervisor's protective stop (*ssm baselines)
+  int ssm_scaled_frames = 0;   ///< frames whose command the supervisor slowed
+  int ssm_retreat_frames = 0;  ///< frames of a latched stop whose command went as a retreat
   /// The first contact (the first PXI-rate sample with a negative clearance): how hard it was
   /// (contact.hpp). valid false when the run had none.
   ContactMetrics contact;
