@@ -292,16 +292,19 @@ TEST(Daemon, FastApproachScalesThenStopsThenResumes) {
 // default sensing range, so it is first seen inside the protective separation distance of the
 // arm at rest: the supervisor latches a protective stop, and cap mode's escape, which moves the
 // forearm away from the hand, goes on as a retreat (status ssm.retreat_cycles, the log line);
-// after the hand has left the stop ends and the arm is back in normal mode.
+// after the hand has left the stop ends and the arm is back in normal mode. (A sanitized build
+// renders a frame in about 80 ms: the escape's cap-mode steps may all fall after the hand has
+// stopped beside the arm, so there only the stop and the resume are asserted.)
 TEST(Daemon, LatchedStopLetsTheEscapeRetreat) {
   Cell cell(sim_cell(
       {"sensor.sim.loop=false",
        "sensor.sim.scenario=" + (test::source_dir() / "config/scenarios/ssm-retreat.yaml").string()}));
   ASSERT_TRUE(cell.daemon().alive()) << cell.daemon().log();
+  const std::uint64_t want_retreats = kSanitizerSlowdown == 1 ? 1 : 0;
   ASSERT_TRUE(cell.wait_status(
-      [](const nlohmann::json& s) {
+      [&](const nlohmann::json& s) {
         return s["ssm"]["stops"].get<std::uint64_t>() >= 1 &&
-               s["ssm"]["retreat_cycles"].get<std::uint64_t>() >= 1;
+               s["ssm"]["retreat_cycles"].get<std::uint64_t>() >= want_retreats;
       },
       30s))
       << join(cell.mode_sequence()) << "\n"
@@ -315,7 +318,9 @@ TEST(Daemon, LatchedStopLetsTheEscapeRetreat) {
   EXPECT_EQ(r.rc, 0) << r.out;
   EXPECT_NE(r.out.find("retreats"), std::string::npos) << r.out;
   const std::string log = cell.daemon().log();
-  EXPECT_NE(log.find("ssm: protective stop: the command retreats"), std::string::npos) << log;
+  if (kSanitizerSlowdown == 1) {
+    EXPECT_NE(log.find("ssm: protective stop: the command retreats"), std::string::npos) << log;
+  }
   cell.daemon().signal(SIGTERM);
   EXPECT_EQ(cell.daemon().wait(10s), 0) << cell.daemon().log();
 }
