@@ -258,6 +258,11 @@ double SsmSupervisor::scale_for(const ProximitySummary& summary, const ObstacleM
   const int n = model_.num_joints;
   if (!config_.enabled || !(dt_s > 0.0) || q_prev.size() != n || q_command.size() != n) {
     out = SsmAssessment{};
+    if (config_.enabled && stopped_) {  // a command that cannot be judged does not leave a stop
+      out.hold = true;
+      out.scale = 0.0;
+      return 0.0;
+    }
     return 1.0;
   }
   u_ = (q_command - q_prev) / dt_s;

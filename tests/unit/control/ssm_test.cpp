@@ -269,6 +269,9 @@ TEST(Ssm, LatchedStopLetsOnlyARetreatGo) {
     EXPECT_EQ(a.limiting, 0);
     EXPECT_EQ(ssm.scale_for(beside(0.27), motion, one(0.0), one(0.0), one(0.0), dt, kTr, a), 0.0);
     EXPECT_TRUE(a.hold);
+    // A command that cannot be judged (no step length) is held too.
+    EXPECT_EQ(ssm.scale_for(beside(0.27), motion, one(0.0), one(0.0), one(-0.01), 0.0, kTr, a), 0.0);
+    EXPECT_TRUE(a.hold);
     // Inside the resume margin the stop holds on (0.30 < 0.28 + 0.05).
     ASSERT_TRUE(ssm.update_stop(beside(0.30), motion, one(0.0), one(0.0), kTr, a));
     EXPECT_EQ(ssm.scale_for(beside(0.30), motion, one(0.0), one(0.0), one(0.01), dt, kTr, a), 0.0);
