@@ -65,6 +65,25 @@ nlohmann::json value_json(const std::string& v) {
 /// Who asked, for the audit lines: "uid=1000 pid=4242".
 std::string peer_text(const PeerCred& p) { return fmt::format("uid={} pid={}", p.uid, p.pid); }
 
+/// The episodes of a counter for the log: one starts at a check that finds the counter moved
+/// since the previous check, and ends at a check that finds it still; every transition passes a
+/// RepeatLimiter (at most one line per 5 s after the first).
+struct CounterEpisodes {
+  RepeatLimiter limiter{5'000'000'000};
+  bool active = false;
+  std::uint64_t last = 0;
+  /// Whether this check starts or ends an episode (`active` tells which); `d` is the limiter's
+  /// decision for that line.
+  bool changed(std::uint64_t count, std::int64_t now_ns, RepeatLimiter::Decision& d) {
+    const bool moving = count != last;
+    last = count;
+    if (moving == active) return false;
+    active = moving;
+    d = limiter.occurred(now_ns);
+    return true;
+  }
+};
+
 class App {
  public:
   explicit App(const AppOptions& options) : options_(options), overrides_(options.overrides) {
@@ -303,45 +322,31 @@ class App {
       if (d.log) spdlog::info("mode {}{}", to_string(static_cast<ControllerMode>(mode)), repeat_suffix(d));
       last_mode_ = mode;
     }
-    // Speed scaling of the speed-and-separation supervisor: a line when commands start being
-    // slowed (from the counter, so a scaling of one cycle between two checks is not missed) and
-    // when a check finds none slowed since the previous one.
-    const std::uint64_t scaled = s.ssm_scaled_cycles.load();
-    const bool scaling = scaled != last_ssm_scaled_;
-    if (scaling != last_ssm_scaling_) {
-      const auto d = ssm_log_.occurred(monotonic_ns());
-      if (d.log) {
+    // Speed scaling of the speed-and-separation supervisor, and retreats from its latched stop:
+    // a line when commands start being slowed (let go) and when a check finds none since the
+    // previous one (from the counters, so one cycle between two checks is not missed).
+    RepeatLimiter::Decision d;
+    if (ssm_scaling_log_.changed(s.ssm_scaled_cycles.load(), monotonic_ns(), d) && d.log) {
+      if (ssm_scaling_log_.active) {
         const int k = s.ssm_limiting.load();
         const std::string cyl =
             k >= 0 && k < robot_.num_cylinders ? robot_.cylinders[static_cast<std::size_t>(k)].name : "-";
-        if (scaling) {
-          spdlog::warn(
-              "ssm: speed scaling (cylinder {}: separation below the protective separation distance, "
-              "scale {:.2f}){}",
-              cyl, s.ssm_scale.load(), repeat_suffix(d));
-        } else {
-          spdlog::info("ssm: speed scaling ended{}", repeat_suffix(d));
-        }
+        spdlog::warn(
+            "ssm: speed scaling (cylinder {}: separation below the protective separation distance, "
+            "scale {:.2f}){}",
+            cyl, s.ssm_scale.load(), repeat_suffix(d));
+      } else {
+        spdlog::info("ssm: speed scaling ended{}", repeat_suffix(d));
       }
-      last_ssm_scaling_ = scaling;
     }
-    last_ssm_scaled_ = scaled;
-    // Retreats from a latched protective stop: a line when they start, the same way.
-    const std::uint64_t retreats = s.ssm_retreat_cycles.load();
-    const bool retreating = retreats != last_ssm_retreats_;
-    if (retreating != last_ssm_retreating_) {
-      const auto d = ssm_retreat_log_.occurred(monotonic_ns());
-      if (d.log) {
-        if (retreating) {
-          spdlog::warn("ssm: protective stop: the command retreats from the obstacle, let go{}",
-                       repeat_suffix(d));
-        } else {
-          spdlog::info("ssm: retreat ended{}", repeat_suffix(d));
-        }
+    if (ssm_retreat_log_.changed(s.ssm_retreat_cycles.load(), monotonic_ns(), d) && d.log) {
+      if (ssm_retreat_log_.active) {
+        spdlog::warn("ssm: protective stop: the command retreats from the obstacle, let go{}",
+                     repeat_suffix(d));
+      } else {
+        spdlog::info("ssm: retreat ended{}", repeat_suffix(d));
       }
-      last_ssm_retreating_ = retreating;
     }
-    last_ssm_retreats_ = retreats;
   }
 
   std::string metrics_text() {
@@ -817,12 +822,8 @@ class App {
   RepeatLimiter hold_log_{5'000'000'000};    ///< "hold: <reason>" lines
   RepeatLimiter resume_log_{5'000'000'000};  ///< "resumed" lines
   RepeatLimiter mode_log_{5'000'000'000};    ///< "mode <name>" lines
-  RepeatLimiter ssm_log_{5'000'000'000};     ///< "ssm: speed scaling" lines
-  bool last_ssm_scaling_ = false;
-  std::uint64_t last_ssm_scaled_ = 0;
-  RepeatLimiter ssm_retreat_log_{5'000'000'000};  ///< "ssm: protective stop: ... retreats" lines
-  bool last_ssm_retreating_ = false;
-  std::uint64_t last_ssm_retreats_ = 0;
+  CounterEpisodes ssm_scaling_log_;          ///< "ssm: speed scaling" lines
+  CounterEpisodes ssm_retreat_log_;          ///< "ssm: protective stop: ... retreats" lines
 };
 
 }  // namespace
