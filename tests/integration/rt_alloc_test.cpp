@@ -269,7 +269,12 @@ void run_armed(bool with_view) {
                                             {"sensor.sim.rate", "0"},
                                             {"control.socket", (dir.path() / "ctl.sock").string()},
                                             {"link.pxi.host", "127.0.0.1"},
-                                            {"link.pxi.port", std::to_string(pxi.port())}});
+                                            {"link.pxi.port", std::to_string(pxi.port())},
+                                            // Frames run flat out on both CPUs: the default 0.3 s
+                                            // heartbeat timeout can expire while the simulator
+                                            // waits for a CPU, and a reconnect (a fault path,
+                                            // which allocates) is not the steady state measured.
+                                            {"link.heartbeat_timeout_s", "5"}});
   const RobotModel robot = load_robot(cfg);
   daemon::Pipeline pipeline(cfg, robot, daemon::make_source(cfg, robot));
   (void)pipeline.start();  // realtime.policy warn: priorities/affinity may be refused here
@@ -311,6 +316,7 @@ void run_armed(bool with_view) {
       << pipeline.link_connected();
   void* probe[4];
   (void)backtrace(probe, 4);  // loads libgcc_s now, outside the armed window
+  const std::uint64_t connects_at = pipeline.link_counters().connects;
   alloc_hooks::reset();
   const std::uint64_t armed_at = stats.processed.load();
   alloc_hooks::g_armed.store(true);
@@ -339,6 +345,7 @@ void run_armed(bool with_view) {
     rows.push_back({thread_name(tid), i, s.allocs.load(), s.frees.load()});
   }
   const bool link_ok = pipeline.link_connected();
+  const PxiLinkCounters link_end = pipeline.link_counters();
   if (view) {
     reader_stop.store(true);
     view->stop();  // closes the client's connection: the reader's read fails at once
@@ -353,6 +360,10 @@ void run_armed(bool with_view) {
 
   ASSERT_TRUE(enough) << "only " << frames << " frames in the armed window";
   EXPECT_TRUE(link_ok) << "the PXI link dropped during the armed window";
+  ASSERT_EQ(link_end.connects, connects_at)
+      << "the PXI link reconnected during the armed window (heartbeat timeouts "
+      << link_end.heartbeat_timeouts << ", io errors " << link_end.io_errors
+      << "): the window did not measure the steady state";
   if (!PROXGUARD_RT_ALLOC_HOOKS) {
     std::printf("allocation hooks are off under sanitizers (they own malloc): %llu frames run, not counted\n",
                 static_cast<unsigned long long>(frames));
