@@ -18,6 +18,8 @@ perception:
   min_obstacle_area_m2: 0.0 # speckle rejection per cylinder, 0..0.01 m^2 [runtime]
   self_filter: true         # points inside the robot file's padded body capsules are manipulator
   self_padding_m: 0.03      # added to every body capsule's radius, 0..0.2 m
+  occlusion: ignore         # ignore | conservative: the space just behind a surface that is not the arm may be occupied
+  occlusion_depth_m: 0.3    # depth behind such a surface that may be occupied, 0..1 m
 
 sensor:
   source: sim               # freenect | replay | sim

@@ -187,8 +187,9 @@ struct DemoBenchState {
   ClassifyImpl impl;
   PixelOutputs outputs;
   bool body;
+  ClassifyParams params;
   DemoBenchState(ClassifyImpl i, const std::string& target, double t_s = kDemoTime,
-                 PixelOutputs o = PixelOutputs::kStore, bool with_body = false)
+                 PixelOutputs o = PixelOutputs::kStore, bool with_body = false, bool occlusion = false)
       : frame(make_demo_frame(t_s)),
         camera(frame.config.sensor.camera, 640, 480, false),
         classifier(camera, 640, 480, false, DepthFormat::kKinect11, DepthGate::from(frame.config.perception),
@@ -199,21 +200,25 @@ struct DemoBenchState {
     const double sr = frame.config.perception.sensing_range_m;
     table.build(SigmoidForceLaw{1.0, sr, 6.0}, sr);
     (void)classifier.set_simd_target(target);
+    // The cases name their occlusion rule; the configuration's default does not choose it.
+    params = ClassifyParams::from(frame.config.perception);
+    params.occlusion = occlusion ? Occlusion::kConservative : Occlusion::kIgnore;
   }
   void run() {
     (void)classifier.classify(
         frame.raw, frame.base_from_sensor, frame.cylinders,
         body ? std::span<const BodyCapsulePose>(frame.bodies) : std::span<const BodyCapsulePose>(), table,
-        ClassifyParams::from(frame.config.perception), summary, impl, outputs);
+        params, summary, impl, outputs);
   }
 };
 
 BenchCase demo_case(const char* name, ClassifyImpl impl, const std::string& target,
-                    PixelOutputs outputs = PixelOutputs::kStore, bool body = false) {
+                    PixelOutputs outputs = PixelOutputs::kStore, bool body = false, bool occlusion = false) {
   return BenchCase{name,
                    640.0 * 480.0,
-                   [impl, target, outputs, body]() {
-                     auto state = std::make_shared<DemoBenchState>(impl, target, kDemoTime, outputs, body);
+                   [impl, target, outputs, body, occlusion]() {
+                     auto state =
+                         std::make_shared<DemoBenchState>(impl, target, kDemoTime, outputs, body, occlusion);
                      return std::function<void()>([state]() { state->run(); });
                    },
                    {}};
@@ -228,8 +233,9 @@ struct ClassifyBenchState {
   ClassifyImpl impl;
   PixelOutputs outputs;
   bool body;
+  ClassifyParams params;
   ClassifyBenchState(bool decimate, ClassifyImpl i, const std::string& target = "",
-                     PixelOutputs o = PixelOutputs::kStore, bool with_body = false)
+                     PixelOutputs o = PixelOutputs::kStore, bool with_body = false, bool occlusion = false)
       : cell(make_cell()),
         camera(CameraConfig{}, 640, 480, decimate),
         classifier(camera, 640, 480, decimate, DepthFormat::kKinect11, DepthGate{}, 2),
@@ -237,23 +243,26 @@ struct ClassifyBenchState {
         outputs(o),
         body(with_body) {
     table.build(SigmoidForceLaw{1.0, 0.45, 6.0}, 0.45);
-    (void)classifier.set_simd_target(target);  // checked by cmd_bench
+    (void)classifier.set_simd_target(target);                    // checked by cmd_bench
+    if (occlusion) params.occlusion = Occlusion::kConservative;  // occlusion_depth_m 0.3
   }
   void run() {
     (void)classifier.classify(
         cell.raw, Iso3::Identity(), cell.cylinders,
         body ? std::span<const BodyCapsulePose>(cell.bodies) : std::span<const BodyCapsulePose>(), table,
-        ClassifyParams{}, summary, impl, outputs);
+        params, summary, impl, outputs);
   }
 };
 
 BenchCase classify_case(const char* name, bool decimate, ClassifyImpl impl, const std::string& target,
-                        PixelOutputs outputs = PixelOutputs::kStore, bool body = false) {
+                        PixelOutputs outputs = PixelOutputs::kStore, bool body = false,
+                        bool occlusion = false) {
   // ns_per_pixel counts the 640x480 sensor pixels decoded in both cases.
   return BenchCase{name,
                    640.0 * 480.0,
-                   [decimate, impl, target, outputs, body]() {
-                     auto state = std::make_shared<ClassifyBenchState>(decimate, impl, target, outputs, body);
+                   [decimate, impl, target, outputs, body, occlusion]() {
+                     auto state = std::make_shared<ClassifyBenchState>(decimate, impl, target, outputs, body,
+                                                                       occlusion);
                      return std::function<void()>([state]() { state->run(); });
                    },
                    {}};
@@ -283,7 +292,14 @@ std::vector<BenchCase> classify_bench_cases(const std::string& simd_target) {
           classify_case("classify-scalar-640-body", false, ClassifyImpl::kScalar, simd_target,
                         PixelOutputs::kStore, true),
           demo_case("classify-simd-640-demo-summary-body", ClassifyImpl::kSimd, simd_target,
-                    PixelOutputs::kSummaryOnly, true)};
+                    PixelOutputs::kSummaryOnly, true),
+          // The same with conservative occlusion (perception.occlusion: conservative, 0.3 m).
+          classify_case("classify-simd-640-summary-body-occlusion", false, ClassifyImpl::kSimd, simd_target,
+                        PixelOutputs::kSummaryOnly, true, true),
+          classify_case("classify-scalar-640-body-occlusion", false, ClassifyImpl::kScalar, simd_target,
+                        PixelOutputs::kStore, true, true),
+          demo_case("classify-simd-640-demo-summary-body-occlusion", ClassifyImpl::kSimd, simd_target,
+                    PixelOutputs::kSummaryOnly, true, true)};
 }
 
 /// Label fractions of the bench cell (for docs/performance.md; `proxguard bench --describe`).

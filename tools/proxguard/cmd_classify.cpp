@@ -167,6 +167,7 @@ int run_classify(const ClassifyOptions& o) {
       nlohmann::json c = {{"name", robot.cylinders[static_cast<std::size_t>(k)].name},
                           {"manipulator", p.manipulator_points},
                           {"obstacle", p.obstacle_points},
+                          {"hidden", p.hidden_points},
                           {"force", {p.force.x(), p.force.y(), p.force.z()}}};
       // JSON has no infinity: null when the cylinder sees no obstacle.
       c["min_distance_m"] =
@@ -183,9 +184,10 @@ int run_classify(const ClassifyOptions& o) {
                 impl == ClassifyImpl::kSimd ? classifier.simd_target() : "scalar");
     for (int k = 0; k < robot.num_cylinders; ++k) {
       const CylinderProximity& p = summary.cylinders[static_cast<std::size_t>(k)];
-      std::printf("  %-12s manipulator %6d obstacle %6d min %.3f m force (%.4g, %.4g, %.4g)\n",
+      std::printf("  %-12s manipulator %6d obstacle %6d (hidden %d) min %.3f m force (%.4g, %.4g, %.4g)\n",
                   robot.cylinders[static_cast<std::size_t>(k)].name.c_str(), p.manipulator_points,
-                  p.obstacle_points, p.min_distance_m, p.force.x(), p.force.y(), p.force.z());
+                  p.obstacle_points, p.hidden_points, p.min_distance_m, p.force.x(), p.force.y(),
+                  p.force.z());
     }
   }
   return 0;

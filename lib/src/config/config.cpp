@@ -345,6 +345,18 @@ const std::vector<Field>& schema() {
                      "self-filter: added to every body capsule's radius (covers depth noise, calibration "
                      "and joint-state lag)",
                      PG_REF(perception.self_padding_m)));
+    v.push_back(enumeration<Occlusion>(
+        "perception.occlusion", {{"ignore", Occlusion::kIgnore}, {"conservative", Occlusion::kConservative}},
+        false,
+        "space behind a measured surface: ignore = free (the paper); conservative = the first "
+        "perception.occlusion_depth_m behind a surface that is not the arm may be occupied and pushes "
+        "(union classification only; docs/perception.md, Occlusion)",
+        PG_REF(perception.occlusion)));
+    v.push_back(real("perception.occlusion_depth_m", "m", between(0.0, 1.0), false,
+                     "occlusion: depth behind a measured surface that may be occupied (0.3: about the "
+                     "depth of an adult torso; a surface farther than this in front of a sensing volume "
+                     "hides it without pushing)",
+                     PG_REF(perception.occlusion_depth_m)));
     // --- sensor ---
     v.push_back(enumeration<SensorSource>("sensor.source",
                                           {{"freenect", SensorSource::kFreenect},
@@ -745,6 +757,12 @@ void cross_checks(const Config& c, Context& ctx) {
   if (!(c.perception.min_depth_m < c.perception.max_depth_m)) {
     cross_fail(ctx, "perception.min_depth_m", fmt_double(c.perception.min_depth_m),
                "must be < perception.max_depth_m (" + fmt_double(c.perception.max_depth_m) + ")");
+  }
+  if (c.perception.occlusion == Occlusion::kConservative &&
+      c.perception.classification == Classification::kPaper) {
+    cross_fail(ctx, "perception.occlusion", "conservative",
+               "needs perception.classification: union (the paper's Table 1 stages have no hidden "
+               "points); set perception.occlusion: ignore to classify as the paper does");
   }
   if (c.perception.sensing_range_m > c.perception.max_depth_m) {
     cross_fail(ctx, "perception.sensing_range_m", fmt_double(c.perception.sensing_range_m),

@@ -258,11 +258,14 @@ void box_row_bounds(const Camera& camera, bool columns_increasing, bool rows_inc
 /// depth d and, when every vertex has z > 0, its x/z range bounds ray_x[c] (x/z is
 /// linear-fractional, so its extremes over the polytope are at vertices), hence the columns. A
 /// pixel outside either range is not in the inflated box, so the pass's float evaluation cannot
-/// put it inside cylinder k or its sensing volume. Real-time safe (no allocation).
+/// put it inside cylinder k or its sensing volume. With hidden_depth_m > 0
+/// (Occlusion::kConservative) the depth bound starts hidden_depth_m nearer: a pixel is also
+/// tested at a point of its own ray up to that much behind its depth. Real-time safe (no
+/// allocation).
 void compute_row_bounds(const Camera& camera, bool columns_increasing, bool rows_increasing, int width,
                         int height, std::span<const CylinderPose> cylinders, const ClassifyParams& params,
-                        float gate_max_m, std::span<const float> raw_depth, int raw_depth_base,
-                        detail::RowBound* out) noexcept {
+                        double hidden_depth_m, float gate_max_m, std::span<const float> raw_depth,
+                        int raw_depth_base, detail::RowBound* out) noexcept {
   for (std::size_t k = 0; k < cylinders.size(); ++k) {
     const CylinderPose& c = cylinders[k];
     const Iso3 sensor_from_cyl = c.cylinder_from_sensor.inverse();
@@ -274,6 +277,19 @@ void compute_row_bounds(const Camera& camera, bool columns_increasing, bool rows
     box_row_bounds(camera, columns_increasing, rows_increasing, width, height, sensor_from_cyl,
                    Vec3(-rr, -rr, -eps), Vec3(rr, rr, h + eps), eps, raw_depth, raw_depth_base, out + k,
                    kMaxCylinders, 8);
+    if (hidden_depth_m > 0.0) {
+      // A pixel's hidden candidate lies on its own ray (same column) at a depth in
+      // [d, d + hidden_depth_m]: it can reach the box from up to hidden_depth_m in front of it.
+      detail::RowBound* b = out + k;
+      for (int r = 0; r < height; ++r, b += kMaxCylinders) {
+        if (b->c0 > b->c1) continue;
+        b->z_lo_m = static_cast<float>(static_cast<double>(b->z_lo_m) - hidden_depth_m);
+        if (!raw_depth.empty()) {
+          const auto first = std::lower_bound(raw_depth.begin(), raw_depth.end(), b->z_lo_m);
+          b->raw_lo = raw_depth_base + static_cast<int>(first - raw_depth.begin());
+        }
+      }
+    }
   }
 }
 
@@ -333,6 +349,13 @@ ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, co
   a.inv_ff = camera_.inv_focal_product();
   a.num_cyl = num_cylinders_;
   a.paper = params.semantics == Classification::kPaper;
+  a.conservative = !a.paper && params.occlusion == Occlusion::kConservative;
+  if (a.conservative) {
+    if (!std::isfinite(params.occlusion_depth_m) || params.occlusion_depth_m < 0.0) {
+      return ClassifyStatus::kBadPose;
+    }
+    a.occ_depth = static_cast<float>(params.occlusion_depth_m);
+  }
   a.table = &table;
   a.depth = depth_.data();
   a.labels = reinterpret_cast<std::uint8_t*>(labels_.data());
@@ -380,7 +403,8 @@ ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, co
   // evaluates every pixel, so the tests check that the bounds are conservative).
   if (impl == ClassifyImpl::kSimd) {
     compute_row_bounds(camera_, columns_increasing_, rows_increasing_, width_, height_, cylinders, params,
-                       gate_.max_m, raw_depth_, raw_valid_lo_, row_bounds_.data());
+                       a.conservative ? static_cast<double>(a.occ_depth) : 0.0, gate_.max_m, raw_depth_,
+                       raw_valid_lo_, row_bounds_.data());
     a.bounds = row_bounds_.data();
     if (a.num_body > 0) {
       compute_body_bounds(camera_, columns_increasing_, rows_increasing_, width_, height_, bodies, params,
@@ -422,6 +446,7 @@ ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, co
     if (speckle) continue;  // reports no obstacle
     const Iso3 base_from_cyl = base_from_sensor * cylinders[ku].cylinder_from_sensor.inverse();
     p.obstacle_points = static_cast<std::int32_t>(c.obstacle);
+    p.hidden_points = static_cast<std::int32_t>(c.hidden);
     p.obstacle_area_m2 = c.area;
     p.min_distance_m = static_cast<double>(c.min_s);
     const auto mi = static_cast<std::size_t>(c.min_index);

@@ -49,9 +49,10 @@ inline bool inside_body(const BodyKernel& b, float x, float y, float z) noexcept
 struct CylinderAccum {
   std::int64_t manipulator = 0;
   std::int64_t obstacle = 0;
-  double area = 0.0;  ///< sum of pixel areas
-  double fsum = 0.0;  ///< sum of |f|
-  double fdx = 0.0;   ///< sum of |f| px / radial (force = -(fdx, fdy, 0))
+  std::int64_t hidden = 0;  ///< obstacle points whose measured point is outside the sensing volume
+  double area = 0.0;        ///< sum of pixel areas
+  double fsum = 0.0;        ///< sum of |f|
+  double fdx = 0.0;         ///< sum of |f| px / radial (force = -(fdx, fdy, 0))
   double fdy = 0.0;
   double fpx = 0.0;  ///< sum of |f| px (centroid), likewise py, pz
   double fpy = 0.0;
@@ -92,6 +93,11 @@ struct KernelArgs {
   // model
   int num_cyl = 0;
   bool paper = false;
+  /// Occlusion::kConservative (union semantics only): a pixel that no cylinder or body capsule
+  /// contains is tested, for each cylinder, at the point of its hidden segment [d, d + occ_depth]
+  /// nearest to the cylinder's axis line (hidden_candidate()).
+  bool conservative = false;
+  float occ_depth = 0.0F;
   std::array<CylinderKernel, kMaxCylinders> cyl{};
   const ForceTable* table = nullptr;
   /// Entry i = (value[i], value[i + 1]) of *table as two floats (low word first), i < kSamples.
@@ -140,6 +146,55 @@ inline float decode_pixel(const KernelArgs& a, int r, int c) noexcept {
   return std::fmin(p, q);
 }
 
+/// Smallest radial distance a hidden candidate divides by (its force direction): a candidate on
+/// the axis itself pushes along the cylinder frame's x axis scaled by 1/kMinRadial (finite).
+inline constexpr float kMinRadial = 1e-6F;
+
+/// The hidden candidate of a pixel for one cylinder (Occlusion::kConservative): the pixel's
+/// ray is p(t) = t (rx, ry, 1) in the sensor frame, its measured point p(d) is (px, py, pz) in
+/// the cylinder frame (squared radial distance r2), and its direction there is
+/// (mx, my, mz) = M (rx, ry, 1). The squared radial distance along the ray is a convex
+/// quadratic in t, least at t* = -(mx t0 + my t1) / (mx^2 + my^2); the candidate is the ray's
+/// point at t_c = min(max(t*, d), d + occ_depth), the point of the hidden segment nearest to
+/// the axis line (t* undefined, a ray parallel to the axis: t_c = d, or d + occ_depth when
+/// t* = +inf). When that point lies within the radius, the segment enters the cylinder: the
+/// candidate is the entry point instead, t_c = d + (-b - sqrt(b^2 - a c)) / a with
+/// a = mx^2 + my^2, b = px mx + py my, c = r2 - radius^2 (clamped to >= d), the hidden point
+/// nearest to the arm's surface, with a defined direction towards the axis. Writes the
+/// candidate (qx, qy, qz) and its squared radial distance q2 and returns t_c. The SIMD pass
+/// evaluates the same operations in the same order.
+inline float hidden_candidate(const CylinderKernel& ck, float d, float occ_depth, float rx, float ry,
+                              float px, float py, float pz, float r2, float& qx, float& qy, float& qz,
+                              float& q2) noexcept {
+  const auto& m = ck.m;
+  const float mx = (m[0] * rx + m[1] * ry) + m[2];
+  const float my = (m[4] * rx + m[5] * ry) + m[6];
+  const float mz = (m[8] * rx + m[9] * ry) + m[10];
+  const float a = mx * mx + my * my;
+  const float ts = -(mx * m[3] + my * m[7]) / a;
+  float tc = ts > d ? ts : d;  // NaN: d
+  const float t_max = d + occ_depth;
+  tc = tc < t_max ? tc : t_max;
+  float dt = tc - d;
+  qx = px + dt * mx;
+  qy = py + dt * my;
+  q2 = qx * qx + qy * qy;
+  if (q2 < ck.radius2) {
+    const float b = px * mx + py * my;
+    const float c = r2 - ck.radius2;
+    const float disc = b * b - a * c;
+    float e = (-b - std::sqrt(disc > 0.0F ? disc : 0.0F)) / a;
+    e = e > 0.0F ? e : 0.0F;  // NaN (a = 0): 0
+    dt = e;
+    tc = d + e;
+    qx = px + dt * mx;
+    qy = py + dt * my;
+    q2 = qx * qx + qy * qy;
+  }
+  qz = pz + dt * mz;
+  return tc;
+}
+
 /// Eq. 1 table lookup, the same operations as ForceTable::lookup.
 inline float force_lookup(const ForceTable& t, float s) noexcept { return t.lookup(s); }
 
@@ -159,6 +214,9 @@ inline void classify_pixel(const KernelArgs& a, FrameAccum& acc, std::size_t ind
   const float z = d;
   std::array<float, kMaxCylinders> px{}, py{}, pz{}, r2{};
   std::array<bool, kMaxCylinders> inside{}, near{};
+  std::array<float, kMaxCylinders> qd{};              // conservative: the candidate's depth t_c
+  std::array<bool, kMaxCylinders> near_seen{};        // conservative: the measured point is near
+  std::array<float, kMaxCylinders> sx{}, sy{}, sz{};  // the measured point (centroid sums)
   for (int k = 0; k < a.num_cyl; ++k) {
     const auto& m = a.cyl[static_cast<std::size_t>(k)].m;
     const auto ku = static_cast<std::size_t>(k);
@@ -170,6 +228,26 @@ inline void classify_pixel(const KernelArgs& a, FrameAccum& acc, std::size_t ind
     const bool band = pz[ku] > 0.0F && pz[ku] < a.cyl[ku].height_m;  // Table 1 line 5
     inside[ku] = band && r2[ku] < a.cyl[ku].radius2;                 // line 7
     near[ku] = band && !inside[ku] && r2[ku] < a.cyl[ku].range2;     // line 9
+    if (a.conservative) {
+      // A hidden candidate in the sensing volume replaces the measured point for the force and
+      // the distance; `inside` (manipulator) stays the measured point's.
+      near_seen[ku] = near[ku];
+      sx[ku] = px[ku];
+      sy[ku] = py[ku];
+      sz[ku] = pz[ku];
+      float qx = 0.0F, qy = 0.0F, qz = 0.0F, q2 = 0.0F;
+      const float tc =
+          hidden_candidate(a.cyl[ku], d, a.occ_depth, rx, ry, px[ku], py[ku], pz[ku], r2[ku], qx, qy, qz, q2);
+      qd[ku] = d;
+      if ((qz > 0.0F && qz < a.cyl[ku].height_m) && q2 < a.cyl[ku].range2) {
+        qd[ku] = tc;
+        px[ku] = qx;
+        py[ku] = qy;
+        pz[ku] = qz;
+        r2[ku] = q2;
+        near[ku] = true;
+      }  // else a measured point in the sensing volume stays what pushes
+    }
   }
   Label label = Label::kIgnored;
   std::uint8_t decider = kNoCylinder;
@@ -216,27 +294,32 @@ inline void classify_pixel(const KernelArgs& a, FrameAccum& acc, std::size_t ind
   ++acc.counts[static_cast<std::size_t>(label)];
   if (label == Label::kManipulator && decider < kMaxCylinders) ++acc.cyl[decider].manipulator;
   if (label != Label::kObstacle) return;
-  const float area = (d * d) * a.inv_ff;
   for (int k = 0; k < a.num_cyl; ++k) {
     const auto ku = static_cast<std::size_t>(k);
     if (!near[ku]) continue;
+    const float dk = a.conservative ? qd[ku] : d;  // depth of the point that pushes
+    const float area = (dk * dk) * a.inv_ff;
     const float radial = std::sqrt(r2[ku]);
-    const float s = radial - a.cyl[ku].radius_m;       // surface distance
+    float s = radial - a.cyl[ku].radius_m;  // surface distance
+    // A hidden segment that reaches into the cylinder may touch the arm: distance 0.
+    if (a.conservative && !(s > 0.0F)) s = 0.0F;
     const float f = area * force_lookup(*a.table, s);  // eq. 1, area-weighted
-    const float g = f / radial;
+    const float g = f / (a.conservative && radial < kMinRadial ? kMinRadial : radial);
     auto& c = acc.cyl[ku];
     ++c.obstacle;
+    if (a.conservative && !near_seen[ku]) ++c.hidden;
     c.area += static_cast<double>(area);
     c.fsum += static_cast<double>(f);
     c.fdx += static_cast<double>(g * px[ku]);
     c.fdy += static_cast<double>(g * py[ku]);
-    c.fpx += static_cast<double>(f * px[ku]);
-    c.fpy += static_cast<double>(f * py[ku]);
-    c.fpz += static_cast<double>(f * pz[ku]);
+    // The obstacle centroid and the application point: where the pixel's obstacle is seen.
+    c.fpx += static_cast<double>(f * (a.conservative ? sx[ku] : px[ku]));
+    c.fpy += static_cast<double>(f * (a.conservative ? sy[ku] : py[ku]));
+    c.fpz += static_cast<double>(f * (a.conservative ? sz[ku] : pz[ku]));
     if (s < c.min_s) {
       c.min_s = s;
       c.min_index = static_cast<std::int64_t>(index);
-      c.min_depth = d;
+      c.min_depth = dk;
     }
   }
 }

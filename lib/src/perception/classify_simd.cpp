@@ -221,11 +221,12 @@ std::size_t CountInvalidRaw(const KernelArgs& a, int r, int c_begin, int c_end) 
 
 /// End of a row, one cylinder: adds the row's float sums of its obstacle lanes (reduced into
 /// double), its obstacle count and its per-lane minima (`depth` is the row's depth, `row_off`
-/// its first pixel index) to the frame accumulator.
+/// its first pixel index) to the frame accumulator; `min_depth` (when set) holds each lane's
+/// depth of its minimum instead (the hidden candidates' depths, Occlusion::kConservative).
 HWY_INLINE void AddRowSums(CylinderAccum& ca, std::size_t obstacles, hn::Vec<DF> area, hn::Vec<DF> f,
                            hn::Vec<DF> dx, hn::Vec<DF> dy, hn::Vec<DF> px, hn::Vec<DF> py, hn::Vec<DF> pz,
                            hn::Vec<DF> min_s, hn::Vec<DI> min_index, const float* HWY_RESTRICT depth,
-                           std::size_t row_off) {
+                           std::size_t row_off, const float* HWY_RESTRICT min_depth = nullptr) {
   const DF df;
   const DI di;
   const int n = static_cast<int>(hn::Lanes(df));
@@ -249,14 +250,17 @@ HWY_INLINE void AddRowSums(CylinderAccum& ca, std::size_t obstacles, hn::Vec<DF>
     if (mins[l] < ca.min_s || (mins[l] == ca.min_s && imins[l] < ca.min_index)) {
       ca.min_s = mins[l];
       ca.min_index = imins[l];
-      ca.min_depth = depth[static_cast<std::size_t>(imins[l]) - row_off];
+      ca.min_depth =
+          min_depth != nullptr ? min_depth[l] : depth[static_cast<std::size_t>(imins[l]) - row_off];
     }
   }
 }
 
 /// K cylinders; kRawCull: summary-only from a raw frame whose valid samples form one interval
-/// (a separate instantiation, so the stored pass's loop carries none of its state).
-template <int K, bool kRawCull>
+/// (a separate instantiation, so the stored pass's loop carries none of its state); kOcc:
+/// Occlusion::kConservative (union semantics), each cylinder tests the pixels' hidden
+/// candidates (hidden_candidate(), classify_kernel.hpp) with the same operations.
+template <int K, bool kRawCull, bool kOcc>
 void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
   const DF df;
   const DI di;
@@ -268,6 +272,8 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
   const auto inv_ff = hn::Set(df, a.inv_ff);
   const auto inv_step = hn::Set(df, a.table->inv_step);
   const auto last_sample = hn::Set(df, static_cast<float>(ForceTable::kSamples - 1));
+  const auto occ_depth = hn::Set(df, a.occ_depth);
+  const auto min_radial = hn::Set(df, kMinRadial);
 #if HWY_TARGET == HWY_AVX2 || HWY_TARGET == HWY_AVX3
   const std::int64_t* HWY_RESTRICT pairs = a.force_pairs;
 #else
@@ -321,10 +327,12 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
     // Per-row float accumulators, reduced into double at the end of the row.
     hn::Vec<DF> s_area[K], s_f[K], s_dx[K], s_dy[K], s_px[K], s_py[K], s_pz[K], s_min[K];
     hn::Vec<DI> s_imin[K];
+    hn::Vec<DF> s_dmin[K];  // kOcc: the depth of each lane's minimum (its hidden candidate's)
     bool row_any[K];
+    std::size_t n_cyl_hidden[K] = {};
     for (int k = 0; k < K; ++k) {
       s_area[k] = s_f[k] = s_dx[k] = s_dy[k] = s_px[k] = s_py[k] = s_pz[k] = zero;
-      s_min[k] = inf;
+      s_min[k] = s_dmin[k] = inf;
       s_imin[k] = hn::Set(di, -1);
       row_any[k] = false;
     }
@@ -477,17 +485,25 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         store_plain();
         continue;
       }
-      const auto x = hn::Mul(d, hn::LoadU(df, col_x + c));
+      const auto rx = hn::LoadU(df, col_x + c);
+      const auto x = hn::Mul(d, rx);
       const auto y = hn::Mul(d, vry);
       const auto z = d;
       hn::Vec<DF> px[K], py[K], pz[K], r2[K];
       hn::Mask<DF> band[K], inside[K], near[K];
+      [[maybe_unused]] hn::Vec<DF> qd[K];                // kOcc: the candidates' depths
+      [[maybe_unused]] hn::Mask<DF> near_seen[K];        // kOcc: the measured points' `near`
+      [[maybe_unused]] hn::Vec<DF> sx[K], sy[K], sz[K];  // kOcc: the measured points (centroid)
       for (int k = 0; k < K; ++k) {
         if (!paper && !need[k]) {
           // Union semantics use only `inside` and `near` of cylinder k, both false in every
           // lane outside its bound. (Table 2's relabelling also uses the band: not skipped.)
           px[k] = py[k] = pz[k] = r2[k] = zero;
           band[k] = inside[k] = near[k] = hn::FirstN(df, 0);
+          if constexpr (kOcc) {
+            qd[k] = sx[k] = sy[k] = sz[k] = zero;
+            near_seen[k] = near[k];
+          }
           continue;
         }
         const hn::Vec<DF>* m = cm[k];
@@ -499,6 +515,51 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         band[k] = hn::And(valid, hn::And(hn::Gt(pz[k], zero), hn::Lt(pz[k], c_height[k])));  // Table 1 l.5
         inside[k] = hn::And(band[k], hn::Lt(r2[k], c_radius2[k]));                           // l.7
         near[k] = hn::AndNot(inside[k], hn::And(band[k], hn::Lt(r2[k], c_range2[k])));       // l.9
+        if constexpr (kOcc) {
+          // hidden_candidate(): a candidate in the sensing volume replaces the measured point
+          // for the force and the distance; `inside` stays the measured point's.
+          near_seen[k] = near[k];
+          sx[k] = px[k];
+          sy[k] = py[k];
+          sz[k] = pz[k];
+          const auto mx = hn::Add(hn::Add(hn::Mul(m[0], rx), hn::Mul(m[1], vry)), m[2]);
+          const auto my = hn::Add(hn::Add(hn::Mul(m[4], rx), hn::Mul(m[5], vry)), m[6]);
+          const auto mz = hn::Add(hn::Add(hn::Mul(m[8], rx), hn::Mul(m[9], vry)), m[10]);
+          const auto qa = hn::Add(hn::Mul(mx, mx), hn::Mul(my, my));
+          const auto ts = hn::Div(hn::Neg(hn::Add(hn::Mul(mx, m[3]), hn::Mul(my, m[7]))), qa);
+          auto tc = hn::IfThenElse(hn::Gt(ts, d), ts, d);
+          const auto t_max = hn::Add(d, occ_depth);
+          tc = hn::IfThenElse(hn::Lt(tc, t_max), tc, t_max);
+          auto dt = hn::Sub(tc, d);
+          auto qx = hn::Add(px[k], hn::Mul(dt, mx));
+          auto qy = hn::Add(py[k], hn::Mul(dt, my));
+          auto q2 = hn::Add(hn::Mul(qx, qx), hn::Mul(qy, qy));
+          const auto enters = hn::Lt(q2, c_radius2[k]);
+          if (!hn::AllFalse(df, enters)) {
+            // The segment enters the cylinder: its entry point (hidden_candidate()).
+            const auto qb = hn::Add(hn::Mul(px[k], mx), hn::Mul(py[k], my));
+            const auto qc = hn::Sub(r2[k], c_radius2[k]);
+            const auto disc = hn::Sub(hn::Mul(qb, qb), hn::Mul(qa, qc));
+            auto e =
+                hn::Div(hn::Sub(hn::Neg(qb), hn::Sqrt(hn::IfThenElse(hn::Gt(disc, zero), disc, zero))), qa);
+            e = hn::IfThenElse(hn::Gt(e, zero), e, zero);
+            dt = hn::IfThenElse(enters, e, dt);
+            tc = hn::IfThenElse(enters, hn::Add(d, e), tc);
+            qx = hn::IfThenElse(enters, hn::Add(px[k], hn::Mul(e, mx)), qx);
+            qy = hn::IfThenElse(enters, hn::Add(py[k], hn::Mul(e, my)), qy);
+            q2 = hn::IfThenElse(enters, hn::Add(hn::Mul(qx, qx), hn::Mul(qy, qy)), q2);
+          }
+          const auto qz = hn::Add(pz[k], hn::Mul(dt, mz));
+          const auto near_c = hn::And(hn::And(valid, hn::And(hn::Gt(qz, zero), hn::Lt(qz, c_height[k]))),
+                                      hn::Lt(q2, c_range2[k]));
+          // Else a measured point in the sensing volume stays what pushes.
+          qd[k] = hn::IfThenElse(near_c, tc, d);
+          px[k] = hn::IfThenElse(near_c, qx, px[k]);
+          py[k] = hn::IfThenElse(near_c, qy, py[k]);
+          pz[k] = hn::IfThenElse(near_c, qz, pz[k]);
+          r2[k] = hn::IfThenElse(near_c, q2, r2[k]);
+          near[k] = hn::Or(near_c, near[k]);
+        }
       }
       // Self-filter: lanes inside a padded body capsule (the same operations as inside_body()).
       // Only lanes no cylinder contains can change (in both semantics a lane inside some
@@ -627,8 +688,14 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         if (hn::AllFalse(df, obst_k)) continue;
         row_any[k] = true;
         n_cyl_obst[k] += hn::CountTrue(df, obst_k);
+        hn::Vec<DF> area_k = area;
+        if constexpr (kOcc) {
+          area_k = hn::Mul(hn::Mul(qd[k], qd[k]), inv_ff);
+          n_cyl_hidden[k] += hn::CountTrue(df, hn::AndNot(near_seen[k], obst_k));
+        }
         const auto radial = hn::Sqrt(r2[k]);
-        const auto s = hn::Sub(radial, c_radius[k]);
+        auto s = hn::Sub(radial, c_radius[k]);
+        if constexpr (kOcc) s = hn::IfThenElse(hn::Gt(s, zero), s, zero);  // reaches the arm: 0
         // ForceTable::lookup, lane-wise (eq. 1 tabulated): clamp below, 0 past the range.
         auto xs = hn::Mul(s, inv_step);
         xs = hn::IfThenElse(hn::Lt(xs, zero), zero, xs);
@@ -652,18 +719,21 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
         const auto v1 = hn::GatherIndex(df, table1, idx);
 #endif
         const auto fv = hn::IfThenElseZero(in_range, hn::Add(hn::Mul(v0, hn::Sub(one, t)), hn::Mul(v1, t)));
-        const auto f = hn::Mul(area, fv);
-        const auto g = hn::Div(f, radial);
-        s_area[k] = hn::Add(s_area[k], hn::IfThenElseZero(obst_k, area));
+        const auto f = hn::Mul(area_k, fv);
+        const auto g =
+            hn::Div(f, kOcc ? hn::IfThenElse(hn::Lt(radial, min_radial), min_radial, radial) : radial);
+        s_area[k] = hn::Add(s_area[k], hn::IfThenElseZero(obst_k, area_k));
         s_f[k] = hn::Add(s_f[k], hn::IfThenElseZero(obst_k, f));
         s_dx[k] = hn::Add(s_dx[k], hn::IfThenElseZero(obst_k, hn::Mul(g, px[k])));
         s_dy[k] = hn::Add(s_dy[k], hn::IfThenElseZero(obst_k, hn::Mul(g, py[k])));
-        s_px[k] = hn::Add(s_px[k], hn::IfThenElseZero(obst_k, hn::Mul(f, px[k])));
-        s_py[k] = hn::Add(s_py[k], hn::IfThenElseZero(obst_k, hn::Mul(f, py[k])));
-        s_pz[k] = hn::Add(s_pz[k], hn::IfThenElseZero(obst_k, hn::Mul(f, pz[k])));
+        // The obstacle centroid and the application point: where the pixel's obstacle is seen.
+        s_px[k] = hn::Add(s_px[k], hn::IfThenElseZero(obst_k, hn::Mul(f, kOcc ? sx[k] : px[k])));
+        s_py[k] = hn::Add(s_py[k], hn::IfThenElseZero(obst_k, hn::Mul(f, kOcc ? sy[k] : py[k])));
+        s_pz[k] = hn::Add(s_pz[k], hn::IfThenElseZero(obst_k, hn::Mul(f, kOcc ? sz[k] : pz[k])));
         const auto better = hn::And(obst_k, hn::Lt(s, s_min[k]));  // strict: first pixel of a lane wins ties
         s_min[k] = hn::IfThenElse(better, s, s_min[k]);
         s_imin[k] = hn::IfThenElse(hn::RebindMask(di, better), index, s_imin[k]);
+        if constexpr (kOcc) s_dmin[k] = hn::IfThenElse(better, qd[k], s_dmin[k]);
       }
     }
     if (raw_count) {
@@ -680,8 +750,16 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
       CylinderAccum& ca = acc.cyl[static_cast<std::size_t>(k)];
       ca.manipulator += static_cast<std::int64_t>(n_cyl_manip[k]);
       if (!row_any[k]) continue;
-      AddRowSums(ca, n_cyl_obst[k], s_area[k], s_f[k], s_dx[k], s_dy[k], s_px[k], s_py[k], s_pz[k], s_min[k],
-                 s_imin[k], depth, row_off);
+      if constexpr (kOcc) {
+        ca.hidden += static_cast<std::int64_t>(n_cyl_hidden[k]);
+        HWY_ALIGN float dmins[hn::MaxLanes(df)];
+        hn::Store(s_dmin[k], df, dmins);
+        AddRowSums(ca, n_cyl_obst[k], s_area[k], s_f[k], s_dx[k], s_dy[k], s_px[k], s_py[k], s_pz[k],
+                   s_min[k], s_imin[k], depth, row_off, dmins);
+      } else {
+        AddRowSums(ca, n_cyl_obst[k], s_area[k], s_f[k], s_dx[k], s_dy[k], s_px[k], s_py[k], s_pz[k],
+                   s_min[k], s_imin[k], depth, row_off);
+      }
     }
     // Row tail (width not a multiple of the vector): the scalar kernel.
     for (; c < a.width; ++c) {
@@ -690,29 +768,38 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
   }
 }
 
-template <bool kRawCull>
+template <bool kRawCull, bool kOcc>
 void ClassifyRowsCull(const KernelArgs& a, FrameAccum& acc) noexcept {
   switch (a.num_cyl) {
     case 1:
-      ClassifyRowsK<1, kRawCull>(a, acc);
+      ClassifyRowsK<1, kRawCull, kOcc>(a, acc);
       break;
     case 2:
-      ClassifyRowsK<2, kRawCull>(a, acc);
+      ClassifyRowsK<2, kRawCull, kOcc>(a, acc);
       break;
     case 3:
-      ClassifyRowsK<3, kRawCull>(a, acc);
+      ClassifyRowsK<3, kRawCull, kOcc>(a, acc);
       break;
     default:
-      ClassifyRowsK<4, kRawCull>(a, acc);
+      ClassifyRowsK<4, kRawCull, kOcc>(a, acc);
       break;
   }
 }
 
-void ClassifyRows(const KernelArgs& a, FrameAccum& acc) noexcept {
+template <bool kOcc>
+void ClassifyRowsOcc(const KernelArgs& a, FrameAccum& acc) noexcept {
   if (a.raw != nullptr && !a.store_pixels && a.raw_valid_lo <= a.raw_valid_hi) {
-    ClassifyRowsCull<true>(a, acc);
+    ClassifyRowsCull<true, kOcc>(a, acc);
   } else {
-    ClassifyRowsCull<false>(a, acc);
+    ClassifyRowsCull<false, kOcc>(a, acc);
+  }
+}
+
+void ClassifyRows(const KernelArgs& a, FrameAccum& acc) noexcept {
+  if (a.conservative) {
+    ClassifyRowsOcc<true>(a, acc);
+  } else {
+    ClassifyRowsOcc<false>(a, acc);
   }
 }
 

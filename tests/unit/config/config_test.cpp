@@ -207,6 +207,15 @@ TEST(Config, CrossKeyRules) {
   const auto c = write(dir, "c.yaml", "sensor:\n  source: replay\n");
   EXPECT_EQ(error_of(c),
             c.string() + ": sensor.replay.path: must be set when sensor.source is replay (got \"\")");
+  // Conservative occlusion has no meaning for the paper's Table 1 stages: named, not silently
+  // dropped; with occlusion: ignore (the default) the paper classification loads.
+  const auto d = write(dir, "d.yaml", "perception:\n  classification: paper\n  occlusion: conservative\n");
+  EXPECT_NE(error_of(d).find("perception.occlusion: needs perception.classification: union"),
+            std::string::npos)
+      << error_of(d);
+  const Config e = load_config(write(dir, "e.yaml", "perception:\n  classification: paper\n"), {});
+  EXPECT_EQ(e.perception.occlusion, Occlusion::kIgnore);
+  EXPECT_EQ(e.perception.classification, Classification::kPaper);
 }
 
 TEST(Config, OverridesAreYamlAndNamed) {

@@ -110,6 +110,83 @@ TEST(Classify, HandComputedLabelsAndForces) {
   }
 }
 
+TEST(Classify, ConservativeOcclusionPushesFromTheHiddenSegmentBehindASurface) {
+  // The cylinder of HandComputedLabelsAndForces (axis = sensor x through (0, 0, 2), radius 0.2,
+  // band 0 < x < 1, SR 0.5), occlusion depth 0.3. In the cylinder frame the ray of pixel
+  // (rx, ry) has direction m = (ry, 1, rx) and origin (0, -2, 0), so the point nearest to the
+  // axis line is at t* = 2 / (1 + ry^2).
+  //  (0,0) rx 0.05, d 1.3: measured (0, -0.7, 0.065), radial 0.7 >= SR: ignored. Hidden segment
+  //        [1.3, 1.6], t* = 2 -> t_c = 1.6: (0, -0.4, 0.08), radial 0.4: obstacle, s = 0.2.
+  //  (0,1) rx 0.15, d 1.0: t_c = 1.3: (0, -0.7, 0.195), radial 0.7: ignored (the surface is
+  //        more than 0.3 m in front of the sensing volume: it hides it but does not push).
+  //  (0,2) rx 0.25, d 1.85: (0, -0.15, 0.4625), radial 0.15 < 0.2: manipulator, no candidate.
+  //  (0,3) rx 0.35, d 1.75: measured (0, -0.25, 0.6125), s = 0.05; t_c = 2 lies on the axis, so
+  //        the candidate is the entry point: b = -0.25, a = 1, c = 0.0225, e = 0.25 - 0.2 = 0.05,
+  //        t = 1.8: (0, -0.2, 0.63), s = 0 (the hidden segment reaches the arm).
+  //  (1,0) rx 0.05, ry 0.1, d 1.3: measured (0.13, -0.7, 0.065): ignored; t* = 1.9802 -> t_c =
+  //        1.6: (0.16, -0.4, 0.08), radial sqrt(0.1856): obstacle.
+  const Camera cam = tiny_camera();
+  Classifier cl(cam, 4, 2, false, DepthFormat::kKinect11, DepthGate{0.5F, 4.0F}, 1);
+  const std::vector<float> depth = {1.3F, 1.0F, 1.85F, 1.75F, 1.3F, 0.0F, 0.0F, 0.0F};
+  const CylinderPose cyl{axis_along_sensor_x(2.0), 0.2, 1.0};
+  ForceTable table;
+  table.build(UnitLaw{}, 1.0);
+  ClassifyParams p = hand_params(Classification::kUnion);
+  p.occlusion = Occlusion::kConservative;
+  p.occlusion_depth_m = 0.3;
+  for (const ClassifyImpl impl : {ClassifyImpl::kScalar, ClassifyImpl::kSimd}) {
+    ProximitySummary s;
+    ASSERT_EQ(cl.classify_m(depth, Iso3::Identity(), {&cyl, 1}, table, p, s, impl), ClassifyStatus::kOk);
+    const std::vector<Label> expect = {Label::kObstacle, Label::kIgnored,  Label::kManipulator,
+                                       Label::kObstacle, Label::kObstacle, Label::kInvalid,
+                                       Label::kInvalid,  Label::kInvalid};
+    ASSERT_EQ(std::vector<Label>(cl.labels().begin(), cl.labels().end()), expect);
+    const CylinderProximity& c = s.cylinders[0];
+    EXPECT_EQ(c.obstacle_points, 3);
+    EXPECT_EQ(c.hidden_points, 2);  // (0,0) and (1,0): only their hidden segments are near
+    EXPECT_EQ(c.manipulator_points, 1);
+    EXPECT_EQ(c.min_distance_m, 0.0);
+    EXPECT_TRUE(c.min_point.isApprox(Vec3(0.63, 0.0, 1.8), 1e-5)) << c.min_point.transpose();
+    // Forces: area t_c^2 / 100 towards the axis, (0, -y, -(z - 2)) / radial in the sensor frame.
+    const double pts[3][3] = {{0.08, 0.0, 1.6}, {0.63, 0.0, 1.8}, {0.08, 0.16, 1.6}};
+    Vec3 f = Vec3::Zero();
+    double area = 0.0;
+    for (const auto& q : pts) {
+      const double a = q[2] * q[2] / 100.0;
+      f += a * Vec3(0.0, -q[1], -(q[2] - 2.0)) / std::hypot(q[1], q[2] - 2.0);
+      area += a;
+    }
+    EXPECT_NEAR(c.obstacle_area_m2, area, 1e-6);
+    EXPECT_TRUE(c.force.isApprox(f, 1e-5)) << c.force.transpose() << " vs " << f.transpose();
+
+    // The same frame ignoring occlusion: only (0,3) is an obstacle, at its measured point.
+    ClassifyParams q = p;
+    q.occlusion = Occlusion::kIgnore;
+    ProximitySummary t;
+    ASSERT_EQ(cl.classify_m(depth, Iso3::Identity(), {&cyl, 1}, table, q, t, impl), ClassifyStatus::kOk);
+    EXPECT_EQ(t.cylinders[0].obstacle_points, 1);
+    EXPECT_EQ(t.cylinders[0].hidden_points, 0);
+    EXPECT_NEAR(t.cylinders[0].min_distance_m, 0.05, 1e-6);
+    // Depth 0 behind a surface: the conservative pass is the measured one.
+    q.occlusion = Occlusion::kConservative;
+    q.occlusion_depth_m = 0.0;
+    ProximitySummary u;
+    ASSERT_EQ(cl.classify_m(depth, Iso3::Identity(), {&cyl, 1}, table, q, u, impl), ClassifyStatus::kOk);
+    EXPECT_EQ(u.cylinders[0].obstacle_points, 1);
+    EXPECT_NEAR(u.cylinders[0].min_distance_m, 0.05, 1e-6);
+    EXPECT_TRUE(u.cylinders[0].force.isApprox(t.cylinders[0].force, 1e-6));
+    // A depth that is not finite or negative is refused, not clamped.
+    q.occlusion_depth_m = -0.1;
+    EXPECT_EQ(cl.classify_m(depth, Iso3::Identity(), {&cyl, 1}, table, q, u, impl), ClassifyStatus::kBadPose);
+    // The paper's Table 1 stages have no hidden points: kPaper ignores the occlusion setting.
+    q = p;
+    q.semantics = Classification::kPaper;
+    ASSERT_EQ(cl.classify_m(depth, Iso3::Identity(), {&cyl, 1}, table, q, u, impl), ClassifyStatus::kOk);
+    EXPECT_EQ(u.cylinders[0].obstacle_points, 1);
+    EXPECT_EQ(u.cylinders[0].hidden_points, 0);
+  }
+}
+
 TEST(Classify, PaperAndUnionDiffer) {
   // Two cylinders along sensor x: cylinder 0 through z = 2, cylinder 1 through z = 3.
   // Pixel (0, 1): d = 2.4 is obstacle for cylinder 0 (radial 0.4) and lies in cylinder 1's
@@ -215,6 +292,7 @@ void expect_same_summary(const ProximitySummary& a, const ProximitySummary& b, c
     const auto& q = b.cylinders[static_cast<std::size_t>(k)];
     EXPECT_EQ(p.manipulator_points, q.manipulator_points) << what << " cyl " << k;
     EXPECT_EQ(p.obstacle_points, q.obstacle_points) << what << " cyl " << k;
+    EXPECT_EQ(p.hidden_points, q.hidden_points) << what << " cyl " << k;
     EXPECT_EQ(p.min_distance_m, q.min_distance_m) << what << " cyl " << k;
     EXPECT_EQ(p.min_point, q.min_point) << what << " cyl " << k;
     const double scale = std::max(p.force_magnitude_sum, 1e-30);
@@ -258,7 +336,7 @@ TEST(AllTargets, SimdEqualsScalarOnSeededRandomFrames) {
   law.rho_m = 0.45;
   ForceTable table;
   table.build(law, 0.45);
-  int obstacle_frames = 0;
+  int obstacle_frames = 0, hidden_frames = 0;
   for (const bool decimate : {true, false}) {
     for (const DepthFormat fmt : {DepthFormat::kKinect11, DepthFormat::kMillimetre}) {
       const Camera cam(CameraConfig{}, 640, 480, decimate);
@@ -266,13 +344,16 @@ TEST(AllTargets, SimdEqualsScalarOnSeededRandomFrames) {
       Classifier simd(cam, 640, 480, decimate, fmt, DepthGate{0.5F, 4.0F}, 2);
       const std::vector<std::uint16_t> frame = random_frame(rng, 640, 480, fmt);
       const auto arm = random_arm(rng);
-      for (const Classification sem : {Classification::kUnion, Classification::kPaper}) {
+      for (const int mode : {0, 1, 2}) {  // union, union + conservative occlusion, paper
+        const Classification sem = mode == 2 ? Classification::kPaper : Classification::kUnion;
         ClassifyParams p;
         p.semantics = sem;
+        p.occlusion = mode == 1 ? Occlusion::kConservative : Occlusion::kIgnore;
         ProximitySummary a;
         ASSERT_EQ(ref.classify(frame, Iso3::Identity(), arm, table, p, a, ClassifyImpl::kScalar),
                   ClassifyStatus::kOk);
         obstacle_frames += a.cylinders[0].obstacle_points > 0 && a.cylinders[1].obstacle_points > 0;
+        hidden_frames += a.cylinders[0].hidden_points > 0 && a.cylinders[1].hidden_points > 0;
         for (const std::string& t : targets) {
           ASSERT_TRUE(simd.set_simd_target(t));
           ASSERT_EQ(std::string(simd.simd_target()), t);
@@ -281,13 +362,16 @@ TEST(AllTargets, SimdEqualsScalarOnSeededRandomFrames) {
                     ClassifyStatus::kOk);
           expect_same(ref, a, simd, b,
                       t + (decimate ? " 320" : " 640") +
-                          (sem == Classification::kPaper ? " paper" : " union") +
+                          (mode == 2   ? " paper"
+                           : mode == 1 ? " union conservative"
+                                       : " union") +
                           (fmt == DepthFormat::kKinect11 ? " kinect11" : " mm"));
         }
       }
     }
   }
-  EXPECT_EQ(obstacle_frames, 8);  // every frame exercised both cylinders' force sums
+  EXPECT_EQ(obstacle_frames, 12);  // every frame exercised both cylinders' force sums
+  EXPECT_EQ(hidden_frames, 4);     // and, conservative, both cylinders' hidden candidates
 }
 
 TEST(AllTargets, SummaryOnlyGivesTheStoredSummaryAndStoresNoPixels) {
@@ -387,7 +471,7 @@ TEST(AllTargets, ImageRegionCullingIsConservative) {
   for (auto& v : frame) v = static_cast<std::uint16_t>(raw(rng));
   ForceTable table;
   table.build(SigmoidForceLaw{}, 0.45);
-  int seen = 0;
+  int seen = 0, hidden = 0;
   for (int trial = 0; trial < 100; ++trial) {
     // One draw per statement: the order of evaluation of function arguments differs between
     // compilers (GCC right to left, clang left to right), and the trials must be the same.
@@ -404,6 +488,11 @@ TEST(AllTargets, ImageRegionCullingIsConservative) {
     ClassifyParams p;
     p.sensing_range_m = 0.25;
     p.min_obstacle_points = 0;
+    // Odd trials: conservative occlusion, whose bounds start occlusion_depth_m nearer.
+    if (trial % 2 == 1) {
+      p.occlusion = Occlusion::kConservative;
+      p.occlusion_depth_m = 0.1 * (trial % 7);
+    }
     ProximitySummary a, b;
     ASSERT_EQ(ref.classify(frame, Iso3::Identity(), {&cyl, 1}, table, p, a, ClassifyImpl::kScalar),
               ClassifyStatus::kOk);
@@ -414,8 +503,10 @@ TEST(AllTargets, ImageRegionCullingIsConservative) {
       expect_same(ref, a, simd, b, t + " trial " + std::to_string(trial));
     }
     seen += a.obstacle_points > 0 && a.obstacle_points + a.manipulator_points < a.valid_points / 4;
+    hidden += a.cylinders[0].hidden_points > 0;
   }
-  EXPECT_GT(seen, 10);  // many trials had a small sensing volume inside the view
+  EXPECT_GT(seen, 10);    // many trials had a small sensing volume inside the view
+  EXPECT_GT(hidden, 10);  // and many conservative ones hidden candidates
 }
 
 /// Depth along pixel ray u (sensor frame, z = 1) at which the point lands on a boundary of
@@ -594,7 +685,7 @@ TEST(AllTargets, SummaryOnlyCulledPassEqualsScalarOnRandomScenes) {
     bool decimate;
   };
   const Size sizes[] = {{640, 480, false}, {640, 480, true}, {250, 37, false}};
-  long claimed = 0, invalid = 0, runs = 0, behind_or_border = 0;
+  long claimed = 0, invalid = 0, runs = 0, behind_or_border = 0, hidden = 0;
   for (int trial = 0; trial < 12; ++trial) {
     const Size sz = sizes[trial % 3];
     const DepthFormat fmt = (trial / 3) % 2 == 0 ? DepthFormat::kKinect11 : DepthFormat::kMillimetre;
@@ -605,6 +696,7 @@ TEST(AllTargets, SummaryOnlyCulledPassEqualsScalarOnRandomScenes) {
     p.kshp = 1.0 + 0.6 * u01(rng);
     p.sensing_range_m = 0.05 + 0.65 * u01(rng);
     p.min_obstacle_points = 0;
+    p.occlusion_depth_m = 0.05 + 0.55 * u01(rng);  // used by the conservative runs
     std::vector<CylinderPose> cyl;
     for (int k = 0; k < ncyl; ++k) {
       const int where = static_cast<int>(rng() % 3);
@@ -640,7 +732,9 @@ TEST(AllTargets, SummaryOnlyCulledPassEqualsScalarOnRandomScenes) {
             int v = 0;
             if (x < 0.4) {
               const auto which = static_cast<std::size_t>(rng() % cyl.size());
-              const double d = boundary_depth(cyl[which], p, u, static_cast<int>(rng() % 5));
+              double d = boundary_depth(cyl[which], p, u, static_cast<int>(rng() % 5));
+              // A quarter of them occlusion_depth_m nearer: their hidden segments end there.
+              if (rng() % 4 == 0) d -= p.occlusion_depth_m;
               v = std::isfinite(d) && d > 0.3 && d < 5.0 ? encode(d) + static_cast<int>(rng() % 3) - 1
                                                          : encode(0.5 + 3.5 * u01(rng));
             } else if (x < 0.55) {
@@ -659,19 +753,24 @@ TEST(AllTargets, SummaryOnlyCulledPassEqualsScalarOnRandomScenes) {
     }
     Classifier ref(cam, sw, sh, sz.decimate, fmt, DepthGate{0.5F, 4.0F}, ncyl);
     Classifier simd(cam, sw, sh, sz.decimate, fmt, DepthGate{0.5F, 4.0F}, ncyl);
-    for (const Classification sem : {Classification::kUnion, Classification::kPaper}) {
+    for (const int mode : {0, 1, 2}) {  // union, union + conservative occlusion, paper
+      const Classification sem = mode == 2 ? Classification::kPaper : Classification::kUnion;
       p.semantics = sem;
+      p.occlusion = mode == 1 ? Occlusion::kConservative : Occlusion::kIgnore;
       ProximitySummary a;
       ASSERT_EQ(ref.classify(raw, Iso3::Identity(), cyl, table, p, a, ClassifyImpl::kScalar),
                 ClassifyStatus::kOk);
       claimed += a.manipulator_points + a.obstacle_points;
+      for (int k = 0; k < ncyl; ++k) hidden += a.cylinders[static_cast<std::size_t>(k)].hidden_points;
       invalid += a.invalid_points;
       for (const std::string& t : targets) {
         ASSERT_TRUE(simd.set_simd_target(t));
         const std::string what = t + " trial " + std::to_string(trial) + " " + std::to_string(w) + "x" +
                                  std::to_string(h) + (kinect ? " kinect11" : " mm") +
-                                 (sem == Classification::kPaper ? " paper" : " union") + " " +
-                                 std::to_string(ncyl) + " cylinders";
+                                 (mode == 2   ? " paper"
+                                  : mode == 1 ? " union conservative"
+                                              : " union") +
+                                 " " + std::to_string(ncyl) + " cylinders";
         ProximitySummary b, s;
         ASSERT_EQ(simd.classify(raw, Iso3::Identity(), cyl, table, p, s, ClassifyImpl::kSimd,
                                 PixelOutputs::kSummaryOnly),
@@ -685,7 +784,8 @@ TEST(AllTargets, SummaryOnlyCulledPassEqualsScalarOnRandomScenes) {
       }
     }
   }
-  EXPECT_EQ(runs, 24 * static_cast<long>(targets.size()));
+  EXPECT_EQ(runs, 36 * static_cast<long>(targets.size()));
+  EXPECT_GT(hidden, 10000);        // many hidden candidates (conservative runs)
   EXPECT_GT(behind_or_border, 6);  // cylinders behind the sensor or at a border were drawn
   EXPECT_GT(claimed, 50000);       // many manipulator/obstacle pixels
   EXPECT_GT(invalid, 50000);       // and many invalid ones (counted from the raw samples)

@@ -125,6 +125,26 @@ TEST(Simulation, PreparatoryTermAlignsBetterThanRepulsionAlone) {
       << "full " << full.vsj_alignment_deg_p50 << " repulsive " << repulsive.vsj_alignment_deg_p50;
 }
 
+// A hand that comes at the still forearm from behind a panel the sensor cannot see through
+// (config/scenarios/occluded-approach.yaml): ignoring occlusion the arm never reacts and is hit;
+// with conservative occlusion the space behind the panel may be occupied, pushes, and the arm
+// escapes before the hand arrives (docs/perception.md, "Occlusion").
+TEST(Simulation, HiddenHandIsEscapedOnlyWithConservativeOcclusion) {
+  const auto sim = [](const char* occlusion) {
+    return simulate_files(test::source_dir() / "config/proxguard.yaml",
+                          test::source_dir() / "config/scenarios/occluded-approach.yaml", Baseline::kFull, 1,
+                          {Override("perception.occlusion", occlusion)}, nullptr, true);
+  };
+  const auto ignore = sim("ignore");
+  EXPECT_EQ(ignore.cap_frames, 0) << "the hidden hand was seen";
+  EXPECT_GT(ignore.collisions, 10);
+  const auto conservative = sim("conservative");
+  EXPECT_GT(conservative.cap_frames, 30);
+  EXPECT_EQ(conservative.collisions, 0);
+  EXPECT_GT(conservative.min_clearance_m, 0.05);
+  EXPECT_LE(conservative.max_tilt_deg, 1.0);
+}
+
 TEST(Simulation, InitialJointsMustMatchTheRobot) {
   const Config c = load_config(test::source_dir() / "config/proxguard.yaml");
   const RobotModel m = load_robot(c);

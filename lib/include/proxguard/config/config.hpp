@@ -19,6 +19,10 @@
 namespace proxguard {
 
 enum class Classification { kUnion, kPaper };
+/// What the classifier assumes behind a measured surface (docs/perception.md, "Occlusion"):
+/// kIgnore: nothing (unseen space is free); kConservative: the first
+/// perception.occlusion_depth_m behind a surface that is not the arm may be occupied.
+enum class Occlusion { kIgnore, kConservative };
 enum class SensorSource { kFreenect, kReplay, kSim };
 enum class CameraModelKind { kPaper, kPinhole };
 enum class DepthFormat { kKinect11, kMillimetre, kTum };
@@ -54,10 +58,12 @@ struct PerceptionConfig {
   bool decimate = true;      ///< 640x480 -> 320x240, nearest of each 2x2 block
   double min_depth_m = 0.5;  ///< valid range gating
   double max_depth_m = 4.0;
-  int min_obstacle_points = 8;        ///< speckle rejection per cylinder
-  double min_obstacle_area_m2 = 0.0;  ///< speckle rejection per cylinder
-  bool self_filter = true;            ///< body capsules label manipulator points, restart
-  double self_padding_m = 0.03;       ///< added to every body capsule's radius, metres, restart
+  int min_obstacle_points = 8;               ///< speckle rejection per cylinder
+  double min_obstacle_area_m2 = 0.0;         ///< speckle rejection per cylinder
+  bool self_filter = true;                   ///< body capsules label manipulator points, restart
+  double self_padding_m = 0.03;              ///< added to every body capsule's radius, metres, restart
+  Occlusion occlusion = Occlusion::kIgnore;  ///< restart (docs/perception.md, "Occlusion")
+  double occlusion_depth_m = 0.3;  ///< tau: hidden depth behind a surface that may be occupied, restart
 };
 
 struct SensorConfig {

@@ -74,9 +74,13 @@ struct ClassifyParams {
   int min_obstacle_points = 8;
   double min_obstacle_area_m2 = 0.0;
   double self_padding_m = 0.03;  ///< added to every body capsule's radius (>= 0)
+  /// kConservative (with kUnion only; kPaper ignores it): the hidden segment of each pixel's ray
+  /// behind its measured surface, of depth occlusion_depth_m, may be occupied (Occlusion).
+  Occlusion occlusion = Occlusion::kIgnore;
+  double occlusion_depth_m = 0.3;  ///< tau, metres (>= 0, finite)
   static ClassifyParams from(const PerceptionConfig& p) noexcept {
-    return {p.classification,       p.kshp,          p.sensing_range_m, p.min_obstacle_points,
-            p.min_obstacle_area_m2, p.self_padding_m};
+    return {p.classification,       p.kshp,           p.sensing_range_m, p.min_obstacle_points,
+            p.min_obstacle_area_m2, p.self_padding_m, p.occlusion,       p.occlusion_depth_m};
   }
 };
 

@@ -23,6 +23,9 @@ inline constexpr std::uint8_t kBodyCapsule = 254;
 struct CylinderProximity {
   std::int32_t manipulator_points = 0;
   std::int32_t obstacle_points = 0;
+  /// Of obstacle_points, those whose measured point lies outside the sensing volume: only the
+  /// hidden segment behind it is in it (Occlusion::kConservative; 0 with kIgnore).
+  std::int32_t hidden_points = 0;
   double obstacle_area_m2 = 0.0;  ///< sum of the surface areas the obstacle pixels cover
   /// Smallest surface distance (radial distance minus radius) of an obstacle point, metres;
   /// +infinity when there is none.
