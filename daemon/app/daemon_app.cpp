@@ -372,6 +372,7 @@ class App {
     m.link_errors = lc.io_errors + lc.handshake_failures + lc.heartbeat_timeouts + decode_errors;
     m.uptime_s = pipeline_->uptime_s();
     m.obstacle_points = static_cast<std::uint64_t>(s.obstacle_points.load());
+    m.hidden_points = static_cast<std::uint64_t>(s.hidden_points.load());
     m.min_obstacle_distance_m = s.min_distance_m.load();
     for (int c = 0; c < robot_.num_cylinders; ++c) {
       const auto cu = static_cast<std::size_t>(c);
@@ -435,6 +436,7 @@ class App {
     st.params.kshp = s.kshp.load();
     st.params.sensing_range_m = s.sensing_range_m.load();
     st.obstacle_points = static_cast<std::uint64_t>(s.obstacle_points.load());
+    st.hidden_points = static_cast<std::uint64_t>(s.hidden_points.load());
     const double md = s.min_distance_m.load();
     if (std::isfinite(md)) st.min_distance_m = md;
     pipeline_->joints(st.joints.measured, st.joints.commanded);

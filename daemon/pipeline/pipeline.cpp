@@ -685,6 +685,7 @@ int Pipeline::publish_control_stats(ClassifiedFrame& in, const ControllerOutput&
   in.record.obstacle_points = obstacle_points;
   in.record.min_distance_m = static_cast<float>(min_d);
   stats_.obstacle_points.store(obstacle_points, std::memory_order_relaxed);
+  stats_.hidden_points.store(in.summary.hidden_points, std::memory_order_relaxed);
   stats_.min_distance_m.store(min_d, std::memory_order_relaxed);
   if (min_d < stats_.min_distance_seen_m.load(std::memory_order_relaxed)) {
     stats_.min_distance_seen_m.store(min_d, std::memory_order_relaxed);

@@ -89,6 +89,7 @@ struct PipelineStats {
   std::atomic<bool> source_ended{false};
   std::atomic<int> mode{0};  ///< ControllerMode, written by control
   std::atomic<int> obstacle_points{0};
+  std::atomic<int> hidden_points{0};  ///< of obstacle_points, through their hidden segment only
   std::atomic<double> min_distance_m{0.0};
   std::atomic<double> min_distance_seen_m{std::numeric_limits<double>::infinity()};  ///< over the run
   std::atomic<bool> min_distance_seen_held{false};  ///< control: the controller held in that frame

@@ -325,6 +325,44 @@ TEST(Daemon, LatchedStopLetsTheEscapeRetreat) {
   EXPECT_EQ(cell.daemon().wait(10s), 0) << cell.daemon().log();
 }
 
+// Conservative occlusion through the processes: the hand behind the panel
+// (config/scenarios/occluded-approach.yaml) is never in view; with perception.occlusion:
+// conservative the panel's hidden segment reaches the forearm's sensing volume and pushes the
+// arm into cap mode, and the status and proxguardctl count the hidden points; with ignore the
+// daemon sees nothing (docs/perception.md, "Occlusion").
+TEST(Daemon, ConservativeOcclusionCountsHiddenPointsAndCaps) {
+  const std::string scenario =
+      "sensor.sim.scenario=" + (test::source_dir() / "config/scenarios/occluded-approach.yaml").string();
+  {
+    Cell cell(sim_cell(
+        {"sensor.sim.loop=false", scenario, "perception.occlusion=conservative", "ssm.enabled=false"}));
+    ASSERT_TRUE(cell.daemon().alive()) << cell.daemon().log();
+    ASSERT_TRUE(cell.wait_status(
+        [](const nlohmann::json& s) {
+          return s["mode"] == "cap" && s["hidden_points"].get<std::uint64_t>() > 0;
+        },
+        30s))
+        << join(cell.mode_sequence()) << "\n"
+        << cell.status().dump() << "\n"
+        << cell.daemon().log();
+    const auto s = cell.status();
+    EXPECT_LE(s["hidden_points"].get<std::uint64_t>(), s["obstacle_points"].get<std::uint64_t>()) << s.dump();
+    const auto r = ctl(cell, {"status"});
+    EXPECT_EQ(r.rc, 0) << r.out;
+    EXPECT_NE(r.out.find(" hidden), min distance"), std::string::npos) << r.out;
+  }
+  Cell cell(
+      sim_cell({"sensor.sim.loop=false", scenario, "perception.occlusion=ignore", "ssm.enabled=false"}));
+  ASSERT_TRUE(cell.daemon().alive()) << cell.daemon().log();
+  // 60 frames (2 s) in normal mode: the panel is outside every sensing volume, the hand hidden.
+  ASSERT_TRUE(cell.wait_status(
+      [](const nlohmann::json& s) { return s["frames"]["processed"].get<std::uint64_t>() >= 60; }, 30s))
+      << cell.daemon().log();
+  const auto s = cell.status();
+  EXPECT_EQ(s["hidden_points"].get<std::uint64_t>(), 0U) << s.dump();
+  EXPECT_EQ(s["cap_entries"].get<std::uint64_t>(), 0U) << s.dump();
+}
+
 // Every proxguardctl command against the running daemon.
 TEST(Daemon, ProxguardctlCommandsAgainstTheRunningDaemon) {
   Cell cell(sim_cell({"sensor.sim.loop=true"}));

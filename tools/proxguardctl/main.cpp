@@ -163,8 +163,9 @@ void print_status(const ctl::StatusSnapshot& s, std::FILE* out) {
   std::fprintf(out, "deadline:    %.1f ms budget, %llu misses (%llu consecutive)%s\n", s.deadline.budget_ms,
                static_cast<unsigned long long>(s.deadline.misses),
                static_cast<unsigned long long>(s.deadline.consecutive_misses), causes.c_str());
-  std::fprintf(out, "obstacle:    %llu points, min distance %s\n",
+  std::fprintf(out, "obstacle:    %llu points (%llu hidden), min distance %s\n",
                static_cast<unsigned long long>(s.obstacle_points),
+               static_cast<unsigned long long>(s.hidden_points),
                s.min_distance_m ? (fixed3(*s.min_distance_m) + " m").c_str() : "none in range");
   std::fprintf(out, "link:        %s %s, %llu reconnects, %llu errors\n",
                s.link.connected ? "connected" : "DOWN", s.link.peer.c_str(),

@@ -435,6 +435,7 @@ ClassifyStatus Classifier::run(const std::uint16_t* raw, const float* metres, co
   summary.manipulator_points = static_cast<std::int32_t>(acc.counts[1]);
   summary.obstacle_points = static_cast<std::int32_t>(acc.counts[2]);
   summary.invalid_points = static_cast<std::int32_t>(acc.counts[3]);
+  summary.hidden_points = static_cast<std::int32_t>(acc.hidden);
   summary.valid_points = summary.ignored_points + summary.manipulator_points + summary.obstacle_points;
   for (int k = 0; k < num_cylinders_; ++k) {
     const auto ku = static_cast<std::size_t>(k);

@@ -64,6 +64,7 @@ struct CylinderAccum {
 
 struct FrameAccum {
   std::array<std::int64_t, 4> counts{};  ///< by Label value
+  std::int64_t hidden = 0;               ///< obstacle pixels whose measured point no sensing volume holds
   std::array<CylinderAccum, kMaxCylinders> cyl{};
 };
 
@@ -294,6 +295,11 @@ inline void classify_pixel(const KernelArgs& a, FrameAccum& acc, std::size_t ind
   ++acc.counts[static_cast<std::size_t>(label)];
   if (label == Label::kManipulator && decider < kMaxCylinders) ++acc.cyl[decider].manipulator;
   if (label != Label::kObstacle) return;
+  if (a.conservative) {
+    bool seen = false;
+    for (int k = 0; k < a.num_cyl; ++k) seen = seen || near_seen[static_cast<std::size_t>(k)];
+    if (!seen) ++acc.hidden;
+  }
   for (int k = 0; k < a.num_cyl; ++k) {
     const auto ku = static_cast<std::size_t>(k);
     if (!near[ku]) continue;

@@ -337,7 +337,8 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
       row_any[k] = false;
     }
     std::size_t n_manip = 0, n_obst = 0, n_invalid = 0;
-    std::size_t n_self = 0;  // manipulator lanes of the self-filter alone (no cylinder)
+    [[maybe_unused]] std::size_t n_hidden = 0;  // kOcc
+    std::size_t n_self = 0;                     // manipulator lanes of the self-filter alone (no cylinder)
     std::size_t n_cyl_manip[K] = {};
     std::size_t n_cyl_obst[K] = {};
     // This row's bounds of the sensing volumes (compute_row_bounds, classify.cpp).
@@ -680,6 +681,11 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
       }
       if (hn::AllFalse(df, obst)) continue;
       n_obst += hn::CountTrue(df, obst);
+      if constexpr (kOcc) {
+        auto seen = near_seen[0];
+        for (int k = 1; k < K; ++k) seen = hn::Or(seen, near_seen[k]);
+        n_hidden += hn::CountTrue(df, hn::AndNot(seen, obst));
+      }
       const auto area = hn::Mul(hn::Mul(d, d), inv_ff);
       const auto index = hn::Add(lane, hn::Set(di, static_cast<std::int32_t>(row_off) + c));
       for (int k = 0; k < K; ++k) {
@@ -744,6 +750,7 @@ void ClassifyRowsK(const KernelArgs& a, FrameAccum& acc) {
     acc.counts[1] += static_cast<std::int64_t>(n_manip);
     acc.counts[2] += static_cast<std::int64_t>(n_obst);
     acc.counts[3] += static_cast<std::int64_t>(n_invalid);
+    if constexpr (kOcc) acc.hidden += static_cast<std::int64_t>(n_hidden);
     c = c_vec;
     acc.counts[0] += static_cast<std::int64_t>(static_cast<std::size_t>(c) - n_manip - n_obst - n_invalid);
     for (int k = 0; k < K; ++k) {

@@ -276,6 +276,7 @@ nlohmann::json to_json(const StatusSnapshot& s) {
         {"errors", s.link.errors}}},
       {"params", {{"kshp", s.params.kshp}, {"sensing_range_m", s.params.sensing_range_m}}},
       {"obstacle_points", s.obstacle_points},
+      {"hidden_points", s.hidden_points},
       {"min_distance_m", s.min_distance_m ? json(*s.min_distance_m) : json(nullptr)},
       {"joints", {{"measured", s.joints.measured}, {"commanded", s.joints.commanded}}},
       {"threads", threads},
@@ -486,6 +487,7 @@ StatusSnapshot status_from_json(const nlohmann::json& j) {
   const json& p = member(j, "", "params");
   s.params = {typed<double>(p, "params", "kshp"), typed<double>(p, "params", "sensing_range_m")};
   s.obstacle_points = typed<std::uint64_t>(j, "", "obstacle_points");
+  s.hidden_points = typed<std::uint64_t>(j, "", "hidden_points");
   const json& md = member(j, "", "min_distance_m");
   if (md.is_number()) {
     s.min_distance_m = md.get<double>();

@@ -170,6 +170,10 @@ std::string format_prometheus(const MetricsSnapshot& m) {
   gauge(out, "proxguard_uptime_seconds", "Seconds since the daemon started.", m.uptime_s);
   gauge(out, "proxguard_obstacle_points", "Obstacle points in the latest frame.",
         static_cast<double>(m.obstacle_points));
+  gauge(out, "proxguard_obstacle_points_hidden",
+        "Of the latest frame's obstacle points, those that push only through the space hidden behind "
+        "them (perception.occlusion: conservative).",
+        static_cast<double>(m.hidden_points));
   gauge(out, "proxguard_obstacle_distance_meters",
         "Smallest obstacle distance to a cylinder surface in the latest frame, metres (+Inf: none within "
         "the sensing range).",

@@ -144,6 +144,8 @@ TEST(Classify, ConservativeOcclusionPushesFromTheHiddenSegmentBehindASurface) {
     const CylinderProximity& c = s.cylinders[0];
     EXPECT_EQ(c.obstacle_points, 3);
     EXPECT_EQ(c.hidden_points, 2);  // (0,0) and (1,0): only their hidden segments are near
+    EXPECT_EQ(s.hidden_points, 2);
+    EXPECT_EQ(s.obstacle_points, 3);
     EXPECT_EQ(c.manipulator_points, 1);
     EXPECT_EQ(c.min_distance_m, 0.0);
     EXPECT_TRUE(c.min_point.isApprox(Vec3(0.63, 0.0, 1.8), 1e-5)) << c.min_point.transpose();
@@ -286,6 +288,7 @@ void expect_same_summary(const ProximitySummary& a, const ProximitySummary& b, c
   EXPECT_EQ(a.ignored_points, b.ignored_points) << what;
   EXPECT_EQ(a.manipulator_points, b.manipulator_points) << what;
   EXPECT_EQ(a.obstacle_points, b.obstacle_points) << what;
+  EXPECT_EQ(a.hidden_points, b.hidden_points) << what;
   EXPECT_EQ(a.invalid_points, b.invalid_points) << what;
   for (int k = 0; k < a.num_cylinders; ++k) {
     const auto& p = a.cylinders[static_cast<std::size_t>(k)];

@@ -198,6 +198,7 @@ ctl::StatusSnapshot sample_status() {
   s.link = {true, "127.0.0.1:30330", 3, 1};
   s.params = {1.3, 0.45};
   s.obstacle_points = 812;
+  s.hidden_points = 40;
   s.min_distance_m = 0.21;
   s.joints.measured = {0.1, -0.2, 0.3};
   s.joints.commanded = {0.11, -0.21, 0.31};
@@ -237,6 +238,7 @@ TEST(ControlProtocol, StatusJsonHasExactlyTheContractKeys) {
                         "link",
                         "params",
                         "obstacle_points",
+                        "hidden_points",
                         "min_distance_m",
                         "joints",
                         "threads",
@@ -285,7 +287,7 @@ TEST(ControlProtocol, StatusJsonHasExactlyTheContractKeys) {
       ctl::to_json(s).dump(),
       R"({"cap_entries":0,"constraint_failures":0,)"
       R"("deadline":{"budget_ms":0.0,"causes":{},"consecutive_misses":0,"misses":0},)"
-      R"("frames":{"dropped":0,"processed":0,"received":0},"hold_reason":"starting",)"
+      R"("frames":{"dropped":0,"processed":0,"received":0},"hidden_points":0,"hold_reason":"starting",)"
       R"("joints":{"commanded":[],"measured":[]},)"
       R"("latency_us":{"classified_controlled":{"max":0.0,"p50":0.0,"p99":0.0,"p999":0.0},)"
       R"("controlled_sent":{"max":0.0,"p50":0.0,"p99":0.0,"p999":0.0},"max":0.0,"p50":0.0,"p99":0.0,"p999":0.0,)"

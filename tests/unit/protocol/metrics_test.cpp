@@ -61,6 +61,7 @@ TEST(Metrics, ExpositionLinesAreExact) {
   m.link_errors = 4;
   m.uptime_s = 10.5;
   m.obstacle_points = 812;
+  m.hidden_points = 40;
   m.kshp = 1.2;
   m.sensing_range_m = 0.45;
   m.hold_reason = proxguard::HoldReason::kLinkDown;
@@ -171,6 +172,10 @@ TEST(Metrics, ExpositionLinesAreExact) {
       "# HELP proxguard_obstacle_points Obstacle points in the latest frame.\n"
       "# TYPE proxguard_obstacle_points gauge\n"
       "proxguard_obstacle_points 812\n"
+      "# HELP proxguard_obstacle_points_hidden Of the latest frame's obstacle points, those that push only "
+      "through the space hidden behind them (perception.occlusion: conservative).\n"
+      "# TYPE proxguard_obstacle_points_hidden gauge\n"
+      "proxguard_obstacle_points_hidden 40\n"
       "# HELP proxguard_obstacle_distance_meters Smallest obstacle distance to a cylinder surface in the "
       "latest "
       "frame, metres (+Inf: none within the sensing range).\n"

@@ -49,6 +49,9 @@ struct ProximitySummary {
   std::int32_t ignored_points = 0;
   std::int32_t manipulator_points = 0;
   std::int32_t obstacle_points = 0;
+  /// Of obstacle_points, those whose measured point is in no sensing volume (obstacles through
+  /// their hidden segment only, Occlusion::kConservative; 0 with kIgnore).
+  std::int32_t hidden_points = 0;
   std::int32_t invalid_points = 0;
 };
 

@@ -10,6 +10,7 @@
 // proxguard_hold_reason{reason=...} (one-hot gauge over every HoldReason name), proxguard_holds_total,
 // proxguard_cap_entries_total, proxguard_link_connected, proxguard_link_reconnects_total,
 // proxguard_link_errors_total, proxguard_uptime_seconds, proxguard_obstacle_points,
+// proxguard_obstacle_points_hidden,
 // proxguard_obstacle_distance_meters, proxguard_cylinder_obstacle_distance_meters{cylinder,name},
 // proxguard_kshp, proxguard_sensing_range_meters, proxguard_build_info{version,commit},
 // process_start_time_seconds. Real-time safety: only LatencyHistogram::observe() and its accessors are
@@ -81,6 +82,7 @@ struct MetricsSnapshot {
   std::uint64_t link_reconnects = 0, link_errors = 0;
   double uptime_s = 0.0;
   std::uint64_t obstacle_points = 0;
+  std::uint64_t hidden_points = 0;  ///< of obstacle_points, obstacles through their hidden segment only
   /// Smallest obstacle distance to any cylinder surface in the latest frame; +Inf: none in range.
   double min_obstacle_distance_m = std::numeric_limits<double>::infinity();
   std::vector<CylinderDistance> cylinders{};  ///< per cylinder, robot order

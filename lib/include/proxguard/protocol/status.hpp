@@ -69,6 +69,9 @@ struct StatusSnapshot {
     double kshp = 0.0, sensing_range_m = 0.0;
   } params;
   std::uint64_t obstacle_points = 0;
+  /// Of obstacle_points, those that push only through their hidden segment
+  /// (perception.occlusion: conservative; 0 with ignore).
+  std::uint64_t hidden_points = 0;
   std::optional<double> min_distance_m;  ///< null when no obstacle is in range
   struct Joints {
     std::vector<double> measured, commanded;  ///< radians
