@@ -64,7 +64,7 @@ python3 - "$tmp/out" <<'PY'
 import json, sys
 s = json.load(open(sys.argv[1]))
 assert set(s) == {"mode", "hold_reason", "uptime_s", "frames", "deadline", "latency_us", "sensor", "link",
-                  "params", "params_version", "obstacle_points", "min_distance_m", "joints", "threads",
+                  "params", "params_version", "obstacle_points", "hidden_points", "min_distance_m", "joints", "threads",
                   "tracking", "recording", "overrides", "cap_entries", "constraint_failures", "link_detail",
                   "source_detail", "state", "ssm"}, sorted(s)
 assert s["ssm"]["enabled"] is True and len(s["ssm"]["cylinders"]) == 2, s["ssm"]
