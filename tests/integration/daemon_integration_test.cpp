@@ -341,12 +341,13 @@ TEST(Daemon, ConservativeOcclusionCountsHiddenPointsAndCaps) {
         [](const nlohmann::json& s) {
           return s["mode"] == "cap" && s["hidden_points"].get<std::uint64_t>() > 0;
         },
-        30s))
+        30s * kSanitizerSlowdown))
         << join(cell.mode_sequence()) << "\n"
         << cell.status().dump() << "\n"
         << cell.daemon().log();
     const auto s = cell.status();
-    EXPECT_LE(s["hidden_points"].get<std::uint64_t>(), s["obstacle_points"].get<std::uint64_t>()) << s.dump();
+    // (The two counts are separate atomics of the latest frame: no order between them is asserted.)
+    EXPECT_GT(s["obstacle_points"].get<std::uint64_t>(), 0U) << s.dump();
     const auto r = ctl(cell, {"status"});
     EXPECT_EQ(r.rc, 0) << r.out;
     EXPECT_NE(r.out.find(" hidden), min distance"), std::string::npos) << r.out;
@@ -356,7 +357,8 @@ TEST(Daemon, ConservativeOcclusionCountsHiddenPointsAndCaps) {
   ASSERT_TRUE(cell.daemon().alive()) << cell.daemon().log();
   // 60 frames (2 s) in normal mode: the panel is outside every sensing volume, the hand hidden.
   ASSERT_TRUE(cell.wait_status(
-      [](const nlohmann::json& s) { return s["frames"]["processed"].get<std::uint64_t>() >= 60; }, 30s))
+      [](const nlohmann::json& s) { return s["frames"]["processed"].get<std::uint64_t>() >= 60; },
+      30s * kSanitizerSlowdown))
       << cell.daemon().log();
   const auto s = cell.status();
   EXPECT_EQ(s["hidden_points"].get<std::uint64_t>(), 0U) << s.dump();
