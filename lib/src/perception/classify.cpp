@@ -144,11 +144,12 @@ bool finite_iso(const Iso3& t) { return t.matrix().allFinite(); }
 /// Bounds (detail::RowBound) of every image row for the box [lo, hi] of a local frame
 /// (`sensor_from_local`), written to out[r * stride], one bound per block of `rows_per_block`
 /// rows when the box is in front of the sensor (else per row); `eps` is the box's inflation
-/// (already in lo/hi) and the margin of the depth bounds. See compute_row_bounds. Real-time safe.
+/// (already in lo/hi) and the margin of the depth bounds; the depth bound starts `nearer_m`
+/// nearer still (the raw bound with it). See compute_row_bounds. Real-time safe.
 void box_row_bounds(const Camera& camera, bool columns_increasing, bool rows_increasing, int width,
                     int height, const Iso3& sensor_from_local, const Vec3& lo, const Vec3& hi, double eps,
                     std::span<const float> raw_depth, int raw_depth_base, detail::RowBound* out,
-                    std::size_t stride, int rows_per_block) noexcept {
+                    std::size_t stride, int rows_per_block, double nearer_m = 0.0) noexcept {
   const float* col_x = camera.column_ray_x();
   const float* row_y = camera.row_ray_y();
   std::array<Vec3, 8> p;
@@ -215,7 +216,7 @@ void box_row_bounds(const Camera& camera, bool columns_increasing, bool rows_inc
     }
     if (any) {
       // The float rounding of the bounds (< 1e-6 of them) is far inside eps.
-      b.z_lo_m = static_cast<float>(z0 - eps);
+      b.z_lo_m = static_cast<float>(z0 - eps - nearer_m);
       b.z_hi_m = static_cast<float>(z1 + eps);
       if (!raw_depth.empty()) {
         // The samples decoding into [z_lo, z_hi] (the pass's test: d >= z_lo && d <= z_hi):
@@ -276,20 +277,7 @@ void compute_row_bounds(const Camera& camera, bool columns_increasing, bool rows
     const double rr = reach + eps;
     box_row_bounds(camera, columns_increasing, rows_increasing, width, height, sensor_from_cyl,
                    Vec3(-rr, -rr, -eps), Vec3(rr, rr, h + eps), eps, raw_depth, raw_depth_base, out + k,
-                   kMaxCylinders, 8);
-    if (hidden_depth_m > 0.0) {
-      // A pixel's hidden candidate lies on its own ray (same column) at a depth in
-      // [d, d + hidden_depth_m]: it can reach the box from up to hidden_depth_m in front of it.
-      detail::RowBound* b = out + k;
-      for (int r = 0; r < height; ++r, b += kMaxCylinders) {
-        if (b->c0 > b->c1) continue;
-        b->z_lo_m = static_cast<float>(static_cast<double>(b->z_lo_m) - hidden_depth_m);
-        if (!raw_depth.empty()) {
-          const auto first = std::lower_bound(raw_depth.begin(), raw_depth.end(), b->z_lo_m);
-          b->raw_lo = raw_depth_base + static_cast<int>(first - raw_depth.begin());
-        }
-      }
-    }
+                   kMaxCylinders, 8, hidden_depth_m);
   }
 }
 
