@@ -42,6 +42,17 @@ namespace proxguard::daemon {
 namespace {
 
 /// Every key of the effective configuration with its value as dump_config shows it.
+/// The daemon runs one sensor: a configuration listing several is refused (by name), not run
+/// with the first alone. Throws ConfigError.
+void check_one_sensor(const Config& c) {
+  if (c.sensors.size() <= 1) return;
+  std::string names;
+  for (const auto& s : c.sensors) names += (names.empty() ? "" : ", ") + s.name;
+  throw ConfigError(c.where(c.sensor_key(1) + ".source") + ": sensors: proxguardd runs one sensor (got " +
+                    std::to_string(c.sensors.size()) + ": " + names +
+                    "); several sensors are rendered, classified and fused by `proxguard simulate`");
+}
+
 std::map<std::string, std::string> config_values(const Config& c) {
   std::map<std::string, std::string> values;
   std::stringstream ss(dump_config(c));
@@ -90,6 +101,7 @@ class App {
     config_ = load_effective_config(options.config_file, overrides_);
     init_logging("proxguardd", options.log_level.empty() ? config_.logging.level : options.log_level);
     robot_ = validate_for_start(config_);  // the rules `proxguard config check` applies
+    check_one_sensor(config_);
     for (const auto& [key, src] : scenario_overrides(config_)) {
       spdlog::info("scenario sets {} = {} ({}{})", key, src.value, src.where,
                    src.replaced.empty() ? "" : "; replaces " + src.replaced);
@@ -99,7 +111,7 @@ class App {
   int run() {
     spdlog::info("proxguardd starting: config {}, robot {} ({} joints, {} cylinders), source {}",
                  config_.source.string(), robot_.name, robot_.num_joints, robot_.num_cylinders,
-                 source_name(config_.sensor.source));
+                 source_name(config_.sensor().source));
     if (config_.realtime.lock_memory) {
       const RtResult r = lock_memory();
       if (!r.ok) {
@@ -115,8 +127,8 @@ class App {
     pipeline_ = std::make_unique<Pipeline>(config_, robot_, make_source(config_, robot_));
     for (const auto& w : pipeline_->start()) spdlog::warn("{} (realtime.policy: warn, continuing)", w);
     for (const auto& n : kernel_realtime_notes(config_.realtime)) spdlog::info("real-time: {}", n);
-    for (const auto& w :
-         ssm_sensing_shortfalls(robot_, config_.ssm, config_.perception.sensing_range_m, config_.sensor.fps))
+    for (const auto& w : ssm_sensing_shortfalls(robot_, config_.ssm, config_.perception.sensing_range_m,
+                                                config_.sensor().fps))
       spdlog::warn("{}", w);
     ControlServerOptions so;
     so.socket_path = config_.control_socket.socket;
@@ -165,7 +177,7 @@ class App {
     ViewServerOptions vo;
     vo.address = config_.view.address;
     vo.port = static_cast<std::uint16_t>(config_.view.port);
-    vo.rate_hz = std::min(config_.view.rate_hz, config_.sensor.fps);
+    vo.rate_hz = std::min(config_.view.rate_hz, config_.sensor().fps);
     vo.max_points = config_.view.max_points;
     vo.max_connections = config_.view.max_connections;
     vo.max_message_bytes = static_cast<std::size_t>(config_.view.max_message_bytes);
@@ -572,7 +584,8 @@ class App {
     std::vector<Change> changes;
     try {
       Config next = load_effective_config(options_.config_file, overrides_);
-      (void)validate_for_start(next);     // the file must still be one the daemon starts with
+      (void)validate_for_start(next);  // the file must still be one the daemon starts with
+      check_one_sensor(next);
       validate_with_robot(next, robot_);  // and fit the running robot
       error = apply(next, reply, changes);
       if (error.empty()) reply.scenario_overrides = scenario_values(next);

@@ -39,11 +39,11 @@ void put_u32(std::string& out, std::uint32_t v) {
 }  // namespace
 
 void set_view_sensor(const Config& config, ViewFrame& frame) {
-  frame.base_from_sensor = config.sensor.pose.isometry();
-  const auto& cam = config.sensor.camera;
+  frame.base_from_sensor = config.sensor().pose.isometry();
+  const auto& cam = config.sensor().camera;
   if (cam.model == CameraModelKind::kPinhole) {
-    frame.tan_half_fov_h = 0.5 * static_cast<double>(config.sensor.width) / cam.fx;
-    frame.tan_half_fov_v = 0.5 * static_cast<double>(config.sensor.height) / cam.fy;
+    frame.tan_half_fov_h = 0.5 * static_cast<double>(config.sensor().width) / cam.fx;
+    frame.tan_half_fov_v = 0.5 * static_cast<double>(config.sensor().height) / cam.fy;
   } else {
     frame.tan_half_fov_h = std::tan(0.5 * cam.fov_h_deg / kRadToDeg);
     frame.tan_half_fov_v = std::tan(0.5 * cam.fov_v_deg / kRadToDeg);

@@ -62,7 +62,7 @@ Pipeline::Pipeline(const Config& config, const RobotModel& robot, std::unique_pt
       monitor_([&] {
         DeadlineParams p;
         p.budget_ns = static_cast<std::int64_t>(config.monitor.budget_ms * 1e6);
-        p.frame_period_ns = static_cast<std::int64_t>(1e9 / config.sensor.fps);
+        p.frame_period_ns = static_cast<std::int64_t>(1e9 / config.sensor().fps);
         p.stall_frames = config.monitor.stall_frames;
         p.hold_after_consecutive_misses = config.monitor.hold_after_consecutive_misses;
         p.history = config.monitor.history;
@@ -79,9 +79,9 @@ Pipeline::Pipeline(const Config& config, const RobotModel& robot, std::unique_pt
     std::memset(pool_[i], 0, kSensorWidth * kSensorHeight * sizeof(std::uint16_t));  // prefault
     if (!free_ring_.try_push(static_cast<std::uint32_t>(i))) throw Error("pipeline: free ring too small");
   }
-  const Camera camera(config.sensor.camera, kSensorWidth, kSensorHeight, config.perception.decimate);
+  const Camera camera(config.sensor().camera, kSensorWidth, kSensorHeight, config.perception.decimate);
   classifier_ = std::make_unique<Classifier>(camera, kSensorWidth, kSensorHeight, config.perception.decimate,
-                                             config.sensor.format, DepthGate::from(config.perception),
+                                             config.sensor().format, DepthGate::from(config.perception),
                                              robot.num_cylinders);
   classify_params_ = ClassifyParams::from(config.perception);
   force_table_.build(SigmoidForceLaw{1.0, config.perception.sensing_range_m, 6.0},
@@ -198,7 +198,7 @@ bool Pipeline::submit_params(const RuntimeParams& params) noexcept {
 // --- capture: the source fills pool frames; indices go to classify --------------------------
 void Pipeline::capture_loop() {
   thread_setup("capture", config_.realtime.capture);
-  const int period_ms = static_cast<int>(1000.0 / config_.sensor.fps);
+  const int period_ms = static_cast<int>(1000.0 / config_.sensor().fps);
   std::uint32_t spare = 0;
   bool have_spare = free_ring_.try_pop(spare);
   std::uint64_t seq = 0;
@@ -300,7 +300,7 @@ constexpr std::int64_t kMaxBodyShiftNs = 100'000'000;
 
 void Pipeline::classify_loop() {
   thread_setup("classify", config_.realtime.classify);
-  const Iso3 base_from_sensor = config_.sensor.pose.isometry();
+  const Iso3 base_from_sensor = config_.sensor().pose.isometry();
   const Iso3 sensor_from_base = base_from_sensor.inverse();
   std::array<CylinderPose, kMaxCylinders> cylinders{};
   std::array<BodyCapsulePose, kMaxBodyCapsules> bodies{};  // the self-filter (perception.self_filter)
@@ -445,7 +445,7 @@ StateCheckParams state_check_params(const Config& config, const RobotModel& robo
     const auto& l = robot.limits[static_cast<std::size_t>(j)];
     braking =
         std::max(braking, l.velocity_max_rad_s * l.velocity_max_rad_s / (2.0 * l.acceleration_max_rad_s2));
-    step = std::max(step, l.velocity_max_rad_s / config.sensor.fps);
+    step = std::max(step, l.velocity_max_rad_s / config.sensor().fps);
   }
   p.max_command_error_rad = config.monitor.max_tracking_error_rad + braking + step;
   return p;
@@ -466,7 +466,7 @@ JointStateSample to_sample(const MeasuredJointState& m) {
 
 void Pipeline::control_loop() {
   thread_setup("control", config_.realtime.control);
-  const double dt = 1.0 / config_.sensor.fps;
+  const double dt = 1.0 / config_.sensor().fps;
   ClassifiedFrame in;
   ControllerOutput out;
   TrackingParams tp;
@@ -611,7 +611,7 @@ void Pipeline::control_ssm_stop(const ClassifiedFrame& in, double step_s) noexce
   // For controller.repulsion velocity (the SR the classify thread applies).
   controller_->set_closing_speeds(closing, stats_.sensing_range_m.load(std::memory_order_relaxed));
   if (!config_.ssm.enabled) return;
-  const double t_r = ssm_reaction_time(1.0 / config_.sensor.fps);
+  const double t_r = ssm_reaction_time(1.0 / config_.sensor().fps);
   SsmAssessment a;
   const bool was = ssm_->stopped();
   const bool stop = ssm_->update_stop(in.summary, *motion_, controller_->last_command(),

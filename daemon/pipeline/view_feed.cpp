@@ -17,8 +17,8 @@ bool fill_view_frame(Pipeline& p, Snapshot& scratch, ViewFrame& f) {
     set_view_sensor(cfg, f);
     f.source = p.source_name();
     f.task_constraint = cfg.control.task_constraint;
-    f.width = cfg.perception.decimate ? cfg.sensor.width / 2 : cfg.sensor.width;
-    f.height = cfg.perception.decimate ? cfg.sensor.height / 2 : cfg.sensor.height;
+    f.width = cfg.perception.decimate ? cfg.sensor().width / 2 : cfg.sensor().width;
+    f.height = cfg.perception.decimate ? cfg.sensor().height / 2 : cfg.sensor().height;
     pose_view_robot(p.robot(), p.robot().home, ProximitySummary{}, f);
   }
   if (p.take_snapshot(scratch, 100)) {

@@ -18,7 +18,7 @@ std::int64_t now_ns() {
 
 RenderOptions render_options(const Config& c) {
   RenderOptions o;
-  o.noise_sigma_m = c.sensor.sim_noise_m;
+  o.noise_sigma_m = c.sensor().sim_noise_m;
   o.min_range_m = 0.4;
   o.max_range_m = 8.0;
   return o;
@@ -28,11 +28,11 @@ RenderOptions render_options(const Config& c) {
 SimSource::SimSource(const Config& config, const RobotModel& robot, Scenario scenario)
     : robot_(robot),
       scenario_(std::move(scenario)),
-      sensor_pose_(config.sensor.pose.isometry()),
-      period_s_(1.0 / config.sensor.fps),
-      rate_(config.sensor.sim_rate),
-      loop_(config.sensor.sim_loop),
-      renderer_(config.sensor.camera, kWidth, kHeight, render_options(config)),
+      sensor_pose_(config.sensor().pose.isometry()),
+      period_s_(1.0 / config.sensor().fps),
+      rate_(config.sensor().sim_rate),
+      loop_(config.sensor().sim_loop),
+      renderer_(config.sensor().camera, kWidth, kHeight, render_options(config)),
       q_(robot.home),
       scratch_(static_cast<std::size_t>(kWidth) * kHeight) {
   if (!scenario_.initial_joints.empty()) {

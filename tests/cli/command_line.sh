@@ -95,4 +95,8 @@ run 0 "$bin/tools/proxguardctl" --help
 for c in status watch get set reload hold resume record snapshot; do
   grep -q "^ *$c " "$tmp/out" || fail "proxguardctl --help lacks $c"
 done
+# several sensors: proxguard simulate runs them, proxguardd refuses the file by name (exit 1)
+run 1 "$bin/daemon/proxguardd" --config "$src/config/proxguard-two-sensors.yaml" --set "control.socket=$tmp/c.sock"
+grep -qF -- "proxguard-two-sensors.yaml:21:13: sensors: proxguardd runs one sensor (got 2: front, side)" "$tmp/err" \
+  || fail "proxguardd with two sensors: not refused by name"
 echo "command line: 4 programs, help, version, usage errors"

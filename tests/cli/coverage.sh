@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # proxguard coverage: JSON shape and ranges, a second sensor never lowers the union, the same
-# seed gives the same output, --png writes a PNG, a malformed --add-sensor is a usage error (2).
+# seed gives the same output, a sensors: list is covered sensor by sensor, --png writes a PNG, a
+# malformed --add-sensor is a usage error (2).
 set -euo pipefail
 tool=$1
 src=$2
@@ -24,6 +25,16 @@ for a, b in zip(one["cylinders"], two["cylinders"]):
     assert b["per_sensor"][0] == a["mean"], (a, b)
     assert b["mean"] >= a["mean"], (a, b)
     assert b["mean"] >= max(b["per_sensor"]) - 1e-12, b
+PY
+# the configured sensors of a sensors: list, by name; the front one is proxguard.yaml's sensor
+"$tool" coverage --config "$src/config/proxguard-two-sensors.yaml" --poses 5 --samples 500 --json > "$tmp/list.json"
+python3 - "$tmp/one.json" "$tmp/list.json" <<'PY'
+import json, sys
+one, lst = (json.load(open(f)) for f in sys.argv[1:3])
+assert [s["name"] for s in lst["sensors"]] == ["front", "side"], lst["sensors"]
+for a, b in zip(one["cylinders"], lst["cylinders"]):
+    assert b["per_sensor"][0] == a["mean"], (a, b)
+    assert b["mean"] >= max(b["per_sensor"]) - 1e-12 and b["mean"] > a["mean"], (a, b)
 PY
 head -c 8 "$tmp/map.png" | od -An -c | grep -q "P   N   G" || { echo "--png did not write a PNG"; exit 1; }
 set +e

@@ -158,11 +158,11 @@ DemoFrame make_demo_frame(double t_s) {
   LinkFrames frames;
   forward_kinematics(robot, q, frames);
   f.base_from_sensor =
-      scenario.sensor_pose ? scenario.sensor_pose->isometry() : f.config.sensor.pose.isometry();
+      scenario.sensor_pose ? scenario.sensor_pose->isometry() : f.config.sensor().pose.isometry();
   Scene scene;
   add_robot(scene, robot, frames);
   add_obstacles(scenario, t_s, scene);
-  DepthRenderer renderer(f.config.sensor.camera, 640, 480);
+  DepthRenderer renderer(f.config.sensor().camera, 640, 480);
   f.raw.resize(640 * 480);
   renderer.render(scene, f.base_from_sensor, f.raw.data());
   for (int c = 0; c < robot.num_cylinders; ++c) {
@@ -191,7 +191,7 @@ struct DemoBenchState {
   DemoBenchState(ClassifyImpl i, const std::string& target, double t_s = kDemoTime,
                  PixelOutputs o = PixelOutputs::kStore, bool with_body = false, bool occlusion = false)
       : frame(make_demo_frame(t_s)),
-        camera(frame.config.sensor.camera, 640, 480, false),
+        camera(frame.config.sensor().camera, 640, 480, false),
         classifier(camera, 640, 480, false, DepthFormat::kKinect11, DepthGate::from(frame.config.perception),
                    static_cast<int>(frame.cylinders.size())),
         impl(i),

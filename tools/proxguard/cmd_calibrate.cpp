@@ -53,7 +53,7 @@ SensorPoints unproject_frame(const Config& cfg, const DepthImage& img) {
   SensorPoints sp;
   sp.width = img.width;
   sp.height = img.height;
-  const Camera camera(cfg.sensor.camera, img.width, img.height, false);
+  const Camera camera(cfg.sensor().camera, img.width, img.height, false);
   sp.gate = DepthGate::from(cfg.perception);
   const DepthGate& gate = sp.gate;
   const KinectDepthLut lut(gate);
@@ -78,10 +78,10 @@ void print_calibration(const CalibrateOptions& o, const Config& cfg, const Plane
   const std::string& config_file = o.config_file;
   const double plane_height_m = o.plane_height_m;
   const SensorAlignment al = sensor_alignment(fit);
-  const Vec3 rpy_cfg = cfg.sensor.pose.rpy;
+  const Vec3 rpy_cfg = cfg.sensor().pose.rpy;
   const double yaw = config_file.empty() ? 0.0 : rpy_cfg.z();
-  const double x = config_file.empty() ? 0.0 : cfg.sensor.pose.xyz.x();
-  const double y = config_file.empty() ? 0.0 : cfg.sensor.pose.xyz.y();
+  const double x = config_file.empty() ? 0.0 : cfg.sensor().pose.xyz.x();
+  const double y = config_file.empty() ? 0.0 : cfg.sensor().pose.xyz.y();
 
   std::printf("# proxguard calibrate %s: plane n . p + d = 0 in the sensor frame\n", depth_file.c_str());
   std::printf("# yaw, x, y are not observable from a plane: %s\n",
@@ -132,7 +132,7 @@ int run_calibrate(const CalibrateOptions& o) {
   const SensorPoints sp = unproject_frame(cfg, img);
 
   PlaneFitOptions options = o.fit;
-  const Iso3 configured = cfg.sensor.pose.isometry();
+  const Iso3 configured = cfg.sensor().pose.isometry();
   if (!o.config_file.empty() && !o.any_plane)
     options.expected_normal = configured.linear().transpose() * Vec3::UnitZ();
   std::vector<std::uint8_t> mask;

@@ -69,16 +69,16 @@ int run_classify(const ClassifyOptions& o) {
   }
   JointVec q(robot.num_joints);
   for (int j = 0; j < robot.num_joints; ++j) q[j] = q_list[static_cast<std::size_t>(j)];
-  const Iso3 base_from_sensor = cfg.sensor.pose.isometry();
+  const Iso3 base_from_sensor = cfg.sensor().pose.isometry();
   if (!base_from_sensor.matrix().allFinite()) {
     throw InputError(config_file + ": sensor.pose: not finite");
   }
 
   const DepthImage img = read_depth_file(depth_file, o.format);
-  if (img.width != cfg.sensor.width || img.height != cfg.sensor.height) {
+  if (img.width != cfg.sensor().width || img.height != cfg.sensor().height) {
     throw InputError(depth_file + ": image is " + std::to_string(img.width) + "x" +
                      std::to_string(img.height) + " but sensor.width x sensor.height is " +
-                     std::to_string(cfg.sensor.width) + "x" + std::to_string(cfg.sensor.height));
+                     std::to_string(cfg.sensor().width) + "x" + std::to_string(cfg.sensor().height));
   }
 
   LinkFrames frames;
@@ -101,7 +101,7 @@ int run_classify(const ClassifyOptions& o) {
       cfg.perception.self_filter ? pose_body_capsules(robot, frames, base_from_sensor.inverse(), bodies) : 0;
 
   const bool decimate = cfg.perception.decimate;
-  const Camera camera(cfg.sensor.camera, img.width, img.height, decimate);
+  const Camera camera(cfg.sensor().camera, img.width, img.height, decimate);
   Classifier classifier(camera, img.width, img.height, decimate, img.format, DepthGate::from(cfg.perception),
                         robot.num_cylinders);
   // Eq. 1: the default bounded sigmoid over the sensing range (the control issue owns the law).

@@ -65,7 +65,7 @@ Command add_config_command(CLI::App& parent) {
                         << (cfg.overrides_loaded.empty() ? " (absent)" : " (read)") << "\n";
               const auto scenario = scenario_overrides(cfg);
               if (!scenario.empty()) {
-                std::cout << "# the scenario " << cfg.sensor.sim_scenario.string()
+                std::cout << "# the scenario " << cfg.sensor().sim_scenario.string()
                           << " sets (sensor.source is sim; edits of these keys in the config file have no "
                              "effect):\n";
                 for (const auto& [key, src] : scenario)

@@ -129,11 +129,18 @@ int run_coverage(const CoverageCliOptions& o) {
   try {
     const Config cfg = load_config_or_defaults(o.config_file, o.overrides, ".");
     const RobotModel robot = load_robot(cfg);
-    std::vector<CoverageSensor> sensors{{"sensor", cfg.sensor.pose.isometry()}};
-    std::vector<Pose> poses{cfg.sensor.pose};
+    // Every configured sensor under its name, then the --add-sensor poses with the first
+    // sensor's camera.
+    std::vector<CoverageSensor> sensors;
+    std::vector<Pose> poses;
+    for (const auto& sc : cfg.sensors) {
+      sensors.push_back({sc.name, sc.pose.isometry(), sc.camera, sc.width, sc.height});
+      poses.push_back(sc.pose);
+    }
     for (std::size_t i = 0; i < added.size(); ++i) {
       poses.push_back(added[i]);
-      sensors.push_back({"added" + std::to_string(i + 1), added[i].isometry()});
+      sensors.push_back({"added" + std::to_string(i + 1), added[i].isometry(), cfg.sensor().camera,
+                         cfg.sensor().width, cfg.sensor().height});
     }
     CoverageOptions copt = o.coverage;
     copt.keep_points = !o.png.empty();

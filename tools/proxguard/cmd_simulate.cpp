@@ -1,8 +1,8 @@
 // proxguard simulate --config FILE --scenario FILE [--baseline none|repulsive|full|ssm|full+ssm] [--seed N]
 //                    [--set KEY=VALUE ...] [--json] [--trace FILE]
 // proxguard simulate --monte-carlo N --seed S [--config FILE] [--scenario BASE] [--fast] [--jobs J]
-//                    [--ranges default|wide|human] [--baselines LIST] [--json]   (J worker threads; the
-//                    output does not depend on J; ranges: monte_carlo.hpp)
+//                    [--ranges default|wide|human|occluded] [--baselines LIST] [--json]   (J worker threads;
+//                    the output does not depend on J; ranges: monte_carlo.hpp)
 // proxguard simulate --monte-carlo N --seed S --trial K [--baseline B] [--trace FILE] [...]
 //                    only trial K of that study, one baseline (diagnosis; one JSON record)
 // The closed-loop simulator (lib/include/proxguard/sim/simulation.hpp): render -> classify ->
@@ -25,7 +25,7 @@
 //               "escape_speed_m_per_s"}, ...],
 //    "aggregate":{"none":{...},"repulsive":{...},...}}   (one per baseline)
 // (default ranges: draws failing assess_avoidability() are redrawn, monte_carlo.hpp; the
-// aggregate covers the kept trials; --ranges wide and human keep every first draw).
+// aggregate covers the kept trials; --ranges wide, human and occluded keep every first draw).
 // Aggregate per baseline: collisions = total collision frames over the trials; min_clearance_m
 // = worst (smallest); max_tilt_deg = worst (largest); return_error_deg = largest;
 // vsj_alignment_deg_p50 = median of the trials' medians (null when no trial had one);
@@ -490,7 +490,7 @@ MonteCarloStudyResult read_shard(const std::string& file) {
       r.trials = exact_int<long>(st, "trials", where);
       if (!st.contains("ranges") || !st["ranges"].is_string() ||
           !monte_carlo_ranges(st["ranges"].get<std::string>()))
-        throw InputError(where + ": \"ranges\" must be default, wide or human");
+        throw InputError(where + ": \"ranges\" must be default, wide, human or occluded");
       r.ranges = st["ranges"].get<std::string>();
       if (!st.contains("reject_unavoidable") || !st["reject_unavoidable"].is_boolean())
         throw InputError(where + ": \"reject_unavoidable\" must be a boolean");
@@ -728,7 +728,7 @@ Command add_simulate_command(CLI::App& parent) {
          "--ranges", [o](const std::string& r) { o->ranges = *monte_carlo_ranges(r); },
          "the study's parameter ranges (lib/include/proxguard/sim/monte_carlo.hpp): default, wide "
          "(every first draw), human (speeds up to 2.0 m/s, every first draw)")
-      ->check(cli::one_of({"default", "wide", "human"}));
+      ->check(cli::one_of({"default", "wide", "human", "occluded"}));
   app->add_option_function<std::string>(
          "--baselines",
          [o](const std::string& list) {

@@ -62,18 +62,19 @@ class FrameClassifier {
   }
 
   void classify(const DepthImage& img, const JointVec& q, const std::string& what, daemon::ViewFrame& f) {
-    if (img.width != cfg_.sensor.width || img.height != cfg_.sensor.height) {
+    if (img.width != cfg_.sensor().width || img.height != cfg_.sensor().height) {
       throw InputError(what + ": image is " + std::to_string(img.width) + "x" + std::to_string(img.height) +
-                       " but sensor.width x sensor.height is " + std::to_string(cfg_.sensor.width) + "x" +
-                       std::to_string(cfg_.sensor.height));
+                       " but sensor.width x sensor.height is " + std::to_string(cfg_.sensor().width) + "x" +
+                       std::to_string(cfg_.sensor().height));
     }
     if (!classifier_) {
-      camera_ = std::make_unique<Camera>(cfg_.sensor.camera, img.width, img.height, cfg_.perception.decimate);
+      camera_ =
+          std::make_unique<Camera>(cfg_.sensor().camera, img.width, img.height, cfg_.perception.decimate);
       classifier_ =
           std::make_unique<Classifier>(*camera_, img.width, img.height, cfg_.perception.decimate, img.format,
                                        DepthGate::from(cfg_.perception), robot_.num_cylinders);
     }
-    const Iso3 base_from_sensor = cfg_.sensor.pose.isometry();
+    const Iso3 base_from_sensor = cfg_.sensor().pose.isometry();
     LinkFrames frames;
     forward_kinematics(robot_, q, frames);
     std::vector<CylinderPose> cylinders(static_cast<std::size_t>(robot_.num_cylinders));
@@ -214,7 +215,7 @@ int run_view(const ViewOptions& o) {
     view.mode = frames[k].mode;
     view.hold_reason = "none";
     view.source = o.depth_file.empty() ? "replay" : "frame";
-    view.fps = cfg.sensor.fps;
+    view.fps = cfg.sensor().fps;
     shown = k;
   };
   show(0);
@@ -223,14 +224,14 @@ int run_view(const ViewOptions& o) {
   daemon::ViewServerOptions vo;
   vo.address = o.address;
   vo.port = static_cast<std::uint16_t>(o.port);
-  vo.rate_hz = std::min(cfg.view.rate_hz, cfg.sensor.fps);
+  vo.rate_hz = std::min(cfg.view.rate_hz, cfg.sensor().fps);
   vo.max_points = cfg.view.max_points;
   vo.max_connections = cfg.view.max_connections;
   vo.max_message_bytes = static_cast<std::size_t>(cfg.view.max_message_bytes);
   vo.three_dir = cfg.view.three_dir;
   const auto start = std::chrono::steady_clock::now();
   const double t0 = frames.front().t_s;
-  const double span = frames.back().t_s - t0 + 1.0 / cfg.sensor.fps;
+  const double span = frames.back().t_s - t0 + 1.0 / cfg.sensor().fps;
   // A recording plays at its recorded pace and loops; a single frame is sent again and again.
   daemon::ViewServer server(vo, [&](daemon::ViewFrame& f) {
     const double now = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -8,15 +8,19 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+#include <deque>
 #include <filesystem>
 #include <functional>
 #include <limits>
 #include <map>
 #include <optional>
+#include <set>
 #include <sstream>
+#include <string_view>
 
 #include "proxguard/config/yaml_reader.hpp"
 #include "proxguard/core/error.hpp"
@@ -35,12 +39,7 @@ Iso3 Pose::isometry() const {
 
 namespace {
 
-struct Context {
-  std::filesystem::path base_dir;
-  std::string file_label;                    // the config file as shown in messages
-  std::map<std::string, yaml::Node> source;  // key -> the node its value was read from
-  std::vector<std::string> errors;
-};
+struct Context;
 
 struct Field {
   std::string key;
@@ -53,6 +52,17 @@ struct Field {
   std::function<std::string(const Config&)> show;
   double min = -HUGE_VAL, max = HUGE_VAL;
   bool min_open = false, max_open = false;
+};
+
+struct Context {
+  std::filesystem::path base_dir;
+  std::string file_label;                    // the config file as shown in messages
+  std::map<std::string, yaml::Node> source;  // key -> the node its value was read from
+  std::vector<std::string> errors;
+  // The fields of the named sensors of this load (lookup()); a deque keeps their addresses.
+  std::deque<Field> dynamic;
+  std::map<std::string, const Field*> dynamic_index;
+  std::set<std::string> dynamic_names;
 };
 
 std::string fmt_double(double v) {
@@ -306,6 +316,92 @@ void add_thread(std::vector<Field>& s, const std::string& name, ThreadConfig Rea
                       [member](Config& c) -> int& { return (c.realtime.*member).priority; }));
 }
 
+/// A sensor name: 1-32 characters of A-Z a-z 0-9 _ -, the first a letter or digit (it names
+/// metrics labels and recording folders).
+bool valid_sensor_name(std::string_view n) {
+  if (n.empty() || n.size() > 32) return false;
+  for (std::size_t i = 0; i < n.size(); ++i) {
+    const char ch = n[i];
+    const bool alnum = (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9');
+    if (!alnum && (i == 0 || (ch != '_' && ch != '-'))) return false;
+  }
+  return true;
+}
+
+constexpr const char* kSensorNameRule =
+    "must be 1-32 characters of A-Z a-z 0-9 _ -, the first a letter or digit";
+
+#define PG_SREF(expr) \
+  [s](Config & c) -> auto& { return s(c).expr; }
+
+/// The keys of one sensor under the prefix `p` ("sensor" or "sensors.<name>"); `s` picks the
+/// sensor in a Config. `named`: the name is part of the key, so `<p>.name` must repeat it.
+void add_sensor_fields(std::vector<Field>& v, const std::string& p, std::function<SensorConfig&(Config&)> s,
+                       const std::string& named = "") {
+  {
+    Field f = string(p + ".name", true, false,
+                     "names the sensor in status, metrics, messages and recordings (unique within sensors:)",
+                     PG_SREF(name));
+    f.rule = kSensorNameRule;
+    f.read = [s, named](Config& c, const yaml::Node& n, Context&) {
+      const std::string text = n.nonempty_text();
+      if (!valid_sensor_name(text)) n.fail(kSensorNameRule);
+      if (!named.empty() && text != named) n.fail("must be the name in its key (" + named + ")");
+      s(c).name = text;
+    };
+    v.push_back(std::move(f));
+  }
+  v.push_back(enumeration<SensorSource>(
+      p + ".source",
+      {{"freenect", SensorSource::kFreenect}, {"replay", SensorSource::kReplay}, {"sim", SensorSource::kSim}},
+      false, "where depth frames come from", PG_SREF(source)));
+  v.push_back(vec3(p + ".pose.xyz", "m", 100.0, false, "sensor optical frame origin in the robot base frame",
+                   PG_SREF(pose.xyz)));
+  v.push_back(vec3(p + ".pose.rpy", "rad", 2.0 * M_PI, false,
+                   "sensor optical frame orientation in the base frame, fixed-axis roll-pitch-yaw (optical "
+                   "frame: x right, y down, z along the view)",
+                   PG_SREF(pose.rpy)));
+  v.push_back(enumeration<CameraModelKind>(
+      p + ".camera.model", {{"paper", CameraModelKind::kPaper}, {"pinhole", CameraModelKind::kPinhole}},
+      false, "paper: x = d u/w tan(phi_max) (Section 2.1); pinhole: fx fy cx cy", PG_SREF(camera.model)));
+  v.push_back(real(p + ".camera.fov_h_deg", "deg", {0.0, 180.0, true, true}, false,
+                   "paper model: full horizontal field of view (Kinect v1: 57)", PG_SREF(camera.fov_h_deg)));
+  v.push_back(real(p + ".camera.fov_v_deg", "deg", {0.0, 180.0, true, true}, false,
+                   "paper model: full vertical field of view (Kinect v1: 43)", PG_SREF(camera.fov_v_deg)));
+  v.push_back(real(p + ".camera.fx", "px", {0.0, 10000.0, true, false}, false,
+                   "pinhole focal length x at 640x480", PG_SREF(camera.fx)));
+  v.push_back(real(p + ".camera.fy", "px", {0.0, 10000.0, true, false}, false,
+                   "pinhole focal length y at 640x480", PG_SREF(camera.fy)));
+  v.push_back(real(p + ".camera.cx", "px", between(0.0, 640.0), false, "pinhole principal point x at 640x480",
+                   PG_SREF(camera.cx)));
+  v.push_back(real(p + ".camera.cy", "px", between(0.0, 480.0), false, "pinhole principal point y at 640x480",
+                   PG_SREF(camera.cy)));
+  v.push_back(enumeration<DepthFormat>(
+      p + ".format",
+      {{"kinect11", DepthFormat::kKinect11}, {"mm", DepthFormat::kMillimetre}, {"tum", DepthFormat::kTum}},
+      false, "depth encoding of the source", PG_SREF(format)));
+  v.push_back(real(p + ".fps", "Hz", between(1.0, 120.0), false,
+                   "nominal frame rate (stall detection, sim source)", PG_SREF(fps)));
+  v.push_back(path(p + ".replay.path", false, "replay source: fakenect dump folder (INDEX.txt) or PNG folder",
+                   PG_SREF(replay_path)));
+  v.push_back(real(p + ".replay.rate", "", between(0.0, 100.0), false,
+                   "replay speed factor: 1 recorded timing, 0 as fast as possible", PG_SREF(replay_rate)));
+  v.push_back(
+      boolean(p + ".replay.loop", false, "replay source: start over at the end", PG_SREF(replay_loop)));
+  v.push_back(path(p + ".sim.scenario", false,
+                   "sim source: scenario YAML (default scenarios/paper-demo.yaml)", PG_SREF(sim_scenario)));
+  v.push_back(boolean(p + ".sim.loop", false, "sim source: loop the scenario", PG_SREF(sim_loop)));
+  v.push_back(real(p + ".sim.rate", "", between(0.0, 100.0), false,
+                   "sim source: pace frames at fps * rate in wall time; 0 = as fast as possible (soak)",
+                   PG_SREF(sim_rate)));
+  v.push_back(real(p + ".sim.noise_m", "m", between(0.0, 0.1), false,
+                   "sim source: Gaussian depth noise sigma", PG_SREF(sim_noise_m)));
+  v.push_back(integer(p + ".freenect.device", "", 0, 15, false, "freenect source: device index",
+                      PG_SREF(freenect_device)));
+}
+
+#undef PG_SREF
+
 const std::vector<Field>& schema() {
   static const std::vector<Field> s = [] {
     std::vector<Field> v;
@@ -358,60 +454,7 @@ const std::vector<Field>& schema() {
                      "hides it without pushing)",
                      PG_REF(perception.occlusion_depth_m)));
     // --- sensor ---
-    v.push_back(enumeration<SensorSource>("sensor.source",
-                                          {{"freenect", SensorSource::kFreenect},
-                                           {"replay", SensorSource::kReplay},
-                                           {"sim", SensorSource::kSim}},
-                                          false, "where depth frames come from", PG_REF(sensor.source)));
-    v.push_back(vec3("sensor.pose.xyz", "m", 100.0, false,
-                     "sensor optical frame origin in the robot base frame", PG_REF(sensor.pose.xyz)));
-    v.push_back(vec3("sensor.pose.rpy", "rad", 2.0 * M_PI, false,
-                     "sensor optical frame orientation in the base frame, fixed-axis roll-pitch-yaw (optical "
-                     "frame: x right, y down, z along the view)",
-                     PG_REF(sensor.pose.rpy)));
-    v.push_back(enumeration<CameraModelKind>(
-        "sensor.camera.model", {{"paper", CameraModelKind::kPaper}, {"pinhole", CameraModelKind::kPinhole}},
-        false, "paper: x = d u/w tan(phi_max) (Section 2.1); pinhole: fx fy cx cy",
-        PG_REF(sensor.camera.model)));
-    v.push_back(real("sensor.camera.fov_h_deg", "deg", {0.0, 180.0, true, true}, false,
-                     "paper model: full horizontal field of view (Kinect v1: 57)",
-                     PG_REF(sensor.camera.fov_h_deg)));
-    v.push_back(real("sensor.camera.fov_v_deg", "deg", {0.0, 180.0, true, true}, false,
-                     "paper model: full vertical field of view (Kinect v1: 43)",
-                     PG_REF(sensor.camera.fov_v_deg)));
-    v.push_back(real("sensor.camera.fx", "px", {0.0, 10000.0, true, false}, false,
-                     "pinhole focal length x at 640x480", PG_REF(sensor.camera.fx)));
-    v.push_back(real("sensor.camera.fy", "px", {0.0, 10000.0, true, false}, false,
-                     "pinhole focal length y at 640x480", PG_REF(sensor.camera.fy)));
-    v.push_back(real("sensor.camera.cx", "px", between(0.0, 640.0), false,
-                     "pinhole principal point x at 640x480", PG_REF(sensor.camera.cx)));
-    v.push_back(real("sensor.camera.cy", "px", between(0.0, 480.0), false,
-                     "pinhole principal point y at 640x480", PG_REF(sensor.camera.cy)));
-    v.push_back(enumeration<DepthFormat>(
-        "sensor.format",
-        {{"kinect11", DepthFormat::kKinect11}, {"mm", DepthFormat::kMillimetre}, {"tum", DepthFormat::kTum}},
-        false, "depth encoding of the source", PG_REF(sensor.format)));
-    v.push_back(real("sensor.fps", "Hz", between(1.0, 120.0), false,
-                     "nominal frame rate (stall detection, sim source)", PG_REF(sensor.fps)));
-    v.push_back(path("sensor.replay.path", false,
-                     "replay source: fakenect dump folder (INDEX.txt) or PNG folder",
-                     PG_REF(sensor.replay_path)));
-    v.push_back(real("sensor.replay.rate", "", between(0.0, 100.0), false,
-                     "replay speed factor: 1 recorded timing, 0 as fast as possible",
-                     PG_REF(sensor.replay_rate)));
-    v.push_back(boolean("sensor.replay.loop", false, "replay source: start over at the end",
-                        PG_REF(sensor.replay_loop)));
-    v.push_back(path("sensor.sim.scenario", false,
-                     "sim source: scenario YAML (default scenarios/paper-demo.yaml)",
-                     PG_REF(sensor.sim_scenario)));
-    v.push_back(boolean("sensor.sim.loop", false, "sim source: loop the scenario", PG_REF(sensor.sim_loop)));
-    v.push_back(real("sensor.sim.rate", "", between(0.0, 100.0), false,
-                     "sim source: pace frames at fps * rate in wall time; 0 = as fast as possible (soak)",
-                     PG_REF(sensor.sim_rate)));
-    v.push_back(real("sensor.sim.noise_m", "m", between(0.0, 0.1), false,
-                     "sim source: Gaussian depth noise sigma", PG_REF(sensor.sim_noise_m)));
-    v.push_back(integer("sensor.freenect.device", "", 0, 15, false, "freenect source: device index",
-                        PG_REF(sensor.freenect_device)));
+    add_sensor_fields(v, "sensor", [](Config& c) -> SensorConfig& { return c.sensors.front(); });
     // --- robot ---
     v.push_back(path("robot.description", false,
                      "robot YAML (DH chain, limits, cylinders) or URDF (a name ending in .urdf)",
@@ -672,14 +715,72 @@ const std::vector<Field>& schema() {
 
 #undef PG_REF
 
-const Field* find_field(const std::string& key) {
+const Field* find_static(const std::string& key) {
   for (const auto& f : schema()) {
     if (f.key == key) return &f;
   }
   return nullptr;
 }
 
+constexpr std::string_view kSensorsPrefix = "sensors.";
+
+/// "sensors.<name>.<rest>" split into name and rest (rest may be empty: "sensors.<name>").
+bool split_sensor_key(const std::string& key, std::string& name, std::string& rest) {
+  if (key.compare(0, kSensorsPrefix.size(), kSensorsPrefix) != 0) return false;
+  const std::size_t from = kSensorsPrefix.size();
+  const std::size_t dot = key.find('.', from);
+  name = key.substr(from, dot == std::string::npos ? std::string::npos : dot - from);
+  rest = dot == std::string::npos ? std::string() : key.substr(dot + 1);
+  return true;
+}
+
+/// The schema row that describes `key`: a static key, or for "sensors.<name>.<rest>" the row of
+/// "sensor.<rest>" (type, rule and run-time flag are the same). For properties only: reading a
+/// named sensor's value needs lookup().
+const Field* find_field(const std::string& key) {
+  std::string name, rest;
+  if (split_sensor_key(key, name, rest)) {
+    return valid_sensor_name(name) && !rest.empty() ? find_static("sensor." + rest) : nullptr;
+  }
+  return find_static(key);
+}
+
+/// The field of `key` for reading it in this load: a static key, or a key of a named sensor
+/// (its fields are made once per load and name, and live in the context).
+const Field* lookup(const std::string& key, Context& ctx) {
+  std::string name, rest;
+  if (!split_sensor_key(key, name, rest)) return find_static(key);
+  if (rest.empty() || !valid_sensor_name(name)) return nullptr;
+  if (auto it = ctx.dynamic_index.find(key); it != ctx.dynamic_index.end()) return it->second;
+  if (ctx.dynamic_names.insert(name).second) {
+    std::vector<Field> fields;
+    add_sensor_fields(
+        fields, std::string(kSensorsPrefix) + name,
+        [name](Config& c) -> SensorConfig& {
+          for (auto& sc : c.sensors) {
+            if (sc.name == name) return sc;
+          }
+          // load_tree() creates every named sensor before reading; not reached.
+          c.sensors.push_back(SensorConfig{});
+          c.sensors.back().name = name;
+          return c.sensors.back();
+        },
+        name);
+    for (auto& f : fields) {
+      ctx.dynamic.push_back(std::move(f));
+      ctx.dynamic_index.emplace(ctx.dynamic.back().key, &ctx.dynamic.back());
+    }
+  }
+  auto it = ctx.dynamic_index.find(key);
+  return it == ctx.dynamic_index.end() ? nullptr : it->second;
+}
+
 bool is_section(const std::string& prefix) {
+  std::string name, rest;
+  if (prefix == "sensors") return true;
+  if (split_sensor_key(prefix, name, rest)) {
+    return valid_sensor_name(name) && (rest.empty() || is_section("sensor." + rest));
+  }
   for (const auto& f : schema()) {
     if (f.key.size() > prefix.size() && f.key.compare(0, prefix.size(), prefix) == 0 &&
         f.key[prefix.size()] == '.') {
@@ -704,9 +805,40 @@ struct Entry {
   yaml::Node node;
 };
 
+void collect(const yaml::Node& node, std::vector<Entry>& out, Context& ctx, bool runtime_only,
+             const std::string& prefix = "");
+
+/// The list form of `sensors:`: each item is a map with a `name`; its keys become
+/// `sensors.<name>.<key>`.
+void collect_sensor_list(const yaml::Node& list, std::vector<Entry>& out, Context& ctx, bool runtime_only) {
+  std::vector<yaml::Node> items;
+  try {
+    items = list.items(1, static_cast<std::size_t>(kMaxSensors), "sensors");
+  } catch (const ConfigError& e) {
+    ctx.errors.emplace_back(e.what());
+    return;
+  }
+  std::map<std::string, std::string> seen;  // name -> the key of the item that has it
+  for (const yaml::Node& item : items) {
+    try {
+      const yaml::Node name_node = item.at("name");
+      const std::string name = name_node.nonempty_text();
+      if (!valid_sensor_name(name)) name_node.fail(kSensorNameRule);
+      if (auto [it, fresh] = seen.emplace(name, item.key()); !fresh)
+        name_node.fail("must be unique within sensors (" + it->second + " has it too)");
+      collect(item, out, ctx, runtime_only, std::string(kSensorsPrefix) + name);
+    } catch (const ConfigError& e) {
+      ctx.errors.emplace_back(e.what());
+    }
+  }
+}
+
 /// Collect the leaves of a map: every leaf must be a schema key (a run-time key when
 /// `runtime_only`), every map a section. Keys may be nested or dotted ("controller.gain: 1").
-void collect(const yaml::Node& node, std::vector<Entry>& out, Context& ctx, bool runtime_only) {
+/// `prefix` (not empty) replaces the node's own key as the dotted path of its members (the
+/// items of the `sensors:` list).
+void collect(const yaml::Node& node, std::vector<Entry>& out, Context& ctx, bool runtime_only,
+             const std::string& prefix) {
   std::vector<std::pair<std::string, yaml::Node>> members;
   try {
     members = node.entries();
@@ -715,8 +847,14 @@ void collect(const yaml::Node& node, std::vector<Entry>& out, Context& ctx, bool
     return;
   }
   for (const auto& [name, value] : members) {
-    const std::string& key = value.key();
-    if (const Field* f = find_field(key)) {
+    const std::string key = prefix.empty() ? value.key() : prefix + "." + name;
+    std::string sensor, rest;
+    if (key == "sensors" && value.is_list()) {
+      collect_sensor_list(value, out, ctx, runtime_only);
+    } else if (key == "sensors" && !value.is_map()) {
+      ctx.errors.push_back(
+          value.message("must be a list of sensors (maps, each with a name) or a map of sensor names"));
+    } else if (const Field* f = lookup(key, ctx)) {
       if (runtime_only && !f->runtime) {
         ctx.errors.push_back(value.key_message(
             "not a run-time key (an overrides file holds only values of `proxguardctl set --persist`; "
@@ -725,7 +863,9 @@ void collect(const yaml::Node& node, std::vector<Entry>& out, Context& ctx, bool
         out.push_back({f, value});
       }
     } else if (is_section(key)) {
-      collect(value, out, ctx, runtime_only);
+      collect(value, out, ctx, runtime_only, prefix.empty() ? "" : key);
+    } else if (split_sensor_key(key, sensor, rest) && !valid_sensor_name(sensor)) {
+      ctx.errors.push_back(value.key_message("sensor name " + std::string(kSensorNameRule)));
     } else {
       ctx.errors.push_back(value.key_message("unknown key"));
     }
@@ -776,9 +916,46 @@ void cross_checks(const Config& c, Context& ctx) {
     cross_fail(ctx, "link.heartbeat_timeout_s", fmt_double(c.link.heartbeat_timeout_s),
                "must be > link.heartbeat_period_s (" + fmt_double(c.link.heartbeat_period_s) + ")");
   }
-  if (c.sensor.source == SensorSource::kReplay && c.sensor.replay_path.empty()) {
-    cross_fail(ctx, "sensor.replay.path", "\"\"", "must be set when sensor.source is replay");
+  for (std::size_t i = 0; i < c.sensors.size(); ++i) {
+    const SensorConfig& sc = c.sensors[i];
+    const std::string k = c.sensor_key(i);
+    if (sc.source == SensorSource::kReplay && sc.replay_path.empty()) {
+      cross_fail(ctx, k + ".replay.path", "\"\"", "must be set when " + k + ".source is replay");
+    }
   }
+}
+
+/// Named sensors: the names of the winning `sensors.<name>.*` entries in the order they first
+/// appear (the file's, then the later layers'); they replace the one default sensor. A
+/// `sensor.*` key beside them is an error (one form or the other).
+void make_named_sensors(Config& cfg, const std::vector<const Entry*>& entries, Context& ctx) {
+  std::vector<std::string> names;
+  const Entry* single = nullptr;
+  for (const Entry* e : entries) {
+    std::string name, rest;
+    if (split_sensor_key(e->field->key, name, rest)) {
+      if (std::find(names.begin(), names.end(), name) == names.end()) names.push_back(name);
+    } else if (single == nullptr && e->field->key.compare(0, 7, "sensor.") == 0) {
+      single = e;
+    }
+  }
+  if (names.empty()) return;
+  if (single != nullptr) {
+    ctx.errors.push_back(single->node.message(
+        "a sensor: key beside sensors: (give one sensor as sensor: or every sensor under sensors:)"));
+  }
+  if (names.size() > static_cast<std::size_t>(kMaxSensors)) {
+    ctx.errors.push_back(yaml::message(ctx.file_label, "sensors",
+                                       "must name at most " + std::to_string(kMaxSensors) + " sensors",
+                                       std::to_string(names.size())));
+  }
+  const SensorConfig defaults = cfg.sensors.front();
+  cfg.sensors.clear();
+  for (const auto& n : names) {
+    cfg.sensors.push_back(defaults);
+    cfg.sensors.back().name = n;
+  }
+  cfg.sensor_list = true;
 }
 
 struct Layer {
@@ -800,7 +977,7 @@ Layer layer_entries(const ConfigLayer& l, Context& ctx, Config& cfg) {
   }
   for (const auto& o : l.values) {
     const std::string label = o.where.empty() ? "--set " + o.key + "=" + o.value : o.where;
-    const Field* f = find_field(o.key);
+    const Field* f = lookup(o.key, ctx);
     if (f == nullptr) throw ConfigError(yaml::message(label, o.key, "unknown key"));
     if (runtime_only && !f->runtime) throw ConfigError(yaml::message(label, o.key, "not a run-time key"));
     out.entries.push_back({f, yaml::parse(o.value, label, o.key, false)});
@@ -817,7 +994,7 @@ Config load_tree(const std::optional<yaml::Node>& root, const std::filesystem::p
   cfg.source = file;
   // Defaults that depend on where the config lives.
   cfg.robot.description = (base_dir / "robots/ss-arm-1.yaml").lexically_normal();
-  cfg.sensor.sim_scenario = (base_dir / "scenarios/paper-demo.yaml").lexically_normal();
+  cfg.sensor().sim_scenario = (base_dir / "scenarios/paper-demo.yaml").lexically_normal();
   cfg.control_socket.overrides_file = (base_dir / "overrides.yaml").lexically_normal();
   std::vector<Layer> layers;
   layers.push_back({ValueOrigin::kConfigFile, {}});
@@ -830,9 +1007,11 @@ Config load_tree(const std::optional<yaml::Node>& root, const std::filesystem::p
     std::string replaced;
   };
   std::map<const Field*, Winner> winners;
+  std::vector<const Entry*> in_order;  // every entry, layer by layer
   for (std::size_t li = 0; li < layers.size(); ++li) {
     for (std::size_t ei = 0; ei < layers[li].entries.size(); ++ei) {
       const Entry& e = layers[li].entries[ei];
+      in_order.push_back(&e);
       auto [it, fresh] = winners.try_emplace(e.field, Winner{li, ei, {}});
       if (!fresh) {
         const Entry& previous = layers[it->second.layer].entries[it->second.index];
@@ -840,6 +1019,7 @@ Config load_tree(const std::optional<yaml::Node>& root, const std::filesystem::p
       }
     }
   }
+  make_named_sensors(cfg, in_order, ctx);
   for (std::size_t li = 0; li < layers.size(); ++li) {
     for (std::size_t ei = 0; ei < layers[li].entries.size(); ++ei) {
       const Entry& e = layers[li].entries[ei];
@@ -872,6 +1052,10 @@ const char* origin_name(ValueOrigin origin) {
       return "--set";
   }
   return "?";
+}
+
+std::string Config::sensor_key(std::size_t i) const {
+  return sensor_list ? std::string(kSensorsPrefix) + sensors.at(i).name : std::string("sensor");
 }
 
 std::string Config::where(const std::string& key) const {
@@ -908,12 +1092,7 @@ std::string dump_config(const Config& config, bool with_sources) {
   if (!config.source.empty()) os << " (from " << config.source.string() << ")";
   os << "\n# key: value  # unit; rule; [runtime] = may change while the daemon runs\n";
   std::string section;
-  for (const auto& f : schema()) {
-    const std::string top = f.key.substr(0, f.key.find('.'));
-    if (top != section) {
-      section = top;
-      os << "\n";
-    }
+  const auto line = [&](const Field& f) {
     os << f.key << ": " << f.show(config) << "  # " << (f.unit.empty() ? "" : f.unit + "; ") << f.rule
        << (f.runtime ? " [runtime]" : "");
     if (with_sources) {
@@ -925,6 +1104,28 @@ std::string dump_config(const Config& config, bool with_sources) {
       }
     }
     os << "\n";
+  };
+  for (const auto& f : schema()) {
+    const std::string top = f.key.substr(0, f.key.find('.'));
+    const bool sensor_key = top == "sensor";
+    if (top != section) {
+      section = top;
+      os << "\n";
+      if (sensor_key && config.sensor_list) {
+        // Every sensor of the list under its name, in the list's order.
+        for (std::size_t i = 0; i < config.sensors.size(); ++i) {
+          const std::string name = config.sensors[i].name;
+          std::vector<Field> fields;
+          add_sensor_fields(
+              fields, config.sensor_key(i), [i](Config& c) -> SensorConfig& { return c.sensors.at(i); },
+              name);
+          if (i > 0) os << "\n";
+          for (const auto& nf : fields) line(nf);
+        }
+      }
+    }
+    if (sensor_key && config.sensor_list) continue;
+    line(f);
   }
   return os.str();
 }

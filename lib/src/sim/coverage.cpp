@@ -36,9 +36,10 @@ CoverageResult compute_coverage(const Config& config, const RobotModel& robot,
   if (sensors.empty()) throw InputError("coverage: no sensor");
   if (options.poses < 1) throw InputError("coverage: poses must be >= 1");
   if (options.samples_per_cylinder < 1) throw InputError("coverage: samples must be >= 1");
-  const int w = config.sensor.width, h = config.sensor.height;
-  // The renderer is used for its projection only (the camera model of the configuration).
-  const DepthRenderer camera(config.sensor.camera, w, h);
+  // The renderers are used for their projection only (each sensor's camera model).
+  std::vector<DepthRenderer> cameras;
+  cameras.reserve(sensors.size());
+  for (const auto& s : sensors) cameras.emplace_back(s.camera, s.width, s.height);
   const double zmin = config.perception.min_depth_m, zmax = config.perception.max_depth_m;
   const double sr = config.perception.sensing_range_m, kshp = config.perception.kshp;
   std::vector<Iso3> sensor_from_base;
@@ -88,7 +89,8 @@ CoverageResult compute_coverage(const Config& config, const RobotModel& robot,
         for (std::size_t s = 0; s < ns; ++s) {
           const Vec3 ps = sensor_from_base[s] * p;
           if (!(ps.z() >= zmin && ps.z() <= zmax)) continue;
-          const Eigen::Vector2d px = camera.project(ps);
+          const Eigen::Vector2d px = cameras[s].project(ps);
+          const int w = sensors[s].width, h = sensors[s].height;
           if (!(px.x() >= -0.5 && px.x() < w - 0.5 && px.y() >= -0.5 && px.y() < h - 0.5)) continue;
           if (occluded(capsules, sensors[s].base_from_sensor.translation(), p)) continue;
           ++seen_by[s];

@@ -61,14 +61,17 @@ Config load_effective_config(const std::filesystem::path& file, const std::vecto
   Config first = load_config_layers(file, {persisted, cli});
   // A sim source only by default (sensor.source not given) loads no scenario: validate_for_start()
   // refuses such a configuration for the missing key (an empty file says "empty configuration").
-  if (first.sensor.source != SensorSource::kSim || first.sources.count("sensor.source") == 0) return first;
+  // With several sensors the first one's scenario is the simulated world, and its sensor_pose
+  // is the first sensor's pose.
+  const std::string k0 = first.sensor_key(0);
+  if (first.sensor().source != SensorSource::kSim || first.sources.count(k0 + ".source") == 0) return first;
   std::error_code ec;
-  if (!std::filesystem::is_regular_file(first.sensor.sim_scenario, ec)) {
-    throw ConfigError(yaml::message(first.where("sensor.sim.scenario"), "sensor.sim.scenario",
-                                    "must name an existing scenario file (sensor.source is sim)",
-                                    first.sensor.sim_scenario.string()));
+  if (!std::filesystem::is_regular_file(first.sensor().sim_scenario, ec)) {
+    throw ConfigError(yaml::message(first.where(k0 + ".sim.scenario"), k0 + ".sim.scenario",
+                                    "must name an existing scenario file (" + k0 + ".source is sim)",
+                                    first.sensor().sim_scenario.string()));
   }
-  const Scenario scenario = load_scenario(first.sensor.sim_scenario);
+  const Scenario scenario = load_scenario(first.sensor().sim_scenario);
   ConfigLayer sc{ValueOrigin::kScenario, {}, {}};
   if (!scenario.robot.empty())
     sc.values.push_back({"robot.description", scenario.robot.string(), where_in(scenario, "robot")});
@@ -78,9 +81,9 @@ Config load_effective_config(const std::filesystem::path& file, const std::vecto
                          where_in(scenario, "initial_joints")});
   }
   if (scenario.sensor_pose) {
-    sc.values.push_back({"sensor.pose.xyz", yaml_list(scenario.sensor_pose->xyz.data(), 3),
+    sc.values.push_back({k0 + ".pose.xyz", yaml_list(scenario.sensor_pose->xyz.data(), 3),
                          where_in(scenario, "sensor_pose")});
-    sc.values.push_back({"sensor.pose.rpy", yaml_list(scenario.sensor_pose->rpy.data(), 3),
+    sc.values.push_back({k0 + ".pose.rpy", yaml_list(scenario.sensor_pose->rpy.data(), 3),
                          where_in(scenario, "sensor_pose")});
   }
   if (scenario.task_constraint) {
@@ -143,8 +146,11 @@ RobotModel validate_for_start(const Config& c) {
     return kv.second.origin == ValueOrigin::kConfigFile || !kv.second.replaced.empty();
   });
   std::vector<std::string> missing;
-  for (const char* key : {"robot.description", "sensor.source"})
+  if (!given_by_operator(c, "robot.description")) missing.emplace_back("robot.description");
+  for (std::size_t i = 0; i < c.sensors.size(); ++i) {
+    const std::string key = c.sensor_key(i) + ".source";
     if (!given_by_operator(c, key)) missing.emplace_back(key);
+  }
   if (!missing.empty() && !any_file_key && !c.source.empty()) {
     errors.push_back(file +
                      ": empty configuration (no keys): a configuration must name at least robot.description "
@@ -163,10 +169,14 @@ RobotModel validate_for_start(const Config& c) {
                                    "must name an existing robot description file",
                                    c.robot.description.string()));
   }
-  if (c.sensor.source == SensorSource::kReplay && !std::filesystem::is_directory(c.sensor.replay_path, ec)) {
-    errors.push_back(yaml::message(c.where("sensor.replay.path"), "sensor.replay.path",
-                                   "must name an existing folder (sensor.source is replay)",
-                                   c.sensor.replay_path.string()));
+  for (std::size_t i = 0; i < c.sensors.size(); ++i) {
+    const SensorConfig& sc = c.sensors[i];
+    const std::string k = c.sensor_key(i);
+    if (sc.source == SensorSource::kReplay && !std::filesystem::is_directory(sc.replay_path, ec)) {
+      errors.push_back(yaml::message(c.where(k + ".replay.path"), k + ".replay.path",
+                                     "must name an existing folder (" + k + ".source is replay)",
+                                     sc.replay_path.string()));
+    }
   }
   const auto socket_dir = c.control_socket.socket.parent_path();
   if (!std::filesystem::is_directory(socket_dir.empty() ? std::filesystem::path(".") : socket_dir, ec)) {

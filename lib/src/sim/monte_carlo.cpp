@@ -53,7 +53,7 @@ Vec3 any_perpendicular(const Vec3& axis) {
 
 const MonteCarloRanges* monte_carlo_ranges(std::string_view name) noexcept {
   static constexpr const MonteCarloRanges* kAll[] = {&kMonteCarloRanges, &kMonteCarloRangesWide,
-                                                     &kMonteCarloRangesHuman};
+                                                     &kMonteCarloRangesHuman, &kMonteCarloRangesOccluded};
   for (const MonteCarloRanges* r : kAll)
     if (name == r->name) return r;
   return nullptr;
@@ -160,6 +160,19 @@ MonteCarloTrial make_monte_carlo_trial(const Scenario& base, const RobotModel& r
   const double az = t.approach_azimuth_deg * kDegToRad;
   const double el = t.approach_elevation_deg * kDegToRad;
   Vec3 dir = std::cos(el) * (std::cos(az) * e1 + std::sin(az) * e2) + std::sin(el) * axis;
+  if (ranges.from_behind) {
+    // The same draws, about the sensor's line of sight through the target instead.
+    const Vec3 sensor(ranges.sensor_m[0], ranges.sensor_m[1], ranges.sensor_m[2]);
+    const Vec3 sight = t.target_m - sensor;
+    const Vec3 los = sight.norm() > 1e-9 ? Vec3(sight.normalized()) : axis;
+    const Vec3 p1 = any_perpendicular(los);
+    const Vec3 p2 = los.cross(p1);
+    const double off = ranges.elevation_max_deg > 0.0 ? std::abs(t.approach_elevation_deg) /
+                                                            ranges.elevation_max_deg * ranges.behind_cone_deg
+                                                      : 0.0;
+    const double th = off * kDegToRad;
+    dir = std::cos(th) * los + std::sin(th) * (std::cos(az) * p1 + std::sin(az) * p2);
+  }
   t.start_distance_m = rng.uniform(ranges.start_distance_min_m, ranges.start_distance_max_m);
   const double d_drawn = t.start_distance_m;
   double bound = ob.radius_m;  // bounding sphere of the obstacle about its reference point

@@ -35,6 +35,9 @@ StudySetup load_setup(const MonteCarloStudyOptions& o) {
   s.ranges = o.ranges;
   s.ranges.sensing_range_m = s.config.perception.sensing_range_m;
   s.ranges.kshp = s.config.perception.kshp;
+  // The first sensor (the scenario's sensor_pose when it has one) for from_behind.
+  const Vec3 sensor = s.base.sensor_pose ? s.base.sensor_pose->xyz : s.config.sensor().pose.xyz;
+  s.ranges.sensor_m = {sensor.x(), sensor.y(), sensor.z()};
   s.baselines = o.baselines;
   if (s.baselines.empty() || s.baselines.front() != Baseline::kNone)
     throw InputError("Monte Carlo: baselines: must start with none (the avoidability criterion needs it)");
@@ -59,7 +62,7 @@ MonteCarloTrialOutcome run_trial(const StudySetup& s, std::uint64_t seed, long i
     out.trial = make_monte_carlo_trial(s.base, s.robot, seed, static_cast<int>(i), s.ranges, a);
     const MonteCarloTrial& t = out.trial;
     Config trial_config = s.config;
-    trial_config.sensor.sim_noise_m = t.noise_m;
+    trial_config.sensor().sim_noise_m = t.noise_m;
     out.results[0] = Simulation(trial_config, s.robot, t.scenario, Baseline::kNone, t.seed, fast).run();
     out.avoidability =
         assess_avoidability(t, s.robot, out.results[0].first_cap_s, out.results[0].first_collision_s);
@@ -277,7 +280,7 @@ MonteCarloSingleRun run_monte_carlo_single_trial(const MonteCarloStudyOptions& o
   Config trial_config = s.config;
   for (int a = 0; a <= s.ranges.max_redraws; ++a) {  // the same draw the study keeps
     out.trial = make_monte_carlo_trial(s.base, s.robot, options.seed, static_cast<int>(trial), s.ranges, a);
-    trial_config.sensor.sim_noise_m = out.trial.noise_m;
+    trial_config.sensor().sim_noise_m = out.trial.noise_m;
     if (!s.ranges.reject_unavoidable) break;
     const SimulationResult rn =
         Simulation(trial_config, s.robot, out.trial.scenario, Baseline::kNone, out.trial.seed, options.fast)

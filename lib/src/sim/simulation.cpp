@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <optional>
 #include <string>
 
 #include "proxguard/control/constraint.hpp"
@@ -14,6 +15,7 @@
 #include "proxguard/perception/camera.hpp"
 #include "proxguard/perception/depth.hpp"
 #include "proxguard/perception/force_law.hpp"
+#include "proxguard/perception/fusion.hpp"
 
 namespace proxguard {
 
@@ -44,12 +46,12 @@ Simulation::Simulation(const Config& config, const RobotModel& robot, const Scen
                         "]: must be within the joint limits");
     }
   }
-  if (!(config_.sensor.fps > 0.0)) throw ConfigError("sensor.fps: must be > 0");
+  if (!(config_.sensor().fps > 0.0)) throw ConfigError("sensor.fps: must be > 0");
 }
 
 SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
   const int n = robot_.num_joints;
-  const double dt = 1.0 / config_.sensor.fps;
+  const double dt = 1.0 / config_.sensor().fps;
   const int frames = static_cast<int>(std::ceil(scenario_.duration_s / dt - 1e-9));
   const int substeps = std::max(1, static_cast<int>(std::lround(config_.link.pxi_rate_hz * dt)));
 
@@ -83,30 +85,45 @@ SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
   controller.set_nominal(q0);      // the scenario's start pose is its nominal pose
   pxi.reset(q0, JointVec::Zero(n));
 
-  const bool half = fast_render_ && config_.perception.decimate &&
-                    config_.sensor.camera.model == CameraModelKind::kPaper && config_.sensor.width % 2 == 0 &&
-                    config_.sensor.height % 2 == 0;
-  const int w = half ? config_.sensor.width / 2 : config_.sensor.width;
-  const int h = half ? config_.sensor.height / 2 : config_.sensor.height;
-  const bool decimate = half ? false : config_.perception.decimate;
-  RenderOptions ro;
-  ro.noise_sigma_m = config_.sensor.sim_noise_m;
-  ro.seed = seed_;
-  DepthRenderer renderer(config_.sensor.camera, w, h, ro);
-  const Camera camera(config_.sensor.camera, w, h, decimate);
-  Classifier classifier(camera, w, h, decimate, DepthFormat::kKinect11, DepthGate::from(config_.perception),
-                        robot_.num_cylinders);
+  // One renderer, camera and classifier per configured sensor; the scenario's sensor_pose is
+  // the first sensor's. Their summaries are fused (fusion.hpp) into the controller's.
+  struct SensorView {
+    int w = 0, h = 0;
+    std::optional<DepthRenderer> renderer;
+    std::optional<Classifier> classifier;
+    Iso3 base_from_sensor = Iso3::Identity();
+    Iso3 sensor_from_base = Iso3::Identity();
+    std::vector<std::uint16_t> raw;
+    std::vector<CylinderPose> cylinders;
+  };
+  std::vector<SensorView> views(config_.sensors.size());
+  for (std::size_t si = 0; si < views.size(); ++si) {
+    const SensorConfig& sc = config_.sensors[si];
+    SensorView& v = views[si];
+    const bool half = fast_render_ && config_.perception.decimate &&
+                      sc.camera.model == CameraModelKind::kPaper && sc.width % 2 == 0 && sc.height % 2 == 0;
+    v.w = half ? sc.width / 2 : sc.width;
+    v.h = half ? sc.height / 2 : sc.height;
+    const bool decimate = half ? false : config_.perception.decimate;
+    RenderOptions ro;
+    ro.noise_sigma_m = sc.sim_noise_m;
+    ro.seed = seed_ + 0x9E3779B97F4A7C15ULL * si;  // the first sensor's noise as with one sensor
+    v.renderer.emplace(sc.camera, v.w, v.h, ro);
+    const Camera camera(sc.camera, v.w, v.h, decimate);
+    v.classifier.emplace(camera, v.w, v.h, decimate, DepthFormat::kKinect11,
+                         DepthGate::from(config_.perception), robot_.num_cylinders);
+    v.base_from_sensor =
+        si == 0 && scenario_.sensor_pose ? scenario_.sensor_pose->isometry() : sc.pose.isometry();
+    v.sensor_from_base = v.base_from_sensor.inverse();
+    v.raw.resize(static_cast<std::size_t>(v.w) * static_cast<std::size_t>(v.h));
+    v.cylinders.resize(static_cast<std::size_t>(robot_.num_cylinders));
+  }
+  std::vector<ProximitySummary> per_sensor(views.size());
   ForceTable table;
   const double sr = config_.perception.sensing_range_m;
   table.build(SigmoidForceLaw{1.0, sr, 6.0}, sr);
   const ClassifyParams params = ClassifyParams::from(config_.perception);
-  const Iso3 base_from_sensor =
-      scenario_.sensor_pose ? scenario_.sensor_pose->isometry() : config_.sensor.pose.isometry();
-
-  std::vector<std::uint16_t> raw(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
-  std::vector<CylinderPose> cylinders(static_cast<std::size_t>(robot_.num_cylinders));
   std::array<BodyCapsulePose, kMaxBodyCapsules> bodies;  // the self-filter (perception.self_filter)
-  const Iso3 sensor_from_base = base_from_sensor.inverse();
   std::vector<double> alignment_deg;
   Scene scene;
   LinkFrames frames_meas, frames_sample;
@@ -129,21 +146,27 @@ SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
     scene.clear();
     add_robot(scene, robot_, frames_meas);
     add_obstacles(scenario_, t, scene);
-    renderer.render(scene, base_from_sensor, raw.data());
-    for (int c = 0; c < robot_.num_cylinders; ++c) {
-      const auto& spec = robot_.cylinders[static_cast<std::size_t>(c)];
-      cylinders[static_cast<std::size_t>(c)] = CylinderPose{
-          cylinder_frame(robot_, frames_meas, c).inverse() * base_from_sensor, spec.radius_m, spec.length_m};
+    for (std::size_t si = 0; si < views.size(); ++si) {
+      SensorView& v = views[si];
+      v.renderer->render(scene, v.base_from_sensor, v.raw.data());
+      for (int c = 0; c < robot_.num_cylinders; ++c) {
+        const auto& spec = robot_.cylinders[static_cast<std::size_t>(c)];
+        v.cylinders[static_cast<std::size_t>(c)] =
+            CylinderPose{cylinder_frame(robot_, frames_meas, c).inverse() * v.base_from_sensor, spec.radius_m,
+                         spec.length_m};
+      }
+      const int num_bodies = config_.perception.self_filter
+                                 ? pose_body_capsules(robot_, frames_meas, v.sensor_from_base, bodies)
+                                 : 0;
+      const auto cs = v.classifier->classify(
+          v.raw, v.base_from_sensor, v.cylinders,
+          std::span<const BodyCapsulePose>(bodies.data(), static_cast<std::size_t>(num_bodies)), table,
+          params, per_sensor[si], ClassifyImpl::kSimd, PixelOutputs::kSummaryOnly);
+      if (cs != ClassifyStatus::kOk)
+        throw InputError("simulate: classification failed at t = " + std::to_string(t) + " (sensor " +
+                         config_.sensors[si].name + ")");
     }
-    const int num_bodies = config_.perception.self_filter
-                               ? pose_body_capsules(robot_, frames_meas, sensor_from_base, bodies)
-                               : 0;
-    const auto cs = classifier.classify(
-        raw, base_from_sensor, cylinders,
-        std::span<const BodyCapsulePose>(bodies.data(), static_cast<std::size_t>(num_bodies)), table, params,
-        summary, ClassifyImpl::kSimd, PixelOutputs::kSummaryOnly);
-    if (cs != ClassifyStatus::kOk)
-      throw InputError("simulate: classification failed at t = " + std::to_string(t));
+    fuse_proximity(per_sensor, summary);
     double ssm_scale = 1.0;
     bool ssm_stop = false;
     motion.update(summary, dt);

@@ -47,4 +47,8 @@ yaml_neg_inf="-.inf"
 yaml_big="1e309"
 yaml_escape_nl="\"\\n\""
 yaml_escape_x="\"\\x01\""
+sensors_list="sensors:\x0a  - name: "
+sensors_item="\x0a  - name: "
+sensors_named="sensors.a."
+sensors_map="sensors: {a: {"
 TOKENS

@@ -61,7 +61,7 @@ std::string error_of(const std::filesystem::path& file, const std::vector<Overri
 TEST(Config, DefaultFileIsValid) {
   const Config c = load_config(test::source_dir() / "config/proxguard.yaml");
   EXPECT_DOUBLE_EQ(c.perception.kshp, 1.2);
-  EXPECT_EQ(c.sensor.source, SensorSource::kSim);
+  EXPECT_EQ(c.sensor().source, SensorSource::kSim);
   EXPECT_TRUE(c.robot.description.is_absolute());
   EXPECT_EQ(c.robot.description.filename(), "ss-arm-1.yaml");
 }
@@ -222,8 +222,8 @@ TEST(Config, OverridesAreYamlAndNamed) {
   const auto file = test::source_dir() / "config/proxguard.yaml";
   const Config c = load_config(
       file, {parse_override("sensor.pose.xyz=[1.2,0,0.8]"), parse_override("perception.kshp=1.7")});
-  EXPECT_DOUBLE_EQ(c.sensor.pose.xyz.x(), 1.2);
-  EXPECT_DOUBLE_EQ(c.sensor.pose.xyz.z(), 0.8);
+  EXPECT_DOUBLE_EQ(c.sensor().pose.xyz.x(), 1.2);
+  EXPECT_DOUBLE_EQ(c.sensor().pose.xyz.z(), 0.8);
   EXPECT_DOUBLE_EQ(c.perception.kshp, 1.7);
   EXPECT_EQ(error_of(file, {parse_override("perception.kshp=0.5")}),
             "--set perception.kshp=0.5: perception.kshp: must be >= 1.0 and <= 3.0 (got 0.5)");
@@ -248,7 +248,7 @@ TEST(Config, RelativePathsResolveAgainstTheConfigFolder) {
   const Config c = load_config(f);
   EXPECT_EQ(c.robot.description,
             (std::filesystem::absolute(dir.path()) / "etc/robots/x.yaml").lexically_normal());
-  EXPECT_EQ(c.sensor.sim_scenario.filename(), "paper-demo.yaml");
+  EXPECT_EQ(c.sensor().sim_scenario.filename(), "paper-demo.yaml");
 }
 
 TEST(Config, RuntimeKeys) {
@@ -272,18 +272,142 @@ TEST(Config, DumpQuotesStringsAndPathsSoTheDumpLoadsBackUnchanged) {
                        "sensor:\n  replay:\n    path: \"/rec/a\\nb \\\"q\\\" c\\\\d\\te\\x01\"\n"
                        "control:\n  group: \"op\\\"s\\\\\"\n");
   const Config c = load_config(f);
-  EXPECT_EQ(c.sensor.replay_path.string(), "/rec/a\nb \"q\" c\\d\te\x01");
+  EXPECT_EQ(c.sensor().replay_path.string(), "/rec/a\nb \"q\" c\\d\te\x01");
   EXPECT_EQ(c.control_socket.group, "op\"s\\");
   const std::string text = dump_config(c);
   EXPECT_NE(text.find("sensor.replay.path: \"/rec/a\\nb \\\"q\\\" c\\\\d\\te\\x01\""), std::string::npos)
       << text;
   const Config again = load_config(write(dir, "dump.yaml", text));
-  EXPECT_EQ(again.sensor.replay_path, c.sensor.replay_path);
+  EXPECT_EQ(again.sensor().replay_path, c.sensor().replay_path);
   EXPECT_EQ(again.control_socket.group, c.control_socket.group);
   const auto body = [](const std::string& dump) {
     return dump.substr(dump.find('\n'));
   };  // after the source line
   EXPECT_EQ(body(dump_config(again)), body(text));
+}
+
+// Several sensors: `sensors:` as a list (each with a name) or a map of names; `sensor:` stays
+// one sensor named "main" (or sensor.name).
+TEST(Config, SensorsListNamesEverySensorInFileOrder) {
+  TempDir dir;
+  const auto f = write(dir, "two.yaml",
+                       "sensors:\n"
+                       "  - name: front\n"
+                       "    source: freenect\n"
+                       "    freenect: {device: 1}\n"
+                       "    pose: {xyz: [1.6, 0, 0.9], rpy: [0, 0, 0]}\n"
+                       "  - name: side-2\n"
+                       "    source: replay\n"
+                       "    replay: {path: rec/side}\n"
+                       "    fps: 15\n");
+  const Config c = load_config(f);
+  ASSERT_EQ(c.sensors.size(), 2U);
+  EXPECT_TRUE(c.sensor_list);
+  EXPECT_EQ(c.sensors[0].name, "front");
+  EXPECT_EQ(c.sensors[0].source, SensorSource::kFreenect);
+  EXPECT_EQ(c.sensors[0].freenect_device, 1);
+  EXPECT_DOUBLE_EQ(c.sensors[0].pose.xyz.x(), 1.6);
+  EXPECT_DOUBLE_EQ(c.sensors[0].fps, 30.0);  // the default
+  EXPECT_EQ(c.sensors[1].name, "side-2");
+  EXPECT_EQ(c.sensors[1].source, SensorSource::kReplay);
+  EXPECT_EQ(c.sensors[1].replay_path, dir.path() / "rec/side");
+  EXPECT_DOUBLE_EQ(c.sensors[1].fps, 15.0);
+  EXPECT_EQ(c.sensor_key(1), "sensors.side-2");
+  EXPECT_EQ(&c.sensor(), &c.sensors[0]);
+  EXPECT_NE(c.where("sensors.side-2.fps").find("two.yaml:9:"), std::string::npos)
+      << c.where("sensors.side-2.fps");
+  // --set addresses a sensor by name; a new name adds a sensor (after the file's).
+  const Config d = load_config(f, {{"sensors.side-2.fps", "60"}, {"sensors.top.source", "sim"}});
+  ASSERT_EQ(d.sensors.size(), 3U);
+  EXPECT_DOUBLE_EQ(d.sensors[1].fps, 60.0);
+  EXPECT_EQ(d.sensors[2].name, "top");
+  EXPECT_EQ(d.sensors[2].source, SensorSource::kSim);
+  // The map form and dotted keys are the same configuration.
+  const auto g =
+      write(dir, "map.yaml",
+            "sensors:\n  front: {source: freenect, freenect: {device: 1}, pose: {xyz: [1.6, 0, 0.9], "
+            "rpy: [0, 0, 0]}}\nsensors.side-2.source: replay\nsensors.side-2.replay.path: rec/side\n"
+            "sensors.side-2.fps: 15\n");
+  const auto body = [](const std::string& dump) { return dump.substr(dump.find('\n')); };
+  EXPECT_EQ(body(dump_config(load_config(g))), body(dump_config(c)));
+  // One sensor block: named "main" unless sensor.name says otherwise.
+  const Config one = load_config(write(dir, "one.yaml", "sensor:\n  source: sim\n"));
+  ASSERT_EQ(one.sensors.size(), 1U);
+  EXPECT_FALSE(one.sensor_list);
+  EXPECT_EQ(one.sensor().name, "main");
+  EXPECT_EQ(one.sensor_key(0), "sensor");
+  EXPECT_EQ(load_config(write(dir, "n.yaml", "sensor: {name: kinect-a}\n")).sensor().name, "kinect-a");
+}
+
+TEST(Config, SensorsListDumpLoadsBackUnchanged) {
+  TempDir dir;
+  const auto f = write(dir, "two.yaml",
+                       "sensors:\n  - {name: b, source: sim, sim: {noise_m: 0.01}}\n  - {name: a}\n"
+                       "  - {name: c, camera: {model: pinhole, fx: 570}}\n");
+  const Config c = load_config(f);
+  ASSERT_EQ(c.sensors.size(), 3U);
+  EXPECT_EQ(c.sensors[1].name, "a");  // file order, not sorted
+  const std::string text = dump_config(c);
+  EXPECT_NE(text.find("sensors.b.sim.noise_m: 0.01"), std::string::npos) << text;
+  EXPECT_NE(text.find("sensors.a.name: \"a\""), std::string::npos) << text;
+  EXPECT_EQ(text.find("\nsensor."), std::string::npos) << text;
+  const Config again = load_config(write(dir, "dump.yaml", text));
+  ASSERT_EQ(again.sensors.size(), 3U);
+  EXPECT_EQ(again.sensors[2].camera.fx, 570.0);
+  const auto body = [](const std::string& dump) { return dump.substr(dump.find('\n')); };
+  EXPECT_EQ(body(dump_config(again)), body(text));
+}
+
+TEST(Config, BadSensorListsNameTheKeyAndTheRule) {
+  TempDir dir;
+  const auto err = [&](const std::string& text, const std::vector<Override>& o = {}) {
+    return error_of(write(dir, "bad.yaml", text), o);
+  };
+  EXPECT_NE(
+      err("sensors:\n  - {source: sim}\n").find("bad.yaml:2:5: sensors[0].name: required key is missing"),
+      std::string::npos)
+      << err("sensors:\n  - {source: sim}\n");
+  const std::string dup = err("sensors:\n  - {name: a}\n  - {name: a}\n");
+  EXPECT_NE(
+      dup.find(
+          "bad.yaml:3:12: sensors[1].name: must be unique within sensors (sensors[0] has it too) (got a)"),
+      std::string::npos)
+      << dup;
+  const std::string bad_name = err("sensors:\n  - {name: \"front cam\"}\n");
+  EXPECT_NE(bad_name.find("sensors[0].name: must be 1-32 characters of A-Z a-z 0-9 _ -"), std::string::npos)
+      << bad_name;
+  EXPECT_NE(err("sensors:\n  _x: {source: sim}\n").find("sensors._x: sensor name must be 1-32"),
+            std::string::npos)
+      << err("sensors:\n  _x: {source: sim}\n");
+  const std::string both = err("sensor:\n  fps: 30\nsensors:\n  - {name: a}\n");
+  EXPECT_NE(both.find("bad.yaml:2:8: sensor.fps: a sensor: key beside sensors:"), std::string::npos) << both;
+  EXPECT_NE(err("sensors: []\n").find("sensors: must be a list of 1..4 sensors (got a list of 0)"),
+            std::string::npos)
+      << err("sensors: []\n");
+  EXPECT_NE(err("sensors:\n  - {name: a}\n  - {name: b}\n  - {name: c}\n  - {name: d}\n  - {name: e}\n")
+                .find("sensors: must be a list of 1..4 sensors"),
+            std::string::npos)
+      << err("sensors:\n  - {name: a}\n  - {name: b}\n  - {name: c}\n  - {name: d}\n  - {name: e}\n");
+  EXPECT_NE(err("sensors: 3\n").find("sensors: must be a list of sensors"), std::string::npos);
+  EXPECT_NE(err("sensors:\n  a: {name: b}\n").find("sensors.a.name: must be the name in its key (a)"),
+            std::string::npos)
+      << err("sensors:\n  a: {name: b}\n");
+  EXPECT_NE(err("sensors:\n  - {name: a, fps: 0}\n").find("sensors[0].fps: must be >= 1.0"),
+            std::string::npos)
+      << err("sensors:\n  - {name: a, fps: 0}\n");
+  EXPECT_NE(err("sensors:\n  - {name: a, colour: red}\n").find("sensors[0].colour: unknown key"),
+            std::string::npos)
+      << err("sensors:\n  - {name: a, colour: red}\n");
+  const std::string replay = err("sensors:\n  - {name: a}\n  - {name: b, source: replay}\n");
+  EXPECT_NE(replay.find("sensors.b.replay.path: must be set when sensors.b.source is replay"),
+            std::string::npos)
+      << replay;
+  // Five sensors through --set.
+  const std::string many = err(
+      "sensors:\n  - {name: a}\n",
+      {{"sensors.b.fps", "30"}, {"sensors.c.fps", "30"}, {"sensors.d.fps", "30"}, {"sensors.e.fps", "30"}});
+  EXPECT_NE(many.find("sensors: must name at most 4 sensors (got 5)"), std::string::npos) << many;
+  EXPECT_FALSE(is_runtime_key("sensors.a.fps"));
 }
 
 TEST(Config, PoseIsFixedAxisRollPitchYaw) {

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -150,7 +151,7 @@ TEST(MonteCarlo, ClosedLoopWithoutAvoidanceCollides) {
   // Trial 0 of seed 3, closed loop (render, classify, control with gains 0, PXI generator).
   const auto t = make_monte_carlo_trial(f.base, f.robot, 3, 0);
   Config c = config;
-  c.sensor.sim_noise_m = t.noise_m;
+  c.sensor().sim_noise_m = t.noise_m;
   Simulation sim(c, f.robot, t.scenario, Baseline::kNone, t.seed, true);
   const auto r = sim.run();
   EXPECT_GT(r.collisions, 0);
@@ -308,7 +309,7 @@ TEST(MonteCarlo, StartIsOutsideTheSensingVolumesOfTheInitialPose) {
     if (!(t.start_distance_m > w.start_distance_m)) continue;  // closed loop only for moved starts
     ++extended;
     Config c = config;
-    c.sensor.sim_noise_m = t.noise_m;
+    c.sensor().sim_noise_m = t.noise_m;
     std::vector<SimulationFrame> trace;
     Simulation(c, f.robot, t.scenario, Baseline::kNone, t.seed, true).run(&trace);
     ASSERT_FALSE(trace.empty());
@@ -316,6 +317,41 @@ TEST(MonteCarlo, StartIsOutsideTheSensingVolumesOfTheInitialPose) {
     EXPECT_EQ(trace.back().mode, ControllerMode::kNormal) << "trial " << i;
   }
   EXPECT_EQ(extended, 3);
+}
+
+// The occluded set: the same target, speed and timing draws as the default ranges, but the
+// start lies beyond the target on the sensor's line of sight through it (within the cone), and
+// every first draw is kept.
+TEST(MonteCarlo, OccludedRangesStartBehindTheTargetAsTheSensorSeesIt) {
+  Fixture f;
+  ASSERT_EQ(monte_carlo_ranges("occluded"), &kMonteCarloRangesOccluded);
+  MonteCarloRanges r = kMonteCarloRangesOccluded;
+  EXPECT_FALSE(r.reject_unavoidable);
+  EXPECT_TRUE(r.start_outside_sensing);
+  const Vec3 sensor(1.6, 0.0, 0.9);  // config/proxguard.yaml's sensor
+  r.sensor_m = {sensor.x(), sensor.y(), sensor.z()};
+  double largest_deg = 0.0;
+  for (int i = 0; i < 40; ++i) {
+    const auto t = make_monte_carlo_trial(f.base, f.robot, 3, i, r);
+    const auto d = make_monte_carlo_trial(f.base, f.robot, 3, i, kMonteCarloRanges);
+    EXPECT_EQ(t.target_m, d.target_m);
+    EXPECT_EQ(t.speed_m_per_s, d.speed_m_per_s);
+    const Vec3 los = (t.target_m - sensor).normalized();
+    const Vec3 out = (t.start_m - t.target_m).normalized();
+    // Within the cone about the line of sight, or, where a start below the minimum height was
+    // mirrored (the vertical component flipped, as in every range set), about the mirrored line.
+    const Vec3 mirrored(los.x(), los.y(), -los.z());
+    const auto angle = [&](const Vec3& axis) {
+      return std::acos(std::clamp(axis.dot(out), -1.0, 1.0)) * 180.0 / M_PI;
+    };
+    const double angle_deg = std::min(angle(los), angle(mirrored.normalized()));
+    EXPECT_LE(angle_deg, r.behind_cone_deg + 1e-6) << "trial " << i;
+    EXPECT_GE(t.start_m.z(), r.min_start_height_m) << "trial " << i;
+    if (angle(los) <= r.behind_cone_deg + 1e-6) largest_deg = std::max(largest_deg, angle(los));
+    // Beyond the target: farther from the sensor than the target.
+    EXPECT_GT((t.start_m - sensor).norm(), (t.target_m - sensor).norm()) << "trial " << i;
+  }
+  EXPECT_GT(largest_deg, 0.5 * r.behind_cone_deg);  // the cone is used, not only its axis
 }
 
 TEST(MonteCarlo, ObstacleShapeNames) {

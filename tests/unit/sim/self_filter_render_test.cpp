@@ -31,13 +31,13 @@ struct Totals {
 Totals run_robot(const std::string& robot_file, std::uint32_t seed, int trials, double noise_sigma_m = 0.0) {
   const Config config = load_config(test::source_dir() / "config/proxguard.yaml");
   const RobotModel robot = load_robot(test::source_dir() / "config/robots" / robot_file);
-  const int w = config.sensor.width, h = config.sensor.height;
+  const int w = config.sensor().width, h = config.sensor().height;
   const bool decimate = config.perception.decimate;
   RenderOptions ro;
   ro.noise_sigma_m = noise_sigma_m;  // constant Gaussian z noise, as the Monte Carlo study draws it
   ro.seed = seed;
-  DepthRenderer renderer(config.sensor.camera, w, h, ro);
-  const Camera camera(config.sensor.camera, w, h, decimate);
+  DepthRenderer renderer(config.sensor().camera, w, h, ro);
+  const Camera camera(config.sensor().camera, w, h, decimate);
   Classifier cl(camera, w, h, decimate, DepthFormat::kKinect11, DepthGate::from(config.perception),
                 robot.num_cylinders);
   ForceTable table;
@@ -45,7 +45,7 @@ Totals run_robot(const std::string& robot_file, std::uint32_t seed, int trials, 
   table.build(SigmoidForceLaw{1.0, sr, 6.0}, sr);
   const ClassifyParams params = ClassifyParams::from(config.perception);
   EXPECT_EQ(params.self_padding_m, 0.03);  // the documented default
-  const Iso3 base_from_sensor = config.sensor.pose.isometry();
+  const Iso3 base_from_sensor = config.sensor().pose.isometry();
   const Iso3 sensor_from_base = base_from_sensor.inverse();
   std::vector<std::uint16_t> raw(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
   std::vector<CylinderPose> cylinders(static_cast<std::size_t>(robot.num_cylinders));

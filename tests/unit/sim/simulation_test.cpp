@@ -145,6 +145,37 @@ TEST(Simulation, HiddenHandIsEscapedOnlyWithConservativeOcclusion) {
   EXPECT_LE(conservative.max_tilt_deg, 1.0);
 }
 
+// A ball that comes at the upper arm along the front sensor's line of sight through the
+// forearm (config/scenarios/forearm-shadow.yaml): the arm hides it from that sensor all the way.
+// One sensor never sees it, with either occlusion rule (space the arm hides adds nothing), and
+// the arm is hit; with the side sensor of config/proxguard-two-sensors.yaml the fused summary
+// has its points and the arm escapes, keeps the glass upright and returns.
+TEST(Simulation, BallInTheForearmsShadowIsEscapedOnlyWithASecondSensor) {
+  const auto scenario = test::source_dir() / "config/scenarios/forearm-shadow.yaml";
+  const auto sim = [&](const char* config, const char* occlusion, std::vector<SimulationFrame>* trace) {
+    return simulate_files(test::source_dir() / "config" / config, scenario, Baseline::kFull, 1,
+                          {Override("perception.occlusion", occlusion)}, trace, true);
+  };
+  std::vector<SimulationFrame> trace;
+  const auto one = sim("proxguard.yaml", "ignore", &trace);
+  EXPECT_EQ(one.cap_frames, 0) << "the front sensor saw the ball";
+  EXPECT_GT(one.collisions, 10);
+  for (const auto& f : trace) ASSERT_EQ(f.obstacle_points, 0) << "t = " << f.t_s;
+  const auto conservative = sim("proxguard.yaml", "conservative", nullptr);
+  EXPECT_EQ(conservative.cap_frames, 0);
+  EXPECT_GT(conservative.collisions, 10);
+  trace.clear();
+  const auto two = sim("proxguard-two-sensors.yaml", "ignore", &trace);
+  EXPECT_GT(two.cap_frames, 30);
+  EXPECT_EQ(two.collisions, 0);
+  EXPECT_GT(two.min_clearance_m, 0.05);
+  EXPECT_LE(two.max_tilt_deg, 1.0);
+  EXPECT_LE(two.return_error_deg, 1.0);
+  int seen = 0;
+  for (const auto& f : trace) seen = std::max(seen, f.obstacle_points);
+  EXPECT_GT(seen, 50);
+}
+
 TEST(Simulation, InitialJointsMustMatchTheRobot) {
   const Config c = load_config(test::source_dir() / "config/proxguard.yaml");
   const RobotModel m = load_robot(c);

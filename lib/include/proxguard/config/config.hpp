@@ -66,7 +66,13 @@ struct PerceptionConfig {
   double occlusion_depth_m = 0.3;  ///< tau: hidden depth behind a surface that may be occupied, restart
 };
 
+/// Most depth sensors one configuration may list (`sensors:`).
+inline constexpr int kMaxSensors = 4;
+
 struct SensorConfig {
+  /// Names the sensor in status, metrics, messages and recordings: 1-32 characters of
+  /// A-Z a-z 0-9 _ -, the first a letter or digit; unique within `sensors:`.
+  std::string name = "main";
   SensorSource source = SensorSource::kSim;
   Pose pose;  ///< sensor optical frame in the robot base frame
   CameraConfig camera;
@@ -241,7 +247,11 @@ struct Config {
   /// The overrides file that was read (empty when none was read: absent file or no such layer).
   std::filesystem::path overrides_loaded;
   PerceptionConfig perception;
-  SensorConfig sensor;
+  /// The depth sensors, never empty, in the order of the file: one `sensor:` block (named
+  /// "main" unless `sensor.name` says otherwise) or every entry of `sensors:`.
+  std::vector<SensorConfig> sensors{SensorConfig{}};
+  /// True when the sensors came from `sensors:` (dump_config then writes `sensors.<name>.*`).
+  bool sensor_list = false;
   RobotConfig robot;
   ControlConfig control;
   SsmConfig ssm;
@@ -256,6 +266,12 @@ struct Config {
   /// The position shown in messages about `key`: where its value came from, else the config
   /// file (or "<defaults>").
   [[nodiscard]] std::string where(const std::string& key) const;
+  /// The first sensor (the only one of a `sensor:` block): the one the single-sensor tools and
+  /// the daemon use.
+  [[nodiscard]] SensorConfig& sensor() { return sensors.front(); }
+  [[nodiscard]] const SensorConfig& sensor() const { return sensors.front(); }
+  /// The dotted key prefix of sensor `i` ("sensor" or "sensors.<name>").
+  [[nodiscard]] std::string sensor_key(std::size_t i) const;
 };
 
 /// One `--set dotted.key=VALUE` override; VALUE is parsed as YAML.

@@ -27,6 +27,8 @@ namespace proxguard {
 struct CoverageSensor {
   std::string name;
   Iso3 base_from_sensor = Iso3::Identity();  ///< the sensor (camera optical) frame in the base frame
+  CameraConfig camera;                       ///< its projection (field of view)
+  int width = 640, height = 480;             ///< its image size
 };
 
 struct CoverageOptions {
@@ -59,8 +61,8 @@ struct CoverageResult {
 };
 
 /// Coverage of `robot`'s sensing volumes (perception.kshp, sensing_range_m; the depth gate
-/// perception.min_depth_m..max_depth_m; the camera model and resolution of config.sensor) by
-/// `sensors`. Throws InputError for no sensor, poses < 1 or samples < 1, ConfigError for a bad
+/// perception.min_depth_m..max_depth_m) by `sensors`, each with its own camera model and
+/// resolution. Throws InputError for no sensor, poses < 1 or samples < 1, ConfigError for a bad
 /// camera. Not real-time safe.
 CoverageResult compute_coverage(const Config& config, const RobotModel& robot,
                                 const std::vector<CoverageSensor>& sensors, const CoverageOptions& options);

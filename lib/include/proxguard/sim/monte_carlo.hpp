@@ -11,6 +11,7 @@
 // Ranges and conditions: docs/control.md, "Monte Carlo study: sampled ranges".
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -22,7 +23,7 @@
 namespace proxguard {
 
 struct MonteCarloRanges {
-  const char* name = "default";  ///< how the study reports them: default, wide, human
+  const char* name = "default";  ///< how the study reports them: default, wide, human, occluded
   double sphere_radius_min_m = 0.04, sphere_radius_max_m = 0.10;
   double box_half_min_m = 0.03, box_half_max_m = 0.10;
   double capsule_radius_min_m = 0.03, capsule_radius_max_m = 0.07;
@@ -42,6 +43,13 @@ struct MonteCarloRanges {
   double sensing_range_m = 0.45;  ///< SR and Kshp for start_outside_sensing: the study sets them
   double kshp = 1.2;              ///< from perception.sensing_range_m and perception.kshp
   int max_redraws = 50;           ///< then the study fails (ConfigError) rather than loop
+  /// Approach from behind the arm as the first sensor sees it: the start lies beyond the target
+  /// point on the sensor's line of sight through it, within behind_cone_deg of that line (the
+  /// drawn azimuth turns it about the line, |elevation| / elevation_max_deg scales the angle),
+  /// so the target link hides part of the approach from that sensor.
+  bool from_behind = false;
+  double behind_cone_deg = 20.0;
+  std::array<double, 3> sensor_m{0.0, 0.0, 0.0};  ///< the first sensor's position: the study sets it
 };
 
 inline constexpr MonteCarloRanges kMonteCarloRanges{};
@@ -66,7 +74,18 @@ inline constexpr MonteCarloRanges kMonteCarloRangesHuman = [] {
   return r;
 }();
 
-/// The ranges named `name` (default, wide, human); nullptr otherwise. Real-time safe.
+/// Obstacles from behind the arm as the first sensor sees it (from_behind), at the default
+/// speeds, every first draw kept (an obstacle the arm hides is what the set is for; the
+/// avoidability criterion would redraw it), starting outside the sensing range.
+inline constexpr MonteCarloRanges kMonteCarloRangesOccluded = [] {
+  MonteCarloRanges r;
+  r.name = "occluded";
+  r.reject_unavoidable = false;
+  r.from_behind = true;
+  return r;
+}();
+
+/// The ranges named `name` (default, wide, human, occluded); nullptr otherwise. Real-time safe.
 const MonteCarloRanges* monte_carlo_ranges(std::string_view name) noexcept;
 
 /// The randomised parameters of one trial (reported per trial in the JSON).
