@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # proxguard calibrate: a synthetic Kinect raw frame of a floor seen from a known pose (written
 # here in Python with the paper's camera model and the inverse tan fit) gives back that roll,
-# pitch and height; the real TUM office frame gives the floor (when the data is present); bad
+# pitch and height, also for a named sensor of a sensors: list (--sensor); the real TUM office frame gives the floor (when the data is present); bad
 # input exits 1 naming the file/argument.
 set -euo pipefail
 tool=$1; src=$2
@@ -41,6 +41,32 @@ assert abs(xyz[2] - 1.1) < 0.01, t
 assert ratio > 0.95, t
 PY
 [ -s "$tmp/floor.png" ]
+
+# The same frame as the side sensor of a sensors: list (--sensor): that sensor's camera, its
+# configured x, y and yaw kept, the pose printed under its keys; an unknown name exits 1 naming
+# the configured ones.
+cat > "$tmp/two.yaml" <<YAML
+robot: {description: $src/config/robots/ss-arm-1.yaml}
+sensors:
+  - {name: front, source: sim, pose: {xyz: [1.6, 0, 0.9], rpy: [-1.7862, 0, 1.5708]}}
+  - {name: side, source: freenect, pose: {xyz: [0.3, 1.2, 0.8], rpy: [-1.9, 0.05, 0.5]}}
+YAML
+"$tool" calibrate --config "$tmp/two.yaml" --sensor side --depth "$tmp/floor.pgm" > "$tmp/out"
+python3 - "$tmp/out" <<'PY'
+import math, re, sys
+t = open(sys.argv[1]).read()
+assert "\n  sensor: side\n" in t, t
+xyz = [float(v) for v in re.search(r"^sensors\.side\.pose\.xyz: \[([^\]]*)\]$", t, re.M).group(1).split(",")]
+rpy = [float(v) for v in re.search(r"^sensors\.side\.pose\.rpy: \[([^\]]*)\]$", t, re.M).group(1).split(",")]
+assert abs(xyz[0] - 0.3) < 1e-9 and abs(xyz[1] - 1.2) < 1e-9 and abs(xyz[2] - 1.1) < 0.01, t
+assert abs(rpy[0] - (-math.pi / 2 - 0.35)) < 0.01 and abs(rpy[1] - 0.08) < 0.01 and rpy[2] == 0.5, t
+assert "sensor:\n  pose:" not in t, t
+PY
+set +e
+"$tool" calibrate --config "$tmp/two.yaml" --sensor top --depth "$tmp/floor.pgm" > /dev/null 2> "$tmp/err"; rc=$?
+set -e
+[ "$rc" -eq 1 ] && grep -qF -- "--sensor top: no such sensor in the configuration (it has: front, side)" "$tmp/err" \
+  || { echo "unknown --sensor: exit $rc"; cat "$tmp/err"; exit 1; }
 
 # The same floor in the left 30% of the columns only, the rest random depths (no plane): about
 # 20% of the valid points are inliers. Refused (exit 1, nothing on stdout, the fraction and the rule on

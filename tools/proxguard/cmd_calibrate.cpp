@@ -38,6 +38,7 @@ struct CalibrateOptions {
   bool any_plane = false;
   double min_inlier_ratio = 0.5;
   bool force = false;
+  std::string sensor;  ///< --sensor: the name of the sensor of the configuration (empty: the first)
 };
 
 /// The depth frame decoded at full resolution, every pixel unprojected (NaN where invalid), so
@@ -49,11 +50,11 @@ struct SensorPoints {
   std::vector<Vec3f> points;
 };
 
-SensorPoints unproject_frame(const Config& cfg, const DepthImage& img) {
+SensorPoints unproject_frame(const Config& cfg, const SensorConfig& sensor, const DepthImage& img) {
   SensorPoints sp;
   sp.width = img.width;
   sp.height = img.height;
-  const Camera camera(cfg.sensor().camera, img.width, img.height, false);
+  const Camera camera(sensor.camera, img.width, img.height, false);
   sp.gate = DepthGate::from(cfg.perception);
   const DepthGate& gate = sp.gate;
   const KinectDepthLut lut(gate);
@@ -73,24 +74,34 @@ SensorPoints unproject_frame(const Config& cfg, const DepthImage& img) {
   return sp;
 }
 
-void print_calibration(const CalibrateOptions& o, const Config& cfg, const PlaneFit& fit) {
+void print_calibration(const CalibrateOptions& o, const Config& cfg, std::size_t si, const PlaneFit& fit) {
   const std::string& depth_file = o.depth_file;
   const std::string& config_file = o.config_file;
   const double plane_height_m = o.plane_height_m;
+  const SensorConfig& sensor = cfg.sensors[si];
   const SensorAlignment al = sensor_alignment(fit);
-  const Vec3 rpy_cfg = cfg.sensor().pose.rpy;
+  const Vec3 rpy_cfg = sensor.pose.rpy;
   const double yaw = config_file.empty() ? 0.0 : rpy_cfg.z();
-  const double x = config_file.empty() ? 0.0 : cfg.sensor().pose.xyz.x();
-  const double y = config_file.empty() ? 0.0 : cfg.sensor().pose.xyz.y();
+  const double x = config_file.empty() ? 0.0 : sensor.pose.xyz.x();
+  const double y = config_file.empty() ? 0.0 : sensor.pose.xyz.y();
 
   std::printf("# proxguard calibrate %s: plane n . p + d = 0 in the sensor frame\n", depth_file.c_str());
   std::printf("# yaw, x, y are not observable from a plane: %s\n",
               config_file.empty() ? "set to 0, edit them" : "kept from the configuration");
   std::printf("calibration:\n");
+  std::printf("  sensor: %s\n", sensor.name.c_str());
   std::printf("  plane_normal_sensor: [%.6f, %.6f, %.6f]\n", fit.normal.x(), fit.normal.y(), fit.normal.z());
   std::printf("  plane_distance_m: %.4f\n", fit.d_m);
   std::printf("  inliers: %d\n  valid_points: %d\n", fit.inliers, fit.points);
   std::printf("  inlier_ratio: %.4f\n  rms_m: %.5f\n", fit.inlier_ratio, fit.rms_m);
+  if (cfg.sensor_list) {
+    // A sensor of a sensors: list: its keys by name (the item's pose, or --set).
+    const std::string k = cfg.sensor_key(si);
+    std::printf("# paste into the configuration (or pass each line as --set KEY=VALUE):\n");
+    std::printf("%s.pose.xyz: [%.4f, %.4f, %.4f]\n", k.c_str(), x, y, al.height_m + plane_height_m);
+    std::printf("%s.pose.rpy: [%.6f, %.6f, %.6f]\n", k.c_str(), al.roll_rad, al.pitch_rad, yaw);
+    return;
+  }
   std::printf("# paste into the configuration:\n");
   std::printf("sensor:\n  pose:\n");
   std::printf("    xyz: [%.4f, %.4f, %.4f]\n", x, y, al.height_m + plane_height_m);
@@ -129,10 +140,22 @@ int run_calibrate(const CalibrateOptions& o) {
     std::fprintf(stderr, "proxguard calibrate: %s\n", e.what());
     return 1;
   }
-  const SensorPoints sp = unproject_frame(cfg, img);
+  std::size_t si = 0;  // the sensor calibrated: --sensor, else the first
+  if (!o.sensor.empty()) {
+    std::string names;
+    for (si = 0; si < cfg.sensors.size() && cfg.sensors[si].name != o.sensor; ++si)
+      names += (names.empty() ? "" : ", ") + cfg.sensors[si].name;
+    if (si == cfg.sensors.size()) {
+      std::fprintf(stderr,
+                   "proxguard calibrate: --sensor %s: no such sensor in the configuration (it has: %s)\n",
+                   o.sensor.c_str(), names.c_str());
+      return 1;
+    }
+  }
+  const SensorPoints sp = unproject_frame(cfg, cfg.sensors[si], img);
 
   PlaneFitOptions options = o.fit;
-  const Iso3 configured = cfg.sensor().pose.isometry();
+  const Iso3 configured = cfg.sensors[si].pose.isometry();
   if (!o.config_file.empty() && !o.any_plane)
     options.expected_normal = configured.linear().transpose() * Vec3::UnitZ();
   std::vector<std::uint8_t> mask;
@@ -155,7 +178,7 @@ int run_calibrate(const CalibrateOptions& o) {
                   "--force");
     if (!o.force) return 1;
   }
-  print_calibration(o, cfg, fit);
+  print_calibration(o, cfg, si, fit);
   if (!o.out_png.empty()) {
     try {
       write_plane_png(o.out_png, sp, mask);
@@ -178,6 +201,9 @@ Command add_calibrate_command(CLI::App& parent) {
       ->required();
   cli::add_config(*app, o->config_file, "configuration (camera, depth gate, sensor.pose; default: built-in)");
   add_depth_format(*app, o->format);
+  app->add_option("--sensor", o->sensor,
+                  "the sensor of the configuration's sensors: list that took the frame (default: the first)")
+      ->type_name("NAME");
   app->add_option("--out-png", o->out_png, "write the plane's pixels in magenta (Figure 7)")
       ->type_name("FILE");
   cli::add_set(*app, o->overrides);
