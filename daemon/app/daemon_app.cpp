@@ -532,9 +532,18 @@ class App {
     const auto after = config_values(next);
     for (const auto& [key, value] : after) {
       const auto it = before.find(key);
-      if (it == before.end() || it->second == value) continue;
+      if (it == before.end()) {
+        // A key the running configuration does not have (a renamed sensor, sensor: turned into
+        // a sensors: list): a structural change, never a run-time one.
+        reply.restart_required.push_back(key);
+        continue;
+      }
+      if (it->second == value) continue;
       (is_runtime_key(key) ? reply.changed : reply.restart_required).push_back(key);
       if (is_runtime_key(key)) changes.push_back({key, it->second, value});
+    }
+    for (const auto& [key, value] : before) {
+      if (after.count(key) == 0) reply.restart_required.push_back(key);  // gone from the file
     }
     const std::uint64_t version = ++params_version_;
     if (!pipeline_->submit_params(RuntimeParams::from(next, version))) return "pipeline busy: try again";

@@ -347,6 +347,23 @@ TEST(ControlSocket, ARejectedReloadLogsItsReasonAndProxguardctlExitsNonZero) {
   EXPECT_NE(r.out.find("restart required (not applied): sensor.fps"), std::string::npos) << r.out;
 }
 
+// The sensor block turned into a named sensor (keys the running configuration does not have,
+// and keys it has that are gone): a reload reports them as needing a restart, it does not
+// ignore them.
+TEST(ControlSocket, AReloadThatRenamesTheSensorNeedsARestart) {
+  CopiedCell cell(std::vector<std::string>{});
+  ASSERT_TRUE(cell->wait_status(running, 20s)) << cell->daemon().log();
+  std::string named = read_text(cell.config);
+  named.replace(named.find("\nsensor:\n"), 9, "\nsensors.cam:\n");
+  std::ofstream(cell.config) << named;
+  const auto r = ctl(*cell, {"reload"});
+  EXPECT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("restart required (not applied): "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("sensors.cam.source"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("sensor.source"), std::string::npos) << r.out;
+  EXPECT_EQ(cell->status()["sensor"]["source"], "sim");  // still running the old one
+}
+
 TEST(ControlSocket, AThousandIdleConnectionsDoNotLockOutStatus) {
   rlimit rl{};
   ASSERT_EQ(::getrlimit(RLIMIT_NOFILE, &rl), 0);

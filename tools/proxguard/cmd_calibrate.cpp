@@ -89,7 +89,7 @@ void print_calibration(const CalibrateOptions& o, const Config& cfg, std::size_t
   std::printf("# yaw, x, y are not observable from a plane: %s\n",
               config_file.empty() ? "set to 0, edit them" : "kept from the configuration");
   std::printf("calibration:\n");
-  std::printf("  sensor: %s\n", sensor.name.c_str());
+  if (cfg.sensor_list) std::printf("  sensor: %s\n", sensor.name.c_str());
   std::printf("  plane_normal_sensor: [%.6f, %.6f, %.6f]\n", fit.normal.x(), fit.normal.y(), fit.normal.z());
   std::printf("  plane_distance_m: %.4f\n", fit.d_m);
   std::printf("  inliers: %d\n  valid_points: %d\n", fit.inliers, fit.points);
@@ -97,7 +97,8 @@ void print_calibration(const CalibrateOptions& o, const Config& cfg, std::size_t
   if (cfg.sensor_list) {
     // A sensor of a sensors: list: its keys by name (the item's pose, or --set).
     const std::string k = cfg.sensor_key(si);
-    std::printf("# paste into the configuration (or pass each line as --set KEY=VALUE):\n");
+    std::printf("# the sensor's pose, as dotted keys: put the values into its item of sensors: (a file that\n"
+                "# also gives them there refuses the dotted lines as given twice)\n");
     std::printf("%s.pose.xyz: [%.4f, %.4f, %.4f]\n", k.c_str(), x, y, al.height_m + plane_height_m);
     std::printf("%s.pose.rpy: [%.6f, %.6f, %.6f]\n", k.c_str(), al.roll_rad, al.pitch_rad, yaw);
     return;

@@ -727,7 +727,8 @@ Command add_simulate_command(CLI::App& parent) {
   app->add_option_function<std::string>(
          "--ranges", [o](const std::string& r) { o->ranges = *monte_carlo_ranges(r); },
          "the study's parameter ranges (lib/include/proxguard/sim/monte_carlo.hpp): default, wide "
-         "(every first draw), human (speeds up to 2.0 m/s, every first draw)")
+         "(every first draw), human (speeds up to 2.0 m/s, every first draw), occluded (from behind the "
+         "arm as the first sensor sees it, every first draw)")
       ->check(cli::one_of({"default", "wide", "human", "occluded"}));
   app->add_option_function<std::string>(
          "--baselines",

@@ -18,7 +18,6 @@
 #include <limits>
 #include <map>
 #include <optional>
-#include <set>
 #include <sstream>
 #include <string_view>
 
@@ -62,7 +61,8 @@ struct Context {
   // The fields of the named sensors of this load (lookup()); a deque keeps their addresses.
   std::deque<Field> dynamic;
   std::map<std::string, const Field*> dynamic_index;
-  std::set<std::string> dynamic_names;
+  std::vector<std::string> sensor_names;  // named sensors in the order first seen (file, then layers)
+  bool too_many_sensors = false;          // a (kMaxSensors + 1)-th name was seen (one error)
 };
 
 std::string fmt_double(double v) {
@@ -745,32 +745,49 @@ const Field* find_field(const std::string& key) {
   return find_static(key);
 }
 
+/// Registers the named sensor `name` (valid) in this load: its fields are made once and live in
+/// the context. False, with one error for the whole load, when it would be the
+/// (kMaxSensors + 1)-th name (so a hostile file cannot make fields without bound).
+bool register_sensor(const std::string& name, const std::string& key, const yaml::Node* where, Context& ctx) {
+  if (std::find(ctx.sensor_names.begin(), ctx.sensor_names.end(), name) != ctx.sensor_names.end())
+    return true;
+  if (ctx.sensor_names.size() >= static_cast<std::size_t>(kMaxSensors)) {
+    if (!ctx.too_many_sensors) {
+      const std::string rule = "sensors: at most " + std::to_string(kMaxSensors) + " sensors (" + name +
+                               " would be the " + std::to_string(kMaxSensors + 1) + "th)";
+      ctx.errors.push_back(where != nullptr ? where->key_message(rule)
+                                            : yaml::message(ctx.file_label, key, rule));
+    }
+    ctx.too_many_sensors = true;
+    return false;
+  }
+  ctx.sensor_names.push_back(name);
+  std::vector<Field> fields;
+  add_sensor_fields(
+      fields, std::string(kSensorsPrefix) + name,
+      [name](Config& c) -> SensorConfig& {
+        for (auto& sc : c.sensors) {
+          if (sc.name == name) return sc;
+        }
+        // load_tree() creates every named sensor before reading; not reached.
+        c.sensors.push_back(SensorConfig{});
+        c.sensors.back().name = name;
+        return c.sensors.back();
+      },
+      name);
+  for (auto& f : fields) {
+    ctx.dynamic.push_back(std::move(f));
+    ctx.dynamic_index.emplace(ctx.dynamic.back().key, &ctx.dynamic.back());
+  }
+  return true;
+}
+
 /// The field of `key` for reading it in this load: a static key, or a key of a named sensor
-/// (its fields are made once per load and name, and live in the context).
-const Field* lookup(const std::string& key, Context& ctx) {
+/// (registering the sensor). nullptr for an unknown key or a sensor past the limit.
+const Field* lookup(const std::string& key, Context& ctx, const yaml::Node* where = nullptr) {
   std::string name, rest;
   if (!split_sensor_key(key, name, rest)) return find_static(key);
-  if (rest.empty() || !valid_sensor_name(name)) return nullptr;
-  if (auto it = ctx.dynamic_index.find(key); it != ctx.dynamic_index.end()) return it->second;
-  if (ctx.dynamic_names.insert(name).second) {
-    std::vector<Field> fields;
-    add_sensor_fields(
-        fields, std::string(kSensorsPrefix) + name,
-        [name](Config& c) -> SensorConfig& {
-          for (auto& sc : c.sensors) {
-            if (sc.name == name) return sc;
-          }
-          // load_tree() creates every named sensor before reading; not reached.
-          c.sensors.push_back(SensorConfig{});
-          c.sensors.back().name = name;
-          return c.sensors.back();
-        },
-        name);
-    for (auto& f : fields) {
-      ctx.dynamic.push_back(std::move(f));
-      ctx.dynamic_index.emplace(ctx.dynamic.back().key, &ctx.dynamic.back());
-    }
-  }
+  if (rest.empty() || !valid_sensor_name(name) || !register_sensor(name, key, where, ctx)) return nullptr;
   auto it = ctx.dynamic_index.find(key);
   return it == ctx.dynamic_index.end() ? nullptr : it->second;
 }
@@ -849,12 +866,17 @@ void collect(const yaml::Node& node, std::vector<Entry>& out, Context& ctx, bool
   for (const auto& [name, value] : members) {
     const std::string key = prefix.empty() ? value.key() : prefix + "." + name;
     std::string sensor, rest;
+    const bool sensor_key = split_sensor_key(key, sensor, rest);
     if (key == "sensors" && value.is_list()) {
       collect_sensor_list(value, out, ctx, runtime_only);
-    } else if (key == "sensors" && !value.is_map()) {
-      ctx.errors.push_back(
-          value.message("must be a list of sensors (maps, each with a name) or a map of sensor names"));
-    } else if (const Field* f = lookup(key, ctx)) {
+    } else if (key == "sensors" && (!value.is_map() || value.size() == 0)) {
+      ctx.errors.push_back(value.message(
+          "must be a non-empty list of sensors (maps, each with a name) or a map of sensor names"));
+    } else if (sensor_key && !valid_sensor_name(sensor)) {
+      ctx.errors.push_back(value.key_message("sensor name " + std::string(kSensorNameRule)));
+    } else if (sensor_key && !register_sensor(sensor, key, &value, ctx)) {
+      // Past the sensor limit: reported once (register_sensor), its keys are not read.
+    } else if (const Field* f = lookup(key, ctx, &value)) {
       if (runtime_only && !f->runtime) {
         ctx.errors.push_back(value.key_message(
             "not a run-time key (an overrides file holds only values of `proxguardctl set --persist`; "
@@ -864,8 +886,6 @@ void collect(const yaml::Node& node, std::vector<Entry>& out, Context& ctx, bool
       }
     } else if (is_section(key)) {
       collect(value, out, ctx, runtime_only, prefix.empty() ? "" : key);
-    } else if (split_sensor_key(key, sensor, rest) && !valid_sensor_name(sensor)) {
-      ctx.errors.push_back(value.key_message("sensor name " + std::string(kSensorNameRule)));
     } else {
       ctx.errors.push_back(value.key_message("unknown key"));
     }
@@ -925,33 +945,21 @@ void cross_checks(const Config& c, Context& ctx) {
   }
 }
 
-/// Named sensors: the names of the winning `sensors.<name>.*` entries in the order they first
-/// appear (the file's, then the later layers'); they replace the one default sensor. A
-/// `sensor.*` key beside them is an error (one form or the other).
+/// Named sensors: every name seen in this load (`sensors:` items and keys, in the order first
+/// seen: the file's, then the later layers'), each with the defaults; they replace the one
+/// default sensor. A `sensor.*` key beside them is an error (one form or the other).
 void make_named_sensors(Config& cfg, const std::vector<const Entry*>& entries, Context& ctx) {
-  std::vector<std::string> names;
-  const Entry* single = nullptr;
+  if (ctx.sensor_names.empty()) return;
   for (const Entry* e : entries) {
-    std::string name, rest;
-    if (split_sensor_key(e->field->key, name, rest)) {
-      if (std::find(names.begin(), names.end(), name) == names.end()) names.push_back(name);
-    } else if (single == nullptr && e->field->key.compare(0, 7, "sensor.") == 0) {
-      single = e;
+    if (e->field->key.compare(0, 7, "sensor.") == 0) {
+      ctx.errors.push_back(e->node.message(
+          "a sensor: key beside sensors: (give one sensor as sensor: or every sensor under sensors:)"));
+      break;
     }
-  }
-  if (names.empty()) return;
-  if (single != nullptr) {
-    ctx.errors.push_back(single->node.message(
-        "a sensor: key beside sensors: (give one sensor as sensor: or every sensor under sensors:)"));
-  }
-  if (names.size() > static_cast<std::size_t>(kMaxSensors)) {
-    ctx.errors.push_back(yaml::message(ctx.file_label, "sensors",
-                                       "must name at most " + std::to_string(kMaxSensors) + " sensors",
-                                       std::to_string(names.size())));
   }
   const SensorConfig defaults = cfg.sensors.front();
   cfg.sensors.clear();
-  for (const auto& n : names) {
+  for (const auto& n : ctx.sensor_names) {
     cfg.sensors.push_back(defaults);
     cfg.sensors.back().name = n;
   }
@@ -978,6 +986,7 @@ Layer layer_entries(const ConfigLayer& l, Context& ctx, Config& cfg) {
   for (const auto& o : l.values) {
     const std::string label = o.where.empty() ? "--set " + o.key + "=" + o.value : o.where;
     const Field* f = lookup(o.key, ctx);
+    if (f == nullptr && ctx.too_many_sensors) throw ConfigError(error_text(ctx.errors));
     if (f == nullptr) throw ConfigError(yaml::message(label, o.key, "unknown key"));
     if (runtime_only && !f->runtime) throw ConfigError(yaml::message(label, o.key, "not a run-time key"));
     out.entries.push_back({f, yaml::parse(o.value, label, o.key, false)});
@@ -1015,6 +1024,14 @@ Config load_tree(const std::optional<yaml::Node>& root, const std::filesystem::p
       auto [it, fresh] = winners.try_emplace(e.field, Winner{li, ei, {}});
       if (!fresh) {
         const Entry& previous = layers[it->second.layer].entries[it->second.index];
+        // One file giving a key twice (a nested and a dotted spelling, a list item and a
+        // pasted line) is an error: which one the operator meant is not known.
+        const bool from_file =
+            layers[li].origin == ValueOrigin::kConfigFile || layers[li].origin == ValueOrigin::kOverridesFile;
+        if (from_file && it->second.layer == li) {
+          ctx.errors.push_back(e.node.key_message(e.field->key + " given twice in this file (also at " +
+                                                  previous.node.where() + ")"));
+        }
         it->second = Winner{li, ei, previous.node.where()};
       }
     }

@@ -192,9 +192,15 @@ RobotModel validate_for_start(const Config& c) {
 
 std::vector<std::pair<std::string, ValueSource>> scenario_overrides(const Config& config) {
   std::vector<std::pair<std::string, ValueSource>> out;
+  // In schema order; a named sensor's keys (sensors.<name>.*) at their sensor: rows.
   for (const auto& e : config_schema()) {
-    const auto it = config.sources.find(e.key);
-    if (it != config.sources.end() && it->second.origin == ValueOrigin::kScenario) out.emplace_back(*it);
+    const std::string sub = e.key.compare(0, 7, "sensor.") == 0 ? e.key.substr(6) : std::string();
+    for (std::size_t i = 0; i < config.sensors.size(); ++i) {
+      const std::string key = sub.empty() ? e.key : config.sensor_key(i) + sub;
+      const auto it = config.sources.find(key);
+      if (it != config.sources.end() && it->second.origin == ValueOrigin::kScenario) out.emplace_back(*it);
+      if (sub.empty()) break;
+    }
   }
   return out;
 }

@@ -62,7 +62,7 @@ MonteCarloTrialOutcome run_trial(const StudySetup& s, std::uint64_t seed, long i
     out.trial = make_monte_carlo_trial(s.base, s.robot, seed, static_cast<int>(i), s.ranges, a);
     const MonteCarloTrial& t = out.trial;
     Config trial_config = s.config;
-    trial_config.sensor().sim_noise_m = t.noise_m;
+    for (auto& sc : trial_config.sensors) sc.sim_noise_m = t.noise_m;  // every sensor's noise
     out.results[0] = Simulation(trial_config, s.robot, t.scenario, Baseline::kNone, t.seed, fast).run();
     out.avoidability =
         assess_avoidability(t, s.robot, out.results[0].first_cap_s, out.results[0].first_collision_s);
@@ -280,7 +280,7 @@ MonteCarloSingleRun run_monte_carlo_single_trial(const MonteCarloStudyOptions& o
   Config trial_config = s.config;
   for (int a = 0; a <= s.ranges.max_redraws; ++a) {  // the same draw the study keeps
     out.trial = make_monte_carlo_trial(s.base, s.robot, options.seed, static_cast<int>(trial), s.ranges, a);
-    trial_config.sensor().sim_noise_m = out.trial.noise_m;
+    for (auto& sc : trial_config.sensors) sc.sim_noise_m = out.trial.noise_m;
     if (!s.ranges.reject_unavoidable) break;
     const SimulationResult rn =
         Simulation(trial_config, s.robot, out.trial.scenario, Baseline::kNone, out.trial.seed, options.fast)

@@ -388,7 +388,7 @@ TEST(Config, BadSensorListsNameTheKeyAndTheRule) {
                 .find("sensors: must be a list of 1..4 sensors"),
             std::string::npos)
       << err("sensors:\n  - {name: a}\n  - {name: b}\n  - {name: c}\n  - {name: d}\n  - {name: e}\n");
-  EXPECT_NE(err("sensors: 3\n").find("sensors: must be a list of sensors"), std::string::npos);
+  EXPECT_NE(err("sensors: 3\n").find("sensors: must be a non-empty list of sensors"), std::string::npos);
   EXPECT_NE(err("sensors:\n  a: {name: b}\n").find("sensors.a.name: must be the name in its key (a)"),
             std::string::npos)
       << err("sensors:\n  a: {name: b}\n");
@@ -402,11 +402,34 @@ TEST(Config, BadSensorListsNameTheKeyAndTheRule) {
   EXPECT_NE(replay.find("sensors.b.replay.path: must be set when sensors.b.source is replay"),
             std::string::npos)
       << replay;
+  // A sensor given as an empty map is a sensor (with the defaults); an empty map is no list.
+  const Config empty_item = load_config(write(dir, "e.yaml", "sensors: {front: {source: sim}, side: {}}\n"));
+  ASSERT_EQ(empty_item.sensors.size(), 2U);
+  EXPECT_EQ(empty_item.sensors[1].name, "side");
+  EXPECT_NE(err("sensors: {}\n").find("sensors: must be a non-empty list of sensors"), std::string::npos)
+      << err("sensors: {}\n");
+  // One file giving a key twice (a list item's pose and a pasted dotted line): an error naming both.
+  const std::string twice = err("sensors:\n  - {name: a, fps: 30}\nsensors.a.fps: 15\n");
+  EXPECT_NE(twice.find("bad.yaml:3:1: sensors.a.fps: sensors.a.fps given twice in this file (also at "
+                       "/"),
+            std::string::npos)
+      << twice;
+  EXPECT_NE(twice.find("bad.yaml:2:20)"), std::string::npos) << twice;
+  EXPECT_NE(err("sensor:\n  fps: 30\nsensor.fps: 15\n").find("given twice in this file"), std::string::npos);
+  // Thousands of names: one error at the fifth, no field made for the others.
+  std::string hostile;
+  for (int i = 0; i < 3000; ++i) hostile += "sensors.s" + std::to_string(i) + ".fps: 1\n";
+  const std::string flood = err(hostile);
+  EXPECT_NE(flood.find("bad.yaml:5:1: sensors.s4.fps: sensors: at most 4 sensors (s4 would be the 5th)"),
+            std::string::npos)
+      << flood.substr(0, 300);
+  EXPECT_LT(flood.size(), 300U) << "one error, not one per key";
   // Five sensors through --set.
   const std::string many = err(
       "sensors:\n  - {name: a}\n",
       {{"sensors.b.fps", "30"}, {"sensors.c.fps", "30"}, {"sensors.d.fps", "30"}, {"sensors.e.fps", "30"}});
-  EXPECT_NE(many.find("sensors: must name at most 4 sensors (got 5)"), std::string::npos) << many;
+  EXPECT_NE(many.find("sensors.e.fps: sensors: at most 4 sensors (e would be the 5th)"), std::string::npos)
+      << many;
   EXPECT_FALSE(is_runtime_key("sensors.a.fps"));
 }
 

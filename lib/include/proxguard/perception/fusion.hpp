@@ -1,15 +1,16 @@
 // Fusion of the proximity summaries of several depth sensors into the one summary the
 // controller reads (docs/perception.md, "Several sensors").
 //
-// Per cylinder, the fused proximity is that of the sensor whose obstacle is nearest (the
-// smallest min_distance_m among the sensors with obstacle points; ties: the larger
-// force_magnitude_sum, then the earlier sensor): its counts, distance, force sums, application
-// point and centroid, taken whole so that an obstacle two sensors see is not counted twice.
-// The distance is thus the smallest of the sensors' distances, never the largest: proxguard's
+// The fused summary is that of the union of the sensors' obstacle points: per cylinder the
+// counts, areas, forces and |f| sums add up, the application point and the obstacle centroid
+// are the |f|-weighted means of the sensors' ones (each sensor's is already the |f|-weighted
+// mean of its points), and the distance is the smallest of the sensors' distances, with its
+// point. A point two sensors see counts twice (the push of an obstacle both see is up to twice
+// one sensor's, within controller.max_displacement_m); an obstacle only one sensor sees pushes
+// as that sensor says. The distance is never the largest of the sensors' distances: proxguard's
 // sensors do not report lower bounds (space the arm hides and pixels without a reading count as
-// free, docs/perception.md), so a sensor that cannot see an obstacle another one sees would
-// otherwise hide it. The manipulator points of a cylinder are the most any sensor sees. The
-// frame's counts are sums over the sensors.
+// free), so a sensor that cannot see an obstacle another one sees would hide it. The
+// manipulator points of a cylinder are the most any sensor sees; the frame's counts are sums.
 #pragma once
 
 #include <span>
@@ -18,8 +19,9 @@
 
 namespace proxguard {
 
-/// Fuses `per_sensor` (each with the same num_cylinders; at least one) into `fused` as above.
-/// A single summary is copied unchanged. Real-time safe (no allocation, no locks).
+/// Fuses `per_sensor` (each with the same num_cylinders) into `fused` as above; an empty span
+/// gives an empty summary, a single summary is copied unchanged. Real-time safe (no
+/// allocation, no locks).
 void fuse_proximity(std::span<const ProximitySummary> per_sensor, ProximitySummary& fused) noexcept;
 
 }  // namespace proxguard
