@@ -97,8 +97,9 @@ void print_calibration(const CalibrateOptions& o, const Config& cfg, std::size_t
   if (cfg.sensor_list) {
     // A sensor of a sensors: list: its keys by name (the item's pose, or --set).
     const std::string k = cfg.sensor_key(si);
-    std::printf("# the sensor's pose, as dotted keys: put the values into its item of sensors: (a file that\n"
-                "# also gives them there refuses the dotted lines as given twice)\n");
+    std::printf(
+        "# the sensor's pose, as dotted keys: put the values into its item of sensors: (a file that\n"
+        "# also gives them there refuses the dotted lines as given twice)\n");
     std::printf("%s.pose.xyz: [%.4f, %.4f, %.4f]\n", k.c_str(), x, y, al.height_m + plane_height_m);
     std::printf("%s.pose.rpy: [%.6f, %.6f, %.6f]\n", k.c_str(), al.roll_rad, al.pitch_rad, yaw);
     return;
