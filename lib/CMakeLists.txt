@@ -64,6 +64,13 @@ target_link_libraries(proxguard_layer_perception PRIVATE PkgConfig::LIBPNG)
 # classify_simd.cpp by a path relative to the include path.
 target_include_directories(proxguard_layer_perception SYSTEM PRIVATE ${LIBHWY_INCLUDE_DIRS})
 target_include_directories(proxguard_layer_perception PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/perception)
+# Sanitizer builds compile the SIMD pass for AVX3, AVX2, SSE4 and scalar, not SSSE3: SSSE3 runs
+# the same code as SSE4 (the table lookups; AVX2 and AVX3 the 64-bit gathers), and each target
+# costs minutes of clang's instrumented compile (tools/run-tests). The normal build has all.
+if(PROXGUARD_SANITIZE)
+  set_property(SOURCE ${CMAKE_CURRENT_SOURCE_DIR}/src/perception/classify_simd.cpp APPEND PROPERTY
+               COMPILE_DEFINITIONS "HWY_DISABLED_TARGETS=HWY_SSSE3")
+endif()
 
 # The layering check (tests/cli/layers.sh): -DPROXGUARD_LAYER_PROBE=<layer>:<header> adds the
 # target `proxguard_layer_probe`, one file of <layer> that includes <header>.

@@ -18,6 +18,7 @@
 #include "proxguard/perception/classify.hpp"
 #include "proxguard/perception/depth.hpp"
 #include "proxguard/perception/force_law.hpp"
+#include "proxguard/perception/fusion.hpp"
 #include "proxguard/sim/render.hpp"
 #include "proxguard/sim/scenario.hpp"
 
@@ -146,10 +147,13 @@ struct DemoFrame {
   Iso3 base_from_sensor = Iso3::Identity();
 };
 
-DemoFrame make_demo_frame(double t_s) {
+/// `config_name` and `sensor` pick the configuration file (in config/) and which of its sensors
+/// looks (the scenario's sensor_pose applies to the first).
+DemoFrame make_demo_frame(double t_s, const std::string& config_name = "proxguard.yaml",
+                          std::size_t sensor = 0) {
   DemoFrame f;
   const std::string dir = PROXGUARD_SOURCE_CONFIG_DIR;
-  f.config = load_config(dir + "/proxguard.yaml");
+  f.config = load_config(dir + "/" + config_name);
   const Scenario scenario = load_scenario(dir + "/scenarios/paper-demo.yaml");
   const RobotModel robot = scenario.robot.empty() ? load_robot(f.config) : load_robot(scenario.robot);
   JointVec q = robot.home;
@@ -157,12 +161,13 @@ DemoFrame make_demo_frame(double t_s) {
     q[static_cast<Eigen::Index>(i)] = scenario.initial_joints[i];
   LinkFrames frames;
   forward_kinematics(robot, q, frames);
+  const SensorConfig& sc = f.config.sensors.at(sensor);
   f.base_from_sensor =
-      scenario.sensor_pose ? scenario.sensor_pose->isometry() : f.config.sensor().pose.isometry();
+      sensor == 0 && scenario.sensor_pose ? scenario.sensor_pose->isometry() : sc.pose.isometry();
   Scene scene;
   add_robot(scene, robot, frames);
   add_obstacles(scenario, t_s, scene);
-  DepthRenderer renderer(f.config.sensor().camera, 640, 480);
+  DepthRenderer renderer(sc.camera, 640, 480);
   f.raw.resize(640 * 480);
   renderer.render(scene, f.base_from_sensor, f.raw.data());
   for (int c = 0; c < robot.num_cylinders; ++c) {
@@ -223,6 +228,43 @@ BenchCase demo_case(const char* name, ClassifyImpl impl, const std::string& targ
                    },
                    {}};
 }
+
+/// Two sensors of config/proxguard-two-sensors.yaml (the front one is config/proxguard.yaml's)
+/// on the paper-demo frame: both frames classified (summary only, body capsules) and fused, as a
+/// two-sensor pipeline does per frame pair.
+struct TwoSensorDemoBenchState {
+  struct View {
+    DemoFrame frame;
+    Camera camera;
+    Classifier classifier;
+    ProximitySummary summary;
+    explicit View(std::size_t sensor)
+        : frame(make_demo_frame(kDemoTime, "proxguard-two-sensors.yaml", sensor)),
+          camera(frame.config.sensors.at(sensor).camera, 640, 480, false),
+          classifier(camera, 640, 480, false, DepthFormat::kKinect11,
+                     DepthGate::from(frame.config.perception), static_cast<int>(frame.cylinders.size())) {}
+  };
+  std::array<View, 2> views{View(0), View(1)};
+  ForceTable table;
+  ClassifyParams params;
+  std::array<ProximitySummary, 2> summaries;
+  ProximitySummary fused;
+  explicit TwoSensorDemoBenchState(const std::string& target) {
+    const double sr = views[0].frame.config.perception.sensing_range_m;
+    table.build(SigmoidForceLaw{1.0, sr, 6.0}, sr);
+    params = ClassifyParams::from(views[0].frame.config.perception);
+    for (auto& v : views) (void)v.classifier.set_simd_target(target);
+  }
+  void run() {
+    for (std::size_t i = 0; i < views.size(); ++i) {
+      View& v = views[i];
+      (void)v.classifier.classify(v.frame.raw, v.frame.base_from_sensor, v.frame.cylinders, v.frame.bodies,
+                                  table, params, summaries[i], ClassifyImpl::kSimd,
+                                  PixelOutputs::kSummaryOnly);
+    }
+    fuse_proximity(summaries, fused);
+  }
+};
 
 struct ClassifyBenchState {
   Cell cell;
@@ -299,7 +341,16 @@ std::vector<BenchCase> classify_bench_cases(const std::string& simd_target) {
           classify_case("classify-scalar-640-body-occlusion", false, ClassifyImpl::kScalar, simd_target,
                         PixelOutputs::kStore, true, true),
           demo_case("classify-simd-640-demo-summary-body-occlusion", ClassifyImpl::kSimd, simd_target,
-                    PixelOutputs::kSummaryOnly, true, true)};
+                    PixelOutputs::kSummaryOnly, true, true),
+          // Two sensors (config/proxguard-two-sensors.yaml): both frames and the fusion; per
+          // pixel of one frame, so it compares with classify-simd-640-demo-summary-body.
+          BenchCase{"classify-simd-640-demo-summary-body-two-sensors",
+                    640.0 * 480.0,
+                    [simd_target]() {
+                      auto state = std::make_shared<TwoSensorDemoBenchState>(simd_target);
+                      return std::function<void()>([state]() { state->run(); });
+                    },
+                    {}}};
 }
 
 /// Label fractions of the bench cell (for docs/performance.md; `proxguard bench --describe`).
