@@ -1,10 +1,12 @@
 # Two depth sensors on the SS-Arm I cell: config/proxguard.yaml's Kinect in front of the arm
 # and a second one at the side. Every key not given here has its default (`proxguard config
 # check` prints them all); each sensor of the list takes every key of a `sensor:` block.
-# proxguard simulate renders, classifies and fuses both (docs/perception.md, "Several
-# sensors"); proxguardd runs one sensor and refuses this file.
+# proxguard simulate and proxguardd render (sim), classify and fuse both (docs/perception.md,
+# "Several sensors"); proxguardd runs one capture thread per sensor and holds when either
+# stalls (monitor.min_sensors: 0, every sensor).
 #   proxguard simulate --config config/proxguard-two-sensors.yaml \
 #     --scenario config/scenarios/forearm-shadow.yaml
+#   proxguardd --config config/proxguard-two-sensors.yaml
 robot:
   description: robots/ss-arm-1.yaml
 sensors:

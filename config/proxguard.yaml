@@ -139,6 +139,7 @@ monitor:
   budget_ms: 33.0                    # host receipt -> command written to the socket
   hold_after_consecutive_misses: 3   # K
   stall_frames: 2.0                  # sensor stall after this many frame periods -> hold
+  min_sensors: 0                     # sensors that must deliver for the arm to move (0 = all)
   history: 256                       # black-box ring of cycle records
   max_tracking_error_rad: 0.25       # |commanded - measured| of any joint, 2 cycles in a row -> hold
   max_state_age_ms: 50.0             # newest joint state older than this -> hold (state-stale)

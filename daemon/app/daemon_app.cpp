@@ -42,16 +42,61 @@ namespace proxguard::daemon {
 namespace {
 
 /// Every key of the effective configuration with its value as dump_config shows it.
-/// The daemon runs one sensor: a configuration listing several is refused (by name), not run
-/// with the first alone. Throws ConfigError.
-void check_one_sensor(const Config& c) {
-  if (c.sensors.size() <= 1) return;
-  std::string names;
-  for (const auto& s : c.sensors) names += (names.empty() ? "" : ", ") + s.name;
-  throw ConfigError(c.where(c.sensor_key(1) + ".source") + ": sensors: proxguardd runs one sensor (got " +
-                    std::to_string(c.sensors.size()) + ": " + names +
-                    "); several sensors are rendered, classified and fused by `proxguard simulate`");
-}
+/// `proxguardctl record start DIR`: one Recorder per sensor. One sensor records into DIR
+/// itself; several record into DIR/<sensor name>, each a fakenect-format folder with its own
+/// frames.csv, all on the host's monotonic clock (the common time base).
+class RecordingGroup {
+ public:
+  RecordingGroup(const std::filesystem::path& dir, const Config& config, int joints) : dir_(dir) {
+    for (std::size_t i = 0; i < config.sensors.size(); ++i) {
+      RecorderOptions o;
+      o.joints = joints;
+      const auto part = config.sensors.size() == 1 ? dir : dir / config.sensors[i].name;
+      parts_.push_back(std::make_unique<Recorder>(part, o));
+      set_.by_sensor[i] = parts_.back().get();
+    }
+    for (auto& r : parts_) r->start();
+  }
+  [[nodiscard]] const Pipeline::RecorderSet* set() const noexcept { return &set_; }
+  [[nodiscard]] const std::filesystem::path& dir() const noexcept { return dir_; }
+  [[nodiscard]] std::uint64_t written() const {
+    std::uint64_t n = 0;
+    for (const auto& r : parts_) n += r->written();
+    return n;
+  }
+  [[nodiscard]] std::uint64_t dropped() const {
+    std::uint64_t n = 0;
+    for (const auto& r : parts_) n += r->dropped();
+    return n;
+  }
+  [[nodiscard]] bool failed() const {
+    return std::any_of(parts_.begin(), parts_.end(), [](const auto& r) { return r->failed(); });
+  }
+  /// The first sensor's write error, prefixed with its folder when there are several.
+  [[nodiscard]] std::string error() const {
+    for (const auto& r : parts_) {
+      if (r->failed()) return parts_.size() == 1 ? r->error() : r->dir().string() + ": " + r->error();
+    }
+    return {};
+  }
+  /// Stop every recorder (the pipeline has released them); the sums and the first error.
+  Recorder::Stats stop() {
+    Recorder::Stats all;
+    for (auto& r : parts_) {
+      const auto st = r->stop();
+      all.written += st.written;
+      all.dropped += st.dropped;
+      if (all.error.empty() && !st.error.empty())
+        all.error = parts_.size() == 1 ? st.error : r->dir().string() + ": " + st.error;
+    }
+    return all;
+  }
+
+ private:
+  std::filesystem::path dir_;
+  std::vector<std::unique_ptr<Recorder>> parts_;
+  Pipeline::RecorderSet set_;
+};
 
 std::map<std::string, std::string> config_values(const Config& c) {
   std::map<std::string, std::string> values;
@@ -101,7 +146,6 @@ class App {
     config_ = load_effective_config(options.config_file, overrides_);
     init_logging("proxguardd", options.log_level.empty() ? config_.logging.level : options.log_level);
     robot_ = validate_for_start(config_);  // the rules `proxguard config check` applies
-    check_one_sensor(config_);
     for (const auto& [key, src] : scenario_overrides(config_)) {
       spdlog::info("scenario sets {} = {} ({}{})", key, src.value, src.where,
                    src.replaced.empty() ? "" : "; replaces " + src.replaced);
@@ -109,9 +153,15 @@ class App {
   }
 
   int run() {
-    spdlog::info("proxguardd starting: config {}, robot {} ({} joints, {} cylinders), source {}",
+    std::string sources;
+    for (const auto& sc : config_.sensors) {
+      sources += (sources.empty() ? "" : ", ") + (config_.sensors.size() == 1
+                                                      ? std::string(source_name(sc.source))
+                                                      : sc.name + " (" + source_name(sc.source) + ")");
+    }
+    spdlog::info("proxguardd starting: config {}, robot {} ({} joints, {} cylinders), {} {}",
                  config_.source.string(), robot_.name, robot_.num_joints, robot_.num_cylinders,
-                 source_name(config_.sensor().source));
+                 config_.sensors.size() == 1 ? "source" : "sensors", sources);
     if (config_.realtime.lock_memory) {
       const RtResult r = lock_memory();
       if (!r.ok) {
@@ -124,7 +174,7 @@ class App {
     // the start before the link comes up); it serves once the pipeline exists.
     if (config_.metrics.enabled) bind_metrics();
     if (config_.view.enabled) bind_view();
-    pipeline_ = std::make_unique<Pipeline>(config_, robot_, make_source(config_, robot_));
+    pipeline_ = std::make_unique<Pipeline>(config_, robot_, make_sources(config_, robot_));
     for (const auto& w : pipeline_->start()) spdlog::warn("{} (realtime.policy: warn, continuing)", w);
     for (const auto& n : kernel_realtime_notes(config_.realtime)) spdlog::info("real-time: {}", n);
     for (const auto& w : ssm_sensing_shortfalls(robot_, config_.ssm, config_.perception.sensing_range_m,
@@ -301,6 +351,27 @@ class App {
   /// Log mode and hold changes (the monitor thread never logs itself), and the black box on a fault.
   void log_transitions() {
     const auto& s = pipeline_->stats();
+    if (pipeline_->num_sensors() > 1) {
+      // Each sensor's stall and recovery, named, also when monitor.min_sensors lets the others go on.
+      for (int i = 0; i < pipeline_->num_sensors(); ++i) {
+        const auto iu = static_cast<std::size_t>(i);
+        const bool stalled = s.sensors[iu].stalled.load(std::memory_order_acquire);
+        const bool ever = s.sensors[iu].received.load(std::memory_order_relaxed) > 0;
+        if (!ever || stalled == sensor_stalled_[iu]) continue;
+        sensor_stalled_[iu] = stalled;
+        if (stalled) {
+          spdlog::warn(
+              "sensor {} ({}) stalled: no frame for {} frame periods; {} of {} sensors delivering, {} "
+              "required",
+              config_.sensors[iu].name, pipeline_->source_name(i), config_.monitor.stall_frames,
+              s.sensors_live.load(), pipeline_->num_sensors(),
+              config_.monitor.min_sensors == 0 ? pipeline_->num_sensors() : config_.monitor.min_sensors);
+        } else {
+          spdlog::info("sensor {} ({}) delivering again", config_.sensors[iu].name,
+                       pipeline_->source_name(i));
+        }
+      }
+    }
     const int reason = s.hold_reason.load();
     if (reason != last_reason_) {
       // A flapping cause (a link that keeps dropping) gives one line per interval, with a count.
@@ -311,14 +382,30 @@ class App {
       } else {
         const auto d = hold_log_.occurred(now);
         // A recording or a scenario that has ended (sensor.replay.loop / sensor.sim.loop false)
-        // stalls the sensor on purpose: one info line, no black box.
-        const bool ended = reason == static_cast<int>(HoldReason::kSensorStall) &&
-                           s.source_ended.load(std::memory_order_acquire);
+        // stalls the sensor on purpose: one info line, no black box. With several sensors the
+        // line names the stalled ones.
+        std::string stalled;
+        bool stalled_ended = true;
+        for (int i = 0; i < pipeline_->num_sensors(); ++i) {
+          const auto& ss = s.sensors[static_cast<std::size_t>(i)];
+          if (!ss.stalled.load(std::memory_order_acquire)) continue;
+          stalled += (stalled.empty() ? "" : ", ") + config_.sensors[static_cast<std::size_t>(i)].name;
+          stalled_ended = stalled_ended && ss.source_ended.load(std::memory_order_acquire);
+        }
+        const bool stall = reason == static_cast<int>(HoldReason::kSensorStall) ||
+                           reason == static_cast<int>(HoldReason::kSensorError);
+        const bool ended =
+            reason == static_cast<int>(HoldReason::kSensorStall) && !stalled.empty() && stalled_ended;
+        const std::string which = pipeline_->num_sensors() > 1 && stall && !stalled.empty()
+                                      ? " (stalled: " + stalled + ")"
+                                      : std::string();
         if (d.log && ended) {
-          spdlog::info("hold: {}: the {} source ended{}", hold_reason_name(static_cast<HoldReason>(reason)),
-                       pipeline_->source_name(), repeat_suffix(d));
+          spdlog::info("hold: {}: the {} source ended{}{}", hold_reason_name(static_cast<HoldReason>(reason)),
+                       pipeline_->num_sensors() == 1 ? std::string(pipeline_->source_name()) : stalled, which,
+                       repeat_suffix(d));
         } else if (d.log) {
-          spdlog::warn("hold: {}{}", hold_reason_name(static_cast<HoldReason>(reason)), repeat_suffix(d));
+          spdlog::warn("hold: {}{}{}", hold_reason_name(static_cast<HoldReason>(reason)), which,
+                       repeat_suffix(d));
         }
         if (d.log && !ended &&
             (reason == static_cast<int>(HoldReason::kDeadlineMisses) ||
@@ -390,8 +477,24 @@ class App {
       const auto cu = static_cast<std::size_t>(c);
       m.cylinders.push_back({robot_.cylinders[cu].name, s.cylinder_min_distance_m[cu].load(),
                              s.cylinder_closing_speed_m_s[cu].load(), s.cylinder_time_to_contact_s[cu].load(),
-                             s.cylinder_protective_m[cu].load()});
+                             s.cylinder_protective_m[cu].load(), s.cylinder_coverage[cu].load()});
     }
+    for (int i = 0; i < pipeline_->num_sensors(); ++i) {
+      const auto& ss = s.sensors[static_cast<std::size_t>(i)];
+      metrics::SensorMetrics x;
+      x.name = config_.sensors[static_cast<std::size_t>(i)].name;
+      x.connected = ss.source_connected.load();
+      x.stalled = ss.stalled.load();
+      x.fused = ss.fused.load();
+      x.fps = ss.fps.load();
+      x.received = ss.received.load();
+      x.dropped = ss.dropped.load();
+      const auto lat = ss.latency_us.load();
+      x.latency_s = lat >= 0 ? static_cast<double>(lat) * 1e-6 : -1.0;
+      x.obstacle_points = static_cast<std::uint64_t>(std::max(0, ss.obstacle_points.load()));
+      m.sensors.push_back(std::move(x));
+    }
+    m.sensors_live = s.sensors_live.load();
     m.ssm_enabled = config_.ssm.enabled;
     m.ssm_stopped = s.ssm_stopped.load();
     m.ssm_scale = s.ssm_scale.load();
@@ -435,9 +538,44 @@ class App {
       st.deadline.causes[miss_cause_name(static_cast<MissCause>(c))] =
           s.misses_by_cause[static_cast<std::size_t>(c)].load();
     }
-    st.sensor.source = pipeline_->source_name();
-    st.sensor.connected = s.source_connected.load();
     st.sensor.fps = s.fps.load();
+    st.sensor.connected = true;
+    ctl::StatusSnapshot::SourceDetail detail;
+    for (int i = 0; i < pipeline_->num_sensors(); ++i) {
+      const auto& ss = s.sensors[static_cast<std::size_t>(i)];
+      const auto& sc = config_.sensors[static_cast<std::size_t>(i)];
+      ctl::StatusSnapshot::SensorStatus x;
+      x.name = sc.name;
+      x.source = pipeline_->source_name(i);
+      x.connected = ss.source_connected.load();
+      x.stalled = ss.stalled.load();
+      x.fused = ss.fused.load();
+      x.fps = ss.fps.load();
+      x.received = ss.received.load();
+      x.dropped = ss.dropped.load();
+      x.errors = ss.source_errors.load();
+      const auto lat = ss.latency_us.load();
+      if (lat >= 0) x.latency_us = static_cast<double>(lat);
+      x.obstacle_points = static_cast<std::uint64_t>(std::max(0, ss.obstacle_points.load()));
+      st.sensor.source += (i == 0 ? "" : "+") + x.source;
+      st.sensor.connected = st.sensor.connected && x.connected;
+      if (x.stalled) st.fusion.stalled.push_back(x.name);
+      detail.errors += x.errors;
+      detail.reconnects += ss.source_reconnects.load();
+      detail.reconnect_attempts += ss.source_reconnect_attempts.load();
+      detail.backoff_ms = std::max(detail.backoff_ms, ss.source_backoff_ms.load());
+      detail.bad_frames += ss.source_bad_frames.load();
+      detail.ended = detail.ended || ss.source_ended.load();
+      st.sensors.push_back(std::move(x));
+    }
+    st.fusion.required =
+        config_.monitor.min_sensors == 0 ? pipeline_->num_sensors() : config_.monitor.min_sensors;
+    st.fusion.live = s.sensors_live.load();
+    st.fusion.fused = s.sensors_fused.load();
+    for (int c = 0; c < robot_.num_cylinders && c < kMaxCylinders; ++c) {
+      st.fusion.cylinders.push_back({robot_.cylinders[static_cast<std::size_t>(c)].name,
+                                     s.cylinder_coverage[static_cast<std::size_t>(c)].load()});
+    }
     const auto lc = pipeline_->link_counters();
     st.link.connected = lc.connected;
     st.link.peer = config_.link.pxi_host + ":" + std::to_string(config_.link.pxi_port);
@@ -473,9 +611,7 @@ class App {
                       lc.states_wrong_joint_count,
                       lc.flood_pauses,
                       lc.flooded};
-    st.source_detail = {
-        s.source_errors.load(),     s.source_reconnects.load(), s.source_reconnect_attempts.load(),
-        s.source_backoff_ms.load(), s.source_bad_frames.load(), s.source_ended.load()};
+    st.source_detail = detail;  // summed over the sensors (ended: any; backoff: the longest)
     st.state = {to_string(static_cast<StateVerdict>(s.state_verdict.load())), s.state_age_ms.load(),
                 s.states_implausible.load(), s.states_stale.load(), s.states_joint_count.load()};
     st.ssm.enabled = config_.ssm.enabled;
@@ -593,8 +729,7 @@ class App {
     std::vector<Change> changes;
     try {
       Config next = load_effective_config(options_.config_file, overrides_);
-      (void)validate_for_start(next);  // the file must still be one the daemon starts with
-      check_one_sensor(next);
+      (void)validate_for_start(next);     // the file must still be one the daemon starts with
       validate_with_robot(next, robot_);  // and fit the running robot
       error = apply(next, reply, changes);
       if (error.empty()) reply.scenario_overrides = scenario_values(next);
@@ -747,10 +882,7 @@ class App {
     try {
       create_new_directory(dir, "record start");  // a new folder only: nothing is overwritten
       try {
-        RecorderOptions o;
-        o.joints = robot_.num_joints;
-        recording_ = std::make_unique<Recorder>(dir, o);
-        recording_->start();
+        recording_ = std::make_unique<RecordingGroup>(dir, config_, robot_.num_joints);
       } catch (...) {
         recording_.reset();
         std::error_code ec;
@@ -760,7 +892,7 @@ class App {
     } catch (const std::exception& e) {
       return ctl::error_reply(std::string("record start: ") + e.what());
     }
-    if (!pipeline_->set_recorder(recording_.get(), 1000))
+    if (!pipeline_->set_recorder(recording_->set(), 1000))
       spdlog::warn("recorder switch not acknowledged yet");
     spdlog::warn("audit: {} record start: recording off -> {}", peer_text(peer), dir);
     return ctl::to_json(ctl::RecordStartReply{dir});
@@ -832,7 +964,7 @@ class App {
   Config config_;
   RobotModel robot_;
   std::unique_ptr<Pipeline> pipeline_;
-  std::unique_ptr<Recorder> recording_;
+  std::unique_ptr<RecordingGroup> recording_;
   std::unique_ptr<ControlServer> server_;
   std::unique_ptr<MetricsServer> metrics_;
   std::unique_ptr<ViewServer> view_;  ///< after pipeline_: destroyed (stopped) before it
@@ -842,6 +974,7 @@ class App {
   bool operator_hold_ = false;
   bool stopping_ = false;  ///< shutting down: requests are refused (under app_mutex_)
   int last_reason_ = -1;
+  std::array<bool, kMaxSensors> sensor_stalled_{};  ///< as last logged (log_transitions)
   int last_mode_ = -1;
   RepeatLimiter hold_log_{5'000'000'000};    ///< "hold: <reason>" lines
   RepeatLimiter resume_log_{5'000'000'000};  ///< "resumed" lines

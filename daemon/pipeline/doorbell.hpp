@@ -1,7 +1,7 @@
 // A futex doorbell: how a consumer thread sleeps until its SPSC ring has input, with a timeout.
 // ring() is wait-free and allocation-free (one atomic increment and, only when someone sleeps,
 // one FUTEX_WAKE syscall that never blocks); wait() blocks in FUTEX_WAIT until rung or timed out.
-// One ringer and one waiter per doorbell, like the ring it guards.
+// Any number of ringers (one per ring it guards) and one waiter.
 #pragma once
 
 #include <linux/futex.h>

@@ -12,6 +12,7 @@
 #include "proxguard/core/error.hpp"
 #include "proxguard/core/mode.hpp"
 #include "proxguard/model/joint_interpolation.hpp"
+#include "proxguard/perception/fusion.hpp"
 
 namespace proxguard::daemon {
 
@@ -48,49 +49,77 @@ std::int64_t monotonic_ns() noexcept {
   return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
-Pipeline::Pipeline(const Config& config, const RobotModel& robot, std::unique_ptr<FrameSource> source)
+Pipeline::Sensor::Sensor(const SensorConfig& sc, std::unique_ptr<FrameSource> src, std::size_t pool_size,
+                         const Config& all, int num_cylinders)
+    : config(sc),
+      source(std::move(src)),
+      free_ring(pow2_at_least(pool_size + 1)),
+      frame_ring(pow2_at_least(pool_size + 1)),
+      receipt_ring(256),
+      probe(sc.camera, kSensorWidth, kSensorHeight, sc.format, DepthGate::from(all.perception)),
+      base_from_sensor(sc.pose.isometry()),
+      period_ns(static_cast<std::int64_t>(1e9 / sc.fps)) {
+  if (!source) throw Error("pipeline: no source for sensor " + sc.name);
+  pool.resize(pool_size, nullptr);
+  pool_records.resize(pool_size);
+  for (std::size_t i = 0; i < pool_size; ++i) {
+    pool[i] = static_cast<std::uint16_t*>(
+        std::aligned_alloc(64, kSensorWidth * kSensorHeight * sizeof(std::uint16_t)));
+    if (pool[i] == nullptr) throw Error("pipeline: cannot allocate the frame pool of sensor " + sc.name);
+    std::memset(pool[i], 0, kSensorWidth * kSensorHeight * sizeof(std::uint16_t));  // prefault
+    if (!free_ring.try_push(static_cast<std::uint32_t>(i))) throw Error("pipeline: free ring too small");
+  }
+  const Camera camera(sc.camera, kSensorWidth, kSensorHeight, all.perception.decimate);
+  classifier = std::make_unique<Classifier>(camera, kSensorWidth, kSensorHeight, all.perception.decimate,
+                                            sc.format, DepthGate::from(all.perception), num_cylinders);
+}
+
+Pipeline::Sensor::~Sensor() {
+  for (auto* f : pool) std::free(f);
+}
+
+Pipeline::Pipeline(const Config& config, const RobotModel& robot,
+                   std::vector<std::unique_ptr<FrameSource>> sources)
     : config_(config),
       robot_(robot),
-      source_(std::move(source)),
-      free_ring_(pow2_at_least(static_cast<std::size_t>(config.realtime.frame_pool_size) + 1)),
-      frame_ring_(pow2_at_least(static_cast<std::size_t>(config.realtime.frame_pool_size) + 1)),
-      classified_ring_(pow2_at_least(static_cast<std::size_t>(config.realtime.frame_pool_size) + 1)),
+      classified_ring_(pow2_at_least(static_cast<std::size_t>(config.realtime.frame_pool_size) *
+                                         std::max<std::size_t>(1, config.sensors.size()) +
+                                     1)),
       record_ring_(256),
-      receipt_ring_(256),
       params_to_classify_(4),
       params_to_control_(4),
       monitor_([&] {
         DeadlineParams p;
         p.budget_ns = static_cast<std::int64_t>(config.monitor.budget_ms * 1e6);
         p.frame_period_ns = static_cast<std::int64_t>(1e9 / config.sensor().fps);
+        p.sensors = static_cast<int>(config.sensors.size());
+        for (std::size_t i = 0; i < config.sensors.size() && i < p.sensor_period_ns.size(); ++i)
+          p.sensor_period_ns[i] = static_cast<std::int64_t>(1e9 / config.sensors[i].fps);
+        p.min_sensors = config.monitor.min_sensors;
         p.stall_frames = config.monitor.stall_frames;
         p.hold_after_consecutive_misses = config.monitor.hold_after_consecutive_misses;
         p.history = config.monitor.history;
         return p;
       }()),
       joiner_(64, 2 * static_cast<std::int64_t>(config.monitor.budget_ms * 1e6)) {
-  const auto n = static_cast<std::size_t>(config.realtime.frame_pool_size);
-  pool_.resize(n, nullptr);
-  pool_records_.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    pool_[i] = static_cast<std::uint16_t*>(
-        std::aligned_alloc(64, kSensorWidth * kSensorHeight * sizeof(std::uint16_t)));
-    if (pool_[i] == nullptr) throw Error("pipeline: cannot allocate the frame pool");
-    std::memset(pool_[i], 0, kSensorWidth * kSensorHeight * sizeof(std::uint16_t));  // prefault
-    if (!free_ring_.try_push(static_cast<std::uint32_t>(i))) throw Error("pipeline: free ring too small");
+  if (sources.size() != config.sensors.size() || sources.empty() ||
+      sources.size() > static_cast<std::size_t>(kMaxSensors)) {
+    throw Error("pipeline: " + std::to_string(sources.size()) + " sources for " +
+                std::to_string(config.sensors.size()) + " configured sensors");
   }
-  const Camera camera(config.sensor().camera, kSensorWidth, kSensorHeight, config.perception.decimate);
-  classifier_ = std::make_unique<Classifier>(camera, kSensorWidth, kSensorHeight, config.perception.decimate,
-                                             config.sensor().format, DepthGate::from(config.perception),
-                                             robot.num_cylinders);
+  const auto n = static_cast<std::size_t>(config.realtime.frame_pool_size);
+  link_ = std::make_unique<PxiLink>(config.link, robot.num_joints);
+  for (std::size_t i = 0; i < sources.size(); ++i) {
+    sources[i]->attach_joint_state(&link_->joint_state());
+    sensors_.push_back(
+        std::make_unique<Sensor>(config.sensors[i], std::move(sources[i]), n, config, robot.num_cylinders));
+  }
   classify_params_ = ClassifyParams::from(config.perception);
   force_table_.build(SigmoidForceLaw{1.0, config.perception.sensing_range_m, 6.0},
                      config.perception.sensing_range_m);
   controller_ = std::make_unique<Controller>(robot_, config.control);
   ssm_ = std::make_unique<SsmSupervisor>(robot_, config.ssm);
   motion_ = std::make_unique<ObstacleMotionFilter>(config.ssm.motion_alpha, config.ssm.motion_beta);
-  link_ = std::make_unique<PxiLink>(config.link, robot.num_joints);
-  source_->attach_joint_state(&link_->joint_state());
   history_copy_.reserve(static_cast<std::size_t>(config.monitor.history));
   std::array<double, kMaxJoints> home{};
   for (int i = 0; i < robot.num_joints; ++i) home[static_cast<std::size_t>(i)] = robot.home(i);
@@ -98,17 +127,15 @@ Pipeline::Pipeline(const Config& config, const RobotModel& robot, std::unique_pt
   for (auto& d : stats_.cylinder_min_distance_m) d.store(std::numeric_limits<double>::infinity());
   stats_.kshp.store(config.perception.kshp);
   stats_.sensing_range_m.store(config.perception.sensing_range_m);
-  snapshot_.width = classifier_->width();
-  snapshot_.height = classifier_->height();
-  snapshot_.xyz.resize(classifier_->pixels() * 3);
-  snapshot_.labels.resize(classifier_->pixels());
-  snapshot_.cylinder.resize(classifier_->pixels());
+  const Classifier& first = *sensors_.front()->classifier;
+  snapshot_.width = first.width();
+  snapshot_.height = first.height();
+  snapshot_.xyz.resize(first.pixels() * 3);
+  snapshot_.labels.resize(first.pixels());
+  snapshot_.cylinder.resize(first.pixels());
 }
 
-Pipeline::~Pipeline() {
-  stop();
-  for (auto* p : pool_) std::free(p);
-}
+Pipeline::~Pipeline() { stop(); }
 
 void Pipeline::thread_setup(const std::string& name, const ThreadConfig& tc) {
   prefault_stack();
@@ -121,21 +148,26 @@ void Pipeline::thread_setup(const std::string& name, const ThreadConfig& tc) {
 
 std::vector<std::string> Pipeline::start() {
   start_ns_ = monotonic_ns();
-  source_->start();
-  stats_.source_connected.store(true);
+  for (std::size_t i = 0; i < sensors_.size(); ++i) {
+    sensors_[i]->source->start();
+    stats_.sensors[i].source_connected.store(true);
+  }
   link_thread_ = std::thread([this] {
     thread_setup("link", config_.realtime.link);
     link_->run();
   });
-  threads_.emplace_back([this] { capture_loop(); });
+  for (std::size_t i = 0; i < sensors_.size(); ++i) {
+    threads_.emplace_back([this, i] { capture_loop(*sensors_[i], stats_.sensors[i]); });
+  }
   threads_.emplace_back([this] { classify_loop(); });
   threads_.emplace_back([this] { control_loop(); });
   threads_.emplace_back([this] { monitor_loop(); });
   // Wait until every thread has reported its set-up (start-up only; bounded).
+  const std::size_t expected = sensors_.size() + 4;
   for (int i = 0; i < 500; ++i) {
     {
       const std::lock_guard<std::mutex> lock(setup_mutex_);
-      if (reports_.size() == 5) break;
+      if (reports_.size() == expected) break;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
@@ -196,32 +228,38 @@ bool Pipeline::submit_params(const RuntimeParams& params) noexcept {
 }
 
 // --- capture: the source fills pool frames; indices go to classify --------------------------
-void Pipeline::capture_loop() {
-  thread_setup("capture", config_.realtime.capture);
-  const int period_ms = static_cast<int>(1000.0 / config_.sensor().fps);
+void Pipeline::capture_loop(Sensor& sensor, SensorStats& ss) {
+  // One capture thread per sensor, all with realtime.capture's CPU and priority; the name
+  // carries the sensor's when there are several ("capture-side").
+  thread_setup(sensors_.size() == 1 ? std::string("capture") : "capture-" + sensor.config.name,
+               config_.realtime.capture);
+  FrameSource* const source = sensor.source.get();
+  auto& pool = sensor.pool;
+  const int period_ms = static_cast<int>(1000.0 / sensor.config.fps);
   std::uint32_t spare = 0;
-  bool have_spare = free_ring_.try_pop(spare);
+  bool have_spare = sensor.free_ring.try_pop(spare);
   std::uint64_t seq = 0;
   constexpr std::int64_t kFirstBackoffNs = 100'000'000;  // 0.1 s, doubling up to 2 s
   constexpr std::int64_t kMaxBackoffNs = 2'000'000'000;
   std::int64_t backoff_ns = kFirstBackoffNs;
   int timeouts = 0;  // consecutive kTimeout results
-  const int lost_after = source_->lost_after_timeouts();
+  const int lost_after = source->lost_after_timeouts();
   while (!stop_.load(std::memory_order_acquire)) {
-    if (!have_spare) have_spare = free_ring_.try_pop(spare);
+    if (!have_spare) have_spare = sensor.free_ring.try_pop(spare);
     std::uint16_t* filled = nullptr;
     FrameMeta meta;
-    SourceStatus st = source_->next(have_spare ? pool_[spare] : nullptr, &filled, meta, 2 * period_ms);
+    SourceStatus st = source->next(have_spare ? pool[spare] : nullptr, &filled, meta, 2 * period_ms);
     const std::int64_t now = monotonic_ns();
     if (st == SourceStatus::kFrame || st == SourceStatus::kDropped) {
       stats_.received.fetch_add(1, std::memory_order_relaxed);
-      (void)receipt_ring_.try_push(now);
+      ss.received.fetch_add(1, std::memory_order_relaxed);
+      (void)sensor.receipt_ring.try_push(now);
       backoff_ns = kFirstBackoffNs;
       timeouts = 0;
-      stats_.source_backoff_ms.store(0, std::memory_order_relaxed);
-      if (stats_.source_bad.load(std::memory_order_relaxed)) {
-        stats_.source_bad.store(false, std::memory_order_release);
-        stats_.source_connected.store(true, std::memory_order_release);
+      ss.source_backoff_ms.store(0, std::memory_order_relaxed);
+      if (ss.source_bad.load(std::memory_order_relaxed)) {
+        ss.source_bad.store(false, std::memory_order_release);
+        ss.source_connected.store(true, std::memory_order_release);
       }
     } else if (st == SourceStatus::kTimeout) {
       // A device that stays silent is treated as lost (the monitor holds after 2 periods anyway).
@@ -231,48 +269,50 @@ void Pipeline::capture_loop() {
       // The spare (if any) now belongs to the source; `filled` is the frame to classify.
       have_spare = false;
       std::uint32_t idx = 0;
-      for (std::uint32_t i = 0; i < pool_.size(); ++i) {
-        if (pool_[i] == filled) idx = i;
+      for (std::uint32_t i = 0; i < pool.size(); ++i) {
+        if (pool[i] == filled) idx = i;
       }
-      CycleRecord& r = pool_records_[idx];
+      CycleRecord& r = sensor.pool_records[idx];
       r = CycleRecord{};
       r.frame = ++seq;
       r.device_timestamp = meta.device_timestamp;
       r.receipt_ns = now;
-      if (frame_ring_.try_push(idx)) {
+      if (sensor.frame_ring.try_push(idx)) {
         frame_bell_.ring();
       } else {
         stats_.dropped.fetch_add(1, std::memory_order_relaxed);
-        (void)free_ring_.try_push(idx);  // cannot fail: the pool fits the ring
+        ss.dropped.fetch_add(1, std::memory_order_relaxed);
+        (void)sensor.free_ring.try_push(idx);  // cannot fail: the pool fits the ring
       }
     } else if (st == SourceStatus::kDropped) {
       if (have_spare) have_spare = false;  // taken by the source as its next buffer
       stats_.dropped.fetch_add(1, std::memory_order_relaxed);
+      ss.dropped.fetch_add(1, std::memory_order_relaxed);
     } else if (st == SourceStatus::kBadFrame) {
       // An unreadable frame (a FIFO, an empty or corrupt file): counted, reported as a source
       // error, and the next attempt waits (back-off 0.1 s doubling to 2 s, reset by a good
       // frame), so capture neither blocks nor spins.
-      stats_.source_bad_frames.fetch_add(1, std::memory_order_relaxed);
-      stats_.source_errors.fetch_add(1, std::memory_order_relaxed);
-      stats_.source_bad.store(true, std::memory_order_release);
-      stats_.source_connected.store(false, std::memory_order_release);
-      stats_.source_backoff_ms.store(backoff_ns / 1'000'000, std::memory_order_relaxed);
+      ss.source_bad_frames.fetch_add(1, std::memory_order_relaxed);
+      ss.source_errors.fetch_add(1, std::memory_order_relaxed);
+      ss.source_bad.store(true, std::memory_order_release);
+      ss.source_connected.store(false, std::memory_order_release);
+      ss.source_backoff_ms.store(backoff_ns / 1'000'000, std::memory_order_relaxed);
       const std::int64_t until = now + backoff_ns;
       while (!stop_.load(std::memory_order_acquire) && monotonic_ns() < until) {
         sleep_until_ns(std::min(until, monotonic_ns() + 50'000'000));
       }
       backoff_ns = std::min(backoff_ns * 2, kMaxBackoffNs);
     } else if (st == SourceStatus::kEnd) {
-      stats_.source_ended.store(true, std::memory_order_release);
-      stats_.source_connected.store(false, std::memory_order_release);
+      ss.source_ended.store(true, std::memory_order_release);
+      ss.source_connected.store(false, std::memory_order_release);
       // A finished recording is a stalled sensor: the monitor holds; try again slowly.
       sleep_until_ns(now + 200'000'000);
     } else if (st == SourceStatus::kError) {
       // Device lost: reconnect with exponential back-off (0.1 s, 0.2 s, ... 2 s), reset by the
       // next frame. The wait is cut into slices so that stop() is not delayed by it.
-      stats_.source_errors.fetch_add(1, std::memory_order_relaxed);
-      stats_.source_connected.store(false, std::memory_order_release);
-      stats_.source_backoff_ms.store(backoff_ns / 1'000'000, std::memory_order_relaxed);
+      ss.source_errors.fetch_add(1, std::memory_order_relaxed);
+      ss.source_connected.store(false, std::memory_order_release);
+      ss.source_backoff_ms.store(backoff_ns / 1'000'000, std::memory_order_relaxed);
       const std::int64_t until = now + backoff_ns;
       while (!stop_.load(std::memory_order_acquire) && monotonic_ns() < until) {
         sleep_until_ns(std::min(until, monotonic_ns() + 50'000'000));
@@ -280,15 +320,15 @@ void Pipeline::capture_loop() {
       if (stop_.load(std::memory_order_acquire)) break;
       backoff_ns = std::min(backoff_ns * 2, kMaxBackoffNs);
       timeouts = 0;
-      stats_.source_reconnect_attempts.fetch_add(1, std::memory_order_relaxed);
-      if (source_->reconnect()) {
-        stats_.source_reconnects.fetch_add(1, std::memory_order_relaxed);
-        stats_.source_connected.store(true, std::memory_order_release);
-        if (!have_spare) have_spare = free_ring_.try_pop(spare);  // never overwrite a held spare
+      ss.source_reconnect_attempts.fetch_add(1, std::memory_order_relaxed);
+      if (source->reconnect()) {
+        ss.source_reconnects.fetch_add(1, std::memory_order_relaxed);
+        ss.source_connected.store(true, std::memory_order_release);
+        if (!have_spare) have_spare = sensor.free_ring.try_pop(spare);  // never overwrite a held spare
       }
     }
   }
-  source_->stop();
+  source->stop();
 }
 
 // --- classify: labels + proximity summary per frame -------------------------------------------
@@ -298,27 +338,39 @@ namespace {
 constexpr std::int64_t kMaxBodyShiftNs = 100'000'000;
 }  // namespace
 
-void Pipeline::classify_loop() {
-  thread_setup("classify", config_.realtime.classify);
-  const Iso3 base_from_sensor = config_.sensor().pose.isometry();
-  const Iso3 sensor_from_base = base_from_sensor.inverse();
+/// The classify thread's own state across frames (allocated before the loop).
+struct Pipeline::ClassifyState {
+  explicit ClassifyState(const RobotModel& robot)
+      : q_body(robot.home), qdot_body(JointVec::Zero(robot.num_joints)), q(robot.home) {}
   std::array<CylinderPose, kMaxCylinders> cylinders{};
   std::array<BodyCapsulePose, kMaxBodyCapsules> bodies{};  // the self-filter (perception.self_filter)
-  const bool self_filter = config_.perception.self_filter;
   LinkFrames body_frames;                                  // the body model at the frame's time
-  JointVec q_body = robot_.home;                           // the joint state at the frame's time
-  JointVec qdot_body = JointVec::Zero(robot_.num_joints);  // and the joint velocities then
+  JointVec q_body;                                         // the joint state at the frame's time
+  JointVec qdot_body;                                      // and the joint velocities then
   std::array<MeasuredJointState, PxiLink::kJointStateHistory> recent{};  // the link's history
   std::array<TimedJointState, PxiLink::kJointStateHistory + 1> timed{};  // it + the latest state
-  JointVec q = robot_.home;
+  JointVec q;
   ClassifiedFrame out;
+};
+
+void Pipeline::classify_loop() {
+  thread_setup("classify", config_.realtime.classify);
+  ClassifyState cs(robot_);
+  const int n = static_cast<int>(sensors_.size());
+  int next = 0;  // round robin: no sensor's frames wait behind another's burst
   while (!stop_.load(std::memory_order_acquire)) {
     const std::uint32_t token = frame_bell_.token();
     std::uint32_t idx = 0;
-    if (!frame_ring_.try_pop(idx)) {
+    int from = -1;
+    for (int k = 0; k < n && from < 0; ++k) {
+      const int s = (next + k) % n;
+      if (sensors_[static_cast<std::size_t>(s)]->frame_ring.try_pop(idx)) from = s;
+    }
+    if (from < 0) {
       (void)frame_bell_.wait(token, 100'000'000);
       continue;
     }
+    next = (from + 1) % n;
     // Parameters change between frames, never inside one.
     RuntimeParams p;
     while (params_to_classify_.try_pop(p)) {
@@ -331,89 +383,109 @@ void Pipeline::classify_loop() {
       stats_.sensing_range_m.store(p.sensing_range_m, std::memory_order_relaxed);
       stats_.params_version.store(p.version, std::memory_order_release);
     }
-    MeasuredJointState state;
-    out.have_state = link_->joint_state().read(state) && state.joint_count == robot_.num_joints;
-    if (out.have_state) {
-      q = to_joint_vec(state);
-      out.state_session = state.session_id;
-      out.state_sequence = state.sequence;
-    }
-    forward_kinematics(robot_, q, frames_);
-    for (int c = 0; c < robot_.num_cylinders; ++c) {
-      const auto& spec = robot_.cylinders[static_cast<std::size_t>(c)];
-      auto& cp = cylinders[static_cast<std::size_t>(c)];
-      cp.cylinder_from_sensor = cylinder_frame(robot_, frames_, c).inverse() * base_from_sensor;
-      cp.radius_m = spec.radius_m;
-      cp.length_m = spec.length_m;
-    }
-    int num_bodies = 0;
-    if (self_filter) {
-      // Latency compensation of the body model (docs/perception.md, "Self-filter"): the joint
-      // state at the frame's receipt time, interpolated between the link's recent joint states
-      // of this session (first order from the nearest one outside them, at most
-      // kMaxBodyShiftNs), then every capsule padded by its link's speed times the frame's age
-      // (receipt -> now, at most kMaxBodyShiftNs). Without a joint state, the last pose (or
-      // home) at rest.
-      const std::int64_t frame_ns = pool_records_[idx].receipt_ns;
-      const std::int64_t age_ns = std::clamp(monotonic_ns() - frame_ns, std::int64_t{0}, kMaxBodyShiftNs);
-      bool have_body_state = false;
-      if (out.have_state) {
-        std::size_t m = 0;
-        auto add = [&](const MeasuredJointState& s) {
-          if (s.session_id != state.session_id || s.joint_count != robot_.num_joints) return;
-          timed[m].t_ns = static_cast<std::int64_t>(s.received_ns);
-          timed[m].position_rad = s.position_rad;
-          timed[m].velocity_rad_s = s.velocity_rad_s;
-          ++m;
-        };
-        add(state);
-        const std::size_t n = link_->joint_state_history().newest(recent);
-        for (std::size_t k = 0; k < n; ++k) add(recent[k]);
-        have_body_state = joint_state_at(std::span<const TimedJointState>(timed.data(), m), frame_ns,
-                                         kMaxBodyShiftNs, robot_.num_joints, q_body, qdot_body);
-      }
-      if (!have_body_state) q_body = q;
-      forward_kinematics(robot_, q_body, body_frames);
-      num_bodies = pose_body_capsules(robot_, body_frames, sensor_from_base, bodies);
-      if (have_body_state) {
-        pad_body_capsules_for_motion(
-            robot_, body_frames, qdot_body, static_cast<double>(age_ns) * 1e-9,
-            std::span<BodyCapsulePose>(bodies.data(), static_cast<std::size_t>(num_bodies)));
-      }
-    }
-    // Per-pixel outputs only for a pending snapshot; every other frame needs the summary only.
-    const bool take_snapshot = snapshot_requested_.load(std::memory_order_acquire) &&
-                               !snapshot_ready_.load(std::memory_order_acquire);
-    const auto status = classifier_->classify(
-        std::span<const std::uint16_t>(pool_[idx], static_cast<std::size_t>(kSensorWidth * kSensorHeight)),
-        base_from_sensor,
-        std::span<const CylinderPose>(cylinders.data(), static_cast<std::size_t>(robot_.num_cylinders)),
-        std::span<const BodyCapsulePose>(bodies.data(), static_cast<std::size_t>(num_bodies)), force_table_,
-        classify_params_, out.summary, ClassifyImpl::kSimd,
-        take_snapshot ? PixelOutputs::kStore : PixelOutputs::kSummaryOnly);
-    if (status != ClassifyStatus::kOk) stats_.classify_errors.fetch_add(1, std::memory_order_relaxed);
-    out.record = pool_records_[idx];
-    out.record.classified_ns = monotonic_ns();
-    out.q_measured = q;
-    if (take_snapshot) {
-      classifier_->base_points(base_from_sensor, std::span<float>(snapshot_.xyz));
-      const auto labels = classifier_->labels();
-      const auto deciding = classifier_->deciding_cylinder();
-      std::copy(labels.begin(), labels.end(), snapshot_.labels.begin());
-      std::copy(deciding.begin(), deciding.end(), snapshot_.cylinder.begin());
-      snapshot_.frame = out.record.frame;
-      snapshot_.receipt_ns = out.record.receipt_ns;
-      snapshot_.q = q;
-      snapshot_.have_state = out.have_state;
-      snapshot_.summary = out.summary;
-      snapshot_ready_.store(true, std::memory_order_release);
-    }
-    out.pool_index = idx;
-    // Cannot fail: the ring holds more entries than the pool has frames, and every entry
-    // carries a pool frame. The control thread returns the frame to the pool.
-    (void)classified_ring_.try_push(out);
-    classified_bell_.ring();
+    classify_frame(from, idx, cs);
   }
+}
+
+void Pipeline::classify_frame(int s, std::uint32_t idx, ClassifyState& cs) noexcept {
+  Sensor& sensor = *sensors_[static_cast<std::size_t>(s)];
+  const Iso3& base_from_sensor = sensor.base_from_sensor;
+  const Iso3 sensor_from_base = base_from_sensor.inverse();
+  ClassifiedFrame& out = cs.out;
+  MeasuredJointState state;
+  out.have_state = link_->joint_state().read(state) && state.joint_count == robot_.num_joints;
+  if (out.have_state) {
+    cs.q = to_joint_vec(state);
+    out.state_session = state.session_id;
+    out.state_sequence = state.sequence;
+  }
+  forward_kinematics(robot_, cs.q, frames_);
+  for (int c = 0; c < robot_.num_cylinders; ++c) {
+    const auto& spec = robot_.cylinders[static_cast<std::size_t>(c)];
+    auto& cp = cs.cylinders[static_cast<std::size_t>(c)];
+    cp.cylinder_from_sensor = cylinder_frame(robot_, frames_, c).inverse() * base_from_sensor;
+    cp.radius_m = spec.radius_m;
+    cp.length_m = spec.length_m;
+  }
+  int num_bodies = 0;
+  if (config_.perception.self_filter) {
+    // Latency compensation of the body model (docs/perception.md, "Self-filter"): the joint
+    // state at the frame's receipt time, interpolated between the link's recent joint states
+    // of this session (first order from the nearest one outside them, at most
+    // kMaxBodyShiftNs), then every capsule padded by its link's speed times the frame's age
+    // (receipt -> now, at most kMaxBodyShiftNs). Without a joint state, the last pose (or
+    // home) at rest.
+    const std::int64_t frame_ns = sensor.pool_records[idx].receipt_ns;
+    const std::int64_t age_ns = std::clamp(monotonic_ns() - frame_ns, std::int64_t{0}, kMaxBodyShiftNs);
+    bool have_body_state = false;
+    if (out.have_state) {
+      std::size_t m = 0;
+      auto add = [&](const MeasuredJointState& js) {
+        if (js.session_id != state.session_id || js.joint_count != robot_.num_joints) return;
+        cs.timed[m].t_ns = static_cast<std::int64_t>(js.received_ns);
+        cs.timed[m].position_rad = js.position_rad;
+        cs.timed[m].velocity_rad_s = js.velocity_rad_s;
+        ++m;
+      };
+      add(state);
+      const std::size_t n = link_->joint_state_history().newest(cs.recent);
+      for (std::size_t k = 0; k < n; ++k) add(cs.recent[k]);
+      have_body_state = joint_state_at(std::span<const TimedJointState>(cs.timed.data(), m), frame_ns,
+                                       kMaxBodyShiftNs, robot_.num_joints, cs.q_body, cs.qdot_body);
+    }
+    if (!have_body_state) cs.q_body = cs.q;
+    forward_kinematics(robot_, cs.q_body, cs.body_frames);
+    num_bodies = pose_body_capsules(robot_, cs.body_frames, sensor_from_base, cs.bodies);
+    if (have_body_state) {
+      pad_body_capsules_for_motion(
+          robot_, cs.body_frames, cs.qdot_body, static_cast<double>(age_ns) * 1e-9,
+          std::span<BodyCapsulePose>(cs.bodies.data(), static_cast<std::size_t>(num_bodies)));
+    }
+  }
+  // Per-pixel outputs only for a pending snapshot (of the first sensor); every other frame
+  // needs the summary only.
+  const bool take_snapshot = s == 0 && snapshot_requested_.load(std::memory_order_acquire) &&
+                             !snapshot_ready_.load(std::memory_order_acquire);
+  const std::span<const std::uint16_t> raw(sensor.pool[idx],
+                                           static_cast<std::size_t>(kSensorWidth * kSensorHeight));
+  const std::span<const CylinderPose> cylinders(cs.cylinders.data(),
+                                                static_cast<std::size_t>(robot_.num_cylinders));
+  const auto status = sensor.classifier->classify(
+      raw, base_from_sensor, cylinders,
+      std::span<const BodyCapsulePose>(cs.bodies.data(), static_cast<std::size_t>(num_bodies)), force_table_,
+      classify_params_, out.summary, ClassifyImpl::kSimd,
+      take_snapshot ? PixelOutputs::kStore : PixelOutputs::kSummaryOnly);
+  if (status != ClassifyStatus::kOk) stats_.classify_errors.fetch_add(1, std::memory_order_relaxed);
+  // What of each sensing volume this frame sees (status and metrics: coverage).
+  for (int c = 0; c < robot_.num_cylinders; ++c) {
+    out.seen[static_cast<std::size_t>(c)] = sensor.probe.seen(
+        raw, cylinders[static_cast<std::size_t>(c)], classify_params_.kshp, classify_params_.sensing_range_m);
+  }
+  out.record = sensor.pool_records[idx];
+  out.record.classified_ns = monotonic_ns();
+  out.record.sensor = static_cast<std::uint8_t>(s);
+  out.q_measured = cs.q;
+  out.sensor = s;
+  stats_.sensors[static_cast<std::size_t>(s)].latency_us.store(
+      (out.record.classified_ns - out.record.receipt_ns) / 1000, std::memory_order_relaxed);
+  if (take_snapshot) {
+    sensor.classifier->base_points(base_from_sensor, std::span<float>(snapshot_.xyz));
+    const auto labels = sensor.classifier->labels();
+    const auto deciding = sensor.classifier->deciding_cylinder();
+    std::copy(labels.begin(), labels.end(), snapshot_.labels.begin());
+    std::copy(deciding.begin(), deciding.end(), snapshot_.cylinder.begin());
+    snapshot_.frame = out.record.frame;
+    snapshot_.receipt_ns = out.record.receipt_ns;
+    snapshot_.q = cs.q;
+    snapshot_.have_state = out.have_state;
+    snapshot_.summary = out.summary;
+    snapshot_ready_.store(true, std::memory_order_release);
+  }
+  out.pool_index = idx;
+  // Cannot fail: the ring holds more entries than the pools have frames, and every entry
+  // carries a pool frame. The control thread returns the frame to its pool.
+  (void)classified_ring_.try_push(out);
+  classified_bell_.ring();
 }
 
 // --- control: modes, repulsive + preparatory terms, projection, limits -------------------------
@@ -431,6 +503,12 @@ struct Pipeline::ControlState {
   StateChecker checker;
   HoldReason state_fault = HoldReason::kNone;  ///< latched until a run of checked states
   std::int64_t last_step_ns = 0;               ///< when the previous step ran (0: none yet)
+  // Fusion: each sensor's newest classified frame and the summaries of the cycle's fusion.
+  std::array<ClassifiedFrame, kMaxSensors> latest{};
+  std::array<bool, kMaxSensors> have{};
+  std::array<ProximitySummary, kMaxSensors> fuse_in{};
+  ctl::Mode last_mode = ctl::Mode::kHold;  ///< of the last cycle (recorded with the other sensors' frames)
+  double last_tilt_rad = 0.0;
 };
 
 namespace {
@@ -479,10 +557,23 @@ void Pipeline::control_loop() {
       control_idle(token, dt, st);
       continue;
     }
+    const RecorderSet* rec = recorder_request_.load(std::memory_order_acquire);
+    Sensor& sensor = *sensors_[static_cast<std::size_t>(in.sensor)];
+    if (!control_collect(in, st)) {
+      // A frame of a sensor that does not lead the cycles: kept for the next cycle's fusion,
+      // recorded with the last cycle's controller state, returned to its pool.
+      control_record(rec, in, st.last_mode, st.last_tilt_rad, st.commanded);
+      (void)sensor.free_ring.try_push(in.pool_index);  // cannot fail: one slot per pool frame
+      recorder_in_use_.store(rec, std::memory_order_release);
+      continue;
+    }
+    // The command period is the leading sensor's frame period.
+    const double period_s = static_cast<double>(sensor.period_ns) * 1e-9;
+    control_fuse(in, st);
     RuntimeParams p;
     while (params_to_control_.try_pop(p)) (void)controller_->set_params(p.control);
-    const double step_s = control_step_length(dt, st);
-    control_ssm_stop(in, step_s);
+    const double step_s = control_step_length(period_s, st);
+    control_ssm_stop(in, step_s, period_s);
     // A fault holds before the step; a latched protective stop after it, unless the command
     // retreats (control_ssm_scale; ssm.hpp).
     bool hold = control_supervise(in, st);
@@ -491,18 +582,68 @@ void Pipeline::control_loop() {
     v_before = controller_->last_velocity();
     const auto status = controller_->step(in.summary, in.q_measured, step_s, out);
     bool ssm_hold = false;
-    if (!hold) ssm_hold = control_ssm_scale(in, step_s, dt, q_before, v_before, out);
+    if (!hold) ssm_hold = control_ssm_scale(in, step_s, period_s, q_before, v_before, out);
     ssm_stop_.store(ssm_hold, std::memory_order_release);
     hold = hold || ssm_hold;
     in.record.controlled_ns = monotonic_ns();
     in.record.mode = static_cast<std::uint8_t>(out.mode);
     in.record.status = static_cast<std::uint8_t>(status);
-    const int obstacle_points = publish_control_stats(in, out);
-    control_send(in, out, hold, dt, st);
-    control_record(in, out, hold, obstacle_points, st.commanded);
-    (void)free_ring_.try_push(in.pool_index);  // cannot fail: one slot per pool frame
+    (void)publish_control_stats(in, out);
+    control_send(in, out, hold, period_s, st);
+    st.last_mode = hold                               ? ctl::Mode::kHold
+                   : out.mode == ControllerMode::kCap ? ctl::Mode::kCap
+                                                      : ctl::Mode::kNormal;
+    st.last_tilt_rad = out.tilt_rad;
+    // The recording keeps the leading sensor's own frame figures (the fused ones are in the
+    // status and the metrics).
+    ClassifiedFrame& own = st.latest[static_cast<std::size_t>(in.sensor)];
+    own.record = in.record;
+    own.q_measured = in.q_measured;
+    control_record(rec, own, st.last_mode, st.last_tilt_rad, st.commanded);
+    (void)sensor.free_ring.try_push(in.pool_index);  // cannot fail: one slot per pool frame
+    recorder_in_use_.store(rec, std::memory_order_release);
     stats_.processed.fetch_add(1, std::memory_order_relaxed);
     if (!record_ring_.try_push(in.record)) stats_.records_dropped.fetch_add(1, std::memory_order_relaxed);
+  }
+}
+
+bool Pipeline::control_collect(const ClassifiedFrame& in, ControlState& st) noexcept {
+  const auto s = static_cast<std::size_t>(in.sensor);
+  st.latest[s] = in;  // fixed-size copy (no allocation)
+  st.have[s] = true;
+  stats_.sensors[s].obstacle_points.store(in.summary.obstacle_points, std::memory_order_relaxed);
+  // The first sensor, in configuration order, whose newest frame is at most 1.5 of its frame
+  // periods older than this one leads: its frames start the cycles. When it stalls, the next
+  // one takes over at its next frame.
+  for (std::size_t k = 0; k < s; ++k) {
+    if (st.have[k] && in.record.receipt_ns - st.latest[k].record.receipt_ns <= sensors_[k]->period_ns * 3 / 2)
+      return false;
+  }
+  return true;
+}
+
+void Pipeline::control_fuse(ClassifiedFrame& in, ControlState& st) noexcept {
+  // Every sensor's newest summary received within one of its frame periods of the leading
+  // frame (the leading one itself included) is fused (fusion.hpp); an older one belongs to a
+  // stalled or lagging sensor and is left out, and the coverage drops with it.
+  std::size_t m = 0;
+  std::array<std::uint64_t, kMaxCylinders> seen{};
+  for (std::size_t k = 0; k < sensors_.size(); ++k) {
+    const ClassifiedFrame& f = st.latest[k];
+    const std::int64_t gap = in.record.receipt_ns - f.record.receipt_ns;
+    const bool use = st.have[k] && std::abs(gap) <= sensors_[k]->period_ns;
+    stats_.sensors[k].fused.store(use, std::memory_order_relaxed);
+    if (!use) continue;
+    st.fuse_in[m++] = f.summary;
+    for (std::size_t c = 0; c < seen.size(); ++c) seen[c] |= f.seen[c];
+  }
+  if (m > 1) fuse_proximity(std::span<const ProximitySummary>(st.fuse_in.data(), m), in.summary);
+  in.seen = seen;
+  in.record.fused = static_cast<std::uint8_t>(m);
+  stats_.sensors_fused.store(static_cast<int>(m), std::memory_order_relaxed);
+  for (int c = 0; c < robot_.num_cylinders && c < kMaxCylinders; ++c) {
+    const auto cu = static_cast<std::size_t>(c);
+    stats_.cylinder_coverage[cu].store(CoverageProbe::fraction(seen[cu]), std::memory_order_relaxed);
   }
 }
 
@@ -598,7 +739,7 @@ double Pipeline::ssm_reaction_time(double dt) const noexcept {
   return config_.ssm.sensor_latency_s + std::max(config_.ssm.min_processing_s, processing) + dt;
 }
 
-void Pipeline::control_ssm_stop(const ClassifiedFrame& in, double step_s) noexcept {
+void Pipeline::control_ssm_stop(const ClassifiedFrame& in, double step_s, double period_s) noexcept {
   motion_->update(in.summary, step_s);
   std::array<double, kMaxCylinders> closing{};
   for (int c = 0; c < robot_.num_cylinders && c < kMaxCylinders; ++c) {
@@ -611,7 +752,7 @@ void Pipeline::control_ssm_stop(const ClassifiedFrame& in, double step_s) noexce
   // For controller.repulsion velocity (the SR the classify thread applies).
   controller_->set_closing_speeds(closing, stats_.sensing_range_m.load(std::memory_order_relaxed));
   if (!config_.ssm.enabled) return;
-  const double t_r = ssm_reaction_time(1.0 / config_.sensor().fps);
+  const double t_r = ssm_reaction_time(period_s);
   SsmAssessment a;
   const bool was = ssm_->stopped();
   const bool stop = ssm_->update_stop(in.summary, *motion_, controller_->last_command(),
@@ -730,53 +871,57 @@ void Pipeline::control_send(ClassifiedFrame& in, const ControllerOutput& out, bo
   stats_.running.store(true, std::memory_order_relaxed);
 }
 
-void Pipeline::control_record(const ClassifiedFrame& in, const ControllerOutput& out, bool hold,
-                              int obstacle_points, const std::array<double, kMaxJoints>& commanded) noexcept {
-  // Recording (proxguardctl record): copy into the recorder's slot, never wait.
-  Recorder* rec = recorder_request_.load(std::memory_order_acquire);
-  if (rec != nullptr) {
-    RecordedFrame meta;
-    meta.frame = in.record.frame;
-    meta.wall_time_s = static_cast<double>(in.record.receipt_ns) * 1e-9;
-    meta.device_timestamp = static_cast<std::uint32_t>(in.record.device_timestamp);
-    meta.mode = hold                               ? ctl::Mode::kHold
-                : out.mode == ControllerMode::kCap ? ctl::Mode::kCap
-                                                   : ctl::Mode::kNormal;
-    for (int i = 0; i < robot_.num_joints; ++i)
-      meta.measured_rad[static_cast<std::size_t>(i)] = in.q_measured(i);
-    meta.commanded_rad = commanded;
-    meta.perception_us = static_cast<double>(in.record.classified_ns - in.record.receipt_ns) * 1e-3;
-    meta.control_us = static_cast<double>(in.record.controlled_ns - in.record.classified_ns) * 1e-3;
-    meta.latency_us = static_cast<double>(in.record.controlled_ns - in.record.receipt_ns) * 1e-3;
-    meta.obstacle_points = static_cast<std::uint64_t>(obstacle_points);
-    meta.min_distance_m = stats_.min_distance_m.load(std::memory_order_relaxed);  // this thread's own store
-    meta.tilt_rad = out.tilt_rad;
-    // The closest cylinder's obstacle motion and the supervisor's scale (this thread's stores).
-    double closest = std::numeric_limits<double>::infinity();
-    meta.closing_speed_m_s = 0.0;
-    for (int c = 0; c < robot_.num_cylinders && c < kMaxCylinders; ++c) {
-      const auto cu = static_cast<std::size_t>(c);
-      const double d = stats_.cylinder_min_distance_m[cu].load(std::memory_order_relaxed);
-      if (d < closest) {
-        closest = d;
-        meta.closing_speed_m_s = stats_.cylinder_closing_speed_m_s[cu].load(std::memory_order_relaxed);
-      }
+void Pipeline::control_record(const RecorderSet* set, const ClassifiedFrame& in, ctl::Mode mode,
+                              double tilt_rad, const std::array<double, kMaxJoints>& commanded) noexcept {
+  // Recording (proxguardctl record): copy into the sensor's recorder slot, never wait. Each
+  // sensor's frames.csv carries its own frame's obstacle figures and the controller's state.
+  if (set == nullptr) return;
+  Recorder* rec = set->by_sensor[static_cast<std::size_t>(in.sensor)];
+  if (rec == nullptr) return;
+  RecordedFrame meta;
+  meta.frame = in.record.frame;
+  meta.wall_time_s = static_cast<double>(in.record.receipt_ns) * 1e-9;  // one clock for every sensor
+  meta.device_timestamp = static_cast<std::uint32_t>(in.record.device_timestamp);
+  meta.mode = mode;
+  for (int i = 0; i < robot_.num_joints; ++i)
+    meta.measured_rad[static_cast<std::size_t>(i)] = in.q_measured(i);
+  meta.commanded_rad = commanded;
+  meta.perception_us = static_cast<double>(in.record.classified_ns - in.record.receipt_ns) * 1e-3;
+  const std::int64_t controlled =
+      in.record.controlled_ns != 0 ? in.record.controlled_ns : in.record.classified_ns;
+  meta.control_us = static_cast<double>(controlled - in.record.classified_ns) * 1e-3;
+  meta.latency_us = static_cast<double>(controlled - in.record.receipt_ns) * 1e-3;
+  meta.obstacle_points = static_cast<std::uint64_t>(std::max(0, in.summary.obstacle_points));
+  double min_d = std::numeric_limits<double>::infinity();
+  for (int c = 0; c < in.summary.num_cylinders; ++c)
+    min_d = std::min(min_d, in.summary.cylinders[static_cast<std::size_t>(c)].min_distance_m);
+  meta.min_distance_m = min_d;
+  meta.tilt_rad = tilt_rad;
+  // The closest cylinder's obstacle motion and the supervisor's scale (this thread's stores).
+  double closest = std::numeric_limits<double>::infinity();
+  meta.closing_speed_m_s = 0.0;
+  for (int c = 0; c < robot_.num_cylinders && c < kMaxCylinders; ++c) {
+    const auto cu = static_cast<std::size_t>(c);
+    const double d = stats_.cylinder_min_distance_m[cu].load(std::memory_order_relaxed);
+    if (d < closest) {
+      closest = d;
+      meta.closing_speed_m_s = stats_.cylinder_closing_speed_m_s[cu].load(std::memory_order_relaxed);
     }
-    meta.ssm_scale = stats_.ssm_scale.load(std::memory_order_relaxed);
-    (void)rec->submit(std::span<const std::uint16_t>(pool_[in.pool_index],
-                                                     static_cast<std::size_t>(kSensorWidth * kSensorHeight)),
-                      meta);
   }
-  recorder_in_use_.store(rec, std::memory_order_release);
+  meta.ssm_scale = stats_.ssm_scale.load(std::memory_order_relaxed);
+  (void)rec->submit(
+      std::span<const std::uint16_t>(sensors_[static_cast<std::size_t>(in.sensor)]->pool[in.pool_index],
+                                     static_cast<std::size_t>(kSensorWidth * kSensorHeight)),
+      meta);
 }
 
-bool Pipeline::set_recorder(Recorder* recorder, int timeout_ms) {
-  recorder_request_.store(recorder, std::memory_order_release);
+bool Pipeline::set_recorder(const RecorderSet* set, int timeout_ms) {
+  recorder_request_.store(set, std::memory_order_release);
   for (int i = 0; i < timeout_ms; ++i) {
-    // Switched once the control thread has finished a frame with the new pointer, or when no
-    // frames flow at all (then it cannot be using the old one after this store... except
-    // mid-frame, which the in-use pointer covers).
-    if (recorder_in_use_.load(std::memory_order_acquire) == recorder) return true;
+    // Switched once the control thread has finished a frame (of any sensor) with the new
+    // pointer, or when no frames flow at all (then it cannot be using the old one after this
+    // store... except mid-frame, which the in-use pointer covers).
+    if (recorder_in_use_.load(std::memory_order_acquire) == set) return true;
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   return false;
@@ -788,7 +933,9 @@ void Pipeline::monitor_loop() {
   constexpr std::int64_t kPeriod = 10'000'000;  // 10 ms
   std::int64_t next = monotonic_ns() + kPeriod;
   std::int64_t fps_window_start = monotonic_ns();
-  std::uint64_t fps_window_frames = 0;
+  std::uint64_t fps_window_cycles = 0;
+  std::uint64_t last_processed = 0;
+  std::array<std::uint64_t, kMaxSensors> fps_window_frames{};
   std::uint64_t last_stale_drops = 0;
   std::int64_t stale_session_until = 0;
   while (!stop_.load(std::memory_order_acquire)) {
@@ -797,10 +944,12 @@ void Pipeline::monitor_loop() {
     monitor_.on_wakeup(now - next);
     next += kPeriod;
     if (now > next) next = now + kPeriod;  // skip missed periods rather than bursting
-    std::int64_t receipt = 0;
-    while (receipt_ring_.try_pop(receipt)) {
-      monitor_.on_frame_received(receipt);
-      ++fps_window_frames;
+    for (std::size_t i = 0; i < sensors_.size(); ++i) {
+      std::int64_t receipt = 0;
+      while (sensors_[i]->receipt_ring.try_pop(receipt)) {
+        monitor_.on_frame_received(receipt, static_cast<int>(i));
+        ++fps_window_frames[i];
+      }
     }
     // Join the control thread's records with the link's write times (keyed by receipt time).
     const auto account = [this](const CycleRecord& rec) {
@@ -861,20 +1010,43 @@ void Pipeline::monitor_loop() {
     monitor_.set_link_fault(link_->flooded()            ? HoldReason::kLinkFlood
                             : now < stale_session_until ? HoldReason::kLinkStaleSession
                                                         : HoldReason::kNone);
-    monitor_.set_sensor_error(stats_.source_bad.load(std::memory_order_acquire));
+    // A sensor in error (unreadable frames, device lost) names the stall when it is one of the
+    // stalled sensors (as of the previous tick).
+    bool sensor_error = false;
+    for (std::size_t i = 0; i < sensors_.size(); ++i) {
+      if ((monitor_.stalled_sensors() >> i & 1U) != 0U &&
+          stats_.sensors[i].source_bad.load(std::memory_order_acquire))
+        sensor_error = true;
+    }
+    monitor_.set_sensor_error(sensor_error);
     monitor_.set_ssm_stop(ssm_stop_.load(std::memory_order_acquire));
     const HoldReason reason = monitor_.on_tick(now, link_->connected());
+    for (std::size_t i = 0; i < sensors_.size(); ++i) {
+      stats_.sensors[i].stalled.store((monitor_.stalled_sensors() >> i & 1U) != 0U,
+                                      std::memory_order_relaxed);
+    }
+    stats_.sensors_live.store(monitor_.live_sensors(), std::memory_order_relaxed);
     // The protective stop is the control thread's own decision, made after its step (it may let
     // a retreat go): not a hold the monitor imposes.
     hold_.store(reason != HoldReason::kNone && reason != HoldReason::kSsm, std::memory_order_release);
     stats_.hold_reason.store(static_cast<int>(reason), std::memory_order_relaxed);
     stats_.holds.store(monitor_.holds(), std::memory_order_relaxed);
     if (now - fps_window_start >= 1'000'000'000) {
+      const double window = static_cast<double>(now - fps_window_start);
+      const std::uint64_t processed = stats_.processed.load(std::memory_order_relaxed);
+      fps_window_cycles = processed - last_processed;
+      last_processed = processed;
+      // One sensor: its frame rate, as before; several: the control cycles' rate, and each
+      // sensor's own.
       stats_.fps.store(
-          static_cast<double>(fps_window_frames) * 1e9 / static_cast<double>(now - fps_window_start),
+          static_cast<double>(sensors_.size() == 1 ? fps_window_frames[0] : fps_window_cycles) * 1e9 / window,
           std::memory_order_relaxed);
+      for (std::size_t i = 0; i < sensors_.size(); ++i) {
+        stats_.sensors[i].fps.store(static_cast<double>(fps_window_frames[i]) * 1e9 / window,
+                                    std::memory_order_relaxed);
+        fps_window_frames[i] = 0;
+      }
       fps_window_start = now;
-      fps_window_frames = 0;
     }
     publish_monitor();
   }

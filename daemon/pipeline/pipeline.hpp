@@ -1,5 +1,6 @@
-// The real-time pipeline: the frame pool, the rings between the stages, and the capture,
-// classify, control, link and monitor threads (docs/architecture.md). Construction and start()
+// The real-time pipeline: per sensor a frame pool, its rings and a capture thread; one classify
+// thread for every sensor, the control thread that fuses the sensors' summaries, and the link
+// and monitor threads (docs/architecture.md). Construction and start()
 // allocate everything; after start() the capture, classify, control and link paths allocate
 // nothing, take no locks and block only while waiting for their input.
 #pragma once
@@ -25,6 +26,7 @@
 #include "proxguard/control/tracking.hpp"
 #include "proxguard/model/robot.hpp"
 #include "proxguard/perception/classify.hpp"
+#include "proxguard/perception/coverage_probe.hpp"
 #include "proxguard/protocol/metrics.hpp"
 #include "proxguard/rt/deadline.hpp"
 #include "proxguard/rt/spsc_ring.hpp"
@@ -49,8 +51,11 @@ struct RuntimeParams {
 
 /// What the classify thread hands to the control thread (by value).
 struct ClassifiedFrame {
-  std::uint32_t pool_index = 0;  ///< the raw frame (returned to the pool by the control thread)
+  std::uint32_t pool_index = 0;  ///< the raw frame (returned to its sensor's pool by the control thread)
+  int sensor = 0;                ///< index into Config::sensors
   ProximitySummary summary;
+  /// Per cylinder: the sensing-volume samples this frame sees (CoverageProbe bit masks).
+  std::array<std::uint64_t, kMaxCylinders> seen{};
   CycleRecord record;
   std::uint32_t state_session = 0;
   std::uint32_t state_sequence = 0;
@@ -73,20 +78,38 @@ struct Snapshot {
   ProximitySummary summary;     ///< the frame's proximity summary (forces, minimum distances)
 };
 
-/// Counters and the latest values, for the status client. Every field has one writer thread.
-struct PipelineStats {
-  std::atomic<std::uint64_t> received{0};   ///< capture
-  std::atomic<std::uint64_t> dropped{0};    ///< capture (no free frame) + classify (ring full)
-  std::atomic<std::uint64_t> processed{0};  ///< control
-  std::atomic<std::uint64_t> classify_errors{0};
-  std::atomic<std::uint64_t> source_errors{0};
+/// One sensor's counters and latest values. Every field has one writer thread (named).
+struct SensorStats {
+  std::atomic<std::uint64_t> received{0};           ///< capture
+  std::atomic<std::uint64_t> dropped{0};            ///< capture (no free frame, classify ring full)
+  std::atomic<std::uint64_t> source_errors{0};      ///< capture
   std::atomic<std::uint64_t> source_bad_frames{0};  ///< capture: unreadable frames (SourceStatus::kBadFrame)
   std::atomic<bool> source_bad{false};              ///< capture: the last frame was unreadable
-  std::atomic<std::uint64_t> source_reconnects{0};  ///< reopened (reconnect() succeeded)
-  std::atomic<std::uint64_t> source_reconnect_attempts{0};  ///< reconnect() calls
-  std::atomic<std::int64_t> source_backoff_ms{0};  ///< wait before the next attempt (0: none pending)
-  std::atomic<bool> source_connected{false};
-  std::atomic<bool> source_ended{false};
+  std::atomic<std::uint64_t> source_reconnects{0};  ///< capture: reopened (reconnect() succeeded)
+  std::atomic<std::uint64_t> source_reconnect_attempts{0};  ///< capture: reconnect() calls
+  std::atomic<std::int64_t> source_backoff_ms{0};  ///< capture: wait before the next attempt (0: none)
+  std::atomic<bool> source_connected{false};       ///< capture
+  std::atomic<bool> source_ended{false};           ///< capture
+  std::atomic<double> fps{0.0};                    ///< monitor
+  std::atomic<bool> stalled{true};                 ///< monitor: no frame for monitor.stall_frames periods
+  std::atomic<std::int64_t> latency_us{-1};        ///< classify: receipt -> classified, newest frame
+  std::atomic<int> obstacle_points{0};             ///< control: of its newest summary
+  std::atomic<bool> fused{false};                  ///< control: its summary entered the last cycle
+};
+
+/// Counters and the latest values, for the status client. Every field has one writer thread,
+/// except the frame counters that every capture thread adds to.
+struct PipelineStats {
+  std::atomic<std::uint64_t> received{0};   ///< capture threads (sum over the sensors)
+  std::atomic<std::uint64_t> dropped{0};    ///< capture threads (no free frame, classify ring full)
+  std::atomic<std::uint64_t> processed{0};  ///< control: control cycles (one per fused frame set)
+  std::atomic<std::uint64_t> classify_errors{0};
+  std::array<SensorStats, kMaxSensors> sensors{};  ///< index: Config::sensors
+  std::atomic<int> sensors_live{0};                ///< monitor: sensors delivering frames
+  std::atomic<int> sensors_fused{0};               ///< control: summaries fused in the last cycle
+  /// control: per cylinder, the fraction of its sensing-volume samples that the last cycle's
+  /// fused frames see (CoverageProbe; 0-1)
+  std::array<std::atomic<double>, kMaxCylinders> cylinder_coverage{};
   std::atomic<int> mode{0};  ///< ControllerMode, written by control
   std::atomic<int> obstacle_points{0};
   std::atomic<int> hidden_points{0};  ///< of obstacle_points, through their hidden segment only
@@ -110,7 +133,7 @@ struct PipelineStats {
   std::atomic<std::uint64_t> states_stale{0};        ///< control: cycles with a stale / replayed state
   std::atomic<std::uint64_t> states_joint_count{0};  ///< control: cycles with a wrong joint count
   std::atomic<double> state_age_ms{0.0};             ///< control: age of the newest state, last cycle
-  std::atomic<double> fps{0.0};                      ///< monitor
+  std::atomic<double> fps{0.0};                      ///< monitor: control cycles per second
   std::atomic<std::uint64_t> deadline_misses{0};
   std::atomic<int> consecutive_misses{0};
   std::atomic<int> hold_reason{static_cast<int>(HoldReason::kStarting)};
@@ -147,8 +170,9 @@ struct PipelineStats {
 
 class Pipeline {
  public:
-  /// Allocates the pool, the rings, the classifier and the controller. Throws Error.
-  Pipeline(const Config& config, const RobotModel& robot, std::unique_ptr<FrameSource> source);
+  /// Allocates per sensor the pool, the rings and the classifier, then the controller.
+  /// `sources` holds one source per Config::sensors entry, in order. Throws Error.
+  Pipeline(const Config& config, const RobotModel& robot, std::vector<std::unique_ptr<FrameSource>> sources);
   ~Pipeline();
   Pipeline(const Pipeline&) = delete;
   Pipeline& operator=(const Pipeline&) = delete;
@@ -178,7 +202,11 @@ class Pipeline {
   [[nodiscard]] const PipelineStats& stats() const noexcept { return stats_; }
   [[nodiscard]] PxiLinkCounters link_counters() const { return link_->counters(); }
   [[nodiscard]] bool link_connected() const noexcept { return link_->connected(); }
-  [[nodiscard]] const char* source_name() const noexcept { return source_->name(); }
+  /// The source kind of sensor `i` ("freenect", "replay", "sim").
+  [[nodiscard]] const char* source_name(int i = 0) const noexcept {
+    return sensors_[static_cast<std::size_t>(i)]->source->name();
+  }
+  [[nodiscard]] int num_sensors() const noexcept { return static_cast<int>(sensors_.size()); }
   [[nodiscard]] std::vector<ThreadReport> threads() const;
   [[nodiscard]] int num_joints() const noexcept { return robot_.num_joints; }
   /// Latest measured joint state and commanded target (for status). Not real-time safe.
@@ -189,10 +217,14 @@ class Pipeline {
   /// Seconds since start().
   [[nodiscard]] double uptime_s() const noexcept;
 
-  /// Start feeding frames to `recorder` (nullptr: stop). Returns once the control thread has
-  /// switched (bounded wait), so a stopped recorder may be destroyed afterwards. Control-socket
-  /// thread only; not real-time safe.
-  bool set_recorder(Recorder* recorder, int timeout_ms);
+  /// Recorders by sensor index (nullptr: that sensor is not recorded).
+  struct RecorderSet {
+    std::array<Recorder*, kMaxSensors> by_sensor{};
+  };
+  /// Start feeding each sensor's frames to its recorder of `set` (nullptr: stop). Returns once
+  /// the control thread has switched (bounded wait), so stopped recorders may be destroyed
+  /// afterwards. `set` must outlive its use. Control-socket thread only; not real-time safe.
+  bool set_recorder(const RecorderSet* set, int timeout_ms);
 
   /// A copy of the Prometheus latency histogram (receipt -> written to the socket) and, when
   /// `hops` is given, of the per-hop histograms (index: Hop), taken by the monitor thread on
@@ -202,8 +234,12 @@ class Pipeline {
                          std::array<metrics::LatencyHistogram, kHopCount>* hops = nullptr) const;
 
  private:
-  void capture_loop();
+  struct Sensor;
+  void capture_loop(Sensor& sensor, SensorStats& stats);
   void classify_loop();
+  struct ClassifyState;
+  /// Classify thread: classify pool frame `idx` of sensor `s` and hand it to the control thread.
+  void classify_frame(int s, std::uint32_t idx, ClassifyState& cs) noexcept;
   void control_loop();
   struct ControlState;
   /// Control thread without a frame: acknowledge the recorder request, wait, pass a monitor hold on.
@@ -215,8 +251,8 @@ class Pipeline {
   /// Control thread: the state check's verdict -> the latched state fault and the stats.
   void control_state_fault(StateVerdict verdict, std::uint32_t link_session, ControlState& st) noexcept;
   /// Control thread: the obstacles' motion and the supervisor's protective stop of this frame
-  /// (before the controller's step); returns whether the arm is stopped.
-  void control_ssm_stop(const ClassifiedFrame& in, double step_s) noexcept;
+  /// (before the controller's step); `period_s` is the command period.
+  void control_ssm_stop(const ClassifiedFrame& in, double step_s, double period_s) noexcept;
   /// Control thread: the supervisor's speed scaling of the step's command (after the step).
   bool control_ssm_scale(const ClassifiedFrame& in, double step_s, double dt, const JointVec& q_before,
                          const JointVec& v_before, ControllerOutput& out) noexcept;
@@ -230,33 +266,52 @@ class Pipeline {
   /// Control thread: hand the command to the link (or request hold) and note whether it is sent.
   void control_send(ClassifiedFrame& in, const ControllerOutput& out, bool hold, double dt,
                     ControlState& st) noexcept;
-  /// Control thread: copy the frame into the requested recorder's slot (never waits).
-  void control_record(const ClassifiedFrame& in, const ControllerOutput& out, bool hold, int obstacle_points,
+  /// Control thread: copy the frame into its sensor's recorder slot of `set` (never waits).
+  void control_record(const RecorderSet* set, const ClassifiedFrame& in, ctl::Mode mode, double tilt_rad,
                       const std::array<double, kMaxJoints>& commanded) noexcept;
+  /// Control thread: keep a frame as its sensor's newest; returns whether it starts a cycle (its
+  /// sensor is the first, in configuration order, that is delivering frames).
+  bool control_collect(const ClassifiedFrame& in, ControlState& st) noexcept;
+  /// Control thread: fuse the newest summaries that arrived within one frame period of `in`'s
+  /// into `in.summary`, with the coverage and the per-sensor figures.
+  void control_fuse(ClassifiedFrame& in, ControlState& st) noexcept;
   void monitor_loop();
   void thread_setup(const std::string& name, const ThreadConfig& tc);
   void publish_monitor();
 
   Config config_;
   RobotModel robot_;
-  std::unique_ptr<FrameSource> source_;
   std::unique_ptr<PxiLink> link_;
 
-  // Frame pool: raw 11-bit frames, 640x480, 64-byte aligned, allocated once.
-  std::vector<std::uint16_t*> pool_;
-  std::vector<CycleRecord> pool_records_;
-  SpscRing<std::uint32_t> free_ring_;   ///< control -> capture (return ring)
-  SpscRing<std::uint32_t> frame_ring_;  ///< capture -> classify
-  Doorbell frame_bell_;
+  /// One configured sensor: its source, frame pool (raw frames, 640x480, 64-byte aligned,
+  /// allocated once), rings and classifier.
+  struct Sensor {
+    Sensor(const SensorConfig& config, std::unique_ptr<FrameSource> source, std::size_t pool_size,
+           const Config& all, int num_cylinders);
+    ~Sensor();
+    Sensor(const Sensor&) = delete;
+    Sensor& operator=(const Sensor&) = delete;
+    SensorConfig config;
+    std::unique_ptr<FrameSource> source;
+    std::vector<std::uint16_t*> pool;
+    std::vector<CycleRecord> pool_records;
+    SpscRing<std::uint32_t> free_ring;       ///< control -> capture (return ring)
+    SpscRing<std::uint32_t> frame_ring;      ///< capture -> classify
+    SpscRing<std::int64_t> receipt_ring;     ///< capture -> monitor (host receipt times)
+    std::unique_ptr<Classifier> classifier;  ///< classify thread
+    CoverageProbe probe;                     ///< classify thread
+    Iso3 base_from_sensor = Iso3::Identity();
+    std::int64_t period_ns = 0;  ///< 1 / fps
+  };
+  std::vector<std::unique_ptr<Sensor>> sensors_;
+  Doorbell frame_bell_;                        ///< every capture thread rings it; the classify thread waits
   SpscRing<ClassifiedFrame> classified_ring_;  ///< classify -> control
   Doorbell classified_bell_;
-  SpscRing<CycleRecord> record_ring_;    ///< control -> monitor (completed cycle records)
-  SpscRing<std::int64_t> receipt_ring_;  ///< capture -> monitor (host receipt times)
+  SpscRing<CycleRecord> record_ring_;  ///< control -> monitor (completed cycle records)
   SpscRing<RuntimeParams> params_to_classify_;
   SpscRing<RuntimeParams> params_to_control_;
 
   // Classify-thread state.
-  std::unique_ptr<Classifier> classifier_;
   ForceTable force_table_;
   ClassifyParams classify_params_;
   LinkFrames frames_;
@@ -271,9 +326,9 @@ class Pipeline {
   std::unique_ptr<ObstacleMotionFilter> motion_;
   LatestValue<std::array<double, kMaxJoints>> commanded_;
 
-  // Recording: the control thread copies frames into the recorder's slots (never waits).
-  std::atomic<Recorder*> recorder_request_{nullptr};  ///< written by the socket thread
-  std::atomic<Recorder*> recorder_in_use_{nullptr};   ///< written by the control thread
+  // Recording: the control thread copies frames into the recorders' slots (never waits).
+  std::atomic<const RecorderSet*> recorder_request_{nullptr};  ///< written by the socket thread
+  std::atomic<const RecorderSet*> recorder_in_use_{nullptr};   ///< written by the control thread
 
   // Monitor.
   DeadlineMonitor monitor_;

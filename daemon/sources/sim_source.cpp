@@ -16,23 +16,23 @@ std::int64_t now_ns() {
   return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
-RenderOptions render_options(const Config& c) {
+RenderOptions render_options(const SensorConfig& c) {
   RenderOptions o;
-  o.noise_sigma_m = c.sensor().sim_noise_m;
+  o.noise_sigma_m = c.sim_noise_m;
   o.min_range_m = 0.4;
   o.max_range_m = 8.0;
   return o;
 }
 }  // namespace
 
-SimSource::SimSource(const Config& config, const RobotModel& robot, Scenario scenario)
+SimSource::SimSource(const SensorConfig& sensor, const RobotModel& robot, Scenario scenario)
     : robot_(robot),
       scenario_(std::move(scenario)),
-      sensor_pose_(config.sensor().pose.isometry()),
-      period_s_(1.0 / config.sensor().fps),
-      rate_(config.sensor().sim_rate),
-      loop_(config.sensor().sim_loop),
-      renderer_(config.sensor().camera, kWidth, kHeight, render_options(config)),
+      sensor_pose_(sensor.pose.isometry()),
+      period_s_(1.0 / sensor.fps),
+      rate_(sensor.sim_rate),
+      loop_(sensor.sim_loop),
+      renderer_(sensor.camera, kWidth, kHeight, render_options(sensor)),
       q_(robot.home),
       scratch_(static_cast<std::size_t>(kWidth) * kHeight) {
   if (!scenario_.initial_joints.empty()) {

@@ -1,6 +1,8 @@
 // The `sim` source: renders the scenario named by sensor.sim.scenario (obstacles on their
 // paths, the robot's true link geometry at the MEASURED joint state from the PXI) into Kinect
-// 11-bit raw depth, so the demo is a closed loop through the PXI simulator. Scenario time
+// 11-bit raw depth as one sensor (its pose, camera, fps) sees it, so the demo is a closed loop
+// through the PXI simulator. With several sim sensors each renders the same scenario on its
+// own clock (started together, paced by its own fps). Scenario time
 // advances by one frame period per frame (deterministic); frames are paced at
 // sensor.fps * sensor.sim.rate in wall time (rate 0: as fast as possible). Loops by default.
 #pragma once
@@ -19,8 +21,9 @@ namespace proxguard::daemon {
 
 class SimSource final : public FrameSource {
  public:
-  /// Loads nothing: the scenario and robot are given. Allocates the renderer. Not real-time safe.
-  SimSource(const Config& config, const RobotModel& robot, Scenario scenario);
+  /// Loads nothing: the sensor, scenario and robot are given. Allocates the renderer. Not
+  /// real-time safe.
+  SimSource(const SensorConfig& sensor, const RobotModel& robot, Scenario scenario);
 
   void start() override;
   SourceStatus next(std::uint16_t* spare, std::uint16_t** filled, FrameMeta& meta, int timeout_ms) override;

@@ -1,13 +1,18 @@
-// Builds the source named by sensor.source. Not real-time safe; throws Error naming the key.
+// Builds the source named by a sensor's `source` key. Not real-time safe; throws Error naming
+// the key.
 #pragma once
 
 #include <memory>
+#include <vector>
 
 #include "proxguard/model/robot.hpp"
 #include "sources/frame_source.hpp"
 
 namespace proxguard::daemon {
 
-std::unique_ptr<FrameSource> make_source(const Config& config, const RobotModel& robot);
+/// The source of one configured sensor.
+std::unique_ptr<FrameSource> make_source(const SensorConfig& sensor, const RobotModel& robot);
+/// One source per configured sensor, in the configuration's order.
+std::vector<std::unique_ptr<FrameSource>> make_sources(const Config& config, const RobotModel& robot);
 
 }  // namespace proxguard::daemon

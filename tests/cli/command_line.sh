@@ -95,8 +95,9 @@ run 0 "$bin/tools/proxguardctl" --help
 for c in status watch get set reload hold resume record snapshot; do
   grep -q "^ *$c " "$tmp/out" || fail "proxguardctl --help lacks $c"
 done
-# several sensors: proxguard simulate runs them, proxguardd refuses the file by name (exit 1)
-run 1 "$bin/daemon/proxguardd" --config "$src/config/proxguard-two-sensors.yaml" --set "control.socket=$tmp/c.sock"
-grep -qF -- "proxguard-two-sensors.yaml:21:13: sensors: proxguardd runs one sensor (got 2: front, side)" "$tmp/err" \
-  || fail "proxguardd with two sensors: not refused by name"
+# several sensors: more required than configured is refused, naming the key and the rule (exit 1)
+run 1 "$bin/daemon/proxguardd" --config "$src/config/proxguard-two-sensors.yaml" --set "control.socket=$tmp/c.sock" \
+  --set monitor.min_sensors=3
+grep -qF -- "monitor.min_sensors" "$tmp/err" && grep -qF -- "must be <= the number of configured sensors (2)" "$tmp/err" \
+  || { cat "$tmp/err"; fail "proxguardd with min_sensors 3 of 2: not refused by name"; }
 echo "command line: 4 programs, help, version, usage errors"

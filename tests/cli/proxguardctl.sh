@@ -66,7 +66,9 @@ s = json.load(open(sys.argv[1]))
 assert set(s) == {"mode", "hold_reason", "uptime_s", "frames", "deadline", "latency_us", "sensor", "link",
                   "params", "params_version", "obstacle_points", "hidden_points", "min_distance_m", "joints", "threads",
                   "tracking", "recording", "overrides", "cap_entries", "constraint_failures", "link_detail",
-                  "source_detail", "state", "ssm"}, sorted(s)
+                  "source_detail", "state", "ssm", "sensors", "fusion"}, sorted(s)
+assert [x["name"] for x in s["sensors"]] == ["main"] and s["sensors"][0]["source"] == "sim", s["sensors"]
+assert s["fusion"]["required"] == 1 and [c["name"] for c in s["fusion"]["cylinders"]] == ["upper_arm", "lower_arm"], s["fusion"]
 assert s["ssm"]["enabled"] is True and len(s["ssm"]["cylinders"]) == 2, s["ssm"]
 assert s["params"] == {"kshp": 1.2, "sensing_range_m": 0.45}, s["params"]
 assert s["sensor"]["source"] == "sim" and len(s["threads"]) == 5, s

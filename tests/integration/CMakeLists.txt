@@ -19,7 +19,8 @@ endif()
 # proxguardd end to end: the daemon and the PXI simulator as separate processes.
 if(TARGET proxguardd AND TARGET proxguard-pxi-sim)
   foreach(name daemon_integration_test daemon_faults_test daemon_state_faults_test daemon_notify_test
-               daemon_recording_test daemon_e2e_test daemon_metrics_test control_socket_test daemon_persist_test)
+               daemon_recording_test daemon_e2e_test daemon_metrics_test control_socket_test daemon_persist_test
+               daemon_two_sensors_test)
     add_executable(${name} ${name}.cpp)
     target_link_libraries(${name} PRIVATE proxguard::core GTest::gtest_main nlohmann_json::nlohmann_json)
     target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)

@@ -257,26 +257,35 @@ std::string thread_name(int tid) {
 }
 
 /// The armed run; with_view: a ViewServer fed by the pipeline's snapshot path (as proxguardd
-/// runs it with view.enabled) and a WebSocket client reading its frames throughout.
-void run_armed(bool with_view) {
+/// runs it with view.enabled) and a WebSocket client reading its frames throughout;
+/// two_sensors: config/proxguard-two-sensors.yaml (two sim sensors, two capture threads, the
+/// fusion in the control thread).
+void run_armed(bool with_view, bool two_sensors = false) {
   test::TempDir dir;
   test::SimProcess pxi(dir, 0);
   ASSERT_GT(pxi.port(), 0) << "proxguard-pxi-sim did not report its port";
-  const Config cfg = load_effective_config(test::source_dir() / "config/proxguard.yaml",
-                                           {{"realtime.policy", "warn"},
-                                            {"realtime.lock_memory", "false"},
-                                            {"sensor.source", "sim"},
-                                            {"sensor.sim.rate", "0"},
-                                            {"control.socket", (dir.path() / "ctl.sock").string()},
-                                            {"link.pxi.host", "127.0.0.1"},
-                                            {"link.pxi.port", std::to_string(pxi.port())},
-                                            // Frames run flat out on both CPUs: the default 0.3 s
-                                            // heartbeat timeout can expire while the simulator
-                                            // waits for a CPU, and a reconnect (a fault path,
-                                            // which allocates) is not the steady state measured.
-                                            {"link.heartbeat_timeout_s", "5"}});
+  std::vector<Override> sets = {{"realtime.policy", "warn"},
+                                {"realtime.lock_memory", "false"},
+                                {"control.socket", (dir.path() / "ctl.sock").string()},
+                                {"link.pxi.host", "127.0.0.1"},
+                                {"link.pxi.port", std::to_string(pxi.port())},
+                                // Frames run flat out on both CPUs: the default 0.3 s
+                                // heartbeat timeout can expire while the simulator
+                                // waits for a CPU, and a reconnect (a fault path,
+                                // which allocates) is not the steady state measured.
+                                {"link.heartbeat_timeout_s", "5"}};
+  if (two_sensors) {
+    sets.push_back({"sensors.front.sim.rate", "0"});
+    sets.push_back({"sensors.side.sim.rate", "0"});
+  } else {
+    sets.push_back({"sensor.source", "sim"});
+    sets.push_back({"sensor.sim.rate", "0"});
+  }
+  const Config cfg = load_effective_config(
+      test::source_dir() / (two_sensors ? "config/proxguard-two-sensors.yaml" : "config/proxguard.yaml"),
+      sets);
   const RobotModel robot = load_robot(cfg);
-  daemon::Pipeline pipeline(cfg, robot, daemon::make_source(cfg, robot));
+  daemon::Pipeline pipeline(cfg, robot, daemon::make_sources(cfg, robot));
   (void)pipeline.start();  // realtime.policy warn: priorities/affinity may be refused here
   std::unique_ptr<daemon::ViewServer> view;
   daemon::Snapshot view_scratch;
@@ -380,7 +389,8 @@ void run_armed(bool with_view) {
   for (const auto& r : rows) {
     std::printf("  thread %-16s allocations %8llu frees %8llu\n", r.name.c_str(),
                 static_cast<unsigned long long>(r.allocs), static_cast<unsigned long long>(r.frees));
-    const bool rt = r.name == "capture" || r.name == "classify" || r.name == "control" || r.name == "link";
+    const bool rt =
+        r.name.rfind("capture", 0) == 0 || r.name == "classify" || r.name == "control" || r.name == "link";
     if (!rt) continue;
     ++seen;
     EXPECT_EQ(r.allocs, 0u) << "thread " << r.name << " allocated on the real-time path";
@@ -395,8 +405,8 @@ void run_armed(bool with_view) {
     }
   }
   // A thread that made no counted call has no slot: that is the success case, so `seen` may be
-  // below 4; the threads are alive (frames flowed through all of them).
-  EXPECT_LE(seen, 4);
+  // below 4 (5 with two capture threads); the threads are alive (frames flowed through all of them).
+  EXPECT_LE(seen, two_sensors ? 5 : 4);
 }
 
 TEST(RtAlloc, CaptureClassifyControlLinkAllocateNothingAfterWarmUp) { run_armed(false); }
@@ -404,6 +414,15 @@ TEST(RtAlloc, CaptureClassifyControlLinkAllocateNothingAfterWarmUp) { run_armed(
 // The live view reads the snapshot path: with a browser-like client open, the real-time threads
 // still allocate nothing (the view's own threads, "view" and "view-feed", do, and are not checked).
 TEST(RtAlloc, CaptureClassifyControlLinkAllocateNothingWithTheViewOpen) { run_armed(true); }
+
+// Two sensors: both capture threads, the round-robin classification and the fusion allocate
+// nothing either.
+// Under sanitizers the hooks are off and the two-sensor pipeline's threads run under TSan in
+// daemon_two_sensors_test: skipped there to keep the sanitizer stages short.
+TEST(RtAlloc, TwoSensorsCaptureClassifyFuseAllocateNothing) {
+  if (!PROXGUARD_RT_ALLOC_HOOKS) GTEST_SKIP() << "allocation hooks are off under sanitizers";
+  run_armed(false, true);
+}
 
 }  // namespace
 }  // namespace proxguard

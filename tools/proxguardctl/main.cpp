@@ -143,6 +143,28 @@ void print_status(const ctl::StatusSnapshot& s, std::FILE* out) {
                s.uptime_s);
   std::fprintf(out, "sensor:      %s, %s, %.1f fps\n", s.sensor.source.c_str(),
                s.sensor.connected ? "connected" : "DISCONNECTED", s.sensor.fps);
+  if (s.sensors.size() > 1) {
+    std::fprintf(out, "fusion:      %d of %zu sensors delivering (%d required), %d fused in the last cycle\n",
+                 s.fusion.live, s.sensors.size(), s.fusion.required, s.fusion.fused);
+    for (const auto& x : s.sensors) {
+      std::fprintf(
+          out, "  %-12s %s, %s%s, %.1f fps, %llu received, %llu dropped, latency %s, %llu obstacle points\n",
+          x.name.c_str(), x.source.c_str(), x.connected ? "connected" : "DISCONNECTED",
+          x.stalled ? ", STALLED" : (x.fused ? ", fused" : ", not fused"), x.fps,
+          static_cast<unsigned long long>(x.received), static_cast<unsigned long long>(x.dropped),
+          x.latency_us ? (std::to_string(static_cast<long long>(*x.latency_us)) + " us").c_str() : "-",
+          static_cast<unsigned long long>(x.obstacle_points));
+    }
+  }
+  if (!s.fusion.cylinders.empty()) {
+    std::string cov;
+    for (const auto& c : s.fusion.cylinders) {
+      char b[64];
+      std::snprintf(b, sizeof b, "%s %.0f%%", c.name.c_str(), c.coverage * 100.0);
+      cov += (cov.empty() ? "" : ", ") + std::string(b);
+    }
+    std::fprintf(out, "coverage:    %s\n", cov.c_str());
+  }
   std::fprintf(out, "frames:      %llu received, %llu processed, %llu dropped\n",
                static_cast<unsigned long long>(s.frames.received),
                static_cast<unsigned long long>(s.frames.processed),

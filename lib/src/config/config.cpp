@@ -621,6 +621,10 @@ const std::vector<Field>& schema() {
                         PG_REF(monitor.hold_after_consecutive_misses)));
     v.push_back(real("monitor.stall_frames", "frame periods", {0.0, 30.0, true, false}, false,
                      "no frame for this long = sensor stall (hold)", PG_REF(monitor.stall_frames)));
+    v.push_back(integer("monitor.min_sensors", "sensors", 0, kMaxSensors, false,
+                        "sensors that must be delivering frames for the arm to move (the others may "
+                        "stall: their sensing is dropped from the fusion); 0 = every configured sensor",
+                        PG_REF(monitor.min_sensors)));
     v.push_back(integer("monitor.history", "cycles", 8, 100000, false,
                         "cycle records kept in the black-box ring", PG_REF(monitor.history)));
     v.push_back(real("monitor.max_tracking_error_rad", "rad", between(0.01, 3.14159), false,
@@ -935,6 +939,11 @@ void cross_checks(const Config& c, Context& ctx) {
   if (c.link.heartbeat_timeout_s <= c.link.heartbeat_period_s) {
     cross_fail(ctx, "link.heartbeat_timeout_s", fmt_double(c.link.heartbeat_timeout_s),
                "must be > link.heartbeat_period_s (" + fmt_double(c.link.heartbeat_period_s) + ")");
+  }
+  if (c.monitor.min_sensors > static_cast<int>(c.sensors.size())) {
+    cross_fail(ctx, "monitor.min_sensors", std::to_string(c.monitor.min_sensors),
+               "must be <= the number of configured sensors (" + std::to_string(c.sensors.size()) +
+                   "); 0 means every sensor");
   }
   for (std::size_t i = 0; i < c.sensors.size(); ++i) {
     const SensorConfig& sc = c.sensors[i];

@@ -219,6 +219,34 @@ json percentiles_json(const StatusSnapshot::Percentiles& p) {
 
 json optional_json(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
 
+json sensors_json(const std::vector<StatusSnapshot::SensorStatus>& sensors) {
+  json out = json::array();
+  for (const auto& x : sensors) {
+    out.push_back({{"name", x.name},
+                   {"source", x.source},
+                   {"connected", x.connected},
+                   {"stalled", x.stalled},
+                   {"fused", x.fused},
+                   {"fps", x.fps},
+                   {"received", x.received},
+                   {"dropped", x.dropped},
+                   {"errors", x.errors},
+                   {"latency_us", optional_json(x.latency_us)},
+                   {"obstacle_points", x.obstacle_points}});
+  }
+  return out;
+}
+
+json fusion_json(const StatusSnapshot::Fusion& f) {
+  json cylinders = json::array();
+  for (const auto& c : f.cylinders) cylinders.push_back({{"name", c.name}, {"coverage", c.coverage}});
+  return {{"required", f.required},
+          {"live", f.live},
+          {"fused", f.fused},
+          {"stalled", f.stalled},
+          {"cylinders", cylinders}};
+}
+
 json ssm_json(const StatusSnapshot::Ssm& s) {
   json cylinders = json::array();
   for (const auto& c : s.cylinders) {
@@ -269,6 +297,8 @@ nlohmann::json to_json(const StatusSnapshot& s) {
         {"classified_controlled", percentiles_json(s.latency_us.classified_controlled)},
         {"controlled_sent", percentiles_json(s.latency_us.controlled_sent)}}},
       {"sensor", {{"source", s.sensor.source}, {"connected", s.sensor.connected}, {"fps", s.sensor.fps}}},
+      {"sensors", sensors_json(s.sensors)},
+      {"fusion", fusion_json(s.fusion)},
       {"link",
        {{"connected", s.link.connected},
         {"peer", s.link.peer},
@@ -407,6 +437,48 @@ std::optional<double> number_or_null(const json& j, const std::string& path, con
   if (!v.is_null())
     throw InputError("status: \"" + (path.empty() ? "" : path + ".") + name + "\" must be a number or null");
   return std::nullopt;
+}
+
+std::vector<StatusSnapshot::SensorStatus> sensors_from_json(const json& j) {
+  if (!j.is_array()) throw InputError("status: \"sensors\" must be an array");
+  const std::string S = "sensors";
+  std::vector<StatusSnapshot::SensorStatus> out;
+  for (const auto& x : j) {
+    StatusSnapshot::SensorStatus s;
+    s.name = typed<std::string>(x, S, "name");
+    s.source = typed<std::string>(x, S, "source");
+    s.connected = typed<bool>(x, S, "connected");
+    s.stalled = typed<bool>(x, S, "stalled");
+    s.fused = typed<bool>(x, S, "fused");
+    s.fps = typed<double>(x, S, "fps");
+    s.received = typed<std::uint64_t>(x, S, "received");
+    s.dropped = typed<std::uint64_t>(x, S, "dropped");
+    s.errors = typed<std::uint64_t>(x, S, "errors");
+    s.latency_us = number_or_null(x, S, "latency_us");
+    s.obstacle_points = typed<std::uint64_t>(x, S, "obstacle_points");
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+StatusSnapshot::Fusion fusion_from_json(const json& j) {
+  const std::string F = "fusion";
+  StatusSnapshot::Fusion f;
+  f.required = typed<int>(j, F, "required");
+  f.live = typed<int>(j, F, "live");
+  f.fused = typed<int>(j, F, "fused");
+  const json& st = member(j, F, "stalled");
+  if (!st.is_array()) throw InputError("status: \"fusion.stalled\" must be an array");
+  for (const auto& n : st) {
+    if (!n.is_string()) throw InputError("status: \"fusion.stalled\" must hold sensor names");
+    f.stalled.push_back(n.get<std::string>());
+  }
+  const json& cs = member(j, F, "cylinders");
+  if (!cs.is_array()) throw InputError("status: \"fusion.cylinders\" must be an array");
+  const std::string C = "fusion.cylinders";
+  for (const auto& c : cs)
+    f.cylinders.push_back({typed<std::string>(c, C, "name"), typed<double>(c, C, "coverage")});
+  return f;
 }
 
 StatusSnapshot::Ssm ssm_from_json(const json& j) {
@@ -553,6 +625,8 @@ StatusSnapshot status_from_json(const nlohmann::json& j) {
              typed<std::uint64_t>(sc, C, "implausible"), typed<std::uint64_t>(sc, C, "stale"),
              typed<std::uint64_t>(sc, C, "joint_count")};
   s.ssm = ssm_from_json(member(j, "", "ssm"));
+  s.sensors = sensors_from_json(member(j, "", "sensors"));
+  s.fusion = fusion_from_json(member(j, "", "fusion"));
   return s;
 }
 

@@ -207,6 +207,40 @@ std::string format_prometheus(const MetricsSnapshot& m) {
         "proxguard_cylinder_protective_distance_meters",
         "Protective separation distance S_p (ISO/TS 15066) of this cylinder for the last command, m.",
         [](const CylinderDistance& c) { return c.protective_m; });
+    per_cylinder("proxguard_cylinder_coverage_ratio",
+                 "Fraction of this cylinder's sensing volume that the last cycle's sensor frames see, 0-1.",
+                 [](const CylinderDistance& c) { return c.coverage; });
+  }
+  if (!m.sensors.empty()) {
+    gauge(out, "proxguard_sensors_live", "Sensors delivering frames (not stalled).",
+          static_cast<double>(m.sensors_live));
+    const auto per_sensor = [&](const char* name, const char* type, const char* help, auto value) {
+      header(out, name, type, help);
+      for (const auto& x : m.sensors) {
+        if (const auto v = value(x); v >= 0.0)
+          sample(out, name, "sensor=\"" + escape_label_value(x.name) + "\"", format_value(v));
+      }
+    };
+    per_sensor("proxguard_sensor_connected", "gauge", "1 while the sensor's source is connected.",
+               [](const SensorMetrics& x) { return x.connected ? 1.0 : 0.0; });
+    per_sensor("proxguard_sensor_stalled", "gauge",
+               "1 while the sensor delivers no frames (monitor.stall_frames).",
+               [](const SensorMetrics& x) { return x.stalled ? 1.0 : 0.0; });
+    per_sensor("proxguard_sensor_fused", "gauge",
+               "1 when the sensor's summary entered the last control cycle.",
+               [](const SensorMetrics& x) { return x.fused ? 1.0 : 0.0; });
+    per_sensor("proxguard_sensor_frames_per_second", "gauge", "The sensor's measured frame rate, Hz.",
+               [](const SensorMetrics& x) { return x.fps; });
+    per_sensor("proxguard_sensor_frames_received_total", "counter", "Depth frames received from the sensor.",
+               [](const SensorMetrics& x) { return static_cast<double>(x.received); });
+    per_sensor("proxguard_sensor_frames_dropped_total", "counter",
+               "The sensor's frames dropped (no free pool frame, classify ring full).",
+               [](const SensorMetrics& x) { return static_cast<double>(x.dropped); });
+    per_sensor("proxguard_sensor_classify_latency_seconds", "gauge",
+               "Receipt -> classified of the sensor's newest frame, seconds.",
+               [](const SensorMetrics& x) { return x.latency_s; });
+    per_sensor("proxguard_sensor_obstacle_points", "gauge", "Obstacle points in the sensor's newest frame.",
+               [](const SensorMetrics& x) { return static_cast<double>(x.obstacle_points); });
   }
   gauge(out, "proxguard_ssm_enabled", "1 when the speed-and-separation supervisor is on.",
         m.ssm_enabled ? 1.0 : 0.0);

@@ -78,13 +78,27 @@ const char* hop_name(Hop h) noexcept {
 
 DeadlineMonitor::DeadlineMonitor(const DeadlineParams& params) : params_(params) {
   if (params.history < 1) throw std::invalid_argument("DeadlineMonitor: history must be >= 1");
+  if (params.sensors < 1 || params.sensors > kMaxMonitoredSensors)
+    throw std::invalid_argument("DeadlineMonitor: sensors must be 1..4");
+  if (params.min_sensors < 0 || params.min_sensors > params.sensors)
+    throw std::invalid_argument("DeadlineMonitor: min_sensors must be 0..sensors");
+  for (int s = 0; s < params.sensors; ++s) {
+    const std::int64_t p = params.sensor_period_ns[static_cast<std::size_t>(s)];
+    period_ns_[static_cast<std::size_t>(s)] = p > 0 ? p : params.frame_period_ns;
+  }
+  required_ = params.min_sensors == 0 ? params.sensors : params.min_sensors;
+  stalled_mask_ = (1U << static_cast<unsigned>(params.sensors)) - 1U;
   ring_.resize(static_cast<std::size_t>(params.history));
 }
 
-void DeadlineMonitor::on_frame_received(std::int64_t receipt_ns) noexcept {
-  // A gap: more than 1.5 frame periods since the previous frame (a dropped or late frame).
-  if (last_receipt_ns_ != 0 && receipt_ns - last_receipt_ns_ > params_.frame_period_ns * 3 / 2) ++frame_gaps_;
-  last_receipt_ns_ = receipt_ns;
+void DeadlineMonitor::on_frame_received(std::int64_t receipt_ns, int sensor) noexcept {
+  if (sensor < 0 || sensor >= params_.sensors) return;
+  const auto s = static_cast<std::size_t>(sensor);
+  // A gap: more than 1.5 of the sensor's frame periods since its previous frame (a dropped or
+  // late frame).
+  std::int64_t& last = last_receipt_ns_[s];
+  if (last != 0 && receipt_ns - last > period_ns_[s] * 3 / 2) ++frame_gaps_;
+  last = receipt_ns;
 }
 
 MissCause DeadlineMonitor::classify_miss(const CycleRecord& r) const noexcept {
@@ -153,10 +167,26 @@ void DeadlineMonitor::on_wakeup(std::int64_t lateness_ns) noexcept {
 }
 
 HoldReason DeadlineMonitor::on_tick(std::int64_t now_ns, bool link_up) noexcept {
-  const auto stall_ns =
-      static_cast<std::int64_t>(params_.stall_frames * static_cast<double>(params_.frame_period_ns));
-  const bool stalled = last_receipt_ns_ == 0 || now_ns - last_receipt_ns_ > stall_ns;
-  if (stalled && !stalled_ && last_receipt_ns_ != 0) ++stalls_;
+  // Per sensor: stalled after stall_frames of its own periods without a frame (or none yet).
+  std::uint32_t mask = 0;
+  int live = 0, ever = 0;
+  for (int i = 0; i < params_.sensors; ++i) {
+    const auto s = static_cast<std::size_t>(i);
+    const auto stall_ns =
+        static_cast<std::int64_t>(params_.stall_frames * static_cast<double>(period_ns_[s]));
+    const bool sensor_stalled = last_receipt_ns_[s] == 0 || now_ns - last_receipt_ns_[s] > stall_ns;
+    if (sensor_stalled) {
+      mask |= 1U << static_cast<unsigned>(i);
+    } else {
+      ++live;
+    }
+    if (last_receipt_ns_[s] != 0) ++ever;
+  }
+  stalled_mask_ = mask;
+  live_ = live;
+  const bool stalled = live < required_;
+  const bool never = ever < required_;
+  if (stalled && !stalled_ && !never) ++stalls_;
   if (!stalled && stalled_) good_streak_ = 0;  // after a stall, wait for fresh healthy cycles
   stalled_ = stalled;
 
@@ -174,7 +204,7 @@ HoldReason DeadlineMonitor::on_tick(std::int64_t now_ns, bool link_up) noexcept 
   } else if (stalled && sensor_error_) {
     next = HoldReason::kSensorError;
   } else if (stalled) {
-    next = last_receipt_ns_ == 0 ? HoldReason::kStarting : HoldReason::kSensorStall;
+    next = never ? HoldReason::kStarting : HoldReason::kSensorStall;
   } else if (miss_hold_) {
     next = HoldReason::kDeadlineMisses;
   } else if (ssm_stop_) {

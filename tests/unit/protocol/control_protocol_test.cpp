@@ -221,6 +221,9 @@ ctl::StatusSnapshot sample_status() {
   s.ssm.retreating = true;
   s.ssm.cylinders = {{"upper_arm", 0.21, 1.5, 0.14, 0.0, 0.222},
                      {"lower_arm", std::nullopt, 0.0, std::nullopt, 0.0, 0.0}};
+  s.sensors = {{"front", "freenect", true, false, true, 29.8, 300, 2, 0, 1850.0, 812},
+               {"side", "replay", false, true, false, 0.0, 12, 0, 3, std::nullopt, 0}};
+  s.fusion = {1, 1, 1, {"side"}, {{"upper_arm", 0.75}, {"lower_arm", 0.5}}};
   return s;
 }
 
@@ -252,7 +255,15 @@ TEST(ControlProtocol, StatusJsonHasExactlyTheContractKeys) {
                         "link_detail",
                         "source_detail",
                         "state",
-                        "ssm"}));
+                        "ssm",
+                        "sensors",
+                        "fusion"}));
+  ASSERT_EQ(j["sensors"].size(), 2U);
+  EXPECT_EQ(keys(j["sensors"][0]), (S{"name", "source", "connected", "stalled", "fused", "fps", "received",
+                                      "dropped", "errors", "latency_us", "obstacle_points"}));
+  EXPECT_TRUE(j["sensors"][1]["latency_us"].is_null());
+  EXPECT_EQ(keys(j["fusion"]), (S{"required", "live", "fused", "stalled", "cylinders"}));
+  EXPECT_EQ(keys(j["fusion"]["cylinders"][0]), (S{"name", "coverage"}));
   EXPECT_EQ(keys(j["ssm"]), (S{"enabled", "stopped", "retreating", "scale", "limiting", "reaction_time_s",
                                "stops", "scaled_cycles", "retreat_cycles", "cylinders"}));
   EXPECT_EQ(keys(j["ssm"]["cylinders"][0]),
@@ -287,7 +298,9 @@ TEST(ControlProtocol, StatusJsonHasExactlyTheContractKeys) {
       ctl::to_json(s).dump(),
       R"({"cap_entries":0,"constraint_failures":0,)"
       R"("deadline":{"budget_ms":0.0,"causes":{},"consecutive_misses":0,"misses":0},)"
-      R"("frames":{"dropped":0,"processed":0,"received":0},"hidden_points":0,"hold_reason":"starting",)"
+      R"("frames":{"dropped":0,"processed":0,"received":0},)"
+      R"("fusion":{"cylinders":[],"fused":0,"live":0,"required":1,"stalled":[]},)"
+      R"("hidden_points":0,"hold_reason":"starting",)"
       R"("joints":{"commanded":[],"measured":[]},)"
       R"("latency_us":{"classified_controlled":{"max":0.0,"p50":0.0,"p99":0.0,"p999":0.0},)"
       R"("controlled_sent":{"max":0.0,"p50":0.0,"p99":0.0,"p999":0.0},"max":0.0,"p50":0.0,"p99":0.0,"p999":0.0,)"
@@ -299,7 +312,7 @@ TEST(ControlProtocol, StatusJsonHasExactlyTheContractKeys) {
       R"("min_distance_m":null,)"
       R"("mode":"starting","obstacle_points":0,"overrides":[],"params":{"kshp":0.0,"sensing_range_m":0.0},)"
       R"("params_version":0,"recording":{"active":false,"dir":"","dropped":0,"error":"","written":0},)"
-      R"("sensor":{"connected":false,"fps":0.0,"source":"sim"},)"
+      R"("sensor":{"connected":false,"fps":0.0,"source":"sim"},"sensors":[],)"
       R"("source_detail":{"backoff_ms":0,"bad_frames":0,"ended":false,"errors":0,"reconnect_attempts":0,)"
       R"("reconnects":0},"ssm":{"cylinders":[],"enabled":false,"limiting":null,"reaction_time_s":0.0,)"
       R"("retreat_cycles":0,"retreating":false,"scale":1.0,"scaled_cycles":0,"stopped":false,"stops":0},)"

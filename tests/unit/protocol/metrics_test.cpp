@@ -68,8 +68,11 @@ TEST(Metrics, ExpositionLinesAreExact) {
   m.holds = 2;
   m.cap_entries = 5;
   m.min_obstacle_distance_m = 0.125;
-  m.cylinders = {{"upper arm", 0.125, 0.8, 0.15625, 0.31},
+  m.cylinders = {{"upper arm", 0.125, 0.8, 0.15625, 0.31, 0.75},
                  {"fore\"arm", std::numeric_limits<double>::infinity()}};
+  m.sensors = {{"front", true, false, true, 29.5, 300, 2, 0.0015, 812},
+               {"side", false, true, false, 0.0, 12, 0, -1.0, 0}};
+  m.sensors_live = 1;
   m.ssm_enabled = true;
   m.ssm_scale = 0.5;
   m.ssm_stops = 2;
@@ -202,6 +205,48 @@ TEST(Metrics, ExpositionLinesAreExact) {
       "# TYPE proxguard_cylinder_protective_distance_meters gauge\n"
       "proxguard_cylinder_protective_distance_meters{cylinder=\"0\",name=\"upper arm\"} 0.31\n"
       "proxguard_cylinder_protective_distance_meters{cylinder=\"1\",name=\"fore\\\"arm\"} 0\n"
+      "# HELP proxguard_cylinder_coverage_ratio Fraction of this cylinder's sensing volume that the last "
+      "cycle's sensor frames see, 0-1.\n"
+      "# TYPE proxguard_cylinder_coverage_ratio gauge\n"
+      "proxguard_cylinder_coverage_ratio{cylinder=\"0\",name=\"upper arm\"} 0.75\n"
+      "proxguard_cylinder_coverage_ratio{cylinder=\"1\",name=\"fore\\\"arm\"} 0\n"
+      "# HELP proxguard_sensors_live Sensors delivering frames (not stalled).\n"
+      "# TYPE proxguard_sensors_live gauge\n"
+      "proxguard_sensors_live 1\n"
+      "# HELP proxguard_sensor_connected 1 while the sensor's source is connected.\n"
+      "# TYPE proxguard_sensor_connected gauge\n"
+      "proxguard_sensor_connected{sensor=\"front\"} 1\n"
+      "proxguard_sensor_connected{sensor=\"side\"} 0\n"
+      "# HELP proxguard_sensor_stalled 1 while the sensor delivers no frames (monitor.stall_frames).\n"
+      "# TYPE proxguard_sensor_stalled gauge\n"
+      "proxguard_sensor_stalled{sensor=\"front\"} 0\n"
+      "proxguard_sensor_stalled{sensor=\"side\"} 1\n"
+      "# HELP proxguard_sensor_fused 1 when the sensor's summary entered the last control cycle.\n"
+      "# TYPE proxguard_sensor_fused gauge\n"
+      "proxguard_sensor_fused{sensor=\"front\"} 1\n"
+      "proxguard_sensor_fused{sensor=\"side\"} 0\n"
+      "# HELP proxguard_sensor_frames_per_second The sensor's measured frame rate, Hz.\n"
+      "# TYPE proxguard_sensor_frames_per_second gauge\n"
+      "proxguard_sensor_frames_per_second{sensor=\"front\"} 29.5\n"
+      "proxguard_sensor_frames_per_second{sensor=\"side\"} 0\n"
+      "# HELP proxguard_sensor_frames_received_total Depth frames received from the sensor.\n"
+      "# TYPE proxguard_sensor_frames_received_total counter\n"
+      "proxguard_sensor_frames_received_total{sensor=\"front\"} 300\n"
+      "proxguard_sensor_frames_received_total{sensor=\"side\"} 12\n"
+      "# HELP proxguard_sensor_frames_dropped_total The sensor's frames dropped (no free pool frame, "
+      "classify "
+      "ring full).\n"
+      "# TYPE proxguard_sensor_frames_dropped_total counter\n"
+      "proxguard_sensor_frames_dropped_total{sensor=\"front\"} 2\n"
+      "proxguard_sensor_frames_dropped_total{sensor=\"side\"} 0\n"
+      "# HELP proxguard_sensor_classify_latency_seconds Receipt -> classified of the sensor's newest frame, "
+      "seconds.\n"
+      "# TYPE proxguard_sensor_classify_latency_seconds gauge\n"
+      "proxguard_sensor_classify_latency_seconds{sensor=\"front\"} 0.0015\n"
+      "# HELP proxguard_sensor_obstacle_points Obstacle points in the sensor's newest frame.\n"
+      "# TYPE proxguard_sensor_obstacle_points gauge\n"
+      "proxguard_sensor_obstacle_points{sensor=\"front\"} 812\n"
+      "proxguard_sensor_obstacle_points{sensor=\"side\"} 0\n"
       "# HELP proxguard_ssm_enabled 1 when the speed-and-separation supervisor is on.\n"
       "# TYPE proxguard_ssm_enabled gauge\n"
       "proxguard_ssm_enabled 1\n"

@@ -328,6 +328,62 @@ TEST(DeadlineMonitor, StallAfterTwoFramePeriodsThenResume) {
 
 // The order of the reasons when several apply, and the names of the joint-state, link and
 // sensor reasons.
+// Two sensors, 30 Hz (sensor 0) and 15 Hz (sensor 1), each judged against its own period; with
+// min_sensors 0 (all) either one stalling holds, with min_sensors 1 only both stalling does.
+TEST(DeadlineMonitor, SeveralSensorsStallEachAgainstItsOwnPeriod) {
+  DeadlineParams p;
+  p.sensors = 2;
+  p.sensor_period_ns = {33'333'333, 66'666'666, 0, 0};
+  DeadlineMonitor all(p);
+  p.min_sensors = 1;
+  DeadlineMonitor one(p);
+  const std::int64_t t0 = 100 * kMs;
+  for (DeadlineMonitor* m : {&all, &one}) {
+    m->on_frame_received(t0, 0);
+    m->on_cycle(cycle(1, t0, kMs));
+  }
+  // Sensor 1 has never delivered: "all" is still starting; "one" runs on sensor 0.
+  EXPECT_EQ(all.on_tick(t0 + kMs, true), HoldReason::kStarting);
+  EXPECT_EQ(one.on_tick(t0 + kMs, true), HoldReason::kNone);
+  EXPECT_EQ(one.stalled_sensors(), 0b10U);
+  EXPECT_EQ(one.live_sensors(), 1);
+  EXPECT_EQ(all.required_sensors(), 2);
+  EXPECT_EQ(one.required_sensors(), 1);
+  for (DeadlineMonitor* m : {&all, &one}) m->on_frame_received(t0 + 10 * kMs, 1);
+  EXPECT_EQ(all.on_tick(t0 + 20 * kMs, true), HoldReason::kNone);
+  EXPECT_EQ(all.stalled_sensors(), 0U);
+  EXPECT_EQ(all.live_sensors(), 2);
+  // 100 ms after sensor 0's frame: sensor 0 (2 x 33.3 ms) has stalled, sensor 1 (2 x 66.7 ms
+  // after 110 ms) has not.
+  const std::int64_t t = t0 + 100 * kMs;
+  EXPECT_EQ(all.on_tick(t, true), HoldReason::kSensorStall);
+  EXPECT_EQ(all.stalled_sensors(), 0b01U);
+  EXPECT_EQ(one.on_tick(t, true), HoldReason::kNone);
+  EXPECT_EQ(one.stalled_sensors(), 0b01U);
+  // 150 ms after sensor 1's frame (> 133.3 ms): both stalled, both hold.
+  EXPECT_EQ(one.on_tick(t0 + 160 * kMs, true), HoldReason::kSensorStall);
+  EXPECT_EQ(one.stalled_sensors(), 0b11U);
+  EXPECT_EQ(one.live_sensors(), 0);
+  EXPECT_EQ(one.stalls(), 1U);
+  EXPECT_EQ(all.on_tick(t0 + 160 * kMs, true), HoldReason::kSensorStall);
+  EXPECT_EQ(all.stalls(), 1U);  // one stall episode, not one per sensor
+  // Out-of-range sensors are ignored.
+  all.on_frame_received(t0 + 170 * kMs, 2);
+  all.on_frame_received(t0 + 170 * kMs, -1);
+  EXPECT_EQ(all.stalled_sensors(), 0b11U);
+}
+
+TEST(DeadlineMonitor, RejectsASensorCountOutsideOneToFour) {
+  DeadlineParams p;
+  p.sensors = 0;
+  EXPECT_THROW(DeadlineMonitor{p}, std::invalid_argument);
+  p.sensors = 5;
+  EXPECT_THROW(DeadlineMonitor{p}, std::invalid_argument);
+  p.sensors = 2;
+  p.min_sensors = 3;
+  EXPECT_THROW(DeadlineMonitor{p}, std::invalid_argument);
+}
+
 TEST(DeadlineMonitor, StateLinkAndSensorFaultsInTheirOrder) {
   DeadlineParams p;
   DeadlineMonitor m(p);

@@ -184,7 +184,9 @@ struct RealtimeConfig {
 struct MonitorConfig {
   double budget_ms = 33.0;
   int hold_after_consecutive_misses = 3;
-  double stall_frames = 2.0;             ///< stall after this many frame periods without a frame
+  double stall_frames = 2.0;  ///< stall after this many frame periods without a frame
+  /// Sensors that must deliver (none stalled) for the arm to move; 0 = every configured sensor.
+  int min_sensors = 0;
   int history = 256;                     ///< cycle records kept (black box)
   double max_tracking_error_rad = 0.25;  ///< commanded - measured bound (tracking.hpp)
   double max_state_age_ms = 50.0;        ///< newest joint state older than this = stale (hold)

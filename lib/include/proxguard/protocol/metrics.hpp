@@ -65,6 +65,19 @@ struct CylinderDistance {
   /// Time to contact at that speed, s; +Inf when not closing.
   double time_to_contact_s = std::numeric_limits<double>::infinity();
   double protective_m = 0.0;  ///< S_p of the last command, m (0: no obstacle or ssm off)
+  double coverage = 0.0;      ///< fraction of its sensing volume the last cycle's frames see, 0-1
+};
+
+/// One configured sensor (label `sensor` is its name).
+struct SensorMetrics {
+  std::string name;
+  bool connected = false;
+  bool stalled = false;
+  bool fused = false;  ///< its summary entered the last control cycle
+  double fps = 0.0;
+  std::uint64_t received = 0, dropped = 0;
+  double latency_s = -1.0;  ///< receipt -> classified of its newest frame (< 0: none yet, not exported)
+  std::uint64_t obstacle_points = 0;
 };
 
 /// Everything exported; the daemon fills a copy from its monitor (counters are totals since start).
@@ -86,6 +99,8 @@ struct MetricsSnapshot {
   /// Smallest obstacle distance to any cylinder surface in the latest frame; +Inf: none in range.
   double min_obstacle_distance_m = std::numeric_limits<double>::infinity();
   std::vector<CylinderDistance> cylinders{};  ///< per cylinder, robot order
+  std::vector<SensorMetrics> sensors{};       ///< per sensor, configuration order
+  int sensors_live = 0;                       ///< sensors delivering frames
   double kshp = 0.0, sensing_range_m = 0.0;
   bool ssm_enabled = false;
   bool ssm_stopped = false;  ///< protective stop in effect

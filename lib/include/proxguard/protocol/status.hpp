@@ -56,10 +56,34 @@ struct StatusSnapshot {
     Percentiles receipt_classified, classified_controlled, controlled_sent;  ///< the hops
   } latency_us;
   struct Sensor {
-    std::string source;  ///< "freenect", "replay", "sim"
-    bool connected = false;
-    double fps = 0.0;  ///< measured frame rate, Hz
+    std::string source;      ///< "freenect", "replay", "sim"; several sensors: joined by "+"
+    bool connected = false;  ///< every sensor connected
+    double fps = 0.0;        ///< measured frame rate, Hz (several sensors: control cycles per second)
   } sensor;
+  /// One configured sensor, in the configuration's order.
+  struct SensorStatus {
+    std::string name, source;
+    bool connected = false;
+    bool stalled = false;  ///< no frame for monitor.stall_frames of its frame periods
+    bool fused = false;    ///< its summary entered the last control cycle
+    double fps = 0.0;      ///< its measured frame rate, Hz
+    std::uint64_t received = 0, dropped = 0, errors = 0;
+    std::optional<double> latency_us;   ///< receipt -> classified of its newest frame; null before one
+    std::uint64_t obstacle_points = 0;  ///< of its newest frame
+  };
+  std::vector<SensorStatus> sensors;
+  /// How the sensors' summaries are combined (proxguard/perception/fusion.hpp).
+  struct Fusion {
+    int required = 1;                  ///< sensors that must deliver (monitor.min_sensors; 0 there = all)
+    int live = 0;                      ///< sensors delivering
+    int fused = 0;                     ///< summaries in the last control cycle
+    std::vector<std::string> stalled;  ///< names of the stalled sensors
+    struct Coverage {
+      std::string name;       ///< cylinder
+      double coverage = 0.0;  ///< fraction of its sensing volume the fused frames see, 0-1
+    };
+    std::vector<Coverage> cylinders;
+  } fusion;
   struct Link {
     bool connected = false;
     std::string peer;  ///< "host:port"

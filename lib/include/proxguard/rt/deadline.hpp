@@ -59,6 +59,8 @@ struct CycleRecord {
   std::uint8_t status = 0;  ///< controller status code
   std::int32_t obstacle_points = 0;
   float min_distance_m = 0.0F;
+  std::uint8_t sensor = 0;  ///< the sensor whose frame started the cycle (0-based)
+  std::uint8_t fused = 1;   ///< sensors whose summaries the cycle fused
 };
 
 /// Why the controller is held (kNone = running).
@@ -83,9 +85,17 @@ inline constexpr int kNumHoldReasons = static_cast<int>(HoldReason::kSsm) + 1;
 /// Name of a hold reason ("none", "link-down", "state-stale", ...). Real-time safe.
 const char* hold_reason_name(HoldReason r) noexcept;
 
+/// Most sensors one monitor watches (Config's kMaxSensors).
+inline constexpr int kMaxMonitoredSensors = 4;
+
 struct DeadlineParams {
-  std::int64_t budget_ns = 33'000'000;  ///< receipt -> sent
-  std::int64_t frame_period_ns = 33'333'333;
+  std::int64_t budget_ns = 33'000'000;        ///< receipt -> sent
+  std::int64_t frame_period_ns = 33'333'333;  ///< of sensor 0 (and of every sensor without its own)
+  int sensors = 1;                            ///< sensors watched, 1..kMaxMonitoredSensors
+  /// Frame period of each sensor (0: frame_period_ns).
+  std::array<std::int64_t, kMaxMonitoredSensors> sensor_period_ns{};
+  /// Sensors that must deliver for the pipeline to run (0: all of them).
+  int min_sensors = 0;
   double stall_frames = 2.0;  ///< no frame for stall_frames periods = stall
   int hold_after_consecutive_misses = 3;
   int resume_after_good_cycles = 3;  ///< healthy cycles in a row before resuming
@@ -104,14 +114,18 @@ class DeadlineMonitor {
   /// without this a miss hold would never end). Real-time safe.
   void on_cycle(const CycleRecord& record) noexcept;
 
-  /// A frame arrived at the capture thread at `receipt_ns` (used for gap and stall detection
-  /// even when the frame is later dropped). Real-time safe.
-  void on_frame_received(std::int64_t receipt_ns) noexcept;
+  /// A frame of `sensor` (0-based) arrived at its capture thread at `receipt_ns` (used for gap
+  /// and stall detection even when the frame is later dropped). Out-of-range sensors are
+  /// ignored. Real-time safe.
+  void on_frame_received(std::int64_t receipt_ns, int sensor = 0) noexcept;
 
   /// Periodic evaluation: stall detection, link state, hold escalation and resume. Returns the
   /// current hold reason; when several apply, the first of: operator, link-down, the link
   /// fault, the state fault, tracking, sensor-error (while frames do not flow), starting /
-  /// sensor-stall, deadline-misses. Real-time safe.
+  /// sensor-stall, deadline-misses. A sensor stalls when it delivered nothing for stall_frames
+  /// of its own periods; frames "do not flow" when fewer than the required sensors
+  /// (min_sensors, 0 = all) are delivering; "starting" while fewer than that have ever
+  /// delivered. Real-time safe.
   HoldReason on_tick(std::int64_t now_ns, bool link_up) noexcept;
 
   /// A periodic thread woke `lateness_ns` after its deadline. Real-time safe.
@@ -142,6 +156,12 @@ class DeadlineMonitor {
   [[nodiscard]] int consecutive_misses() const noexcept { return consecutive_misses_; }
   [[nodiscard]] std::uint64_t frame_gaps() const noexcept { return frame_gaps_; }
   [[nodiscard]] std::uint64_t stalls() const noexcept { return stalls_; }
+  /// Bit s set: sensor s is stalled (as of the last on_tick). Real-time safe.
+  [[nodiscard]] std::uint32_t stalled_sensors() const noexcept { return stalled_mask_; }
+  /// Sensors delivering (not stalled) as of the last on_tick. Real-time safe.
+  [[nodiscard]] int live_sensors() const noexcept { return live_; }
+  /// The number of sensors that must deliver (min_sensors resolved). Real-time safe.
+  [[nodiscard]] int required_sensors() const noexcept { return required_; }
   [[nodiscard]] std::uint64_t holds() const noexcept { return holds_; }
   [[nodiscard]] std::int64_t max_wakeup_lateness_ns() const noexcept { return max_lateness_ns_; }
   [[nodiscard]] std::uint64_t late_wakeups() const noexcept { return late_wakeups_; }
@@ -174,7 +194,11 @@ class DeadlineMonitor {
   std::uint64_t cycles_ = 0, misses_ = 0, frame_gaps_ = 0, stalls_ = 0, holds_ = 0, late_wakeups_ = 0;
   int consecutive_misses_ = 0;
   int good_streak_ = 0;
-  std::int64_t last_receipt_ns_ = 0;
+  std::array<std::int64_t, kMaxMonitoredSensors> last_receipt_ns_{};
+  std::array<std::int64_t, kMaxMonitoredSensors> period_ns_{};
+  std::uint32_t stalled_mask_ = 0;
+  int live_ = 0;
+  int required_ = 1;
   std::int64_t max_lateness_ns_ = 0;
   bool stalled_ = false;
   bool operator_hold_ = false;
