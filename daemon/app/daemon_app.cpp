@@ -357,7 +357,16 @@ class App {
         const auto iu = static_cast<std::size_t>(i);
         const bool stalled = s.sensors[iu].stalled.load(std::memory_order_acquire);
         const bool ever = s.sensors[iu].received.load(std::memory_order_relaxed) > 0;
-        if (!ever || stalled == sensor_stalled_[iu]) continue;
+        if (!ever) {
+          // A sensor that has delivered nothing after the start-up allowance is named once.
+          if (!sensor_silent_logged_[iu] && pipeline_->uptime_s() > kSilentSensorS) {
+            sensor_silent_logged_[iu] = true;
+            spdlog::warn("sensor {} ({}) has delivered no frame {:.0f} s after the start",
+                         config_.sensors[iu].name, pipeline_->source_name(i), kSilentSensorS);
+          }
+          continue;
+        }
+        if (stalled == sensor_stalled_[iu]) continue;
         sensor_stalled_[iu] = stalled;
         if (stalled) {
           spdlog::warn(
@@ -393,11 +402,12 @@ class App {
           stalled_ended = stalled_ended && ss.source_ended.load(std::memory_order_acquire);
         }
         const bool stall = reason == static_cast<int>(HoldReason::kSensorStall) ||
-                           reason == static_cast<int>(HoldReason::kSensorError);
+                           reason == static_cast<int>(HoldReason::kSensorError) ||
+                           reason == static_cast<int>(HoldReason::kStarting);
         const bool ended =
             reason == static_cast<int>(HoldReason::kSensorStall) && !stalled.empty() && stalled_ended;
         const std::string which = pipeline_->num_sensors() > 1 && stall && !stalled.empty()
-                                      ? " (stalled: " + stalled + ")"
+                                      ? " (not delivering: " + stalled + ")"
                                       : std::string();
         if (d.log && ended) {
           spdlog::info("hold: {}: the {} source ended{}{}", hold_reason_name(static_cast<HoldReason>(reason)),
@@ -974,7 +984,9 @@ class App {
   bool operator_hold_ = false;
   bool stopping_ = false;  ///< shutting down: requests are refused (under app_mutex_)
   int last_reason_ = -1;
-  std::array<bool, kMaxSensors> sensor_stalled_{};  ///< as last logged (log_transitions)
+  std::array<bool, kMaxSensors> sensor_stalled_{};        ///< as last logged (log_transitions)
+  std::array<bool, kMaxSensors> sensor_silent_logged_{};  ///< "delivered no frame" logged
+  static constexpr double kSilentSensorS = 3.0;  ///< start-up allowance before a silent sensor is named
   int last_mode_ = -1;
   RepeatLimiter hold_log_{5'000'000'000};    ///< "hold: <reason>" lines
   RepeatLimiter resume_log_{5'000'000'000};  ///< "resumed" lines

@@ -513,7 +513,8 @@ struct Pipeline::ControlState {
 
 namespace {
 /// The check's bound on |measured - last command|: the tracking bound, plus the braking distance
-/// of the fastest joint (the PXI brakes at a_max when told to hold) and one step at v_max.
+/// of the fastest joint (the PXI brakes at a_max when told to hold) and one step at v_max (of
+/// the slowest sensor's frame period: any sensor may lead the cycles).
 StateCheckParams state_check_params(const Config& config, const RobotModel& robot) {
   StateCheckParams p;
   p.max_age_ns = static_cast<std::int64_t>(config.monitor.max_state_age_ms * 1e6);
@@ -523,7 +524,7 @@ StateCheckParams state_check_params(const Config& config, const RobotModel& robo
     const auto& l = robot.limits[static_cast<std::size_t>(j)];
     braking =
         std::max(braking, l.velocity_max_rad_s * l.velocity_max_rad_s / (2.0 * l.acceleration_max_rad_s2));
-    step = std::max(step, l.velocity_max_rad_s / config.sensor().fps);
+    for (const SensorConfig& sc : config.sensors) step = std::max(step, l.velocity_max_rad_s / sc.fps);
   }
   p.max_command_error_rad = config.monitor.max_tracking_error_rad + braking + step;
   return p;
@@ -568,7 +569,7 @@ void Pipeline::control_loop() {
       continue;
     }
     // The command period is the leading sensor's frame period.
-    const double period_s = static_cast<double>(sensor.period_ns) * 1e-9;
+    const double period_s = 1.0 / sensor.config.fps;
     control_fuse(in, st);
     RuntimeParams p;
     while (params_to_control_.try_pop(p)) (void)controller_->set_params(p.control);
@@ -623,20 +624,26 @@ bool Pipeline::control_collect(const ClassifiedFrame& in, ControlState& st) noex
 }
 
 void Pipeline::control_fuse(ClassifiedFrame& in, ControlState& st) noexcept {
-  // Every sensor's newest summary received within one of its frame periods of the leading
-  // frame (the leading one itself included) is fused (fusion.hpp); an older one belongs to a
-  // stalled or lagging sensor and is left out, and the coverage drops with it.
+  // Every sensor's newest summary received within 1.5 of its frame periods of the leading
+  // frame (the leading one itself included) is fused (fusion.hpp): a healthy sensor whose frames
+  // arrive just after the leader's, with some jitter, stays in; a summary older than that
+  // belongs to a stalled or lagging sensor and is left out, and the coverage drops with it.
+  // The oldest fused summary's age (before the leading frame) is added to the supervisor's
+  // reaction time (ssm_reaction_time).
   std::size_t m = 0;
   std::array<std::uint64_t, kMaxCylinders> seen{};
+  std::int64_t oldest_ns = 0;
   for (std::size_t k = 0; k < sensors_.size(); ++k) {
     const ClassifiedFrame& f = st.latest[k];
     const std::int64_t gap = in.record.receipt_ns - f.record.receipt_ns;
-    const bool use = st.have[k] && std::abs(gap) <= sensors_[k]->period_ns;
+    const bool use = st.have[k] && std::abs(gap) <= sensors_[k]->period_ns * 3 / 2;
     stats_.sensors[k].fused.store(use, std::memory_order_relaxed);
     if (!use) continue;
+    oldest_ns = std::max(oldest_ns, gap);
     st.fuse_in[m++] = f.summary;
     for (std::size_t c = 0; c < seen.size(); ++c) seen[c] |= f.seen[c];
   }
+  fused_age_s_ = static_cast<double>(oldest_ns) * 1e-9;
   if (m > 1) fuse_proximity(std::span<const ProximitySummary>(st.fuse_in.data(), m), in.summary);
   in.seen = seen;
   in.record.fused = static_cast<std::uint8_t>(m);
@@ -736,7 +743,8 @@ bool Pipeline::control_supervise(ClassifiedFrame& in, ControlState& st) noexcept
 
 double Pipeline::ssm_reaction_time(double dt) const noexcept {
   const double processing = static_cast<double>(stats_.p999_us.load(std::memory_order_relaxed)) * 1e-6;
-  return config_.ssm.sensor_latency_s + std::max(config_.ssm.min_processing_s, processing) + dt;
+  return config_.ssm.sensor_latency_s + fused_age_s_ + std::max(config_.ssm.min_processing_s, processing) +
+         dt;
 }
 
 void Pipeline::control_ssm_stop(const ClassifiedFrame& in, double step_s, double period_s) noexcept {
@@ -1010,15 +1018,13 @@ void Pipeline::monitor_loop() {
     monitor_.set_link_fault(link_->flooded()            ? HoldReason::kLinkFlood
                             : now < stale_session_until ? HoldReason::kLinkStaleSession
                                                         : HoldReason::kNone);
-    // A sensor in error (unreadable frames, device lost) names the stall when it is one of the
-    // stalled sensors (as of the previous tick).
-    bool sensor_error = false;
+    // A sensor whose frames are unreadable names the stall (sensor-error) when it is one of the
+    // stalled sensors of this tick.
+    std::uint32_t sensor_errors = 0;
     for (std::size_t i = 0; i < sensors_.size(); ++i) {
-      if ((monitor_.stalled_sensors() >> i & 1U) != 0U &&
-          stats_.sensors[i].source_bad.load(std::memory_order_acquire))
-        sensor_error = true;
+      if (stats_.sensors[i].source_bad.load(std::memory_order_acquire)) sensor_errors |= 1U << i;
     }
-    monitor_.set_sensor_error(sensor_error);
+    monitor_.set_sensor_errors(sensor_errors);
     monitor_.set_ssm_stop(ssm_stop_.load(std::memory_order_acquire));
     const HoldReason reason = monitor_.on_tick(now, link_->connected());
     for (std::size_t i = 0; i < sensors_.size(); ++i) {

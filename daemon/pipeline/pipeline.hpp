@@ -256,8 +256,8 @@ class Pipeline {
   /// Control thread: the supervisor's speed scaling of the step's command (after the step).
   bool control_ssm_scale(const ClassifiedFrame& in, double step_s, double dt, const JointVec& q_before,
                          const JointVec& v_before, ControllerOutput& out) noexcept;
-  /// T_r of the supervisor: sensor latency + measured receipt -> sent p99.9 (at least
-  /// ssm.min_processing_s) + one PXI segment.
+  /// T_r of the supervisor: sensor latency + the age of the oldest fused summary + measured
+  /// receipt -> sent p99.9 (at least ssm.min_processing_s) + one PXI segment. Control thread.
   double ssm_reaction_time(double dt) const noexcept;
   /// Control thread: this step's length (time since the previous step, within [0.1, 1] frame periods).
   double control_step_length(double dt, ControlState& st) noexcept;
@@ -324,6 +324,7 @@ class Pipeline {
   std::unique_ptr<Controller> controller_;
   std::unique_ptr<SsmSupervisor> ssm_;  ///< speed and separation monitoring (config ssm)
   std::unique_ptr<ObstacleMotionFilter> motion_;
+  double fused_age_s_ = 0.0;  ///< control thread: the oldest fused summary's age before the leading frame
   LatestValue<std::array<double, kMaxJoints>> commanded_;
 
   // Recording: the control thread copies frames into the recorders' slots (never waits).

@@ -1,5 +1,7 @@
 #include "sources/sources.hpp"
 
+#include <algorithm>
+
 #include "sources/freenect_source.hpp"
 #include "sources/replay_source.hpp"
 #include "sources/sim_source.hpp"
@@ -20,7 +22,16 @@ std::unique_ptr<FrameSource> make_source(const SensorConfig& sensor, const Robot
 
 std::vector<std::unique_ptr<FrameSource>> make_sources(const Config& config, const RobotModel& robot) {
   std::vector<std::unique_ptr<FrameSource>> out;
-  for (const SensorConfig& s : config.sensors) out.push_back(make_source(s, robot));
+  // One simulated world: every sim sensor renders the scenario of the first sim sensor (with a
+  // sim first sensor, the one whose overrides the configuration applies, docs/configuration.md),
+  // each from its own pose.
+  const auto first_sim = std::find_if(config.sensors.begin(), config.sensors.end(),
+                                      [](const SensorConfig& c) { return c.source == SensorSource::kSim; });
+  for (const SensorConfig& s : config.sensors) {
+    SensorConfig one = s;
+    if (one.source == SensorSource::kSim) one.sim_scenario = first_sim->sim_scenario;
+    out.push_back(make_source(one, robot));
+  }
   return out;
 }
 

@@ -625,8 +625,9 @@ StatusSnapshot status_from_json(const nlohmann::json& j) {
              typed<std::uint64_t>(sc, C, "implausible"), typed<std::uint64_t>(sc, C, "stale"),
              typed<std::uint64_t>(sc, C, "joint_count")};
   s.ssm = ssm_from_json(member(j, "", "ssm"));
-  s.sensors = sensors_from_json(member(j, "", "sensors"));
-  s.fusion = fusion_from_json(member(j, "", "fusion"));
+  // Optional on reading: a daemon older than the per-sensor status sends neither.
+  if (j.contains("sensors")) s.sensors = sensors_from_json(j.at("sensors"));
+  if (j.contains("fusion")) s.fusion = fusion_from_json(j.at("fusion"));
   return s;
 }
 

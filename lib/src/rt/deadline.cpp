@@ -201,7 +201,7 @@ HoldReason DeadlineMonitor::on_tick(std::int64_t now_ns, bool link_up) noexcept 
     next = state_fault_;
   } else if (tracking_fault_) {
     next = HoldReason::kTracking;
-  } else if (stalled && sensor_error_) {
+  } else if (stalled && (sensor_errors_ & mask) != 0U) {
     next = HoldReason::kSensorError;
   } else if (stalled) {
     next = never ? HoldReason::kStarting : HoldReason::kSensorStall;

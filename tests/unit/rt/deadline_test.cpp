@@ -373,6 +373,26 @@ TEST(DeadlineMonitor, SeveralSensorsStallEachAgainstItsOwnPeriod) {
   EXPECT_EQ(all.stalled_sensors(), 0b11U);
 }
 
+// sensor-error names the stall only when a sensor in error is among the stalled ones of the
+// same tick.
+TEST(DeadlineMonitor, SensorErrorOnlyForAStalledSensorInError) {
+  DeadlineParams p;
+  p.sensors = 2;
+  DeadlineMonitor m(p);
+  const std::int64_t t0 = 100 * kMs;
+  m.on_frame_received(t0, 0);
+  m.on_frame_received(t0, 1);
+  m.on_cycle(cycle(1, t0, kMs));
+  EXPECT_EQ(m.on_tick(t0 + kMs, true), HoldReason::kNone);
+  m.on_frame_received(t0 + 100 * kMs, 1);  // sensor 1 goes on, sensor 0 stalls
+  m.set_sensor_errors(0b10U);              // ... while sensor 1 (not stalled) reports errors
+  EXPECT_EQ(m.on_tick(t0 + 110 * kMs, true), HoldReason::kSensorStall);
+  m.set_sensor_errors(0b01U);  // the stalled sensor itself is in error
+  EXPECT_EQ(m.on_tick(t0 + 120 * kMs, true), HoldReason::kSensorError);
+  m.set_sensor_errors(0U);
+  EXPECT_EQ(m.on_tick(t0 + 130 * kMs, true), HoldReason::kSensorStall);
+}
+
 TEST(DeadlineMonitor, RejectsASensorCountOutsideOneToFour) {
   DeadlineParams p;
   p.sensors = 0;

@@ -146,7 +146,10 @@ class DeadlineMonitor {
   void set_link_fault(HoldReason reason) noexcept { link_fault_ = reason; }
 
   /// The sensor source is in error (unreadable frames, device lost). Real-time safe.
-  void set_sensor_error(bool error) noexcept { sensor_error_ = error; }
+  void set_sensor_error(bool error) noexcept { sensor_errors_ = error ? ~std::uint32_t{0} : 0U; }
+  /// Per sensor (bit s): its source is in error. The hold reason is sensor-error when a sensor
+  /// in error is among the stalled ones of the same tick. Real-time safe.
+  void set_sensor_errors(std::uint32_t mask) noexcept { sensor_errors_ = mask; }
   /// The speed-and-separation supervisor's protective stop (reason ssm, below every fault).
   void set_ssm_stop(bool stop) noexcept { ssm_stop_ = stop; }
 
@@ -203,7 +206,7 @@ class DeadlineMonitor {
   bool stalled_ = false;
   bool operator_hold_ = false;
   bool tracking_fault_ = false;
-  bool sensor_error_ = false;
+  std::uint32_t sensor_errors_ = 0;
   bool ssm_stop_ = false;
   HoldReason state_fault_ = HoldReason::kNone;
   HoldReason link_fault_ = HoldReason::kNone;
