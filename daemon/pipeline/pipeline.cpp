@@ -558,6 +558,8 @@ void Pipeline::control_loop() {
       control_idle(token, dt, st);
       continue;
     }
+    // The request's epoch first, then the request (set_recorder stores them the other way round).
+    const std::uint64_t epoch = recorder_epoch_.load(std::memory_order_acquire);
     const RecorderSet* rec = recorder_request_.load(std::memory_order_acquire);
     Sensor& sensor = *sensors_[static_cast<std::size_t>(in.sensor)];
     if (!control_collect(in, st)) {
@@ -565,7 +567,7 @@ void Pipeline::control_loop() {
       // recorded with the last cycle's controller state, returned to its pool.
       control_record(rec, in, st.last_mode, st.last_tilt_rad, st.commanded);
       (void)sensor.free_ring.try_push(in.pool_index);  // cannot fail: one slot per pool frame
-      recorder_in_use_.store(rec, std::memory_order_release);
+      recorder_epoch_done_.store(epoch, std::memory_order_release);
       continue;
     }
     // The command period is the leading sensor's frame period.
@@ -602,7 +604,7 @@ void Pipeline::control_loop() {
     own.q_measured = in.q_measured;
     control_record(rec, own, st.last_mode, st.last_tilt_rad, st.commanded);
     (void)sensor.free_ring.try_push(in.pool_index);  // cannot fail: one slot per pool frame
-    recorder_in_use_.store(rec, std::memory_order_release);
+    recorder_epoch_done_.store(epoch, std::memory_order_release);
     stats_.processed.fetch_add(1, std::memory_order_relaxed);
     if (!record_ring_.try_push(in.record)) stats_.records_dropped.fetch_add(1, std::memory_order_relaxed);
   }
@@ -656,7 +658,7 @@ void Pipeline::control_fuse(ClassifiedFrame& in, ControlState& st) noexcept {
 
 void Pipeline::control_idle(std::uint32_t token, double dt, ControlState& st) noexcept {
   // Idle: not using any recorder now, so acknowledge the requested one.
-  recorder_in_use_.store(recorder_request_.load(std::memory_order_acquire), std::memory_order_release);
+  recorder_epoch_done_.store(recorder_epoch_.load(std::memory_order_acquire), std::memory_order_release);
   // No frame: while the monitor holds (stall, link down), make sure the PXI holds too.
   if (!classified_bell_.wait(token, static_cast<std::int64_t>(dt * 1e9)) &&
       hold_.load(std::memory_order_acquire) && !st.was_holding) {
@@ -924,12 +926,13 @@ void Pipeline::control_record(const RecorderSet* set, const ClassifiedFrame& in,
 }
 
 bool Pipeline::set_recorder(const RecorderSet* set, int timeout_ms) {
+  // The request, then a new epoch; the control thread acknowledges the epoch it read before a
+  // frame once that frame is done (or while idle). Once the new epoch is acknowledged, no frame
+  // started before the switch is still using the old set, whatever pointers the sets have.
   recorder_request_.store(set, std::memory_order_release);
+  const std::uint64_t epoch = recorder_epoch_.fetch_add(1, std::memory_order_acq_rel) + 1;
   for (int i = 0; i < timeout_ms; ++i) {
-    // Switched once the control thread has finished a frame (of any sensor) with the new
-    // pointer, or when no frames flow at all (then it cannot be using the old one after this
-    // store... except mid-frame, which the in-use pointer covers).
-    if (recorder_in_use_.load(std::memory_order_acquire) == set) return true;
+    if (recorder_epoch_done_.load(std::memory_order_acquire) >= epoch) return true;
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   return false;

@@ -329,7 +329,8 @@ class Pipeline {
 
   // Recording: the control thread copies frames into the recorders' slots (never waits).
   std::atomic<const RecorderSet*> recorder_request_{nullptr};  ///< written by the socket thread
-  std::atomic<const RecorderSet*> recorder_in_use_{nullptr};   ///< written by the control thread
+  std::atomic<std::uint64_t> recorder_epoch_{0};               ///< socket thread: one per set_recorder()
+  std::atomic<std::uint64_t> recorder_epoch_done_{0};  ///< control thread: epoch of the last frame done
 
   // Monitor.
   DeadlineMonitor monitor_;

@@ -24,11 +24,13 @@ CoverageProbe::CoverageProbe(const CameraConfig& camera, int width, int height, 
   cy_ = cam.cy();
   std::mt19937_64 rng(20121);  // fixed: every probe, every run, the same points
   std::uniform_real_distribution<double> u01(0.0, 1.0);
-  for (auto& s : samples_) {
+  for (std::size_t i = 0; i < samples_.size(); ++i) {
     const double u_area = u01(rng);
     const double theta = 2.0 * std::numbers::pi * u01(rng);
     const double u_z = u01(rng);
-    s = Vec3(u_area, theta, u_z);
+    samples_[i] = Vec3(u_area, theta, u_z);
+    cos_[i] = std::cos(theta);
+    sin_[i] = std::sin(theta);
   }
 }
 
@@ -42,7 +44,8 @@ std::uint64_t CoverageProbe::seen(std::span<const std::uint16_t> raw, const Cyli
   for (int i = 0; i < kCoverageSamples; ++i) {
     const Vec3& s = samples_[static_cast<std::size_t>(i)];
     const double rho = std::sqrt(r_in * r_in + s.x() * (r_out * r_out - r_in * r_in));
-    const Vec3 p = sensor_from_cylinder * Vec3(rho * std::cos(s.y()), rho * std::sin(s.y()), band * s.z());
+    const Vec3 p = sensor_from_cylinder * Vec3(rho * cos_[static_cast<std::size_t>(i)],
+                                               rho * sin_[static_cast<std::size_t>(i)], band * s.z());
     const double z = p.z();
     if (!(z >= static_cast<double>(gate_.min_m) && z <= static_cast<double>(gate_.max_m))) continue;
     const long col = std::lround(fx_ * p.x() / z + cx_);

@@ -56,6 +56,7 @@ class CoverageProbe {
   float scale_m_ = 0.0F;
   KinectDepthLut lut_;
   std::array<Vec3, kCoverageSamples> samples_{};
+  std::array<double, kCoverageSamples> cos_{}, sin_{};  ///< of each sample's theta
 };
 
 }  // namespace proxguard
