@@ -282,7 +282,10 @@ void Pipeline::capture_loop(Sensor& sensor, SensorStats& ss) {
       } else {
         stats_.dropped.fetch_add(1, std::memory_order_relaxed);
         ss.dropped.fetch_add(1, std::memory_order_relaxed);
-        (void)sensor.free_ring.try_push(idx);  // cannot fail: the pool fits the ring
+        // The frame is free again: it becomes the spare (this thread is the free ring's
+        // consumer, never its producer; the spare was handed to the source above).
+        spare = idx;
+        have_spare = true;
       }
     } else if (st == SourceStatus::kDropped) {
       if (have_spare) have_spare = false;  // taken by the source as its next buffer
