@@ -490,19 +490,9 @@ class App {
                              s.cylinder_protective_m[cu].load(), s.cylinder_coverage[cu].load()});
     }
     for (int i = 0; i < pipeline_->num_sensors(); ++i) {
-      const auto& ss = s.sensors[static_cast<std::size_t>(i)];
-      metrics::SensorMetrics x;
-      x.name = config_.sensors[static_cast<std::size_t>(i)].name;
-      x.connected = ss.source_connected.load();
-      x.stalled = ss.stalled.load();
-      x.fused = ss.fused.load();
-      x.fps = ss.fps.load();
-      x.received = ss.received.load();
-      x.dropped = ss.dropped.load();
-      const auto lat = ss.latency_us.load();
-      x.latency_s = lat >= 0 ? static_cast<double>(lat) * 1e-6 : -1.0;
-      x.obstacle_points = static_cast<std::uint64_t>(std::max(0, ss.obstacle_points.load()));
-      m.sensors.push_back(std::move(x));
+      const auto x = sensor_status(i);
+      m.sensors.push_back({x.name, x.connected, x.stalled, x.fused, x.fps, x.received, x.dropped,
+                           x.latency_us ? *x.latency_us * 1e-6 : -1.0, x.obstacle_points});
     }
     m.sensors_live = s.sensors_live.load();
     m.ssm_enabled = config_.ssm.enabled;
@@ -517,6 +507,25 @@ class App {
     m.commit = build_commit();
     m.process_start_time_s = process_start_time_s();
     return metrics::format_prometheus(m);
+  }
+
+  /// Sensor i's figures as the status reports them (the metrics take theirs from here too).
+  ctl::StatusSnapshot::SensorStatus sensor_status(int i) const {
+    const auto& ss = pipeline_->stats().sensors[static_cast<std::size_t>(i)];
+    ctl::StatusSnapshot::SensorStatus x;
+    x.name = config_.sensors[static_cast<std::size_t>(i)].name;
+    x.source = pipeline_->source_name(i);
+    x.connected = ss.source_connected.load();
+    x.stalled = ss.stalled.load();
+    x.fused = ss.fused.load();
+    x.fps = ss.fps.load();
+    x.received = ss.received.load();
+    x.dropped = ss.dropped.load();
+    x.errors = ss.source_errors.load();
+    const auto lat = ss.latency_us.load();
+    if (lat >= 0) x.latency_us = static_cast<double>(lat);
+    x.obstacle_points = static_cast<std::uint64_t>(std::max(0, ss.obstacle_points.load()));
+    return x;
   }
 
   nlohmann::json status_json() {
@@ -553,20 +562,7 @@ class App {
     ctl::StatusSnapshot::SourceDetail detail;
     for (int i = 0; i < pipeline_->num_sensors(); ++i) {
       const auto& ss = s.sensors[static_cast<std::size_t>(i)];
-      const auto& sc = config_.sensors[static_cast<std::size_t>(i)];
-      ctl::StatusSnapshot::SensorStatus x;
-      x.name = sc.name;
-      x.source = pipeline_->source_name(i);
-      x.connected = ss.source_connected.load();
-      x.stalled = ss.stalled.load();
-      x.fused = ss.fused.load();
-      x.fps = ss.fps.load();
-      x.received = ss.received.load();
-      x.dropped = ss.dropped.load();
-      x.errors = ss.source_errors.load();
-      const auto lat = ss.latency_us.load();
-      if (lat >= 0) x.latency_us = static_cast<double>(lat);
-      x.obstacle_points = static_cast<std::uint64_t>(std::max(0, ss.obstacle_points.load()));
+      auto x = sensor_status(i);
       st.sensor.source += (i == 0 ? "" : "+") + x.source;
       st.sensor.connected = st.sensor.connected && x.connected;
       if (x.stalled) st.fusion.stalled.push_back(x.name);

@@ -31,8 +31,6 @@ constexpr double kMaxTrackingErrorRad = 0.25;
 
 bool running(const nlohmann::json& s) { return s["mode"] == "normal" || s["mode"] == "cap"; }
 
-std::uint64_t u64(const nlohmann::json& j) { return j.get<std::uint64_t>(); }
-
 std::string timeline(const std::vector<nlohmann::json>& samples) {
   std::string out;
   std::string last;
@@ -355,9 +353,7 @@ TEST(DaemonFaults, EndOfTheScenarioIsOneInfoLineWithoutTheBlackBox) {
 // cleanly. (Resuming after the device returns cannot be produced with fakenect; the resume
 // after a sensor stall is SensorStallHoldsAndResumes, on the replay source.)
 TEST(DaemonFaults, FreenectDeviceLostHoldsAndReconnectsWithBackoff) {
-  if (!std::filesystem::exists("/usr/lib/x86_64-linux-gnu/fakenect/libfreenect.so.0.5")) {
-    GTEST_SKIP() << "Debian's fakenect library is not installed (/usr/lib/x86_64-linux-gnu/fakenect)";
-  }
+  if (!have_fakenect()) GTEST_SKIP() << "Debian's fakenect library is not installed (" << kFakenectLib << ")";
   TempDir dump;
   const auto times = frame_times(150, 0.0);
   write_dump(dump.path() / "rec", times, 2047);

@@ -17,12 +17,6 @@
 namespace proxguard::test {
 namespace {
 
-constexpr const char* kFakenectLib = "/usr/lib/x86_64-linux-gnu/fakenect";
-
-bool have_fakenect() { return std::filesystem::exists(std::string(kFakenectLib) + "/libfreenect.so.0.5"); }
-
-std::uint64_t u64(const nlohmann::json& j) { return j.get<std::uint64_t>(); }
-
 // At the end of its recording fakenect fails like an unplugged Kinect: the freenect source
 // reports the device lost (source_detail.errors) and starts reconnecting.
 bool device_lost(const nlohmann::json& s) { return u64(s["source_detail"]["errors"]) >= 1; }

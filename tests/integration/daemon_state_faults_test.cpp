@@ -27,7 +27,6 @@
 namespace proxguard::test {
 namespace {
 
-std::uint64_t u64(const nlohmann::json& j) { return j.get<std::uint64_t>(); }
 bool running(const nlohmann::json& s) { return s["mode"] == "normal" || s["mode"] == "cap"; }
 
 std::string timeline(const std::vector<nlohmann::json>& samples) {

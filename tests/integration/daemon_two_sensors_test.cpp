@@ -20,12 +20,6 @@
 namespace proxguard::test {
 namespace {
 
-constexpr const char* kFakenectLib = "/usr/lib/x86_64-linux-gnu/fakenect";
-
-bool have_fakenect() { return std::filesystem::exists(std::string(kFakenectLib) + "/libfreenect.so.0.5"); }
-
-std::uint64_t u64(const nlohmann::json& j) { return j.get<std::uint64_t>(); }
-
 /// The depth lines of a fakenect INDEX.txt: their timestamps (seconds), in order.
 std::vector<double> depth_times(const std::filesystem::path& index) {
   std::ifstream in(index);

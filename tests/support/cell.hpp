@@ -16,6 +16,16 @@
 
 namespace proxguard::test {
 
+/// Debian's fakenect (libfreenect-dev's replacement library that replays a recording folder
+/// named by FAKENECT_PATH); tests that need it skip when it is absent.
+inline constexpr const char* kFakenectLib = "/usr/lib/x86_64-linux-gnu/fakenect";
+inline bool have_fakenect() {
+  return std::filesystem::exists(std::string(kFakenectLib) + "/libfreenect.so.0.5");
+}
+
+/// A status count as an unsigned integer (throws when it is not one).
+inline std::uint64_t u64(const nlohmann::json& j) { return j.get<std::uint64_t>(); }
+
 /// True when `want` appears in `seq` as a subsequence (e.g. a mode timeline).
 inline bool contains_in_order(const std::vector<std::string>& seq, const std::vector<std::string>& want) {
   std::size_t k = 0;
