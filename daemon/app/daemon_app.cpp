@@ -144,6 +144,7 @@ class App {
  public:
   explicit App(const AppOptions& options) : options_(options), overrides_(options.overrides) {
     config_ = load_effective_config(options.config_file, overrides_);
+    start_config_ = config_;
     init_logging("proxguardd", options.log_level.empty() ? config_.logging.level : options.log_level);
     robot_ = validate_for_start(config_);  // the rules `proxguard config check` applies
     for (const auto& [key, src] : scenario_overrides(config_)) {
@@ -188,11 +189,13 @@ class App {
     so.idle_timeout_s = config_.control_socket.idle_timeout_s;
     server_ = std::make_unique<ControlServer>(
         so, [this](const ctl::Request& r, const PeerCred& p) { return handle(r, p); });
+    // From here the control socket's thread may replace config_ (set, reload): this thread
+    // reads it only under app_mutex_, or reads start_config_.
     server_->start();
     spdlog::info("control socket {}", so.socket_path.string());
     if (metrics_) {
       metrics_->start();
-      spdlog::info("metrics on http://127.0.0.1:{}/metrics", config_.metrics.port);
+      spdlog::info("metrics on http://127.0.0.1:{}/metrics", start_config_.metrics.port);
     }
     if (view_) {
       view_->start();
@@ -362,7 +365,7 @@ class App {
           if (!sensor_silent_logged_[iu] && pipeline_->uptime_s() > kSilentSensorS) {
             sensor_silent_logged_[iu] = true;
             spdlog::warn("sensor {} ({}) has delivered no frame {:.0f} s after the start",
-                         config_.sensors[iu].name, pipeline_->source_name(i), kSilentSensorS);
+                         start_config_.sensors[iu].name, pipeline_->source_name(i), kSilentSensorS);
           }
           continue;
         }
@@ -372,11 +375,12 @@ class App {
           spdlog::warn(
               "sensor {} ({}) stalled: no frame for {} frame periods; {} of {} sensors delivering, {} "
               "required",
-              config_.sensors[iu].name, pipeline_->source_name(i), config_.monitor.stall_frames,
+              start_config_.sensors[iu].name, pipeline_->source_name(i), start_config_.monitor.stall_frames,
               s.sensors_live.load(), pipeline_->num_sensors(),
-              config_.monitor.min_sensors == 0 ? pipeline_->num_sensors() : config_.monitor.min_sensors);
+              start_config_.monitor.min_sensors == 0 ? pipeline_->num_sensors()
+                                                     : start_config_.monitor.min_sensors);
         } else {
-          spdlog::info("sensor {} ({}) delivering again", config_.sensors[iu].name,
+          spdlog::info("sensor {} ({}) delivering again", start_config_.sensors[iu].name,
                        pipeline_->source_name(i));
         }
       }
@@ -398,7 +402,7 @@ class App {
         for (int i = 0; i < pipeline_->num_sensors(); ++i) {
           const auto& ss = s.sensors[static_cast<std::size_t>(i)];
           if (!ss.stalled.load(std::memory_order_acquire)) continue;
-          stalled += (stalled.empty() ? "" : ", ") + config_.sensors[static_cast<std::size_t>(i)].name;
+          stalled += (stalled.empty() ? "" : ", ") + start_config_.sensors[static_cast<std::size_t>(i)].name;
           stalled_ended = stalled_ended && ss.source_ended.load(std::memory_order_acquire);
         }
         const bool stall = reason == static_cast<int>(HoldReason::kSensorStall) ||
@@ -495,7 +499,7 @@ class App {
                            x.latency_us ? *x.latency_us * 1e-6 : -1.0, x.obstacle_points});
     }
     m.sensors_live = s.sensors_live.load();
-    m.ssm_enabled = config_.ssm.enabled;
+    m.ssm_enabled = start_config_.ssm.enabled;
     m.ssm_stopped = s.ssm_stopped.load();
     m.ssm_scale = s.ssm_scale.load();
     m.ssm_stops = s.ssm_stops.load();
@@ -513,7 +517,7 @@ class App {
   ctl::StatusSnapshot::SensorStatus sensor_status(int i) const {
     const auto& ss = pipeline_->stats().sensors[static_cast<std::size_t>(i)];
     ctl::StatusSnapshot::SensorStatus x;
-    x.name = config_.sensors[static_cast<std::size_t>(i)].name;
+    x.name = start_config_.sensors[static_cast<std::size_t>(i)].name;
     x.source = pipeline_->source_name(i);
     x.connected = ss.source_connected.load();
     x.stalled = ss.stalled.load();
@@ -967,7 +971,11 @@ class App {
   AppOptions options_;
   std::mutex app_mutex_;  ///< serialises handle() (control socket thread) and SIGHUP reload (main)
   std::vector<Override> overrides_;
-  Config config_;
+  Config config_;  ///< the effective configuration: written under app_mutex_ (set, reload)
+  /// The configuration as the daemon started: never written after the constructor, so any
+  /// thread (metrics, main-loop logging) reads its start-time keys (sensor names, monitor,
+  /// ssm.enabled) without app_mutex_. config_ is for the lock holders only.
+  Config start_config_;
   RobotModel robot_;
   std::unique_ptr<Pipeline> pipeline_;
   std::unique_ptr<RecordingGroup> recording_;

@@ -13,10 +13,12 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include "support/cell.hpp"
 #include "support/tcp.hpp"
@@ -172,6 +174,65 @@ TEST(DaemonMetrics, RealPrometheusScrapesTheDaemon) {
   EXPECT_GE(query("proxguard_holds_total"), 1.0);
   EXPECT_EQ(query("proxguard_hold_reason%7Breason%3D%22none%22%7D"), 0.0);
   prom.terminate(10000ms);
+}
+
+/// GET /metrics over a raw loopback connection (no child process: fast enough to scrape in a
+/// loop); the whole response, or empty when the connection fails.
+std::string scrape(int port) {
+  const int fd = tcp_connect(port);
+  if (fd < 0) return {};
+  const std::string request = "GET /metrics HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n";
+  if (::send(fd, request.data(), request.size(), MSG_NOSIGNAL) != static_cast<ssize_t>(request.size())) {
+    ::close(fd);
+    return {};
+  }
+  std::string out;
+  char buf[4096];
+  for (ssize_t n; (n = ::recv(fd, buf, sizeof buf, 0)) > 0;) out.append(buf, static_cast<std::size_t>(n));
+  ::close(fd);
+  return out;
+}
+
+// The metrics thread serves while the control socket's thread rewrites the configuration
+// (set, reload): the metrics read only what was fixed at start and the pipeline's atomics, never
+// the configuration being replaced (under ThreadSanitizer this was a data race on the sensor's
+// name). Every scrape is whole and names the sensor; every change is applied.
+TEST(DaemonMetrics, ScrapesWhileTheConfigurationChangesSeeTheSensorAndEveryChangeApplies) {
+  const int port = free_tcp_port();
+  Cell cell(metrics_cell(port));
+  ASSERT_TRUE(cell.wait_status([](const nlohmann::json& s) { return s["mode"] != "starting"; }, 30s))
+      << cell.daemon().log();
+  const std::string name = cell.status()["sensors"][0]["name"].get<std::string>();
+  std::atomic<bool> done{false};
+  std::atomic<int> scrapes{0}, whole{0};
+  std::thread scraper([&] {
+    while (!done.load()) {
+      const std::string r = scrape(port);
+      scrapes.fetch_add(1);
+      if (r.find("proxguard_sensor_connected{sensor=\"" + name + "\"}") != std::string::npos &&
+          r.find("proxguard_build_info") != std::string::npos)
+        whole.fetch_add(1);
+    }
+  });
+  int applied = 0;
+  std::string failure;  // a request that throws (the daemon gone) must still join the scraper
+  try {
+    for (int i = 0; i < 20; ++i) {
+      const double kshp = 1.0 + 0.05 * (i % 8);
+      if (cell.request({{"cmd", "set"}, {"key", "perception.kshp"}, {"value", kshp}}).value("ok", false))
+        ++applied;
+      if (cell.request({{"cmd", "reload"}}).value("ok", false)) ++applied;
+    }
+  } catch (const std::exception& e) {
+    failure = e.what();
+  }
+  done.store(true);
+  scraper.join();
+  EXPECT_EQ(failure, "") << cell.daemon().log();
+  EXPECT_EQ(applied, 40) << cell.daemon().log();
+  EXPECT_GE(scrapes.load(), 1);
+  EXPECT_EQ(whole.load(), scrapes.load()) << cell.daemon().log();
+  EXPECT_TRUE(cell.daemon().alive()) << cell.daemon().log();
 }
 
 // A local process already listens on the metrics port: by default the daemon warns and runs
