@@ -122,14 +122,14 @@ link:
 realtime:
   policy: enforce           # enforce (fatal on failure) | warn (log once, go on)
   lock_memory: true
-  # Fits a 2-core machine: sensor capture and the monitor share CPU 0; classification, control
-  # and the PXI link (the hot path) run on CPU 1. The link runs beside the control thread, above
-  # it: the command is written as soon as it is submitted, without a wake-up of the other CPU
-  # (measured: controlled -> sent p99 0.14-0.25 ms beside control, 2.8-2.9 ms on CPU 0;
-  # docs/performance.md, "Thread placement"). On CPU 0 the monitor preempts capture (the sim
-  # source renders there; a real Kinect's USB transfers are buffered by the kernel).
-  capture:  {cpu: 0, priority: 70}
-  classify: {cpu: 1, priority: 70}
+  # Fits a 2-core machine: the whole hot path (sensor capture, classification, control and the
+  # PXI link) runs on CPU 1, so no hand-over between them waits for the other CPU to wake; the
+  # deadline monitor runs alone on CPU 0. Each consumer runs above its producer (classify over
+  # capture, control over classify, link over control), so a hand-over preempts the thread that
+  # made it. Measured (docs/performance.md, "Thread placement"): receipt -> sent p50 119 us and
+  # p99 167-199 us with every thread on CPU 1, against 215-223 / 351-383 us with capture on CPU 0.
+  capture:  {cpu: 1, priority: 70}
+  classify: {cpu: 1, priority: 72}
   control:  {cpu: 1, priority: 75}
   link:     {cpu: 1, priority: 85}
   monitor:  {cpu: 0, priority: 80}

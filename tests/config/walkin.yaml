@@ -81,14 +81,12 @@ link:
 realtime:
   policy: enforce           # enforce (fatal on failure) | warn (log once, go on)
   lock_memory: true
-  # Fits a 2-core machine: sensor capture, the PXI link and the monitor share CPU 0;
-  # classification and control (the hot path) run on CPU 1. On CPU 0 the link (short bursts,
-  # on the latency path to the PXI) preempts the monitor, which preempts capture (the sim
-  # source renders there; a real Kinect's USB transfers are buffered by the kernel).
-  capture:  {cpu: 0, priority: 70}
-  classify: {cpu: 1, priority: 70}
+  # The default placement (config/proxguard.yaml): the hot path on CPU 1, each consumer above
+  # its producer; the monitor alone on CPU 0.
+  capture:  {cpu: 1, priority: 70}
+  classify: {cpu: 1, priority: 72}
   control:  {cpu: 1, priority: 75}
-  link:     {cpu: 0, priority: 85}
+  link:     {cpu: 1, priority: 85}
   monitor:  {cpu: 0, priority: 80}
   frame_pool_size: 8
 

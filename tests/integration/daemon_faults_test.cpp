@@ -402,53 +402,83 @@ TEST(DaemonFaults, FreenectDeviceLostHoldsAndReconnectsWithBackoff) {
 
 // ---- Overload ----------------------------------------------------------------------------------
 
-// Safe behaviour: a SCHED_FIFO busy loop above the classify/control priorities (below the link's,
-// which shares their CPU and must keep answering heartbeats) on their CPU for
-// 3 s -> deadline misses counted, hold after K (monitor.hold_after_consecutive_misses)
-// consecutive misses with reason deadline-misses, and recovery once the load stops.
-TEST(DaemonFaults, OverloadOnTheClassifyCpuHoldsAndRecovers) {
-  if (sysconf(_SC_NPROCESSORS_ONLN) < 2)
-    GTEST_SKIP() << "needs CPU 1 (the classify CPU of the default config)";
+// A SCHED_FIFO busy loop at priority 80 on CPU 1 for 3 s (above capture, classify and control;
+// below the link, which must keep answering heartbeats), with the daemon started with `sets`:
+// waits for `reason` in the status, then for the recovery; returns the deadline misses counted
+// over the overload, or -1 when the test cannot run here (the caller skips).
+std::int64_t overload_cpu1(const std::vector<std::string>& sets, const std::string& reason,
+                           std::string& why) {
+  if (sysconf(_SC_NPROCESSORS_ONLN) < 2) {
+    why = "needs CPU 1 (the hot path's CPU of the default config)";
+    return -1;
+  }
   {
     sched_param p{};
     p.sched_priority = 1;
-    if (sched_setscheduler(0, SCHED_FIFO, &p) != 0) GTEST_SKIP() << "SCHED_FIFO not permitted here";
+    if (sched_setscheduler(0, SCHED_FIFO, &p) != 0) {
+      why = "SCHED_FIFO not permitted here";
+      return -1;
+    }
     p.sched_priority = 0;
     sched_setscheduler(0, SCHED_OTHER, &p);
   }
-  if (!std::filesystem::exists("/usr/bin/stress-ng")) GTEST_SKIP() << "stress-ng not installed";
+  if (!std::filesystem::exists("/usr/bin/stress-ng")) {
+    why = "stress-ng not installed";
+    return -1;
+  }
   if (kSanitizerSlowdown != 1) {
     // The sanitized daemon runs with a stretched deadline (sanitizer_daemon_sets) that a 3 s
     // stall does not exceed often enough for K consecutive misses; deadline accounting is a
     // timing behaviour, checked by this test in the plain build.
-    GTEST_SKIP() << "deadline accounting under overload is tested in the non-sanitizer build";
+    why = "deadline accounting under overload is tested in the non-sanitizer build";
+    return -1;
   }
-  Cell cell(cell_with({"sensor.sim.loop=true"}));
+  std::vector<std::string> all = {"sensor.sim.loop=true"};
+  all.insert(all.end(), sets.begin(), sets.end());
+  Cell cell(cell_with(all));
   // The PXI simulator stands for a machine of its own: keep it off the CPU the load takes, or it
   // stops streaming joint states and the daemon holds (rightly) for state-stale instead.
   cpu_set_t cpu0;
   CPU_ZERO(&cpu0);
   CPU_SET(0, &cpu0);
-  ASSERT_EQ(sched_setaffinity(cell.sim().pid(), sizeof cpu0, &cpu0), 0);
-  ASSERT_TRUE(cell.wait_status(running, 20s)) << cell.daemon().log();
+  EXPECT_EQ(sched_setaffinity(cell.sim().pid(), sizeof cpu0, &cpu0), 0);
+  EXPECT_TRUE(cell.wait_status(running, 20s)) << cell.daemon().log();
   const auto before = cell.status();
   bool fifo = false;
   for (const auto& t : before["threads"]) fifo = fifo || t["policy"] == "fifo";
   Process stress({"/usr/bin/stress-ng", "--cpu", "1", "--taskset", "1", "--sched", "fifo", "--sched-prio",
                   "80", "--timeout", "3s", "--quiet"},
                  cell.dir().path() / "stress.log");
-  EXPECT_TRUE(
-      cell.wait_status([](const nlohmann::json& s) { return s["hold_reason"] == "deadline-misses"; }, 15s))
+  EXPECT_TRUE(cell.wait_status([&](const nlohmann::json& s) { return s["hold_reason"] == reason; }, 15s))
       << "threads fifo: " << fifo << "; " << timeline(cell.samples()) << "\n"
       << stress.log();
   EXPECT_EQ(stress.wait(20s), 0) << stress.log();
-  ASSERT_TRUE(cell.wait_status(running, 15s)) << timeline(cell.samples());
+  EXPECT_TRUE(cell.wait_status(running, 15s)) << timeline(cell.samples());
   const auto after = cell.status();
-  const auto k =
-      static_cast<std::uint64_t>(3);  // monitor.hold_after_consecutive_misses of the default config
-  EXPECT_GE(u64(after["deadline"]["misses"]), u64(before["deadline"]["misses"]) + k);
   cell.daemon().signal(SIGTERM);
   EXPECT_EQ(cell.daemon().wait(10s), 0);
+  return static_cast<std::int64_t>(u64(after["deadline"]["misses"]) - u64(before["deadline"]["misses"]));
+}
+
+// Safe behaviour: with capture on CPU 0, frames keep arriving while classify and control on
+// CPU 1 are starved -> deadline misses counted, hold after K (monitor.hold_after_consecutive_misses)
+// consecutive misses with reason deadline-misses, and recovery once the load stops.
+TEST(DaemonFaults, OverloadOnTheClassifyCpuHoldsAndRecovers) {
+  std::string why;
+  const std::int64_t misses =
+      overload_cpu1({"realtime.capture.cpu=0", "realtime.classify.priority=70"}, "deadline-misses", why);
+  if (misses < 0) GTEST_SKIP() << why;
+  EXPECT_GE(misses, 3);  // monitor.hold_after_consecutive_misses of the default config
+}
+
+// With the default placement the whole hot path (capture too) is on CPU 1: the same overload
+// stops the frames, so the monitor (on CPU 0) holds for the sensor stall; a frame that was never
+// received is not a deadline miss. The daemon recovers once the load stops.
+TEST(DaemonFaults, OverloadOnTheHotPathCpuHoldsForTheSensorStallAndRecovers) {
+  std::string why;
+  const std::int64_t misses = overload_cpu1({}, "sensor-stall", why);
+  if (misses < 0) GTEST_SKIP() << why;
+  EXPECT_LE(misses, 1);  // at most the frame in flight when the load began
 }
 
 // ---- Bad reconfiguration during cap --------------------------------------------------------------

@@ -409,7 +409,13 @@ void run_armed(bool with_view, bool two_sensors = false) {
   EXPECT_LE(seen, two_sensors ? 5 : 4);
 }
 
-TEST(RtAlloc, CaptureClassifyControlLinkAllocateNothingAfterWarmUp) { run_armed(false); }
+// Under sanitizers the hooks are off and the case with the view open runs the same pipeline
+// (and the view's threads besides): skipped there to keep the sanitizer stages short.
+TEST(RtAlloc, CaptureClassifyControlLinkAllocateNothingAfterWarmUp) {
+  if (!PROXGUARD_RT_ALLOC_HOOKS)
+    GTEST_SKIP() << "allocation hooks are off under sanitizers; the view case runs this pipeline";
+  run_armed(false);
+}
 
 // The live view reads the snapshot path: with a browser-like client open, the real-time threads
 // still allocate nothing (the view's own threads, "view" and "view-feed", do, and are not checked).

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <numbers>
 #include <string>
 
 #include "classify_kernel.hpp"
@@ -141,32 +142,52 @@ namespace {
 
 bool finite_iso(const Iso3& t) { return t.matrix().allFinite(); }
 
-/// Bounds (detail::RowBound) of every image row for the box [lo, hi] of a local frame
-/// (`sensor_from_local`), written to out[r * stride], one bound per block of `rows_per_block`
-/// rows when the box is in front of the sensor (else per row); `eps` is the box's inflation
-/// (already in lo/hi) and the margin of the depth bounds; the depth bound starts `nearer_m`
-/// nearer still (the raw bound with it). See compute_row_bounds. Real-time safe.
-void box_row_bounds(const Camera& camera, bool columns_increasing, bool rows_increasing, int width,
-                    int height, const Iso3& sensor_from_local, const Vec3& lo, const Vec3& hi, double eps,
-                    std::span<const float> raw_depth, int raw_depth_base, detail::RowBound* out,
-                    std::size_t stride, int rows_per_block, double nearer_m = 0.0) noexcept {
+/// Sides of the prisms that bound the sensing volumes and the body capsules (below). An
+/// octagon circumscribing a disk is 8 tan(pi/8) / pi = 1.055 times its area (a square: 1.27), and
+/// seen edge-on at most 1 / cos(pi/8) = 1.082 times its width (a square: 1.414).
+constexpr int kPrismSides = 8;
+
+/// Bounds (detail::RowBound) of every image row for the prism of a local frame
+/// (`sensor_from_local`) whose cross-section is the regular kPrismSides-gon circumscribing the
+/// disk of radius `radius` about the z axis, between z = z_lo and z = z_hi; written to
+/// out[r * stride], one bound per block of `rows_per_block` rows when the prism is in front of
+/// the sensor (else per row); `eps` is the prism's inflation (already in radius, z_lo, z_hi) and
+/// the margin of the depth bounds; the depth bound starts `nearer_m` nearer still (the raw bound
+/// with it). See compute_row_bounds. Real-time safe.
+void prism_row_bounds(const Camera& camera, bool columns_increasing, bool rows_increasing, int width,
+                      int height, const Iso3& sensor_from_local, double radius, double z_lo, double z_hi,
+                      double eps, std::span<const float> raw_depth, int raw_depth_base, detail::RowBound* out,
+                      std::size_t stride, int rows_per_block, double nearer_m = 0.0) noexcept {
   const float* col_x = camera.column_ray_x();
   const float* row_y = camera.row_ray_y();
-  std::array<Vec3, 8> p;
-  for (int i = 0; i < 8; ++i) {
-    const Vec3 q((i & 1) != 0 ? hi.x() : lo.x(), (i & 2) != 0 ? hi.y() : lo.y(),
-                 (i & 4) != 0 ? hi.z() : lo.z());
-    p[static_cast<std::size_t>(i)] = sensor_from_local * q;
+  constexpr std::size_t kN = kPrismSides;
+  constexpr std::size_t kVertices = 2 * kN;
+  // Vertex i < kN on the z_lo face, i + kN above it on the z_hi face; the circumradius makes the
+  // polygon's sides tangent to the disk (the polygon contains it).
+  const double rho = radius / std::cos(std::numbers::pi / static_cast<double>(kN));
+  std::array<Vec3, kVertices> p;
+  for (std::size_t i = 0; i < kN; ++i) {
+    const double a = (2.0 * static_cast<double>(i) + 1.0) * std::numbers::pi / static_cast<double>(kN);
+    const double x = rho * std::cos(a), y = rho * std::sin(a);
+    p[i] = sensor_from_local * Vec3(x, y, z_lo);
+    p[i + kN] = sensor_from_local * Vec3(x, y, z_hi);
   }
-  // With every corner in front of the sensor, planes with ray_y outside the corners' y/z range
-  // leave all corners on one side and miss the box; blocks of rows are then safe.
+  // The prism's edges: the sides of both faces and the vertical edges.
+  std::array<std::pair<std::size_t, std::size_t>, 3 * kN> edges;
+  for (std::size_t i = 0; i < kN; ++i) {
+    edges[i] = {i, (i + 1) % kN};
+    edges[kN + i] = {kN + i, kN + (i + 1) % kN};
+    edges[2 * kN + i] = {i, kN + i};
+  }
+  // With every vertex in front of the sensor, planes with ray_y outside the vertices' y/z range
+  // leave all vertices on one side and miss the prism; blocks of rows are then safe.
   const bool in_front = std::all_of(p.begin(), p.end(), [](const Vec3& v) { return v.z() > 1e-6; });
   double ry_lo = -std::numeric_limits<double>::infinity(), ry_hi = -ry_lo;
-  std::array<double, 8> slope{};  // corner y/z
+  std::array<double, kVertices> slope{};  // vertex y/z
   if (in_front) {
     ry_lo = -ry_lo;
     ry_hi = -ry_hi;
-    for (std::size_t i = 0; i < 8; ++i) {
+    for (std::size_t i = 0; i < kVertices; ++i) {
       slope[i] = p[i].y() / p[i].z();
       ry_lo = std::min(ry_lo, slope[i]);
       ry_hi = std::max(ry_hi, slope[i]);
@@ -192,16 +213,14 @@ void box_row_bounds(const Camera& camera, bool columns_increasing, bool rows_inc
       }
     };
     const auto slice = [&](double ry) {
-      std::array<double, 8> s;
-      for (std::size_t i = 0; i < 8; ++i) s[i] = p[i].y() - ry * p[i].z();
-      for (std::size_t i = 0; i < 8; ++i) {
-        if (s[i] == 0.0) add(p[i]);
-        for (std::size_t bit = 1; bit < 8; bit <<= 1) {  // the 3 edges from corner i to a higher corner
-          const std::size_t j = i | bit;
-          if (j == i) continue;
-          if ((s[i] < 0.0 && s[j] > 0.0) || (s[i] > 0.0 && s[j] < 0.0)) {
-            add(p[i] + (s[i] / (s[i] - s[j])) * (p[j] - p[i]));
-          }
+      std::array<double, kVertices> sd;
+      for (std::size_t i = 0; i < kVertices; ++i) sd[i] = p[i].y() - ry * p[i].z();
+      for (std::size_t i = 0; i < kVertices; ++i) {
+        if (sd[i] == 0.0) add(p[i]);
+      }
+      for (const auto& [i, j] : edges) {
+        if ((sd[i] < 0.0 && sd[j] > 0.0) || (sd[i] > 0.0 && sd[j] < 0.0)) {
+          add(p[i] + (sd[i] / (sd[i] - sd[j])) * (p[j] - p[i]));
         }
       }
     };
@@ -209,8 +228,8 @@ void box_row_bounds(const Camera& camera, bool columns_increasing, bool rows_inc
       slice(ry_a);
       if (r1 != r0) {
         slice(ry_b);
-        for (std::size_t i = 0; i < 8; ++i) {
-          if (slope[i] >= ry_a && slope[i] <= ry_b) add(p[i]);  // corners inside the wedge
+        for (std::size_t i = 0; i < kVertices; ++i) {
+          if (slope[i] >= ry_a && slope[i] <= ry_b) add(p[i]);  // vertices inside the wedge
         }
       }
     }
@@ -247,22 +266,22 @@ void box_row_bounds(const Camera& camera, bool columns_increasing, bool rows_inc
 /// The SIMD pass's early-out bounds (detail::RowBound), for every row and cylinder.
 ///
 /// Cylinder k's volume and sensing volume together are {0 < z < Kshp l_k, radial < max(SR, r_k)}
-/// in its body frame (Section 2.3, Table 1 lines 5-9). That set lies in the box
-/// [-R, R]^2 x [0, Kshp l_k], R = max(SR, r_k); we inflate the box by `eps` on every side (far
-/// more than the float rounding of the pass's transform, ~1e-6 of the coordinates). Every pixel
-/// of image row r lies on the plane {y = ray_y[r] z} (the pass computes
-/// p = d (ray_x[c], ray_y[r], 1)). For a block of rows r0..r1 with increasing ray_y, the pixels
-/// lie in the wedge between the planes of r0 and r1; box and wedge intersect in a convex
-/// polytope whose vertices are the box corners inside the wedge and the crossings of the 12 box
-/// edges with the two planes (with the box in front of the sensor, z > 0; otherwise blocks of
-/// one row, a single plane, whose slice may extend behind the sensor). Its z range bounds the
-/// depth d and, when every vertex has z > 0, its x/z range bounds ray_x[c] (x/z is
-/// linear-fractional, so its extremes over the polytope are at vertices), hence the columns. A
-/// pixel outside either range is not in the inflated box, so the pass's float evaluation cannot
-/// put it inside cylinder k or its sensing volume. With hidden_depth_m > 0
-/// (Occlusion::kConservative) the depth bound starts hidden_depth_m nearer: a pixel is also
-/// tested at a point of its own ray up to that much behind its depth. Real-time safe (no
-/// allocation).
+/// in its body frame (Section 2.3, Table 1 lines 5-9). We inflate that set by `eps` on every
+/// side (far more than the float rounding of the pass's transform, ~1e-6 of the coordinates):
+/// radius R = max(SR, r_k) + eps, -eps <= z <= Kshp l_k + eps; it lies in the prism over the
+/// regular octagon circumscribing the disk of radius R (kPrismSides). Every pixel of image row
+/// r lies on the plane {y = ray_y[r] z} (the pass computes p = d (ray_x[c], ray_y[r], 1)). For a
+/// block of rows r0..r1 with increasing ray_y, the pixels lie in the wedge between the planes of
+/// r0 and r1; prism and wedge intersect in a convex polytope whose vertices are the prism's
+/// vertices inside the wedge and the crossings of its 24 edges with the two planes (with the
+/// prism in front of the sensor, z > 0; otherwise blocks of one row, a single plane, whose slice
+/// may extend behind the sensor). Its z range bounds the depth d and, when every vertex has
+/// z > 0, its x/z range bounds ray_x[c] (x/z is linear-fractional, so its extremes over the
+/// polytope are at vertices), hence the columns. A pixel outside either range is not in the
+/// prism, so the pass's float evaluation cannot put it inside cylinder k or its sensing volume.
+/// With hidden_depth_m > 0 (Occlusion::kConservative) the depth bound starts hidden_depth_m
+/// nearer: a pixel is also tested at a point of its own ray up to that much behind its depth.
+/// Real-time safe (no allocation).
 void compute_row_bounds(const Camera& camera, bool columns_increasing, bool rows_increasing, int width,
                         int height, std::span<const CylinderPose> cylinders, const ClassifyParams& params,
                         double hidden_depth_m, float gate_max_m, std::span<const float> raw_depth,
@@ -275,9 +294,8 @@ void compute_row_bounds(const Camera& camera, bool columns_increasing, bool rows
     const double scale = sensor_from_cyl.translation().norm() + static_cast<double>(gate_max_m) + h + reach;
     const double eps = 1e-3 + 1e-4 * scale;
     const double rr = reach + eps;
-    box_row_bounds(camera, columns_increasing, rows_increasing, width, height, sensor_from_cyl,
-                   Vec3(-rr, -rr, -eps), Vec3(rr, rr, h + eps), eps, raw_depth, raw_depth_base, out + k,
-                   kMaxCylinders, 8, hidden_depth_m);
+    prism_row_bounds(camera, columns_increasing, rows_increasing, width, height, sensor_from_cyl, rr, -eps,
+                     h + eps, eps, raw_depth, raw_depth_base, out + k, kMaxCylinders, 8, hidden_depth_m);
   }
 }
 
@@ -285,8 +303,9 @@ void compute_row_bounds(const Camera& camera, bool columns_increasing, bool rows
 /// as the vectors a looser bound lets through; callgrind, docs/performance.md).
 constexpr int kBodyRowsPerBlock = 16;
 
-/// The same for the body capsules: capsule j (padded radius R, length L) lies in the box
-/// [-R, R]^2 x [-R, L + R] of its frame, inflated by eps like a cylinder's. Real-time safe.
+/// The same for the body capsules: capsule j (padded radius R, length L), inflated by eps like a
+/// cylinder's, lies in the octagonal prism of radius R + eps over -R - eps <= z <= L + R + eps
+/// of its frame. Real-time safe.
 void compute_body_bounds(const Camera& camera, bool columns_increasing, bool rows_increasing, int width,
                          int height, std::span<const BodyCapsulePose> bodies, const ClassifyParams& params,
                          float gate_max_m, std::span<const float> raw_depth, int raw_depth_base,
@@ -299,9 +318,8 @@ void compute_body_bounds(const Camera& camera, bool columns_increasing, bool row
     const double scale = sensor_from_cap.translation().norm() + static_cast<double>(gate_max_m) + len + rad;
     const double eps = 1e-3 + 1e-4 * scale;
     const double rr = rad + eps;
-    box_row_bounds(camera, columns_increasing, rows_increasing, width, height, sensor_from_cap,
-                   Vec3(-rr, -rr, -rr), Vec3(rr, rr, len + rr), eps, raw_depth, raw_depth_base, out + j,
-                   kMaxBodyCapsules, kBodyRowsPerBlock);
+    prism_row_bounds(camera, columns_increasing, rows_increasing, width, height, sensor_from_cap, rr, -rr,
+                     len + rr, eps, raw_depth, raw_depth_base, out + j, kMaxBodyCapsules, kBodyRowsPerBlock);
   }
 }
 

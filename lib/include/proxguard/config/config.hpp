@@ -177,7 +177,7 @@ struct ThreadConfig {
 struct RealtimeConfig {
   RealtimePolicy policy = RealtimePolicy::kEnforce;
   bool lock_memory = true;
-  ThreadConfig capture{0, 70}, classify{1, 70}, control{1, 75}, link{1, 85}, monitor{0, 80};
+  ThreadConfig capture{1, 70}, classify{1, 72}, control{1, 75}, link{1, 85}, monitor{0, 80};
   int frame_pool_size = 8;
 };
 
