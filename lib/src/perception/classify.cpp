@@ -142,33 +142,50 @@ namespace {
 
 bool finite_iso(const Iso3& t) { return t.matrix().allFinite(); }
 
-/// Sides of the prisms that bound the sensing volumes and the body capsules (below). An
-/// octagon circumscribing a disk is 8 tan(pi/8) / pi = 1.055 times its area (a square: 1.27), and
-/// seen edge-on at most 1 / cos(pi/8) = 1.082 times its width (a square: 1.414).
-constexpr int kPrismSides = 8;
+/// Sides of the prisms that bound the sensing volumes (kCylinderPrismSides) and the body
+/// capsules (kBodyPrismSides). An octagon circumscribing a disk is 8 tan(pi/8) / pi = 1.055
+/// times its area (a square: 1.27), and seen edge-on at most 1 / cos(pi/8) = 1.082 times its
+/// width (a square: 1.414); its bounds cost twice a square's (16 vertices, 24 edges). The
+/// sensing volumes are large and few: octagons. The body capsules are small and many: squares
+/// (measured, docs/performance.md).
+constexpr int kCylinderPrismSides = 8;
+constexpr int kBodyPrismSides = 4;
+
+/// The vertices of the regular N-gon whose sides are tangent to the unit circle: (cos, sin) of
+/// (2i + 1) pi / N times the circumradius 1 / cos(pi / N). Computed at static initialisation.
+template <int N>
+const std::array<std::array<double, 2>, N> kPrismVertices = [] {
+  std::array<std::array<double, 2>, N> v{};
+  const double n = static_cast<double>(N);
+  const double rho = 1.0 / std::cos(std::numbers::pi / n);
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const double a = (2.0 * static_cast<double>(i) + 1.0) * std::numbers::pi / n;
+    v[i] = {rho * std::cos(a), rho * std::sin(a)};
+  }
+  return v;
+}();
 
 /// Bounds (detail::RowBound) of every image row for the prism of a local frame
-/// (`sensor_from_local`) whose cross-section is the regular kPrismSides-gon circumscribing the
+/// (`sensor_from_local`) whose cross-section is the regular Sides-gon circumscribing the
 /// disk of radius `radius` about the z axis, between z = z_lo and z = z_hi; written to
 /// out[r * stride], one bound per block of `rows_per_block` rows when the prism is in front of
 /// the sensor (else per row); `eps` is the prism's inflation (already in radius, z_lo, z_hi) and
 /// the margin of the depth bounds; the depth bound starts `nearer_m` nearer still (the raw bound
 /// with it). See compute_row_bounds. Real-time safe.
+template <int Sides>
 void prism_row_bounds(const Camera& camera, bool columns_increasing, bool rows_increasing, int width,
                       int height, const Iso3& sensor_from_local, double radius, double z_lo, double z_hi,
                       double eps, std::span<const float> raw_depth, int raw_depth_base, detail::RowBound* out,
                       std::size_t stride, int rows_per_block, double nearer_m = 0.0) noexcept {
   const float* col_x = camera.column_ray_x();
   const float* row_y = camera.row_ray_y();
-  constexpr std::size_t kN = kPrismSides;
+  constexpr std::size_t kN = Sides;
   constexpr std::size_t kVertices = 2 * kN;
   // Vertex i < kN on the z_lo face, i + kN above it on the z_hi face; the circumradius makes the
   // polygon's sides tangent to the disk (the polygon contains it).
-  const double rho = radius / std::cos(std::numbers::pi / static_cast<double>(kN));
   std::array<Vec3, kVertices> p;
   for (std::size_t i = 0; i < kN; ++i) {
-    const double a = (2.0 * static_cast<double>(i) + 1.0) * std::numbers::pi / static_cast<double>(kN);
-    const double x = rho * std::cos(a), y = rho * std::sin(a);
+    const double x = radius * kPrismVertices<Sides>[i][0], y = radius * kPrismVertices<Sides>[i][1];
     p[i] = sensor_from_local * Vec3(x, y, z_lo);
     p[i + kN] = sensor_from_local * Vec3(x, y, z_hi);
   }
@@ -269,7 +286,7 @@ void prism_row_bounds(const Camera& camera, bool columns_increasing, bool rows_i
 /// in its body frame (Section 2.3, Table 1 lines 5-9). We inflate that set by `eps` on every
 /// side (far more than the float rounding of the pass's transform, ~1e-6 of the coordinates):
 /// radius R = max(SR, r_k) + eps, -eps <= z <= Kshp l_k + eps; it lies in the prism over the
-/// regular octagon circumscribing the disk of radius R (kPrismSides). Every pixel of image row
+/// regular octagon circumscribing the disk of radius R (kCylinderPrismSides). Every pixel of image row
 /// r lies on the plane {y = ray_y[r] z} (the pass computes p = d (ray_x[c], ray_y[r], 1)). For a
 /// block of rows r0..r1 with increasing ray_y, the pixels lie in the wedge between the planes of
 /// r0 and r1; prism and wedge intersect in a convex polytope whose vertices are the prism's
@@ -294,8 +311,9 @@ void compute_row_bounds(const Camera& camera, bool columns_increasing, bool rows
     const double scale = sensor_from_cyl.translation().norm() + static_cast<double>(gate_max_m) + h + reach;
     const double eps = 1e-3 + 1e-4 * scale;
     const double rr = reach + eps;
-    prism_row_bounds(camera, columns_increasing, rows_increasing, width, height, sensor_from_cyl, rr, -eps,
-                     h + eps, eps, raw_depth, raw_depth_base, out + k, kMaxCylinders, 8, hidden_depth_m);
+    prism_row_bounds<kCylinderPrismSides>(camera, columns_increasing, rows_increasing, width, height,
+                                          sensor_from_cyl, rr, -eps, h + eps, eps, raw_depth, raw_depth_base,
+                                          out + k, kMaxCylinders, 8, hidden_depth_m);
   }
 }
 
@@ -304,8 +322,8 @@ void compute_row_bounds(const Camera& camera, bool columns_increasing, bool rows
 constexpr int kBodyRowsPerBlock = 16;
 
 /// The same for the body capsules: capsule j (padded radius R, length L), inflated by eps like a
-/// cylinder's, lies in the octagonal prism of radius R + eps over -R - eps <= z <= L + R + eps
-/// of its frame. Real-time safe.
+/// cylinder's, lies in the prism (kBodyPrismSides: the box [-R - eps, R + eps]^2) over
+/// -R - eps <= z <= L + R + eps of its frame. Real-time safe.
 void compute_body_bounds(const Camera& camera, bool columns_increasing, bool rows_increasing, int width,
                          int height, std::span<const BodyCapsulePose> bodies, const ClassifyParams& params,
                          float gate_max_m, std::span<const float> raw_depth, int raw_depth_base,
@@ -318,8 +336,9 @@ void compute_body_bounds(const Camera& camera, bool columns_increasing, bool row
     const double scale = sensor_from_cap.translation().norm() + static_cast<double>(gate_max_m) + len + rad;
     const double eps = 1e-3 + 1e-4 * scale;
     const double rr = rad + eps;
-    prism_row_bounds(camera, columns_increasing, rows_increasing, width, height, sensor_from_cap, rr, -rr,
-                     len + rr, eps, raw_depth, raw_depth_base, out + j, kMaxBodyCapsules, kBodyRowsPerBlock);
+    prism_row_bounds<kBodyPrismSides>(camera, columns_increasing, rows_increasing, width, height,
+                                      sensor_from_cap, rr, -rr, len + rr, eps, raw_depth, raw_depth_base,
+                                      out + j, kMaxBodyCapsules, kBodyRowsPerBlock);
   }
 }
 
