@@ -56,7 +56,9 @@ inline constexpr int kSanitizerSlowdown = PROXGUARD_TEST_TSAN ? 8 : (PROXGUARD_T
 /// threads run under SCHED_OTHER (priority 0), because a SCHED_FIFO thread doing several times
 /// its normal work (run as root, ctest -j2 starts two daemons on the same pinned CPUs) starves
 /// the PXI simulator and the other test of CPU. The timing behaviour itself (overload, deadline
-/// misses) is tested in the plain build.
+/// misses) is tested in the plain build. They are not pinned either (cpu -1): the default
+/// placement puts the whole hot path on CPU 1, which a sanitized pipeline would overload; the
+/// kernel spreads them over both CPUs.
 inline std::vector<std::string> sanitizer_daemon_sets() {
   if (kSanitizerSlowdown == 1) return {};
   std::vector<std::string> sets = {"monitor.budget_ms=" + std::to_string(33 * kSanitizerSlowdown * 3),
@@ -64,6 +66,7 @@ inline std::vector<std::string> sanitizer_daemon_sets() {
                                    "monitor.max_state_age_ms=" + std::to_string(50 * kSanitizerSlowdown)};
   for (const char* t : {"capture", "classify", "control", "link", "monitor"}) {
     sets.push_back(std::string("realtime.") + t + ".priority=0");
+    sets.push_back(std::string("realtime.") + t + ".cpu=-1");
   }
   return sets;
 }
