@@ -71,6 +71,14 @@ if(PROXGUARD_SANITIZE)
   set_property(SOURCE ${CMAKE_CURRENT_SOURCE_DIR}/src/perception/classify_simd.cpp APPEND PROPERTY
                COMPILE_DEFINITIONS "HWY_DISABLED_TARGETS=HWY_SSSE3")
 endif()
+# UBSan's pointer-overflow check makes clang 14 spend 9 minutes on this one file (every pointer
+# step of the unrolled row loops of 16 instantiations x 3 targets gets a check; 73 s without it,
+# measured on the 2-vCPU VM). It stays off for this file only: AddressSanitizer still checks
+# every access the pass makes, and every other UBSan check stays on.
+if(PROXGUARD_SANITIZE MATCHES "undefined")
+  set_property(SOURCE ${CMAKE_CURRENT_SOURCE_DIR}/src/perception/classify_simd.cpp APPEND PROPERTY
+               COMPILE_OPTIONS "-fno-sanitize=pointer-overflow")
+endif()
 
 # The layering check (tests/cli/layers.sh): -DPROXGUARD_LAYER_PROBE=<layer>:<header> adds the
 # target `proxguard_layer_probe`, one file of <layer> that includes <header>.
