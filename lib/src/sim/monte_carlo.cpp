@@ -217,6 +217,19 @@ MonteCarloTrial make_monte_carlo_trial(const Scenario& base, const RobotModel& r
   const double travel_s = t.start_distance_m / t.speed_m_per_s;
   const double t_arrive = t.wait_s + travel_s;
   t.arrive_s = t_arrive;
+  if (!base.task.empty()) {
+    // With a task the arm moves: the target is the same point of the capsule (the same u) at the
+    // task's nominal pose at the arrival time, and the whole approach moves with it. (The start
+    // point's checks above were made at the initial pose.)
+    JointVec q_arrive;
+    task_nominal(base, q0, t_arrive, q_arrive);
+    LinkFrames frames_arrive;
+    forward_kinematics(robot, q_arrive, frames_arrive);
+    const Capsule moved = capsule_in_base(robot, frames_arrive, t.target_capsule);
+    const Vec3 shift = moved.a + u * (moved.b - moved.a) - t.target_m;
+    t.target_m += shift;
+    t.start_m += shift;
+  }
   const double t_leave = t_arrive + std::max(t.dwell_s, 1e-3);  // times strictly increasing
   const double t_back = t_leave + travel_s;
   ob.path = {Waypoint{0.0, t.start_m}, Waypoint{t.wait_s, t.start_m}, Waypoint{t_arrive, t.target_m},
@@ -234,14 +247,23 @@ Avoidability assess_avoidability(const MonteCarloTrial& trial, const RobotModel&
   a.observable = std::isfinite(none_first_cap_s) && none_first_cap_s < none_first_collision_s;
   const auto& capsule = robot.capsules.at(static_cast<std::size_t>(trial.target_capsule));
   a.required_m = capsule.radius_m + trial.inscribed_m;
-  // Jacobian of the target point at the initial pose (the trial's scenario gives it).
+  // Jacobian of the target point at the initial pose (the trial's scenario gives it), or with
+  // a task at its nominal pose at the arrival time (where the target was placed).
   JointVec q0 = robot.home;
   for (std::size_t i = 0; i < trial.scenario.initial_joints.size(); ++i)
     q0[static_cast<Eigen::Index>(i)] = trial.scenario.initial_joints[i];
   LinkFrames frames;
   forward_kinematics(robot, q0, frames);
   Jacobian3 j = Jacobian3::Zero(3, robot.num_joints);
-  point_jacobian_translational(robot, frames, trial.target_link, trial.target_m, j);
+  if (trial.scenario.task.empty()) {
+    point_jacobian_translational(robot, frames, trial.target_link, trial.target_m, j);
+  } else {
+    JointVec q_arrive;
+    task_nominal(trial.scenario, q0, trial.arrive_s, q_arrive);
+    LinkFrames frames_arrive;
+    forward_kinematics(robot, q_arrive, frames_arrive);
+    point_jacobian_translational(robot, frames_arrive, trial.target_link, trial.target_m, j);
+  }
   // max over unit d of sum_j c_j |J_j . d| = max over sign vectors s of |sum_j s_j c_j J_j|
   // (the support of the zonotope {J diag(c) u : |u|_inf <= 1} is attained at a vertex).
   auto bound = [&](bool accel) {

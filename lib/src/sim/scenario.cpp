@@ -5,6 +5,8 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <numbers>
+#include <utility>
 
 #include "proxguard/config/yaml_reader.hpp"
 #include "proxguard/core/error.hpp"
@@ -59,8 +61,8 @@ ObstacleSpec read_obstacle(const yaml::Node& o, std::size_t index) {
 
 Scenario load_scenario(const std::filesystem::path& file) {
   const yaml::Node root = yaml::load_file(file, "scenario file");
-  root.allow_only({"robot", "sensor_pose", "initial_joints", "task_constraint", "duration_s", "overrides",
-                   "obstacles", "description"});
+  root.allow_only({"robot", "sensor_pose", "initial_joints", "task_constraint", "task", "duration_s",
+                   "overrides", "obstacles", "description"});
   Scenario s;
   s.source = file;
   const auto dir = file.parent_path();
@@ -84,6 +86,17 @@ Scenario load_scenario(const std::filesystem::path& file) {
     s.task_constraint = tc->boolean();
     mark(*tc);
   }
+  if (const auto task = root.find("task")) {
+    for (const yaml::Node& w : task->items(1, 256, "task waypoints")) {
+      w.allow_only({"t", "joints"});
+      const yaml::Node t = w.at("t");
+      TaskWaypoint wp{t.number(yaml::greater_than(0.0)),
+                      w.at("joints").numbers(1, static_cast<std::size_t>(kMaxJoints))};
+      if (!s.task.empty() && !(wp.t_s > s.task.back().t_s)) t.fail("times must increase");
+      s.task.push_back(std::move(wp));
+    }
+    mark(*task);
+  }
   s.duration_s = root.at("duration_s").number(yaml::Bounds{0.0, 3600.0, true, false});
   if (const auto ov = root.find("overrides")) {
     for (const auto& [key, value] : ov->entries())
@@ -106,6 +119,28 @@ BodyRegion default_body_region(ObstacleShape shape, double radius_m) noexcept {
       return BodyRegion::kChest;
   }
   return BodyRegion::kChest;
+}
+
+void task_nominal(const Scenario& scenario, const JointVec& q_start, double t_s, JointVec& q_out) noexcept {
+  q_out = q_start;
+  double t_prev = 0.0;
+  for (const TaskWaypoint& w : scenario.task) {
+    const auto n = std::min(static_cast<std::size_t>(q_out.size()), w.joints.size());
+    if (t_s >= w.t_s) {
+      for (std::size_t j = 0; j < n; ++j) q_out[static_cast<Eigen::Index>(j)] = w.joints[j];
+      t_prev = w.t_s;
+      continue;
+    }
+    if (t_s > t_prev) {
+      const double tau = (t_s - t_prev) / (w.t_s - t_prev);
+      const double blend = 0.5 * (1.0 - std::cos(std::numbers::pi * tau));
+      for (std::size_t j = 0; j < n; ++j) {
+        const auto i = static_cast<Eigen::Index>(j);
+        q_out[i] += blend * (w.joints[j] - q_out[i]);
+      }
+    }
+    return;
+  }
 }
 
 Vec3 obstacle_position(const ObstacleSpec& obstacle, double t_s) noexcept {

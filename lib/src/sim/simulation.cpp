@@ -46,6 +46,19 @@ Simulation::Simulation(const Config& config, const RobotModel& robot, const Scen
                         "]: must be within the joint limits");
     }
   }
+  for (std::size_t w = 0; w < scenario_.task.size(); ++w) {
+    const auto& joints = scenario_.task[w].joints;
+    const std::string where = scenario_.source.string() + ": task[" + std::to_string(w) + "].joints";
+    if (static_cast<int>(joints.size()) != robot_.num_joints) {
+      throw ConfigError(where + ": has " + std::to_string(joints.size()) + " entries, robot " + robot_.name +
+                        " has " + std::to_string(robot_.num_joints) + " joints");
+    }
+    for (std::size_t i = 0; i < joints.size(); ++i) {
+      const auto& l = robot_.limits[i];
+      if (!(joints[i] >= l.position_min_rad && joints[i] <= l.position_max_rad))
+        throw ConfigError(where + "[" + std::to_string(i) + "]: must be within the joint limits");
+    }
+  }
   if (!(config_.sensor().fps > 0.0)) throw ConfigError("sensor.fps: must be > 0");
 }
 
@@ -82,7 +95,8 @@ SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
     q0[static_cast<Eigen::Index>(i)] = scenario_.initial_joints[i];
   controller.reset(q0);
   q0 = controller.last_command();  // clamped into the limits
-  controller.set_nominal(q0);      // the scenario's start pose is its nominal pose
+  controller.set_nominal(q0);      // the scenario's start pose is its nominal pose (and its task's start)
+  JointVec q_nominal = q0;         // the task's nominal pose at the frame time (task_nominal())
   pxi.reset(q0, JointVec::Zero(n));
 
   // One renderer, camera and classifier per configured sensor; the scenario's sensor_pose is
@@ -182,6 +196,10 @@ SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
       q_before = controller.last_command();
       v_before = controller.last_velocity();
     }
+    if (!scenario_.task.empty()) {
+      task_nominal(scenario_, q0, t, q_nominal);
+      controller.set_nominal(q_nominal);
+    }
     controller.step(summary, q_meas, dt, out);
     if (with_ssm) {
       // As the daemon: the command of a latched stop goes only as a retreat; a held command
@@ -211,7 +229,7 @@ SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
     fr.theta_deg = out.theta_rad * kRadToDeg;
     fr.theta_valid = out.mode == ControllerMode::kCap && out.preparatory_valid;
     fr.q = q_meas;
-    if ((q_meas - q0).cwiseAbs().maxCoeff() * kRadToDeg > kReturnedDeg) {
+    if ((q_meas - q_nominal).cwiseAbs().maxCoeff() * kRadToDeg > kReturnedDeg) {
       result.returned_s = std::numeric_limits<double>::infinity();
     } else if (std::isinf(result.returned_s)) {
       result.returned_s = t;
@@ -246,7 +264,8 @@ SimulationResult Simulation::run(std::vector<SimulationFrame>* trace) {
     if (trace != nullptr) trace->push_back(fr);
   }
   pxi.sample(t_segment, q_meas, v_meas, a_meas);
-  result.return_error_deg = (q_meas - q0).cwiseAbs().maxCoeff() * kRadToDeg;
+  task_nominal(scenario_, q0, frames * dt, q_nominal);
+  result.return_error_deg = (q_meas - q_nominal).cwiseAbs().maxCoeff() * kRadToDeg;
   if (result.return_error_deg > kReturnedDeg) result.returned_s = std::numeric_limits<double>::infinity();
   result.frames = frames;
   if (alignment_deg.empty()) {

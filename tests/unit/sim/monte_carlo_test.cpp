@@ -145,6 +145,36 @@ TEST(MonteCarlo, PathsHitTheStillArmAndStartClearOfIt) {
   }
 }
 
+// A base scenario with a task (config/scenarios/task-sweep.yaml): the same draws as without
+// it, the target carried to the same point of the capsule at the task's nominal pose at the
+// arrival time, so the obstacle meets the arm there (and the approach moves with it).
+TEST(MonteCarlo, WithATaskTheTargetIsWhereTheTaskCarriesTheArm) {
+  Fixture f;
+  const Scenario task = load_scenario(test::source_dir() / "config/scenarios/task-sweep.yaml");
+  ASSERT_FALSE(task.task.empty());
+  Scenario still = task;
+  still.task.clear();
+  int moved = 0;
+  for (int i = 0; i < 50; ++i) {
+    const auto a = make_monte_carlo_trial(still, f.robot, 5, i);
+    const auto b = make_monte_carlo_trial(task, f.robot, 5, i);
+    EXPECT_EQ(a.target_capsule, b.target_capsule);
+    EXPECT_EQ(a.speed_m_per_s, b.speed_m_per_s);
+    EXPECT_EQ(a.arrive_s, b.arrive_s);
+    EXPECT_LT(((b.start_m - b.target_m) - (a.start_m - a.target_m)).norm(), 1e-12) << "trial " << i;
+    JointVec q;
+    task_nominal(task, f.q0(), b.arrive_s, q);
+    LinkFrames at_arrival;
+    forward_kinematics(f.robot, q, at_arrival);
+    const auto& ob = b.scenario.obstacles[0];
+    EXPECT_LT(obstacle_clearance(b.scenario, ob.path[2].t_s, f.robot, at_arrival), 0.0) << "trial " << i;
+    const Capsule cap = capsule_in_base(f.robot, at_arrival, b.target_capsule);
+    EXPECT_LT(point_segment_distance(b.target_m, cap.a, cap.b), 1e-9) << "trial " << i;
+    if ((b.target_m - a.target_m).norm() > 0.05) ++moved;
+  }
+  EXPECT_GT(moved, 10);  // most arrivals fall inside the 8 s sweep
+}
+
 TEST(MonteCarlo, ClosedLoopWithoutAvoidanceCollides) {
   Fixture f;
   const Config config = load_config(test::source_dir() / "config/proxguard.yaml", f.base.overrides);

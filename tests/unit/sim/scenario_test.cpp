@@ -97,13 +97,57 @@ TEST(Scenario, ErrorsNameFileLineAndKey) {
             f + ":1:13: duration_s: must be > 0.0 and <= 3600.0 (got -1)");
   EXPECT_EQ(error_of(write(dir, "duration_s: 5\nobstacles: []\nspeed: 3\n")),
             f + ":3:1: speed: unknown key (allowed: robot, sensor_pose, initial_joints, task_constraint, "
-                "duration_s, overrides, obstacles, description)");
+                "task, duration_s, overrides, obstacles, description)");
+  EXPECT_EQ(error_of(write(dir, "duration_s: 5\nobstacles: []\ntask:\n  - {t: 0, joints: [0.1]}\n")),
+            f + ":4:9: task[0].t: must be > 0.0 (got 0)");
+  EXPECT_EQ(error_of(write(dir,
+                           "duration_s: 5\nobstacles: []\ntask:\n  - {t: 2, joints: [0.1]}\n  - {t: 1, "
+                           "joints: [0.2]}\n")),
+            f + ":5:9: task[1].t: times must increase (got 1)");
+  EXPECT_EQ(error_of(write(dir, "duration_s: 5\nobstacles: []\ntask:\n  - {t: 1, q: [0.1]}\n")),
+            f + ":4:12: task[0].q: unknown key (allowed: t, joints)");
   EXPECT_EQ(
       error_of(write(dir, "duration_s: 5\nobstacles:\n  - shape: box\n    path: [{t: 0, xyz: [0, 0, 0]}]\n")),
       f + ":3:5: obstacles[0].half_extents_m: required key is missing");
   EXPECT_EQ(error_of(write(dir, "duration_s: 5\ntask_constraint: maybe\nobstacles: []\n")),
             f + ":2:18: task_constraint: must be true or false (got maybe)");
   EXPECT_EQ(error_of(write(dir, "obstacles: []\n")), f + ":1:1: duration_s: required key is missing");
+}
+
+// task_nominal(): the cosine blend by hand. Segment 1 from q0 = (0, 1) at t = 0 to (2, 1) at
+// t = 2, segment 2 to (2, -1) at t = 4: at t = 0.5, tau = 1/4 and s = (1 - cos(pi/4))/2 =
+// 0.146447; at t = 1 (the middle) s = 1/2; at t = 3, segment 2's middle, (2, 0).
+TEST(Scenario, TaskNominalBlendsBetweenWaypoints) {
+  test::TempDir dir;
+  const auto s = load_scenario(write(
+      dir, "duration_s: 5\nobstacles: []\ntask:\n  - {t: 2, joints: [2, 1]}\n  - {t: 4, joints: [2, -1]}\n"));
+  ASSERT_EQ(s.task.size(), 2U);
+  JointVec q0(2);
+  q0 << 0.0, 1.0;
+  JointVec q;
+  const auto at = [&](double t) {
+    task_nominal(s, q0, t, q);
+    return q;
+  };
+  EXPECT_DOUBLE_EQ(at(-1.0)[0], 0.0);
+  EXPECT_DOUBLE_EQ(at(0.0)[0], 0.0);
+  EXPECT_NEAR(at(0.5)[0], 2.0 * 0.1464466094067262, 1e-12);
+  EXPECT_NEAR(at(1.0)[0], 1.0, 1e-12);
+  EXPECT_DOUBLE_EQ(at(1.0)[1], 1.0);
+  EXPECT_DOUBLE_EQ(at(2.0)[0], 2.0);
+  EXPECT_DOUBLE_EQ(at(2.0)[1], 1.0);
+  EXPECT_NEAR(at(3.0)[1], 0.0, 1e-12);
+  EXPECT_DOUBLE_EQ(at(3.0)[0], 2.0);
+  EXPECT_DOUBLE_EQ(at(4.0)[1], -1.0);
+  EXPECT_DOUBLE_EQ(at(100.0)[1], -1.0);
+  // The nominal velocity is zero at the waypoints and at most pi/2 times the segment's mean.
+  const double h = 1e-6;
+  EXPECT_NEAR((at(2.0 + h)[1] - at(2.0)[1]) / h, 0.0, 1e-5);
+  EXPECT_NEAR((at(1.0 + h)[0] - at(1.0 - h)[0]) / (2 * h), 3.14159265358979 / 2.0, 1e-6);
+  // Without a task: the start pose at every time.
+  const auto plain = load_scenario(write(dir, "duration_s: 5\nobstacles: []\n"));
+  task_nominal(plain, q0, 1.0, q);
+  EXPECT_EQ(q, q0);
 }
 
 TEST(Scenario, OverridesKeepTheirYamlText) {

@@ -6,7 +6,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <numbers>
+#include <sstream>
+#include <string>
 
 #include "proxguard/config/config.hpp"
 #include "proxguard/core/error.hpp"
@@ -182,6 +185,70 @@ TEST(Simulation, InitialJointsMustMatchTheRobot) {
   Scenario s = load_scenario(test::source_dir() / "config/scenarios/paper-demo.yaml");
   s.initial_joints = {0.0, 0.1};
   EXPECT_THROW(Simulation(c, m, s, Baseline::kFull, 1), ConfigError);
+}
+
+TEST(Simulation, TaskWaypointsMustMatchTheRobotAndItsLimits) {
+  const Config c = load_config(test::source_dir() / "config/proxguard.yaml");
+  const RobotModel m = load_robot(c);
+  Scenario s = load_scenario(test::source_dir() / "config/scenarios/task-sweep.yaml");
+  ASSERT_EQ(s.task.size(), 2U);
+  s.task[1].joints.pop_back();
+  EXPECT_THROW(Simulation(c, m, s, Baseline::kFull, 1), ConfigError);
+  s = load_scenario(test::source_dir() / "config/scenarios/task-sweep.yaml");
+  s.task[0].joints[0] = 4.0;  // joint 1's limit is 2.9671 rad
+  try {
+    Simulation(c, m, s, Baseline::kFull, 1);
+    ADD_FAILURE() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("task[0].joints[0]: must be within the joint limits"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+// config/scenarios/task-sweep.yaml: the nominal pose sweeps joint 1 to 1.6 rad and back. With
+// the hand moved 3 m away every baseline follows the task (joint 1 passes 1.5 rad) and ends at
+// its last pose. With the hand in the way, the first sight of it puts the controller in cap
+// mode, which leaves the task: `none` stops short of the hand and stays there (not returned);
+// `ssm` brakes earlier than `none` (the supervisor slows the task motion towards the hand), so
+// it stops farther away; `full` escapes and, once the sweep has turned back, returns.
+TEST(Simulation, TaskMovesTheNominalPoseAndCapModeLeavesIt) {
+  test::TempDir dir;
+  std::ifstream in(test::source_dir() / "config/scenarios/task-sweep.yaml");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  const std::string text = buffer.str();
+  const std::string hand = "[0.04, 0.58, 0.59]";
+  ASSERT_NE(text.find(hand), std::string::npos);
+  const auto robot = (test::source_dir() / "config/robots/ss-arm-1.yaml").string();
+  std::string far = text;
+  far.replace(far.find(hand), hand.size(), "[3.0, 3.0, 0.59]");
+  far.replace(far.find("../robots/ss-arm-1.yaml"), std::string("../robots/ss-arm-1.yaml").size(), robot);
+  const auto far_file = dir.path() / "far.yaml";
+  std::ofstream(far_file) << far;
+  const auto cfg = test::source_dir() / "config/proxguard.yaml";
+  for (const Baseline b : {Baseline::kNone, Baseline::kFull, Baseline::kSsm}) {
+    std::vector<SimulationFrame> trace;
+    const auto r = simulate_files(cfg, far_file, b, 1, {}, &trace, true);
+    double reached = 0.0;
+    for (const auto& f : trace) reached = std::max(reached, f.q[0]);
+    EXPECT_GT(reached, 1.5) << static_cast<int>(b);
+    EXPECT_EQ(r.cap_frames, 0) << static_cast<int>(b);
+    EXPECT_LT(r.return_error_deg, 0.1) << static_cast<int>(b);
+    EXPECT_TRUE(std::isfinite(r.returned_s)) << static_cast<int>(b);
+  }
+  const auto task = test::source_dir() / "config/scenarios/task-sweep.yaml";
+  const auto none = simulate_files(cfg, task, Baseline::kNone, 1, {}, nullptr, true);
+  EXPECT_EQ(none.collisions, 0);
+  EXPECT_GT(none.cap_frames, 0);
+  EXPECT_GT(none.return_error_deg, 10.0);  // stopped short of the sweep's return
+  EXPECT_TRUE(std::isinf(none.returned_s));
+  const auto ssm = simulate_files(cfg, task, Baseline::kSsm, 1, {}, nullptr, true);
+  EXPECT_GT(ssm.ssm_scaled_frames + ssm.ssm_stop_frames, 0);
+  EXPECT_GT(ssm.min_clearance_m, none.min_clearance_m);
+  const auto full = simulate_files(cfg, task, Baseline::kFull, 1, {}, nullptr, true);
+  EXPECT_EQ(full.collisions, 0);
+  EXPECT_LT(full.return_error_deg, 1.0);
 }
 
 // The iiwa 14 read from its URDF (real data) with config/proxguard-iiwa.yaml runs its own scene:

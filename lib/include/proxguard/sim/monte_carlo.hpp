@@ -119,8 +119,11 @@ struct MonteCarloTrial {
 std::uint64_t monte_carlo_stream(std::uint64_t seed, int trial, int redraw);
 
 /// Draw trial `trial` of the study with seed `seed`. `base` gives the robot, sensor pose,
-/// initial joints, task constraint and overrides (its obstacles are replaced); `robot` is the
-/// base scenario's robot. Throws ConfigError when the robot has no capsule on a covered link.
+/// initial joints, task constraint, task and overrides (its obstacles are replaced); `robot` is
+/// the base scenario's robot. With a task (scenario.hpp) the drawn target point is carried to
+/// the arm's nominal pose at the arrival time (the same point of the same capsule) and the
+/// approach with it, so the obstacle meets the moving arm there; the draws themselves are the
+/// same. Throws ConfigError when the robot has no capsule on a covered link.
 /// Not real-time safe.
 MonteCarloTrial make_monte_carlo_trial(const Scenario& base, const RobotModel& robot, std::uint64_t seed,
                                        int trial, const MonteCarloRanges& ranges = kMonteCarloRanges,

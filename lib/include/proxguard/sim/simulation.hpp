@@ -36,6 +36,8 @@ struct SimulationResult {
   int collisions = 0;
   double min_clearance_m = 0.0;
   double max_tilt_deg = 0.0;
+  /// Largest joint error (deg) at the end against the nominal pose there (the initial pose, or
+  /// the task's pose at the end: scenario.hpp, task_nominal()).
   double return_error_deg = 0.0;
   double vsj_alignment_deg_p50 = 0.0;  ///< NaN when there was no cap frame with a valid V_obs'
   int cap_frames = 0;
@@ -44,8 +46,9 @@ struct SimulationResult {
   /// there was none (the Monte Carlo avoidability criterion, monte_carlo.hpp, uses them).
   double first_cap_s = std::numeric_limits<double>::infinity();
   double first_collision_s = std::numeric_limits<double>::infinity();
-  /// Time of the first frame from which every joint stays within 1 deg of the initial pose to
-  /// the end (0 when it never left); +infinity when the arm is not back at the end.
+  /// Time of the first frame from which every joint stays within 1 deg of the nominal pose (the
+  /// initial pose, or the task's pose at that time) to the end (0 when it never left);
+  /// +infinity when the arm is not back at the end.
   double returned_s = 0.0;
   int ssm_stop_frames = 0;     ///< frames held by the supervisor's protective stop (*ssm baselines)
   int ssm_scaled_frames = 0;   ///< frames whose command the supervisor slowed
