@@ -175,7 +175,9 @@ inline nlohmann::json control_request(const std::filesystem::path& socket, const
   timeval tv{5, 0};
   setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv));
   const std::string line = request.dump() + "\n";
-  if (::write(fd, line.data(), line.size()) != static_cast<ssize_t>(line.size())) {
+  // MSG_NOSIGNAL: a daemon that closes its socket while a test polls it (SIGTERM at the end of a
+  // test, the poller still running) must give EPIPE here, not kill the test with SIGPIPE.
+  if (::send(fd, line.data(), line.size(), MSG_NOSIGNAL) != static_cast<ssize_t>(line.size())) {
     ::close(fd);
     return nullptr;
   }
