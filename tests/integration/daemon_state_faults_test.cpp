@@ -188,8 +188,17 @@ void expect_glitch_rejected(int joint, const std::string& value) {
   EXPECT_TRUE(saw_reason) << "the status never said state-implausible: " << timeline(cell.samples());
   cell.daemon().signal(SIGTERM);
   EXPECT_EQ(cell.daemon().wait(10s), 0);
-  const auto log = read_log(setup.log);
-  ASSERT_GT(log.size(), 150U);
+  // The simulator logs each command as it reads it, so the daemon's exit can precede the last
+  // lines: wait until the log holds every command the daemon had sent when it was stopped (the
+  // run up to the glitch, the hold and the 60 after it).
+  std::vector<Logged> log;
+  ASSERT_TRUE(wait_for(
+      [&] {
+        log = read_log(setup.log);
+        return log.size() >= sent + 60;
+      },
+      5s * kSanitizerSlowdown))
+      << "the command log holds " << log.size() << " commands, the daemon had sent at least " << sent + 60;
   expect_steps_within_limits(log);
   const double home = robot().home[joint];
   for (const auto& c : log) {
