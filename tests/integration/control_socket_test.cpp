@@ -473,10 +473,18 @@ TEST(ControlSocket, SigtermCommandsHoldThroughThePipelineBeforeTheControlSocketC
   EXPECT_EQ(cell->daemon().wait(10s), 0) << cell->daemon().log();
   if (fd >= 0) ::close(fd);
   EXPECT_TRUE(watcher.closed_by_peer(0));
-  const std::string sim = cell->sim().log();
-  const auto hold_at = sim.find("pxi-sim: holding (hold requested)");
-  const auto closed_at = sim.find("pxi-sim: closing session", hold_at == std::string::npos ? 0 : hold_at);
-  EXPECT_NE(closed_at, std::string::npos) << "the hold came after the PXI connection closed\n" << sim;
+  // The simulator notes the closed connection when it reads the end of the stream, which can
+  // come after the daemon's exit.
+  std::string sim;
+  const bool closed_after_hold = wait_for(
+      [&] {
+        sim = cell->sim().log();
+        const auto hold_at = sim.find("pxi-sim: holding (hold requested)");
+        return hold_at != std::string::npos &&
+               sim.find("pxi-sim: closing session", hold_at) != std::string::npos;
+      },
+      5s);
+  EXPECT_TRUE(closed_after_hold) << "the hold came after the PXI connection closed\n" << sim;
   const std::string log = cell->daemon().log();
   const auto hold_line = log.find("shutdown: hold commanded to the PXI");
   const auto socket_line = log.find("control socket closed");
