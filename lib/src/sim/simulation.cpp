@@ -8,6 +8,7 @@
 #include <numbers>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "proxguard/control/constraint.hpp"
 #include "proxguard/control/ssm.hpp"
@@ -22,6 +23,22 @@ namespace proxguard {
 namespace {
 constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 constexpr double kReturnedDeg = 1.0;  ///< SimulationResult::returned_s: every joint within this
+
+/// Throws ConfigError naming `where` unless `values` holds one value per joint of `robot`, each
+/// within that joint's position limits (NaN is not).
+void check_joint_values(const std::string& where, const std::vector<double>& values,
+                        const RobotModel& robot) {
+  if (static_cast<int>(values.size()) != robot.num_joints) {
+    throw ConfigError(where + ": has " + std::to_string(values.size()) + " entries, robot " + robot.name +
+                      " has " + std::to_string(robot.num_joints) + " joints");
+  }
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    const auto& l = robot.limits[i];
+    if (!(values[i] >= l.position_min_rad && values[i] <= l.position_max_rad))
+      throw ConfigError(where + "[" + std::to_string(i) + "]: must be within the joint limits");
+  }
+}
+
 }  // namespace
 
 Simulation::Simulation(const Config& config, const RobotModel& robot, const Scenario& scenario,
@@ -32,32 +49,11 @@ Simulation::Simulation(const Config& config, const RobotModel& robot, const Scen
       baseline_(baseline),
       seed_(seed),
       fast_render_(fast_render) {
-  if (!scenario_.initial_joints.empty() &&
-      static_cast<int>(scenario_.initial_joints.size()) != robot_.num_joints) {
-    throw ConfigError(scenario_.source.string() + ": initial_joints: has " +
-                      std::to_string(scenario_.initial_joints.size()) + " entries, robot " + robot_.name +
-                      " has " + std::to_string(robot_.num_joints) + " joints");
-  }
-  for (std::size_t i = 0; i < scenario_.initial_joints.size(); ++i) {
-    const auto& l = robot_.limits[i];
-    const double q = scenario_.initial_joints[i];
-    if (q < l.position_min_rad || q > l.position_max_rad) {
-      throw ConfigError(scenario_.source.string() + ": initial_joints[" + std::to_string(i) +
-                        "]: must be within the joint limits");
-    }
-  }
+  if (!scenario_.initial_joints.empty())
+    check_joint_values(scenario_.source.string() + ": initial_joints", scenario_.initial_joints, robot_);
   for (std::size_t w = 0; w < scenario_.task.size(); ++w) {
-    const auto& joints = scenario_.task[w].joints;
-    const std::string where = scenario_.source.string() + ": task[" + std::to_string(w) + "].joints";
-    if (static_cast<int>(joints.size()) != robot_.num_joints) {
-      throw ConfigError(where + ": has " + std::to_string(joints.size()) + " entries, robot " + robot_.name +
-                        " has " + std::to_string(robot_.num_joints) + " joints");
-    }
-    for (std::size_t i = 0; i < joints.size(); ++i) {
-      const auto& l = robot_.limits[i];
-      if (!(joints[i] >= l.position_min_rad && joints[i] <= l.position_max_rad))
-        throw ConfigError(where + "[" + std::to_string(i) + "]: must be within the joint limits");
-    }
+    check_joint_values(scenario_.source.string() + ": task[" + std::to_string(w) + "].joints",
+                       scenario_.task[w].joints, robot_);
   }
   if (!(config_.sensor().fps > 0.0)) throw ConfigError("sensor.fps: must be > 0");
 }

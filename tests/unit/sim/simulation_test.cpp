@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <numbers>
 #include <sstream>
 #include <string>
@@ -185,6 +186,17 @@ TEST(Simulation, InitialJointsMustMatchTheRobot) {
   Scenario s = load_scenario(test::source_dir() / "config/scenarios/paper-demo.yaml");
   s.initial_joints = {0.0, 0.1};
   EXPECT_THROW(Simulation(c, m, s, Baseline::kFull, 1), ConfigError);
+  // A value that is no number is outside every limit (a scenario built in code can carry one).
+  s.initial_joints.assign(static_cast<std::size_t>(m.num_joints), 0.0);
+  s.initial_joints[2] = std::numeric_limits<double>::quiet_NaN();
+  try {
+    Simulation(c, m, s, Baseline::kFull, 1);
+    ADD_FAILURE() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("initial_joints[2]: must be within the joint limits"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(Simulation, TaskWaypointsMustMatchTheRobotAndItsLimits) {
