@@ -457,17 +457,25 @@ double segment_segment_distance(const Vec3& p0, const Vec3& p1, const Vec3& q0, 
   return ((p0 + s * d1) - (q0 + t * d2)).norm();
 }
 
-double point_signed_distance(const Vec3& p, const Box& box) {
-  const Vec3 local = box.pose.inverse() * p;
+namespace {
+/// point_signed_distance() with the primitive's inverse pose given (`local` = pose^-1 * p).
+double local_signed_distance(const Vec3& local, const Box& box) {
   const Vec3 q = local.cwiseAbs() - box.half_extents_m;
   return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0);
 }
-
-double point_signed_distance(const Vec3& p, const Cylinder& c) {
-  const Vec3 local = c.pose.inverse() * p;
+double local_signed_distance(const Vec3& local, const Cylinder& c) {
   const double dr = std::hypot(local.x(), local.y()) - c.radius_m;
   const double dz = std::max(-local.z(), local.z() - c.length_m);
   return std::min(std::max(dr, dz), 0.0) + std::hypot(std::max(dr, 0.0), std::max(dz, 0.0));
+}
+}  // namespace
+
+double point_signed_distance(const Vec3& p, const Box& box) {
+  return local_signed_distance(box.pose.inverse() * p, box);
+}
+
+double point_signed_distance(const Vec3& p, const Cylinder& c) {
+  return local_signed_distance(c.pose.inverse() * p, c);
 }
 
 double signed_distance(const Capsule& capsule, const Sphere& sphere) {
@@ -479,14 +487,19 @@ double signed_distance(const Capsule& a, const Capsule& b) {
 }
 
 double signed_distance(const Capsule& capsule, const Box& box) {
+  // The inverse once, not per evaluation (the same values as point_signed_distance()).
+  const Iso3 inv = box.pose.inverse();
   const Vec3 ab = capsule.b - capsule.a;
-  return minimise_convex_01([&](double s) { return point_signed_distance(capsule.a + s * ab, box); }) -
+  return minimise_convex_01(
+             [&](double s) { return local_signed_distance(inv * (capsule.a + s * ab), box); }) -
          capsule.radius_m;
 }
 
 double signed_distance(const Capsule& capsule, const Cylinder& cylinder) {
+  const Iso3 inv = cylinder.pose.inverse();
   const Vec3 ab = capsule.b - capsule.a;
-  return minimise_convex_01([&](double s) { return point_signed_distance(capsule.a + s * ab, cylinder); }) -
+  return minimise_convex_01(
+             [&](double s) { return local_signed_distance(inv * (capsule.a + s * ab), cylinder); }) -
          capsule.radius_m;
 }
 
