@@ -2,8 +2,12 @@
 //
 // Rendering is a z-buffer over primitives: each primitive's bounding sphere is projected to a
 // conservative pixel rectangle, and only the rays of that rectangle are intersected with it
-// (planes cover the whole image). The ray of a pixel has z = 1 in the sensor frame, so the ray
-// parameter t of a hit is its z depth.
+// (planes cover the whole image); a capsule's ray is first tested against the distance of its
+// line from the capsule's axis line, which rejects most of the rectangle for two dot products.
+// What a sphere or capsule test does not owe to the ray's direction is computed once per cast
+// (SphereCast, CapsuleCast), in the same order as a per-ray test, so the depth images are bit
+// for bit those of the plain per-ray tests. The ray of a pixel has z = 1 in the sensor frame, so
+// the ray parameter t of a hit is its z depth.
 #include "proxguard/sim/render.hpp"
 
 #include <algorithm>
@@ -43,29 +47,49 @@ struct Hit {
   Vec3 normal = Vec3::UnitZ();  // unnormalised is fine, callers normalise
 };
 
-Hit hit_sphere(const Vec3& o, const Vec3& d, const Vec3& c, double r) {
-  const Vec3 oc = o - c;
-  Hit h;
-  h.t = smallest_root(d.squaredNorm(), 2.0 * d.dot(oc), oc.squaredNorm() - r * r);
-  if (h.t < kInf) h.normal = o + h.t * d - c;
-  return h;
-}
+/// Rays from one origin `o` against one sphere: what does not depend on the ray's direction is
+/// computed once (the same arithmetic, in the same order, as a per-ray test).
+struct SphereCast {
+  SphereCast(const Vec3& origin, const Vec3& centre, double r)
+      : o(origin), c(centre), oc(origin - centre), c_term(oc.squaredNorm() - r * r) {}
+  [[nodiscard]] Hit hit(const Vec3& d) const {
+    Hit h;
+    h.t = smallest_root(d.squaredNorm(), 2.0 * d.dot(oc), c_term);
+    if (h.t < kInf) h.normal = o + h.t * d - c;
+    return h;
+  }
+  Vec3 o, c, oc;
+  double c_term;
+};
 
-Hit hit_capsule(const Vec3& o, const Vec3& d, const Capsule& cap) {
-  Hit best = hit_sphere(o, d, cap.a, cap.radius_m);
-  const Vec3 axis = cap.b - cap.a;
-  const double len = axis.norm();
-  if (len > 1e-12) {
-    const Hit hb = hit_sphere(o, d, cap.b, cap.radius_m);
-    if (hb.t < best.t) best = hb;
-    // Infinite cylinder around the axis, restricted to the segment's span. The first entry
-    // into the union of the two spheres and the finite cylinder is the capsule's surface.
-    const Vec3 u = axis / len;
-    const Vec3 oa = o - cap.a;
+/// Rays from one origin against one capsule: the union of the two end spheres and the finite
+/// cylinder around the axis; the first entry into it is the capsule's surface. A ray whose line
+/// passes farther than the radius from the axis line (by a margin of 1e-9 m^2, far above the
+/// rounding of either test) cannot enter any of the three and is rejected first.
+struct CapsuleCast {
+  CapsuleCast(const Vec3& o, const Capsule& cap)
+      : sa(o, cap.a, cap.radius_m), sb(o, cap.b, cap.radius_m), len((cap.b - cap.a).norm()) {
+    has_axis = len > 1e-12;
+    if (has_axis) {
+      u = (cap.b - cap.a) / len;
+      oa = o - cap.a;
+      op = oa - oa.dot(u) * u;
+      op2 = op.squaredNorm();
+      c_term = op2 - cap.radius_m * cap.radius_m;
+      reject_m2 = cap.radius_m * cap.radius_m + 1e-9;
+    }
+  }
+  [[nodiscard]] Hit hit(const Vec3& d) const {
+    if (!has_axis) return sa.hit(d);
     const Vec3 dp = d - d.dot(u) * u;
-    const Vec3 op = oa - oa.dot(u) * u;
-    const double t =
-        smallest_root(dp.squaredNorm(), 2.0 * dp.dot(op), op.squaredNorm() - cap.radius_m * cap.radius_m);
+    const double dp2 = dp.squaredNorm();
+    const double opdp = dp.dot(op);
+    const double line_m2 = dp2 > 0.0 ? op2 - opdp * opdp / dp2 : op2;
+    if (line_m2 > reject_m2) return Hit{};
+    Hit best = sa.hit(d);
+    const Hit hb = sb.hit(d);
+    if (hb.t < best.t) best = hb;
+    const double t = smallest_root(dp2, 2.0 * opdp, c_term);
     if (t < best.t) {
       const double s = (oa + t * d).dot(u);
       if (s >= 0.0 && s <= len) {
@@ -73,9 +97,14 @@ Hit hit_capsule(const Vec3& o, const Vec3& d, const Capsule& cap) {
         best.normal = op + t * dp;
       }
     }
+    return best;
   }
-  return best;
-}
+  SphereCast sa, sb;
+  double len;
+  bool has_axis = false;
+  Vec3 u = Vec3::Zero(), oa = Vec3::Zero(), op = Vec3::Zero();
+  double op2 = 0.0, c_term = 0.0, reject_m2 = 0.0;
+};
 
 Hit hit_plane(const Vec3& o, const Vec3& d, const Plane& p) {
   Hit h;
@@ -301,12 +330,12 @@ void DepthRenderer::cast(const Scene& scene, const Iso3& pose) {
   for (int k = 0; k < scene.num_capsules; ++k) {
     const Capsule& cap = scene.capsules[static_cast<std::size_t>(k)];
     for_pixels(0.5 * (cap.a + cap.b), 0.5 * (cap.b - cap.a).norm() + cap.radius_m,
-               [&](const Vec3& d) { return hit_capsule(o, d, cap); });
+               [cast = CapsuleCast(o, cap)](const Vec3& d) { return cast.hit(d); });
   }
   for (int k = 0; k < scene.num_spheres; ++k) {
     const Sphere& s = scene.spheres[static_cast<std::size_t>(k)];
     for_pixels(s.center_m, s.radius_m,
-               [&](const Vec3& d) { return hit_sphere(o, d, s.center_m, s.radius_m); });
+               [cast = SphereCast(o, s.center_m, s.radius_m)](const Vec3& d) { return cast.hit(d); });
   }
   for (int k = 0; k < scene.num_boxes; ++k) {
     const Box& b = scene.boxes[static_cast<std::size_t>(k)];
