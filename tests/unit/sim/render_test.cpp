@@ -1,9 +1,11 @@
 // Synthetic depth renderer: hand-computed raw values and silhouettes, quantisation round trip,
 // primitive hit distances, Kinect-like missing pixels, the robot's capsules where FK puts them,
-// and the signed-distance helpers against brute force.
+// random capsules against sphere tracing, and the signed-distance helpers against brute force.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
 #include <vector>
@@ -180,6 +182,80 @@ TEST(Renderer, CylinderAndCapsuleHits) {
   EXPECT_NEAR(depth[idx(330, 240)], 0.95, 1e-5);
   // Beyond the end cap (x = 0.35 / 0.95 ... at z ~ 1): nothing.
   EXPECT_TRUE(std::isnan(depth[idx(319 + 230, 240)]));
+}
+
+// Property: random capsules (some of zero length, some seen end-on, two per scene so the
+// z-buffer decides) rendered against an independent reference: sphere tracing of the capsules'
+// signed distance along each pixel's ray (the paper model's ray, as in the hand case above:
+// x/z = (c - (W - 1) / 2) tan(fov_h / 2) / (W / 2)). Rays whose line passes within 1e-4 m of a
+// capsule's surface (silhouettes) are not compared; every other pixel must agree: a hit at the
+// first surface to 1e-7 m, or no reading.
+TEST(Renderer, CapsulesAgainstSphereTracing) {
+  constexpr int w = 160, h = 120;
+  DepthRenderer r(paper_camera(), w, h);
+  std::vector<float> depth(static_cast<std::size_t>(w * h));
+  const double kx = std::tan(28.5 * std::numbers::pi / 180.0) / (w / 2.0);
+  const double ky = std::tan(21.5 * std::numbers::pi / 180.0) / (h / 2.0);
+  std::mt19937_64 rng(29);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int hits = 0, misses = 0, skipped = 0;
+  for (int scene_index = 0; scene_index < 40; ++scene_index) {
+    std::array<Capsule, 2> caps;
+    Scene s;
+    for (auto& c : caps) {
+      c.a = Vec3(0.6 * u(rng), 0.4 * u(rng), 1.6 + 0.8 * u(rng));
+      const double len = scene_index % 5 == 0 ? 0.0 : 0.3 + 0.3 * u(rng);
+      // Every fourth scene's capsules point roughly at the sensor (seen end-on).
+      const Vec3 dir = scene_index % 4 == 1 ? Vec3(0.1 * u(rng), 0.1 * u(rng), 1.0).normalized()
+                                            : Vec3(u(rng), u(rng), u(rng)).normalized();
+      c.b = c.a + len * dir;
+      c.radius_m = 0.11 + 0.09 * u(rng);
+      s.add(c);
+    }
+    r.render_depth(s, Iso3::Identity(), depth.data());
+    for (int row = 0; row < h; ++row) {
+      for (int col = 0; col < w; ++col) {
+        const Vec3 d((col - (w - 1) / 2.0) * kx, (row - (h - 1) / 2.0) * ky, 1.0);
+        bool near_silhouette = false;
+        for (const auto& c : caps) {
+          const double line = segment_segment_distance(Vec3::Zero(), 20.0 * d, c.a, c.b);
+          near_silhouette = near_silhouette || std::abs(line - c.radius_m) < 1e-4;
+        }
+        if (near_silhouette) {
+          ++skipped;
+          continue;
+        }
+        // Sphere tracing from the sensor: the step is the distance to the nearest surface (t is
+        // the z depth, so a step of t moves |d| t along the ray).
+        const double step = 1.0 / d.norm();
+        double t = 0.0;
+        bool hit = false;
+        for (int it = 0; it < 100000 && t < 10.0; ++it) {
+          double sdf = std::numeric_limits<double>::infinity();
+          for (const auto& c : caps)
+            sdf = std::min(sdf, point_segment_distance(t * d, c.a, c.b) - c.radius_m);
+          if (sdf < 1e-11) {
+            hit = true;
+            break;
+          }
+          t += sdf * step;
+        }
+        const float z = depth[static_cast<std::size_t>(row * w + col)];
+        if (hit) {
+          ++hits;
+          ASSERT_NEAR(z, t, 1e-7 + 2e-7 * t) << "scene " << scene_index << " pixel " << col << "," << row;
+        } else {
+          ++misses;
+          ASSERT_TRUE(std::isnan(z)) << "scene " << scene_index << " pixel " << col << "," << row << ": "
+                                     << z;
+        }
+      }
+    }
+  }
+  // The draws exercise both outcomes (and only silhouettes are skipped).
+  EXPECT_GT(hits, 10000);
+  EXPECT_GT(misses, 100000);
+  EXPECT_LT(skipped, (hits + misses) / 50);
 }
 
 TEST(Renderer, MissingPixels) {
