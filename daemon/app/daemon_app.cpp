@@ -15,6 +15,7 @@
 #include <sstream>
 #include <system_error>
 #include <thread>
+#include <vector>
 
 #include "ops/build_info.hpp"
 #include "ops/control_server.hpp"
@@ -306,6 +307,7 @@ class App {
         notifier.status(line);
         log_transitions();
       }
+      log_hold_and_mode();
     }
     // The safe state comes first: the pipeline commands hold, waits until the PXI link has
     // written it and closes the link. Only then do the control socket, the metrics endpoint and
@@ -351,7 +353,8 @@ class App {
     return 0;
   }
 
-  /// Log mode and hold changes (the monitor thread never logs itself), and the black box on a fault.
+  /// Once per second: the sensors' stalls and recoveries and the supervisor's scaling and retreat
+  /// lines (the monitor thread never logs itself). Not real-time safe (the main thread only).
   void log_transitions() {
     const auto& s = pipeline_->stats();
     if (pipeline_->num_sensors() > 1) {
@@ -385,15 +388,54 @@ class App {
         }
       }
     }
+    // Speed scaling of the speed-and-separation supervisor, and retreats from its latched stop:
+    // a line when commands start being slowed (let go) and when a check finds none since the
+    // previous one (from the counters, so one cycle between two checks is not missed).
+    RepeatLimiter::Decision d;
+    if (ssm_scaling_log_.changed(s.ssm_scaled_cycles.load(), monotonic_ns(), d) && d.log) {
+      if (ssm_scaling_log_.active) {
+        const int k = s.ssm_limiting.load();
+        const std::string cyl =
+            k >= 0 && k < robot_.num_cylinders ? robot_.cylinders[static_cast<std::size_t>(k)].name : "-";
+        spdlog::warn(
+            "ssm: speed scaling (cylinder {}: separation below the protective separation distance, "
+            "scale {:.2f}){}",
+            cyl, s.ssm_scale.load(), repeat_suffix(d));
+      } else {
+        spdlog::info("ssm: speed scaling ended{}", repeat_suffix(d));
+      }
+    }
+    if (ssm_retreat_log_.changed(s.ssm_retreat_cycles.load(), monotonic_ns(), d) && d.log) {
+      if (ssm_retreat_log_.active) {
+        spdlog::warn("ssm: protective stop: the command retreats from the obstacle, let go{}",
+                     repeat_suffix(d));
+      } else {
+        spdlog::info("ssm: retreat ended{}", repeat_suffix(d));
+      }
+    }
+  }
+
+  /// The hold reason's and the mode's changes, one line each (rate-limited). Called on every
+  /// pass of the main loop (at least every 50 ms), so a hold shorter than the 1 s status
+  /// interval is logged too. Not real-time safe (logs; the main thread only).
+  void log_hold_and_mode() {
+    const auto& s = pipeline_->stats();
     const int reason = s.hold_reason.load();
     if (reason != last_reason_) {
       // A flapping cause (a link that keeps dropping) gives one line per interval, with a count.
+      // One limiter per reason for the hold lines and one per reason left for the resume lines:
+      // a hold for a new reason, and the end of it, are logged at once; repeats of one reason at
+      // most once per interval (slot 0, kNone's, serves the start and values outside the
+      // enumeration).
+      const auto slot_of = [](int r) {
+        return r > 0 && r < kNumHoldReasons ? static_cast<std::size_t>(r) : std::size_t{0};
+      };
       const std::int64_t now = monotonic_ns();
       if (reason == static_cast<int>(HoldReason::kNone)) {
-        const auto d = resume_log_.occurred(now);
+        const auto d = resume_log_[slot_of(last_reason_)].occurred(now);
         if (d.log) spdlog::info("resumed: pipeline healthy{}", repeat_suffix(d));
       } else {
-        const auto d = hold_log_.occurred(now);
+        const auto d = hold_log_[slot_of(reason)].occurred(now);
         // A recording or a scenario that has ended (sensor.replay.loop / sensor.sim.loop false)
         // stalls the sensor on purpose: one info line, no black box. With several sensors the
         // line names the stalled ones.
@@ -434,31 +476,6 @@ class App {
       const auto d = mode_log_.occurred(monotonic_ns());
       if (d.log) spdlog::info("mode {}{}", to_string(static_cast<ControllerMode>(mode)), repeat_suffix(d));
       last_mode_ = mode;
-    }
-    // Speed scaling of the speed-and-separation supervisor, and retreats from its latched stop:
-    // a line when commands start being slowed (let go) and when a check finds none since the
-    // previous one (from the counters, so one cycle between two checks is not missed).
-    RepeatLimiter::Decision d;
-    if (ssm_scaling_log_.changed(s.ssm_scaled_cycles.load(), monotonic_ns(), d) && d.log) {
-      if (ssm_scaling_log_.active) {
-        const int k = s.ssm_limiting.load();
-        const std::string cyl =
-            k >= 0 && k < robot_.num_cylinders ? robot_.cylinders[static_cast<std::size_t>(k)].name : "-";
-        spdlog::warn(
-            "ssm: speed scaling (cylinder {}: separation below the protective separation distance, "
-            "scale {:.2f}){}",
-            cyl, s.ssm_scale.load(), repeat_suffix(d));
-      } else {
-        spdlog::info("ssm: speed scaling ended{}", repeat_suffix(d));
-      }
-    }
-    if (ssm_retreat_log_.changed(s.ssm_retreat_cycles.load(), monotonic_ns(), d) && d.log) {
-      if (ssm_retreat_log_.active) {
-        spdlog::warn("ssm: protective stop: the command retreats from the obstacle, let go{}",
-                     repeat_suffix(d));
-      } else {
-        spdlog::info("ssm: retreat ended{}", repeat_suffix(d));
-      }
     }
   }
 
@@ -992,11 +1009,15 @@ class App {
   std::array<bool, kMaxSensors> sensor_silent_logged_{};  ///< "delivered no frame" logged
   static constexpr double kSilentSensorS = 3.0;  ///< start-up allowance before a silent sensor is named
   int last_mode_ = -1;
-  RepeatLimiter hold_log_{5'000'000'000};    ///< "hold: <reason>" lines
-  RepeatLimiter resume_log_{5'000'000'000};  ///< "resumed" lines
-  RepeatLimiter mode_log_{5'000'000'000};    ///< "mode <name>" lines
-  CounterEpisodes ssm_scaling_log_;          ///< "ssm: speed scaling" lines
-  CounterEpisodes ssm_retreat_log_;          ///< "ssm: protective stop: ... retreats" lines
+  /// "hold: <reason>" lines, one limiter per reason.
+  std::vector<RepeatLimiter> hold_log_ =
+      std::vector<RepeatLimiter>(static_cast<std::size_t>(kNumHoldReasons), RepeatLimiter{5'000'000'000});
+  /// "resumed" lines, one limiter per reason the pipeline resumes from.
+  std::vector<RepeatLimiter> resume_log_ =
+      std::vector<RepeatLimiter>(static_cast<std::size_t>(kNumHoldReasons), RepeatLimiter{5'000'000'000});
+  RepeatLimiter mode_log_{5'000'000'000};  ///< "mode <name>" lines
+  CounterEpisodes ssm_scaling_log_;        ///< "ssm: speed scaling" lines
+  CounterEpisodes ssm_retreat_log_;        ///< "ssm: protective stop: ... retreats" lines
 };
 
 }  // namespace

@@ -278,14 +278,17 @@ TEST(Daemon, FastApproachScalesThenStopsThenResumes) {
   cell.stop_poller();
   EXPECT_TRUE(contains_in_order(cell.mode_sequence(), {"normal", "hold", "normal"}))
       << join(cell.mode_sequence());
+  cell.daemon().signal(SIGTERM);
+  EXPECT_EQ(cell.daemon().wait(10s), 0) << cell.daemon().log();
+  // The log, complete once the daemon has exited: the stop has its own line even when the
+  // start's hold was logged less than the repeat interval (5 s) before it.
   const std::string log = cell.daemon().log();
   if (kSanitizerSlowdown == 1) {
     EXPECT_NE(log.find("ssm: speed scaling"), std::string::npos) << log;
   }
-  EXPECT_NE(log.find("hold: ssm"), std::string::npos) << log;
-  EXPECT_NE(log.find("resumed"), std::string::npos) << log;
-  cell.daemon().signal(SIGTERM);
-  EXPECT_EQ(cell.daemon().wait(10s), 0) << cell.daemon().log();
+  const auto stop_line = log.find("hold: ssm");
+  EXPECT_NE(stop_line, std::string::npos) << log;
+  EXPECT_NE(log.find("resumed", stop_line == std::string::npos ? 0 : stop_line), std::string::npos) << log;
 }
 
 // ssm.retreat end to end: config/scenarios/ssm-retreat.yaml brings the same hand into the

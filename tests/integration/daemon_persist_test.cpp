@@ -78,7 +78,13 @@ TEST(DaemonPersist, PersistKeepsTheConfigFileAndTheDaemonRestartsWithTheValue) {
     }
 
     // A config file emptied, left with comments only or cut mid-line is refused: nothing changes.
-    const auto params_version = cell.status()["params_version"];
+    // (The status shows the version the classify thread has taken; the reply waits for that at
+    // most 100 ms, which a sanitizer build's slow frames can exceed, so wait for it here.)
+    const auto params_version = r["params_version"];
+    ASSERT_TRUE(
+        cell.wait_status([&](const nlohmann::json& s) { return s["params_version"] == params_version; }, 10s))
+        << r.dump() << "\n"
+        << cell.status().dump();
     for (const std::string& bad :
          {std::string(""), std::string("# all commented out\n"), text.substr(0, 30)}) {
       write(config, bad);
