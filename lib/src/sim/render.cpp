@@ -3,7 +3,8 @@
 // Rendering is a z-buffer over primitives: each primitive's bounding sphere is projected to a
 // conservative pixel rectangle, and only the rays of that rectangle are intersected with it
 // (planes cover the whole image); a capsule's ray is first tested against the distance of its
-// line from the capsule's axis line, which rejects most of the rectangle for two dot products.
+// line from the capsule's axis line, which rejects the rays that pass clear of the capsule
+// before the exact sphere and cylinder tests.
 // What a sphere or capsule test does not owe to the ray's direction is computed once per cast
 // (SphereCast, CapsuleCast), in the same order as a per-ray test, so the depth images are bit
 // for bit those of the plain per-ray tests. The ray of a pixel has z = 1 in the sensor frame, so

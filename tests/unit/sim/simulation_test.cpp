@@ -180,23 +180,26 @@ TEST(Simulation, BallInTheForearmsShadowIsEscapedOnlyWithASecondSensor) {
   EXPECT_GT(seen, 50);
 }
 
+/// Constructing the simulation of `s` throws ConfigError whose message contains `what`.
+void expect_config_error(const Config& c, const RobotModel& m, const Scenario& s, const std::string& what) {
+  try {
+    Simulation(c, m, s, Baseline::kFull, 1);
+    ADD_FAILURE() << "no error; expected " << what;
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+  }
+}
+
 TEST(Simulation, InitialJointsMustMatchTheRobot) {
   const Config c = load_config(test::source_dir() / "config/proxguard.yaml");
   const RobotModel m = load_robot(c);
   Scenario s = load_scenario(test::source_dir() / "config/scenarios/paper-demo.yaml");
   s.initial_joints = {0.0, 0.1};
-  EXPECT_THROW(Simulation(c, m, s, Baseline::kFull, 1), ConfigError);
+  expect_config_error(c, m, s, "initial_joints: has 2 entries, robot ss-arm-1 has 7 joints");
   // A value that is no number is outside every limit (a scenario built in code can carry one).
   s.initial_joints.assign(static_cast<std::size_t>(m.num_joints), 0.0);
   s.initial_joints[2] = std::numeric_limits<double>::quiet_NaN();
-  try {
-    Simulation(c, m, s, Baseline::kFull, 1);
-    ADD_FAILURE() << "no error";
-  } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("initial_joints[2]: must be within the joint limits"),
-              std::string::npos)
-        << e.what();
-  }
+  expect_config_error(c, m, s, "initial_joints[2]: must be within the joint limits");
 }
 
 TEST(Simulation, TaskWaypointsMustMatchTheRobotAndItsLimits) {
@@ -205,17 +208,10 @@ TEST(Simulation, TaskWaypointsMustMatchTheRobotAndItsLimits) {
   Scenario s = load_scenario(test::source_dir() / "config/scenarios/task-sweep.yaml");
   ASSERT_EQ(s.task.size(), 2U);
   s.task[1].joints.pop_back();
-  EXPECT_THROW(Simulation(c, m, s, Baseline::kFull, 1), ConfigError);
+  expect_config_error(c, m, s, "task[1].joints: has 6 entries, robot ss-arm-1 has 7 joints");
   s = load_scenario(test::source_dir() / "config/scenarios/task-sweep.yaml");
   s.task[0].joints[0] = 4.0;  // joint 1's limit is 2.9671 rad
-  try {
-    Simulation(c, m, s, Baseline::kFull, 1);
-    ADD_FAILURE() << "no error";
-  } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("task[0].joints[0]: must be within the joint limits"),
-              std::string::npos)
-        << e.what();
-  }
+  expect_config_error(c, m, s, "task[0].joints[0]: must be within the joint limits");
 }
 
 // config/scenarios/task-sweep.yaml: the nominal pose sweeps joint 1 to 1.6 rad and back. With
